@@ -1,0 +1,14 @@
+# Hummingbird-like vehicle of the paper's Sec. V (1 m cable, 90 g load) with hand-tuned gains.
+name: hummingbird-nominal
+vehicle:
+  quad_mass: 0.5          # m_Q [kg]
+  load_mass: 0.09         # m_L [kg]
+  cable_length: 1.0       # l [m]
+  quad_inertia: 0.0023    # J_Q [kg m^2] (planar)
+  gravity: 9.81
+  thrust_max: 15.0        # [N]
+gains:
+  quad_attitude: {kp: 900.0, kd: 60.0}   # k_p^Q, k_d^Q, eq. (25)
+  load_attitude: {kp: 5.5, kd: 1.25}     # k_p^L, k_d^L, eq. (29)
+  load_position: {kp: 0.36, kd: 0.33}    # k_p^x, k_d^x, eq. (37)
+reference: {kind: hover}

@@ -1,0 +1,5 @@
+"""Dynamic models: planar (paper Sec. II-C) and 3D (Sec. II-A/B), taut and slack cable."""
+
+from . import planar
+
+__all__ = ["planar"]

@@ -1,0 +1,172 @@
+"""Physical parameters (SI units), validated at construction.
+
+The vehicle is the paper's quadrotor with a cable-suspended point-mass load
+(Sreenath, Michael & Kumar, ICRA 2013, Sec. II): m_Q, m_L, l (printed both as
+L and l), J_Q and g.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import ConfigError
+
+__all__ = ["Vehicle", "Gains", "HUMMINGBIRD"]
+
+
+def _check_positive(name: str, value: object) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"`{name}` must be finite, got {value!r}.")
+    if not np.all(arr > 0.0):
+        raise ConfigError(f"`{name}` must be > 0, got {value!r}.")
+    return arr
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Vehicle:
+    """Quadrotor with a cable-suspended point-mass load (paper Sec. II).
+
+    A scalar field may instead hold an array of shape ``(B,)`` for parameter
+    uncertainty in Monte Carlo; the model kernels broadcast it against the batch.
+
+    Parameters
+    ----------
+    quad_mass : float
+        m_Q [kg], mass of the quadrotor.
+    load_mass : float
+        m_L [kg], mass of the suspended load.
+    cable_length : float
+        l [m], length of the taut cable (L in the paper's 3D section).
+    quad_inertia : float or (3, 3) array
+        J_Q [kg m^2]: a scalar for the planar model (inertia about the roll
+        axis), or the symmetric positive-definite body inertia for 3D. A scalar
+        is taken as the isotropic matrix ``J_Q * I`` by the 3D model.
+    gravity : float
+        g [m/s^2], default 9.81.
+    """
+
+    quad_mass: float
+    load_mass: float
+    cable_length: float
+    quad_inertia: float | np.ndarray
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        for name in ("quad_mass", "load_mass", "cable_length", "gravity"):
+            arr = _check_positive(name, getattr(self, name))
+            if arr.ndim > 1:
+                raise ConfigError(f"`{name}` must be a scalar or a 1-D batch, got shape {arr.shape}.")
+            object.__setattr__(self, name, float(arr) if arr.ndim == 0 else arr)
+        J = np.asarray(self.quad_inertia, dtype=float)
+        if J.ndim == 0 or J.ndim == 1:
+            _check_positive("quad_inertia", J)
+            object.__setattr__(self, "quad_inertia", float(J) if J.ndim == 0 else J)
+        elif J.shape == (3, 3):
+            if not np.all(np.isfinite(J)):
+                raise ConfigError(f"`quad_inertia` must be finite, got {J.tolist()!r}.")
+            if not np.allclose(J, J.T, rtol=1e-12, atol=1e-15):
+                raise ConfigError(f"`quad_inertia` must be symmetric, got {J.tolist()!r}.")
+            if np.linalg.eigvalsh(J).min() <= 0.0:
+                raise ConfigError(f"`quad_inertia` must be positive definite, got {J.tolist()!r}.")
+            J = J.copy()
+            J.setflags(write=False)
+            object.__setattr__(self, "quad_inertia", J)
+        else:
+            raise ConfigError(
+                f"`quad_inertia` must be a scalar, a 1-D batch or a 3x3 matrix, got shape {J.shape}."
+            )
+
+    @property
+    def total_mass(self) -> float | np.ndarray:
+        """m = m_Q + m_L [kg]."""
+        return self.quad_mass + self.load_mass
+
+    @property
+    def reduced_mass(self) -> float | np.ndarray:
+        """mu = m_Q m_L / (m_Q + m_L) [kg], the mass of the relative (cable) motion."""
+        return self.quad_mass * self.load_mass / (self.quad_mass + self.load_mass)
+
+    @property
+    def planar_inertia(self) -> float | np.ndarray:
+        """J_Q for the planar model: the scalar, or J[0, 0] (roll axis) of a 3x3 matrix."""
+        J = self.quad_inertia
+        if isinstance(J, np.ndarray) and J.shape == (3, 3):
+            return float(J[0, 0])
+        return J
+
+    @property
+    def inertia_matrix(self) -> np.ndarray:
+        """J_Q as a 3x3 matrix for the 3D model (a scalar J becomes J * I)."""
+        J = self.quad_inertia
+        if isinstance(J, np.ndarray) and J.shape == (3, 3):
+            return J
+        if isinstance(J, np.ndarray):
+            raise ConfigError("a batched scalar `quad_inertia` has no 3x3 matrix form; pass a 3x3 matrix.")
+        return J * np.eye(3)
+
+    @property
+    def hover_thrust(self) -> float | np.ndarray:
+        """f at hover, (m_Q + m_L) g [N]."""
+        return self.total_mass * self.gravity
+
+
+# Hummingbird-like vehicle of the paper's Sec. V: 1 m cable and a 90 g load (Fig. 5 caption);
+# m_Q = 0.5 kg and J_Q = 2.3e-3 kg m^2 are the values of the issue tracker's example gains file.
+HUMMINGBIRD = Vehicle(quad_mass=0.5, load_mass=0.09, cable_length=1.0, quad_inertia=0.0023)
+
+
+def _check_pair(name: str, value: object) -> tuple:
+    try:
+        kp, kd = value  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise ConfigError(f"`{name}` must be a pair (kp, kd), got {value!r}.") from None
+    out = []
+    for sym, k in (("kp", kp), ("kd", kd)):
+        try:
+            arr = np.asarray(k, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError(f"`{name}.{sym}` must be a finite number, got {k!r}.") from None
+        if not np.all(np.isfinite(arr)) or arr.ndim > 1:
+            raise ConfigError(f"`{name}.{sym}` must be a finite number, got {k!r}.")
+        out.append(float(arr) if arr.ndim == 0 else arr)
+    return tuple(out)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Gains:
+    """Gains of the paper's three-tier planar cascade (Sec. IV, Fig. 2).
+
+    Parameters
+    ----------
+    quad_attitude : (k_p^Q, k_d^Q)
+        Tier 1, quadrotor attitude, eq. (25): M = J_Q(-k_p^Q e_Q - k_d^Q edot_Q + phiddot_Q^d)
+        [1/s^2, 1/s].
+    load_attitude : (k_p^L, k_d^L)
+        Tier 2, load attitude, eq. (29): phi_Q^c = phi_L + asin(-k_p^L e_L - k_d^L edot_L
+        + phiddot_L^d m_Q l / f) [dimensionless, s]; the closed loop is
+        eddot_L = (f / (m_Q l)) (-k_p^L e_L - k_d^L edot_L), (47).
+    load_position : (k_p^x, k_d^x)
+        Tier 3, load position, eq. (37): A = -k_p^x e_x - k_d^x edot_x + m_L(xddot_L^d + g e3)
+        [N/m, N s/m].
+
+    Gains must be finite; their sign is not checked here: a non-positive gain is a failed
+    verification check, not malformed input.
+    """
+
+    quad_attitude: tuple
+    load_attitude: tuple
+    load_position: tuple
+
+    def __post_init__(self) -> None:
+        for name in ("quad_attitude", "load_attitude", "load_position"):
+            object.__setattr__(self, name, _check_pair(name, getattr(self, name)))
+
+    def as_dict(self) -> dict:
+        """{'quad_attitude': {'kp':..., 'kd':...}, ...} with plain floats."""
+        return {n: {"kp": float(np.asarray(k[0]).squeeze()) if np.ndim(k[0]) == 0 else np.asarray(k[0]).tolist(),
+                    "kd": float(np.asarray(k[1]).squeeze()) if np.ndim(k[1]) == 0 else np.asarray(k[1]).tolist()}
+                for n, k in (("quad_attitude", self.quad_attitude), ("load_attitude", self.load_attitude),
+                             ("load_position", self.load_position))}
