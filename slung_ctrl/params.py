@@ -13,7 +13,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["Vehicle", "Gains", "HUMMINGBIRD"]
+__all__ = ["Vehicle", "Gains", "Region", "Requirements", "HUMMINGBIRD"]
 
 
 def _check_positive(name: str, value: object) -> np.ndarray:
@@ -170,3 +170,72 @@ class Gains:
                     "kd": float(np.asarray(k[1]).squeeze()) if np.ndim(k[1]) == 0 else np.asarray(k[1]).tolist()}
                 for n, k in (("quad_attitude", self.quad_attitude), ("load_attitude", self.load_attitude),
                              ("load_position", self.load_position))}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Region:
+    """Initial deviations from the reference's starting state that must be certified.
+
+    Parameters
+    ----------
+    load_position : float
+        Load position error per axis [m].
+    load_velocity : float
+        Load velocity error per axis [m/s].
+    load_angle : float
+        Load angle error e_L [rad].
+    quad_angle : float
+        Quadrotor angle error e_Q [rad]. Angle rates start at zero.
+    """
+
+    load_position: float = 0.1
+    load_velocity: float = 0.1
+    load_angle: float = 0.1
+    quad_angle: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("load_position", "load_velocity", "load_angle", "quad_angle"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v) or v < 0.0:
+                raise ConfigError(f"`region.{name}` must be a finite number >= 0, got {v!r}.")
+            object.__setattr__(self, name, v)
+
+    def as_dict(self) -> dict:
+        return {"load_position": self.load_position, "load_velocity": self.load_velocity,
+                "load_angle": self.load_angle, "quad_angle": self.quad_angle}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Requirements:
+    """What makes the verification gate pass (defaults as documented in the README).
+
+    Parameters
+    ----------
+    phase_margin_deg : float
+        Minimum phase margin of every tier's loop [deg].
+    gain_margin_db : float
+        Minimum gain margin of every tier's loop [dB].
+    tier_separation : float
+        Minimum closed-loop bandwidth ratio between consecutive tiers (inner / outer).
+    decay_rate : float
+        Minimum certified exponential decay rate [1/s].
+    region : Region
+        Initial errors that must lie inside the certified region of attraction.
+    """
+
+    phase_margin_deg: float = 45.0
+    gain_margin_db: float = 6.0
+    tier_separation: float = 3.0
+    decay_rate: float = 0.05
+    region: Region = field(default_factory=Region)
+
+    def __post_init__(self) -> None:
+        for name in ("phase_margin_deg", "gain_margin_db", "tier_separation", "decay_rate"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v):
+                raise ConfigError(f"`requirements.{name}` must be finite, got {v!r}.")
+            object.__setattr__(self, name, v)
+        if self.tier_separation < 1.0:
+            raise ConfigError(f"`requirements.tier_separation` must be >= 1, got {self.tier_separation!r}.")
+        if self.decay_rate < 0.0:
+            raise ConfigError(f"`requirements.decay_rate` must be >= 0, got {self.decay_rate!r}.")
