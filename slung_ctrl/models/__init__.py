@@ -1,5 +1,5 @@
 """Dynamic models: planar (paper Sec. II-C) and 3D (Sec. II-A/B), taut and slack cable."""
 
-from . import planar
+from . import hybrid, planar, spatial
 
-__all__ = ["planar"]
+__all__ = ["hybrid", "planar", "spatial"]

@@ -23,7 +23,6 @@ from types import ModuleType
 from typing import Callable
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import ConfigError
 from ..params import Vehicle
@@ -163,6 +162,8 @@ def simulate_hybrid(
     max_events : int
         Guard against Zeno chattering (e > 0): more events than this raise ConfigError.
     """
+    from scipy.optimize import brentq  # lazy: keeps `import slung_ctrl` fast
+
     model = planar_model() if model is None else model
     t_grid = np.asarray(t_grid, dtype=float)
     if t_grid.ndim != 1 or t_grid.size < 2 or not np.all(np.diff(t_grid) > 0):

@@ -249,7 +249,8 @@ def slack_to_taut(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """Coordinates of a slack state on the sphere |x_L - x_Q| = l in the taut chart.
 
     phi_L = atan2(n_x, -n_z) and phidot_L = (n x (v_L - v_Q)) / l use only the velocity
-    component normal to the cable; apply :func:`impact` first so the radial one is zero.
+    component normal to the cable (so v_Q = v_L - l pdot is reproduced exactly when that is
+    all there is); apply :func:`impact` first so the radial one is zero.
     """
     xs = _check_last("xs", xs, N_XS)
     r, v = _relative(xs)
@@ -260,6 +261,6 @@ def slack_to_taut(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     x[..., PHI_Q] = xs[..., S_PHI_Q]
     x[..., VXL], x[..., VZL] = xs[..., S_VXL], xs[..., S_VZL]
     # 2-D cross product n x v_rel is the angular rate times the radius (pdot = phidot_L [cos, sin]).
-    x[..., DPHI_L] = (r[..., 0] * v[..., 1] - r[..., 1] * v[..., 0]) / (rn * rn)
+    x[..., DPHI_L] = (r[..., 0] * v[..., 1] - r[..., 1] * v[..., 0]) / (rn * vehicle.cable_length)
     x[..., DPHI_Q] = xs[..., S_DPHI_Q]
     return x

@@ -1,0 +1,265 @@
+"""Linear analysis of each cascade tier (python-control).
+
+Loops, linearised about an operating point of the reference (hover, or the points of the
+reference where kappa = f/(m_Q l) is smallest and largest), all broken at the tier's own
+command (small-angle linearisation of the controller of :mod:`slung_ctrl.control`):
+
+* tier 1, quadrotor attitude (25): plant 1/s^2 (J_Q phiddot_Q = M, M = J_Q u), PD k_p^Q + k_d^Q s:
+  ``L1 = (k_d^Q s + k_p^Q) / s^2``; ``T1 = L1 / (1 + L1)`` (phi_Q^c -> phi_Q).
+* tier 2, load attitude (29) with tier 1 closed: phiddot_L = kappa (phi_Q - phi_L) and
+  phi_Q = T1 (phi_L + v) give phi_L = G2 v with ``G2 = kappa N1 / (s^2 (D1 + kappa))``
+  (T1 = N1/D1); the loop through v = -(k_p^L + k_d^L s) phi_L is ``L2 = (k_p^L + k_d^L s) G2`` and the
+  command response ``T2 = k_p^L G2 / (1 + L2)`` (phi_L^d -> phi_L; the rate term acts on phidot_L).
+* tier 3, load position (35)-(37) with tiers 1-2 closed: across the cable, xddot_L = -(T/m_L)
+  delta phi_L and phi_L^d = (k_p^x e + k_d^x edot) / T, so ``L3 = (k_p^x + k_d^x s) T2 / (m_L s^2)``
+  (the printed law puts all feedback in A, so the loop mass is m_L: erratum P3-5); along the cable
+  the thrust acts on the whole system: ``L3z = (k_p^x + k_d^x s) / ((m_Q + m_L) s^2)``.
+
+Gain margins are computed exactly from the root locus of D + k N (the loop gains k at which a
+closed-loop pole crosses the imaginary axis), so a conditionally stable loop reports its lower
+margin (GM < 1) and a loop with no phase crossover reports inf; an unstable closed loop reports
+``stable=False`` and its margins as NaN, never as numbers that look safe.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..params import Gains, Vehicle
+
+__all__ = ["LoopAnalysis", "TierLoop", "tier_loops", "analyse_loop", "gain_margin_interval",
+           "hover_state_matrix", "numeric_jacobian", "LinearReport", "analyse"]
+
+_STABLE_TOL = 1e-9  # closed-loop poles with Re >= -tol count as not asymptotically stable
+
+
+@dataclass(frozen=True, slots=True)
+class LoopAnalysis:
+    """Margins and closed-loop figures of one SISO loop.
+
+    gm_up / gm_down: factors by which the loop gain may be raised / lowered before instability
+    (inf / 0 when never); gm_db: the smaller of the two in dB (20 log10 of gm_up or of 1/gm_down).
+    pm_deg: phase margin at the gain crossover wgc [rad/s]; delay_margin [s] = pm / wgc.
+    bandwidth: -3 dB frequency of the command response [rad/s]; poles and damping of the closed loop.
+    """
+
+    stable: bool
+    gm_up: float
+    gm_down: float
+    gm_db: float
+    pm_deg: float
+    wgc: float
+    wpc: float
+    delay_margin: float
+    bandwidth: float
+    poles: np.ndarray
+    damping: np.ndarray
+
+    def to_dict(self) -> dict:
+        f = lambda v: None if v is None or np.isnan(v) else (str(v) if np.isinf(v) else float(v))  # noqa: E731
+        return {"stable": bool(self.stable), "gm_up": f(self.gm_up), "gm_down": f(self.gm_down),
+                "gm_db": f(self.gm_db), "pm_deg": f(self.pm_deg), "wgc": f(self.wgc), "wpc": f(self.wpc),
+                "delay_margin": f(self.delay_margin), "bandwidth": f(self.bandwidth),
+                "poles": [[float(p.real), float(p.imag)] for p in self.poles],
+                "damping": [float(z) for z in self.damping]}
+
+
+@dataclass(frozen=True, slots=True)
+class TierLoop:
+    """A tier's loop transfer function L (broken at its command) and command response T."""
+
+    name: str
+    L: object
+    T: object
+    analysis: LoopAnalysis
+
+
+def _tf(num, den):
+    import control as ct
+
+    return ct.tf(np.atleast_1d(np.asarray(num, float)), np.atleast_1d(np.asarray(den, float)))
+
+
+def gain_margin_interval(num: np.ndarray, den: np.ndarray) -> tuple[bool, float, float, float]:
+    """Exact gain margins of the loop N/D from the root locus of D + k N.
+
+    Returns ``(stable_at_1, k_low, k_high, w_crossing)``: the closed loop D + k N is stable for
+    k in (k_low, k_high) containing 1; k_low = 0 and k_high = inf when no boundary exists;
+    w_crossing is the imaginary-axis crossing frequency at the binding boundary.
+    """
+    num = np.trim_zeros(np.asarray(num, float), "f")
+    den = np.trim_zeros(np.asarray(den, float), "f")
+    n = max(len(num), len(den))
+    N = np.concatenate([np.zeros(n - len(num)), num])
+    D = np.concatenate([np.zeros(n - len(den)), den])
+
+    def stable(k: float) -> bool:
+        r = np.roots(D + k * N)
+        return bool(np.all(r.real < -_STABLE_TOL))
+
+    # D(jw) + k N(jw) = 0 with k real: Im(D(jw) conj(N(jw))) = 0. Build that polynomial in w.
+    def at_jw(p):  # coefficients of p(jw) as a complex polynomial in w
+        deg = len(p) - 1
+        return np.array([c * (1j) ** (deg - i) for i, c in enumerate(p)])
+
+    Dj, Nj = at_jw(D), at_jw(N)
+    # for real w, conj(N(jw)) is the polynomial with conjugated coefficients
+    prod = np.polymul(Dj, np.conj(Nj))
+    ws = np.roots(np.imag(prod)) if np.any(np.abs(np.imag(prod)) > 0) else np.array([])
+    ws = np.unique(np.concatenate([[0.0], ws[np.abs(ws.imag) < 1e-9].real]))
+    ws = ws[ws >= 0.0]
+    ks, kw = [], []
+    for w in ws:
+        nv = np.polyval(N, 1j * w)
+        if abs(nv) < 1e-300:
+            continue
+        k = -np.polyval(D, 1j * w) / nv
+        if abs(k.imag) <= 1e-7 * max(1.0, abs(k.real)) and k.real > 0:
+            ks.append(k.real)
+            kw.append(w)
+    st1 = stable(1.0)
+    if not st1:
+        return False, np.nan, np.nan, np.nan
+    lo, hi, w_lo, w_hi = 0.0, np.inf, np.nan, np.nan
+    for k, w in zip(ks, kw):
+        if k < 1.0 and k > lo:
+            lo, w_lo = k, w
+        if k > 1.0 and k < hi:
+            hi, w_hi = k, w
+    # a boundary is real only if stability changes across it
+    if lo > 0.0 and stable(0.5 * lo):
+        lo = 0.0
+    if np.isfinite(hi) and stable(hi * 1.5) and stable(hi * 0.999):
+        hi = np.inf
+    w = w_hi if np.isfinite(hi) else w_lo
+    return True, lo, hi, w
+
+
+def analyse_loop(L, T) -> LoopAnalysis:
+    """Margins of the loop ``L`` and closed-loop figures of the command response ``T``."""
+    import control as ct
+
+    num, den = np.asarray(L.num[0][0], float), np.asarray(L.den[0][0], float)
+    stable, lo, hi, wpc = gain_margin_interval(num, den)
+    poles = np.sort_complex(np.asarray(ct.poles(T), complex))
+    mag = np.abs(poles)
+    damping = np.where(mag > 0, -poles.real / np.where(mag > 0, mag, 1.0), 1.0)
+    if not stable:
+        return LoopAnalysis(False, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, poles, damping)
+    gm_db = min(20 * np.log10(hi) if np.isfinite(hi) else np.inf, -20 * np.log10(lo) if lo > 0 else np.inf)
+    _, pms, _, _, wgcs, _ = ct.stability_margins(L, returnall=True)
+    pms, wgcs = np.atleast_1d(pms), np.atleast_1d(wgcs)
+    keep = wgcs > 1e-9
+    if np.any(keep):
+        i = int(np.argmin(pms[keep]))
+        pm, wgc = float(pms[keep][i]), float(wgcs[keep][i])
+        pm = (pm + 180.0) % 360.0 - 180.0  # python-control may return +-360 wrapped values
+    else:
+        pm, wgc = np.inf, np.nan
+    delay = np.deg2rad(pm) / wgc if np.isfinite(pm) and wgc > 0 else np.inf
+    bw = float(ct.bandwidth(T))
+    return LoopAnalysis(True, hi, lo, gm_db, pm, wgc, wpc, delay, bw, poles, damping)
+
+
+def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None) -> dict[str, TierLoop]:
+    """The four loops of the cascade at an operating point with kappa = f/(m_Q l) [1/s^2].
+
+    kappa defaults to hover, (m_Q + m_L) g / (m_Q l).
+    """
+    mq, ml, l = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length
+    m = mq + ml
+    kap = vehicle.hover_thrust / (mq * l) if kappa is None else float(kappa)
+    kpQ, kdQ = gains.quad_attitude
+    kpL, kdL = gains.load_attitude
+    kpx, kdx = gains.load_position
+    N1, D1 = np.array([kdQ, kpQ]), np.array([1.0, kdQ, kpQ])
+    L1 = _tf(N1, [1.0, 0.0, 0.0])
+    T1 = _tf(N1, D1)
+    g2_num = kap * N1
+    g2_den = np.polymul([1.0, 0.0, 0.0], D1 + np.array([0.0, 0.0, kap]))
+    L2 = _tf(np.polymul([kdL, kpL], g2_num), g2_den)
+    # T2 = kpL G2 / (1 + L2) = kpL g2_num / (g2_den + (kdL s + kpL) g2_num)
+    cl2_den = np.polyadd(g2_den, np.polymul([kdL, kpL], g2_num))
+    T2 = _tf(kpL * g2_num, cl2_den)
+    t2n, t2d = kpL * g2_num, cl2_den
+    L3 = _tf(np.polymul([kdx, kpx], t2n), np.polymul([ml, 0.0, 0.0], t2d))
+    T3 = _tf(np.polymul([kdx, kpx], t2n), np.polyadd(np.polymul([ml, 0.0, 0.0], t2d), np.polymul([kdx, kpx], t2n)))
+    L3z = _tf([kdx, kpx], [m, 0.0, 0.0])
+    T3z = _tf([kdx, kpx], [m, kdx, kpx])
+    out = {}
+    for name, L, T in (("quad_attitude", L1, T1), ("load_attitude", L2, T2), ("load_position", L3, T3),
+                       ("load_position_vertical", L3z, T3z)):
+        out[name] = TierLoop(name, L, T, analyse_loop(L, T))
+    return out
+
+
+def hover_state_matrix(vehicle: Vehicle, gains: Gains) -> np.ndarray:
+    """Analytic 8x8 closed-loop state matrix at hover (state order of models.planar).
+
+    Small-angle linearisation of models.planar.rhs under the cascade at a hover reference
+    (nominal derivatives zero): xddot_L = -g phi_L, zddot_L = -(k_p^x z_L + k_d^x zdot_L)/m,
+    phiddot_L = kappa (phi_Q - phi_L), phiddot_Q = -k_p^Q (phi_Q - phi_L - v) - k_d^Q phidot_Q with
+    v = -k_p^L (phi_L - phi_L^d) - k_d^L phidot_L and phi_L^d = (k_p^x x_L + k_d^x xdot_L)/(m_L g).
+    Used as an independent check of the numeric Jacobian of the nonlinear closed loop.
+    """
+    mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
+    m = mq + ml
+    kap = m * g / (mq * l)
+    kpQ, kdQ = gains.quad_attitude
+    kpL, kdL = gains.load_attitude
+    kpx, kdx = gains.load_position
+    A = np.zeros((8, 8))
+    A[0:4, 4:8] = np.eye(4)
+    A[4, 2] = -g
+    A[5, 1], A[5, 5] = -kpx / m, -kdx / m
+    A[6, 2], A[6, 3] = -kap, kap
+    # v as a row over the state: -kpL (phi_L - (kpx x + kdx xdot)/(mL g)) - kdL phidot_L
+    v = np.zeros(8)
+    v[2] = -kpL
+    v[0] = kpL * kpx / (ml * g)
+    v[4] = kpL * kdx / (ml * g)
+    v[6] = -kdL
+    A[7] = kpQ * v
+    A[7, 2] += kpQ
+    A[7, 3] += -kpQ
+    A[7, 7] += -kdQ
+    return A
+
+
+def numeric_jacobian(f, x0: np.ndarray, step: float = 1e-4) -> np.ndarray:
+    """Jacobian of f at x0 by central differences with one Richardson extrapolation (O(h^4)).
+
+    ``f`` maps a batch (B, n) to (B, n); all 4n perturbed states go in one call.
+    """
+    x0 = np.asarray(x0, float)
+    n = x0.size
+    E = np.eye(n)
+    pts = np.concatenate([x0 + step * E, x0 - step * E, x0 + 0.5 * step * E, x0 - 0.5 * step * E])
+    y = np.asarray(f(pts))
+    d1 = (y[:n] - y[n:2 * n]) / (2 * step)
+    d2 = (y[2 * n:3 * n] - y[3 * n:]) / step
+    return ((4.0 * d2 - d1) / 3.0).T
+
+
+@dataclass(frozen=True, slots=True)
+class LinearReport:
+    """Tier analyses at each operating point plus the bandwidth ratios between tiers."""
+
+    points: dict = field(default_factory=dict)          # label -> (kappa, {tier: TierLoop})
+    separation: dict = field(default_factory=dict)      # label -> {"attitude/load": r, "load/position": r}
+
+
+def analyse(vehicle: Vehicle, gains: Gains, kappas: dict[str, float] | None = None) -> LinearReport:
+    """Tier loops at hover (and at extra operating points ``kappas``: label -> kappa)."""
+    pts = {"hover": vehicle.hover_thrust / (vehicle.quad_mass * vehicle.cable_length)}
+    pts.update(kappas or {})
+    points, sep = {}, {}
+    for label, kap in pts.items():
+        loops = tier_loops(vehicle, gains, kappa=kap)
+        points[label] = (kap, loops)
+        bw = {k: loops[k].analysis.bandwidth for k in loops}
+        sep[label] = {"quad_attitude/load_attitude": bw["quad_attitude"] / bw["load_attitude"],
+                      "load_attitude/load_position": bw["load_attitude"] / bw["load_position"]}
+    return LinearReport(points, sep)
