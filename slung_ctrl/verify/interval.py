@@ -1,0 +1,270 @@
+"""Interval arithmetic with outward rounding, and forward-mode derivatives over intervals.
+
+Used to enclose the Jacobian of the nonlinear closed loop over a box of error states: by the
+mean-value theorem in integral form, F(x) - F(0) = (int_0^1 J(s x) ds) x, and the integral
+lies in the interval hull of J over any convex box containing 0 and x. That turns the
+nonlinear error dynamics into a linear differential inclusion with rigorous entry bounds.
+
+Rounding: every arithmetic result is widened by one ulp outward (``np.nextafter``), and the
+results of transcendental functions by four ulps (libm's sin/cos/asin/atan are accurate to
+about one ulp, not correctly rounded), so each computed interval contains the exact real range.
+Arrays of intervals broadcast like numpy arrays (one box per element).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["Interval", "IDual", "sin", "cos", "asin", "atan", "sqrt", "sat", "variables"]
+
+_INF = np.inf
+
+
+def _down(x, n=1):
+    for _ in range(n):
+        x = np.nextafter(x, -_INF)
+    return x
+
+
+def _up(x, n=1):
+    for _ in range(n):
+        x = np.nextafter(x, _INF)
+    return x
+
+
+class Interval:
+    """Closed interval [lo, hi] (arrays broadcast elementwise)."""
+
+    __slots__ = ("lo", "hi")
+    __array_priority__ = 1000
+
+    def __init__(self, lo, hi=None):
+        lo = np.asarray(lo, dtype=float)
+        hi = lo if hi is None else np.asarray(hi, dtype=float)
+        if np.any(lo > hi):
+            raise ValueError("interval with lo > hi")
+        self.lo, self.hi = lo, hi
+
+    # -- helpers
+    @staticmethod
+    def of(x) -> "Interval":
+        return x if isinstance(x, Interval) else Interval(x, x)
+
+    @property
+    def mid(self):
+        return 0.5 * (self.lo + self.hi)
+
+    @property
+    def rad(self):
+        return _up(0.5 * (self.hi - self.lo))
+
+    def contains(self, x) -> np.ndarray:
+        return (self.lo <= x) & (x <= self.hi)
+
+    def __getitem__(self, k) -> "Interval":
+        return Interval(self.lo[k], self.hi[k])
+
+    def __repr__(self) -> str:
+        return f"Interval({self.lo!r}, {self.hi!r})"
+
+    # -- arithmetic
+    def __add__(self, o):
+        if isinstance(o, IDual):
+            return NotImplemented
+        o = Interval.of(o)
+        return Interval(_down(self.lo + o.lo), _up(self.hi + o.hi))
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return Interval(-self.hi, -self.lo)
+
+    def __sub__(self, o):
+        if isinstance(o, IDual):
+            return NotImplemented
+        o = Interval.of(o)
+        return Interval(_down(self.lo - o.hi), _up(self.hi - o.lo))
+
+    def __rsub__(self, o):
+        if isinstance(o, IDual):
+            return NotImplemented
+        return Interval.of(o) - self
+
+    def __mul__(self, o):
+        if isinstance(o, IDual):
+            return NotImplemented
+        o = Interval.of(o)
+        p = np.stack(np.broadcast_arrays(self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi))
+        p = np.where(np.isnan(p), 0.0, p)  # 0 * inf inside an interval product is 0
+        return Interval(_down(p.min(axis=0)), _up(p.max(axis=0)))
+
+    __rmul__ = __mul__
+
+    def reciprocal(self):
+        if np.any((self.lo <= 0.0) & (self.hi >= 0.0)):
+            raise ZeroDivisionError("interval division by an interval containing 0")
+        return Interval(_down(1.0 / self.hi), _up(1.0 / self.lo))
+
+    def __truediv__(self, o):
+        if isinstance(o, IDual):
+            return NotImplemented
+        return self * Interval.of(o).reciprocal()
+
+    def __rtruediv__(self, o):
+        if isinstance(o, IDual):
+            return NotImplemented
+        return Interval.of(o) * self.reciprocal()
+
+    def square(self):
+        a, b = np.abs(self.lo), np.abs(self.hi)
+        lo = np.where((self.lo <= 0) & (self.hi >= 0), 0.0, _down(np.minimum(a, b) ** 2))
+        return Interval(lo, _up(np.maximum(a, b) ** 2))
+
+    def __pow__(self, k):
+        if k != 2:
+            raise NotImplementedError("only squares")
+        return self.square()
+
+    def hull(self, o) -> "Interval":
+        o = Interval.of(o)
+        return Interval(np.minimum(self.lo, o.lo), np.maximum(self.hi, o.hi))
+
+
+def _isin(x, lo, hi):
+    return Interval(_down(lo, 4), _up(hi, 4))
+
+
+def sin(a):
+    """Range of sin over a: the end values, or +-1 where a contains pi/2 + k pi."""
+    if isinstance(a, IDual):
+        return a._chain(sin(a.v), cos(a.v))
+    a = Interval.of(a)
+    s0, s1 = np.sin(a.lo), np.sin(a.hi)
+    lo, hi = np.minimum(s0, s1), np.maximum(s0, s1)
+    lo, hi = _down(lo, 4), _up(hi, 4)
+    has_max = np.floor((a.hi - np.pi / 2) / (2 * np.pi)) >= np.ceil((a.lo - np.pi / 2) / (2 * np.pi))
+    has_min = np.floor((a.hi + np.pi / 2) / (2 * np.pi)) >= np.ceil((a.lo + np.pi / 2) / (2 * np.pi))
+    wide = (a.hi - a.lo) >= 2 * np.pi
+    hi = np.where(has_max | wide, 1.0, np.minimum(hi, 1.0))
+    lo = np.where(has_min | wide, -1.0, np.maximum(lo, -1.0))
+    return Interval(lo, hi)
+
+
+def cos(a):
+    if isinstance(a, IDual):
+        return a._chain(cos(a.v), -sin(a.v))
+    a = Interval.of(a)
+    # cos(x) = sin(x + pi/2); the shift is widened so that rounding cannot lose the range
+    return sin(Interval(_down(a.lo + np.pi / 2, 2), _up(a.hi + np.pi / 2, 2)))
+
+
+def asin(a):
+    if isinstance(a, IDual):
+        return a._chain(asin(a.v), 1.0 / sqrt(1.0 - a.v.square()))
+    a = Interval.of(a)
+    if np.any((a.lo < -1.0) | (a.hi > 1.0)):
+        raise ValueError("asin of an interval outside [-1, 1]")
+    return Interval(np.maximum(_down(np.arcsin(a.lo), 4), -np.pi / 2), np.minimum(_up(np.arcsin(a.hi), 4), np.pi / 2))
+
+
+def atan(a):
+    if isinstance(a, IDual):
+        return a._chain(atan(a.v), 1.0 / (1.0 + a.v.square()))
+    a = Interval.of(a)
+    return Interval(_down(np.arctan(a.lo), 4), _up(np.arctan(a.hi), 4))
+
+
+def sqrt(a):
+    if isinstance(a, IDual):
+        v = sqrt(a.v)
+        return a._chain(v, 0.5 / v)
+    a = Interval.of(a)
+    if np.any(a.lo < 0.0):
+        raise ValueError("sqrt of an interval with negative values")
+    return Interval(_down(np.sqrt(a.lo)), _up(np.sqrt(a.hi)))
+
+
+def sat(a, limit: float = 1.0):
+    """Saturation to [-limit, limit]; its (Clarke) derivative lies in [0, 1]."""
+    if isinstance(a, IDual):
+        v = a.v
+        inside = (v.lo > -limit) & (v.hi < limit)
+        outside = (v.hi < -limit) | (v.lo > limit)
+        d = Interval(np.where(inside, 1.0, 0.0), np.where(outside, 0.0, 1.0))
+        return a._chain(sat(v, limit), d)
+    a = Interval.of(a)
+    return Interval(np.clip(a.lo, -limit, limit), np.clip(a.hi, -limit, limit))
+
+
+class IDual:
+    """A value enclosure ``v`` and gradient enclosure ``g`` (shape (..., n)) over a box."""
+
+    __slots__ = ("v", "g")
+    __array_priority__ = 1001
+
+    def __init__(self, v: Interval, g: Interval):
+        self.v, self.g = v, g
+
+    def _chain(self, v: Interval, dv: Interval) -> "IDual":
+        return IDual(v, self.g * Interval(dv.lo[..., None], dv.hi[..., None]))
+
+    @staticmethod
+    def _lift(o, like: "IDual") -> "IDual":
+        if isinstance(o, IDual):
+            return o
+        o = Interval.of(o)
+        z = np.zeros(like.g.lo.shape)
+        return IDual(o, Interval(z, z))
+
+    def __add__(self, o):
+        o = IDual._lift(o, self)
+        return IDual(self.v + o.v, self.g + o.g)
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return IDual(-self.v, -self.g)
+
+    def __sub__(self, o):
+        o = IDual._lift(o, self)
+        return IDual(self.v - o.v, self.g - o.g)
+
+    def __rsub__(self, o):
+        return IDual._lift(o, self) - self
+
+    def __mul__(self, o):
+        o = IDual._lift(o, self)
+        ex = lambda i: Interval(i.lo[..., None], i.hi[..., None])  # noqa: E731
+        return IDual(self.v * o.v, self.g * ex(o.v) + ex(self.v) * o.g)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o):
+        o = IDual._lift(o, self)
+        q = self.v / o.v
+        ex = lambda i: Interval(i.lo[..., None], i.hi[..., None])  # noqa: E731
+        return IDual(q, (self.g - ex(q) * o.g) * ex(o.v.reciprocal()))
+
+    def __rtruediv__(self, o):
+        return IDual._lift(o, self) / self
+
+    def square(self):
+        ex = Interval(self.v.lo[..., None], self.v.hi[..., None])
+        return IDual(self.v.square(), 2.0 * ex * self.g)
+
+    def __pow__(self, k):
+        if k != 2:
+            raise NotImplementedError("only squares")
+        return self.square()
+
+
+def variables(lo, hi) -> list[IDual]:
+    """Independent variables x_i in [lo_i, hi_i] with unit gradients, for a box (n,)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    n = lo.size
+    out = []
+    for i in range(n):
+        e = np.zeros(n)
+        e[i] = 1.0
+        out.append(IDual(Interval(lo[i], hi[i]), Interval(e, e)))
+    return out

@@ -1,0 +1,388 @@
+"""Certified region of attraction of the full 8-state closed loop (hover reference).
+
+Method (a quadratic V on a linear differential inclusion, every step rigorous):
+
+1. Box. A box ``|e_k| <= b_k`` of error states around the reference. Over the box the
+   Jacobian of the nonlinear closed loop (:mod:`.closed_loop`) is enclosed entrywise by
+   interval arithmetic with outward rounding (:mod:`.interval`): J(e) in [Ac - R, Ac + R].
+   By the integral mean-value theorem F(e) = (int_0^1 J(s e) ds) e = A(e) e with A(e) in the
+   same interval matrix, because the box is convex and contains 0 and e.
+   The saturated asin of (29), w = asin(sat(v)), is not Lipschitz at |v| = 1, so it enters as a
+   sector: w = theta v with theta in
+   [1, asin(v_max)/v_max] when v_max <= 1 and [pi/(2 v_max), pi/2] beyond, v_max = max |v| over
+   the box. For each fixed theta the rest is smooth and vanishes at 0, so the mean-value
+   argument holds with theta as one more interval parameter: the certificate covers what the
+   controller really does when (30) is violated, instead of stopping at |v| < 1.
+2. Assumptions of the model and controller, checked by intervals over the whole box:
+   tension T > 0 (the taut model holds), A_2 > 0 (phi_L^d = atan(-A_1/A_2) is continuous),
+   and f_min <= f <= f_max when the vehicle has thrust limits.
+3. LMI. With V = e^T P e, row i of the uncertainty gives 2 (P e)_i (Delta_i e) <=
+   (P e)_i^2 / tau_i + tau_i rho_i sum_j r_ij e_j^2 (Young and Cauchy-Schwarz, rho_i = sum_j r_ij),
+   so Vdot + 2 lambda V <= 0 on the box follows from the LMI in (P, tau)
+
+       [[Ac^T P + P Ac + 2 lambda P + sum_i tau_i rho_i diag(r_i),  P E],
+        [E^T P,                                                 -diag(tau)]]  <=  0,
+
+   with E the columns of the uncertain rows. The level set {e^T P e <= 1} must lie in the box
+   ([[P, e_k], [e_k^T, b_k^2]] >= 0) and contain the required region scaled by t (its vertices
+   v satisfy t^2 v^T P v <= 1); the SDP maximises t. An outer search over the box size
+   trades tighter Jacobian bounds (small box) against room for the level set (large box).
+4. Re-check. The returned P and tau are re-checked with numpy, independently of the solver:
+   eigenvalues of the LMI matrix, of P and of the box-containment matrices with a margin far
+   above rounding error; only then is the certificate ``certified``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..params import Gains, Region, Vehicle
+from . import interval as iv
+from .closed_loop import hover_closed_loop, hover_quantities
+from .linear import hover_state_matrix
+
+__all__ = ["RoaCertificate", "interval_jacobian", "box_assumptions", "certify_hover", "recheck",
+           "region_vertices", "STATE_NAMES"]
+
+STATE_NAMES = ("e_x", "e_z", "e_L", "e_Q", "edot_x", "edot_z", "edot_L", "edot_Q")
+UNCERTAIN_ROWS = (4, 5, 6, 7)       # rows 0-3 are the exact kinematics e' = edot
+RECHECK_REL_MARGIN = 1e-8           # re-check margin relative to the matrix norm (rounding ~1e-15)
+
+
+@dataclass(frozen=True, slots=True)
+class RoaCertificate:
+    """A certified sublevel set {e^T P e <= 1} of the hover closed loop, or why there is none.
+
+    status: "certified", "not_certified" (no certificate exists in the searched family, e.g.
+    unstable gains or an infeasible LMI) or "inconclusive" (solver failure or re-check failure).
+    rate: the certified exponential decay rate lambda of V (e decays like exp(-lambda t)).
+    region_factor: t such that t x requirements.region lies inside the level set (>= 1 passes).
+    box_halfwidths: the interval-arithmetic box b (state order of STATE_NAMES).
+    """
+
+    status: str
+    P: np.ndarray | None = None
+    tau: np.ndarray | None = None
+    rate: float = 0.0
+    region_factor: float = 0.0
+    box_halfwidths: np.ndarray | None = None
+    assumptions: dict = field(default_factory=dict)
+    recheck: dict = field(default_factory=dict)
+    solver: str = ""
+    solver_status: str = ""
+    solve_time: float = 0.0
+    detail: str = ""
+
+    @property
+    def certified(self) -> bool:
+        return self.status == "certified"
+
+    def axis_extent(self) -> np.ndarray:
+        """Largest |e_k| on each axis alone inside the set (others zero): 1/sqrt(P_kk)."""
+        return 1.0 / np.sqrt(np.diag(self.P))
+
+    def projection_extent(self) -> np.ndarray:
+        """Largest |e_k| anywhere in the set: sqrt((P^-1)_kk)."""
+        return np.sqrt(np.diag(np.linalg.inv(self.P)))
+
+    def contains(self, E: np.ndarray) -> np.ndarray:
+        """Whether error states E (..., 8) lie in the certified set."""
+        E = np.asarray(E, float)
+        return np.einsum("...i,ij,...j->...", E, self.P, E) <= 1.0
+
+
+def region_vertices(region: Region) -> np.ndarray:
+    """Vertices (64, 8) of the required region: per-axis position and velocity errors and the
+    two angles, angle rates zero."""
+    r = region
+    vals = [(-r.load_position, r.load_position), (-r.load_position, r.load_position),
+            (-r.load_angle, r.load_angle), (-r.quad_angle, r.quad_angle),
+            (-r.load_velocity, r.load_velocity), (-r.load_velocity, r.load_velocity)]
+    out = np.zeros((64, 8))
+    for k, combo in enumerate(itertools.product(*vals)):
+        out[k, [0, 1, 2, 3, 4, 5]] = combo
+    return out
+
+
+def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str = "paper") -> list:
+    """Interval LDI over the box |e| <= b: a list of (Ac, R) interval matrices, one per vertex of
+    the asin sector theta (the Jacobian is affine in theta, so the two vertices span it)."""
+    b = np.asarray(b, float)
+    xs = iv.variables(-b, b)
+    theta = _IntervalOps.theta_range(hover_quantities(xs, vehicle, gains, _IntervalOps, split)["v"])
+    out = []
+    for th in (theta.lo, theta.hi):
+        ops = _IntervalOps.with_theta(iv.Interval(th, th))
+        rows = hover_closed_loop(xs, vehicle, gains, ops, split)
+        Jlo = np.zeros((8, 8))
+        Jhi = np.zeros((8, 8))
+        for i, r in enumerate(rows):
+            if isinstance(r, iv.IDual):
+                Jlo[i], Jhi[i] = r.g.lo, r.g.hi
+        out.append((0.5 * (Jlo + Jhi), iv._up(0.5 * (Jhi - Jlo))))
+    return out
+
+
+def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max: float | None = None,
+                    thrust_min: float | None = None, split: str = "paper") -> dict:
+    """Interval bounds over the box of what the model and controller assume; ``ok`` if all hold."""
+    b = np.asarray(b, float)
+    xs = [iv.Interval(-bk, bk) for bk in b]
+    try:
+        q = hover_quantities(xs, vehicle, gains, _IntervalOps, split)
+    except ZeroDivisionError as exc:  # A_2 straddling 0
+        return {"ok": False, "why": str(exc)}
+    out = {"tension_min": float(q["tension"].lo), "A2_min": float(q["A2"].lo),
+           "v_max": float(max(abs(q["v"].lo), abs(q["v"].hi))),
+           "thrust_min": float(q["f"].lo), "thrust_max": float(q["f"].hi)}
+    why = []
+    if out["tension_min"] <= 0.0:
+        why.append("tension may reach 0 (slack cable)")
+    if out["A2_min"] <= 0.0:
+        why.append("A_2 may reach 0 (phi_L^d undefined)")
+    if out["thrust_min"] <= (thrust_min or 0.0):
+        why.append("thrust may reach its lower limit")
+    if thrust_max is not None and out["thrust_max"] >= thrust_max:
+        why.append("thrust may reach thrust_max")
+    out["ok"] = not why
+    out["why"] = "; ".join(why)
+    return out
+
+
+class _IntervalOps:
+    """Interval namespace for the closed loop: asin(sat(v)) enters as the sector theta v."""
+
+    sin, cos, atan = staticmethod(iv.sin), staticmethod(iv.cos), staticmethod(iv.atan)
+    theta = None  # a fixed sector value; None: the full range from the box
+
+    @staticmethod
+    def theta_range(v) -> iv.Interval:
+        """theta = asin(sat(v)) / v over the range of v (monotone in |v| on each side of 1)."""
+        vr = v.v if isinstance(v, iv.IDual) else iv.Interval.of(v)
+        vmax = float(max(abs(vr.lo), abs(vr.hi)))
+        if vmax <= 1e-12:
+            return iv.Interval(1.0, 1.0 + 1e-12)
+        if vmax <= 1.0:
+            return iv.Interval(1.0, float(iv._up(np.arcsin(vmax) / vmax, 4)))
+        return iv.Interval(float(iv._down(np.pi / 2 / vmax, 4)), np.pi / 2)
+
+    @classmethod
+    def asin_sat(cls, v):
+        theta = cls.theta if cls.theta is not None else cls.theta_range(v)
+        return theta * v
+
+    @classmethod
+    def with_theta(cls, theta: iv.Interval):
+        return type("_IntervalOpsTheta", (cls,), {"theta": theta})
+
+
+def _lmi_matrix(P, tau, Ac, R, lam):
+    """The LMI matrix of the module docstring (numpy), for the re-check."""
+    rows = list(UNCERTAIN_ROWS)
+    rho = R.sum(axis=1)
+    S = Ac.T @ P + P @ Ac + 2.0 * lam * P
+    S = S + np.diag(sum(tau[k] * rho[i] * R[i] for k, i in enumerate(rows)))
+    E = np.eye(P.shape[0])[:, rows]
+    return np.block([[S, P @ E], [E.T @ P, -np.diag(tau)]])
+
+
+def scale_ldi(ldi: list, b: np.ndarray) -> list:
+    """The interval LDI in box-normalised coordinates z = e / b: (D^-1 Ac D, D^-1 R D)."""
+    return [((Ac * b[None, :]) / b[:, None], (R * b[None, :]) / b[:, None]) for Ac, R in ldi]
+
+
+def recheck(P, taus, ldi, lam, b, vertices, t) -> dict:
+    """Solver-independent re-check of a candidate certificate; ``ok`` only with margins.
+
+    All arguments in the coordinates the LMI was posed in (box-normalised z = e / b, so b = 1):
+    ``ldi`` a list of interval matrices (Ac, R) (one per sector vertex), ``taus`` their
+    multipliers, ``vertices`` the region vertices, ``t`` the claimed region factor.
+    """
+    P = 0.5 * (P + P.T)
+    out = {"lmi_margin": np.inf}
+    for (Ac, R), tau in zip(ldi, taus):
+        M = _lmi_matrix(P, np.asarray(tau, float), Ac, R, lam)
+        M = 0.5 * (M + M.T)
+        # relative to the matrix norm: eigvalsh errors are ~1e-15 of it
+        margin = -np.linalg.eigvalsh(M).max() / max(np.linalg.norm(M, 2), 1e-300)
+        out["lmi_margin"] = min(out["lmi_margin"], float(margin))
+    ev = np.linalg.eigvalsh(P)
+    out["P_min_eig"] = float(ev.min())
+    out["P_cond"] = float(ev.max() / ev.min()) if ev.min() > 0 else np.inf
+    out["tau_min"] = float(min(np.min(tau) for tau in taus))
+    Pinv = np.linalg.inv(P)
+    out["box_margin"] = float(np.min(1.0 - np.diag(Pinv) / b**2))  # level set inside the box
+    out["region_level"] = float(np.max(np.einsum("ki,ij,kj->k", vertices, P, vertices)) * t * t)
+    out["ok"] = bool(out["lmi_margin"] > RECHECK_REL_MARGIN and out["P_min_eig"] > 0.0 and out["tau_min"] > 0.0
+                     and out["box_margin"] > RECHECK_REL_MARGIN and out["region_level"] <= 1.0)
+    return out
+
+
+class _Sdp:
+    """The LMIs of the module docstring as one parametrised (DPP) cvxpy problem.
+
+    Solved in box-normalised coordinates z = e / b (the box becomes the unit box), which keeps
+    P well scaled whatever the box size; results are mapped back to e coordinates.
+    """
+
+    def __init__(self, n_vertices: int):
+        import cvxpy as cp
+
+        self.cp = cp
+        n, k = 8, len(UNCERTAIN_ROWS)
+        self.P = cp.Variable((n, n), symmetric=True)
+        self.taus = [cp.Variable(k, nonneg=True) for _ in range(n_vertices)]
+        self.s = cp.Variable()  # s = 1 / t^2: region vertices satisfy v^T P v <= s
+        self.Ac = [cp.Parameter((n, n)) for _ in range(n_vertices)]
+        self.D = [[cp.Parameter(n, nonneg=True) for _ in range(k)] for _ in range(n_vertices)]  # rho_i r_i
+        self.lam = cp.Parameter(nonneg=True)
+        self.VV = cp.Parameter((64, n * n))  # flattened v v^T of the region vertices
+        self.eps = cp.Parameter(nonneg=True)  # strictness of the LMI, relative to its scale
+        P = self.P
+        E = np.eye(n)[:, list(UNCERTAIN_ROWS)]
+        eps = self.eps
+        cons = [P >> 1e-6 * np.eye(n), self.VV @ cp.vec(P, order="C") <= self.s]
+        for Ac, D, tau in zip(self.Ac, self.D, self.taus):
+            S = Ac.T @ P + P @ Ac + 2 * self.lam * P + sum(tau[j] * cp.diag(D[j]) for j in range(k))
+            M = cp.bmat([[S, P @ E], [E.T @ P, -cp.diag(tau)]])
+            cons += [0.5 * (M + M.T) << -eps * np.eye(n + k), tau >= 1e-9]
+        for j in range(n):
+            ej = np.zeros((n, 1))
+            ej[j] = 1.0
+            # strict containment in the unit box (1 - 1e-6), so that solver tolerance cannot breach it
+            cons.append(cp.bmat([[P, ej], [ej.T, (1.0 - 1e-6) * np.ones((1, 1))]]) >> 0)
+        self.prob = cp.Problem(cp.Minimize(self.s), cons)
+
+    def solve(self, ldi_z, lam, vertices_z):
+        """Solve in box-normalised coordinates; returns (Pz, taus, s, solver, status)."""
+        cp = self.cp
+        for (Acz, Rz), pa, pd in zip(ldi_z, self.Ac, self.D):
+            pa.value = Acz
+            rho = Rz.sum(axis=1)
+            for j, i in enumerate(UNCERTAIN_ROWS):
+                pd[j].value = rho[i] * Rz[i]
+        self.lam.value = lam
+        self.eps.value = 1e-6 * max(1.0, max(np.linalg.norm(Acz, 2) for Acz, _ in ldi_z))
+        vz = vertices_z
+        self.VV.value = np.einsum("ki,kj->kij", vz, vz).reshape(len(vz), -1)
+        solver = "CLARABEL"
+        try:
+            self.prob.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError:
+            solver = "SCS"
+            try:
+                self.prob.solve(solver=cp.SCS, eps=1e-9, max_iters=20000)
+            except cp.error.SolverError:
+                return None, None, None, solver, "solver_error"
+        status = self.prob.status
+        if status not in ("optimal", "optimal_inaccurate") or self.P.value is None:
+            return None, None, None, solver, status
+        Pz = 0.5 * (self.P.value + self.P.value.T)
+        return Pz, [tau.value.copy() for tau in self.taus], float(self.s.value), solver, status
+
+
+def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray) -> np.ndarray | None:
+    """Bounding box of the linear-Lyapunov ellipsoid through the region (the box's shape)."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    A0 = hover_state_matrix(vehicle, gains)
+    if np.max(np.linalg.eigvals(A0).real) >= 0.0:
+        return None
+    P0 = solve_continuous_lyapunov(A0.T, -np.eye(8))
+    c = np.max(np.einsum("ki,ij,kj->k", vertices, P0, vertices))
+    return np.sqrt(c * np.diag(np.linalg.inv(P0)))
+
+
+def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *,
+                  thrust_max: float | None = None, thrust_min: float | None = None,
+                  split: str = "paper", n_grid: int = 10) -> RoaCertificate:
+    """Search for the certificate of the module docstring that covers the most of ``region``.
+
+    Parameters
+    ----------
+    rate : float
+        Exponential decay rate lambda [1/s] to certify (V decays like exp(-2 lambda t)).
+    n_grid : int
+        Box scales tried (log-spaced) before a golden-section refinement.
+    """
+    t0 = time.perf_counter()
+    vertices = region_vertices(region)
+    if not np.any(vertices):
+        vertices = vertices + np.eye(8)[:64 % 8]  # degenerate region: certify a nonempty set
+    shape = _box_shape(vehicle, gains, vertices)
+    if shape is None:
+        return RoaCertificate("not_certified", detail="the hover linearisation is not asymptotically stable",
+                              solve_time=time.perf_counter() - t0)
+    # largest box scale on which the assumptions hold (bisection on a log scale)
+    ok = lambda s: box_assumptions(s * shape, vehicle, gains, thrust_max=thrust_max,  # noqa: E731
+                                   thrust_min=thrust_min, split=split)["ok"]
+    lo, hi = 1e-4, 1.0
+    while ok(hi) and hi < 1e4:
+        lo, hi = hi, hi * 4.0
+    if not ok(lo):
+        return RoaCertificate("not_certified", detail="the model assumptions fail on every box searched",
+                              solve_time=time.perf_counter() - t0)
+    for _ in range(30):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    s_max = lo
+    sdp = _Sdp(2)
+    best = None
+    statuses = []
+
+    def attempt(s):
+        nonlocal best
+        b = s * shape
+        ldi_z = scale_ldi(interval_jacobian(b, vehicle, gains, split), b)
+        vz = vertices / b
+        Pz, tau, sv, solver, status = sdp.solve(ldi_z, rate, vz)
+        statuses.append((solver, status))
+        if Pz is None or sv is None or sv <= 0:
+            return -np.inf
+        t = 1.0 / np.sqrt(sv) * (1.0 - 1e-6)
+        chk = recheck(Pz, tau, ldi_z, rate, np.ones(8), vz, t)
+        if not chk["ok"]:
+            statuses.append((solver, "recheck_failed"))
+            return -np.inf
+        if best is None or t > best[0]:
+            best = (t, (Pz / b[None, :]) / b[:, None], tau, b, solver, status, chk)
+        return t
+
+    scales = s_max * np.logspace(-2.5, 0.0, n_grid)
+    vals = [attempt(s) for s in scales]
+    i = int(np.argmax(vals))
+    if np.isfinite(vals[i]):
+        # golden-section refinement on log(scale) around the best grid point
+        a = np.log(scales[max(i - 1, 0)])
+        c = np.log(scales[min(i + 1, n_grid - 1)])
+        gr = (np.sqrt(5) - 1) / 2
+        x1, x2 = c - gr * (c - a), a + gr * (c - a)
+        f1, f2 = attempt(np.exp(x1)), attempt(np.exp(x2))
+        for _ in range(6):
+            if f1 >= f2:
+                c, x2, f2 = x2, x1, f1
+                x1 = c - gr * (c - a)
+                f1 = attempt(np.exp(x1))
+            else:
+                a, x1, f1 = x1, x2, f2
+                x2 = a + gr * (c - a)
+                f2 = attempt(np.exp(x2))
+    elapsed = time.perf_counter() - t0
+    if best is None:
+        solver_failed = [st for _, st in statuses if st in ("solver_error", "recheck_failed", "optimal_inaccurate")]
+        if solver_failed and len(solver_failed) == len(statuses):
+            return RoaCertificate("inconclusive", detail=f"every SDP failed or failed its re-check: {statuses[:3]}",
+                                  solve_time=elapsed)
+        return RoaCertificate("not_certified", solve_time=elapsed,
+                              detail=f"no box admits a common quadratic V with decay rate {rate} 1/s "
+                                     f"(LMI infeasible on all {len(statuses)} boxes tried)")
+    t, P, tau, b, solver, status, chk = best
+    assumptions = box_assumptions(b, vehicle, gains, thrust_max=thrust_max, thrust_min=thrust_min, split=split)
+    return RoaCertificate("certified", P=P, tau=tau, rate=rate, region_factor=float(t), box_halfwidths=b,
+                          assumptions=assumptions, recheck=chk, solver=solver, solver_status=status,
+                          solve_time=elapsed,
+                          detail=f"quadratic V on an interval LDI over the box; {len(statuses)} SDPs")
