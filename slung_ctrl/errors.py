@@ -16,7 +16,9 @@ class TrajectoryError(ValueError):
 
 
 class FlatnessError(ValueError):
-    """A flat output cannot be mapped to a state: the cable tension would be <= 0."""
+    """A flat output cannot be mapped to a state: the cable tension would be <= 0 (or below a
+    requested minimum), the thrust would be zero, or the 3D yaw construction is singular (b3
+    parallel to the heading)."""
 
 
 class SolverError(RuntimeError):
