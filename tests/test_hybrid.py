@@ -74,3 +74,38 @@ def test_slack_intervals_and_restitution(vehicle):
         hybrid.simulate_hybrid(vehicle, np.zeros(8), u_fn, np.array([0.0, 0.0]))
     with pytest.raises(ConfigError, match="x0"):
         hybrid.simulate_hybrid(vehicle, np.zeros(9), u_fn, np.linspace(0, 1, 3))
+
+
+def test_spatial_hybrid_matches_planar_embedding(vehicle):
+    """The same swing-and-slack scenario in the plane and embedded in 3D: same events, same paths."""
+    from slung_ctrl.models import spatial
+
+    x0 = np.array([0.0, 0.0, 1.2, 0.0, 0.0, 0.0, 3.0, 0.0])  # a fast swing that goes slack near the top
+
+    def u_planar(t, x, mode):
+        return np.array([0.8 * vehicle.hover_thrust, 0.0])
+
+    def u_spatial(t, x, mode):
+        return spatial.from_planar_input(u_planar(t, x, mode))
+
+    grid = np.linspace(0.0, 1.5, 301)
+    run_p = hybrid.simulate_hybrid(vehicle, x0, u_planar, grid)
+    run_s = hybrid.simulate_hybrid(vehicle, spatial.from_planar(x0, vehicle), u_spatial, grid,
+                                   model=hybrid.spatial_model())
+    kinds = [e.kind for e in run_p.events]
+    assert kinds[:2] == ["slack", "taut"]  # the scenario exercises both guards
+    assert [e.kind for e in run_s.events] == kinds
+    # the 3D integrator projects onto the constraint manifold after each step, the planar one
+    # needs none: the two discretisations agree to rounding, amplified by each impact
+    for ep, es in zip(run_p.events[:2], run_s.events[:2]):
+        assert abs(ep.t - es.t) < 1e-9
+    for ep, es in zip(run_p.events, run_s.events):
+        assert abs(ep.t - es.t) < 1e-7
+    np.testing.assert_allclose(spatial.to_planar_slack(run_s.xs), run_p.xs, atol=1e-7)
+    # momentum across each re-tension, in 3D
+    ml, mq = vehicle.load_mass, vehicle.quad_mass
+    for ev in run_s.events:
+        if ev.kind == "taut":
+            after = spatial.taut_to_slack(ev.state_after, vehicle)
+            mom = lambda s: ml * s[spatial.IS_V_L] + mq * s[spatial.IS_V_Q]  # noqa: E731
+            np.testing.assert_allclose(mom(after), mom(ev.state_before), atol=1e-12)
