@@ -1,0 +1,199 @@
+"""Result records of the verification layer: checks and certificates.
+
+Every record is frozen and JSON-friendly through ``to_dict()``, which returns plain
+Python floats, lists and strings. Non-finite floats are encoded as
+
+* ``+inf`` -> ``"inf"``, ``-inf`` -> ``"-inf"`` (a bound that does not exist, e.g. a
+  threshold when the denominator matrix is not positive definite),
+* ``NaN`` -> ``None`` (a value that could not be computed, e.g. a gain <= 0 under a
+  square root).
+
+Status values (``STATUSES``):
+
+``"pass"``          the condition holds with margin > 0;
+``"fail"``          the condition is violated (margin <= 0) or cannot hold (gain <= 0);
+``"inconclusive"``  a numerical method did not produce a verified answer (solver failure,
+                    re-check failure): never read as a pass;
+``"info"``          reported for context, never gates.
+
+A failed or inaccurate solve is ``inconclusive``, never ``pass`` (house style).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..errors import ConfigError
+
+__all__ = ["STATUSES", "CheckResult", "Certificate", "jsonable"]
+
+STATUSES = ("pass", "fail", "inconclusive", "info")
+
+
+def jsonable(x: Any) -> Any:
+    """Convert numbers, arrays, mappings and sequences to JSON-friendly Python objects.
+
+    Floats that are not finite become ``"inf"``, ``"-inf"`` or ``None`` (NaN); numpy
+    arrays become nested lists; mappings become dicts with string keys.
+    """
+    if x is None or isinstance(x, (bool, str)):
+        return x
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        if math.isnan(v):
+            return None
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return v
+    if isinstance(x, np.ndarray):
+        return [jsonable(v) for v in x.tolist()] if x.ndim else jsonable(x.item())
+    if isinstance(x, Mapping):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    return str(x)
+
+
+def _freeze_mapping(m: Mapping | None) -> Mapping:
+    return MappingProxyType(dict(m or {}))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CheckResult:
+    """Outcome of one scalar condition (a printed or corrected gain condition, a bound).
+
+    Parameters
+    ----------
+    id : str
+        Stable identifier, e.g. ``"prop2.W_L_pd"`` (as printed) or
+        ``"prop2.W_L_pd.corrected"`` (corrected form). Acceptance checks read these.
+    status : {"pass", "fail", "inconclusive", "info"}
+    value : float
+        The quantity tested (e.g. lambda_min of a matrix, or c_1) [unit].
+    threshold : float
+        What ``value`` is compared with [unit].
+    margin : float
+        Signed so that margin > 0 means pass. Whether it is absolute or relative is stated
+        per check in ``detail`` (``"margin: relative ..."``); NaN when not computable.
+    unit : str
+        Unit of ``value`` and ``threshold`` ("" when dimensionless or mixed).
+    detail : str
+        One or two sentences: the formula, the equation number and, for corrected checks,
+        the erratum that separates it from the printed one.
+    required : bool
+        True when the check must pass for a verification gate to pass. Checks of the
+        paper's printed conditions are never required: several are wrong (errata P2-*, P3-*).
+    """
+
+    id: str
+    status: str
+    value: float
+    threshold: float
+    margin: float
+    unit: str = ""
+    detail: str = ""
+    required: bool = False
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ConfigError(f"`status` must be one of {STATUSES}, got {self.status!r}.")
+        for name in ("value", "threshold", "margin"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    @property
+    def passed(self) -> bool:
+        """True only for status ``"pass"``."""
+        return self.status == "pass"
+
+    def to_dict(self) -> dict:
+        """Plain-Python dict (non-finite floats encoded as in the module docstring)."""
+        return {
+            "id": self.id, "status": self.status, "value": jsonable(self.value),
+            "threshold": jsonable(self.threshold), "margin": jsonable(self.margin),
+            "unit": self.unit, "detail": self.detail, "required": bool(self.required),
+        }
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Certificate:
+    """A Lyapunov certificate produced by an optimiser and re-checked with numpy.
+
+    Parameters
+    ----------
+    kind : str
+        What is certified, e.g. ``"prop1.rate"``, ``"prop2.rate.corrected"``,
+        ``"roa.hover.level"``.
+    P : (n, n) array or None
+        The quadratic form of V(z) = z^T P z (read-only copy), None when no candidate came.
+    rate : float or None
+        Certified exponential rate lambda [1/s] with Vdot <= -2 lambda V (so |z| decays
+        like exp(-lambda t)); None when not applicable.
+    level : float or None
+        Certified sublevel {V <= level} inside the region of attraction; None when not
+        applicable.
+    solver : str
+        Solver(s) used, e.g. ``"CLARABEL"`` or ``"CLARABEL->SCS"``.
+    solver_status : str
+        The solver's own last status, reported only: it is never trusted.
+    recheck_margin : float
+        Smallest eigenvalue margin found by the a-posteriori numpy re-check, relative to
+        the matrix scale (> 0 means the LMIs hold at the returned numbers); NaN if not run.
+    certified : bool
+        True only when the re-check succeeded. A solver failure or a re-check failure gives
+        False, and ``status`` is then ``"inconclusive"``.
+    detail : str
+        How the certificate was obtained and re-checked, in one paragraph.
+    extra : mapping
+        Further numbers (multipliers, cell counts, timings), JSON-friendly.
+    """
+
+    kind: str
+    P: np.ndarray | None
+    rate: float | None
+    level: float | None
+    solver: str
+    solver_status: str
+    recheck_margin: float
+    certified: bool
+    detail: str = ""
+    extra: Mapping = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.P is not None:
+            P = np.array(self.P, dtype=float)
+            if P.ndim != 2 or P.shape[0] != P.shape[1]:
+                raise ConfigError(f"`P` must be a square matrix, got shape {P.shape}.")
+            P.setflags(write=False)
+            object.__setattr__(self, "P", P)
+        for name in ("rate", "level"):
+            v = getattr(self, name)
+            if v is not None:
+                object.__setattr__(self, name, float(v))
+        object.__setattr__(self, "recheck_margin", float(self.recheck_margin))
+        object.__setattr__(self, "certified", bool(self.certified))
+        object.__setattr__(self, "extra", _freeze_mapping(self.extra))
+
+    @property
+    def status(self) -> str:
+        """``"pass"`` when certified, else ``"inconclusive"`` (never ``"fail"``: an LMI
+        that is not feasible does not show that the property is false)."""
+        return "pass" if self.certified else "inconclusive"
+
+    def to_dict(self) -> dict:
+        """Plain-Python dict (non-finite floats encoded as in the module docstring)."""
+        return {
+            "kind": self.kind, "P": jsonable(self.P), "rate": jsonable(self.rate),
+            "level": jsonable(self.level), "solver": self.solver,
+            "solver_status": self.solver_status, "recheck_margin": jsonable(self.recheck_margin),
+            "certified": self.certified, "status": self.status, "detail": self.detail,
+            "extra": jsonable(dict(self.extra)),
+        }
