@@ -21,7 +21,7 @@ Schema (SI units, radians); keys marked * are required::
     reference: {kind: hover}               # hover {position: [x, z]}
                                            # sinusoid {amplitude: [ax, az], frequency_hz, center, phase}
                                            # chirp {amplitude, f0_hz, f1_hz, duration, center, sweep}
-    certificate: {}                        # alpha, alpha_min, beta, C, d1, d2, c1, c2, c_Q
+    certificate: {}                        # alpha, alpha_min, beta, C, d1, d2, d3, c1, c2, c_Q
     requirements:                          # see slung_ctrl.params.Requirements
       phase_margin_deg: 45, gain_margin_db: 6, tier_separation: 3, decay_rate: 0.05
       region: {load_position: 0.1, load_velocity: 0.1, load_angle: 0.1, quad_angle: 0.1}
@@ -44,7 +44,7 @@ from .params import Gains, Region, Requirements, Vehicle
 
 __all__ = ["VerifyConfig", "ReferenceSpec", "SimulationSettings", "load", "loads", "CERTIFICATE_KEYS"]
 
-CERTIFICATE_KEYS = ("alpha", "alpha_min", "beta", "C", "d1", "d2", "c1", "c2", "c_Q")
+CERTIFICATE_KEYS = ("alpha", "alpha_min", "beta", "C", "d1", "d2", "d3", "c1", "c2", "c_Q")
 _REFERENCE_KEYS = {
     "hover": {"kind": False, "position": False},
     "sinusoid": {"kind": False, "amplitude": True, "frequency_hz": True, "center": False, "phase": False},

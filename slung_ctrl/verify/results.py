@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ["STATUSES", "CheckResult", "Certificate", "jsonable"]
+__all__ = ["STATUSES", "CheckResult", "Certificate", "VerifyReport", "verdict_of", "jsonable", "SCHEMA_VERSION", "EXIT_CODES"]
 
 STATUSES = ("pass", "fail", "inconclusive", "info")
 
@@ -197,3 +197,92 @@ class Certificate:
             "certified": self.certified, "status": self.status, "detail": self.detail,
             "extra": jsonable(dict(self.extra)),
         }
+
+
+SCHEMA_VERSION = "1.0"
+EXIT_CODES = {"pass": 0, "fail": 1, "inconclusive": 3}
+
+
+def verdict_of(checks) -> str:
+    """The gate's verdict from the required checks: any "fail" -> "fail"; else any
+    "inconclusive" -> "inconclusive"; else "pass". Info and non-required checks never gate."""
+    req = [c for c in checks if c.required]
+    if any(c.status == "fail" for c in req):
+        return "fail"
+    if not req or any(c.status != "pass" for c in req):
+        return "inconclusive"
+    return "pass"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class VerifyReport:
+    """Everything ``slung-verify`` concludes about one gain file; reports and the CLI read this.
+
+    Attributes
+    ----------
+    name, source, sha256 : str
+        The gain set's name, the file it came from and the SHA-256 of its bytes.
+    verdict : {"pass", "fail", "inconclusive"}
+        From :func:`verdict_of` over ``checks``.
+    checks : tuple of CheckResult
+        Every check, required or not, in a stable order.
+    region : mapping
+        The certified region in physical units: ``status``, ``certified``, ``box`` (the largest
+        box of initial deviations, keys of ``requirements.region``), ``required``,
+        ``contains_required``, ``region_factor``, ``axis_extent`` and ``projection_extent`` (per
+        error-state name), ``rate``, ``P`` and ``box_halfwidths`` of the interval box.
+    monte_carlo : mapping
+        ``inside`` (``samples``, ``failures``, ``worst``...), ``shells``, ``empirical_axis_extent``,
+        ``conservatism`` (empirical / certified extent per axis).
+    linear : mapping
+        Per operating point and tier: margins, crossover, bandwidth, poles, damping; separation.
+    certificates : mapping
+        kind -> Certificate.to_dict() (Prop. 1, Prop. 2 corrected, ROA).
+    settings : mapping
+        Seed, sample counts, quick mode, requirements: what the numbers depend on.
+    timings : mapping
+        Stage -> seconds (excluded from the deterministic content).
+    versions : mapping
+        Package -> version string.
+    """
+
+    name: str
+    source: str
+    sha256: str
+    verdict: str
+    checks: tuple
+    region: Mapping = field(default_factory=dict)
+    monte_carlo: Mapping = field(default_factory=dict)
+    linear: Mapping = field(default_factory=dict)
+    certificates: Mapping = field(default_factory=dict)
+    settings: Mapping = field(default_factory=dict)
+    timings: Mapping = field(default_factory=dict)
+    versions: Mapping = field(default_factory=dict)
+
+    @property
+    def exit_code(self) -> int:
+        """0 pass, 1 fail, 3 inconclusive (2 is the CLI's bad-input code)."""
+        return EXIT_CODES[self.verdict]
+
+    def failing(self) -> list:
+        """Required checks that did not pass, failures first."""
+        bad = [c for c in self.checks if c.required and c.status != "pass"]
+        return sorted(bad, key=lambda c: (c.status != "fail", c.id))
+
+    def to_dict(self, *, timings: bool = True) -> dict:
+        """The JSON document (schema ``SCHEMA_VERSION``, documented in the README)."""
+        out = {
+            "schema_version": SCHEMA_VERSION,
+            "name": self.name, "source": self.source, "sha256": self.sha256,
+            "verdict": self.verdict, "exit_code": self.exit_code,
+            "checks": [c.to_dict() for c in self.checks],
+            "region": jsonable(dict(self.region)),
+            "monte_carlo": jsonable(dict(self.monte_carlo)),
+            "linear": jsonable(dict(self.linear)),
+            "certificates": jsonable(dict(self.certificates)),
+            "settings": jsonable(dict(self.settings)),
+            "versions": jsonable(dict(self.versions)),
+        }
+        if timings:
+            out["timings"] = jsonable(dict(self.timings))
+        return out

@@ -299,15 +299,22 @@ def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray) -> np.ndarr
 
 def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *,
                   thrust_max: float | None = None, thrust_min: float | None = None,
-                  split: str = "paper", n_grid: int = 10) -> RoaCertificate:
+                  split: str = "paper", n_grid: int = 10, rounds: int = 3) -> RoaCertificate:
     """Search for the certificate of the module docstring that covers the most of ``region``.
+
+    The box shape starts as the bounding box of the linear-Lyapunov ellipsoid through the
+    region; each round searches the box scale (log grid, then golden section) and then
+    reshapes the box to the bounding box of the best level set found, so that no side of
+    the box is wasted (typically 2x larger regions than the first round).
 
     Parameters
     ----------
     rate : float
         Exponential decay rate lambda [1/s] to certify (V decays like exp(-2 lambda t)).
     n_grid : int
-        Box scales tried (log-spaced) before a golden-section refinement.
+        Box scales tried (log-spaced) per round before a golden-section refinement.
+    rounds : int
+        Box-shape rounds.
     """
     t0 = time.perf_counter()
     vertices = region_vertices(region)
@@ -317,24 +324,11 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
     if shape is None:
         return RoaCertificate("not_certified", detail="the hover linearisation is not asymptotically stable",
                               solve_time=time.perf_counter() - t0)
-    # largest box scale on which the assumptions hold (bisection on a log scale)
-    ok = lambda s: box_assumptions(s * shape, vehicle, gains, thrust_max=thrust_max,  # noqa: E731
-                                   thrust_min=thrust_min, split=split)["ok"]
-    lo, hi = 1e-4, 1.0
-    while ok(hi) and hi < 1e4:
-        lo, hi = hi, hi * 4.0
-    if not ok(lo):
-        return RoaCertificate("not_certified", detail="the model assumptions fail on every box searched",
-                              solve_time=time.perf_counter() - t0)
-    for _ in range(30):
-        mid = np.sqrt(lo * hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    s_max = lo
     sdp = _Sdp(2)
     best = None
     statuses = []
 
-    def attempt(s):
+    def attempt(s, shape):
         nonlocal best
         b = s * shape
         ldi_z = scale_ldi(interval_jacobian(b, vehicle, gains, split), b)
@@ -352,31 +346,22 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
             best = (t, (Pz / b[None, :]) / b[:, None], tau, b, solver, status, chk)
         return t
 
-    scales = s_max * np.logspace(-2.5, 0.0, n_grid)
-    vals = [attempt(s) for s in scales]
-    i = int(np.argmax(vals))
-    if np.isfinite(vals[i]):
-        # golden-section refinement on log(scale) around the best grid point
-        a = np.log(scales[max(i - 1, 0)])
-        c = np.log(scales[min(i + 1, n_grid - 1)])
-        gr = (np.sqrt(5) - 1) / 2
-        x1, x2 = c - gr * (c - a), a + gr * (c - a)
-        f1, f2 = attempt(np.exp(x1)), attempt(np.exp(x2))
-        for _ in range(6):
-            if f1 >= f2:
-                c, x2, f2 = x2, x1, f1
-                x1 = c - gr * (c - a)
-                f1 = attempt(np.exp(x1))
-            else:
-                a, x1, f1 = x1, x2, f2
-                x2 = a + gr * (c - a)
-                f2 = attempt(np.exp(x2))
+    for _ in range(rounds):
+        s_max = _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, split)
+        if s_max is None:
+            break
+        _search_scale(lambda s: attempt(s, shape), s_max, n_grid)
+        if best is None:
+            break
+        # reshape: the bounding box of the best level set, in units of its own scale
+        shape = np.sqrt(np.diag(np.linalg.inv(best[1])))
     elapsed = time.perf_counter() - t0
     if best is None:
-        solver_failed = [st for _, st in statuses if st in ("solver_error", "recheck_failed", "optimal_inaccurate")]
-        if solver_failed and len(solver_failed) == len(statuses):
-            return RoaCertificate("inconclusive", detail=f"every SDP failed or failed its re-check: {statuses[:3]}",
-                                  solve_time=elapsed)
+        numerical = [st for _, st in statuses if st in ("solver_error", "recheck_failed")]
+        if numerical:
+            return RoaCertificate("inconclusive", solve_time=elapsed,
+                                  detail=f"no certificate: {len(numerical)} of {len(statuses)} SDP attempts failed "
+                                         "numerically or failed the re-check, the others were infeasible")
         return RoaCertificate("not_certified", solve_time=elapsed,
                               detail=f"no box admits a common quadratic V with decay rate {rate} 1/s "
                                      f"(LMI infeasible on all {len(statuses)} boxes tried)")
@@ -385,4 +370,43 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
     return RoaCertificate("certified", P=P, tau=tau, rate=rate, region_factor=float(t), box_halfwidths=b,
                           assumptions=assumptions, recheck=chk, solver=solver, solver_status=status,
                           solve_time=elapsed,
-                          detail=f"quadratic V on an interval LDI over the box; {len(statuses)} SDPs")
+                          detail=f"quadratic V on an interval LDI over a box; {len(statuses)} SDPs in {rounds} "
+                                 "box-shape rounds, best re-checked with numpy")
+
+
+def _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, split) -> float | None:
+    """Largest s (bisection on a log scale) with the model assumptions valid on the box s * shape."""
+    ok = lambda s: box_assumptions(s * shape, vehicle, gains, thrust_max=thrust_max,  # noqa: E731
+                                   thrust_min=thrust_min, split=split)["ok"]
+    lo, hi = 1e-6, 1.0
+    while ok(hi) and hi < 1e4:
+        lo, hi = hi, hi * 4.0
+    if not ok(lo):
+        return None
+    for _ in range(30):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def _search_scale(f, s_max: float, n_grid: int, golden_steps: int = 5) -> None:
+    """Maximise f(s) over (0, s_max]: a log grid, then golden section around its best point."""
+    scales = s_max * np.logspace(-3.0, 0.0, n_grid)
+    vals = [f(s) for s in scales]
+    i = int(np.argmax(vals))
+    if not np.isfinite(vals[i]):
+        return
+    a = np.log(scales[max(i - 1, 0)])
+    c = np.log(scales[min(i + 1, n_grid - 1)])
+    gr = (np.sqrt(5) - 1) / 2
+    x1, x2 = c - gr * (c - a), a + gr * (c - a)
+    f1, f2 = f(np.exp(x1)), f(np.exp(x2))
+    for _ in range(golden_steps):
+        if f1 >= f2:
+            c, x2, f2 = x2, x1, f1
+            x1 = c - gr * (c - a)
+            f1 = f(np.exp(x1))
+        else:
+            a, x1, f1 = x1, x2, f2
+            x2 = a + gr * (c - a)
+            f2 = f(np.exp(x2))

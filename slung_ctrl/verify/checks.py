@@ -1,0 +1,263 @@
+"""The verification pipeline behind ``slung-verify``: one gain file in, a VerifyReport out.
+
+Four independent lines of evidence, each a list of checks (``required`` ones gate):
+
+1. linear analysis of each cascade tier (python-control, :mod:`.linear`): closed-loop
+   stability, phase and gain margins, bandwidth ratios between tiers, and the eigenvalues of
+   the full 8-state closed-loop Jacobian (finite differences of the nonlinear closed loop,
+   checked against the analytic hover matrix);
+2. the paper's Proposition 1-3 conditions as printed and corrected (:mod:`.conditions`,
+   never gating) and LMI rate certificates of Props. 1-2 (:mod:`.lmi`, reported);
+3. a certified region of attraction of the full closed loop (:mod:`.roa`), gating on the
+   certified decay rate and on containing ``requirements.region``;
+4. Monte Carlo (:mod:`.montecarlo`): zero failures inside the certified set, and probes
+   beyond it for the conservatism ratio.
+
+Verdict (:func:`.results.verdict_of`): any required check "fail" -> fail; else any
+"inconclusive" -> inconclusive; else pass. A solver failure is inconclusive, never a pass.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Callable
+
+import numpy as np
+
+from .. import __version__
+from ..config import VerifyConfig
+from .results import CheckResult, VerifyReport, verdict_of
+
+__all__ = ["run", "build_reference", "QUICK"]
+
+# --quick: what is cut (documented in the README)
+QUICK = {"mc_samples": 200, "mc_horizon": 8.0, "probe": False, "roa_grid": 6}
+MC_DT = 2e-3  # [s] RK4 step of the Monte-Carlo runs (the sim accuracy test's step)
+
+
+def build_reference(spec):
+    """The :mod:`slung_ctrl.references` object of a config's ``reference`` section."""
+    from .. import references
+
+    p = dict(spec.params)
+    if spec.kind == "hover":
+        return references.hover(position=p.get("position", (0.0, 0.0)))
+    if spec.kind == "sinusoid":
+        return references.sinusoid(amplitude=p["amplitude"], frequency_hz=p["frequency_hz"],
+                                   center=p.get("center", (0.0, 0.0)), phase=p.get("phase", 0.0))
+    return references.chirp(amplitude=p["amplitude"], f0_hz=p["f0_hz"], f1_hz=p["f1_hz"], duration=p["duration"],
+                            center=p.get("center", (0.0, 0.0)), sweep=p.get("sweep", "linear"))
+
+
+def _check(id, status, value, threshold, margin, unit="", detail="", required=True) -> CheckResult:
+    return CheckResult(id=id, status=status, value=value, threshold=threshold, margin=margin, unit=unit,
+                       detail=detail, required=required)
+
+
+def _ge(id, value, threshold, unit, detail, required=True) -> CheckResult:
+    """value >= threshold, relative margin; NaN (not computable) fails."""
+    if not np.isfinite(value) and not (np.isinf(value) and value > 0):
+        return _check(id, "fail", value, threshold, float("nan"), unit, detail + " (not computable)", required)
+    margin = np.inf if np.isinf(value) else (value - threshold) / max(abs(threshold), 1e-300)
+    return _check(id, "pass" if value > threshold else "fail", value, threshold, margin, unit,
+                  detail + "; margin: relative", required)
+
+
+def _linear_checks(cfg: VerifyConfig, reference, flag) -> tuple[list, dict]:
+    from ..control import cascade
+    from ..models import planar
+    from . import linear
+
+    veh, gains, req = cfg.vehicle, cfg.gains, cfg.requirements
+    kappas = {}
+    if cfg.reference.kind != "hover":
+        f = flag.thrust[:, 0]
+        kappas = {"kappa_min": float(f.min() / (veh.quad_mass * veh.cable_length)),
+                  "kappa_max": float(f.max() / (veh.quad_mass * veh.cable_length))}
+    rep = linear.analyse(veh, gains, kappas)
+    checks, out = [], {"points": {}, "separation": rep.separation}
+    for label, (kap, loops) in rep.points.items():
+        out["points"][label] = {"kappa": kap, "tiers": {k: t.analysis.to_dict() for k, t in loops.items()}}
+        for tier, loop in loops.items():
+            a = loop.analysis
+            pre = f"linear.{label}.{tier}"
+            checks.append(_check(f"{pre}.stable", "pass" if a.stable else "fail", float(a.stable), 1.0,
+                                 1.0 if a.stable else -1.0, "",
+                                 "closed-loop poles of the tier with its inner tiers closed in the open left half plane"))
+            checks.append(_ge(f"{pre}.phase_margin", a.pm_deg, req.phase_margin_deg, "deg",
+                              f"phase margin at crossover {a.wgc:.4g} rad/s"))
+            checks.append(_ge(f"{pre}.gain_margin", a.gm_db, req.gain_margin_db, "dB",
+                              "exact root-locus gain margin, the smaller of raising and lowering the loop gain"))
+        sep = rep.separation[label]
+        for pair, r in sep.items():
+            checks.append(_ge(f"linear.{label}.separation.{pair.replace('/', '_over_')}", r, req.tier_separation, "",
+                              f"closed-loop bandwidth ratio {pair}"))
+    # full 8-state closed loop at the reference's start: FD Jacobian of the nonlinear model
+    ff0 = cascade.nominal(reference, np.array([0.0]), veh).take(0)
+    x_ref = flag.state[0]
+
+    def closed(E):
+        X = x_ref[None, :] + E
+        u, _ = cascade.control(X, ff0, gains, veh)
+        return planar.rhs(X, u, veh)
+
+    J = linear.numeric_jacobian(closed, np.zeros(8))
+    eig = np.linalg.eigvals(J)
+    out["closed_loop_eigenvalues"] = [[float(e.real), float(e.imag)] for e in np.sort_complex(eig)]
+    max_re = float(eig.real.max())
+    detail = "largest real part of the 8-state closed-loop Jacobian (finite differences, O(h^4))"
+    if cfg.reference.kind == "hover":
+        err = float(np.abs(J - linear.hover_state_matrix(veh, gains)).max())
+        out["jacobian_vs_analytic"] = err
+        detail += f"; agrees with the analytic hover matrix to {err:.1e}"
+    checks.append(_check("linear.closed_loop.max_real_eig", "pass" if max_re < 0 else "fail", max_re, 0.0, -max_re,
+                         "1/s", detail))
+    return checks, out
+
+
+def _condition_checks(cfg: VerifyConfig, flag) -> tuple[list, dict]:
+    from . import conditions, lmi
+
+    veh, gains = cfg.vehicle, cfg.gains
+    kw = dict(thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min,
+              reference_flag=None if cfg.reference.kind == "hover" else flag,
+              region=cfg.requirements.region, given=dict(cfg.certificate))
+    consts = conditions.derive_constants(veh, gains, **kw)
+    # Reported, never gating: the printed conditions are wrong in places, and the corrected
+    # Prop. 3 chain is necessary but not sufficient (P3-5, P3-8). Only the ROA certificate,
+    # re-checked, and the linear and Monte-Carlo evidence gate.
+    checks = [dataclasses.replace(c, required=False)
+              for c in conditions.check_conditions(veh, gains, consts, **kw)]
+    certs = {}
+    c1 = lmi.prop1_rate_certificate(gains)
+    certs["prop1.rate"] = c1.to_dict()
+    checks.append(_check("cert.prop1.rate", c1.status, c1.rate or 0.0, 0.0, c1.recheck_margin, "1/s",
+                         "common quadratic Lyapunov function of (26), best decay rate, re-checked with numpy "
+                         "and exact rationals", required=False))
+    alpha, alpha_min = consts.alpha, consts.alpha_min
+    if np.isfinite(alpha) and np.isfinite(alpha_min) and 0 < alpha_min <= alpha:
+        c2 = lmi.prop2_rate_certificate(gains, alpha_min=alpha_min, alpha=alpha)
+        certs["prop2.rate.corrected"] = c2.to_dict()
+        checks.append(_check("cert.prop2.rate.corrected", c2.status, c2.rate or 0.0, 0.0, c2.recheck_margin, "1/s",
+                             f"load + quadrotor attitude error system with f/(m_Q l) in [{alpha_min:.4g}, {alpha:.4g}] "
+                             "(errata P2-2, P2-3): common quadratic V over the polytope", required=False))
+    return checks, {"constants": consts.to_dict() if hasattr(consts, "to_dict") else {}, "certificates": certs}
+
+
+def _roa_checks(cfg: VerifyConfig, quick: bool):
+    from . import roa
+
+    req = cfg.requirements
+    if cfg.reference.kind != "hover":
+        cert = roa.RoaCertificate("inconclusive", detail="the region-of-attraction certificate covers hover "
+                                                         "references only in this version")
+    else:
+        cert = roa.certify_hover(cfg.vehicle, cfg.gains, req.region, req.decay_rate, thrust_max=cfg.thrust_max,
+                                 thrust_min=cfg.thrust_min, n_grid=QUICK["roa_grid"] if quick else 10)
+    status = {"certified": "pass", "not_certified": "fail", "inconclusive": "inconclusive"}[cert.status]
+    checks = [_check("roa.certificate", status, float(cert.certified), 1.0, 1.0 if cert.certified else -1.0, "",
+                     cert.detail or "quadratic V on an interval LDI of the 8-state closed loop")]
+    t = cert.region_factor if cert.certified else 0.0
+    checks.append(_check("roa.decay_rate", status if not cert.certified else ("pass" if cert.rate >= req.decay_rate else "fail"),
+                         cert.rate if cert.certified else 0.0, req.decay_rate,
+                         (cert.rate - req.decay_rate) / max(req.decay_rate, 1e-300) if cert.certified else float("nan"),
+                         "1/s", "certified exponential rate of V on the certified set (|e| decays like exp(-rate t))"))
+    checks.append(_check("roa.contains_region", status if not cert.certified else ("pass" if t >= 1.0 else "fail"),
+                         t, 1.0, t - 1.0, "", "largest t such that t x requirements.region (rates zero) lies in the "
+                                                "certified set; margin: relative"))
+    reg = req.region.as_dict()
+    region = {"status": cert.status, "certified": cert.certified, "required": reg,
+              "box": {k: float(t * v) for k, v in reg.items()}, "contains_required": bool(cert.certified and t >= 1.0),
+              "region_factor": float(t), "rate": float(cert.rate), "detail": cert.detail}
+    if cert.certified:
+        region.update({"axis_extent": dict(zip(roa.STATE_NAMES, cert.axis_extent().tolist())),
+                       "projection_extent": dict(zip(roa.STATE_NAMES, cert.projection_extent().tolist())),
+                       "P": cert.P.tolist(), "level": 1.0, "box_halfwidths": cert.box_halfwidths.tolist(),
+                       "assumptions": dict(cert.assumptions), "recheck": dict(cert.recheck),
+                       "solver": cert.solver, "solver_status": cert.solver_status})
+    return cert, checks, region
+
+
+def _monte_carlo(cfg: VerifyConfig, cert, reference, quick: bool, seed: int, progress) -> tuple[list, dict]:
+    from . import montecarlo
+
+    sim = cfg.simulation
+    n = QUICK["mc_samples"] if quick else sim.samples
+    horizon = min(sim.horizon, QUICK["mc_horizon"]) if quick else sim.horizon
+    if not cert.certified:
+        return [_check("mc.inside", "info", 0.0, 0.0, float("nan"), "",
+                       "not run: there is no certified set to sample", required=False)], {"inside": {"samples": 0, "failures": 0}}
+    inside = montecarlo.inside_check(cert, cfg.vehicle, cfg.gains, reference, samples=n, horizon=horizon, seed=seed,
+                                     dt=MC_DT)
+    if progress:
+        progress("monte_carlo", 0.6)
+    fails = inside["failures"]
+    detail = (f"{n} runs from the certified set (half on its boundary), {horizon:g} s: each must keep "
+              f"V(e(t)) <= V(e(0)) exp(-2 x {cert.rate:g} t), stay taut and not diverge")
+    if fails:
+        detail += f"; SOUNDNESS ALARM: first failing initial error {inside['failed_initial_errors'][0]}"
+    checks = [_check("mc.inside", "pass" if fails == 0 else "fail", float(fails), 0.0, -float(fails), "runs", detail)]
+    out = {"inside": inside}
+    if not quick:
+        out.update(montecarlo.probe_beyond(cert, cfg.vehicle, cfg.gains, reference, horizon=horizon, seed=seed, dt=MC_DT))
+    return checks, out
+
+
+def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
+        progress: Callable[[str, float], None] | None = None) -> VerifyReport:
+    """Verify one gain file; see the module docstring for what is checked."""
+    timings: dict[str, float] = {}
+    seed = cfg.simulation.seed if seed is None else int(seed)
+
+    def stage(name, fn, *a):
+        t0 = time.perf_counter()
+        if progress:
+            progress(name, 0.0)
+        out = fn(*a)
+        timings[name] = time.perf_counter() - t0
+        if progress:
+            progress(name, 1.0)
+        return out
+
+    def ref_stage():
+        from ..flatness import planar as flat
+
+        reference = build_reference(cfg.reference)
+        T = cfg.simulation.horizon
+        t = np.linspace(0.0, T, max(2, int(T / 0.01) + 1))
+        return reference, flat.flag(reference.flat(t), cfg.vehicle, t=t)
+
+    reference, flag = stage("reference", ref_stage)
+    lin_checks, lin = stage("linear", _linear_checks, cfg, reference, flag)
+    cond_checks, cond = stage("conditions", _condition_checks, cfg, flag)
+    cert, roa_checks, region = stage("roa", _roa_checks, cfg, quick)
+    mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, reference, quick, seed, progress)
+    checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)
+    certificates = dict(cond["certificates"])
+    certificates["roa"] = {k: v for k, v in region.items() if k in ("status", "certified", "P", "rate", "level", "detail",
+                                                                   "solver", "solver_status", "recheck")}
+    versions = _versions()
+    settings = {"seed": seed, "quick": quick, "mc_samples": mc.get("inside", {}).get("samples", 0),
+                "requirements": {"phase_margin_deg": cfg.requirements.phase_margin_deg,
+                                 "gain_margin_db": cfg.requirements.gain_margin_db,
+                                 "tier_separation": cfg.requirements.tier_separation,
+                                 "decay_rate": cfg.requirements.decay_rate,
+                                 "region": cfg.requirements.region.as_dict()},
+                "reference": {"kind": cfg.reference.kind, **dict(cfg.reference.params)},
+                "constants": cond["constants"]}
+    return VerifyReport(name=cfg.name, source=cfg.source, sha256=cfg.sha256, verdict=verdict_of(checks), checks=checks,
+                        region=region, monte_carlo=mc, linear=lin, certificates=certificates, settings=settings,
+                        timings=timings, versions=versions)
+
+
+def _versions() -> dict:
+    from importlib import metadata
+
+    out = {"slung-ctrl": __version__}
+    for pkg in ("numpy", "scipy", "control", "cvxpy", "clarabel", "scs", "pyyaml"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
