@@ -34,6 +34,8 @@ __all__ = ["run", "build_reference", "QUICK"]
 # --quick: what is cut (documented in the README)
 QUICK = {"mc_samples": 200, "mc_horizon": 8.0, "probe": False, "roa_grid": 6}
 MC_DT = 2e-3  # [s] RK4 step of the Monte-Carlo runs (the sim accuracy test's step)
+PROBE_HORIZON = 15.0       # [s] horizon of the runs beyond the certified set (convergence only)
+PROBE_SHELL_SAMPLES = 100  # runs per shell beyond the certified set
 
 
 def build_reference(spec):
@@ -200,7 +202,8 @@ def _monte_carlo(cfg: VerifyConfig, cert, reference, quick: bool, seed: int, pro
     checks = [_check("mc.inside", "pass" if fails == 0 else "fail", float(fails), 0.0, -float(fails), "runs", detail)]
     out = {"inside": inside}
     if not quick:
-        out.update(montecarlo.probe_beyond(cert, cfg.vehicle, cfg.gains, reference, horizon=horizon, seed=seed, dt=MC_DT))
+        out.update(montecarlo.probe_beyond(cert, cfg.vehicle, cfg.gains, reference, horizon=min(horizon, PROBE_HORIZON),
+                                           seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES))
     return checks, out
 
 

@@ -299,7 +299,7 @@ def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray) -> np.ndarr
 
 def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *,
                   thrust_max: float | None = None, thrust_min: float | None = None,
-                  split: str = "paper", n_grid: int = 10, rounds: int = 3) -> RoaCertificate:
+                  split: str = "paper", n_grid: int = 10, rounds: int = 3, rate_steps: int = 6) -> RoaCertificate:
     """Search for the certificate of the module docstring that covers the most of ``region``.
 
     The box shape starts as the bounding box of the linear-Lyapunov ellipsoid through the
@@ -315,6 +315,9 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
         Box scales tried (log-spaced) per round before a golden-section refinement.
     rounds : int
         Box-shape rounds.
+    rate_steps : int
+        When the region fits at ``rate``, bisection steps that raise the certified rate as far
+        as the region still fits (same box).
     """
     t0 = time.perf_counter()
     vertices = region_vertices(region)
@@ -366,8 +369,32 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
                               detail=f"no box admits a common quadratic V with decay rate {rate} 1/s "
                                      f"(LMI infeasible on all {len(statuses)} boxes tried)")
     t, P, tau, b, solver, status, chk = best
+    cert_rate = rate
+    if t >= 1.0:
+        # the region fits: push the rate as far as it still fits (bisection, same box)
+        ldi_z = scale_ldi(interval_jacobian(b, vehicle, gains, split), b)
+        vz = vertices / b
+        lo, hi = rate, max(rate, -float(np.max(np.linalg.eigvals(hover_state_matrix(vehicle, gains)).real)))
+        for _ in range(rate_steps):
+            mid = 0.5 * (lo + hi)
+            Pz, tau_m, sv, solver_m, status_m = sdp.solve(ldi_z, mid, vz)
+            statuses.append((solver_m, status_m))
+            ok = Pz is not None and sv is not None and 0 < sv <= 1.0
+            if ok:
+                chk_m = recheck(Pz, tau_m, ldi_z, mid, np.ones(8), vz, 1.0)
+                ok = chk_m["ok"]
+            if ok:
+                lo = mid
+                t_m = 1.0 / np.sqrt(sv) * (1.0 - 1e-6)
+                best = (t_m, (Pz / b[None, :]) / b[:, None], tau_m, b, solver_m, status_m,
+                        recheck(Pz, tau_m, ldi_z, mid, np.ones(8), vz, t_m))
+                cert_rate = mid
+            else:
+                hi = mid
+        t, P, tau, b, solver, status, chk = best
+    elapsed = time.perf_counter() - t0
     assumptions = box_assumptions(b, vehicle, gains, thrust_max=thrust_max, thrust_min=thrust_min, split=split)
-    return RoaCertificate("certified", P=P, tau=tau, rate=rate, region_factor=float(t), box_halfwidths=b,
+    return RoaCertificate("certified", P=P, tau=tau, rate=cert_rate, region_factor=float(t), box_halfwidths=b,
                           assumptions=assumptions, recheck=chk, solver=solver, solver_status=status,
                           solve_time=elapsed,
                           detail=f"quadratic V on an interval LDI over a box; {len(statuses)} SDPs in {rounds} "

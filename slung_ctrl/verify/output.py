@@ -1,0 +1,483 @@
+"""Writers of ``slung-verify``: terminal table, JSON, JUnit XML, atomic files, progress bar.
+
+Everything here reads :class:`~slung_ctrl.verify.results.VerifyReport` records (and the
+:class:`InputError` records of inputs that could not be verified) and nothing else, so the
+same report always renders to the same text and, apart from ``timings``, the same bytes.
+
+Exit codes and their aggregation over several inputs::
+
+    0 pass  <  1 fail  <  3 inconclusive or internal error  <  2 bad input or usage
+
+"Worst" is the maximum by that severity (:func:`worst_exit`): a bad file hides no failure
+because its own line on stderr names it, and an inconclusive answer outranks a failure
+because nothing was proved either way for that file.
+
+JSON (:func:`json_document`, :func:`write_json`): keys sorted, two-space indent, a final
+newline; floats rounded to ``JSON_DIGITS`` significant digits (so that last-bit noise of a
+BLAS reduction cannot change the bytes), ``-0.0`` written as ``0.0``, ``+-inf`` as the strings
+``"inf"``/``"-inf"`` and NaN as ``null`` (as :func:`~slung_ctrl.verify.results.jsonable`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import re
+import shutil
+import stat
+import tempfile
+import textwrap
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any, Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from .results import SCHEMA_VERSION, VerifyReport
+
+__all__ = [
+    "JSON_DIGITS", "WIDTH", "EXIT_SEVERITY", "VERDICT_OF_EXIT", "InputError", "worst_exit", "fmt_num",
+    "format_report", "format_timings", "format_overall", "stable", "json_document", "dumps_json",
+    "write_json", "junit_tree", "write_junit", "atomic_write", "ProgressBar", "progress_wanted",
+]
+
+JSON_DIGITS = 12   # significant digits of every float in the JSON output
+WIDTH = 110        # terminal table width [columns]
+SIG = 4            # significant digits in the terminal table
+
+EXIT_SEVERITY = {0: 0, 1: 1, 3: 2, 2: 3}
+VERDICT_OF_EXIT = {0: "pass", 1: "fail", 3: "inconclusive", 2: "invalid"}
+
+# Units of the region keys of ``requirements.region`` (slung_ctrl.params.Region).
+_REGION_UNITS = {"load_position": "m", "load_velocity": "m/s", "load_angle": "rad", "quad_angle": "rad"}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class InputError:
+    """An input that produced no report.
+
+    Parameters
+    ----------
+    source : str
+        The file or folder as given on the command line.
+    message : str
+        One line, already starting with ``source`` (bad input) or ``"internal error:"``.
+    exit_code : {2, 3}
+        2 for bad input or usage, 3 for an internal error.
+    """
+
+    source: str
+    message: str
+    exit_code: int
+
+    @property
+    def kind(self) -> str:
+        return "invalid" if self.exit_code == 2 else "internal"
+
+    def to_dict(self) -> dict:
+        return {"source": self.source, "message": self.message, "exit_code": self.exit_code, "kind": self.kind}
+
+
+def worst_exit(codes: Iterable[int]) -> int:
+    """The worst exit code by the severity 2 > 3 > 1 > 0 (0 when there is none)."""
+    return max(codes, key=EXIT_SEVERITY.__getitem__, default=0)
+
+
+# --------------------------------------------------------------------------- terminal
+
+def fmt_num(x: Any, sig: int = SIG) -> str:
+    """A number with ``sig`` significant digits; ``"inf"``, ``"-inf"``, ``"nan"`` shown as such.
+
+    ``None`` (NaN in a JSON-friendly mapping) prints ``"nan"``; ``-0.0`` prints ``"0"``.
+    """
+    if x is None:
+        return "nan"
+    if isinstance(x, str):
+        return x
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "no"
+    v = float(x)
+    if math.isnan(v):
+        return "nan"
+    if math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    if v == 0.0:
+        return "0"
+    return f"{v:.{sig}g}"
+
+
+def _one_line(s: str) -> str:
+    return " ".join(str(s).split())
+
+
+def _row(marker, cid, status, value, threshold, margin, unit, w_id, w_unit) -> str:
+    return (f"{marker:1} {cid:<{w_id}} {status:<12} {value:>10} {threshold:>10} {margin:>10} "
+            f"{unit:<{w_unit}}").rstrip()
+
+
+def format_report(report: VerifyReport, *, width: int = WIDTH) -> str:
+    """The terminal table of one report: every check, failing required checks first.
+
+    Columns: required marker (``*``), id, status, value, threshold, margin, unit. Required
+    checks that did not pass come first, each followed by its ``detail``; then the other
+    checks in report order; then :func:`format_summary`. Lines stay within ``width`` columns
+    (an id longer than its column gets a line of its own).
+    """
+    checks = list(report.checks)
+    failing = report.failing()
+    failing_ids = {id(c) for c in failing}
+    rest = [c for c in checks if id(c) not in failing_ids]
+    w_unit = max([4] + [len(c.unit) for c in checks])
+    fixed = 2 + 1 + 12 + 3 * 11 + 1 + w_unit       # everything but the id column
+    w_id = max(8, min(max([2] + [len(c.id) for c in checks]), width - fixed))
+    lines = [f"{report.name}  ({report.source}, sha256 {report.sha256[:12]})",
+             _row("", "id", "status", "value", "threshold", "margin", "unit", w_id, w_unit),
+             "-" * min(width, w_id + fixed)]
+
+    def add(c, with_detail: bool) -> None:
+        cells = (c.status, fmt_num(c.value), fmt_num(c.threshold), fmt_num(c.margin), c.unit)
+        marker = "*" if c.required else ""
+        if len(c.id) > w_id:
+            lines.append(f"{marker:1} {c.id}")
+            lines.append(_row("", "", *cells, w_id, w_unit))
+        else:
+            lines.append(_row(marker, c.id, *cells, w_id, w_unit))
+        if with_detail and c.detail:
+            lines.append(textwrap.fill(_one_line(c.detail), width=width, initial_indent=" " * 6,
+                                       subsequent_indent=" " * 6, break_on_hyphens=False))
+
+    for c in failing:
+        add(c, True)
+    if failing and rest:
+        lines.append("-" * min(width, w_id + fixed))
+    for c in rest:
+        add(c, False)
+    lines.append("(* = required: gates the verdict)")
+    lines.extend(format_summary(report, width=width))
+    return "\n".join(lines)
+
+
+def format_summary(report: VerifyReport, *, width: int = WIDTH) -> list[str]:
+    """Summary lines: the verdict and counts, the certified region box, Monte-Carlo failures."""
+    req = [c for c in report.checks if c.required]
+    n = {s: sum(c.status == s for c in req) for s in ("pass", "fail", "inconclusive")}
+    out = [f"verdict: {report.verdict.upper()} (exit {report.exit_code}): {n['fail']} required fail, "
+           f"{n['inconclusive']} inconclusive, {n['pass']} pass of {len(req)} required "
+           f"({len(report.checks) - len(req)} not required)"]
+    reg = dict(report.region)
+    if reg:
+        if reg.get("certified"):
+            box = ", ".join(f"{k} +-{fmt_num(v)} {_REGION_UNITS.get(k, '')}".rstrip()
+                            for k, v in dict(reg.get("box") or {}).items())
+            s = f"region: certified box {box}"
+            if "region_factor" in reg:
+                s += f" ({fmt_num(reg['region_factor'])} x required"
+                s += ", contains it)" if reg.get("contains_required") else ", does NOT contain it)"
+            if reg.get("rate") is not None:
+                s += f"; rate {fmt_num(reg['rate'])} 1/s"
+        else:
+            s = f"region: not certified (status {reg.get('status', 'unknown')})"
+            if reg.get("required"):
+                s += "; required box " + ", ".join(f"{k} +-{fmt_num(v)} {_REGION_UNITS.get(k, '')}".rstrip()
+                                                  for k, v in dict(reg["required"]).items())
+        out.append(s)
+    inside = dict(dict(report.monte_carlo).get("inside") or {})
+    if inside:
+        samples = inside.get("samples", 0)
+        if samples:
+            s = f"monte carlo inside the certified set: {inside.get('failures', 'nan')} failures / {samples} runs"
+            kinds = dict(inside.get("failure_kinds") or {})
+            if inside.get("failures") and kinds:
+                s += " (" + ", ".join(f"{k} {v}" for k, v in kinds.items()) + ")"
+        else:
+            s = "monte carlo inside the certified set: not run (no certified set)"
+        out.append(s)
+    return [textwrap.fill(s, width=width, subsequent_indent="  ", break_on_hyphens=False) for s in out]
+
+
+def format_timings(report: VerifyReport, *, extra: Mapping[str, float] | None = None) -> str:
+    """The time of each stage [s], then ``extra`` (e.g. the CLI's wall-clock total)."""
+    items = list(dict(report.timings).items()) + list(dict(extra or {}).items())
+    w = max([5] + [len(k) for k, _ in items])
+    lines = ["timings [s]:"] + [f"  {k:<{w}} {fmt_num(v)}" for k, v in items]
+    return "\n".join(lines)
+
+
+def format_overall(outcomes: Sequence[VerifyReport | InputError]) -> str:
+    """One line for several inputs: the worst verdict and the count of each outcome."""
+    codes = [o.exit_code for o in outcomes]
+    worst = worst_exit(codes)
+    counts = {w: 0 for w in ("pass", "fail", "inconclusive", "invalid", "internal error")}
+    for o in outcomes:
+        if isinstance(o, InputError):
+            counts["invalid" if o.exit_code == 2 else "internal error"] += 1
+        else:
+            counts[o.verdict] += 1
+    parts = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
+    return f"overall: {VERDICT_OF_EXIT[worst].upper()} (exit {worst}) over {len(outcomes)} inputs: {parts}"
+
+
+# --------------------------------------------------------------------------- JSON
+
+def stable(x: Any, digits: int = JSON_DIGITS) -> Any:
+    """Plain-Python copy of ``x`` with every float rounded to ``digits`` significant digits.
+
+    Non-finite floats become ``"inf"``/``"-inf"``/``None``; ``-0.0`` becomes ``0.0``;
+    mappings become dicts with string keys, tuples become lists. Other objects are left
+    as they are (the JSON encoder then rejects them).
+    """
+    if x is None or isinstance(x, (bool, str)):
+        return x
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        if math.isnan(v):
+            return None
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        v = float(f"{v:.{digits}g}")
+        return 0.0 if v == 0.0 else v
+    if isinstance(x, np.ndarray):
+        return stable(x.tolist(), digits)
+    if isinstance(x, Mapping):
+        return {str(k): stable(v, digits) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [stable(v, digits) for v in x]
+    return x
+
+
+def json_document(outcomes: Sequence[VerifyReport | InputError], *, multi: bool, timings: bool = False) -> dict:
+    """The JSON document of a run.
+
+    Parameters
+    ----------
+    outcomes : sequence of VerifyReport or InputError
+        One per input, in command-line order.
+    multi : bool
+        False: exactly one report, the document is ``report.to_dict()``. True: a wrapper
+        ``{"schema_version", "verdict", "exit_code", "reports": [...], "errors": [...]}``
+        where ``verdict`` is the worst outcome (``"invalid"`` for exit code 2).
+    timings : bool
+        Include each report's ``timings`` (the only field that varies between runs).
+    """
+    reports = [o for o in outcomes if isinstance(o, VerifyReport)]
+    if not multi:
+        if len(outcomes) != 1 or len(reports) != 1:
+            raise ValueError(f"`outcomes` must hold exactly one report when multi=False, got {len(outcomes)} "
+                             f"outcomes with {len(reports)} reports.")
+        return stable(reports[0].to_dict(timings=timings))
+    worst = worst_exit(o.exit_code for o in outcomes)
+    return stable({"schema_version": SCHEMA_VERSION, "verdict": VERDICT_OF_EXIT[worst], "exit_code": worst,
+                   "reports": [r.to_dict(timings=timings) for r in reports],
+                   "errors": [o.to_dict() for o in outcomes if isinstance(o, InputError)]})
+
+
+def _reject(o: Any) -> Any:
+    raise TypeError(f"Object of type {type(o).__name__} is not JSON serializable.")
+
+
+def _dump(doc: Any, f: IO[str]) -> None:
+    # json.dump with indent streams chunk by chunk: an encoder error leaves a partial
+    # temporary file, which atomic_write then removes.
+    json.dump(stable(doc), f, sort_keys=True, indent=2, allow_nan=False, ensure_ascii=True, default=_reject)
+    f.write("\n")
+
+
+def dumps_json(doc: Any) -> str:
+    """The exact text :func:`write_json` writes."""
+    return json.dumps(stable(doc), sort_keys=True, indent=2, allow_nan=False, ensure_ascii=True,
+                      default=_reject) + "\n"
+
+
+def write_json(path: str | os.PathLike, doc: Any) -> None:
+    """Write ``doc`` atomically as stable JSON (see the module docstring)."""
+    atomic_write(path, lambda f: _dump(doc, f))
+
+
+# --------------------------------------------------------------------------- JUnit
+
+_XML_BAD = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+
+
+def _x(s: Any) -> str:
+    """Text safe for XML 1.0 (control characters removed)."""
+    return _XML_BAD.sub("", str(s))
+
+
+def _summary(c) -> str:
+    unit = f" {c.unit}" if c.unit else ""
+    return (f"{c.id}: {c.status}, value {fmt_num(c.value)}{unit}, threshold {fmt_num(c.threshold)}{unit}, "
+            f"margin {fmt_num(c.margin)}")
+
+
+def junit_tree(outcomes: Sequence[VerifyReport | InputError], *, timings: bool = False) -> ET.ElementTree:
+    """JUnit XML: one ``<testsuite>`` per input, one ``<testcase>`` per check.
+
+    ``classname`` is the check id up to its first dot, ``name`` the check id. A required
+    check gets ``<failure>`` when it fails and ``<error>`` when inconclusive; non-required
+    checks (the paper's printed conditions, info) are passing testcases whose
+    ``<system-out>`` states their status, so that CI marks exactly what the exit code gates.
+    An input without a report is a suite of one testcase ``input.load`` (bad input) or
+    ``input.verify`` (internal error) with an ``<error>``.
+    """
+    root = ET.Element("testsuites", name="slung-verify")
+    totals = {"tests": 0, "failures": 0, "errors": 0}
+    for o in outcomes:
+        if isinstance(o, InputError):
+            suite = ET.SubElement(root, "testsuite", name=_x(o.source), tests="1", failures="0", errors="1",
+                                  skipped="0")
+            case = ET.SubElement(suite, "testcase", classname="input",
+                                 name="input.load" if o.exit_code == 2 else "input.verify")
+            ET.SubElement(case, "error", type="invalid input" if o.exit_code == 2 else "internal error",
+                          message=_x(o.message)).text = _x(o.message)
+            totals["tests"] += 1
+            totals["errors"] += 1
+            continue
+        n_fail = sum(c.required and c.status == "fail" for c in o.checks)
+        n_err = sum(c.required and c.status == "inconclusive" for c in o.checks)
+        attrs = {"name": _x(o.name), "tests": str(len(o.checks)), "failures": str(n_fail), "errors": str(n_err),
+                 "skipped": "0"}
+        if timings and o.timings:
+            attrs["time"] = f"{sum(float(v) for v in dict(o.timings).values()):.3f}"
+        suite = ET.SubElement(root, "testsuite", attrs)
+        props = ET.SubElement(suite, "properties")
+        for k, v in (("source", o.source), ("sha256", o.sha256), ("verdict", o.verdict),
+                     ("exit_code", o.exit_code), ("schema_version", SCHEMA_VERSION)):
+            ET.SubElement(props, "property", name=k, value=_x(v))
+        for c in o.checks:
+            case = ET.SubElement(suite, "testcase", classname=_x(c.id.split(".", 1)[0]), name=_x(c.id))
+            if c.required and c.status in ("fail", "inconclusive"):
+                tag = "failure" if c.status == "fail" else "error"
+                ET.SubElement(case, tag, type=c.status, message=_x(_summary(c))).text = _x(c.detail)
+            else:
+                note = "required" if c.required else "not required"
+                ET.SubElement(case, "system-out").text = _x(f"{note}: {_summary(c)}. {c.detail}".strip())
+        totals["tests"] += len(o.checks)
+        totals["failures"] += n_fail
+        totals["errors"] += n_err
+    for k, v in totals.items():
+        root.set(k, str(v))
+    ET.indent(root)
+    return ET.ElementTree(root)
+
+
+def write_junit(path: str | os.PathLike, outcomes: Sequence[VerifyReport | InputError], *,
+                timings: bool = False) -> None:
+    """Write :func:`junit_tree` atomically (UTF-8, with an XML declaration)."""
+    tree = junit_tree(outcomes, timings=timings)
+
+    def write(f):
+        tree.write(f, encoding="utf-8", xml_declaration=True)
+        f.write(b"\n")
+
+    atomic_write(path, write, binary=True)
+
+
+# --------------------------------------------------------------------------- files
+
+def _new_file_mode(path: Path) -> int:
+    """The mode an ordinary ``open(path, "w")`` would give: keep an existing file's, else 0666 & ~umask."""
+    with contextlib.suppress(OSError):
+        return stat.S_IMODE(path.stat().st_mode)
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], *, binary: bool = False) -> None:
+    """Write a file so that readers see either the old file or the complete new one.
+
+    ``write(f)`` fills a temporary file in the same folder; it is flushed, fsynced and moved
+    over ``path`` with :func:`os.replace`. If ``write`` (or anything else) raises, the
+    temporary file is removed and ``path`` is left as it was.
+    """
+    path = Path(path)
+    folder = path.parent
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        with (os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline="\n")) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, _new_file_mode(path))
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    # make the rename itself durable (POSIX; not possible on every platform)
+    with contextlib.suppress(OSError, AttributeError):
+        dfd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(dfd)
+        finally:
+            os.close(dfd)
+
+
+# --------------------------------------------------------------------------- progress
+
+def progress_wanted(stream: IO, *, disabled: bool = False, environ: Mapping[str, str] | None = None) -> bool:
+    """True when a progress bar belongs on ``stream``: a TTY, not disabled, not CI, not a dumb terminal."""
+    env = os.environ if environ is None else environ
+    if disabled or env.get("CI", "").lower() not in ("", "0", "false") or env.get("TERM") == "dumb":
+        return False
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError, OSError):
+        return False
+
+
+class ProgressBar:
+    """A one-line progress bar, redrawn in place with ``\\r``; a ``progress(stage, fraction)`` callable.
+
+    Parameters
+    ----------
+    stream : text stream
+        Where to draw (stderr).
+    label : str
+        Shown before the stage name (the input file when there are several).
+    """
+
+    def __init__(self, stream: IO, label: str = ""):
+        self.stream = stream
+        self.label = label
+        self._last: tuple | None = None
+        self._drawn = 0
+
+    def __call__(self, stage: str, fraction: float) -> None:
+        try:
+            f = float(fraction)
+        except (TypeError, ValueError):
+            f = 0.0
+        f = 0.0 if math.isnan(f) else min(1.0, max(0.0, f))
+        pct = int(round(100 * f))
+        if (stage, pct) == self._last:
+            return
+        self._last = (stage, pct)
+        cols = shutil.get_terminal_size((80, 24)).columns
+        bar_w = 24
+        filled = int(round(bar_w * f))
+        head = f"{self.label}: " if self.label else ""
+        text = f"{head}{stage} [{'#' * filled}{'.' * (bar_w - filled)}] {pct:3d}%"
+        text = text[: max(10, cols - 1)]
+        try:
+            self.stream.write("\r" + text.ljust(self._drawn))
+            self.stream.flush()
+        except (OSError, ValueError):   # a broken terminal must not break verification
+            return
+        self._drawn = len(text)
+
+    def close(self) -> None:
+        """Erase the bar (before the table goes to stdout)."""
+        if self._drawn:
+            with contextlib.suppress(OSError, ValueError):
+                self.stream.write("\r" + " " * self._drawn + "\r")
+                self.stream.flush()
+        self._drawn = 0
+        self._last = None
