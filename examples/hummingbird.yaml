@@ -1,4 +1,7 @@
-# Hummingbird-like vehicle of the paper's Sec. V (1 m cable, 90 g load) with hand-tuned gains.
+# expect: fail
+# The issue tracker's example gains for the Hummingbird-like vehicle of the paper's Sec. V (1 m cable,
+# 90 g load): stable, but the load-position loops have phase margins below 45 deg and the load
+# attitude loop is not 3x faster than the position loop, so the gate fails.
 name: hummingbird-nominal
 vehicle:
   quad_mass: 0.5          # m_Q [kg]

@@ -281,5 +281,5 @@ def load(path: str | Path) -> VerifyConfig:
     try:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read the file ({exc.__class__.__name__}: {exc.strerror or exc}).") from None
+        raise ConfigError(f"{p}: cannot read the file ({exc.__class__.__name__}: {getattr(exc, 'strerror', None) or exc}).") from None
     return loads(text, source=str(path))

@@ -32,7 +32,7 @@ from .results import CheckResult, VerifyReport, verdict_of
 __all__ = ["run", "build_reference", "QUICK"]
 
 # --quick: what is cut (documented in the README)
-QUICK = {"mc_samples": 200, "mc_horizon": 8.0, "probe": False, "roa_grid": 6}
+QUICK = {"mc_samples": 200, "mc_horizon": 8.0, "probe": False, "roa_grid": 4, "roa_golden_steps": 2, "roa_rate_steps": 2}
 MC_DT = 2e-3  # [s] RK4 step of the Monte-Carlo runs (the sim accuracy test's step)
 PROBE_HORIZON = 15.0       # [s] horizon of the runs beyond the certified set (convergence only)
 PROBE_SHELL_SAMPLES = 100  # runs per shell beyond the certified set
@@ -156,18 +156,34 @@ def _roa_checks(cfg: VerifyConfig, quick: bool):
                                                          "references only in this version")
     else:
         cert = roa.certify_hover(cfg.vehicle, cfg.gains, req.region, req.decay_rate, thrust_max=cfg.thrust_max,
-                                 thrust_min=cfg.thrust_min, n_grid=QUICK["roa_grid"] if quick else 10)
+                                 thrust_min=cfg.thrust_min, moment_max=cfg.moment_max,
+                                 **({"n_grid": QUICK["roa_grid"], "golden_steps": QUICK["roa_golden_steps"],
+                                     "rate_steps": QUICK["roa_rate_steps"]} if quick else {}))
+    checks, region = roa_checks_from(cert, req)
+    return cert, checks, region
+
+
+def roa_checks_from(cert, req) -> tuple[list, dict]:
+    """The gate's region checks from a certificate: it exists, its rate meets
+    ``req.decay_rate`` and it contains ``req.region`` (factor t >= 1); plus the region record."""
+    from . import roa
+
     status = {"certified": "pass", "not_certified": "fail", "inconclusive": "inconclusive"}[cert.status]
     checks = [_check("roa.certificate", status, float(cert.certified), 1.0, 1.0 if cert.certified else -1.0, "",
                      cert.detail or "quadratic V on an interval LDI of the 8-state closed loop")]
     t = cert.region_factor if cert.certified else 0.0
-    checks.append(_check("roa.decay_rate", status if not cert.certified else ("pass" if cert.rate >= req.decay_rate else "fail"),
-                         cert.rate if cert.certified else 0.0, req.decay_rate,
-                         (cert.rate - req.decay_rate) / max(req.decay_rate, 1e-300) if cert.certified else float("nan"),
-                         "1/s", "certified exponential rate of V on the certified set (|e| decays like exp(-rate t))"))
-    checks.append(_check("roa.contains_region", status if not cert.certified else ("pass" if t >= 1.0 else "fail"),
-                         t, 1.0, t - 1.0, "", "largest t such that t x requirements.region (rates zero) lies in the "
-                                                "certified set; margin: relative"))
+    if cert.certified:
+        checks.append(_ge("roa.decay_rate", cert.rate, req.decay_rate, "1/s",
+                          "certified exponential rate of V on the certified set (|e| decays like exp(-rate t))")
+                      if cert.rate != req.decay_rate else
+                      _check("roa.decay_rate", "pass", cert.rate, req.decay_rate, 0.0, "1/s",
+                             "certified exponential rate, exactly the required one (certified at that rate)"))
+        checks.append(_ge("roa.contains_region", t, 1.0, "",
+                          "largest t such that t x requirements.region (rates zero) lies in the certified set"))
+    else:
+        for cid, unit in (("roa.decay_rate", "1/s"), ("roa.contains_region", "")):
+            checks.append(_check(cid, status, 0.0, req.decay_rate if unit else 1.0, float("nan"), unit,
+                                 f"no certificate ({cert.status})"))
     reg = req.region.as_dict()
     region = {"status": cert.status, "certified": cert.certified, "required": reg,
               "box": {k: float(t * v) for k, v in reg.items()}, "contains_required": bool(cert.certified and t >= 1.0),
@@ -178,7 +194,16 @@ def _roa_checks(cfg: VerifyConfig, quick: bool):
                        "P": cert.P.tolist(), "level": 1.0, "box_halfwidths": cert.box_halfwidths.tolist(),
                        "assumptions": dict(cert.assumptions), "recheck": dict(cert.recheck),
                        "solver": cert.solver, "solver_status": cert.solver_status})
-    return cert, checks, region
+    return checks, region
+
+
+def _limits(cfg: VerifyConfig):
+    """The vehicle's actuator limits for the simulator (None when it has none)."""
+    if cfg.thrust_max is None and cfg.moment_max is None:
+        return None
+    from ..control import ActuatorLimits
+
+    return ActuatorLimits(thrust_max=cfg.thrust_max or np.inf, moment_max=cfg.moment_max or np.inf)
 
 
 def _monte_carlo(cfg: VerifyConfig, cert, reference, quick: bool, seed: int, progress) -> tuple[list, dict]:
@@ -190,8 +215,9 @@ def _monte_carlo(cfg: VerifyConfig, cert, reference, quick: bool, seed: int, pro
     if not cert.certified:
         return [_check("mc.inside", "info", 0.0, 0.0, float("nan"), "",
                        "not run: there is no certified set to sample", required=False)], {"inside": {"samples": 0, "failures": 0}}
+    limits = _limits(cfg)
     inside = montecarlo.inside_check(cert, cfg.vehicle, cfg.gains, reference, samples=n, horizon=horizon, seed=seed,
-                                     dt=MC_DT)
+                                     dt=MC_DT, limits=limits)
     if progress:
         progress("monte_carlo", 0.6)
     fails = inside["failures"]
@@ -203,7 +229,7 @@ def _monte_carlo(cfg: VerifyConfig, cert, reference, quick: bool, seed: int, pro
     out = {"inside": inside}
     if not quick:
         out.update(montecarlo.probe_beyond(cert, cfg.vehicle, cfg.gains, reference, horizon=min(horizon, PROBE_HORIZON),
-                                           seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES))
+                                           seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES, limits=limits))
     return checks, out
 
 

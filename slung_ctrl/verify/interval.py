@@ -154,8 +154,11 @@ def cos(a):
     if isinstance(a, IDual):
         return a._chain(cos(a.v), -sin(a.v))
     a = Interval.of(a)
-    # cos(x) = sin(x + pi/2); the shift is widened so that rounding cannot lose the range
-    return sin(Interval(_down(a.lo + np.pi / 2, 2), _up(a.hi + np.pi / 2, 2)))
+    # cos(x) = sin(x + pi/2). np.pi / 2 is off by ~6e-17 and the sum is rounded: widen by an
+    # absolute margin of a few ulps of |x| + pi/2, since x + pi/2 itself may be tiny
+    d_lo = 4 * np.finfo(float).eps * (np.abs(a.lo) + np.pi / 2)
+    d_hi = 4 * np.finfo(float).eps * (np.abs(a.hi) + np.pi / 2)
+    return sin(Interval(a.lo + np.pi / 2 - d_lo, a.hi + np.pi / 2 + d_hi))
 
 
 def asin(a):

@@ -5,11 +5,14 @@ reference where kappa = f/(m_Q l) is smallest and largest), all broken at the ti
 command (small-angle linearisation of the controller of :mod:`slung_ctrl.control`):
 
 * tier 1, quadrotor attitude (25): plant 1/s^2 (J_Q phiddot_Q = M, M = J_Q u), PD k_p^Q + k_d^Q s:
-  ``L1 = (k_d^Q s + k_p^Q) / s^2``; ``T1 = L1 / (1 + L1)`` (phi_Q^c -> phi_Q).
+  ``L1 = (k_d^Q s + k_p^Q) / s^2`` at the plant input; the rate term acts on phidot_Q (the commanded
+  rate is the nominal one, zero at hover), so the command response is
+  ``T1 = k_p^Q / (s^2 + k_d^Q s + k_p^Q)`` (phi_Q^c -> phi_Q), not L1 / (1 + L1).
 * tier 2, load attitude (29) with tier 1 closed: phiddot_L = kappa (phi_Q - phi_L) and
-  phi_Q = T1 (phi_L + v) give phi_L = G2 v with ``G2 = kappa N1 / (s^2 (D1 + kappa))``
-  (T1 = N1/D1); the loop through v = -(k_p^L + k_d^L s) phi_L is ``L2 = (k_p^L + k_d^L s) G2`` and the
-  command response ``T2 = k_p^L G2 / (1 + L2)`` (phi_L^d -> phi_L; the rate term acts on phidot_L).
+  phi_Q = T1 (phi_L + v) give phi_L = G2 v with ``G2 = kappa k_p^Q / (s^2 D1 + kappa (D1 - k_p^Q))``
+  (D1 = s^2 + k_d^Q s + k_p^Q); the loop through v = -(k_p^L + k_d^L s) phi_L is
+  ``L2 = (k_p^L + k_d^L s) G2`` and the command response ``T2 = k_p^L G2 / (1 + L2)`` (phi_L^d -> phi_L;
+  the rate term acts on phidot_L).
 * tier 3, load position (35)-(37) with tiers 1-2 closed: across the cable, xddot_L = -(T/m_L)
   delta phi_L and phi_L^d = (k_p^x e + k_d^x edot) / T, so ``L3 = (k_p^x + k_d^x s) T2 / (m_L s^2)``
   (the printed law puts all feedback in A, so the loop mass is m_L: erratum P3-5); along the cable
@@ -174,11 +177,12 @@ def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None) ->
     kpQ, kdQ = gains.quad_attitude
     kpL, kdL = gains.load_attitude
     kpx, kdx = gains.load_position
-    N1, D1 = np.array([kdQ, kpQ]), np.array([1.0, kdQ, kpQ])
-    L1 = _tf(N1, [1.0, 0.0, 0.0])
-    T1 = _tf(N1, D1)
-    g2_num = kap * N1
-    g2_den = np.polymul([1.0, 0.0, 0.0], D1 + np.array([0.0, 0.0, kap]))
+    D1 = np.array([1.0, kdQ, kpQ])
+    L1 = _tf([kdQ, kpQ], [1.0, 0.0, 0.0])
+    T1 = _tf([kpQ], D1)
+    g2_num = np.array([kap * kpQ])
+    # s^2 D1 + kappa (D1 - kpQ) = s^2 D1 + kappa (s^2 + kdQ s)
+    g2_den = np.polyadd(np.polymul([1.0, 0.0, 0.0], D1), kap * np.array([1.0, kdQ, 0.0]))
     L2 = _tf(np.polymul([kdL, kpL], g2_num), g2_den)
     # T2 = kpL G2 / (1 + L2) = kpL g2_num / (g2_den + (kdL s + kpL) g2_num)
     cl2_den = np.polyadd(g2_den, np.polymul([kdL, kpL], g2_num))

@@ -15,7 +15,8 @@ Method (a quadratic V on a linear differential inclusion, every step rigorous):
    controller really does when (30) is violated, instead of stopping at |v| < 1.
 2. Assumptions of the model and controller, checked by intervals over the whole box:
    tension T > 0 (the taut model holds), A_2 > 0 (phi_L^d = atan(-A_1/A_2) is continuous),
-   and f_min <= f <= f_max when the vehicle has thrust limits.
+   f_min <= f <= f_max and |M| <= M_max when the vehicle has actuator limits (so that no limit
+   is active and the unsaturated closed loop is the one certified).
 3. LMI. With V = e^T P e, row i of the uncertainty gives 2 (P e)_i (Delta_i e) <=
    (P e)_i^2 / tau_i + tau_i rho_i sum_j r_ij e_j^2 (Young and Cauchy-Schwarz, rho_i = sum_j r_ij),
    so Vdot + 2 lambda V <= 0 on the box follows from the LMI in (P, tau)
@@ -36,6 +37,7 @@ from __future__ import annotations
 
 import itertools
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -128,7 +130,8 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str 
 
 
 def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max: float | None = None,
-                    thrust_min: float | None = None, split: str = "paper") -> dict:
+                    thrust_min: float | None = None, moment_max: float | None = None,
+                    split: str = "paper") -> dict:
     """Interval bounds over the box of what the model and controller assume; ``ok`` if all hold."""
     b = np.asarray(b, float)
     xs = [iv.Interval(-bk, bk) for bk in b]
@@ -136,9 +139,13 @@ def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max
         q = hover_quantities(xs, vehicle, gains, _IntervalOps, split)
     except ZeroDivisionError as exc:  # A_2 straddling 0
         return {"ok": False, "why": str(exc)}
+    kpQ, kdQ = gains.quad_attitude
+    # (25) at hover: M = J_Q (-k_p^Q (phi_Q - phi_L - w) - k_d^Q phidot_Q)
+    M = vehicle.planar_inertia * (-kpQ * (xs[3] - xs[2] - q["w"]) - kdQ * xs[7])
     out = {"tension_min": float(q["tension"].lo), "A2_min": float(q["A2"].lo),
            "v_max": float(max(abs(q["v"].lo), abs(q["v"].hi))),
-           "thrust_min": float(q["f"].lo), "thrust_max": float(q["f"].hi)}
+           "thrust_min": float(q["f"].lo), "thrust_max": float(q["f"].hi),
+           "moment_abs_max": float(max(abs(M.lo), abs(M.hi)))}
     why = []
     if out["tension_min"] <= 0.0:
         why.append("tension may reach 0 (slack cable)")
@@ -148,6 +155,8 @@ def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max
         why.append("thrust may reach its lower limit")
     if thrust_max is not None and out["thrust_max"] >= thrust_max:
         why.append("thrust may reach thrust_max")
+    if moment_max is not None and out["moment_abs_max"] >= moment_max:
+        why.append("the moment may reach moment_max")
     out["ok"] = not why
     out["why"] = "; ".join(why)
     return out
@@ -270,14 +279,16 @@ class _Sdp:
         vz = vertices_z
         self.VV.value = np.einsum("ki,kj->kij", vz, vz).reshape(len(vz), -1)
         solver = "CLARABEL"
-        try:
-            self.prob.solve(solver=cp.CLARABEL)
-        except cp.error.SolverError:
-            solver = "SCS"
+        with warnings.catch_warnings():  # "solution may be inaccurate": the re-check decides
+            warnings.simplefilter("ignore")
             try:
-                self.prob.solve(solver=cp.SCS, eps=1e-9, max_iters=20000)
+                self.prob.solve(solver=cp.CLARABEL)
             except cp.error.SolverError:
-                return None, None, None, solver, "solver_error"
+                solver = "SCS"
+                try:
+                    self.prob.solve(solver=cp.SCS, eps=1e-9, max_iters=20000)
+                except cp.error.SolverError:
+                    return None, None, None, solver, "solver_error"
         status = self.prob.status
         if status not in ("optimal", "optimal_inaccurate") or self.P.value is None:
             return None, None, None, solver, status
@@ -299,7 +310,8 @@ def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray) -> np.ndarr
 
 def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *,
                   thrust_max: float | None = None, thrust_min: float | None = None,
-                  split: str = "paper", n_grid: int = 10, rounds: int = 3, rate_steps: int = 6) -> RoaCertificate:
+                  moment_max: float | None = None, split: str = "paper", n_grid: int = 6, rounds: int = 2, rate_steps: int = 4,
+                  golden_steps: int = 4) -> RoaCertificate:
     """Search for the certificate of the module docstring that covers the most of ``region``.
 
     The box shape starts as the bounding box of the linear-Lyapunov ellipsoid through the
@@ -315,6 +327,8 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
         Box scales tried (log-spaced) per round before a golden-section refinement.
     rounds : int
         Box-shape rounds.
+    golden_steps : int
+        Golden-section steps per round after the grid.
     rate_steps : int
         When the region fits at ``rate``, bisection steps that raise the certified rate as far
         as the region still fits (same box).
@@ -350,10 +364,10 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
         return t
 
     for _ in range(rounds):
-        s_max = _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, split)
+        s_max = _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split)
         if s_max is None:
             break
-        _search_scale(lambda s: attempt(s, shape), s_max, n_grid)
+        _search_scale(lambda s: attempt(s, shape), s_max, n_grid, golden_steps)
         if best is None:
             break
         # reshape: the bounding box of the best level set, in units of its own scale
@@ -393,7 +407,8 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
                 hi = mid
         t, P, tau, b, solver, status, chk = best
     elapsed = time.perf_counter() - t0
-    assumptions = box_assumptions(b, vehicle, gains, thrust_max=thrust_max, thrust_min=thrust_min, split=split)
+    assumptions = box_assumptions(b, vehicle, gains, thrust_max=thrust_max, thrust_min=thrust_min,
+                                  moment_max=moment_max, split=split)
     return RoaCertificate("certified", P=P, tau=tau, rate=cert_rate, region_factor=float(t), box_halfwidths=b,
                           assumptions=assumptions, recheck=chk, solver=solver, solver_status=status,
                           solve_time=elapsed,
@@ -401,10 +416,10 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
                                  "box-shape rounds, best re-checked with numpy")
 
 
-def _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, split) -> float | None:
+def _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split) -> float | None:
     """Largest s (bisection on a log scale) with the model assumptions valid on the box s * shape."""
     ok = lambda s: box_assumptions(s * shape, vehicle, gains, thrust_max=thrust_max,  # noqa: E731
-                                   thrust_min=thrust_min, split=split)["ok"]
+                                   thrust_min=thrust_min, moment_max=moment_max, split=split)["ok"]
     lo, hi = 1e-6, 1.0
     while ok(hi) and hi < 1e4:
         lo, hi = hi, hi * 4.0

@@ -1,0 +1,27 @@
+# expect: fail
+# An unstable tier: a negative k_d^x makes the load-position loops (and the full closed loop)
+# unstable; the linear and region checks fail, and no certificate exists.
+name: fail-unstable
+vehicle:
+  quad_mass: 0.5          # m_Q [kg]
+  load_mass: 0.09         # m_L [kg]
+  cable_length: 1.0       # l [m]
+  quad_inertia: 0.0023    # J_Q [kg m^2] (planar)
+  gravity: 9.81
+  thrust_max: 15.0        # [N]
+gains:
+  quad_attitude: {kp: 3600.0, kd: 84.0}  # k_p^Q, k_d^Q, eq. (25)
+  load_attitude: {kp: 4.0, kd: 0.8}      # k_p^L, k_d^L, eq. (29)
+  load_position: {kp: 0.02, kd: -0.05}   # k_p^x, k_d^x, eq. (37)
+reference: {kind: hover}
+requirements:
+  phase_margin_deg: 45
+  gain_margin_db: 6
+  tier_separation: 3
+  decay_rate: 0.05
+  region:
+    load_position: 0.001  # [m]
+    load_velocity: 0.001  # [m/s]
+    load_angle: 0.001     # [rad]
+    quad_angle: 0.001     # [rad]
+simulation: {samples: 2000, horizon: 20.0, seed: 0}
