@@ -1,23 +1,260 @@
-"""Command-line entry point ``slung-verify``."""
+"""Command-line entry point ``slung-verify``: verify gain files, print and write the results.
+
+::
+
+    slung-verify GAINS.yaml [GAINS2.yaml | FOLDER ...] [--json OUT] [--junit OUT]
+                 [--report DIR] [--quick] [--seed N] [--timings] [--no-progress]
+
+Exit codes: 0 every required check passes, 1 a required check fails, 2 bad input or usage,
+3 inconclusive or internal error. With several inputs the worst code wins, by the severity
+2 > 3 > 1 > 0 (:func:`slung_ctrl.verify.output.worst_exit`). The README section
+"slung-verify" documents the outputs.
+"""
 
 from __future__ import annotations
 
+import argparse
+import importlib.util
+import os
+import re
 import sys
+import time
+import traceback
+import warnings
+from pathlib import Path
 
 from . import __version__
 
-USAGE = "usage: slung-verify GAINS.yaml [--json OUT] [--junit OUT] [--report DIR] [--quick] [--seed N]"
+__all__ = ["main", "build_parser", "expand_inputs"]
+
+PROG = "slung-verify"
+DEBUG_ENV = "SLUNG_DEBUG"
+EXIT_INTERRUPTED = 130
+
+
+def _nonneg_int(s: str) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {s!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {s!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``slung-verify``."""
+    p = argparse.ArgumentParser(
+        prog=PROG,
+        description="Verify the cascade gains of a quadrotor with a cable-suspended load (Sreenath, Michael "
+                    "& Kumar, ICRA 2013): linear margins, the propositions' gain conditions, a certified "
+                    "region of attraction and a Monte-Carlo confirmation.",
+        epilog="exit codes: 0 pass, 1 a required check fails, 2 bad input or usage, 3 inconclusive or "
+               "internal error; with several inputs the worst by severity 2 > 3 > 1 > 0. "
+               f"{DEBUG_ENV}=1 prints tracebacks and solver warnings.")
+    p.add_argument("inputs", nargs="+", metavar="GAINS.yaml|FOLDER",
+                   help="gain files; a folder stands for every *.yaml and *.yml file in it, sorted by name")
+    p.add_argument("--json", metavar="OUT", type=Path, help="write the report(s) as JSON")
+    p.add_argument("--junit", metavar="OUT", type=Path, help="write JUnit XML (one testsuite per gain file)")
+    p.add_argument("--report", metavar="DIR", type=Path, help="write HTML/PDF reports into DIR")
+    p.add_argument("--quick", action="store_true", help="fewer Monte-Carlo runs and a coarser region search")
+    p.add_argument("--seed", type=_nonneg_int, metavar="N", help="Monte-Carlo seed (default: simulation.seed)")
+    p.add_argument("--timings", action="store_true",
+                   help="print the time of each stage and include timings in --json/--junit")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (there is none unless stderr is a TTY)")
+    p.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    return p
+
+
+def _err(line: str) -> None:
+    """One line on stderr (newlines inside the message are folded)."""
+    print(" ".join(str(line).split()), file=sys.stderr, flush=True)
+
+
+def _debug() -> bool:
+    return os.environ.get(DEBUG_ENV, "").strip().lower() not in ("", "0", "false", "no")
+
+
+def expand_inputs(items: list[str]) -> list[tuple[str, str | None]]:
+    """Command-line inputs -> ``(path, error)`` pairs; a folder expands to its *.yaml/*.yml files.
+
+    Files are returned as given (a missing file is reported by the loader); folder entries
+    are sorted by name and dot-files are skipped. An unreadable or empty folder yields
+    ``(folder, message)``.
+    """
+    out: list[tuple[str, str | None]] = []
+    for item in items:
+        p = Path(item)
+        if not p.is_dir():
+            out.append((item, None))
+            continue
+        try:
+            names = sorted(e.name for e in os.scandir(p)
+                           if e.is_file() and not e.name.startswith(".")
+                           and Path(e.name).suffix.lower() in (".yaml", ".yml"))
+        except OSError as exc:
+            out.append((item, f"{item}: cannot read the folder ({exc.__class__.__name__}: {exc.strerror or exc})."))
+            continue
+        if not names:
+            out.append((item, f"{item}: the folder holds no *.yaml or *.yml file."))
+        out.extend((str(p / n), None) for n in names)
+    return out
+
+
+def _check_output(opt: str, path: Path | None) -> str | None:
+    """A usage error for an output path that cannot be written, else None (checked before any work)."""
+    if path is None:
+        return None
+    if path.is_dir():
+        return f"{path}: {opt} must name a file, got a folder."
+    parent = path.parent
+    if not parent.is_dir():
+        return f"{path}: {opt}: the folder '{parent}' does not exist."
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"{path}: {opt}: the folder '{parent}' is not writable."
+    return None
+
+
+def _verify(config, *, quick: bool, seed: int | None, progress):
+    """The verification pipeline (imported lazily: it pulls in cvxpy and python-control)."""
+    from .verify import checks
+
+    return checks.run(config, quick=quick, seed=seed, progress=progress)
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "report"
+
+
+def _internal(output, path: str, exc: BaseException, during: str = ""):
+    """Report an unexpected exception: one line (the traceback too with SLUNG_DEBUG=1); exit 3."""
+    where = f"{during} {path}" if during else path
+    msg = " ".join(f"internal error: {where}: {exc.__class__.__name__}: {exc}".split())
+    if _debug():
+        traceback.print_exception(exc)
+    _err(msg)
+    return output.InputError(source=path, message=msg, exit_code=3)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``slung-verify``; returns the exit code (0 pass, 1 fail, 2 usage, 3 inconclusive)."""
-    args = sys.argv[1:] if argv is None else list(argv)
-    if "--version" in args:
-        print(f"slung-verify {__version__}")
-        return 0
-    print(USAGE)
-    print("verification is not implemented yet in this version.")
-    return 0 if "--help" in args or "-h" in args else 2
+    """Run ``slung-verify``; returns the exit code (0 pass, 1 fail, 2 bad input, 3 inconclusive)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:           # --help, --version, usage errors
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """Verify every input of the parsed command line; returns the exit code."""
+    from .config import load
+    from .errors import ConfigError
+    from .verify import output
+
+    # Usage problems are found before minutes of verification, and leave no files behind.
+    for opt, path in (("--json", args.json), ("--junit", args.junit)):
+        msg = _check_output(opt, path)
+        if msg:
+            _err(msg)
+            return 2
+    if args.json is not None and args.junit is not None and args.json.resolve() == args.junit.resolve():
+        _err(f"{args.json}: --json and --junit must name different files.")
+        return 2
+    if args.report is not None and importlib.util.find_spec("slung_ctrl.report") is None:
+        _err(f"{args.report}: --report: HTML/PDF reports are not available yet in this version "
+             "(use --json or --junit).")
+        return 2
+
+    targets = expand_inputs(args.inputs)
+    multi = len(args.inputs) > 1 or any(Path(p).is_dir() for p in args.inputs)
+    show_progress = output.progress_wanted(sys.stderr, disabled=args.no_progress)
+    outcomes: list = []
+    bar = None
+    t_start = time.perf_counter()
+    try:
+        for path, error in targets:
+            if error is not None:
+                _err(error)
+                outcomes.append(output.InputError(source=path, message=error, exit_code=2))
+                continue
+            try:
+                config = load(path)
+            except ConfigError as exc:
+                _err(str(exc))
+                outcomes.append(output.InputError(source=path, message=" ".join(str(exc).split()), exit_code=2))
+                continue
+            except Exception as exc:  # noqa: BLE001 - a loader bug, not the user's input
+                outcomes.append(_internal(output, path, exc, "loading"))
+                continue
+            bar = output.ProgressBar(sys.stderr, label=path if multi else "") if show_progress else None
+            t0 = time.perf_counter()
+            try:
+                with warnings.catch_warnings():
+                    if not _debug():    # solver chatter; every certificate is re-checked anyway
+                        warnings.simplefilter("ignore")
+                    report = _verify(config, quick=args.quick, seed=args.seed, progress=bar)
+            except Exception as exc:  # noqa: BLE001 - the contract: one line, exit 3
+                if bar:
+                    bar.close()
+                outcomes.append(_internal(output, path, exc))
+                continue
+            if bar:
+                bar.close()
+            wall = time.perf_counter() - t0
+            if outcomes:
+                print()
+            print(output.format_report(report))
+            if args.timings:
+                print(output.format_timings(report, extra={"total (wall)": wall}))
+            sys.stdout.flush()
+            outcomes.append(report)
+    except KeyboardInterrupt:
+        if bar:
+            bar.close()
+        _err("interrupted: no output files were written.")
+        return EXIT_INTERRUPTED
+
+    if multi:
+        print()
+        print(output.format_overall(outcomes))
+        if args.timings:
+            print(f"total wall time: {output.fmt_num(time.perf_counter() - t_start)} s")
+    code = output.worst_exit(o.exit_code for o in outcomes)
+    reports = [o for o in outcomes if not isinstance(o, output.InputError)]
+    if not multi and not reports:
+        return code                     # nothing verified: no output files
+    return output.worst_exit([code, _write_outputs(args, outcomes, reports, multi, output)])
+
+
+def _write_outputs(args, outcomes, reports, multi: bool, output) -> int:
+    """Write --json, --junit and --report; returns 0, 2 (cannot write) or 3 (internal error)."""
+    jobs = []
+    if args.json is not None:
+        jobs.append((args.json, lambda: output.write_json(args.json, output.json_document(
+            outcomes, multi=multi, timings=args.timings))))
+    if args.junit is not None:
+        jobs.append((args.junit, lambda: output.write_junit(args.junit, outcomes, timings=args.timings)))
+    if args.report is not None:
+        def reports_job():
+            from .report import write_report
+
+            for r in reports:
+                write_report(r, args.report if not multi else args.report / _slug(r.name))
+        jobs.append((args.report, reports_job))
+    code = 0
+    for path, job in jobs:
+        try:
+            job()
+        except OSError as exc:
+            _err(f"{path}: cannot write ({exc.__class__.__name__}: {exc.strerror or exc}).")
+            code = output.worst_exit([code, 2])
+        except Exception as exc:  # noqa: BLE001
+            if _debug():
+                traceback.print_exc()
+            _err(f"internal error: writing {path}: {exc.__class__.__name__}: {exc}")
+            code = output.worst_exit([code, 3])
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,0 +1,216 @@
+"""The verification layer: interval enclosures, the closed-loop expression, tier analysis,
+the region-of-attraction certificate, and the gate's refusal to pass what is not proven."""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slung_ctrl import Gains, HUMMINGBIRD, config, references
+from slung_ctrl.control import cascade
+from slung_ctrl.models import planar
+from slung_ctrl.params import Region
+from slung_ctrl.verify import checks, closed_loop, interval as iv, linear, roa
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+PASSING = EXAMPLES / "hummingbird-certified.yaml"
+GAINS = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.02, 0.12))
+SMALL = Region(load_position=0.001, load_velocity=0.001, load_angle=0.001, quad_angle=0.001)
+
+
+# ------------------------------------------------------------------ interval arithmetic
+
+@pytest.mark.parametrize("fn,ref", [(iv.sin, np.sin), (iv.cos, np.cos), (iv.atan, np.arctan)])
+def test_interval_functions_enclose_their_range(rng, fn, ref):
+    for _ in range(300):
+        a = rng.uniform(-8, 8)
+        b = a + rng.exponential(1.0)
+        out = fn(iv.Interval(a, b))
+        xs = np.linspace(a, b, 2001)
+        ys = ref(xs)
+        assert out.lo <= ys.min() and ys.max() <= out.hi
+        assert out.hi - out.lo <= (ys.max() - ys.min()) + 1e-5  # tight up to the sampling resolution
+
+
+def test_interval_ldi_contains_the_nonlinear_closed_loop(rng):
+    """The property the certificate uses: F(e) = A(e) e with A(e) in the interval LDI, i.e. each
+    F_i(e) lies in the hull over the sector vertices of [(Ac e)_i - (R |e|)_i, (Ac e)_i + (R |e|)_i]."""
+    b = np.array([0.02, 0.02, 0.05, 0.05, 0.05, 0.05, 0.2, 0.5])
+    ldi = roa.interval_jacobian(b, HUMMINGBIRD, GAINS)
+    E = rng.uniform(-b, b, size=(5000, 8))
+    E[:50] = b * np.sign(rng.normal(size=(50, 8)))  # corners too
+    F = closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, GAINS)
+    lo = np.min([E @ A.T - np.abs(E) @ R.T for A, R in ldi], axis=0)
+    hi = np.max([E @ A.T + np.abs(E) @ R.T for A, R in ldi], axis=0)
+    tol = 1e-12 * (1 + np.abs(F))
+    assert np.all(F >= lo - tol) and np.all(F <= hi + tol)
+    # and the enclosure is not vacuous: the horizontal and angular rows are much tighter than
+    # their entries (row 5, the vertical load acceleration, is not: gravity couples the squared
+    # angles into it, which the inclusion must carry as gain uncertainty, the main conservatism)
+    for A, R in ldi:
+        rows = [4, 6, 7]
+        assert np.all(R[rows].sum(axis=1) < 0.5 * np.abs(A[rows]).sum(axis=1))
+
+
+def test_closed_loop_expression_equals_model_under_cascade(rng):
+    """verify.closed_loop is an independent expression of planar.rhs(x, cascade.control(x))."""
+    ref = references.hover(position=(0.3, -0.2))
+    ff = cascade.nominal(ref, np.array([0.0]), HUMMINGBIRD).take(0)
+    x_ref = np.array([0.3, -0.2, 0, 0, 0, 0, 0, 0.0])
+    E = rng.normal(scale=[0.3, 0.3, 0.2, 0.2, 0.3, 0.3, 0.5, 1.0], size=(256, 8))
+    u, _ = cascade.control(x_ref + E, ff, GAINS, HUMMINGBIRD)
+    np.testing.assert_allclose(closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, GAINS),
+                               planar.rhs(x_ref + E, u, HUMMINGBIRD), rtol=1e-12, atol=1e-10)
+
+
+# ------------------------------------------------------------------ linear analysis
+
+def test_gain_margin_closed_form():
+    """L = K/(s(s+1)(s+2)) is stable for 0 < K < 6: with K = 5 the gain margin is 6/5."""
+    ok, lo, hi, w = linear.gain_margin_interval(np.array([5.0]), np.polymul([1, 1, 0], [1, 2]))
+    assert ok and lo == 0.0 and abs(hi - 1.2) < 1e-9 and abs(w - np.sqrt(2)) < 1e-9
+    ok, *_ = linear.gain_margin_interval(np.array([7.0]), np.polymul([1, 1, 0], [1, 2]))
+    assert not ok
+
+
+def test_pd_double_integrator_phase_margin():
+    kp, kd = 900.0, 60.0
+    a = linear.analyse_loop(linear._tf([kd, kp], [1, 0, 0]), linear._tf([kp], [1, kd, kp]))
+    wc = np.sqrt((kd**2 + np.sqrt(kd**4 + 4 * kp**2)) / 2)  # |kd j w + kp| = w^2
+    assert abs(a.wgc - wc) < 1e-6 * wc
+    assert abs(a.pm_deg - np.degrees(np.arctan2(kd * wc, kp))) < 1e-6
+    assert a.gm_up == np.inf
+
+
+@pytest.mark.parametrize("g", [GAINS, Gains(quad_attitude=(100, 20), load_attitude=(4, 1), load_position=(0.02, 0.095)),
+                               Gains(quad_attitude=(900, 60), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))])
+def test_tier_loops_match_the_full_linearisation(g):
+    """The horizontal cascade closed loop (all tiers) has exactly the eigenvalues of the hover
+    matrix's horizontal block; the vertical loop those of its vertical block."""
+    A = linear.hover_state_matrix(HUMMINGBIRD, g)
+    loops = linear.tier_loops(HUMMINGBIRD, g)
+    hor = [0, 2, 3, 4, 6, 7]
+    np.testing.assert_allclose(np.sort_complex(loops["load_position"].analysis.poles),
+                               np.sort_complex(np.linalg.eigvals(A[np.ix_(hor, hor)])), rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(np.sort_complex(loops["load_position_vertical"].analysis.poles),
+                               np.sort_complex(np.linalg.eigvals(A[np.ix_([1, 5], [1, 5])])), rtol=1e-9)
+    # and the analytic matrix is the Jacobian of the nonlinear closed loop
+    J = linear.numeric_jacobian(lambda E: closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, g), np.zeros(8))
+    np.testing.assert_allclose(J, A, atol=1e-6)
+
+
+# ------------------------------------------------------------------ certificate
+
+@pytest.fixture(scope="module")
+def certificate():
+    return roa.certify_hover(HUMMINGBIRD, GAINS, SMALL, 0.05, thrust_max=15.0)
+
+
+def test_certificate_found_and_rechecked(certificate):
+    c = certificate
+    assert c.certified and c.region_factor >= 1.0 and c.rate >= 0.05
+    assert c.recheck["ok"] and c.recheck["lmi_margin"] > roa.RECHECK_REL_MARGIN
+    assert c.assumptions["ok"] and c.assumptions["tension_min"] > 0
+    # the level set lies in the interval box, and the region's vertices in the level set
+    assert np.all(c.projection_extent() <= c.box_halfwidths * (1 + 1e-9))
+    assert np.all(c.contains(c.region_factor * roa.region_vertices(SMALL) * (1 - 1e-9)))
+
+
+def test_certificate_holds_for_the_true_dynamics(certificate, rng):
+    """Solver-independent: sampled states of the certified set, the TRUE closed loop
+    (planar.rhs under cascade.control), Vdot <= -2 rate V at every sample."""
+    c = certificate
+    from slung_ctrl.verify.montecarlo import sample_ellipsoid
+
+    E = np.concatenate([sample_ellipsoid(c.P, 20000, rng), sample_ellipsoid(c.P, 20000, rng, boundary=True)])
+    ff = cascade.nominal(references.hover(), np.array([0.0]), HUMMINGBIRD).take(0)
+    u, diag = cascade.control(E, ff, GAINS, HUMMINGBIRD)
+    Ed = planar.rhs(E, u, HUMMINGBIRD)
+    V = np.einsum("ki,ij,kj->k", E, c.P, E)
+    Vdot = 2 * np.einsum("ki,ij,kj->k", E, c.P, Ed)
+    assert np.all(Vdot + 2 * c.rate * V <= 1e-12 * V.max())
+    assert np.all(planar.tension(E, u, HUMMINGBIRD) > 0)
+
+
+def test_recheck_rejects_a_perturbed_certificate(certificate):
+    c = certificate
+    b = c.box_halfwidths
+    ldi_z = roa.scale_ldi(roa.interval_jacobian(b, HUMMINGBIRD, GAINS), b)
+    Pz = c.P * b[None, :] * b[:, None]
+    vz = roa.region_vertices(SMALL) / b
+    good = roa.recheck(Pz, c.tau, ldi_z, c.rate, np.ones(8), vz, c.region_factor)
+    assert good["ok"]
+    assert not roa.recheck(Pz, c.tau, ldi_z, c.rate * 3 + 1.0, np.ones(8), vz, c.region_factor)["ok"]
+    assert not roa.recheck(Pz, c.tau, ldi_z, c.rate, np.ones(8), vz, c.region_factor * 1.01 + 1)["ok"]
+    bad = Pz.copy()
+    bad[7, 7] *= 0.5
+    assert not roa.recheck(bad, c.tau, ldi_z, c.rate, np.ones(8), vz, c.region_factor)["ok"]
+
+
+def test_unstable_gains_are_never_certified(rng):
+    n_unstable = 0
+    for _ in range(30):
+        g = Gains(quad_attitude=(rng.uniform(-50, 4000), rng.uniform(-10, 120)),
+                  load_attitude=(rng.uniform(-1, 6), rng.uniform(-0.5, 1.5)),
+                  load_position=(rng.uniform(-0.05, 0.4), rng.uniform(-0.2, 0.4)))
+        if np.max(np.linalg.eigvals(linear.hover_state_matrix(HUMMINGBIRD, g)).real) >= 0:
+            n_unstable += 1
+            assert not roa.certify_hover(HUMMINGBIRD, g, SMALL, 0.0, rounds=1, n_grid=3).certified
+    assert n_unstable >= 5
+
+
+# ------------------------------------------------------------------ the gate
+
+def _linear_only(cfg):
+    ref, flag = checks.build_reference(cfg.reference), None
+    from slung_ctrl.flatness import planar as flat
+
+    t = np.linspace(0, 1, 3)
+    flag = flat.flag(ref.flat(t), cfg.vehicle, t=t)
+    return checks._linear_checks(cfg, ref, flag)[0]
+
+
+def test_no_false_pass_at_a_relative_1e6_margin():
+    """A requirement set just above what the gains achieve fails; just below, it passes."""
+    cfg = config.load(PASSING)
+    base = {c.id: c for c in _linear_only(cfg)}
+    pm = min(c.value for k, c in base.items() if k.endswith("phase_margin"))
+    sep = min(c.value for k, c in base.items() if ".separation." in k)
+    for field, value in (("phase_margin_deg", pm), ("tier_separation", sep)):
+        for factor, expect in ((1 + 1e-6, "fail"), (1 - 1e-6, "pass")):
+            req = dataclasses.replace(cfg.requirements, **{field: value * factor})
+            got = _linear_only(dataclasses.replace(cfg, requirements=req))
+            assert checks.verdict_of(got) == expect, (field, factor)
+
+
+def test_region_and_rate_checks_at_a_relative_1e6_margin(certificate):
+    """A certificate whose region factor or rate misses the requirement by 1e-6 fails the gate."""
+    from slung_ctrl.params import Requirements
+
+    c = certificate
+    for factor, expect in ((1 - 1e-6, "fail"), (1 + 1e-6, "pass")):
+        cert = dataclasses.replace(c, region_factor=factor)
+        got = {k.id: k for k in checks.roa_checks_from(cert, Requirements(region=SMALL, decay_rate=c.rate))[0]}
+        assert got["roa.contains_region"].status == expect
+        req = Requirements(region=SMALL, decay_rate=c.rate / factor)
+        got = {k.id: k for k in checks.roa_checks_from(c, req)[0]}
+        assert got["roa.decay_rate"].status == expect
+    for status in ("not_certified", "inconclusive"):
+        got = checks.roa_checks_from(roa.RoaCertificate(status), Requirements())[0]
+        assert all(k.status == ("fail" if status == "not_certified" else "inconclusive") for k in got)
+        assert checks.verdict_of(got) != "pass"
+
+
+@pytest.mark.slow
+def test_monte_carlo_inside_passing_example_10000_runs():
+    """Issue bar: zero failures over at least 10,000 samples inside the certified set."""
+    cfg = config.load(PASSING)
+    cfg = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, samples=10000))
+    from slung_ctrl.verify import montecarlo
+
+    cert = roa.certify_hover(cfg.vehicle, cfg.gains, cfg.requirements.region, cfg.requirements.decay_rate,
+                             thrust_max=cfg.thrust_max)
+    out = montecarlo.inside_check(cert, cfg.vehicle, cfg.gains, references.hover(), samples=10000,
+                                  horizon=cfg.simulation.horizon, seed=0)
+    assert out["samples"] >= 10000 and out["failures"] == 0
