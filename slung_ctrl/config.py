@@ -26,6 +26,8 @@ Schema (SI units, radians); keys marked * are required::
       phase_margin_deg: 45, gain_margin_db: 6, tier_separation: 3, decay_rate: 0.05
       region: {load_position: 0.1, load_velocity: 0.1, load_angle: 0.1, quad_angle: 0.1}
     simulation: {samples: 2000, horizon: 20.0, seed: 0, dt: 0.002}
+    controller: {split: paper}             # tier-3 law of (37)-(38): "paper" (printed: all feedback
+                                           # in A) or "mass_weighted" (erratum P3-5)
 """
 
 from __future__ import annotations
@@ -87,6 +89,7 @@ class VerifyConfig:
     certificate: dict = field(default_factory=dict)
     requirements: Requirements = field(default_factory=Requirements)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    split: str = "paper"
 
 
 class _Doc:
@@ -186,7 +189,8 @@ def loads(text: str, source: str = "<string>") -> VerifyConfig:
     """Parse and validate a gains document (see the module docstring for the schema)."""
     doc = _Doc(text, source)
     top = _mapping(doc, doc.data, "", {"name": False, "vehicle": True, "gains": True, "reference": False,
-                                       "certificate": False, "requirements": False, "simulation": False})
+                                       "certificate": False, "requirements": False, "simulation": False,
+                                       "controller": False})
     veh = _mapping(doc, top["vehicle"], "vehicle", {
         "quad_mass": True, "load_mass": True, "cable_length": True, "quad_inertia": True,
         "gravity": False, "thrust_max": False, "thrust_min": False, "moment_max": False})
@@ -267,12 +271,17 @@ def loads(text: str, source: str = "<string>") -> VerifyConfig:
             skw[k] = _number(doc, sim[k], f"simulation.{k}", positive=True)
     simulation = SimulationSettings(**skw)
 
+    ctl = _mapping(doc, top.get("controller"), "controller", {"split": False})
+    split = ctl.get("split", "paper")
+    if split not in ("paper", "mass_weighted"):
+        raise doc.error("controller.split", f"controller.split must be 'paper' or 'mass_weighted', got {_fmt(split)}.")
+
     name = top.get("name", Path(source).stem)
     if not isinstance(name, str) or not name:
         raise doc.error("name", f"name must be a non-empty string, got {_fmt(name)}.")
     return VerifyConfig(name=name, source=source, sha256=hashlib.sha256(text.encode()).hexdigest(),
                         vehicle=vehicle, gains=gains, reference=reference, certificate=certificate,
-                        requirements=requirements, simulation=simulation, **limits)
+                        requirements=requirements, simulation=simulation, split=split, **limits)
 
 
 def load(path: str | Path) -> VerifyConfig:

@@ -84,3 +84,11 @@ def test_loader_rejects_wrong_values_cleanly(target, replacement):
         config.loads(text, "g.yaml")
     except ConfigError as exc:
         assert str(exc).startswith("g.yaml:")
+
+
+def test_controller_split():
+    c = config.loads(TEXT + "controller: {split: mass_weighted}\n", "g.yaml")
+    assert c.split == "mass_weighted"
+    assert config.loads(TEXT, "g.yaml").split == "paper"
+    with pytest.raises(ConfigError, match="controller.split must be"):
+        config.loads(TEXT + "controller: {split: half}\n", "g.yaml")

@@ -83,21 +83,27 @@ def test_pd_double_integrator_phase_margin():
     assert a.gm_up == np.inf
 
 
+@pytest.mark.parametrize("split", ["paper", "mass_weighted"])
 @pytest.mark.parametrize("g", [GAINS, Gains(quad_attitude=(100, 20), load_attitude=(4, 1), load_position=(0.02, 0.095)),
                                Gains(quad_attitude=(900, 60), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))])
-def test_tier_loops_match_the_full_linearisation(g):
+def test_tier_loops_match_the_full_linearisation(g, split):
     """The horizontal cascade closed loop (all tiers) has exactly the eigenvalues of the hover
     matrix's horizontal block; the vertical loop those of its vertical block."""
-    A = linear.hover_state_matrix(HUMMINGBIRD, g)
-    loops = linear.tier_loops(HUMMINGBIRD, g)
+    A = linear.hover_state_matrix(HUMMINGBIRD, g, split)
+    loops = linear.tier_loops(HUMMINGBIRD, g, split=split)
     hor = [0, 2, 3, 4, 6, 7]
     np.testing.assert_allclose(np.sort_complex(loops["load_position"].analysis.poles),
                                np.sort_complex(np.linalg.eigvals(A[np.ix_(hor, hor)])), rtol=1e-6, atol=1e-8)
     np.testing.assert_allclose(np.sort_complex(loops["load_position_vertical"].analysis.poles),
                                np.sort_complex(np.linalg.eigvals(A[np.ix_([1, 5], [1, 5])])), rtol=1e-9)
     # and the analytic matrix is the Jacobian of the nonlinear closed loop
-    J = linear.numeric_jacobian(lambda E: closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, g), np.zeros(8))
+    J = linear.numeric_jacobian(lambda E: closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, g, split), np.zeros(8))
     np.testing.assert_allclose(J, A, atol=1e-6)
+    # and the simulator's controller gives the same linearisation
+    ff = cascade.nominal(references.hover(), np.array([0.0]), HUMMINGBIRD).take(0)
+    J2 = linear.numeric_jacobian(
+        lambda E: planar.rhs(E, cascade.control(E, ff, g, HUMMINGBIRD, split=split)[0], HUMMINGBIRD), np.zeros(8))
+    np.testing.assert_allclose(J2, A, atol=1e-6)
 
 
 # ------------------------------------------------------------------ certificate

@@ -77,7 +77,7 @@ def _linear_checks(cfg: VerifyConfig, reference, flag) -> tuple[list, dict]:
         f = flag.thrust[:, 0]
         kappas = {"kappa_min": float(f.min() / (veh.quad_mass * veh.cable_length)),
                   "kappa_max": float(f.max() / (veh.quad_mass * veh.cable_length))}
-    rep = linear.analyse(veh, gains, kappas)
+    rep = linear.analyse(veh, gains, kappas, split=cfg.split)
     checks, out = [], {"points": {}, "separation": rep.separation}
     for label, (kap, loops) in rep.points.items():
         out["points"][label] = {"kappa": kap, "tiers": {k: t.analysis.to_dict() for k, t in loops.items()}}
@@ -101,7 +101,7 @@ def _linear_checks(cfg: VerifyConfig, reference, flag) -> tuple[list, dict]:
 
     def closed(E):
         X = x_ref[None, :] + E
-        u, _ = cascade.control(X, ff0, gains, veh)
+        u, _ = cascade.control(X, ff0, gains, veh, split=cfg.split)
         return planar.rhs(X, u, veh)
 
     J = linear.numeric_jacobian(closed, np.zeros(8))
@@ -110,7 +110,7 @@ def _linear_checks(cfg: VerifyConfig, reference, flag) -> tuple[list, dict]:
     max_re = float(eig.real.max())
     detail = "largest real part of the 8-state closed-loop Jacobian (finite differences, O(h^4))"
     if cfg.reference.kind == "hover":
-        err = float(np.abs(J - linear.hover_state_matrix(veh, gains)).max())
+        err = float(np.abs(J - linear.hover_state_matrix(veh, gains, cfg.split)).max())
         out["jacobian_vs_analytic"] = err
         detail += f"; agrees with the analytic hover matrix to {err:.1e}"
     checks.append(_check("linear.closed_loop.max_real_eig", "pass" if max_re < 0 else "fail", max_re, 0.0, -max_re,
@@ -156,7 +156,7 @@ def _roa_checks(cfg: VerifyConfig, quick: bool):
                                                          "references only in this version")
     else:
         cert = roa.certify_hover(cfg.vehicle, cfg.gains, req.region, req.decay_rate, thrust_max=cfg.thrust_max,
-                                 thrust_min=cfg.thrust_min, moment_max=cfg.moment_max,
+                                 thrust_min=cfg.thrust_min, moment_max=cfg.moment_max, split=cfg.split,
                                  **({"n_grid": QUICK["roa_grid"], "golden_steps": QUICK["roa_golden_steps"],
                                      "rate_steps": QUICK["roa_rate_steps"]} if quick else {}))
     checks, region = roa_checks_from(cert, req)
@@ -217,7 +217,7 @@ def _monte_carlo(cfg: VerifyConfig, cert, reference, quick: bool, seed: int, pro
                        "not run: there is no certified set to sample", required=False)], {"inside": {"samples": 0, "failures": 0}}
     limits = _limits(cfg)
     inside = montecarlo.inside_check(cert, cfg.vehicle, cfg.gains, reference, samples=n, horizon=horizon, seed=seed,
-                                     dt=MC_DT, limits=limits)
+                                     dt=MC_DT, limits=limits, split=cfg.split)
     if progress:
         progress("monte_carlo", 0.6)
     fails = inside["failures"]
@@ -229,7 +229,8 @@ def _monte_carlo(cfg: VerifyConfig, cert, reference, quick: bool, seed: int, pro
     out = {"inside": inside}
     if not quick:
         out.update(montecarlo.probe_beyond(cert, cfg.vehicle, cfg.gains, reference, horizon=min(horizon, PROBE_HORIZON),
-                                           seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES, limits=limits))
+                                           seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES, limits=limits,
+                                           split=cfg.split))
     return checks, out
 
 
@@ -274,6 +275,7 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
                                  "decay_rate": cfg.requirements.decay_rate,
                                  "region": cfg.requirements.region.as_dict()},
                 "reference": {"kind": cfg.reference.kind, **dict(cfg.reference.params)},
+                "controller": {"split": cfg.split},
                 "constants": cond["constants"]}
     return VerifyReport(name=cfg.name, source=cfg.source, sha256=cfg.sha256, verdict=verdict_of(checks), checks=checks,
                         region=region, monte_carlo=mc, linear=lin, certificates=certificates, settings=settings,

@@ -166,10 +166,18 @@ def analyse_loop(L, T) -> LoopAnalysis:
     return LoopAnalysis(True, hi, lo, gm_db, pm, wgc, wpc, delay, bw, poles, damping)
 
 
-def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None) -> dict[str, TierLoop]:
+def _loop_mass(vehicle: Vehicle, split: str) -> float:
+    """Mass the horizontal position loop acts on: m_L with the printed split of (37)-(38)
+    (erratum P3-5), m_Q + m_L with the mass-weighted split."""
+    if split not in ("paper", "mass_weighted"):
+        raise ValueError(f"`split` must be 'paper' or 'mass_weighted', got {split!r}.")
+    return vehicle.load_mass if split == "paper" else vehicle.total_mass
+
+
+def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, split: str = "paper") -> dict[str, TierLoop]:
     """The four loops of the cascade at an operating point with kappa = f/(m_Q l) [1/s^2].
 
-    kappa defaults to hover, (m_Q + m_L) g / (m_Q l).
+    kappa defaults to hover, (m_Q + m_L) g / (m_Q l); ``split`` selects the tier-3 law.
     """
     mq, ml, l = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length
     m = mq + ml
@@ -188,8 +196,9 @@ def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None) ->
     cl2_den = np.polyadd(g2_den, np.polymul([kdL, kpL], g2_num))
     T2 = _tf(kpL * g2_num, cl2_den)
     t2n, t2d = kpL * g2_num, cl2_den
-    L3 = _tf(np.polymul([kdx, kpx], t2n), np.polymul([ml, 0.0, 0.0], t2d))
-    T3 = _tf(np.polymul([kdx, kpx], t2n), np.polyadd(np.polymul([ml, 0.0, 0.0], t2d), np.polymul([kdx, kpx], t2n)))
+    mx = _loop_mass(vehicle, split)
+    L3 = _tf(np.polymul([kdx, kpx], t2n), np.polymul([mx, 0.0, 0.0], t2d))
+    T3 = _tf(np.polymul([kdx, kpx], t2n), np.polyadd(np.polymul([mx, 0.0, 0.0], t2d), np.polymul([kdx, kpx], t2n)))
     L3z = _tf([kdx, kpx], [m, 0.0, 0.0])
     T3z = _tf([kdx, kpx], [m, kdx, kpx])
     out = {}
@@ -199,7 +208,7 @@ def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None) ->
     return out
 
 
-def hover_state_matrix(vehicle: Vehicle, gains: Gains) -> np.ndarray:
+def hover_state_matrix(vehicle: Vehicle, gains: Gains, split: str = "paper") -> np.ndarray:
     """Analytic 8x8 closed-loop state matrix at hover (state order of models.planar).
 
     Small-angle linearisation of models.planar.rhs under the cascade at a hover reference
@@ -222,8 +231,9 @@ def hover_state_matrix(vehicle: Vehicle, gains: Gains) -> np.ndarray:
     # v as a row over the state: -kpL (phi_L - (kpx x + kdx xdot)/(mL g)) - kdL phidot_L
     v = np.zeros(8)
     v[2] = -kpL
-    v[0] = kpL * kpx / (ml * g)
-    v[4] = kpL * kdx / (ml * g)
+    mx = _loop_mass(vehicle, split)
+    v[0] = kpL * kpx / (mx * g)
+    v[4] = kpL * kdx / (mx * g)
     v[6] = -kdL
     A[7] = kpQ * v
     A[7, 2] += kpQ
@@ -255,13 +265,14 @@ class LinearReport:
     separation: dict = field(default_factory=dict)      # label -> {"attitude/load": r, "load/position": r}
 
 
-def analyse(vehicle: Vehicle, gains: Gains, kappas: dict[str, float] | None = None) -> LinearReport:
+def analyse(vehicle: Vehicle, gains: Gains, kappas: dict[str, float] | None = None, *,
+            split: str = "paper") -> LinearReport:
     """Tier loops at hover (and at extra operating points ``kappas``: label -> kappa)."""
     pts = {"hover": vehicle.hover_thrust / (vehicle.quad_mass * vehicle.cable_length)}
     pts.update(kappas or {})
     points, sep = {}, {}
     for label, kap in pts.items():
-        loops = tier_loops(vehicle, gains, kappa=kap)
+        loops = tier_loops(vehicle, gains, kappa=kap, split=split)
         points[label] = (kap, loops)
         bw = {k: loops[k].analysis.bandwidth for k in loops}
         sep[label] = {"quad_attitude/load_attitude": bw["quad_attitude"] / bw["load_attitude"],

@@ -296,11 +296,11 @@ class _Sdp:
         return Pz, [tau.value.copy() for tau in self.taus], float(self.s.value), solver, status
 
 
-def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray) -> np.ndarray | None:
+def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray, split: str = "paper") -> np.ndarray | None:
     """Bounding box of the linear-Lyapunov ellipsoid through the region (the box's shape)."""
     from scipy.linalg import solve_continuous_lyapunov
 
-    A0 = hover_state_matrix(vehicle, gains)
+    A0 = hover_state_matrix(vehicle, gains, split)
     if np.max(np.linalg.eigvals(A0).real) >= 0.0:
         return None
     P0 = solve_continuous_lyapunov(A0.T, -np.eye(8))
@@ -337,7 +337,7 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
     vertices = region_vertices(region)
     if not np.any(vertices):
         vertices = vertices + np.eye(8)[:64 % 8]  # degenerate region: certify a nonempty set
-    shape = _box_shape(vehicle, gains, vertices)
+    shape = _box_shape(vehicle, gains, vertices, split)
     if shape is None:
         return RoaCertificate("not_certified", detail="the hover linearisation is not asymptotically stable",
                               solve_time=time.perf_counter() - t0)
@@ -388,7 +388,7 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
         # the region fits: push the rate as far as it still fits (bisection, same box)
         ldi_z = scale_ldi(interval_jacobian(b, vehicle, gains, split), b)
         vz = vertices / b
-        lo, hi = rate, max(rate, -float(np.max(np.linalg.eigvals(hover_state_matrix(vehicle, gains)).real)))
+        lo, hi = rate, max(rate, -float(np.max(np.linalg.eigvals(hover_state_matrix(vehicle, gains, split)).real)))
         for _ in range(rate_steps):
             mid = 0.5 * (lo + hi)
             Pz, tau_m, sv, solver_m, status_m = sdp.solve(ldi_z, mid, vz)
