@@ -26,6 +26,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..params import Vehicle
+from .integrators import rk4_step
 
 __all__ = ["HybridModel", "HybridTrajectory", "Event", "planar_model", "spatial_model", "rk4_step",
            "simulate_hybrid"]
@@ -67,15 +68,6 @@ def spatial_model() -> HybridModel:
     from . import spatial
 
     return HybridModel("spatial", spatial, spatial.N_X, spatial.N_XS)
-
-
-def rk4_step(f: Callable, x: np.ndarray, t: float, h: float) -> np.ndarray:
-    """One classical Runge-Kutta step of xdot = f(t, x)."""
-    k1 = f(t, x)
-    k2 = f(t + 0.5 * h, x + (0.5 * h) * k1)
-    k3 = f(t + 0.5 * h, x + (0.5 * h) * k2)
-    k4 = f(t + h, x + h * k3)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
 @dataclass(frozen=True, slots=True)

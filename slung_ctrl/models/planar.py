@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..params import Vehicle
+from .cable import check_restitution, impulse
 
 __all__ = [
     "N_X", "N_U", "N_XS",
@@ -217,12 +218,10 @@ def separation_rate(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
 
 def impact(xs: np.ndarray, vehicle: Vehicle, restitution: float = 0.0) -> np.ndarray:
-    """Cable-jerk impulse at re-tension (slack state in, slack state out).
+    """Cable-jerk impulse at re-tension (slack state in, slack state out), :mod:`.cable`.
 
-    An impulse J_imp along n = (x_L - x_Q)/|x_L - x_Q| acts on the load (-J_imp n) and on the
-    quadrotor (+J_imp n), so total linear momentum is conserved exactly. With separation
-    rate s = n.(v_L - v_Q) > 0 the post-impact rate is -e s, giving J_imp = (1 + e) mu s with
-    mu = m_Q m_L / (m_Q + m_L); kinetic energy drops by (1 - e^2) mu s^2 / 2 >= 0.
+    Total linear momentum is conserved exactly; the separation rate s > 0 becomes -e s and the
+    kinetic energy drops by (1 - e^2) mu s^2 / 2, mu = m_Q m_L / (m_Q + m_L).
 
     Parameters
     ----------
@@ -231,17 +230,12 @@ def impact(xs: np.ndarray, vehicle: Vehicle, restitution: float = 0.0) -> np.nda
         after which the cable stays taut.
     """
     xs = _check_last("xs", xs, N_XS)
-    e = float(restitution)
-    if not 0.0 <= e <= 1.0:
-        raise ConfigError(f"`restitution` must lie in [0, 1], got {restitution!r}.")
-    mq, ml = vehicle.quad_mass, vehicle.load_mass
+    e = check_restitution(restitution)
     r, v = _relative(xs)
-    n = r / np.sqrt(np.sum(r * r, axis=-1, keepdims=True))
-    s = np.sum(n * v, axis=-1)
-    j = (1.0 + e) * np.maximum(s, 0.0) * (mq * ml / (mq + ml))  # no impulse while approaching
+    dv_l, dv_q = impulse(r, v, vehicle.quad_mass, vehicle.load_mass, e)
     out = xs.copy()
-    out[..., [S_VXL, S_VZL]] -= (j / ml)[..., None] * n
-    out[..., [S_VXQ, S_VZQ]] += (j / mq)[..., None] * n
+    out[..., [S_VXL, S_VZL]] += dv_l
+    out[..., [S_VXQ, S_VZQ]] += dv_q
     return out
 
 

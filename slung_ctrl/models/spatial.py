@@ -41,6 +41,8 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..params import Vehicle
+from .cable import check_restitution, impulse
+from .integrators import rk4_step
 from . import planar
 
 __all__ = [
@@ -427,21 +429,14 @@ def impact(xs: np.ndarray, vehicle: Vehicle, restitution: float = 0.0) -> np.nda
         Post-impact slack state.
     """
     xs = _check_last("xs", xs, N_XS)
-    try:
-        e = float(restitution)
-    except (TypeError, ValueError):
-        raise ConfigError(f"`restitution` must be a float in [0, 1], got {restitution!r}.") from None
-    if not 0.0 <= e <= 1.0:
-        raise ConfigError(f"`restitution` must lie in [0, 1], got {restitution!r}.")
+    e = check_restitution(restitution)
     mq, ml, l, g, J = _vehicle(vehicle)
     batch, (xs,) = _broadcast((mq, ml, l, g, J), ("xs", xs))
     r, v = _relative(xs)
-    n = r / np.sqrt(_dot(r, r))[..., None]
-    s = _dot(n, v)
-    j = (1.0 + e) * np.maximum(s, 0.0) * (mq * ml / (mq + ml))  # no impulse while approaching
+    dv_l, dv_q = impulse(r, v, mq, ml, e)
     out = np.array(xs, dtype=float)
-    out[..., IS_V_L] -= (j / ml)[..., None] * n
-    out[..., IS_V_Q] += (j / mq)[..., None] * n
+    out[..., IS_V_L] += dv_l
+    out[..., IS_V_Q] += dv_q
     return out
 
 
@@ -474,15 +469,8 @@ def project_slack(xs: np.ndarray) -> np.ndarray:
 def _rk4(f: Callable, proj: Callable, x: np.ndarray, u_fn: UFn, t, h, vehicle: Vehicle) -> np.ndarray:
     t = np.asarray(t, dtype=float)
     h = np.asarray(h, dtype=float)
-    hb = h[..., None]
-    k1 = f(x, u_fn(t, x), vehicle)
-    x2 = x + 0.5 * hb * k1
-    k2 = f(x2, u_fn(t + 0.5 * h, x2), vehicle)
-    x3 = x + 0.5 * hb * k2
-    k3 = f(x3, u_fn(t + 0.5 * h, x3), vehicle)
-    x4 = x + hb * k3
-    k4 = f(x4, u_fn(t + h, x4), vehicle)
-    return proj(x + (hb / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
+    fx = lambda tt, xx: f(xx, u_fn(tt, xx), vehicle)  # noqa: E731
+    return proj(rk4_step(fx, x, t, h, h[..., None]))
 
 
 def step(x: np.ndarray, u_fn: UFn, t: float, h: float, vehicle: Vehicle) -> np.ndarray:
