@@ -1,0 +1,512 @@
+"""The report as a renderer-neutral document: headings, paragraphs, tables and figures.
+
+:func:`build_document` turns a :class:`~slung_ctrl.verify.results.VerifyReport` (and the
+:class:`~slung_ctrl.config.VerifyConfig` it came from) into a :class:`Document`; the HTML and
+PDF renderers (:mod:`.html`, :mod:`.pdf`) walk the same blocks, so both files carry the same
+content. Figures are blocks holding a zero-argument builder; they are built once by
+:func:`slung_ctrl.report.render` and drawn by both renderers. Nothing here is timed or
+dated: the document depends only on the report, the config, the seed and the command line.
+"""
+
+from __future__ import annotations
+
+import platform
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..verify.output import fmt_num, format_summary
+from ..verify.results import VerifyReport
+
+__all__ = ["Heading", "Para", "Table", "FigureBlock", "Document", "build_document", "sorted_checks", "check_group",
+           "proposition_rows", "STATUS_ORDER"]
+
+STATUS_ORDER = {"fail": 0, "inconclusive": 1, "pass": 2, "info": 3}
+MATRIX_SIG = 6  # significant digits of matrix entries
+
+
+@dataclass(frozen=True, slots=True)
+class Heading:
+    """Section heading; ``anchor`` is its HTML id."""
+
+    level: int
+    text: str
+    anchor: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class Para:
+    """A paragraph. ``style``: "" (plain), "verdict-pass|fail|inconclusive", "why", "note" or "mono"."""
+
+    text: str
+    style: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class Table:
+    """A table of strings. ``status_col`` (index) colours rows by their status cell;
+    ``wide_col`` (index) is the column that wraps first in the PDF (a detail text)."""
+
+    columns: tuple
+    rows: tuple
+    caption: str = ""
+    status_col: int | None = None
+    wide_col: int | None = None
+    numeric: tuple = ()  # indices of right-aligned columns
+
+
+@dataclass(frozen=True, slots=True)
+class FigureBlock:
+    """A figure: ``build()`` returns a matplotlib Figure (called once per render)."""
+
+    key: str
+    title: str
+    caption: str
+    build: Callable = field(repr=False, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Document:
+    title: str
+    subtitle: str
+    blocks: tuple
+
+    def figures(self) -> list[FigureBlock]:
+        return [b for b in self.blocks if isinstance(b, FigureBlock)]
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _f(x, sig: int = 4) -> str:
+    return fmt_num(x, sig)
+
+
+def _matrix_rows(M, names=None) -> tuple:
+    M = np.asarray(M, float)
+    names = names or [str(k) for k in range(M.shape[0])]
+    return tuple((names[r], *(_f(v, MATRIX_SIG) for v in M[r])) for r in range(M.shape[0]))
+
+
+def _kv(mapping, skip=()) -> tuple:
+    rows = []
+    for k, v in dict(mapping or {}).items():
+        if k in skip:
+            continue
+        if isinstance(v, dict):
+            v = ", ".join(f"{kk} {_f(vv) if not isinstance(vv, str) else vv}" for kk, vv in v.items())
+        elif isinstance(v, (list, tuple)):
+            v = "[" + ", ".join(_f(x) if not isinstance(x, str) else x for x in v) + "]"
+        elif not isinstance(v, str):
+            v = _f(v)
+        rows.append((str(k), v))
+    return tuple(rows)
+
+
+def check_group(c) -> int:
+    """0 required and not passing, 1 not required and not passing, 2 pass, 3 info."""
+    bad = c.status in ("fail", "inconclusive")
+    return 0 if (bad and c.required) else 1 if bad else 2 if c.status == "pass" else 3
+
+
+def sorted_checks(report: VerifyReport) -> list:
+    """Every check, failing ones first: required checks that did not pass (fail before
+    inconclusive), then the other non-passing checks, then passes, then info; report order
+    within each."""
+    idx = {id(c): n for n, c in enumerate(report.checks)}
+    return sorted(report.checks, key=lambda c: (check_group(c), STATUS_ORDER.get(c.status, 9), idx[id(c)]))
+
+
+_VARIANTS = (".corrected", ".exact")
+
+
+def proposition_rows(report: VerifyReport) -> list[tuple]:
+    """Rows (base id, printed check or None, variant suffix, corrected/exact check or None).
+
+    A condition id ``prop*.X`` is the printed form; ``prop*.X.corrected`` / ``.exact`` are its
+    corrected forms. One row per printed form without a correction, one per correction.
+    """
+    props = [c for c in report.checks if c.id.startswith("prop")]
+    by_id = {c.id: c for c in props}
+    bases: list[str] = []
+    for c in props:
+        base = c.id
+        for suf in _VARIANTS:
+            if c.id.endswith(suf):
+                base = c.id[: -len(suf)]
+        if base not in bases:
+            bases.append(base)
+    rows = []
+    for base in bases:
+        printed = by_id.get(base)
+        variants = [(suf, by_id[base + suf]) for suf in _VARIANTS if base + suf in by_id]
+        if not variants:
+            rows.append((base, printed, "", None))
+        for suf, c in variants:
+            rows.append((base, printed, suf.lstrip("."), c))
+    return rows
+
+
+def _cell_check(c) -> tuple:
+    if c is None:
+        return ("-", "", "", "")
+    return (c.status, _f(c.value), _f(c.threshold), _f(c.margin))
+
+
+# ----------------------------------------------------------------------------- sections
+
+def _verdict_section(report: VerifyReport) -> list:
+    req = [c for c in report.checks if c.required]
+    n = {s: sum(c.status == s for c in req) for s in ("pass", "fail", "inconclusive")}
+    out = [Heading(1, "Verdict", "verdict"),
+           Para(f"{report.verdict.upper()} (exit code {report.exit_code}): {n['fail']} required check(s) fail, "
+                f"{n['inconclusive']} inconclusive, {n['pass']} pass of {len(req)} required; "
+                f"{len(report.checks) - len(req)} further checks are reported and never gate.",
+                f"verdict-{report.verdict}")]
+    failing = report.failing()
+    if failing:
+        out.append(Heading(2, "Why", "why"))
+        for c in failing:
+            out.append(Para(f"{c.id}: {c.status}: value {_f(c.value)} {c.unit} against threshold "
+                            f"{_f(c.threshold)} {c.unit} (margin {_f(c.margin)}). {c.detail}".replace("  ", " "), "why"))
+    others = [c for c in report.checks if not c.required and c.status in ("fail", "inconclusive")]
+    if others:
+        out.append(Para("Not gating but not passing: " + ", ".join(f"{c.id} ({c.status})" for c in others)
+                        + ". The paper's printed conditions are reported for comparison; several are wrong as "
+                          "printed (see the proposition table).", "note"))
+    for line in format_summary(report, width=10_000):
+        out.append(Para(line, "mono"))
+    rows = tuple((str(k + 1), c.id, "yes" if c.required else "no", c.status, _f(c.value), _f(c.threshold),
+                  _f(c.margin), c.unit, c.detail) for k, c in enumerate(sorted_checks(report)))
+    out.append(Table(("#", "check id", "required", "status", "value", "threshold", "margin", "unit", "detail"), rows,
+                     caption=f"All {len(report.checks)} checks: required ones that did not pass first, then the "
+                             "other non-passing ones, passes, and info.",
+                     status_col=3, wide_col=8, numeric=(0, 4, 5, 6)))
+    return out
+
+
+def _vehicle_section(report: VerifyReport, config) -> list:
+    v, g = config.vehicle, config.gains
+    kap = v.hover_thrust / (v.quad_mass * v.cable_length)
+    veh = (("m_Q", "quadrotor mass", _f(v.quad_mass, 6), "kg"),
+           ("m_L", "load mass", _f(v.load_mass, 6), "kg"),
+           ("l", "cable length", _f(v.cable_length, 6), "m"),
+           ("J_Q", "quadrotor roll inertia (planar)", _f(v.planar_inertia, 6), "kg m^2"),
+           ("g", "gravity", _f(v.gravity, 6), "m/s^2"),
+           ("(m_Q + m_L) g", "hover thrust", _f(v.hover_thrust, 6), "N"),
+           ("kappa", "f/(m_Q l) at hover", _f(kap, 6), "1/s^2"),
+           ("f_max", "thrust limit", _f(config.thrust_max) if config.thrust_max is not None else "none", "N"),
+           ("f_min", "thrust floor", _f(config.thrust_min) if config.thrust_min is not None else "none", "N"),
+           ("M_max", "moment limit", _f(config.moment_max) if config.moment_max is not None else "none", "N m"))
+    gains = (("quadrotor attitude", "(25)", _f(g.quad_attitude[0], 6), _f(g.quad_attitude[1], 6)),
+             ("load attitude", "(29)", _f(g.load_attitude[0], 6), _f(g.load_attitude[1], 6)),
+             ("load position", "(35)-(37)", _f(g.load_position[0], 6), _f(g.load_position[1], 6)))
+    req = config.requirements
+    reqs = (("phase margin", _f(req.phase_margin_deg), "deg"), ("gain margin", _f(req.gain_margin_db), "dB"),
+            ("tier separation", _f(req.tier_separation), ""), ("decay rate", _f(req.decay_rate), "1/s"),
+            *((f"region.{k}", _f(val), {"load_position": "m", "load_velocity": "m/s"}.get(k, "rad"))
+              for k, val in req.region.as_dict().items()))
+    ref = (("kind", config.reference.kind), *((str(k), str(val)) for k, val in dict(config.reference.params).items()))
+    return [Heading(1, "Vehicle and gains", "vehicle"),
+            Para(f"Gain set '{report.name}' from {report.source} (sha256 {report.sha256})."),
+            Table(("symbol", "quantity", "value", "unit"), veh, caption="Vehicle (SI units).", numeric=(2,)),
+            Table(("tier", "equation", "k_p", "k_d"), gains, caption="Cascade gains.", numeric=(2, 3)),
+            Table(("reference", "value"), ref, caption="Reference motion."),
+            Table(("requirement", "value", "unit"), reqs, caption="Requirements of the gate.", numeric=(1,))]
+
+
+def _linear_section(report: VerifyReport, config, loops_at: dict, figs) -> list:
+    lin = dict(report.linear)
+    out = [Heading(1, "Linear analysis of the tiers", "linear"),
+           Para("Each tier's loop L is broken at its own command with the inner tiers closed (small-angle "
+                "linearisation, slung_ctrl.verify.linear); T is its command response. Gain margins are exact "
+                "root-locus margins; the figures are recomputed from the same transfer functions.")]
+    for label, pt in dict(lin.get("points") or {}).items():
+        tiers = dict(pt.get("tiers") or {})
+        rows = []
+        for name, a in tiers.items():
+            poles = "; ".join(f"{_f(re)}{'+' if im >= 0 else '-'}{_f(abs(im))}j" for re, im in a.get("poles", []))
+            rows.append((name, "yes" if a.get("stable") else "NO", _f(a.get("pm_deg")), _f(a.get("wgc")),
+                         _f(a.get("gm_db")), _f(a.get("gm_up")), _f(a.get("gm_down")), _f(a.get("wpc")),
+                         _f(a.get("delay_margin")), _f(a.get("bandwidth")), poles))
+        out.append(Heading(2, f"Operating point '{label}' (kappa = {_f(pt.get('kappa'), 6)} 1/s^2)", f"linear-{label}"))
+        out.append(Table(("tier", "stable", "PM [deg]", "w_gc [rad/s]", "GM [dB]", "gain up x", "gain down x",
+                          "w_pc [rad/s]", "delay margin [s]", "bandwidth [rad/s]", "closed-loop poles [1/s]"),
+                         tuple(rows), caption="Margins and closed-loop figures per tier.", wide_col=10,
+                         numeric=tuple(range(2, 10))))
+        sep = dict(dict(lin.get("separation") or {}).get(label) or {})
+        if sep:
+            out.append(Table(("bandwidth ratio", "value", "required"),
+                             tuple((k, _f(v), _f(config.requirements.tier_separation)) for k, v in sep.items()),
+                             caption="Time-scale separation between consecutive tiers.", numeric=(1, 2)))
+        loops = loops_at.get(label)
+        if loops is not None:
+            kap = _f(pt.get("kappa"), 6)
+            out.append(figs.block(f"bode-{label}", f"Bode plots at '{label}'",
+                                  "Magnitude and phase of each tier's loop L (|T| dashed); phase margin (PM) at the "
+                                  "gain crossover and gain margin (GM) at the phase crossover marked with the "
+                                  "report's values; the triangle marks the -3 dB bandwidth of T.",
+                                  "bode_figure", loops, tiers, title=f"Bode plots of the tier loops, {label} (kappa {kap})"))
+            out.append(figs.block(f"step-{label}", f"Step responses at '{label}'",
+                                  "Unit-step response of each tier's command response T with the 2 % band.",
+                                  "step_figure", loops, title=f"Step responses of the tiers, {label} (kappa {kap})"))
+            out.append(figs.block(f"poles-{label}", f"Pole map at '{label}'",
+                                  "Closed-loop poles of each tier (circles) and eigenvalues of the full 8-state "
+                                  "closed-loop Jacobian at the reference's start (crosses); right: zoom on the slow "
+                                  "poles with damping-ratio rays.",
+                                  "pole_figure", loops, lin.get("closed_loop_eigenvalues"),
+                                  title=f"Pole map, {label}"))
+    eig = lin.get("closed_loop_eigenvalues") or []
+    if eig:
+        s = ", ".join(f"{_f(re)}{'+' if im >= 0 else '-'}{_f(abs(im))}j" for re, im in eig)
+        txt = f"Eigenvalues of the 8-state closed-loop Jacobian (finite differences of the nonlinear model): {s}."
+        if "jacobian_vs_analytic" in lin:
+            txt += f" Largest difference from the analytic hover matrix: {_f(lin['jacobian_vs_analytic'])}."
+        out.append(Para(txt))
+    return out
+
+
+def _proposition_section(report: VerifyReport) -> list:
+    rows = []
+    for base, printed, kind, corr in proposition_rows(report):
+        p, c = _cell_check(printed), _cell_check(corr)
+        detail = " | ".join(x.detail for x in (printed, corr) if x is not None)
+        rows.append((base, *p, kind or "-", *c, detail))
+    out = [Heading(1, "Proposition conditions: as printed and corrected", "propositions"),
+           Para("The gain conditions of Propositions 1-3 exactly as printed in the paper (id prop*.*) next to "
+                "their corrected or exact forms (id suffix .corrected / .exact; errata ids in the details). "
+                "None of them gates the verdict: several printed conditions are wrong, and the corrected "
+                "Prop. 3 chain is necessary, not sufficient."),
+           Table(("condition", "printed: status", "value", "threshold", "margin", "form", "corrected: status",
+                  "value", "threshold", "margin", "detail"), tuple(rows),
+                 caption="Printed versus corrected conditions (status columns coloured: the corrected one).",
+                 status_col=6, wide_col=10, numeric=(2, 3, 4, 7, 8, 9))]
+    consts = dict(dict(report.settings).get("constants") or {})
+    if consts:
+        src = dict(consts.get("sources") or {})
+        out.append(Table(("constant", "value", "source"),
+                         tuple((k, _f(v, 6), src.get(k, "")) for k, v in consts.items() if k != "sources"),
+                         caption="Proof constants used by the conditions.", wide_col=2, numeric=(1,)))
+    return out
+
+
+def _certificate_section(report: VerifyReport) -> list:
+    from ..verify.roa import STATE_NAMES
+
+    out = [Heading(1, "Certificates", "certificates"),
+           Para("Lyapunov certificates found by an SDP solver and re-checked with numpy (a solver status is "
+                "never trusted: only the re-check certifies). Re-check margins are relative eigenvalue margins.")]
+    for kind, cert in dict(report.certificates).items():
+        cert = dict(cert)
+        out.append(Heading(2, f"Certificate {kind}", f"cert-{kind}"))
+        rows = [("status", str(cert.get("status", "pass" if cert.get("certified") else "inconclusive"))),
+                ("certified (re-check passed)", "yes" if cert.get("certified") else "no"),
+                ("decay rate [1/s]", _f(cert.get("rate"), 6)),
+                ("level", _f(cert.get("level"), 6)),
+                ("solver", str(cert.get("solver", ""))),
+                ("solver status (reported only)", str(cert.get("solver_status", "")))]
+        if "recheck_margin" in cert:
+            rows.append(("re-check margin", _f(cert["recheck_margin"], 6)))
+        for k, v in dict(cert.get("recheck") or {}).items():
+            rows.append((f"re-check: {k}", _f(v, 6) if not isinstance(v, str) else v))
+        for k, v in dict(cert.get("extra") or {}).items():
+            rows.append((f"extra: {k}", _f(v, 6) if not isinstance(v, (str, dict, list)) else str(v)))
+        P = cert.get("P")
+        if P is not None:
+            ev = np.linalg.eigvalsh(0.5 * (np.asarray(P, float) + np.asarray(P, float).T))
+            rows.append(("eig(P) min / max", f"{_f(ev.min(), 6)} / {_f(ev.max(), 6)}"))
+            rows.append(("cond(P)", _f(ev.max() / ev.min(), 6) if ev.min() > 0 else "not PD"))
+        rows.append(("detail", str(cert.get("detail", ""))))
+        out.append(Table(("field", "value"), tuple(rows), caption=f"Certificate {kind}.", status_col=None, wide_col=1))
+        if P is not None:
+            P = np.asarray(P, float)
+            names = list(STATE_NAMES) if P.shape[0] == 8 else [f"z{k + 1}" for k in range(P.shape[0])]
+            out.append(Table(("P", *names), _matrix_rows(P, names),
+                             caption=f"P of V(z) = z^T P z for {kind} ({P.shape[0]}x{P.shape[0]}).",
+                             numeric=tuple(range(1, P.shape[0] + 1))))
+    return out
+
+
+def _region_section(report: VerifyReport, figs, study_builder) -> list:
+    from ..verify.roa import STATE_NAMES
+
+    reg, mc = dict(report.region), dict(report.monte_carlo)
+    out = [Heading(1, "Certified region and Monte Carlo", "region")]
+    req, box = dict(reg.get("required") or {}), dict(reg.get("box") or {})
+    if reg:
+        out.append(Para(f"Certificate status: {reg.get('status', 'unknown')}; certified rate "
+                        f"{_f(reg.get('rate'))} 1/s; region factor {_f(reg.get('region_factor'))} "
+                        f"({'contains' if reg.get('contains_required') else 'does NOT contain'} the required region). "
+                        f"{reg.get('detail', '')}"))
+        out.append(Table(("region key", "required (+-)", "certified box (+-)"),
+                         tuple((k, _f(req.get(k)), _f(box.get(k))) for k in req),
+                         caption="Required box of initial deviations and the largest certified box (rates zero).",
+                         numeric=(1, 2)))
+    if reg.get("axis_extent"):
+        ax, pr = dict(reg["axis_extent"]), dict(reg.get("projection_extent") or {})
+        bw = list(reg.get("box_halfwidths") or [])
+        emp = dict(mc.get("empirical_axis_extent") or {})
+        cons = dict(mc.get("conservatism") or {})
+        rows = tuple((n, _f(ax.get(n)), _f(pr.get(n)), _f(bw[k]) if k < len(bw) else "",
+                      _f(emp.get(n)) if emp else "not run", _f(cons.get(n)) if cons else "not run")
+                     for k, n in enumerate(STATE_NAMES))
+        out.append(Table(("error", "axis extent", "projection extent", "interval box half-width",
+                          "empirical axis extent", "conservatism (emp./cert.)"), rows,
+                         caption="Extent of the certified set {e^T P e <= 1} per error coordinate (SI units); the "
+                                 "empirical extents come from the probes beyond the set (full runs only).",
+                         numeric=(1, 2, 3, 4, 5)))
+    if reg.get("assumptions"):
+        out.append(Table(("assumption on the box", "value"), _kv(reg["assumptions"]),
+                         caption="What the interval model assumes on the box, checked.", wide_col=1))
+    inside = dict(mc.get("inside") or {})
+    if inside:
+        out.append(Table(("Monte Carlo inside the certified set", "value"),
+                         _kv(inside, skip=("failed_initial_errors",)),
+                         caption="Runs started inside the certified set (half on its boundary).", wide_col=1))
+        for k, e in enumerate(inside.get("failed_initial_errors") or []):
+            out.append(Para(f"failing initial error {k + 1}: " + ", ".join(f"{n} {_f(v, 6)}" for n, v in e.items()),
+                            "why"))
+    shells = mc.get("shells") or []
+    if shells:
+        out.append(Table(("shell scale", "samples", "converged fraction"),
+                         tuple((_f(s.get("scale")), _f(s.get("samples")), _f(s.get("converged_fraction")))
+                               for s in shells),
+                         caption="Probes on scaled boundaries of the certified set.", numeric=(0, 1, 2)))
+    study = study_builder()
+    rule = (f"An initial error 'decays' when the run did not diverge and V(e(T)) <= V(e(0)) exp(-2 x {_f(study.rate)} "
+            f"x {study.horizon:g}) at T = {study.horizon:g} s")
+    rule += {"certificate": " with V the certificate's form and its certified rate.",
+             "linearisation": " with V the Lyapunov function of the closed-loop Jacobian A at the start "
+                              "(A^T P + P A = -I; no certificate exists) and the rate it guarantees the "
+                              "linearisation, 1/(2 lambda_max(P)).",
+             "region box": " with V a diagonal form scaled by the required region and the required rate "
+                           "(no certificate exists and the Jacobian is not Hurwitz)."}[study.form]
+    g = study.outcome[0].shape
+    out.append(figs.block("region-slices", "Certified region on 2D slices",
+                          f"{rule} Green: decays with the cable taut; orange: decays after the cable went slack; "
+                          f"red: does not decay at that rate; black: diverged. Dash-dotted: the empirical boundary "
+                          f"(the contour between decaying and other grid points; absent when every point decays). "
+                          f"Solid blue: the certified set on the slice; dashed: its projection onto the slice; "
+                          f"purple: the required region. A {g[0]} x {g[1]} grid per slice (the other six errors "
+                          f"zero), evenly spaced in the symlog axes: linear inside the certified extent, "
+                          f"logarithmic out to the physical caps of the Monte-Carlo probes; RK4 step {study.dt:g} s.",
+                          "region_slices_figure", study))
+    rows = []
+    for s, counts in enumerate(study.counts()):
+        i, j = study.axes[s]
+        rows.append((f"{STATE_NAMES[i]} - {STATE_NAMES[j]}", *(str(v) for v in counts.values()),
+                     f"{_f(np.max(np.abs(study.grid[s][0])))} / {_f(np.max(np.abs(study.grid[s][1])))}"))
+    from .figures import OUTCOMES
+
+    out.append(Table(("slice", *(v[0] for v in OUTCOMES.values()), "grid extent (x / y)"), tuple(rows),
+                     caption=f"Outcome counts of the {study.runs_per_slice} runs per slice.",
+                     numeric=tuple(range(1, len(OUTCOMES) + 1))))
+    return out
+
+
+def _tracking_section(figs, run_builder, config) -> list:
+    from ..sim.batch import Status
+    from ..verify.roa import STATE_NAMES
+
+    run = run_builder()
+    flags = [s.name.lower() for s in Status if run.status & s] or ["none"]
+    e_end = run.x[-1] - run.x_ref[-1]
+    taut = ~run.slack
+    rows = (("reference", config.reference.kind),
+            ("initial error", ", ".join(f"{n} {_f(v)}" for n, v in zip(STATE_NAMES, run.e0) if v)),
+            ("horizon / RK4 step", f"{_f(run.t[-1])} s / {_f(run.dt)} s"),
+            ("status flags", ", ".join(flags)),
+            ("final load position error", f"{_f(np.hypot(e_end[0], e_end[1]))} m"),
+            ("max |swing angle|", f"{_f(np.degrees(np.max(np.abs(run.x[:, 2]))))} deg"),
+            ("min tension while taut", f"{_f(run.tension[taut].min()) if taut.any() else 'nan'} N"),
+            ("samples slack", str(int(run.slack.sum()))))
+    return [Heading(1, "Tracking", "tracking"),
+            Para("One closed-loop run of the reference from the all-positive corner of the required region "
+                 "(rates zero), on the hybrid planar model with the cascade controller."),
+            Table(("run", "value"), rows, caption="Tracking run summary.", wide_col=1),
+            figs.block("tracking", "Tracking of the reference",
+                       "Load path and quadrotor path in the plane (axes not to scale), swing and roll angles, and "
+                       "the cable tension (recomputed from the recorded states with the same controller).",
+                       "tracking_figure", run, title=f"Tracking the '{config.reference.kind}' reference")]
+
+
+def _footer(report: VerifyReport, *, command: str, file_hash: str) -> list:
+    from importlib import metadata
+
+    versions = dict(report.versions)
+    for pkg in ("matplotlib",):
+        try:
+            versions.setdefault(pkg, metadata.version(pkg))
+        except metadata.PackageNotFoundError:  # pragma: no cover - matplotlib draws this report
+            versions.setdefault(pkg, "not installed")
+    versions.setdefault("python", platform.python_version())
+    st = dict(report.settings)
+    rows = (("slung-ctrl and solvers", ", ".join(f"{k} {v}" for k, v in versions.items())),
+            ("seed", str(st.get("seed"))),
+            ("quick mode", "yes" if st.get("quick") else "no"),
+            ("Monte-Carlo samples", str(st.get("mc_samples"))),
+            ("command line", command),
+            ("input file", report.source),
+            ("input sha256 (verified)", report.sha256),
+            ("input sha256 (file now)", file_hash))
+    return [Heading(1, "Reproducibility", "reproducibility"),
+            Table(("item", "value"), rows, caption="Everything the numbers depend on (timings are left out so "
+                                                  "that the same input and seed give the same bytes).", wide_col=1)]
+
+
+class _FigureFactory:
+    """Makes FigureBlocks whose builder looks the figure function up in :mod:`.figures` when
+    called (so a replaced function is the one that runs)."""
+
+    def __init__(self):
+        self.n = 0
+
+    def block(self, key: str, heading: str, caption: str, func: str, *args, **kw) -> FigureBlock:
+        from . import figures
+
+        self.n += 1
+        return FigureBlock(key=key, title=f"Figure {self.n}. {heading}", caption=caption,
+                           build=lambda: getattr(figures, func)(*args, **kw))
+
+
+def build_document(report: VerifyReport, config, *, command: str = "", file_hash: str = "") -> Document:
+    """The report as a :class:`Document` (runs the slice and tracking simulations).
+
+    Parameters
+    ----------
+    report : VerifyReport
+    config : VerifyConfig
+        The configuration the report was computed from (vehicle, gains, reference).
+    command : str
+        The command line shown in the reproducibility footer.
+    file_hash : str
+        SHA-256 of the input file as it is now (shown next to the verified one).
+    """
+    from ..verify import linear
+    from ..verify.checks import build_reference
+    from . import figures
+
+    lin = dict(report.linear)
+    loops_at = {label: linear.tier_loops(config.vehicle, config.gains, kappa=float(pt["kappa"]))
+                for label, pt in dict(lin.get("points") or {}).items() if pt.get("kappa") is not None}
+    reference = build_reference(config.reference)
+    cache: dict = {}
+
+    def study():
+        if "study" not in cache:
+            cache["study"] = figures.slice_study(report, config, reference)
+        return cache["study"]
+
+    def run():
+        if "run" not in cache:
+            cache["run"] = figures.tracking_run(config, reference)
+        return cache["run"]
+
+    figs = _FigureFactory()
+    blocks = [*_verdict_section(report), *_vehicle_section(report, config),
+              *_linear_section(report, config, loops_at, figs), *_proposition_section(report),
+              *_certificate_section(report), *_region_section(report, figs, study),
+              *_tracking_section(figs, run, config), *_footer(report, command=command, file_hash=file_hash)]
+    return Document(title=f"slung-verify report: {report.name}",
+                    subtitle=f"verdict {report.verdict.upper()}; {report.source} (sha256 {report.sha256[:12]})",
+                    blocks=tuple(blocks))
