@@ -6,9 +6,10 @@ cable taut throughout (the certificate is for the taut model) and no divergence.
 violation is a soundness alarm: the check fails and reports the initial condition.
 
 Beyond the set, shells of the scaled ellipsoid (1.25x, 1.5x, 2x, ...) and rays along each
-error axis probe the empirical region; the conservatism ratio per axis is the empirical extent
-(largest tested multiple along the axis from which every tested smaller one converged) over
-the certified extent 1/sqrt(P_kk). Everything is seeded: same seed, same samples, same numbers.
+error axis probe the empirical region: a run recovers when it does not diverge and V has
+decayed at the certified rate by the end of the horizon. The conservatism ratio per axis is
+the empirical extent (largest tested multiple along the axis from which every tested smaller
+one recovered) over the certified extent 1/sqrt(P_kk). Everything is seeded: same seed, same samples, same numbers.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from .roa import STATE_NAMES, RoaCertificate
 __all__ = ["sample_ellipsoid", "inside_check", "probe_beyond", "AXIS_CAPS", "SHELLS"]
 
 SHELLS = (1.25, 1.5, 2.0, 3.0, 4.0, 6.0)
-RAY_MULTIPLES = (1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0)
+RAY_MULTIPLES = (1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0, 96.0, 128.0, 192.0,
+                 256.0, 384.0, 512.0, 768.0, 1024.0)
 # largest initial error probed along each axis (physical sanity: angles below pi/2 etc.)
 AXIS_CAPS = np.array([5.0, 5.0, 1.5, 1.5, 5.0, 5.0, 20.0, 50.0])
 V_REL_TOL = 1e-6    # integration error allowance on the exponential envelope (relative)
@@ -99,7 +101,14 @@ def probe_beyond(cert: RoaCertificate, vehicle: Vehicle, gains: Gains, reference
                 labels.append(("ray", k, mult, c))
     E0 = np.concatenate(blocks + [np.array(rays)])
     res = _simulate(vehicle, gains, reference, E0, horizon, dt, split, limits, 0.1)
-    conv = res.converged & ~res.diverged
+    # "recovers": no divergence, and V has decayed at the certified rate by the end of the run
+    # (as inside the certified set, but judged at the end only); an absolute error threshold
+    # would be set by the horizon of the slow vertical loop rather than by stability
+    E_end = res.x_final - (res.x_ref[-1] if res.x_ref.ndim == 2 else res.x_ref[:, -1])
+    E_end[:, 2] = np.angle(np.exp(1j * E_end[:, 2]))
+    V0 = np.einsum("bi,ij,bj->b", E0, cert.P, E0)
+    V1 = np.einsum("bi,ij,bj->b", E_end, cert.P, E_end)
+    conv = ~res.diverged & (V1 <= V0 * np.exp(-2.0 * cert.rate * (res.t[-1] - res.t[0])))
     out_shells = []
     i = 0
     for s in shells:
