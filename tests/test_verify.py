@@ -74,9 +74,10 @@ def test_gain_margin_closed_form():
     assert not ok
 
 
-def test_pd_double_integrator_phase_margin():
+@pytest.mark.parametrize("backend", ["control", "numpy"])
+def test_pd_double_integrator_phase_margin(backend):
     kp, kd = 900.0, 60.0
-    a = linear.analyse_loop(linear._tf([kd, kp], [1, 0, 0]), linear._tf([kp], [1, kd, kp]))
+    a = linear.analyse_loop([kd, kp], [1, 0, 0], [kp], [1, kd, kp], backend=backend)
     wc = np.sqrt((kd**2 + np.sqrt(kd**4 + 4 * kp**2)) / 2)  # |kd j w + kp| = w^2
     assert abs(a.wgc - wc) < 1e-6 * wc
     assert abs(a.pm_deg - np.degrees(np.arctan2(kd * wc, kp))) < 1e-6
@@ -104,6 +105,21 @@ def test_tier_loops_match_the_full_linearisation(g, split):
     J2 = linear.numeric_jacobian(
         lambda E: planar.rhs(E, cascade.control(E, ff, g, HUMMINGBIRD, split=split)[0], HUMMINGBIRD), np.zeros(8))
     np.testing.assert_allclose(J2, A, atol=1e-6)
+
+
+@pytest.mark.parametrize("split", ["paper", "mass_weighted"])
+def test_numpy_margins_equal_python_control(split):
+    """--quick computes margins and bandwidths from polynomial roots; python-control agrees."""
+    for g in (GAINS, Gains(quad_attitude=(900, 60), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33)),
+              Gains(quad_attitude=(400, 40), load_attitude=(4.0, 0.4), load_position=(0.02, 0.12))):
+        a = linear.tier_loops(HUMMINGBIRD, g, split=split, backend="control")
+        b = linear.tier_loops(HUMMINGBIRD, g, split=split, backend="numpy")
+        for k in a:
+            x, y = a[k].analysis, b[k].analysis
+            for f in ("pm_deg", "wgc", "bandwidth", "gm_db"):
+                u, v = getattr(x, f), getattr(y, f)
+                same_nonfinite = (np.isinf(u) and np.isinf(v)) or (np.isnan(u) and np.isnan(v))
+                assert same_nonfinite or abs(u - v) <= 1e-6 * max(1.0, abs(u)), (k, f, u, v)
 
 
 # ------------------------------------------------------------------ certificate

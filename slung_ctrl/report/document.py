@@ -487,7 +487,7 @@ def build_document(report: VerifyReport, config, *, command: str = "", file_hash
     from . import figures
 
     lin = dict(report.linear)
-    loops_at = {label: linear.tier_loops(config.vehicle, config.gains, kappa=float(pt["kappa"]))
+    loops_at = {label: linear.tier_loops(config.vehicle, config.gains, kappa=float(pt["kappa"]), split=config.split)
                 for label, pt in dict(lin.get("points") or {}).items() if pt.get("kappa") is not None}
     reference = build_reference(config.reference)
     cache: dict = {}

@@ -32,6 +32,7 @@ from .results import CheckResult, VerifyReport, verdict_of
 __all__ = ["run", "build_reference", "QUICK"]
 
 # --quick: what is cut (documented in the README)
+# (and the Prop. 1-2 rate certificates, which are reported but never gate, are skipped)
 QUICK = {"mc_samples": 200, "mc_horizon": 8.0, "probe": False, "roa_grid": 4, "roa_golden_steps": 2, "roa_rate_steps": 2}
 MC_DT = 2e-3  # [s] RK4 step of the Monte-Carlo runs (the sim accuracy test's step)
 PROBE_HORIZON = 15.0       # [s] horizon of the runs beyond the certified set (convergence only)
@@ -66,7 +67,7 @@ def _ge(id, value, threshold, unit, detail, required=True) -> CheckResult:
                   detail + "; margin: relative", required)
 
 
-def _linear_checks(cfg: VerifyConfig, reference, flag) -> tuple[list, dict]:
+def _linear_checks(cfg: VerifyConfig, reference, flag, quick: bool = False) -> tuple[list, dict]:
     from ..control import cascade
     from ..models import planar
     from . import linear
@@ -77,7 +78,7 @@ def _linear_checks(cfg: VerifyConfig, reference, flag) -> tuple[list, dict]:
         f = flag.thrust[:, 0]
         kappas = {"kappa_min": float(f.min() / (veh.quad_mass * veh.cable_length)),
                   "kappa_max": float(f.max() / (veh.quad_mass * veh.cable_length))}
-    rep = linear.analyse(veh, gains, kappas, split=cfg.split)
+    rep = linear.analyse(veh, gains, kappas, split=cfg.split, backend="numpy" if quick else "control")
     checks, out = [], {"points": {}, "separation": rep.separation}
     for label, (kap, loops) in rep.points.items():
         out["points"][label] = {"kappa": kap, "tiers": {k: t.analysis.to_dict() for k, t in loops.items()}}
@@ -118,7 +119,7 @@ def _linear_checks(cfg: VerifyConfig, reference, flag) -> tuple[list, dict]:
     return checks, out
 
 
-def _condition_checks(cfg: VerifyConfig, flag) -> tuple[list, dict]:
+def _condition_checks(cfg: VerifyConfig, flag, quick: bool = False) -> tuple[list, dict]:
     from . import conditions, lmi
 
     veh, gains = cfg.vehicle, cfg.gains
@@ -132,6 +133,8 @@ def _condition_checks(cfg: VerifyConfig, flag) -> tuple[list, dict]:
     checks = [dataclasses.replace(c, required=False)
               for c in conditions.check_conditions(veh, gains, consts, **kw)]
     certs = {}
+    if quick:  # the Prop. 1-2 rate certificates are reported, never gating: --quick skips them
+        return checks, {"constants": consts.to_dict() if hasattr(consts, "to_dict") else {}, "certificates": certs}
     c1 = lmi.prop1_rate_certificate(gains)
     certs["prop1.rate"] = c1.to_dict()
     checks.append(_check("cert.prop1.rate", c1.status, c1.rate or 0.0, 0.0, c1.recheck_margin, "1/s",
@@ -259,8 +262,8 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
         return reference, flat.flag(reference.flat(t), cfg.vehicle, t=t)
 
     reference, flag = stage("reference", ref_stage)
-    lin_checks, lin = stage("linear", _linear_checks, cfg, reference, flag)
-    cond_checks, cond = stage("conditions", _condition_checks, cfg, flag)
+    lin_checks, lin = stage("linear", _linear_checks, cfg, reference, flag, quick)
+    cond_checks, cond = stage("conditions", _condition_checks, cfg, flag, quick)
     cert, roa_checks, region = stage("roa", _roa_checks, cfg, quick)
     mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, reference, quick, seed, progress)
     checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)

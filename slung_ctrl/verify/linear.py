@@ -71,18 +71,85 @@ class LoopAnalysis:
 
 @dataclass(frozen=True, slots=True)
 class TierLoop:
-    """A tier's loop transfer function L (broken at its command) and command response T."""
+    """A tier's loop transfer function L (broken at its command) and command response T.
+
+    Held as numerator/denominator coefficient arrays (highest power first); ``L`` and ``T`` give
+    python-control TransferFunction objects, built on first use (importing python-control costs
+    about 1 s, which ``--quick`` avoids).
+    """
 
     name: str
-    L: object
-    T: object
+    L_num: np.ndarray
+    L_den: np.ndarray
+    T_num: np.ndarray
+    T_den: np.ndarray
     analysis: LoopAnalysis
+
+    @property
+    def L(self):
+        return _tf(self.L_num, self.L_den)
+
+    @property
+    def T(self):
+        return _tf(self.T_num, self.T_den)
 
 
 def _tf(num, den):
     import control as ct
 
     return ct.tf(np.atleast_1d(np.asarray(num, float)), np.atleast_1d(np.asarray(den, float)))
+
+
+def _at_jw(p: np.ndarray) -> np.ndarray:
+    """Coefficients, in w, of the complex polynomial p(jw)."""
+    deg = len(p) - 1
+    return np.array([c * (1j) ** (deg - i) for i, c in enumerate(p)])
+
+
+def _abs2(p: np.ndarray) -> np.ndarray:
+    """Coefficients, in w, of |p(jw)|^2 (real for real w)."""
+    q = _at_jw(np.asarray(p, float))
+    return np.real(np.polymul(q, np.conj(q)))
+
+
+def _positive_real_roots(c: np.ndarray) -> np.ndarray:
+    c = np.trim_zeros(np.asarray(c, float), "f")
+    if c.size < 2:
+        return np.array([])
+    r = np.roots(c)
+    r = r[(np.abs(r.imag) <= 1e-9 * np.maximum(1.0, np.abs(r))) & (r.real > 1e-9)].real
+    return np.unique(r)
+
+
+def phase_margin(num: np.ndarray, den: np.ndarray) -> tuple[float, float]:
+    """Smallest phase margin [deg] over the gain crossovers |L(jw)| = 1, and its frequency.
+
+    (inf, nan) when |L| never crosses 1. Crossovers are the positive real roots of
+    |N(jw)|^2 - |D(jw)|^2, refined by one Newton-free re-evaluation of the phase.
+    """
+    c = np.polysub(_abs2(num), _abs2(den))
+    ws = _positive_real_roots(c)
+    if ws.size == 0:
+        return np.inf, np.nan
+    L = np.polyval(num, 1j * ws) / np.polyval(den, 1j * ws)
+    pm = (np.degrees(np.angle(L)) + 180.0 + 180.0) % 360.0 - 180.0
+    i = int(np.argmin(pm))
+    return float(pm[i]), float(ws[i])
+
+
+def bandwidth(num: np.ndarray, den: np.ndarray) -> float:
+    """First frequency where |T(jw)| falls 3 dB below |T(0)| [rad/s].
+
+    python-control's definition: exactly -3 dB (a factor 10^(-3/20) = 0.7079, not 1/sqrt(2)).
+    """
+    t0 = abs(np.polyval(num, 0.0) / np.polyval(den, 0.0))
+    level = t0 * 10.0 ** (-3.0 / 20.0)
+    c = np.polysub(_abs2(num), level * level * _abs2(den))  # |N|^2 - level^2 |D|^2
+    for w in _positive_real_roots(c):
+        # a downward crossing: |T| just above w is below the level
+        if abs(np.polyval(num, 1j * w * (1 + 1e-7)) / np.polyval(den, 1j * w * (1 + 1e-7))) < level:
+            return float(w)
+    return np.inf
 
 
 def gain_margin_interval(num: np.ndarray, den: np.ndarray) -> tuple[bool, float, float, float]:
@@ -103,11 +170,7 @@ def gain_margin_interval(num: np.ndarray, den: np.ndarray) -> tuple[bool, float,
         return bool(np.all(r.real < -_STABLE_TOL))
 
     # D(jw) + k N(jw) = 0 with k real: Im(D(jw) conj(N(jw))) = 0. Build that polynomial in w.
-    def at_jw(p):  # coefficients of p(jw) as a complex polynomial in w
-        deg = len(p) - 1
-        return np.array([c * (1j) ** (deg - i) for i, c in enumerate(p)])
-
-    Dj, Nj = at_jw(D), at_jw(N)
+    Dj, Nj = _at_jw(D), _at_jw(N)
     # for real w, conj(N(jw)) is the polynomial with conjugated coefficients
     prod = np.polymul(Dj, np.conj(Nj))
     ws = np.roots(np.imag(prod)) if np.any(np.abs(np.imag(prod)) > 0) else np.array([])
@@ -140,29 +203,42 @@ def gain_margin_interval(num: np.ndarray, den: np.ndarray) -> tuple[bool, float,
     return True, lo, hi, w
 
 
-def analyse_loop(L, T) -> LoopAnalysis:
-    """Margins of the loop ``L`` and closed-loop figures of the command response ``T``."""
-    import control as ct
+def analyse_loop(L_num, L_den, T_num, T_den, *, backend: str = "control") -> LoopAnalysis:
+    """Margins of the loop L = L_num / L_den and closed-loop figures of the command response T.
 
-    num, den = np.asarray(L.num[0][0], float), np.asarray(L.den[0][0], float)
+    ``backend="control"`` takes the phase margin and bandwidth from python-control
+    (``stability_margins``, ``bandwidth``); ``"numpy"`` from the polynomial roots above (the
+    two agree to 1e-9, ``tests/test_verify.py``). Gain margins are always the exact root-locus
+    interval of :func:`gain_margin_interval` (python-control's GM is the factor to the first
+    phase crossover, which misses the lower margin of a conditionally stable loop).
+    """
+    num, den = np.asarray(L_num, float), np.asarray(L_den, float)
     stable, lo, hi, wpc = gain_margin_interval(num, den)
-    poles = np.sort_complex(np.asarray(ct.poles(T), complex))
+    poles = np.sort_complex(np.roots(np.asarray(T_den, float)).astype(complex))
     mag = np.abs(poles)
     damping = np.where(mag > 0, -poles.real / np.where(mag > 0, mag, 1.0), 1.0)
     if not stable:
         return LoopAnalysis(False, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, poles, damping)
     gm_db = min(20 * np.log10(hi) if np.isfinite(hi) else np.inf, -20 * np.log10(lo) if lo > 0 else np.inf)
-    _, pms, _, _, wgcs, _ = ct.stability_margins(L, returnall=True)
-    pms, wgcs = np.atleast_1d(pms), np.atleast_1d(wgcs)
-    keep = wgcs > 1e-9
-    if np.any(keep):
-        i = int(np.argmin(pms[keep]))
-        pm, wgc = float(pms[keep][i]), float(wgcs[keep][i])
-        pm = (pm + 180.0) % 360.0 - 180.0  # python-control may return +-360 wrapped values
+    if backend == "control":
+        import control as ct
+
+        _, pms, _, _, wgcs, _ = ct.stability_margins(_tf(num, den), returnall=True)
+        pms, wgcs = np.atleast_1d(pms), np.atleast_1d(wgcs)
+        keep = wgcs > 1e-9
+        if np.any(keep):
+            i = int(np.argmin(pms[keep]))
+            pm, wgc = float(pms[keep][i]), float(wgcs[keep][i])
+            pm = (pm + 180.0) % 360.0 - 180.0  # python-control may return +-360 wrapped values
+        else:
+            pm, wgc = np.inf, np.nan
+        bw = float(ct.bandwidth(_tf(T_num, T_den)))
+    elif backend == "numpy":
+        pm, wgc = phase_margin(num, den)
+        bw = bandwidth(np.asarray(T_num, float), np.asarray(T_den, float))
     else:
-        pm, wgc = np.inf, np.nan
+        raise ValueError(f"`backend` must be 'control' or 'numpy', got {backend!r}.")
     delay = np.deg2rad(pm) / wgc if np.isfinite(pm) and wgc > 0 else np.inf
-    bw = float(ct.bandwidth(T))
     return LoopAnalysis(True, hi, lo, gm_db, pm, wgc, wpc, delay, bw, poles, damping)
 
 
@@ -174,7 +250,8 @@ def _loop_mass(vehicle: Vehicle, split: str) -> float:
     return vehicle.load_mass if split == "paper" else vehicle.total_mass
 
 
-def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, split: str = "paper") -> dict[str, TierLoop]:
+def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, split: str = "paper",
+               backend: str = "control") -> dict[str, TierLoop]:
     """The four loops of the cascade at an operating point with kappa = f/(m_Q l) [1/s^2].
 
     kappa defaults to hover, (m_Q + m_L) g / (m_Q l); ``split`` selects the tier-3 law.
@@ -186,25 +263,25 @@ def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, sp
     kpL, kdL = gains.load_attitude
     kpx, kdx = gains.load_position
     D1 = np.array([1.0, kdQ, kpQ])
-    L1 = _tf([kdQ, kpQ], [1.0, 0.0, 0.0])
-    T1 = _tf([kpQ], D1)
     g2_num = np.array([kap * kpQ])
     # s^2 D1 + kappa (D1 - kpQ) = s^2 D1 + kappa (s^2 + kdQ s)
     g2_den = np.polyadd(np.polymul([1.0, 0.0, 0.0], D1), kap * np.array([1.0, kdQ, 0.0]))
-    L2 = _tf(np.polymul([kdL, kpL], g2_num), g2_den)
     # T2 = kpL G2 / (1 + L2) = kpL g2_num / (g2_den + (kdL s + kpL) g2_num)
     cl2_den = np.polyadd(g2_den, np.polymul([kdL, kpL], g2_num))
-    T2 = _tf(kpL * g2_num, cl2_den)
     t2n, t2d = kpL * g2_num, cl2_den
     mx = _loop_mass(vehicle, split)
-    L3 = _tf(np.polymul([kdx, kpx], t2n), np.polymul([mx, 0.0, 0.0], t2d))
-    T3 = _tf(np.polymul([kdx, kpx], t2n), np.polyadd(np.polymul([mx, 0.0, 0.0], t2d), np.polymul([kdx, kpx], t2n)))
-    L3z = _tf([kdx, kpx], [m, 0.0, 0.0])
-    T3z = _tf([kdx, kpx], [m, kdx, kpx])
+    l3n = np.polymul([kdx, kpx], t2n)
+    l3d = np.polymul([mx, 0.0, 0.0], t2d)
+    loops = (
+        ("quad_attitude", [kdQ, kpQ], [1.0, 0.0, 0.0], [kpQ], D1),
+        ("load_attitude", np.polymul([kdL, kpL], g2_num), g2_den, t2n, t2d),
+        ("load_position", l3n, l3d, l3n, np.polyadd(l3d, l3n)),
+        ("load_position_vertical", [kdx, kpx], [m, 0.0, 0.0], [kdx, kpx], [m, kdx, kpx]),
+    )
     out = {}
-    for name, L, T in (("quad_attitude", L1, T1), ("load_attitude", L2, T2), ("load_position", L3, T3),
-                       ("load_position_vertical", L3z, T3z)):
-        out[name] = TierLoop(name, L, T, analyse_loop(L, T))
+    for name, ln, ld, tn, td in loops:
+        ln, ld, tn, td = (np.atleast_1d(np.asarray(v, float)) for v in (ln, ld, tn, td))
+        out[name] = TierLoop(name, ln, ld, tn, td, analyse_loop(ln, ld, tn, td, backend=backend))
     return out
 
 
@@ -266,13 +343,13 @@ class LinearReport:
 
 
 def analyse(vehicle: Vehicle, gains: Gains, kappas: dict[str, float] | None = None, *,
-            split: str = "paper") -> LinearReport:
+            split: str = "paper", backend: str = "control") -> LinearReport:
     """Tier loops at hover (and at extra operating points ``kappas``: label -> kappa)."""
     pts = {"hover": vehicle.hover_thrust / (vehicle.quad_mass * vehicle.cable_length)}
     pts.update(kappas or {})
     points, sep = {}, {}
     for label, kap in pts.items():
-        loops = tier_loops(vehicle, gains, kappa=kap, split=split)
+        loops = tier_loops(vehicle, gains, kappa=kap, split=split, backend=backend)
         points[label] = (kap, loops)
         bw = {k: loops[k].analysis.bandwidth for k in loops}
         sep[label] = {"quad_attitude/load_attitude": bw["quad_attitude"] / bw["load_attitude"],
