@@ -64,6 +64,49 @@ def test_closed_loop_expression_equals_model_under_cascade(rng):
                                planar.rhs(x_ref + E, u, HUMMINGBIRD), rtol=1e-12, atol=1e-10)
 
 
+def test_closed_loop_expression_about_a_moving_reference(rng):
+    """About a sinusoid, at several times: the error dynamics equal the model under the cascade
+    minus the nominal's own derivative, and vanish at e = 0."""
+    from slung_ctrl.flatness import planar as flat
+
+    ref = references.sinusoid(amplitude=(0.3, 0.1), frequency_hz=0.3)
+    t = np.array([0.0, 0.7, 1.9, 2.4])
+    fl = flat.flag(ref.flat(t), HUMMINGBIRD)
+    for k in range(t.size):
+        nom = closed_loop.Nominal.at(fl, k)
+        E = rng.normal(scale=[0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.1, 0.2], size=(64, 8))
+        ff = cascade.nominal(ref, t[k:k + 1], HUMMINGBIRD).take(0)
+        X = fl.state[k] + E
+        u, _ = cascade.control(X, ff, GAINS, HUMMINGBIRD)
+        np.testing.assert_allclose(closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, GAINS, ref=nom),
+                                   planar.rhs(X, u, HUMMINGBIRD) - fl.state_dot[k], atol=1e-10)
+        assert np.abs(closed_loop.hover_closed_loop_array(np.zeros(8), HUMMINGBIRD, GAINS, ref=nom)).max() < 1e-11
+
+
+def test_moving_reference_certificate_holds_along_the_reference(rng):
+    """A certificate about a small sinusoid: at sampled times of the reference and sampled states
+    of the set, the TRUE closed loop has Vdot <= -2 rate V."""
+    from slung_ctrl.flatness import planar as flat
+    from slung_ctrl.verify.montecarlo import sample_ellipsoid
+
+    ref = references.sinusoid(amplitude=(0.05, 0.02), frequency_hz=0.2)
+    g = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.3, 0.6))
+    T = np.linspace(0.0, 5.0, 501)
+    fl = flat.flag(ref.flat(T), HUMMINGBIRD, t=T)
+    nom = closed_loop.Nominal.enclosing(fl, 0.01)
+    c = roa.certify_hover(HUMMINGBIRD, g, SMALL, 0.05, thrust_max=15.0, split="mass_weighted", ref=nom)
+    assert c.certified and c.recheck["ok"]
+    for k in rng.choice(T.size, 12, replace=False):
+        E = np.concatenate([sample_ellipsoid(c.P, 2000, rng), sample_ellipsoid(c.P, 2000, rng, boundary=True)])
+        ff = cascade.nominal(ref, T[k:k + 1], HUMMINGBIRD).take(0)
+        X = fl.state[k] + E
+        u, _ = cascade.control(X, ff, g, HUMMINGBIRD, split="mass_weighted")
+        Ed = planar.rhs(X, u, HUMMINGBIRD) - fl.state_dot[k]
+        V = np.einsum("ki,ij,kj->k", E, c.P, E)
+        Vdot = 2 * np.einsum("ki,ij,kj->k", E, c.P, Ed)
+        assert np.all(Vdot + 2 * c.rate * V <= 1e-12 * V.max())
+
+
 # ------------------------------------------------------------------ linear analysis
 
 def test_gain_margin_closed_form():

@@ -35,6 +35,7 @@ __all__ = ["run", "build_reference", "QUICK"]
 # (and the Prop. 1-2 rate certificates, which are reported but never gate, are skipped)
 QUICK = {"mc_samples": 200, "mc_horizon": 8.0, "probe": False, "roa_grid": 4, "roa_golden_steps": 2, "roa_rate_steps": 2}
 MC_DT = 2e-3  # [s] RK4 step of the Monte-Carlo runs (the sim accuracy test's step)
+REFERENCE_DT = 0.01        # [s] sampling of the reference's nominal over the horizon
 PROBE_HORIZON = 15.0       # [s] horizon of the runs beyond the certified set (convergence only)
 PROBE_SHELL_SAMPLES = 100  # runs per shell beyond the certified set
 
@@ -150,18 +151,18 @@ def _condition_checks(cfg: VerifyConfig, flag, quick: bool = False) -> tuple[lis
     return checks, {"constants": consts.to_dict() if hasattr(consts, "to_dict") else {}, "certificates": certs}
 
 
-def _roa_checks(cfg: VerifyConfig, quick: bool):
+def _roa_checks(cfg: VerifyConfig, flag, quick: bool):
     from . import roa
+    from .closed_loop import HOVER, Nominal
 
     req = cfg.requirements
-    if cfg.reference.kind != "hover":
-        cert = roa.RoaCertificate("inconclusive", detail="the region-of-attraction certificate covers hover "
-                                                         "references only in this version")
-    else:
-        cert = roa.certify_hover(cfg.vehicle, cfg.gains, req.region, req.decay_rate, thrust_max=cfg.thrust_max,
-                                 thrust_min=cfg.thrust_min, moment_max=cfg.moment_max, split=cfg.split,
-                                 **({"n_grid": QUICK["roa_grid"], "golden_steps": QUICK["roa_golden_steps"],
-                                     "rate_steps": QUICK["roa_rate_steps"]} if quick else {}))
+    # a moving reference: one certificate for every time, with the nominal quantities as
+    # intervals enclosing the whole reference over the horizon
+    ref = HOVER if cfg.reference.kind == "hover" else Nominal.enclosing(flag, REFERENCE_DT)
+    cert = roa.certify_hover(cfg.vehicle, cfg.gains, req.region, req.decay_rate, thrust_max=cfg.thrust_max,
+                             thrust_min=cfg.thrust_min, moment_max=cfg.moment_max, split=cfg.split, ref=ref,
+                             **({"n_grid": QUICK["roa_grid"], "golden_steps": QUICK["roa_golden_steps"],
+                                 "rate_steps": QUICK["roa_rate_steps"]} if quick else {}))
     checks, region = roa_checks_from(cert, req)
     return cert, checks, region
 
@@ -258,13 +259,13 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
 
         reference = build_reference(cfg.reference)
         T = cfg.simulation.horizon
-        t = np.linspace(0.0, T, max(2, int(T / 0.01) + 1))
+        t = np.linspace(0.0, T, max(2, int(round(T / REFERENCE_DT)) + 1))
         return reference, flat.flag(reference.flat(t), cfg.vehicle, t=t)
 
     reference, flag = stage("reference", ref_stage)
     lin_checks, lin = stage("linear", _linear_checks, cfg, reference, flag, quick)
     cond_checks, cond = stage("conditions", _condition_checks, cfg, flag, quick)
-    cert, roa_checks, region = stage("roa", _roa_checks, cfg, quick)
+    cert, roa_checks, region = stage("roa", _roa_checks, cfg, flag, quick)
     mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, reference, quick, seed, progress)
     checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)
     certificates = dict(cond["certificates"])

@@ -19,67 +19,140 @@ checks that this equals ``models.planar.rhs`` under ``control.cascade`` to 1e-12
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
 
 from ..params import Gains, Vehicle
 
-__all__ = ["NUMPY_OPS", "hover_closed_loop", "hover_quantities"]
+__all__ = ["NUMPY_OPS", "Nominal", "HOVER", "hover_closed_loop", "hover_closed_loop_array", "hover_quantities"]
 
-# asin_sat(v) = asin(sat(v)): the controller saturates the asin argument of (29) to [-1, 1].
+# asin_sat(v, v0) = asin(sat(v)): the controller saturates the asin argument of (29) to [-1, 1];
+# v0 (the argument on the nominal) matters only to the interval form (a sector about v0).
 NUMPY_OPS = SimpleNamespace(sin=np.sin, cos=np.cos, atan=np.arctan,
-                            asin_sat=lambda v: np.arcsin(np.clip(v, -1.0, 1.0)))
+                            asin_sat=lambda v, v0=0.0: np.arcsin(np.clip(v, -1.0, 1.0)))
 
 
-def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops=NUMPY_OPS, split: str = "paper") -> dict:
-    """Controller internals along the error state ``e`` (a sequence of 8 components).
+@dataclass(frozen=True, slots=True)
+class Nominal:
+    """Nominal (flat) quantities of the reference that the error dynamics depend on.
 
-    Returns A_1, A_2, f, v (the asin argument), phi_Q^c - phi_L, and the tension T.
+    Each field is a float (one time), an array (times) or an interval enclosing the whole
+    reference (:mod:`.interval`), so that one certificate covers every time. Hover: all zero.
+
+    a_l, a_q : pairs
+        xddot_L^d and xddot_Q^d [m/s^2].
+    phl, phq : phi_L and phi_Q on the nominal [rad].
+    dphl, dphq, ddphl, ddphq : their first and second derivatives.
+    """
+
+    a_l: tuple = (0.0, 0.0)
+    a_q: tuple = (0.0, 0.0)
+    phl: object = 0.0
+    phq: object = 0.0
+    dphl: object = 0.0
+    dphq: object = 0.0
+    ddphl: object = 0.0
+    ddphq: object = 0.0
+
+    @property
+    def is_hover(self) -> bool:
+        vals = (*self.a_l, *self.a_q, self.phl, self.phq, self.dphl, self.dphq, self.ddphl, self.ddphq)
+        return all(isinstance(v, (int, float)) and v == 0.0 for v in vals)
+
+    @staticmethod
+    def at(flag, k: int) -> "Nominal":
+        """The nominal of a sampled PlanarFlag at sample k (floats)."""
+        return Nominal(a_l=tuple(map(float, flag.x_L[k, 2])), a_q=tuple(map(float, flag.x_Q[k, 2])),
+                       phl=float(flag.phi_L[k, 0]), phq=float(flag.phi_Q[k, 0]),
+                       dphl=float(flag.phi_L[k, 1]), dphq=float(flag.phi_Q[k, 1]),
+                       ddphl=float(flag.phi_L[k, 2]), ddphq=float(flag.phi_Q[k, 2]))
+
+    @staticmethod
+    def enclosing(flag, dt: float) -> "Nominal":
+        """Intervals enclosing a reference sampled every dt [s] (``flatness.planar.flag``).
+
+        Each hull of samples is widened by max|next derivative| dt / 2 (the most a quantity can
+        move between samples), using the flag's exact higher derivatives; phiddot_Q^d has no
+        higher derivative in the flag and is widened by twice its largest sample-to-sample step.
+        """
+        from . import interval as iv
+
+        def hull(x, dx):
+            x = np.asarray(x, float)
+            pad = 0.5 * dt * float(np.max(np.abs(dx))) if dx is not None else 2.0 * float(np.max(np.abs(np.diff(x))))
+            return iv.Interval(float(x.min()) - pad, float(x.max()) + pad)
+
+        return Nominal(a_l=(hull(flag.x_L[:, 2, 0], flag.x_L[:, 3, 0]), hull(flag.x_L[:, 2, 1], flag.x_L[:, 3, 1])),
+                       a_q=(hull(flag.x_Q[:, 2, 0], flag.x_Q[:, 3, 0]), hull(flag.x_Q[:, 2, 1], flag.x_Q[:, 3, 1])),
+                       phl=hull(flag.phi_L[:, 0], flag.phi_L[:, 1]), phq=hull(flag.phi_Q[:, 0], flag.phi_Q[:, 1]),
+                       dphl=hull(flag.phi_L[:, 1], flag.phi_L[:, 2]), dphq=hull(flag.phi_Q[:, 1], flag.phi_Q[:, 2]),
+                       ddphl=hull(flag.phi_L[:, 2], flag.phi_L[:, 3]), ddphq=hull(flag.phi_Q[:, 2], None))
+
+
+HOVER = Nominal()
+
+
+def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops=NUMPY_OPS, split: str = "paper",
+                     ref: Nominal = HOVER) -> dict:
+    """Controller internals along the error state ``e`` (a sequence of 8 components) about the
+    nominal ``ref`` (hover by default).
+
+    Returns A_1, A_2, f, v (the asin argument), w = asin(sat(v)), d = phi_Q - phi_L, cos d and
+    the tension T.
     """
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     m = mq + ml
-    kpQ, kdQ = gains.quad_attitude
     kpL, kdL = gains.load_attitude
     kpx, kdx = gains.load_position
-    ex, ez, phl, phq, vx, vz, dphl, dphq = e
+    ex, ez, el, eq, vx, vz, del_, deq = e
+    phl, phq, dphl = ref.phl + el, ref.phq + eq, ref.dphl + del_
     fb1 = -kpx * ex - kdx * vx
     fb2 = -kpx * ez - kdx * vz
     if split == "paper":
-        A1, A2 = fb1, fb2 + ml * g
-        B1, B2 = 0.0, mq * g
+        A1, A2 = fb1 + ml * ref.a_l[0], fb2 + ml * (ref.a_l[1] + g)
+        B1, B2 = mq * ref.a_q[0], mq * (ref.a_q[1] + g)
     else:  # mass-weighted split of erratum P3-5: A + B unchanged
-        A1, A2 = (ml / m) * fb1, (ml / m) * fb2 + ml * g
-        B1, B2 = (mq / m) * fb1, (mq / m) * fb2 + mq * g
+        A1, A2 = (ml / m) * fb1 + ml * ref.a_l[0], (ml / m) * fb2 + ml * (ref.a_l[1] + g)
+        B1, B2 = (mq / m) * fb1 + mq * ref.a_q[0], (mq / m) * fb2 + mq * (ref.a_q[1] + g)
     phld = ops.atan(-A1 / A2)
     f = -(A1 + B1) * ops.sin(phq) + (A2 + B2) * ops.cos(phq)
-    v = -kpL * (phl - phld) - kdL * dphl
-    w = ops.asin_sat(v)
+    v = -kpL * (phl - phld) - kdL * del_
+    if not ref.is_hover:
+        v = v + ref.ddphl * (mq * l) / f
+    w = ops.asin_sat(v, 0.0 if ref.is_hover else ops.sin(ref.phq - ref.phl))
     d = phq - phl
     cd = ops.cos(d)
     T = (ml / m) * (f * cd + (mq * l) * dphl * dphl)
-    return {"A1": A1, "A2": A2, "f": f, "v": v, "w": w, "tension": T, "cos_d": cd, "d": d}
+    return {"A1": A1, "A2": A2, "f": f, "v": v, "w": w, "tension": T, "cos_d": cd, "d": d,
+            "phl": phl, "phq": phq, "dphl": dphl}
 
 
-def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops=NUMPY_OPS, split: str = "paper") -> list:
-    """Time derivative of the error state, a list of 8 components (same type as ``e``)."""
+def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops=NUMPY_OPS, split: str = "paper",
+                      ref: Nominal = HOVER) -> list:
+    """Time derivative of the error state e = x - x^d(t), a list of 8 components (same type as
+    ``e``): the closed loop minus the nominal's own derivative (zero at e = 0)."""
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     m = mq + ml
     kpQ, kdQ = gains.quad_attitude
-    ex, ez, phl, phq, vx, vz, dphl, dphq = e
-    q = hover_quantities(e, vehicle, gains, ops, split)
-    f, w, d = q["f"], q["w"], q["d"]
+    ex, ez, el, eq, vx, vz, del_, deq = e
+    q = hover_quantities(e, vehicle, gains, ops, split, ref)
+    f, w, d, phl, phq, dphl = q["f"], q["w"], q["d"], q["phl"], q["phq"], q["dphl"]
     a_p = -(f * q["cos_d"] + (mq * l) * dphl * dphl) / m
-    ddphq = -kpQ * (phq - (phl + w)) - kdQ * dphq
-    return [vx, vz, dphl, dphq,
-            a_p * ops.sin(phl),
-            -a_p * ops.cos(phl) - g,
-            f * ops.sin(d) / (mq * l),
-            ddphq]
+    ddphq = -kpQ * (phq - (phl + w)) - kdQ * deq
+    rows = [vx, vz, del_, deq, a_p * ops.sin(phl), -a_p * ops.cos(phl) - g, f * ops.sin(d) / (mq * l), ddphq]
+    if not ref.is_hover:
+        # minus the nominal accelerations; (25) feeds phiddot_Q^d forward, so row 7 has none left
+        rows[4] = rows[4] - ref.a_l[0]
+        rows[5] = rows[5] - ref.a_l[1]
+        rows[6] = rows[6] - ref.ddphl
+    return rows
 
 
-def hover_closed_loop_array(E: np.ndarray, vehicle: Vehicle, gains: Gains, split: str = "paper") -> np.ndarray:
+def hover_closed_loop_array(E: np.ndarray, vehicle: Vehicle, gains: Gains, split: str = "paper",
+                            ref: Nominal = HOVER) -> np.ndarray:
     """Vectorised numpy form: E (..., 8) -> Edot (..., 8)."""
     E = np.asarray(E, float)
-    out = hover_closed_loop([E[..., i] for i in range(8)], vehicle, gains, NUMPY_OPS, split)
+    out = hover_closed_loop([E[..., i] for i in range(8)], vehicle, gains, NUMPY_OPS, split, ref)
     return np.stack(np.broadcast_arrays(*out), axis=-1)

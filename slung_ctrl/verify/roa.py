@@ -1,4 +1,10 @@
-"""Certified region of attraction of the full 8-state closed loop (hover reference).
+"""Certified region of attraction of the full 8-state closed loop about a hover or a moving
+reference.
+
+For a moving reference the error dynamics depend on the nominal quantities of the reference
+(:class:`.closed_loop.Nominal`); they enter the enclosures below as intervals covering the
+whole reference, so one certificate holds at every time (the error dynamics vanish at e = 0
+at every time, which is all the mean-value argument needs).
 
 Method (a quadratic V on a linear differential inclusion, every step rigorous):
 
@@ -44,7 +50,7 @@ import numpy as np
 
 from ..params import Gains, Region, Vehicle
 from . import interval as iv
-from .closed_loop import hover_closed_loop, hover_quantities
+from .closed_loop import HOVER, Nominal, hover_closed_loop, hover_quantities
 from .linear import hover_state_matrix
 
 __all__ = ["RoaCertificate", "interval_jacobian", "box_assumptions", "certify_hover", "recheck",
@@ -110,16 +116,20 @@ def region_vertices(region: Region) -> np.ndarray:
     return out
 
 
-def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str = "paper") -> list:
-    """Interval LDI over the box |e| <= b: a list of (Ac, R) interval matrices, one per vertex of
-    the asin sector theta (the Jacobian is affine in theta, so the two vertices span it)."""
+def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str = "paper",
+                      ref: Nominal = HOVER) -> list:
+    """Interval LDI over the box |e| <= b (and every nominal in ``ref``'s intervals): a list of
+    (Ac, R) interval matrices, one per vertex of the asin sector theta (the Jacobian is affine
+    in theta, so the two vertices span it)."""
     b = np.asarray(b, float)
     xs = iv.variables(-b, b)
-    theta = _IntervalOps.theta_range(hover_quantities(xs, vehicle, gains, _IntervalOps, split)["v"])
+    q = hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref)
+    v0 = 0.0 if ref.is_hover else iv.sin(iv.Interval.of(ref.phq) - iv.Interval.of(ref.phl))
+    theta = _IntervalOps.theta_range(q["v"], v0)
     out = []
     for th in (theta.lo, theta.hi):
         ops = _IntervalOps.with_theta(iv.Interval(th, th))
-        rows = hover_closed_loop(xs, vehicle, gains, ops, split)
+        rows = hover_closed_loop(xs, vehicle, gains, ops, split, ref)
         Jlo = np.zeros((8, 8))
         Jhi = np.zeros((8, 8))
         for i, r in enumerate(rows):
@@ -131,17 +141,19 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str 
 
 def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max: float | None = None,
                     thrust_min: float | None = None, moment_max: float | None = None,
-                    split: str = "paper") -> dict:
+                    split: str = "paper", ref: Nominal = HOVER) -> dict:
     """Interval bounds over the box of what the model and controller assume; ``ok`` if all hold."""
     b = np.asarray(b, float)
     xs = [iv.Interval(-bk, bk) for bk in b]
     try:
-        q = hover_quantities(xs, vehicle, gains, _IntervalOps, split)
-    except ZeroDivisionError as exc:  # A_2 straddling 0
+        q = hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref)
+        if not ref.is_hover:
+            _IntervalOps.theta_range(q["v"], iv.sin(iv.Interval.of(ref.phq) - iv.Interval.of(ref.phl)))
+    except (ZeroDivisionError, ValueError) as exc:  # A_2 or f straddling 0, nominal asin argument at 1
         return {"ok": False, "why": str(exc)}
     kpQ, kdQ = gains.quad_attitude
     # (25) at hover: M = J_Q (-k_p^Q (phi_Q - phi_L - w) - k_d^Q phidot_Q)
-    M = vehicle.planar_inertia * (-kpQ * (xs[3] - xs[2] - q["w"]) - kdQ * xs[7])
+    M = vehicle.planar_inertia * (-kpQ * (q["d"] - q["w"]) - kdQ * xs[7] + ref.ddphq)
     out = {"tension_min": float(q["tension"].lo), "A2_min": float(q["A2"].lo),
            "v_max": float(max(abs(q["v"].lo), abs(q["v"].hi))),
            "thrust_min": float(q["f"].lo), "thrust_max": float(q["f"].hi),
@@ -163,26 +175,48 @@ def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max
 
 
 class _IntervalOps:
-    """Interval namespace for the closed loop: asin(sat(v)) enters as the sector theta v."""
+    """Interval namespace for the closed loop: asin(sat(v)) enters as a sector about v0."""
 
     sin, cos, atan = staticmethod(iv.sin), staticmethod(iv.cos), staticmethod(iv.atan)
     theta = None  # a fixed sector value; None: the full range from the box
 
     @staticmethod
-    def theta_range(v) -> iv.Interval:
-        """theta = asin(sat(v)) / v over the range of v (monotone in |v| on each side of 1)."""
+    def theta_range(v, v0=0.0) -> iv.Interval:
+        """Range of the secant slope (asin(sat(v)) - asin(sat(v0))) / (v - v0).
+
+        v over its box range, v0 (the nominal argument) over its own. Hover (v0 = 0): asin is
+        convex on [0, 1], so the secant from 0 lies in [1, asin(v_max)/v_max] for v_max <= 1 and
+        in [pi/(2 v_max), pi/2] beyond. In general (|v0| <= u < 1): at least 1 while |v| <= 1,
+        at most min(1/sqrt(1 - v_max^2), g(u)) with g(u) = (pi/2 - asin u)/(1 - u) (the secant
+        to the saturation corner, increasing in u); beyond |v| = 1 at least
+        (pi/2 - asin u)/(v_max + u).
+        """
         vr = v.v if isinstance(v, iv.IDual) else iv.Interval.of(v)
         vmax = float(max(abs(vr.lo), abs(vr.hi)))
-        if vmax <= 1e-12:
-            return iv.Interval(1.0, 1.0 + 1e-12)
-        if vmax <= 1.0:
-            return iv.Interval(1.0, float(iv._up(np.arcsin(vmax) / vmax, 4)))
-        return iv.Interval(float(iv._down(np.pi / 2 / vmax, 4)), np.pi / 2)
+        v0r = iv.Interval.of(v0)
+        u = float(max(abs(v0r.lo), abs(v0r.hi)))
+        if u == 0.0:
+            if vmax <= 1e-12:
+                return iv.Interval(1.0, 1.0 + 1e-12)
+            if vmax <= 1.0:
+                return iv.Interval(1.0, float(iv._up(np.arcsin(vmax) / vmax, 4)))
+            return iv.Interval(float(iv._down(np.pi / 2 / vmax, 4)), np.pi / 2)
+        if u >= 1.0:
+            raise ZeroDivisionError("the nominal asin argument of (29) reaches 1: no sector bound")
+        g = (np.pi / 2 - np.arcsin(u)) / (1.0 - u)
+        hi = min(g, 1.0 / np.sqrt(1.0 - vmax * vmax)) if vmax < 1.0 else g
+        lo = 1.0 if vmax <= 1.0 else (np.pi / 2 - np.arcsin(u)) / (vmax + u)
+        return iv.Interval(float(iv._down(lo, 4)), float(iv._up(hi, 4)))
 
     @classmethod
-    def asin_sat(cls, v):
-        theta = cls.theta if cls.theta is not None else cls.theta_range(v)
-        return theta * v
+    def asin_sat(cls, v, v0=0.0):
+        theta = cls.theta if cls.theta is not None else cls.theta_range(v, v0)
+        if isinstance(v, iv.IDual):
+            # value: the range of asin(sat(v)) itself; gradient: the sector slope times grad v
+            value = iv.asin(iv.Interval(np.clip(v.v.lo, -1, 1), np.clip(v.v.hi, -1, 1)))
+            return iv.IDual(value, v.g * iv.Interval(theta.lo, theta.hi))
+        vr = iv.Interval.of(v)
+        return iv.asin(iv.Interval(np.clip(vr.lo, -1, 1), np.clip(vr.hi, -1, 1)))
 
     @classmethod
     def with_theta(cls, theta: iv.Interval):
@@ -310,7 +344,7 @@ def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray, split: str 
 
 def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *,
                   thrust_max: float | None = None, thrust_min: float | None = None,
-                  moment_max: float | None = None, split: str = "paper", n_grid: int = 6, rounds: int = 2, rate_steps: int = 4,
+                  moment_max: float | None = None, split: str = "paper", ref: Nominal = HOVER, n_grid: int = 6, rounds: int = 2, rate_steps: int = 4,
                   golden_steps: int = 4) -> RoaCertificate:
     """Search for the certificate of the module docstring that covers the most of ``region``.
 
@@ -348,7 +382,7 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
     def attempt(s, shape):
         nonlocal best
         b = s * shape
-        ldi_z = scale_ldi(interval_jacobian(b, vehicle, gains, split), b)
+        ldi_z = scale_ldi(interval_jacobian(b, vehicle, gains, split, ref), b)
         vz = vertices / b
         Pz, tau, sv, solver, status = sdp.solve(ldi_z, rate, vz)
         statuses.append((solver, status))
@@ -364,7 +398,7 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
         return t
 
     for _ in range(rounds):
-        s_max = _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split)
+        s_max = _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split, ref)
         if s_max is None:
             break
         _search_scale(lambda s: attempt(s, shape), s_max, n_grid, golden_steps)
@@ -386,7 +420,7 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
     cert_rate = rate
     if t >= 1.0:
         # the region fits: push the rate as far as it still fits (bisection, same box)
-        ldi_z = scale_ldi(interval_jacobian(b, vehicle, gains, split), b)
+        ldi_z = scale_ldi(interval_jacobian(b, vehicle, gains, split, ref), b)
         vz = vertices / b
         lo, hi = rate, max(rate, -float(np.max(np.linalg.eigvals(hover_state_matrix(vehicle, gains, split)).real)))
         for _ in range(rate_steps):
@@ -408,7 +442,7 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
         t, P, tau, b, solver, status, chk = best
     elapsed = time.perf_counter() - t0
     assumptions = box_assumptions(b, vehicle, gains, thrust_max=thrust_max, thrust_min=thrust_min,
-                                  moment_max=moment_max, split=split)
+                                  moment_max=moment_max, split=split, ref=ref)
     return RoaCertificate("certified", P=P, tau=tau, rate=cert_rate, region_factor=float(t), box_halfwidths=b,
                           assumptions=assumptions, recheck=chk, solver=solver, solver_status=status,
                           solve_time=elapsed,
@@ -416,10 +450,10 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
                                  "box-shape rounds, best re-checked with numpy")
 
 
-def _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split) -> float | None:
+def _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split, ref) -> float | None:
     """Largest s (bisection on a log scale) with the model assumptions valid on the box s * shape."""
     ok = lambda s: box_assumptions(s * shape, vehicle, gains, thrust_max=thrust_max,  # noqa: E731
-                                   thrust_min=thrust_min, moment_max=moment_max, split=split)["ok"]
+                                   thrust_min=thrust_min, moment_max=moment_max, split=split, ref=ref)["ok"]
     lo, hi = 1e-6, 1.0
     while ok(hi) and hi < 1e4:
         lo, hi = hi, hi * 4.0
