@@ -4,6 +4,7 @@
 
     slung-verify GAINS.yaml [GAINS2.yaml | FOLDER ...] [--json OUT] [--junit OUT]
                  [--report DIR] [--quick] [--seed N] [--timings] [--no-progress]
+    slung-verify synth GAINS.yaml -o TUNED.yaml [--quick] [--seed N] [--no-progress] ...
 
 Exit codes: 0 every required check passes, 1 a required check fails, 2 bad input or usage,
 3 inconclusive or internal error. With several inputs the worst code wins, by the severity
@@ -51,7 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "region of attraction and a Monte-Carlo confirmation.",
         epilog="exit codes: 0 pass, 1 a required check fails, 2 bad input or usage, 3 inconclusive or "
                "internal error; with several inputs the worst by severity 2 > 3 > 1 > 0. "
-               f"{DEBUG_ENV}=1 prints tracebacks and solver warnings.")
+               f"{DEBUG_ENV}=1 prints tracebacks and solver warnings. Gain synthesis: "
+               f"`{PROG} synth GAINS.yaml -o TUNED.yaml` (see `{PROG} synth --help`).")
     p.add_argument("inputs", nargs="+", metavar="GAINS.yaml|FOLDER",
                    help="gain files; a folder stands for every *.yaml and *.yml file in it, sorted by name")
     p.add_argument("--json", metavar="OUT", type=Path, help="write the report(s) as JSON")
@@ -138,9 +140,14 @@ def _internal(output, path: str, exc: BaseException, during: str = ""):
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``slung-verify``; returns the exit code (0 pass, 1 fail, 2 bad input, 3 inconclusive)."""
+    args_list = sys.argv[1:] if argv is None else list(argv)
+    if args_list[:1] == ["synth"]:  # `slung-verify synth GAINS.yaml -o TUNED.yaml`; a file named synth: ./synth
+        from .synth.cli import main as synth_main
+
+        return synth_main(args_list[1:])
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(args_list)
     except SystemExit as exc:           # --help, --version, usage errors
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     return _run(args)

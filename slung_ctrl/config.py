@@ -28,6 +28,8 @@ Schema (SI units, radians); keys marked * are required::
     simulation: {samples: 2000, horizon: 20.0, seed: 0, dt: 0.002}
     controller: {split: paper}             # tier-3 law of (37)-(38): "paper" (printed: all feedback
                                            # in A) or "mass_weighted" (erratum P3-5)
+    synthesis: {...}                       # read by slung_ctrl.synth (bounds, budget, weights);
+                                           # verification ignores it
 """
 
 from __future__ import annotations
@@ -190,7 +192,7 @@ def loads(text: str, source: str = "<string>") -> VerifyConfig:
     doc = _Doc(text, source)
     top = _mapping(doc, doc.data, "", {"name": False, "vehicle": True, "gains": True, "reference": False,
                                        "certificate": False, "requirements": False, "simulation": False,
-                                       "controller": False})
+                                       "controller": False, "synthesis": False})
     veh = _mapping(doc, top["vehicle"], "vehicle", {
         "quad_mass": True, "load_mass": True, "cable_length": True, "quad_inertia": True,
         "gravity": False, "thrust_max": False, "thrust_min": False, "moment_max": False})

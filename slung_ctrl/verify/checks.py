@@ -29,7 +29,7 @@ from .. import __version__
 from ..config import VerifyConfig
 from .results import CheckResult, VerifyReport, verdict_of
 
-__all__ = ["run", "build_reference", "QUICK"]
+__all__ = ["run", "build_reference", "roa_settings", "roa_checks_from", "QUICK"]
 
 # --quick: what is cut (documented in the README)
 # (and the Prop. 1-2 rate certificates, which are reported but never gate, are skipped)
@@ -161,10 +161,17 @@ def _roa_checks(cfg: VerifyConfig, flag, quick: bool):
     ref = HOVER if cfg.reference.kind == "hover" else Nominal.enclosing(flag, REFERENCE_DT)
     cert = roa.certify_hover(cfg.vehicle, cfg.gains, req.region, req.decay_rate, thrust_max=cfg.thrust_max,
                              thrust_min=cfg.thrust_min, moment_max=cfg.moment_max, split=cfg.split, ref=ref,
-                             **({"n_grid": QUICK["roa_grid"], "golden_steps": QUICK["roa_golden_steps"],
-                                 "rate_steps": QUICK["roa_rate_steps"]} if quick else {}))
+                             **roa_settings(quick))
     checks, region = roa_checks_from(cert, req)
     return cert, checks, region
+
+
+def roa_settings(quick: bool) -> dict:
+    """Keyword arguments of :func:`.roa.certify_hover` for the full or the --quick search."""
+    if not quick:
+        return {}
+    return {"n_grid": QUICK["roa_grid"], "golden_steps": QUICK["roa_golden_steps"],
+            "rate_steps": QUICK["roa_rate_steps"]}
 
 
 def roa_checks_from(cert, req) -> tuple[list, dict]:

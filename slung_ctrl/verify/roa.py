@@ -427,7 +427,8 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
             mid = 0.5 * (lo + hi)
             Pz, tau_m, sv, solver_m, status_m = sdp.solve(ldi_z, mid, vz)
             statuses.append((solver_m, status_m))
-            ok = Pz is not None and sv is not None and 0 < sv <= 1.0
+            # the region must still fit with the (1 - 1e-6) safety factor applied to t below
+            ok = Pz is not None and sv is not None and 0 < sv <= (1.0 - 1e-6) ** 2
             if ok:
                 chk_m = recheck(Pz, tau_m, ldi_z, mid, np.ones(8), vz, 1.0)
                 ok = chk_m["ok"]

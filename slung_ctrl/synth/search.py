@@ -1,0 +1,503 @@
+"""Search the six cascade gains for the largest smallest normalised margin of the verification gate.
+
+What is maximised
+-----------------
+The score of a gain set is ``min_k w_k m_k`` over normalised margins m_k (> 0 passes, as the
+checks of :mod:`slung_ctrl.verify.checks`; w_k the weights of ``synthesis.weights``):
+
+* ``linear.<point>.<tier>.phase_margin`` (PM - PM_req) / PM_req and ``.gain_margin`` likewise,
+  for the four loops of :func:`slung_ctrl.verify.linear.analyse` (weights ``phase_margin``,
+  ``gain_margin``); an unstable loop has no margins and counts as -1 - max Re(eig)/rate_req;
+* ``linear.<point>.separation.<inner>_over_<outer>`` (r - r_req) / r_req (``separation``);
+* ``linear.closed_loop.max_real_eig``: -max Re(eig) / decay_rate_req of the 8-state hover
+  closed loop (``stability``);
+* ``roa.contains_region``: t - 1, with t the factor by which requirements.region fits in the
+  certified set of :func:`slung_ctrl.verify.roa.certify_hover` **at the required decay rate**
+  (``region``). The verifier then trades the surplus t > 1 for a higher certified rate (its
+  rate bisection), so maximising t at the required rate maximises both;
+* constraints as margins: ``synth.inner_bandwidth`` (cap - bw_1) / cap (``bandwidth``), the
+  thrust and moment commanded at the 64 vertices of requirements.region, (limit - peak) / limit
+  (``actuator``). Inside the certified set the thrust limits are also proved by the
+  certificate (its box assumptions), so the vertex check only guides the cheap stage.
+
+Method (and why)
+----------------
+The score is a minimum of margins, so it has kinks wherever the binding margin changes, and
+the certificate is the outcome of a grid-plus-golden-section box search: no useful gradient.
+The margins depend on ratios of gains (loop crossovers, bandwidth ratios), so the search runs
+over log-gains, mapped onto the unit cube of the bounds. A derivative-free, two-stage search:
+
+1. **Linear stage** (about 25 ms per evaluation): Nelder-Mead (scipy, bounded) on the score of
+   the linear margins and constraints only, from the starting gains and from quasi-random
+   starts (scrambled Sobol points, seeded), within ``budget.linear`` evaluations.
+2. **Certificate stage** (1-3 s per evaluation): the certified region margin joins the score.
+   The best linear point, then the start, then other distinct good linear points are certified
+   (each only if its linear score can beat the incumbent), then a compass
+   (pattern) search polls the coordinate directions around the incumbent with a halving step.
+   Because score = min(linear part, region part) <= linear part, a poll point whose linear
+   score does not beat the incumbent is rejected without an SDP: the expensive certificate is
+   only computed where it can matter. ``budget.roa`` certificates at most; the polls' linear
+   screening uses the last third of ``budget.linear`` (at most 16 per searched gain).
+
+Every candidate is rounded to 4 significant digits before it is evaluated, so the gains that
+are written are exactly the gains that were scored. With the same seed, bounds and budget the
+search makes the same evaluations in the same order (no threads, no clock): same gains.
+
+The proof constants (c_Q, c1, c2 of Props. 1-3; P, tau, the box and the rate of the region
+certificate) are not outer search variables: for fixed gains each is the solution of a convex
+problem (an SDP) or a concave 1-D maximisation that the verify layer solves exactly
+(:func:`slung_ctrl.verify.conditions.derive_constants`, :func:`slung_ctrl.verify.roa.certify_hover`),
+so the search is bilevel: gains outside, constants inside.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Callable, Mapping
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..params import Gains, Region, Requirements, Vehicle
+from .settings import GAIN_NAMES, SynthesisSettings
+
+__all__ = ["Evaluation", "SearchResult", "Problem", "gains_to_vector", "vector_to_gains", "round_sig",
+           "linear_margins", "region_margins", "score_of", "optimise", "roa_settings", "group_of", "GROUP_OF", "SIG_DIGITS"]
+
+#: Significant digits of every evaluated (and written) gain.
+SIG_DIGITS = 4
+#: Floors of the normalising denominators: a requirement of 0 deg / 0 dB / 0 1/s still normalises.
+FLOORS = {"phase_margin": 1.0, "gain_margin": 1.0, "separation": 1.0, "rate": 1e-2}
+#: Largest margin that enters the score (an infinite gain margin must not dominate anything).
+MARGIN_CAP = 100.0
+#: Shortlist size of the certificate stage (distinct linear points, plus the start).
+SHORTLIST = 3
+#: Two shortlisted points are distinct when they differ by more than this in the unit cube.
+DISTINCT = 0.08
+#: Compass search: first step (fraction of each log-bound range) and the step it stops at.
+STEP0, STEP_MIN = 0.125, 1.0 / 256
+
+
+# ------------------------------------------------------------------------------ gains <-> vectors
+
+def gains_to_vector(gains: Gains, *, log: bool = True) -> np.ndarray:
+    """(6,) gains in the order of :data:`GAIN_NAMES` (natural logarithms when ``log``)."""
+    k = np.array([float(np.asarray(v)) for pair in (gains.quad_attitude, gains.load_attitude, gains.load_position)
+                  for v in pair])
+    if log:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.log(k)
+    return k
+
+
+def round_sig(k: np.ndarray, digits: int = SIG_DIGITS) -> np.ndarray:
+    """Round each entry to ``digits`` significant digits (exactly as it is written to YAML)."""
+    return np.array([float(f"{v:.{digits}g}") for v in np.asarray(k, float)])
+
+
+def vector_to_gains(k: np.ndarray, *, log: bool = True) -> Gains:
+    """A (6,) vector (log-gains when ``log``) as :class:`Gains`."""
+    k = np.exp(np.asarray(k, float)) if log else np.asarray(k, float)
+    return Gains(quad_attitude=(k[0], k[1]), load_attitude=(k[2], k[3]), load_position=(k[4], k[5]))
+
+
+# ------------------------------------------------------------------------------ margins
+
+GROUP_OF = {"phase_margin": "phase_margin", "gain_margin": "gain_margin", "separation": "separation",
+            "max_real_eig": "stability", "stable": "stability", "contains_region": "region",
+            "certificate": "region", "inner_bandwidth": "bandwidth", "thrust_max": "actuator",
+            "thrust_min": "actuator", "moment_max": "actuator"}
+
+
+def group_of(margin_id: str) -> str:
+    """The weight group (``synthesis.weights`` key) of a margin id, '' if none."""
+    if ".separation." in margin_id:
+        return "separation"
+    return GROUP_OF.get(margin_id.rsplit(".", 1)[-1], "")
+
+
+def _rel(value: float, threshold: float, floor: float) -> float:
+    """(value - threshold) / max(|threshold|, floor); NaN stays NaN, +inf stays +inf."""
+    return (value - threshold) / max(abs(threshold), floor)
+
+
+def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *, inner_bandwidth_max: float,
+                   region: Region | None = None, thrust_max: float | None = None, thrust_min: float | None = None,
+                   moment_max: float | None = None) -> dict:
+    """Normalised margins of the linear checks at hover and of the synthesis constraints.
+
+    Parameters
+    ----------
+    vehicle, gains, requirements
+        As in :mod:`slung_ctrl.verify.checks`.
+    inner_bandwidth_max : float
+        Cap on the tier-1 closed-loop bandwidth [rad/s].
+    region : Region, optional
+        Where the actuator demand is checked (its 64 vertices, angle rates zero; default
+        ``requirements.region``).
+    thrust_max, thrust_min, moment_max : float, optional
+        Actuator limits [N], [N], [N m]; None: no constraint.
+
+    Returns
+    -------
+    dict
+        id -> normalised margin (> 0 passes; NaN: not computable, e.g. an unstable loop),
+        plus ``"_max_real_eig"`` [1/s] and ``"_inner_bandwidth"`` [rad/s] for reporting.
+    """
+    from ..verify import linear
+    from ..verify.closed_loop import hover_closed_loop_array, hover_quantities
+    from ..verify.roa import region_vertices
+
+    req = requirements
+    out: dict = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")       # python-control chatter on marginal loops
+        rep = linear.analyse(vehicle, gains)
+    for label, (_, loops) in rep.points.items():
+        for tier, loop in loops.items():
+            a = loop.analysis
+            pre = f"linear.{label}.{tier}"
+            out[f"{pre}.phase_margin"] = _rel(a.pm_deg, req.phase_margin_deg, FLOORS["phase_margin"]) if a.stable else np.nan
+            out[f"{pre}.gain_margin"] = _rel(a.gm_db, req.gain_margin_db, FLOORS["gain_margin"]) if a.stable else np.nan
+        for pair, r in rep.separation[label].items():
+            out[f"linear.{label}.separation.{pair.replace('/', '_over_')}"] = _rel(r, req.tier_separation,
+                                                                                   FLOORS["separation"])
+    A = linear.hover_state_matrix(vehicle, gains)
+    max_re = float(np.max(np.linalg.eigvals(A).real)) if np.all(np.isfinite(A)) else np.inf
+    out["linear.closed_loop.max_real_eig"] = -max_re / max(req.decay_rate, FLOORS["rate"])
+    out["_max_real_eig"] = max_re
+    bw1 = rep.points["hover"][1]["quad_attitude"].analysis.bandwidth
+    out["synth.inner_bandwidth"] = _rel(inner_bandwidth_max, bw1, 1e-9) if np.isfinite(bw1) else np.nan
+    out["_inner_bandwidth"] = bw1
+    if thrust_max is not None or thrust_min is not None or moment_max is not None:
+        V = region_vertices(req.region if region is None else region)
+        q = hover_quantities([V[:, i] for i in range(8)], vehicle, gains)
+        f = np.asarray(q["f"], float)
+        if thrust_max is not None:
+            out["synth.thrust_max"] = (thrust_max - f.max()) / thrust_max
+        if thrust_min is not None:
+            out["synth.thrust_min"] = (f.min() - thrust_min) / max(thrust_min, 1e-9 * vehicle.hover_thrust) \
+                if thrust_min > 0 else f.min() / vehicle.hover_thrust
+        if moment_max is not None:
+            M = vehicle.planar_inertia * hover_closed_loop_array(V, vehicle, gains)[:, 7]
+            out["synth.moment_max"] = (moment_max - np.abs(M).max()) / moment_max
+    return out
+
+
+def region_margins(cert, requirements: Requirements) -> dict:
+    """Normalised margins of a region-of-attraction certificate at the required rate."""
+    if cert is None:
+        return {}
+    if not cert.certified:
+        return {"roa.certificate": -1.0, "roa.contains_region": -1.0}
+    return {"roa.contains_region": float(cert.region_factor) - 1.0}
+
+
+def score_of(margins: Mapping, weights: Mapping) -> tuple[float, str]:
+    """``min_k w_k m_k`` over the margins (ids starting with '_' are reports, not margins).
+
+    A NaN margin (an unstable loop) scores -1 - max(0, max Re(eig)) / rate-floor, so that the
+    search is still led out of instability. Returns ``(score, binding id)``.
+    """
+    max_re = margins.get("_max_real_eig", 0.0)
+    nan_value = -1.0 - max(0.0, max_re if np.isfinite(max_re) else 1e3) / FLOORS["rate"]
+    best, which = math.inf, ""
+    for k, m in margins.items():
+        if k.startswith("_"):
+            continue
+        w = weights.get(group_of(k), 1.0)
+        v = nan_value if not np.isfinite(m) and not (np.isinf(m) and m > 0) else min(float(m), MARGIN_CAP)
+        v = w * v
+        if v < best:
+            best, which = v, k
+    return best, which
+
+
+# ------------------------------------------------------------------------------ records
+
+@dataclass(frozen=True, slots=True)
+class Evaluation:
+    """One scored gain set.
+
+    Attributes
+    ----------
+    gains : Gains
+        Rounded to :data:`SIG_DIGITS` significant digits.
+    margins : mapping
+        id -> normalised margin (see the module docstring).
+    score : float
+        ``min_k w_k m_k``; the binding margin is ``binding``.
+    stage : "linear" or "roa"
+        Whether the certificate was computed (``roa``) or only the linear part (``linear``).
+    certificate : RoaCertificate or None
+    """
+
+    gains: Gains
+    margins: Mapping
+    score: float
+    binding: str
+    stage: str
+    certificate: object = None
+
+    @property
+    def vector(self) -> np.ndarray:
+        return gains_to_vector(self.gains, log=False)
+
+
+@dataclass(frozen=True, slots=True)
+class SearchResult:
+    """Outcome of :func:`optimise`: the best evaluation, the start's, and the work done."""
+
+    best: Evaluation
+    start: Evaluation
+    n_linear: int
+    n_roa: int
+    history: tuple = field(default_factory=tuple)   # (stage, score) of each improvement, in order
+
+
+def roa_settings(quick: bool) -> dict:
+    """Keyword arguments of :func:`slung_ctrl.verify.roa.certify_hover` as the gate uses them
+    (:func:`slung_ctrl.verify.checks.roa_settings`), with ``rate_steps=0`` (the region factor at
+    the required rate, see the module docstring)."""
+    from ..verify import checks
+
+    return {**checks.roa_settings(quick), "rate_steps": 0}
+
+
+class _Budget(Exception):
+    """Raised inside an objective when its evaluation budget is spent (stops the optimiser)."""
+
+
+class Problem:
+    """The synthesis problem of one config: bounds, cached evaluations, budgets.
+
+    Parameters
+    ----------
+    config : VerifyConfig
+        Vehicle, limits, requirements and starting gains (hover reference only).
+    settings : SynthesisSettings
+    quick : bool
+        Use the certificate settings of ``slung-verify --quick`` (the final verification's).
+    """
+
+    def __init__(self, config, settings: SynthesisSettings, *, quick: bool = False):
+        if config.reference.kind != "hover":
+            raise ConfigError(f"{config.source}: synthesis needs `reference.kind: hover`, got "
+                              f"{config.reference.kind!r}: the region-of-attraction certificate covers hover only.")
+        for name in ("quad_mass", "load_mass", "cable_length", "gravity"):
+            if np.ndim(getattr(config.vehicle, name)) != 0:
+                raise ConfigError(f"{config.source}: synthesis needs a scalar `vehicle.{name}`.")
+        self.config = config
+        self.settings = settings
+        self.quick = quick
+        self.roa_kw = roa_settings(quick)
+        lo, hi = settings.log_bounds
+        self.free = settings.free
+        self.lo, self.hi = lo, hi
+        self._cache: dict = {}
+        self.linear_budget = settings.budget_linear
+        self.n_linear = 0
+        self.n_roa = 0
+
+    # -- coordinates
+    def to_unit(self, logk: np.ndarray) -> np.ndarray:
+        """Free coordinates of log-gains in the unit cube of the bounds (clipped)."""
+        f = self.free
+        return np.clip((logk[f] - self.lo[f]) / (self.hi[f] - self.lo[f]), 0.0, 1.0)
+
+    def from_unit(self, u: np.ndarray) -> np.ndarray:
+        """Rounded gains (not logs) of unit-cube coordinates (fixed gains at their bound)."""
+        logk = self.lo.copy()
+        f = self.free
+        logk[f] = self.lo[f] + np.clip(u, 0.0, 1.0) * (self.hi[f] - self.lo[f])
+        k = round_sig(np.exp(logk))
+        lo, hi = np.array(self.settings.bounds).T
+        # rounding must not leave the bounds; a fixed gain is its bound exactly
+        k = np.where(k < lo, round_sig(lo * (1 + 1e-3)), np.where(k > hi, round_sig(hi * (1 - 1e-3)), k))
+        return np.where(f, k, lo)
+
+    # -- evaluations
+    def linear(self, k: np.ndarray) -> Evaluation:
+        """The linear part of the score of gains ``k`` (not logs), cached; counts against budget.linear."""
+        key = tuple(float(v) for v in k)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        if self.n_linear >= self.linear_budget:
+            raise _Budget
+        self.n_linear += 1
+        cfg = self.config
+        g = vector_to_gains(np.asarray(k), log=False)
+        m = linear_margins(cfg.vehicle, g, cfg.requirements, inner_bandwidth_max=self.settings.inner_bandwidth_max,
+                           thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max)
+        s, b = score_of(m, self.settings.weights)
+        ev = Evaluation(g, MappingProxyType(m), s, b, "linear")
+        self._cache[key] = ev
+        return ev
+
+    def full(self, k: np.ndarray) -> Evaluation:
+        """Linear part plus the certificate at the required rate; counts against budget.roa."""
+        from ..verify import roa
+
+        ev = self.linear(k)
+        if ev.stage == "roa":
+            return ev
+        if self.n_roa >= self.settings.budget_roa:
+            raise _Budget
+        self.n_roa += 1
+        cfg = self.config
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            cert = roa.certify_hover(cfg.vehicle, ev.gains, cfg.requirements.region, cfg.requirements.decay_rate,
+                                     thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max,
+                                     **self.roa_kw)
+        m = dict(ev.margins)
+        m.update(region_margins(cert, cfg.requirements))
+        s, b = score_of(m, self.settings.weights)
+        full = Evaluation(ev.gains, MappingProxyType(m), s, b, "roa", cert)
+        self._cache[tuple(float(v) for v in k)] = full
+        return full
+
+
+# ------------------------------------------------------------------------------ the search
+
+def _nelder_mead(fun, u0: np.ndarray, maxfev: int, step: float = 0.1) -> None:
+    """Bounded Nelder-Mead on [0, 1]^d from u0 (its own initial simplex, reflected into the cube)."""
+    from scipy.optimize import minimize
+
+    d = u0.size
+    simplex = [u0]
+    for i in range(d):
+        v = u0.copy()
+        v[i] = v[i] + step if v[i] + step <= 1.0 else v[i] - step
+        simplex.append(v)
+    minimize(fun, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * d,
+             options={"maxfev": maxfev, "initial_simplex": np.array(simplex), "xatol": 2e-3, "fatol": 1e-4,
+                      "adaptive": d > 4})
+
+
+def optimise(problem: Problem, *, progress: Callable[[str, float], None] | None = None) -> SearchResult:
+    """Run the two-stage search of the module docstring.
+
+    Parameters
+    ----------
+    problem : Problem
+    progress : callable, optional
+        ``progress(stage, fraction)`` (a :class:`slung_ctrl.verify.output.ProgressBar`).
+
+    Returns
+    -------
+    SearchResult
+        ``best`` is never worse than ``start`` in score when the start lies inside the bounds
+        and ``budget.roa`` >= 2: the start is certified unless its linear score (an upper bound
+        of its full score) already loses to the incumbent. (The driver,
+        :func:`slung_ctrl.synth.core.synthesise`, guarantees it on the gate's reports always.)
+    """
+    from scipy.stats import qmc
+
+    st = problem.settings
+    cfg = problem.config
+    history: list = []
+    start_k = gains_to_vector(cfg.gains, log=False)
+    inside = st.contains(cfg.gains) and bool(np.all(start_k > 0))
+    # a start outside the bounds (or with a gain <= 0) is projected onto them
+    u_start = problem.to_unit(np.log(np.where(start_k > 0, start_k, np.exp(problem.lo))))
+    start_vec = start_k if inside else problem.from_unit(u_start)
+
+    def tick(stage, frac):
+        if progress:
+            progress(stage, frac)
+
+    # ---- stage 1: linear
+    best_lin: list = []
+
+    def f_lin(u):
+        ev = problem.linear(problem.from_unit(np.asarray(u)))
+        tick("synth: linear", problem.n_linear / problem.linear_budget)
+        if not best_lin or ev.score > best_lin[0].score:
+            best_lin[:] = [ev]
+            history.append(("linear", ev.score))
+        return -ev.score
+
+    d = int(problem.free.sum())
+    # the compass search of stage 2 screens its polls with linear evaluations: keep them a share
+    reserve = min(st.budget_linear // 3, 16 * d) if st.budget_roa > 0 else 0
+    problem.linear_budget = max(1, st.budget_linear - reserve)
+    n_starts = max(2, min(8, st.budget_linear // 80))
+    sob = qmc.Sobol(d, scramble=True, seed=st.seed).random(1 << int(math.ceil(math.log2(max(2, n_starts - 1)))))
+    starts = [u_start] + [s for s in sob[: n_starts - 1]]
+    share = max(d + 2, problem.linear_budget // (len(starts) + 1))
+    try:
+        f_lin(u_start)
+        for i, u0 in enumerate(starts):
+            # the start's basin gets twice the share: it is where "never worse" is anchored
+            _nelder_mead(f_lin, np.asarray(u0, float), maxfev=(2 * share if i == 0 else share))
+    except _Budget:
+        pass
+    tick("synth: linear", 1.0)
+    start_ev = problem._cache.get(tuple(float(v) for v in start_vec))
+    if start_ev is None:                              # the budget ran out before the start was scored
+        problem.linear_budget += 1
+        start_ev = problem.linear(start_vec)
+
+    # ---- stage 2: certificate
+    if st.budget_roa == 0:
+        best = best_lin[0]
+        return SearchResult(best, start_ev, problem.n_linear, problem.n_roa, tuple(history))
+    evals = sorted((e for e in problem._cache.values()), key=lambda e: -e.score)
+    short, units = [], []
+    for e in evals:
+        if len(short) >= SHORTLIST:
+            break
+        u = problem.to_unit(np.log(e.vector))
+        if all(np.max(np.abs(u - v)) > DISTINCT for v in units):
+            short.append(e.vector)
+            units.append(u)
+    # certify the best linear point first (the likeliest winner), then the start unless it is
+    # dominated (its linear score bounds its full score), then the rest of the shortlist
+    order = short[:1] + [start_vec] + short[1:]
+    problem.linear_budget = max(st.budget_linear, problem.n_linear)
+    incumbent = None
+    try:
+        for k in order:
+            tick("synth: certificate", problem.n_roa / max(st.budget_roa, 1))
+            if incumbent is not None and problem.linear(k).score <= incumbent.score:
+                continue                                # cannot beat the incumbent: no SDP needed
+            ev = problem.full(k)
+            if incumbent is None or ev.score > incumbent.score:
+                incumbent = ev
+                history.append(("roa", ev.score))
+        # compass search around the incumbent
+        step = STEP0
+        u = problem.to_unit(np.log(incumbent.vector))
+        while step >= STEP_MIN:
+            tick("synth: certificate", problem.n_roa / max(st.budget_roa, 1))
+            improved = False
+            for i in range(d):
+                for sgn in (1.0, -1.0):
+                    v = u.copy()
+                    v[i] = np.clip(v[i] + sgn * step, 0.0, 1.0)
+                    if np.array_equal(v, u):
+                        continue
+                    k = problem.from_unit(v)
+                    if problem.linear(k).score <= incumbent.score:
+                        continue
+                    ev = problem.full(k)
+                    if ev.score > incumbent.score:
+                        incumbent, u, improved = ev, v, True
+                        history.append(("roa", ev.score))
+                        break
+                if improved:
+                    break
+            if not improved:
+                step *= 0.5
+    except _Budget:
+        pass
+    tick("synth: certificate", 1.0)
+    start_ev = problem._cache[tuple(float(v) for v in start_vec)]   # certified if it was competitive
+    if incumbent is None:
+        incumbent = start_ev
+    return SearchResult(incumbent, start_ev, problem.n_linear, problem.n_roa, tuple(history))

@@ -1,0 +1,292 @@
+"""Gain synthesis (slung_ctrl.synth): fixes a failing example, never worse, deterministic, strict input.
+
+Budgets are small (the issue's bar is a passing gain set, not the best one); the full-budget run
+from the command line is marked slow.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from slung_ctrl import HUMMINGBIRD, ConfigError, Gains, config
+from slung_ctrl.params import Requirements
+from slung_ctrl.synth import cli as synth_cli
+from slung_ctrl.synth import core, search, settings, tracking, tuned
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "hummingbird.yaml"
+# The certified example's required region (1 mm / 1 mrad): the ROA certificate cannot cover the
+# default 0.1 region for any gains (examples/fail-region-too-large.yaml), so a passing target
+# needs it. The example's own failures (phase margins, separation) are what synthesis must fix.
+REACHABLE = """requirements:
+  region: {load_position: 0.001, load_velocity: 0.001, load_angle: 0.001, quad_angle: 0.001}
+"""
+TEST_BUDGET = {"linear": 90, "roa": 2}     # enough to pass from the example (measured: 70 and 2 used)
+DET_BUDGET = {"linear": 30, "roa": 1}
+PM_ATOL = 1e-6          # closed-form phase margin vs python-control's [relative margin]
+BW_RTOL = 1e-5          # closed-form -3 dB bandwidth vs python-control's (a bisection)
+FLAT_ATOL = 1e-9        # structural-limit argument vs an independent sympy derivation
+
+
+def failing_text(budget=TEST_BUDGET, extra: str = "") -> str:
+    return (EXAMPLE.read_text() + REACHABLE
+            + f"synthesis:\n  budget: {{linear: {budget['linear']}, roa: {budget['roa']}}}\n" + extra)
+
+
+@pytest.fixture(scope="module")
+def synthesised():
+    """One quick synthesis from the failing example (module-scoped: about 10 s of CPU)."""
+    text = failing_text()
+    cfg, st = settings.loads(text, source="hummingbird.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = core.synthesise(cfg, st, quick=True)
+    return text, cfg, st, res
+
+
+# --------------------------------------------------------------------------- the issue's bars
+
+def test_start_fails_phase_margin_and_separation(synthesised):
+    _, _, _, res = synthesised
+    failed = {c.id for c in res.before.checks if c.required and c.status == "fail"}
+    assert res.before.verdict == "fail"
+    assert any(i.endswith("phase_margin") for i in failed)
+    assert any(".separation." in i for i in failed)
+
+
+def test_synthesis_from_failing_example_passes_the_gate(synthesised):
+    _, cfg, st, res = synthesised
+    assert res.passed and not res.unreachable
+    assert all(c.status == "pass" for c in res.after.checks if c.required)
+    assert st.contains(res.gains)
+    m, which = res.margin_after
+    assert m > 0.0, which
+    # the inner-loop bandwidth cap holds (python-control's bandwidth of the tier-1 command response)
+    from slung_ctrl.verify import linear
+    bw1 = linear.analyse(cfg.vehicle, res.gains).points["hover"][1]["quad_attitude"].analysis.bandwidth
+    assert bw1 <= st.inner_bandwidth_max
+
+
+def test_margins_never_worse_than_start(synthesised):
+    _, _, _, res = synthesised
+    assert res.margin_after[0] >= res.margin_before[0]
+    assert res.search.best.score >= res.search.start.score
+    # the driver's rule on real reports: a candidate verified worse than the start is rejected
+    assert core.keep_start(res.after, res.before) and not core.keep_start(res.before, res.after)
+
+
+def test_search_never_worse_than_start_from_a_passing_start():
+    text = (ROOT / "examples" / "hummingbird-certified.yaml").read_text() + "synthesis:\n  budget: {linear: 12, roa: 2}\n"
+    cfg, st = settings.loads(text, source="certified.yaml")
+    r = search.optimise(search.Problem(cfg, st, quick=True))
+    assert r.best.stage == "roa" and r.best.score >= r.start.score
+    assert r.start.stage == "roa" or r.start.score <= r.best.score   # certified, or dominated by its bound
+
+
+def test_deterministic_same_seed_same_gains():
+    cfg, st = settings.loads(failing_text(DET_BUDGET), source="h.yaml")
+    runs = [search.optimise(search.Problem(cfg, st, quick=True)) for _ in range(2)]
+    a, b = (search.gains_to_vector(r.best.gains, log=False) for r in runs)
+    np.testing.assert_array_equal(a, b)
+    assert runs[0].history == runs[1].history
+    assert (runs[0].n_linear, runs[0].n_roa) == (runs[1].n_linear, runs[1].n_roa)
+
+
+def test_tuned_file_holds_the_gains_and_says_what_was_done(synthesised, tmp_path):
+    text, cfg, st, res = synthesised
+    out = tuned.write_tuned(tmp_path / "tuned.yaml", text, res)
+    doc = out.read_text()
+    assert doc.splitlines()[0] == "# expect: pass"
+    assert "to maximise the smallest" in doc and "before" in doc and "after" in doc
+    assert "#   smallest" in doc
+    back = config.load(out)                       # the strict loader accepts it (synthesis: commented out)
+    want = res.tuned_config
+    assert back.gains == want.gains
+    assert (back.vehicle, back.requirements, back.reference, back.thrust_max) == \
+           (want.vehicle, want.requirements, want.reference, want.thrust_max)
+    assert back.name == f"{cfg.name}-synth"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]   # no temporary left
+
+
+# --------------------------------------------------------------------------- margins vs closed forms
+
+def _pd_double_integrator(kp, kd):
+    """Closed forms for L = (kd s + kp) / s^2: crossover w_c, phase margin [deg]; and the -3 dB
+    bandwidth of T = kp / (s^2 + kd s + kp)."""
+    wc = math.sqrt((kd**2 + math.sqrt(kd**4 + 4 * kp**2)) / 2)
+    pm = math.degrees(math.atan2(kd * wc, kp))
+    # |T| = -3 dB (python-control's drop, 10^(-3/20)):  (kp - w^2)^2 + kd^2 w^2 = 10^0.3 kp^2
+    b = kd**2 - 2 * kp
+    w2 = (-b + math.sqrt(b * b + 4 * kp**2 * (10**0.3 - 1))) / 2
+    return pm, math.sqrt(w2)
+
+
+def test_linear_margins_match_closed_forms():
+    g = Gains(quad_attitude=(2500.0, 70.0), load_attitude=(4.0, 1.0), load_position=(0.05, 0.2))
+    req = Requirements()
+    cap = 120.0
+    m = search.linear_margins(HUMMINGBIRD, g, req, inner_bandwidth_max=cap)
+    pm1, bw1 = _pd_double_integrator(2500.0, 70.0)
+    mass = HUMMINGBIRD.total_mass
+    pmz, _ = _pd_double_integrator(0.05 / mass, 0.2 / mass)
+    assert m["linear.hover.quad_attitude.phase_margin"] == pytest.approx((pm1 - 45) / 45, abs=PM_ATOL)
+    assert m["linear.hover.load_position_vertical.phase_margin"] == pytest.approx((pmz - 45) / 45, abs=PM_ATOL)
+    assert m["_inner_bandwidth"] == pytest.approx(bw1, rel=BW_RTOL)
+    assert m["synth.inner_bandwidth"] == pytest.approx((cap - bw1) / bw1, rel=BW_RTOL)
+    # hover closed loop: the eigenvalue margin is -max Re / decay_rate
+    assert m["linear.closed_loop.max_real_eig"] == pytest.approx(-m["_max_real_eig"] / req.decay_rate)
+
+
+def test_score_is_the_weighted_minimum():
+    m = {"linear.hover.load_attitude.phase_margin": 0.3,
+         "linear.hover.separation.load_attitude_over_load_position": 0.2,
+         "roa.contains_region": 0.5, "_max_real_eig": -1.0}
+    assert search.score_of(m, {}) == (pytest.approx(0.2), "linear.hover.separation.load_attitude_over_load_position")
+    assert search.score_of(m, {"separation": 2.0}) == (pytest.approx(0.3), "linear.hover.load_attitude.phase_margin")
+    assert search.score_of(m, {"region": 0.1})[0] == pytest.approx(0.05)
+    m["linear.hover.load_position.gain_margin"] = float("nan")   # an unstable loop scores below every number
+    assert search.score_of(m, {})[0] <= -1.0
+
+
+# --------------------------------------------------------------------------- bad input
+
+@pytest.mark.parametrize("bound, words", [
+    ("[]", "[low, high]"), ("[5.0]", "[low, high]"), ("[10.0, 1.0]", "inverted"), ("[2.0, 2.0]", "empty"),
+    ("[0.0, 1.0]", "low end > 0"), ("[-1.0, 1.0]", "low end > 0"), ("fast", "finite number")])
+def test_bad_bounds_one_line_error(bound, words, tmp_path):
+    text = failing_text() + f"  bounds:\n    load_attitude: {{kp: {bound}}}\n"
+    with pytest.raises(ConfigError) as e:
+        settings.loads(text, source="g.yaml")
+    msg = str(e.value)
+    assert "\n" not in msg and words in msg and "synthesis.bounds.load_attitude.kp" in msg
+    lineno = text.splitlines().index(f"    load_attitude: {{kp: {bound}}}") + 1
+    assert msg.startswith(f"g.yaml:{lineno}:")
+
+
+@pytest.mark.parametrize("bounds, words", [
+    (((2.0, 1.0),) + ((1.0, 2.0),) * 5, "inverted"), (((0.0, 1.0),) + ((1.0, 2.0),) * 5, "low end > 0"),
+    (((3.0, 3.0),) * 6, "nothing to search"), (((1.0, 2.0),) * 5, "6 pairs"), ((),  "6 pairs")])
+def test_bad_bounds_in_the_api(bounds, words):
+    with pytest.raises(ConfigError, match=words):
+        settings.SynthesisSettings(bounds=bounds)
+
+
+@pytest.mark.parametrize("extra, key", [
+    ("  weights: {region: -1}\n", "synthesis.weights.region"),
+    ("  weights: {speed: 1}\n", "synthesis.weights.speed"),
+    ("  inner_bandwidth_max: 0\n", "synthesis.inner_bandwidth_max"),
+    ("  objective: fastest\n", "synthesis.objective"),
+    ("  sed: 1\n", "synthesis.sed")])
+def test_bad_synthesis_keys(extra, key):
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        settings.loads(failing_text() + extra, source="g.yaml")
+
+
+def test_errors_outside_the_section_keep_their_line():
+    text = failing_text().replace("cable_length: 1.0", "cable_length: -1.0")
+    with pytest.raises(ConfigError) as e:
+        settings.loads(text, source="g.yaml")
+    assert str(e.value).startswith(f"g.yaml:{text.splitlines().index('  cable_length: -1.0       # l [m]') + 1}:")
+
+
+@pytest.mark.parametrize("kind", ["missing_folder", "folder", "parent_is_file"])
+def test_unwritable_output_one_line_exit_2_nothing_written(kind, tmp_path, capsys):
+    src = tmp_path / "g.yaml"
+    src.write_text(failing_text())
+    (tmp_path / "f.txt").write_text("x")
+    out = {"missing_folder": tmp_path / "no" / "t.yaml", "folder": tmp_path,
+           "parent_is_file": tmp_path / "f.txt" / "t.yaml"}[kind]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    with pytest.raises(ConfigError):
+        synth_cli.synth_file(src, out, quick=True)
+    assert synth_cli.main([str(src), "-o", str(out), "--quick"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "output" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_unreachable_target_one_line_exit_2_nothing_written(tmp_path, capsys):
+    """The default 0.1 region of examples/hummingbird.yaml: no certificate within a small budget."""
+    src = tmp_path / "g.yaml"
+    src.write_text(EXAMPLE.read_text() + "synthesis:\n  budget: {linear: 24, roa: 1}\n")
+    out = tmp_path / "tuned.yaml"
+    out.write_text("old\n")
+    assert synth_cli.main([str(src), "-o", str(out), "--quick", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unreachable target" in err[0] and "at roa." in err[0]
+    assert out.read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.yaml", "tuned.yaml"]
+
+
+def test_format_gain_round_trips_through_yaml():
+    import yaml
+    for v in (900.0, 5208.0, 0.01024, 1e-5, 2.5e-7, 123400.0, 7.0, 900.123456789, 1.0 / 3.0, 1.234567e-9):
+        for x in (v, search.round_sig(np.array([v]))[0]):
+            assert yaml.safe_load(tuned.format_gain(x)) == x
+
+
+# --------------------------------------------------------------------------- the structural limit
+
+def test_structural_limit_matches_independent_flatness():
+    """sin(phi_Q - phi_L) of the flat nominal of a load sinusoid, from a sympy derivation of
+    (1), (22)-(24) (p = -a/|a|, x_Q = x_L - l p, F = m_Q (xddot_Q + g e3) + m_L a), against the
+    library's flatness map; and the limit where its maximum reaches 1."""
+    veh = HUMMINGBIRD
+    t, w, ax, az = sp.symbols("t w a_x a_z", real=True)
+    g, mq, ml, l = veh.gravity, veh.quad_mass, veh.load_mass, veh.cable_length
+    xl = sp.Matrix([ax * sp.sin(w * t), az * sp.sin(w * t)])
+    a = xl.diff(t, 2) + sp.Matrix([0, g])
+    p = -a / sp.sqrt(a.dot(a))
+    xq = xl - l * p
+    F = mq * (xq.diff(t, 2) + sp.Matrix([0, g])) + ml * a
+    # p = [sin phi_L, -cos phi_L], F/|F| = [-sin phi_Q, cos phi_Q]: p x F/|F| = sin(phi_L - phi_Q)
+    s = -(p[0] * F[1] - p[1] * F[0]) / sp.sqrt(F.dot(F))
+    fn = sp.lambdify((t, w, ax, az), s, "numpy")
+    for amp, f in (((0.5, 0.4), 0.5), ((0.25, 0.2), 0.6), ((0.5, 0.0), 0.45)):
+        tt = np.linspace(0.0, 1.0 / f, 801)
+        want = fn(tt, 2 * np.pi * f, *amp)
+        got = tracking.asin_argument(veh, amp, f, tt)
+        np.testing.assert_allclose(got, want, rtol=0, atol=FLAT_ATOL)
+    lim = tracking.structural_limit(veh, (0.5, 0.4))
+    tt = np.linspace(0.0, 1.0 / lim, 4001)
+    # below the limit max |sin| < 1; just above it the nominal needs |phi_Q - phi_L| > 90 deg
+    assert np.max(np.abs(fn(tt, 2 * np.pi * (lim - 1e-3), 0.5, 0.4))) < 1.0
+    assert tracking.max_relative_angle(veh, (0.5, 0.4), lim + 1e-3) > np.pi / 2
+    assert 0.55 < lim < 0.58
+
+
+# --------------------------------------------------------------------------- slow: the command line
+
+@pytest.mark.slow
+def test_cli_full_budget_writes_a_file_that_slung_verify_passes(tmp_path):
+    from slung_ctrl import cli
+
+    src = tmp_path / "g.yaml"
+    src.write_text(EXAMPLE.read_text() + REACHABLE)
+    out = tmp_path / "tuned.yaml"
+    assert synth_cli.main([str(src), "-o", str(out), "--no-progress"]) == 0
+    assert cli.main([str(out), "--no-progress"]) == 0
+
+
+@pytest.mark.slow
+def test_chirp_study_runs_and_reaches_the_structural_limit():
+    import importlib.util
+    path = ROOT / "analysis" / "synth_chirp_study.py"
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = mod.main(["--quick", "--no-plot"])
+    lim = out["structural_limit_hz"]
+    assert 0.55 < lim["fig7:A40"] < 0.58 and 0.53 < lim["x-only:A40"] < 0.56
+    for name in ("margins", "tracking"):
+        rec = out["sets"][name]
+        assert rec["gate"] == "pass"
+        assert rec["fig7:A40.A"]["f_tracked_hz"] >= lim["fig7:A40"] - mod.LIMIT_SLACK
+        assert rec["fig7:A40/2.A"]["f_tracked_hz"] >= mod.HALF_TARGET
