@@ -116,16 +116,17 @@ def _check_bound(name: str, lo: float, hi: float) -> tuple[float, float]:
 
 
 def default_bounds(gains: Gains) -> tuple:
-    """Bounds around ``gains`` (factors :data:`DEFAULT_SPREAD`); ConfigError for a gain <= 0."""
+    """Bounds around ``gains`` (factors :data:`DEFAULT_SPREAD` of |gain|); ConfigError for a zero gain."""
     out = []
     for name in GAIN_NAMES:
         tier, k = name.split(".")
         v = float(np.asarray(getattr(gains, tier)[0 if k == "kp" else 1]))
-        if not (math.isfinite(v) and v > 0):
+        if not (math.isfinite(v) and v != 0):
             raise ConfigError(f"`synthesis.bounds.{name}` is required: the starting gain is {v!r}, and default "
-                              "bounds are factors around a positive starting gain.")
+                              "bounds are factors around a nonzero starting gain.")
+        # a negative starting gain (a sign slip is the usual cause) centres the bounds on |v|
         down, up = DEFAULT_SPREAD[tier]
-        out.append((v / down, v * up))
+        out.append((abs(v) / down, abs(v) * up))
     return tuple(out)
 
 
