@@ -183,3 +183,4 @@ def minimum_derivative(
     samples = DEFAULT_SAMPLES if samples_per_segment is None else samples_per_segment
     return qp.solve_cvxpy(prob, box=box_b, accel_floor=floor, vertical_axis=vertical_axis % d,
                           samples_per_segment=samples, solver=solver)
+from .hybrid import Catch, HybridPlan, InputLimits, Release, SlackPhase, TautPhase, plan_hybrid, simulate_plan  # noqa: E402,F401 (hybrid trajectories, Def. 1)
