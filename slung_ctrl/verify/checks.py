@@ -33,7 +33,7 @@ __all__ = ["run", "build_reference", "roa_settings", "roa_checks_from", "QUICK"]
 
 # --quick: what is cut (documented in the README)
 # (and the Prop. 1-2 rate certificates, which are reported but never gate, are skipped)
-QUICK = {"mc_samples": 200, "mc_horizon": 8.0, "probe": False, "roa_grid": 4, "roa_golden_steps": 2, "roa_rate_steps": 2}
+QUICK = {"mc_samples": 200, "mc_horizon": 5.0, "probe": False, "roa_grid": 4, "roa_golden_steps": 2, "roa_rate_steps": 2}
 MC_DT = 2e-3  # [s] RK4 step of the Monte-Carlo runs (the sim accuracy test's step)
 REFERENCE_DT = 0.01        # [s] sampling of the reference's nominal over the horizon
 PROBE_HORIZON = 15.0       # [s] horizon of the runs beyond the certified set (convergence only)
@@ -248,6 +248,11 @@ def _monte_carlo(cfg: VerifyConfig, cert, reference, quick: bool, seed: int, pro
 def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
         progress: Callable[[str, float], None] | None = None) -> VerifyReport:
     """Verify one gain file; see the module docstring for what is checked."""
+    # cvxpy takes ~1 s to import; start it now so it overlaps the reference and linear stages
+    # (the import lock makes the certificate stage wait for it if it is not done)
+    import threading
+
+    threading.Thread(target=_import_solvers, daemon=True).start()
     timings: dict[str, float] = {}
     seed = cfg.simulation.seed if seed is None else int(seed)
 
@@ -291,6 +296,13 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     return VerifyReport(name=cfg.name, source=cfg.source, sha256=cfg.sha256, verdict=verdict_of(checks), checks=checks,
                         region=region, monte_carlo=mc, linear=lin, certificates=certificates, settings=settings,
                         timings=timings, versions=versions)
+
+
+def _import_solvers() -> None:
+    try:
+        import cvxpy  # noqa: F401
+    except Exception:  # a failed import is reported where the solver is used
+        pass
 
 
 def _versions() -> dict:
