@@ -36,7 +36,7 @@ from typing import IO, Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .results import SCHEMA_VERSION, VerifyReport
+from .results import SCHEMA_VERSION, VerifyReport, jsonable
 
 __all__ = [
     "JSON_DIGITS", "WIDTH", "EXIT_SEVERITY", "VERDICT_OF_EXIT", "InputError", "worst_exit", "fmt_num",
@@ -223,33 +223,9 @@ def format_overall(outcomes: Sequence[VerifyReport | InputError]) -> str:
 # --------------------------------------------------------------------------- JSON
 
 def stable(x: Any, digits: int = JSON_DIGITS) -> Any:
-    """Plain-Python copy of ``x`` with every float rounded to ``digits`` significant digits.
-
-    Non-finite floats become ``"inf"``/``"-inf"``/``None``; ``-0.0`` becomes ``0.0``;
-    mappings become dicts with string keys, tuples become lists. Other objects are left
-    as they are (the JSON encoder then rejects them).
-    """
-    if x is None or isinstance(x, (bool, str)):
-        return x
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        v = float(x)
-        if math.isnan(v):
-            return None
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        v = float(f"{v:.{digits}g}")
-        return 0.0 if v == 0.0 else v
-    if isinstance(x, np.ndarray):
-        return stable(x.tolist(), digits)
-    if isinstance(x, Mapping):
-        return {str(k): stable(v, digits) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [stable(v, digits) for v in x]
-    return x
+    """Plain-Python copy of ``x`` with every float rounded to ``digits`` significant digits
+    (:func:`slung_ctrl.verify.results.jsonable` with rounding; unknown objects left as they are)."""
+    return jsonable(x, digits, strict=True)
 
 
 def json_document(outcomes: Sequence[VerifyReport | InputError], *, multi: bool, timings: bool = False) -> dict:

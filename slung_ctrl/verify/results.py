@@ -35,11 +35,14 @@ __all__ = ["STATUSES", "CheckResult", "Certificate", "VerifyReport", "verdict_of
 STATUSES = ("pass", "fail", "inconclusive", "info")
 
 
-def jsonable(x: Any) -> Any:
+def jsonable(x: Any, digits: int | None = None, *, strict: bool = False) -> Any:
     """Convert numbers, arrays, mappings and sequences to JSON-friendly Python objects.
 
     Floats that are not finite become ``"inf"``, ``"-inf"`` or ``None`` (NaN); numpy
-    arrays become nested lists; mappings become dicts with string keys.
+    arrays become nested lists; mappings become dicts with string keys. With ``digits``,
+    finite floats are rounded to that many significant digits and ``-0.0`` becomes ``0.0``
+    (stable bytes for the CLI's JSON). Other objects become ``str(x)``, or are left as they
+    are with ``strict`` (the JSON encoder then rejects them).
     """
     if x is None or isinstance(x, (bool, str)):
         return x
@@ -53,14 +56,17 @@ def jsonable(x: Any) -> Any:
             return None
         if math.isinf(v):
             return "inf" if v > 0 else "-inf"
+        if digits is not None:
+            v = float(f"{v:.{digits}g}")
+            return 0.0 if v == 0.0 else v
         return v
     if isinstance(x, np.ndarray):
-        return [jsonable(v) for v in x.tolist()] if x.ndim else jsonable(x.item())
+        return jsonable(x.tolist(), digits, strict=strict) if x.ndim else jsonable(x.item(), digits, strict=strict)
     if isinstance(x, Mapping):
-        return {str(k): jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v, digits, strict=strict) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [jsonable(v) for v in x]
-    return str(x)
+        return [jsonable(v, digits, strict=strict) for v in x]
+    return x if strict else str(x)
 
 
 def _freeze_mapping(m: Mapping | None) -> Mapping:
