@@ -126,7 +126,7 @@ def _rel(value: float, threshold: float, floor: float) -> float:
 
 def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *, inner_bandwidth_max: float,
                    region: Region | None = None, thrust_max: float | None = None, thrust_min: float | None = None,
-                   moment_max: float | None = None) -> dict:
+                   moment_max: float | None = None, split: str = "paper") -> dict:
     """Normalised margins of the linear checks at hover and of the synthesis constraints.
 
     Parameters
@@ -155,7 +155,7 @@ def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *
     out: dict = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")       # python-control chatter on marginal loops
-        rep = linear.analyse(vehicle, gains)
+        rep = linear.analyse(vehicle, gains, split=split, backend="numpy")  # = python-control's to 1e-6
     for label, (_, loops) in rep.points.items():
         for tier, loop in loops.items():
             a = loop.analysis
@@ -165,7 +165,7 @@ def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *
         for pair, r in rep.separation[label].items():
             out[f"linear.{label}.separation.{pair.replace('/', '_over_')}"] = _rel(r, req.tier_separation,
                                                                                    FLOORS["separation"])
-    A = linear.hover_state_matrix(vehicle, gains)
+    A = linear.hover_state_matrix(vehicle, gains, split)
     max_re = float(np.max(np.linalg.eigvals(A).real)) if np.all(np.isfinite(A)) else np.inf
     out["linear.closed_loop.max_real_eig"] = -max_re / max(req.decay_rate, FLOORS["rate"])
     out["_max_real_eig"] = max_re
@@ -174,7 +174,7 @@ def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *
     out["_inner_bandwidth"] = bw1
     if thrust_max is not None or thrust_min is not None or moment_max is not None:
         V = region_vertices(req.region if region is None else region)
-        q = hover_quantities([V[:, i] for i in range(8)], vehicle, gains)
+        q = hover_quantities([V[:, i] for i in range(8)], vehicle, gains, split=split)
         f = np.asarray(q["f"], float)
         if thrust_max is not None:
             out["synth.thrust_max"] = (thrust_max - f.max()) / thrust_max
@@ -182,7 +182,7 @@ def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *
             out["synth.thrust_min"] = (f.min() - thrust_min) / max(thrust_min, 1e-9 * vehicle.hover_thrust) \
                 if thrust_min > 0 else f.min() / vehicle.hover_thrust
         if moment_max is not None:
-            M = vehicle.planar_inertia * hover_closed_loop_array(V, vehicle, gains)[:, 7]
+            M = vehicle.planar_inertia * hover_closed_loop_array(V, vehicle, gains, split)[:, 7]
             out["synth.moment_max"] = (moment_max - np.abs(M).max()) / moment_max
     return out
 
@@ -332,7 +332,8 @@ class Problem:
         cfg = self.config
         g = vector_to_gains(np.asarray(k), log=False)
         m = linear_margins(cfg.vehicle, g, cfg.requirements, inner_bandwidth_max=self.settings.inner_bandwidth_max,
-                           thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max)
+                           thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max,
+                           split=cfg.split)
         s, b = score_of(m, self.settings.weights)
         ev = Evaluation(g, MappingProxyType(m), s, b, "linear")
         self._cache[key] = ev
@@ -353,7 +354,7 @@ class Problem:
             warnings.simplefilter("ignore")
             cert = roa.certify_hover(cfg.vehicle, ev.gains, cfg.requirements.region, cfg.requirements.decay_rate,
                                      thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max,
-                                     **self.roa_kw)
+                                     split=cfg.split, **self.roa_kw)
         m = dict(ev.margins)
         m.update(region_margins(cert, cfg.requirements))
         s, b = score_of(m, self.settings.weights)
@@ -470,30 +471,41 @@ def optimise(problem: Problem, *, progress: Callable[[str, float], None] | None 
             if incumbent is None or ev.score > incumbent.score:
                 incumbent = ev
                 history.append(("roa", ev.score))
-        # compass search around the incumbent
-        step = STEP0
-        u = problem.to_unit(np.log(incumbent.vector))
-        while step >= STEP_MIN:
-            tick("synth: certificate", problem.n_roa / max(st.budget_roa, 1))
-            improved = False
-            for i in range(d):
-                for sgn in (1.0, -1.0):
-                    v = u.copy()
-                    v[i] = np.clip(v[i] + sgn * step, 0.0, 1.0)
-                    if np.array_equal(v, u):
-                        continue
-                    k = problem.from_unit(v)
-                    if problem.linear(k).score <= incumbent.score:
-                        continue
-                    ev = problem.full(k)
-                    if ev.score > incumbent.score:
-                        incumbent, u, improved = ev, v, True
-                        history.append(("roa", ev.score))
+        def compass(local):
+            """Compass search on the full score from the certified point ``local``."""
+            nonlocal incumbent
+            step = STEP0
+            u = problem.to_unit(np.log(local.vector))
+            while step >= STEP_MIN:
+                tick("synth: certificate", problem.n_roa / max(st.budget_roa, 1))
+                improved = False
+                for i in range(d):
+                    for sgn in (1.0, -1.0):
+                        v = u.copy()
+                        v[i] = np.clip(v[i] + sgn * step, 0.0, 1.0)
+                        if np.array_equal(v, u):
+                            continue
+                        k = problem.from_unit(v)
+                        if problem.linear(k).score <= local.score:
+                            continue
+                        ev = problem.full(k)
+                        if ev.score > local.score:
+                            local, u, improved = ev, v, True
+                            if ev.score > incumbent.score:
+                                incumbent = ev
+                                history.append(("roa", ev.score))
+                            break
+                    if improved:
                         break
-                if improved:
-                    break
-            if not improved:
-                step *= 0.5
+                if not improved:
+                    step *= 0.5
+
+        # first around the start (a near-miss gain set is usually one or two gains off and its
+        # region certificate is the one most likely to survive), then around the incumbent
+        start_full = problem._cache.get(tuple(float(v) for v in start_vec))
+        if start_full is not None and start_full.stage == "roa" and start_full is not incumbent:
+            compass(start_full)
+        compass(incumbent)
     except _Budget:
         pass
     tick("synth: certificate", 1.0)
