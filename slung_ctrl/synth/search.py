@@ -425,7 +425,7 @@ def optimise(problem: Problem, *, progress: Callable[[str, float], None] | None 
 
     d = int(problem.free.sum())
     # the compass search of stage 2 screens its polls with linear evaluations: keep them a share
-    reserve = min(st.budget_linear // 3, 16 * d) if st.budget_roa > 0 else 0
+    reserve = min(st.budget_linear // 2, 40 * d) if st.budget_roa > 0 else 0
     problem.linear_budget = max(1, st.budget_linear - reserve)
     n_starts = max(2, min(8, st.budget_linear // 80))
     sob = qmc.Sobol(d, scramble=True, seed=st.seed).random(1 << int(math.ceil(math.log2(max(2, n_starts - 1)))))
@@ -502,8 +502,8 @@ def optimise(problem: Problem, *, progress: Callable[[str, float], None] | None 
 
         # first around the start (a near-miss gain set is usually one or two gains off and its
         # region certificate is the one most likely to survive), then around the incumbent
-        start_full = problem._cache.get(tuple(float(v) for v in start_vec))
-        if start_full is not None and start_full.stage == "roa" and start_full is not incumbent:
+        start_full = problem.full(start_vec)  # cached when it was certified above
+        if start_full is not incumbent:
             compass(start_full)
         compass(incumbent)
     except _Budget:
