@@ -498,6 +498,28 @@ def optimise(problem: Problem, *, progress: Callable[[str, float], None] | None 
                     if improved:
                         break
                 if not improved:
+                    # at a kink of the min-of-margins score no single gain helps: try two at once
+                    for i in range(d):
+                        for j in range(i + 1, d):
+                            for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+                                v = u.copy()
+                                v[i] = np.clip(v[i] + si * step, 0.0, 1.0)
+                                v[j] = np.clip(v[j] + sj * step, 0.0, 1.0)
+                                k = problem.from_unit(v)
+                                if np.array_equal(v, u) or problem.linear(k).score <= local.score:
+                                    continue
+                                ev = problem.full(k)
+                                if ev.score > local.score:
+                                    local, u, improved = ev, v, True
+                                    if ev.score > incumbent.score:
+                                        incumbent = ev
+                                        history.append(("roa", ev.score))
+                                    break
+                            if improved:
+                                break
+                        if improved:
+                            break
+                if not improved:
                     step *= 0.5
 
         # first around the start (a near-miss gain set is usually one or two gains off and its
