@@ -36,5 +36,7 @@ def test_bench_scripts_run(script, args):
 
 
 def test_bench_rhs_runs():
+    """The script runs, and the batched call beats the Python loop it replaces by a wide margin
+    (a lost vectorisation would show here; the absolute rate is the benchmark's business)."""
     out = load("bench/bench_rhs.py").main()
-    assert out["rate"] > 0 and out["loop_rate"] > 0
+    assert out["rate"] > 20 * out["loop_rate"]

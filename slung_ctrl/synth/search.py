@@ -471,55 +471,41 @@ def optimise(problem: Problem, *, progress: Callable[[str, float], None] | None 
             if incumbent is None or ev.score > incumbent.score:
                 incumbent = ev
                 history.append(("roa", ev.score))
+        axes = [((i, s),) for i in range(d) for s in (1.0, -1.0)]
+        # at a kink of the min-of-margins score no single gain helps: then two at once
+        pairs = [((i, si), (j, sj)) for i in range(d) for j in range(i + 1, d)
+                 for si, sj in ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))]
+
         def compass(local):
-            """Compass search on the full score from the certified point ``local``."""
+            """Compass search on the full score from the certified point ``local``: axis polls,
+            then pairwise polls, first improvement taken, the step halved when none."""
             nonlocal incumbent
             step = STEP0
             u = problem.to_unit(np.log(local.vector))
+
+            def poll(moves_list):
+                nonlocal local, u, incumbent
+                for moves in moves_list:
+                    v = u.copy()
+                    for i, s in moves:
+                        v[i] = np.clip(v[i] + s * step, 0.0, 1.0)
+                    if np.array_equal(v, u):
+                        continue
+                    k = problem.from_unit(v)
+                    if problem.linear(k).score <= local.score:
+                        continue                        # cannot beat it: no SDP needed
+                    ev = problem.full(k)
+                    if ev.score > local.score:
+                        local, u = ev, v
+                        if ev.score > incumbent.score:
+                            incumbent = ev
+                            history.append(("roa", ev.score))
+                        return True
+                return False
+
             while step >= STEP_MIN:
                 tick("synth: certificate", problem.n_roa / max(st.budget_roa, 1))
-                improved = False
-                for i in range(d):
-                    for sgn in (1.0, -1.0):
-                        v = u.copy()
-                        v[i] = np.clip(v[i] + sgn * step, 0.0, 1.0)
-                        if np.array_equal(v, u):
-                            continue
-                        k = problem.from_unit(v)
-                        if problem.linear(k).score <= local.score:
-                            continue
-                        ev = problem.full(k)
-                        if ev.score > local.score:
-                            local, u, improved = ev, v, True
-                            if ev.score > incumbent.score:
-                                incumbent = ev
-                                history.append(("roa", ev.score))
-                            break
-                    if improved:
-                        break
-                if not improved:
-                    # at a kink of the min-of-margins score no single gain helps: try two at once
-                    for i in range(d):
-                        for j in range(i + 1, d):
-                            for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-                                v = u.copy()
-                                v[i] = np.clip(v[i] + si * step, 0.0, 1.0)
-                                v[j] = np.clip(v[j] + sj * step, 0.0, 1.0)
-                                k = problem.from_unit(v)
-                                if np.array_equal(v, u) or problem.linear(k).score <= local.score:
-                                    continue
-                                ev = problem.full(k)
-                                if ev.score > local.score:
-                                    local, u, improved = ev, v, True
-                                    if ev.score > incumbent.score:
-                                        incumbent = ev
-                                        history.append(("roa", ev.score))
-                                    break
-                            if improved:
-                                break
-                        if improved:
-                            break
-                if not improved:
+                if not (poll(axes) or poll(pairs)):
                     step *= 0.5
 
         # first around the start (a near-miss gain set is usually one or two gains off and its

@@ -43,6 +43,7 @@ from ..flatness import jets
 from ..flatness import planar as _flat
 from ..flatness.planar import PlanarFlag, _thrust_vector
 from ..models import planar as _model
+from ..models.hybrid import Event
 from ..params import Vehicle
 from . import hybrid_phases as _ph
 from .hybrid_obstacles import Box, Ceiling, Ground, Window, check_obstacles, clearances
@@ -343,33 +344,19 @@ class InputLimits:
 # ------------------------------------------------------------------------------- records
 
 @dataclass(frozen=True, slots=True)
-class PlanEvent:
-    """A planned mode switch.
+class PlanEvent(Event):
+    """A planned mode switch: the simulator's :class:`slung_ctrl.models.hybrid.Event` (t, kind,
+    state_before, state_after in slack coordinates, impulse mu s [N s], energy_lost [J], both 0
+    at a release) plus what the plan knows of it.
 
     Attributes
     ----------
-    t : float
-        Time [s].
-    kind : str
-        "slack" (release, tension reaches zero) or "taut" (re-tension with an impact).
-    state_before, state_after : (10,) arrays
-        Slack-coordinate state (:mod:`slung_ctrl.models.planar` order) just before and after.
-    impulse : float
-        Cable impulse mu s [N s] (0 at a release).
-    energy_lost : float
-        Kinetic energy dissipated by the jerk [J] (0 at a release).
     impact_speed : float
         Separation rate s just before the jerk [m/s] (0 at a release).
     tension_after : float
         T just after the switch [N] (0 at a release).
     """
 
-    t: float
-    kind: str
-    state_before: np.ndarray
-    state_after: np.ndarray
-    impulse: float = 0.0
-    energy_lost: float = 0.0
     impact_speed: float = 0.0
     tension_after: float = 0.0
 
