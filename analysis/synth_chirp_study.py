@@ -30,7 +30,7 @@ Targets from the issue: tracked within 0.005 Hz of the structural limit at the 4
 and through 0.6 Hz at half of it.
 
 Why the certified example's region: no gain set has a certificate for the default 0.1 region
-(examples/fail-region-too-large.yaml; the full-budget synthesis reaches a factor 0.056 on it), so
+(the full-budget synthesis reaches a factor 0.056 on it), so
 synthesis from examples/hummingbird.yaml as it is ends "unreachable target" (exit 2).
 
 Output: a table on stdout, reports/synth_chirp_study.json and reports/synth_chirp_study.png.

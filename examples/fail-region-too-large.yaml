@@ -1,7 +1,10 @@
 # expect: fail
-# The certified gains of hummingbird-certified.yaml, but the required region (10 cm, 10 cm/s,
-# 0.1 rad) is larger than what the region-of-attraction certificate can cover: roa.contains_region
-# fails even though every linear check passes and the simulated runs converge.
+# The gains of hummingbird-certified.yaml with a softer load-position loop (k_p^x 0.007 instead
+# of 0.02): every linear check still passes and the simulated runs converge, but the required region
+# (3 mm, 3 mm/s, 3 mrad) is larger than what the region-of-attraction certificate covers for
+# these gains (about 1.8 mm): roa.contains_region fails. `slung-verify synth` finds gains that
+# certify it. (The issue template's 10 cm region, as in hummingbird.yaml, is beyond the quadratic
+# certificate for any gains found: its best factor is 0.056.)
 name: fail-region-too-large
 vehicle:
   quad_mass: 0.5          # m_Q [kg]
@@ -13,7 +16,7 @@ vehicle:
 gains:
   quad_attitude: {kp: 3600.0, kd: 84.0}  # k_p^Q, k_d^Q, eq. (25)
   load_attitude: {kp: 4.0, kd: 0.8}      # k_p^L, k_d^L, eq. (29)
-  load_position: {kp: 0.02, kd: 0.12}    # k_p^x, k_d^x, eq. (37)
+  load_position: {kp: 0.007, kd: 0.12}    # k_p^x, k_d^x, eq. (37)
 reference: {kind: hover}
 requirements:
   phase_margin_deg: 45
@@ -21,8 +24,8 @@ requirements:
   tier_separation: 3
   decay_rate: 0.05
   region:
-    load_position: 0.1    # [m]
-    load_velocity: 0.1    # [m/s]
-    load_angle: 0.1       # [rad]
-    quad_angle: 0.1       # [rad]
+    load_position: 0.003    # [m]
+    load_velocity: 0.003    # [m/s]
+    load_angle: 0.003       # [rad]
+    quad_angle: 0.003       # [rad]
 simulation: {samples: 2000, horizon: 20.0, seed: 0}

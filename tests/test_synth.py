@@ -23,7 +23,7 @@ from slung_ctrl.synth import core, search, settings, tracking, tuned
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "hummingbird.yaml"
 # The certified example's required region (1 mm / 1 mrad): the ROA certificate cannot cover the
-# default 0.1 region for any gains (examples/fail-region-too-large.yaml), so a passing target
+# default 0.1 region for any gains found (best factor 0.056, examples/hummingbird.yaml), so a passing target
 # needs it. The example's own failures (phase margins, separation) are what synthesis must fix.
 REACHABLE = """requirements:
   region: {load_position: 0.001, load_velocity: 0.001, load_angle: 0.001, quad_angle: 0.001}
@@ -262,6 +262,31 @@ def test_structural_limit_matches_independent_flatness():
     assert 0.55 < lim < 0.58
 
 
+def test_uncertified_margin_is_graded_below_every_certificate():
+    """No certificate: a margin in (-2, -1) that rises with the linear score (the compass search
+    climbs out of an uncertifiable basin); any certificate, however small, scores above it."""
+    from slung_ctrl.verify.roa import RoaCertificate
+
+    none = RoaCertificate("not_certified")
+    small = RoaCertificate("certified", region_factor=1e-6)
+    req = Requirements()
+    graded = [search.region_margins(none, req, s)["roa.certificate"] for s in (-50.0, -3.0, 0.0, 0.5, 40.0)]
+    assert all(-2.0 < g < -1.0 for g in graded)
+    assert all(a < b for a, b in zip(graded, graded[1:]))
+    assert search.region_margins(small, req)["roa.contains_region"] > max(graded)
+
+
+def test_no_sdp_where_the_linearisation_is_too_slow():
+    """The LDI contains the hover linearisation, so a decay slower than the required rate rules
+    the certificate out: scored without an SDP and without spending budget.roa."""
+    cfg, st = settings.loads((ROOT / "examples" / "fail-unstable.yaml").read_text(), source="fail-unstable.yaml")
+    prob = search.Problem(cfg, st, quick=True)
+    slow = np.array([3600.0, 84.0, 4.0, 0.8, 0.02, 0.0005])       # k_d^x tiny: unstable tier 3
+    ev = prob.full(slow)
+    assert ev.margins["synth.linear_decay"] < 0 and prob.n_roa == 0
+    assert ev.certificate.status == "not_certified" and -2.0 < ev.margins["roa.certificate"] < -1.0
+
+
 # --------------------------------------------------------------------------- slow: the command line
 
 @pytest.mark.slow
@@ -290,3 +315,19 @@ def test_chirp_study_runs_and_reaches_the_structural_limit():
         assert rec["gate"] == "pass"
         assert rec["fig7:A40.A"]["f_tracked_hz"] >= lim["fig7:A40"] - mod.LIMIT_SLACK
         assert rec["fig7:A40/2.A"]["f_tracked_hz"] >= mod.HALF_TARGET
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["fail-slow-inner", "fail-phase-margin", "fail-region-too-large", "fail-unstable"])
+def test_synthesis_from_each_failing_example_passes(tmp_path, name):
+    """The issue's bar: from every failing example (as bundled, default synthesis settings) the
+    tuned file passes the gate, and its smallest margin is above the start's."""
+    from slung_ctrl import cli
+
+    src = ROOT / "examples" / f"{name}.yaml"
+    assert cli.main([str(src), "--quick", "--no-progress"]) == 1
+    out = tmp_path / "tuned.yaml"
+    assert synth_cli.main([str(src), "-o", str(out), "--quick", "--no-progress"]) == 0
+    assert cli.main([str(out), "--quick", "--no-progress"]) == 0
+    header = out.read_text().split("\nname:")[0]
+    assert "before" in header and "after" in header

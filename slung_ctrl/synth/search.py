@@ -11,10 +11,15 @@ checks of :mod:`slung_ctrl.verify.checks`; w_k the weights of ``synthesis.weight
 * ``linear.<point>.separation.<inner>_over_<outer>`` (r - r_req) / r_req (``separation``);
 * ``linear.closed_loop.max_real_eig``: -max Re(eig) / decay_rate_req of the 8-state hover
   closed loop (``stability``);
+* ``synth.linear_decay``: (-max Re(eig) - decay_rate_req) / decay_rate_req (``region``): a
+  necessary condition of the region certificate (its LDI contains the linearisation), so the
+  cheap stage does not drift to loops too slow to certify, and no SDP is spent where it fails;
 * ``roa.contains_region``: t - 1, with t the factor by which requirements.region fits in the
   certified set of :func:`slung_ctrl.verify.roa.certify_hover` **at the required decay rate**
   (``region``). The verifier then trades the surplus t > 1 for a higher certified rate (its
-  rate bisection), so maximising t at the required rate maximises both;
+  rate bisection), so maximising t at the required rate maximises both. Without a
+  certificate the margin is graded in (-2, -1) by the linear score (:func:`region_margins`):
+  still below every certified point, but with a slope for the compass search to climb;
 * constraints as margins: ``synth.inner_bandwidth`` (cap - bw_1) / cap (``bandwidth``), the
   thrust and moment commanded at the 64 vertices of requirements.region, (limit - peak) / limit
   (``actuator``). Inside the certified set the thrust limits are also proved by the
@@ -108,7 +113,7 @@ def vector_to_gains(k: np.ndarray, *, log: bool = True) -> Gains:
 
 GROUP_OF = {"phase_margin": "phase_margin", "gain_margin": "gain_margin", "separation": "separation",
             "max_real_eig": "stability", "stable": "stability", "contains_region": "region",
-            "certificate": "region", "inner_bandwidth": "bandwidth", "thrust_max": "actuator",
+            "certificate": "region", "linear_decay": "region", "inner_bandwidth": "bandwidth", "thrust_max": "actuator",
             "thrust_min": "actuator", "moment_max": "actuator"}
 
 
@@ -168,6 +173,9 @@ def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *
     A = linear.hover_state_matrix(vehicle, gains, split)
     max_re = float(np.max(np.linalg.eigvals(A).real)) if np.all(np.isfinite(A)) else np.inf
     out["linear.closed_loop.max_real_eig"] = -max_re / max(req.decay_rate, FLOORS["rate"])
+    # necessary for the region certificate: its LDI contains the hover linearisation, so
+    # V' <= -2 lambda V needs every eigenvalue left of -lambda (a cheap screen for the SDP)
+    out["synth.linear_decay"] = _rel(-max_re, req.decay_rate, FLOORS["rate"])
     out["_max_real_eig"] = max_re
     bw1 = rep.points["hover"][1]["quad_attitude"].analysis.bandwidth
     out["synth.inner_bandwidth"] = _rel(inner_bandwidth_max, bw1, 1e-9) if np.isfinite(bw1) else np.nan
@@ -187,12 +195,19 @@ def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *
     return out
 
 
-def region_margins(cert, requirements: Requirements) -> dict:
-    """Normalised margins of a region-of-attraction certificate at the required rate."""
+def region_margins(cert, requirements: Requirements, linear_score: float = -math.inf) -> dict:
+    """Normalised margins of a region-of-attraction certificate at the required rate.
+
+    A certified set scores ``t - 1 > -1`` (t its region factor). Without a certificate the
+    margin is graded, ``-1.5 + 0.49 tanh(linear_score / 4)`` in (-2, -1): below every certified
+    point, but ordered by the linear score, so that the compass search has a slope to climb
+    out of an uncertifiable basin (a flat -1 would stop it at the first uncertified start).
+    """
     if cert is None:
         return {}
     if not cert.certified:
-        return {"roa.certificate": -1.0, "roa.contains_region": -1.0}
+        graded = -1.5 + 0.49 * math.tanh(max(min(linear_score, 50.0), -50.0) / 4.0)
+        return {"roa.certificate": graded, "roa.contains_region": graded}
     return {"roa.contains_region": float(cert.region_factor) - 1.0}
 
 
@@ -346,17 +361,22 @@ class Problem:
         ev = self.linear(k)
         if ev.stage == "roa":
             return ev
-        if self.n_roa >= self.settings.budget_roa:
-            raise _Budget
-        self.n_roa += 1
         cfg = self.config
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            cert = roa.certify_hover(cfg.vehicle, ev.gains, cfg.requirements.region, cfg.requirements.decay_rate,
-                                     thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max,
-                                     split=cfg.split, **self.roa_kw)
+        if not ev.margins["synth.linear_decay"] > 0:
+            # no certificate at the required rate can exist (see linear_margins): no SDP spent
+            cert = roa.RoaCertificate("not_certified",
+                                      detail="the hover linearisation decays slower than the required rate")
+        else:
+            if self.n_roa >= self.settings.budget_roa:
+                raise _Budget
+            self.n_roa += 1
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                cert = roa.certify_hover(cfg.vehicle, ev.gains, cfg.requirements.region, cfg.requirements.decay_rate,
+                                         thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min,
+                                         moment_max=cfg.moment_max, split=cfg.split, **self.roa_kw)
         m = dict(ev.margins)
-        m.update(region_margins(cert, cfg.requirements))
+        m.update(region_margins(cert, cfg.requirements, ev.score))
         s, b = score_of(m, self.settings.weights)
         full = Evaluation(ev.gains, MappingProxyType(m), s, b, "roa", cert)
         self._cache[tuple(float(v) for v in k)] = full
