@@ -34,7 +34,8 @@ import numpy as np
 
 from slung_ctrl import HUMMINGBIRD, Gains, Vehicle
 from slung_ctrl.models import planar
-from slung_ctrl.models.hybrid import simulate_hybrid
+from slung_ctrl.sim import hybrid_tracking
+from slung_ctrl.sim.hybrid_tracking import fly_plan, tension_along
 from slung_ctrl.trajectory import hybrid_phases as hp
 from slung_ctrl.trajectory.hybrid import (Catch, Ceiling, Ground, InputLimits, Release, SlackPhase, TautPhase,
                                           Window, compare_simulation, plan_hybrid, simulate_plan)
@@ -51,10 +52,10 @@ LIMITS = InputLimits(thrust_min=0.5, thrust_max=15.0, moment_max=1.0)
 # Closed loop: the issue tracker's example gains (examples/hummingbird.yaml) for the taut cascade,
 # and a PD on the quadrotor position (per unit mass) for the slack phase.
 GAINS = Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))
-SLACK_PD = (25.0, 10.0)                         # [1/s^2, 1/s]
+SLACK_PD = hybrid_tracking.SLACK_PD             # [1/s^2, 1/s]
 # The cascade's load-attitude reference p_d = -A/|A| (36) is undefined as the tension goes to zero
 # (A -> 0 at the release): below this planned tension the quadrotor-position law flies instead.
-SWITCH_TENSION = 0.3                            # [N]
+SWITCH_TENSION = hybrid_tracking.SWITCH_TENSION  # [N]
 
 #: Phase 1 (taut): the quadrotor, flying at V0 with the load hanging, accelerates, brakes and
 #: accelerates again (smooth erf steps, [m/s^2] and [s]); the load swings up to the cable's
@@ -175,75 +176,15 @@ def make_plan(swing: dict = SWING, slack: dict = SLACK, recovery: dict = RECOVER
 
 # ------------------------------------------------------------------------------ closed loop
 
-def _stage_times(t_grid: np.ndarray) -> np.ndarray:
-    keys = []
-    for i in range(t_grid.size - 1):
-        t0, t1 = float(t_grid[i]), float(t_grid[i + 1])
-        h = t1 - t0
-        keys += [t0, t0 + 0.5 * h, t0 + h, t1]
-    return np.unique(np.array(keys))
-
-
 def fly_closed_loop(plan, dt: float = 1e-3, *, gains: Gains = GAINS, slack_pd: tuple = SLACK_PD,
-                x0: np.ndarray | None = None):
-    """Fly the plan closed loop through the hybrid model.
+                    x0: np.ndarray | None = None):
+    """Fly the plan closed loop (:func:`slung_ctrl.sim.hybrid_tracking.fly_plan`: the cascade
+    while taut, the quadrotor-position law while slack and near the switches)."""
+    return fly_plan(plan, gains, dt, slack_pd=slack_pd, switch_tension=SWITCH_TENSION, x0=x0)
 
-    Taut cable with planned tension >= SWITCH_TENSION: the paper's cascade
-    (``slung_ctrl.control.cascade.control``) with the plan's flat feedforward (the nearest taut
-    phase when the simulated switch differs from the planned one). Slack cable, or a planned
-    tension below SWITCH_TENSION (around the switches, where (36) degenerates):
-    F_d = F^d + m_Q (-k_p e_Q - k_d edot_Q) on the quadrotor position error, thrust f = F_d . R e3,
-    attitude command atan2(-F_d,x, F_d,z) tracked by the cascade's tier-1 law (25).
-    """
-    from slung_ctrl.control.cascade import Feedforward, control, wrap_angle
-
-    v = plan.vehicle
-    n = max(1, int(round(plan.duration / dt)))
-    t_grid = np.linspace(0.0, plan.duration, n + 1)
-    keys = _stage_times(t_grid)
-    ff_all = Feedforward.from_flag(plan.taut_flag(keys))
-    ref_all = plan.sample(keys)
-    index = {float(k): i for i, k in enumerate(keys)}
-    kp_q, kd_q = gains.quad_attitude
-    kp, kd = slack_pd
-
-    def refs(t):
-        i = index.get(float(t))
-        if i is not None:
-            return ff_all.take(i), ref_all, i
-        return (Feedforward.from_flag(plan.taut_flag(np.array([t]))).take(0), plan.sample(np.array([t])), 0)
-
-    def u_fn(t, x, mode):
-        ff, ref, i = refs(t)
-        if mode == "taut" and ref.tension[i] >= SWITCH_TENSION:
-            u, _ = control(x, ff, gains, v)
-            return u
-        if mode == "taut":
-            x = planar.taut_to_slack(x, v)
-        e = x[[planar.S_XQ, planar.S_ZQ]] - ref.x_Q[i]
-        ed = x[[planar.S_VXQ, planar.S_VZQ]] - ref.v_Q[i]
-        phd = ref.phi_Q[i]
-        Fd = ref.thrust[i] * np.array([-np.sin(phd[0]), np.cos(phd[0])]) + v.quad_mass * (-kp * e - kd * ed)
-        phi = x[planar.S_PHI_Q]
-        f = float(Fd @ np.array([-np.sin(phi), np.cos(phi)]))
-        phi_c = np.arctan2(-Fd[0], Fd[1])
-        M = v.planar_inertia * (phd[2] - kp_q * wrap_angle(phi - phi_c) - kd_q * (x[planar.S_DPHI_Q] - phd[1]))
-        return np.array([max(f, 0.0), M])
-
-    x0 = plan.initial_state() if x0 is None else x0
-    return simulate_hybrid(v, x0, u_fn, t_grid), u_fn
-
-
-# ------------------------------------------------------------------------------ report
 
 def _tension_along(sim, u_fn) -> np.ndarray:
-    """T of the simulated run (0 where slack), with the input law that flew it."""
-    T = np.zeros(sim.t.size)
-    for i, (t, xs, md) in enumerate(zip(sim.t, sim.xs, sim.mode)):
-        if md == "taut":
-            x = planar.slack_to_taut(xs, VEHICLE)
-            T[i] = float(planar.tension(x, u_fn(float(t), x, "taut"), VEHICLE))
-    return T
+    return tension_along(sim, u_fn, VEHICLE)
 
 
 def _trace(t, x_l, x_q, tension, mode) -> dict:

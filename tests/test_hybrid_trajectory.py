@@ -438,3 +438,25 @@ def test_ceiling_flight_script_runs():
     mod = _load("ceiling_flight.py")
     assert mod.main([]) == 0
     assert (mod.REPORTS / "ceiling_flight.png").stat().st_size > 10_000
+
+
+def test_closed_loop_flight_of_the_plan_removes_an_offset(window_run, window_module):
+    """slung_ctrl.sim.hybrid_tracking.fly_plan: the cascade (taut) and the x_Q law (slack) fly
+    the window passage from a 2 cm load offset: one slack interval, within 5 ms of the plan's
+    (measured 3.7 ms: the offset shifts the release), the load within 10 cm of the plan
+    (measured 5.5 cm, just after the catch), and the offset is smaller at the end."""
+    from slung_ctrl.models import planar
+    from slung_ctrl.sim.hybrid_tracking import fly_plan, stage_times
+
+    plan = window_run["plan"]
+    x0 = plan.initial_state().copy()
+    x0[planar.XL] += 0.02
+    sim, _ = fly_plan(plan, window_module.GAINS, 1e-3, x0=x0)
+    assert [e.kind for e in sim.events] == ["slack", "taut"]
+    (p1, p2), = plan.slack_intervals()
+    assert abs(sim.events[0].t - p1) < 5e-3 and abs(sim.events[1].t - p2) < 5e-3
+    dev = np.linalg.norm(sim.xs[:, :2] - plan.sample(sim.t).x_L, axis=1)
+    assert dev.max() < 0.1 and dev[-1] < 0.02
+    # the references are precomputed at exactly the times RK4 asks for them
+    g = np.linspace(0.0, 1.0, 11)
+    assert np.all(np.isin(g[:-1] + 0.5 * np.diff(g), stage_times(g)))

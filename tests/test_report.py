@@ -413,13 +413,23 @@ def test_import_is_lazy():
 # --------------------------------------------------------------------------- browser
 
 @pytest.mark.skipif(not CHROMIUM.exists(), reason="needs /usr/bin/chromium")
-def test_renders_in_headless_chromium(rendered, tmp_path):
+def test_renders_in_headless_chromium(rendered, verified, tmp_path):
+    """Headless Chromium (offline flags: this machine has no network) renders the file: the DOM
+    it builds holds every check of the verdict, and a screenshot of it is written."""
+    _, report = verified
+    base = [str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync",
+            f"--user-data-dir={tmp_path / 'profile'}"]
+    url = rendered["files"].html.resolve().as_uri()
+    dom = subprocess.run(base + ["--dump-dom", url], capture_output=True, timeout=120)
+    text = dom.stdout.decode(errors="replace")
+    assert "</html>" in text, dom.stderr.decode(errors="replace")[-2000:]
+    missing = [c.id for c in report.checks if c.id not in text]
+    assert not missing, missing
     shot = tmp_path / "shot.png"
-    r = subprocess.run([str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", f"--screenshot={shot}",
-                        "--window-size=1280,2000", rendered["files"].html.resolve().as_uri()],
-                       capture_output=True, timeout=120)
+    r = subprocess.run(base + [f"--screenshot={shot}", "--window-size=1280,2000", url], capture_output=True, timeout=120)
     assert shot.exists(), r.stderr.decode(errors="replace")[-2000:]
-    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and shot.stat().st_size > 20_000
 
 
 # --------------------------------------------------------------------------- CLI (slow)
