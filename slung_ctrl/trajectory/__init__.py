@@ -184,3 +184,4 @@ def minimum_derivative(
     return qp.solve_cvxpy(prob, box=box_b, accel_floor=floor, vertical_axis=vertical_axis % d,
                           samples_per_segment=samples, solver=solver)
 from .hybrid import Catch, HybridPlan, InputLimits, Release, SlackPhase, TautPhase, plan_hybrid, simulate_plan  # noqa: E402,F401 (hybrid trajectories, Def. 1)
+from .hybrid_search import DurationSearch, optimise_durations  # noqa: E402,F401 (outer search over durations)

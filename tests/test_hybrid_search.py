@@ -1,0 +1,70 @@
+"""Outer search over hybrid-plan durations (slung_ctrl.trajectory.hybrid_search).
+
+The plan is the small taut-slack-taut spec of test_hybrid_trajectory.py: at its hand-picked
+durations (2.5, 0.5, 2.5) s it violates the thrust limit in the slack phase (too short for the
+ballistic arc), so the search must first reach feasibility and then lower the cost (44).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slung_ctrl import HUMMINGBIRD
+from slung_ctrl.errors import ConfigError, TrajectoryError
+from slung_ctrl.trajectory.hybrid import Catch, Release, SlackPhase, TautPhase, plan_hybrid
+from slung_ctrl.trajectory.hybrid_search import optimise_durations, plan_cost
+
+BOUNDS = [(1.0, 5.0), (0.2, 1.0), (1.0, 5.0)]
+INFEASIBLE_START = [2.5, 0.5, 2.5]
+FEASIBLE_START = [3.5, 0.7, 4.0]        # feasible (a grid of 36 duration sets had 2 feasible)
+DURATION_ATOL = 1e-9                    # [s] the plan's phases vs the reported durations
+
+
+def _phases(d):
+    return [TautPhase(durations=[d[0]], release=Release(position=[-0.3, 1.2], velocity=[2.2, 1.5], jerk=[20.0, 0.0])),
+            SlackPhase(durations=[d[1]], catch=Catch(angle=np.radians(40), separation_rate=0.5)),
+            TautPhase(durations=[d[2]], goal=[2.0, 0.3])]
+
+
+def _build(d):
+    return plan_hybrid(HUMMINGBIRD, [-2.5, 0.3], _phases(d), check=False)
+
+
+@pytest.fixture(scope="module")
+def from_infeasible():
+    return optimise_durations(_build, INFEASIBLE_START, BOUNDS, max_evaluations=60)
+
+
+def test_start_is_infeasible_and_the_search_reaches_a_feasible_plan(from_infeasible):
+    assert not _build(INFEASIBLE_START).report.ok
+    r = from_infeasible
+    assert r.plan.report.ok and not r.plan.report.failed()
+    assert np.isinf(r.start_objective) and np.isfinite(r.objective)
+    # the plan is the one of the reported durations, and re-planning them with the checks on passes
+    got = [ph.duration for ph in r.plan.phases]
+    assert np.allclose(got, r.durations, atol=DURATION_ATOL)
+    plan_hybrid(HUMMINGBIRD, [-2.5, 0.3], _phases(r.durations))          # check=True: raises if infeasible
+    assert r.objective == pytest.approx(plan_cost(r.plan), rel=1e-12)
+    assert all(lo <= d <= hi for d, (lo, hi) in zip(r.durations, BOUNDS))
+
+
+def test_never_worse_than_a_feasible_start_and_deterministic():
+    a = optimise_durations(_build, FEASIBLE_START, BOUNDS, max_evaluations=40)
+    b = optimise_durations(_build, FEASIBLE_START, BOUNDS, max_evaluations=40)
+    assert a.start_objective == pytest.approx(plan_cost(_build(FEASIBLE_START)), rel=1e-12)
+    assert a.objective <= a.start_objective
+    assert a.objective < 0.5 * a.start_objective          # measured: 0.15 x the start's cost
+    assert np.array_equal(a.durations, b.durations) and a.objective == b.objective
+
+
+def test_fixed_durations_and_bad_input():
+    with pytest.raises(ConfigError, match="bounds"):
+        optimise_durations(_build, FEASIBLE_START, [(1.0, 5.0), (1.0, 0.2), (1.0, 5.0)])
+    with pytest.raises(ConfigError, match="inside `bounds`"):
+        optimise_durations(_build, [6.0, 0.7, 4.0], BOUNDS)
+    with pytest.raises(ConfigError, match="time_weight"):
+        optimise_durations(_build, FEASIBLE_START, BOUNDS, time_weight=-1.0)
+    # a slack phase pinned too short for the ballistic arc: no feasible durations, named
+    with pytest.raises(TrajectoryError, match="no feasible durations.*slack"):
+        optimise_durations(_build, [3.5, 0.3, 4.0], [(3.5, 3.5), (0.3, 0.3), (1.0, 5.0)], max_evaluations=12)
