@@ -1,8 +1,11 @@
 """Outer search over hybrid-plan durations (slung_ctrl.trajectory.hybrid_search).
 
-The plan is the small taut-slack-taut spec of test_hybrid_trajectory.py: at its hand-picked
-durations (2.5, 0.5, 2.5) s it violates the thrust limit in the slack phase (too short for the
-ballistic arc), so the search must first reach feasibility and then lower the cost (44).
+The fast tests use the small taut-slack-taut spec of test_hybrid_trajectory.py: at its
+hand-picked durations (2.5, 0.5, 2.5) s it violates the thrust limit in the slack phase (too short
+for the ballistic arc), so the search must first reach feasibility and then lower the cost (44).
+That spec is about the search, not a flight: its quadrotor turns upside down near the release at
+every duration, so its tilt check is off (max_tilt=None). The slow test searches the slack
+duration of the window passage with every check on.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ def _phases(d):
 
 
 def _build(d):
-    return plan_hybrid(HUMMINGBIRD, [-2.5, 0.3], _phases(d), check=False)
+    return plan_hybrid(HUMMINGBIRD, [-2.5, 0.3], _phases(d), check=False, max_tilt=None)
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +47,7 @@ def test_start_is_infeasible_and_the_search_reaches_a_feasible_plan(from_infeasi
     # the plan is the one of the reported durations, and re-planning them with the checks on passes
     got = [ph.duration for ph in r.plan.phases]
     assert np.allclose(got, r.durations, atol=DURATION_ATOL)
-    plan_hybrid(HUMMINGBIRD, [-2.5, 0.3], _phases(r.durations))          # check=True: raises if infeasible
+    plan_hybrid(HUMMINGBIRD, [-2.5, 0.3], _phases(r.durations), max_tilt=None)   # check=True: raises if infeasible
     assert r.objective == pytest.approx(plan_cost(r.plan), rel=1e-12)
     assert all(lo <= d <= hi for d, (lo, hi) in zip(r.durations, BOUNDS))
 
@@ -68,3 +71,26 @@ def test_fixed_durations_and_bad_input():
     # a slack phase pinned too short for the ballistic arc: no feasible durations, named
     with pytest.raises(TrajectoryError, match="no feasible durations.*slack"):
         optimise_durations(_build, [3.5, 0.3, 4.0], [(3.5, 3.5), (0.3, 0.3), (1.0, 5.0)], max_evaluations=12)
+
+
+@pytest.mark.slow
+def test_window_passage_slack_duration_search_keeps_every_check():
+    """The scenario of analysis/window_passage.py with its slack duration free in [0.4, 0.6] s
+    (all checks on, the tilt limit included): a feasible plan, never costlier than the script's."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "analysis" / "window_passage.py"
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    wp = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(wp)
+
+    def build(d):
+        return wp.make_plan(slack={**wp.SLACK, "durations": (float(d[0]),)}, check=False)
+
+    d0 = wp.SLACK["durations"]
+    r = optimise_durations(build, d0, [(0.4, 0.6)], max_evaluations=16)
+    assert r.plan.report.ok
+    assert r.objective <= r.start_objective == pytest.approx(plan_cost(build(d0)), rel=1e-12)
+    (t1, t2), = r.plan.slack_intervals()
+    assert t2 - t1 == pytest.approx(r.durations[0], abs=1e-9) and t2 - t1 >= 0.3

@@ -31,7 +31,7 @@ from . import jets
 from .planar import (FLAT_ORDER, SINGULAR_RTOL, _accel_plus_gravity, _batch_shape, _check_min_tension,
                      _check_times, _raise_where, _tension_and_direction, _thrust_vector)
 
-__all__ = ["SpatialFlag", "flag", "state_and_input", "FLAT_ORDER", "SINGULAR_RTOL"]
+__all__ = ["SpatialFlag", "attitude_jet", "flag", "state_and_input", "FLAT_ORDER", "SINGULAR_RTOL"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -109,6 +109,54 @@ def _vee(W: np.ndarray) -> np.ndarray:
                            W[..., 1, 0] - W[..., 0, 1]], axis=-1)
 
 
+def attitude_jet(force: np.ndarray, f: np.ndarray, psi: np.ndarray, inertia: np.ndarray,
+                 t: np.ndarray | None = None) -> tuple:
+    """Attitude jet, body rate, its derivative and moment from the thrust-vector and yaw jets.
+
+    The yaw construction of the quadrotor flatness (the paper's ref. [9]): b3 = F/|F|,
+    b1c = [cos psi, sin psi, 0], b2 = b3 x b1c / |b3 x b1c|, b1 = b2 x b3, R = [b1 b2 b3];
+    hat(Omega) = R^T Rdot (9) and M = J_Q Omegadot + Omega x J_Q Omega (16)/(23). Shared by the
+    taut flag below and the free-quadrotor flag of the slack phase.
+
+    Parameters
+    ----------
+    force : (..., 3, 3) array
+        F = f R e3 [N] and its first two derivatives.
+    f : (..., 3) array
+        |F| [N] and its first two derivatives.
+    psi : (..., 3) array
+        Yaw [rad] and its first two derivatives.
+    inertia : (..., 3, 3) array
+        J_Q [kg m^2].
+    t : (...) array, optional
+        Sample times, only to name singular samples in errors.
+
+    Returns
+    -------
+    R : (..., 3, 3, 3) array
+        R, Rdot, Rddot (index -3 the derivative order; columns b1, b2, b3).
+    Omega, Omegadot, moment : (..., 3) arrays
+        [rad/s], [rad/s^2], [N m].
+    """
+    b3 = jets.scale(jets.reciprocal(f), force)                       # (..., 3, 3)
+    s, c = jets.sin_cos(psi)
+    b1c = np.stack([c, s, np.zeros_like(c)], axis=-1)
+    b2_raw = jets.cross(b3, b1c)
+    _raise_where(~(np.linalg.norm(b2_raw[..., 0, :], axis=-1) > SINGULAR_RTOL),
+                 f"yaw construction singular: |b3 x b1c| <= {SINGULAR_RTOL:g} (thrust axis b3 "
+                 "parallel to the heading [cos psi, sin psi, 0])", t)
+    b2 = jets.normalise(b2_raw)
+    b1 = jets.cross(b2, b3)
+    R = np.stack([b1, b2, b3], axis=-1)                              # (..., 3, 3, 3): columns
+    W = jets.matmul(jets.transpose(R[..., :2, :, :]), jets.diff(R, rank=2))  # hat(Omega) jet, order 1
+    Om = _vee(W)                                                     # (..., 2, 3)
+    Omega, Omegadot = Om[..., 0, :], Om[..., 1, :]
+    J = np.asarray(inertia, dtype=float)
+    JOm = np.einsum("...ij,...j->...i", J, Omega)
+    moment = np.einsum("...ij,...j->...i", J, Omegadot) + np.cross(Omega, JOm)  # (23)
+    return R, Omega, Omegadot, moment
+
+
 def flag(flat: np.ndarray, yaw: np.ndarray, vehicle: Vehicle, *, t: np.ndarray | None = None,
          min_tension: float = 0.0) -> SpatialFlag:
     """Flat outputs (x_L, psi) and derivatives -> full 3D flag (Lemma 1, Remark 2).
@@ -160,21 +208,7 @@ def flag(flat: np.ndarray, yaw: np.ndarray, vehicle: Vehicle, *, t: np.ndarray |
     tension, p = _tension_and_direction(a, vehicle, min_tension, t)  # (..., 5), (..., 5, 3)
     x_q, force, f = _thrust_vector(x_l, p, a, vehicle, t)           # (..., 5, 3), (..., 3, 3)
 
-    b3 = jets.scale(jets.reciprocal(f), force)                       # (..., 3, 3)
-    s, c = jets.sin_cos(psi)
-    b1c = np.stack([c, s, np.zeros_like(c)], axis=-1)
-    b2_raw = jets.cross(b3, b1c)
-    _raise_where(~(np.linalg.norm(b2_raw[..., 0, :], axis=-1) > SINGULAR_RTOL),
-                 f"yaw construction singular: |b3 x b1c| <= {SINGULAR_RTOL:g} (thrust axis b3 "
-                 "parallel to the heading [cos psi, sin psi, 0])", t)
-    b2 = jets.normalise(b2_raw)
-    b1 = jets.cross(b2, b3)
-    R = np.stack([b1, b2, b3], axis=-1)                              # (..., 3, 3, 3): columns
-    W = jets.matmul(jets.transpose(R[..., :2, :, :]), jets.diff(R, rank=2))  # hat(Omega) jet, order 1
-    Om = _vee(W)                                                     # (..., 2, 3)
-    Omega, Omegadot = Om[..., 0, :], Om[..., 1, :]
-    JOm = np.einsum("...ij,...j->...i", J, Omega)
-    moment = np.einsum("...ij,...j->...i", J, Omegadot) + np.cross(Omega, JOm)  # (23)
+    R, Omega, Omegadot, moment = attitude_jet(force, f, psi, J, t)
     omega = jets.cross(p[..., :4, :], jets.diff(p, rank=1))         # (..., 4, 3)
 
     R0 = R[..., 0, :, :]

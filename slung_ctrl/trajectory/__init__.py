@@ -185,3 +185,4 @@ def minimum_derivative(
                           samples_per_segment=samples, solver=solver)
 from .hybrid import Catch, HybridPlan, InputLimits, Release, SlackPhase, TautPhase, plan_hybrid, simulate_plan  # noqa: E402,F401 (hybrid trajectories, Def. 1)
 from .hybrid_search import DurationSearch, optimise_durations  # noqa: E402,F401 (outer search over durations)
+from .hybrid_spatial import HybridPlan3D, plan_hybrid_3d  # noqa: E402,F401 (3D hybrid trajectories)

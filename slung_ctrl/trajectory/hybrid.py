@@ -72,6 +72,8 @@ MIN_RELEASE_JERK = 1e-3
 #: default thrust limit as a multiple of the hover thrust (m_Q + m_L) g (the issue tracker's
 #: example gains file gives 15 N = 2.6 (m_Q + m_L) g for the Hummingbird-like vehicle).
 THRUST_TO_WEIGHT = 3.0
+#: [rad] default largest tilt of the thrust axis from vertical (feasibility ``tilt max``).
+MAX_TILT = float(np.radians(80.0))
 #: [N s] momentum conservation tolerance at a planned impact (re-checked on the states).
 MOMENTUM_TOL = 1e-12
 _ORDERS = (6, 7, 8)
@@ -79,32 +81,38 @@ _ORDERS = (6, 7, 8)
 
 # ------------------------------------------------------------------------------- helpers
 
-def _vec(name: str, value: object, *, allow_none: bool = False) -> np.ndarray | None:
+_AXES = {2: ("a pair of numbers (x, z)", "a finite pair (x, z)"), 3: ("a 3-vector (x, y, z)", "a finite 3-vector (x, y, z)")}
+
+
+def _vec(name: str, value: object, *, allow_none: bool = False, dim: int = DIM) -> np.ndarray | None:
+    """A read-only (dim,) position-like vector; ConfigError naming ``name`` otherwise."""
     if value is None and allow_none:
         return None
+    what, finite = _AXES[dim]
     try:
         v = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ConfigError(f"`{name}` must be a pair of numbers (x, z), got {value!r}.") from None
-    if v.shape != (DIM,) or not np.all(np.isfinite(v)):
-        raise ConfigError(f"`{name}` must be a finite pair (x, z), got {value!r}.")
+        raise ConfigError(f"`{name}` must be {what}, got {value!r}.") from None
+    if v.shape != (dim,) or not np.all(np.isfinite(v)):
+        raise ConfigError(f"`{name}` must be {finite}, got {value!r}.")
     v.setflags(write=False)
     return v
 
 
-def _points(name: str, value: object) -> np.ndarray:
+def _points(name: str, value: object, *, dim: int = DIM) -> np.ndarray:
+    """A read-only (N, dim) array of points (one point may be given flat); ConfigError otherwise."""
     if value is None:
-        return np.zeros((0, DIM))
+        return np.zeros((0, dim))
     try:
         v = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ConfigError(f"`{name}` must be an (N, 2) array of points, got {value!r}.") from None
+        raise ConfigError(f"`{name}` must be an (N, {dim}) array of points, got {value!r}.") from None
     if v.size == 0:
-        return np.zeros((0, DIM))
-    if v.ndim == 1 and v.shape == (DIM,):
+        return np.zeros((0, dim))
+    if v.shape == (dim,):
         v = v[None]
-    if v.ndim != 2 or v.shape[1] != DIM or not np.all(np.isfinite(v)):
-        raise ConfigError(f"`{name}` must be a finite (N, 2) array of points, got shape {v.shape}.")
+    if v.ndim != 2 or v.shape[1] != dim or not np.all(np.isfinite(v)):
+        raise ConfigError(f"`{name}` must be a finite (N, {dim}) array of points, got shape {v.shape}.")
     v.setflags(write=False)
     return v
 
@@ -837,6 +845,7 @@ def plan_hybrid(
     check_dt: float = CHECK_DT,
     check: bool = True,
     release_continuity: int = 1,
+    max_tilt: float | None = MAX_TILT,
 ) -> HybridPlan:
     """Plan a taut/slack/taut... hybrid trajectory of the planar system (Definition 1).
 
@@ -879,6 +888,8 @@ def plan_hybrid(
         what the state needs (attitude and body rate continuous, so x_Q^(2), x_Q^(3) fixed);
         2 also makes M continuous, k - 3 makes f C^(k-3) and M C^(k-5) at the price of a more
         constrained slack phase.
+    max_tilt : float or None
+        [rad] largest |phi_Q| (default 80 deg; None: no tilt check), see :func:`feasibility`.
 
     Returns
     -------
@@ -1038,7 +1049,7 @@ def plan_hybrid(
     if tension_margin is None:
         tension_margin = TENSION_MARGIN_FRACTION * ml * g
     report = feasibility(plan, tension_margin=tension_margin, switch_window=switch_window,
-                         slack_margin=slack_margin, limits=limits, check_dt=check_dt)
+                         slack_margin=slack_margin, limits=limits, check_dt=check_dt, max_tilt=max_tilt)
     elapsed = _time.perf_counter() - t_wall
     plan = HybridPlan(vehicle, plan.phases, plan.events, k, report, elapsed, obstacles, load_radius, quad_radius)
     if check and not report.ok:
@@ -1059,7 +1070,7 @@ def _grid(plan: HybridPlan, dt: float) -> np.ndarray:
 
 def feasibility(plan: HybridPlan, *, tension_margin: float | None = None, switch_window: float = SWITCH_WINDOW,
                 slack_margin: float = SLACK_MARGIN, limits: InputLimits | None = None,
-                check_dt: float = CHECK_DT) -> FeasibilityReport:
+                check_dt: float = CHECK_DT, max_tilt: float | None = MAX_TILT) -> FeasibilityReport:
     """Check a plan on a dense grid: tension, slack cable length, inputs, obstacles, impacts.
 
     Checks (each a :class:`PlanCheck`):
@@ -1074,6 +1085,9 @@ def feasibility(plan: HybridPlan, *, tension_margin: float | None = None, switch
       phase too short for the ballistic arc to leave the sphere and return fails here);
     * ``thrust min`` / ``thrust max`` / ``moment max`` against ``limits`` (default
       0 < f <= THRUST_TO_WEIGHT (m_Q + m_L) g);
+    * ``tilt max``: |phi_Q| <= ``max_tilt`` [rad] (None: no check): a flip is a valid flat
+      trajectory of the planar model but not a flight plan (and in 3D the yaw construction is
+      singular with the thrust axis horizontal);
     * ``<obstacle> <body>``: clearance >= 0 for the load, the quadrotor and the taut cable.
     """
     v = plan.vehicle
@@ -1150,6 +1164,11 @@ def feasibility(plan: HybridPlan, *, tension_margin: float | None = None, switch
     if np.isfinite(limits.moment_max):
         add("moment max", np.abs(smp.moment), limits.moment_max, "N m", upper=True, times=t,
             detail="|moment| {val:.4g} N m above the limit {thr:.4g} N m at t = {t:.4f} s")
+    if max_tilt is not None:
+        max_tilt = _positive("max_tilt", max_tilt)
+        tilt = np.abs(np.angle(np.exp(1j * smp.phi_Q[:, 0])))
+        add("tilt max", tilt, max_tilt, "rad", upper=True, times=t,
+            detail="tilt |phi_Q| {val:.4g} rad above {thr:.4g} rad at t = {t:.4f} s (the quadrotor would flip)")
     for o in plan.obstacles:
         cl = clearances(o, smp.x_L, smp.x_Q, taut, plan.load_radius, plan.quad_radius)
         desc = str(o.as_dict()).replace("{", "{{").replace("}", "}}")
@@ -1179,7 +1198,7 @@ def simulate_plan(plan: HybridPlan, dt: float = 1e-3, *, restitution: float = 0.
     from ..models.hybrid import simulate_hybrid
 
     dt = _positive("dt", dt)
-    n = max(1, int(round(plan.duration / dt)))
+    n = max(1, int(np.ceil(plan.duration / dt - 1e-9)))    # the step never exceeds dt
     t_grid = np.linspace(0.0, plan.duration, n + 1)
     return simulate_hybrid(plan.vehicle, plan.initial_state(), plan.input_function(t_grid), t_grid,
                            restitution=restitution)

@@ -25,7 +25,7 @@ def _finite(name: str, value: object, *, allow_inf: bool = False) -> float:
     except (TypeError, ValueError):
         raise ConfigError(f"`{name}` must be a number in m, got {value!r}.") from None
     if np.isnan(v) or (not allow_inf and not np.isfinite(v)):
-        raise ConfigError(f"`{name}` must be a finite number in m, got {value!r}.")
+        raise ConfigError(f"`{name}` must be a {'non-NaN' if allow_inf else 'finite'} number in m, got {value!r}.")
     return v
 
 
