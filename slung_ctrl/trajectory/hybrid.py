@@ -35,6 +35,7 @@ from __future__ import annotations
 import numbers
 import time as _time
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -164,6 +165,8 @@ class Release:
     The acceleration is not a parameter: S_1 fixes xddot_L(t_1) = -g e3.
     """
 
+    _DIM: ClassVar[int] = 2             # (x, z); the 3D spec subclasses with 3
+
     position: np.ndarray
     velocity: np.ndarray
     jerk: np.ndarray
@@ -172,9 +175,10 @@ class Release:
 
     def __post_init__(self) -> None:
         for name in ("position", "velocity", "jerk"):
-            object.__setattr__(self, name, _vec(f"release.{name}", getattr(self, name)))
+            object.__setattr__(self, name, _vec(f"release.{name}", getattr(self, name), dim=self._DIM))
         for name in ("snap", "crackle"):
-            object.__setattr__(self, name, _vec(f"release.{name}", getattr(self, name), allow_none=True))
+            object.__setattr__(self, name, _vec(f"release.{name}", getattr(self, name), allow_none=True,
+                                                dim=self._DIM))
         if not np.linalg.norm(self.jerk) >= MIN_RELEASE_JERK:
             raise TrajectoryError(
                 f"`release.jerk` must have norm >= {MIN_RELEASE_JERK} m/s^3 (it fixes the cable direction "
@@ -184,6 +188,33 @@ class Release:
     def direction(self) -> np.ndarray:
         """p(t_1) = x_L^(3)(t_1) / |x_L^(3)(t_1)|, the cable direction (quadrotor to load)."""
         return self.jerk / np.linalg.norm(self.jerk)
+
+
+def _check_catch_common(catch, dim: int) -> None:
+    """Validate (and freeze) the fields every catch spec has: separation_rate, quad_derivatives,
+    tension_rates (planar :class:`Catch` and the 3D one alike)."""
+    try:
+        s = float(catch.separation_rate)
+    except (TypeError, ValueError):
+        raise ConfigError(f"`catch.separation_rate` must be a number in m/s, got {catch.separation_rate!r}.") from None
+    if not (np.isfinite(s) and s > 0.0):
+        raise TrajectoryError(
+            f"`catch.separation_rate` must be > 0 m/s (the cable tightens only while the load moves away "
+            f"from the quadrotor, guard S_2), got {catch.separation_rate!r}.")
+    object.__setattr__(catch, "separation_rate", s)
+    if catch.quad_derivatives is not None:
+        q = np.array(catch.quad_derivatives, dtype=float)
+        if q.ndim != 2 or q.shape[1] != dim or np.any(np.isinf(q)):
+            raise ConfigError(f"`catch.quad_derivatives` must be a (k - 2, {dim}) array (NaN rows free), got "
+                              f"{catch.quad_derivatives!r}.")
+        q.setflags(write=False)
+        object.__setattr__(catch, "quad_derivatives", q)
+    if catch.tension_rates is not None:
+        r = np.atleast_1d(np.array(catch.tension_rates, dtype=float))
+        if r.ndim != 1 or not np.all(np.isfinite(r)):
+            raise ConfigError(f"`catch.tension_rates` must be a finite 1-D array [N/s^k], got {catch.tension_rates!r}.")
+        r.setflags(write=False)
+        object.__setattr__(catch, "tension_rates", r)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -223,33 +254,17 @@ class Catch:
             raise ConfigError(f"`catch.angle` and `catch.swing_rate` must be finite, got {a!r}, {w!r}.")
         object.__setattr__(self, "angle", a)
         object.__setattr__(self, "swing_rate", w)
-        try:
-            s = float(self.separation_rate)
-        except (TypeError, ValueError):
-            raise ConfigError(f"`catch.separation_rate` must be a number in m/s, got {self.separation_rate!r}.") from None
-        if not (np.isfinite(s) and s > 0.0):
-            raise TrajectoryError(
-                f"`catch.separation_rate` must be > 0 m/s (the cable tightens only while the load moves away "
-                f"from the quadrotor, guard S_2), got {self.separation_rate!r}.")
-        object.__setattr__(self, "separation_rate", s)
-        if self.quad_derivatives is not None:
-            q = np.array(self.quad_derivatives, dtype=float)
-            if q.ndim != 2 or q.shape[1] != DIM or np.any(np.isinf(q)):
-                raise ConfigError(f"`catch.quad_derivatives` must be a (k - 2, 2) array (NaN rows free), got "
-                                  f"{self.quad_derivatives!r}.")
-            q.setflags(write=False)
-            object.__setattr__(self, "quad_derivatives", q)
-        if self.tension_rates is not None:
-            r = np.atleast_1d(np.array(self.tension_rates, dtype=float))
-            if r.ndim != 1 or not np.all(np.isfinite(r)):
-                raise ConfigError(f"`catch.tension_rates` must be a finite 1-D array [N/s^k], got {self.tension_rates!r}.")
-            r.setflags(write=False)
-            object.__setattr__(self, "tension_rates", r)
+        _check_catch_common(self, DIM)
 
     @property
     def direction(self) -> np.ndarray:
         """p at re-tension, [sin phi_L, -cos phi_L]."""
         return np.array([np.sin(self.angle), -np.cos(self.angle)])
+
+    @property
+    def tangential_rate(self) -> np.ndarray:
+        """pdot through the impact [1/s]: phidot_L dp/dphi_L = phidot_L [cos phi_L, sin phi_L]."""
+        return self.swing_rate * _perp(self.direction)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -270,6 +285,9 @@ class TautPhase:
         x_L^(1..k-1) at the goal; default zeros (rest).
     """
 
+    _DIM: ClassVar[int] = 2
+    _RELEASE: ClassVar[type] = Release
+
     durations: np.ndarray
     via: np.ndarray | None = None
     release: Release | None = None
@@ -278,13 +296,14 @@ class TautPhase:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "durations", _durations("taut.durations", self.durations))
-        object.__setattr__(self, "via", _points("taut.via", self.via))
-        object.__setattr__(self, "goal", _vec("taut.goal", self.goal, allow_none=True))
+        object.__setattr__(self, "via", _points("taut.via", self.via, dim=self._DIM))
+        object.__setattr__(self, "goal", _vec("taut.goal", self.goal, allow_none=True, dim=self._DIM))
         if self.via.shape[0] != self.durations.size - 1:
             raise TrajectoryError(f"a taut phase with {self.durations.size} segment durations needs "
                                   f"{self.durations.size - 1} via points, got {self.via.shape[0]}.")
-        if self.release is not None and not isinstance(self.release, Release):
-            raise ConfigError(f"`taut.release` must be a Release, got {type(self.release).__name__}.")
+        if self.release is not None and not (isinstance(self.release, self._RELEASE)
+                                             and self.release._DIM == self._DIM):
+            raise ConfigError(f"`taut.release` must be a {self._RELEASE.__name__}, got {type(self.release).__name__}.")
         if (self.release is None) == (self.goal is None):
             raise TrajectoryError("a taut phase must end either in a `release` (a slack phase follows) or at a "
                                   f"`goal` (the last phase), got release={self.release!r}, goal={self.goal!r}.")
@@ -308,15 +327,18 @@ class SlackPhase:
         Quadrotor positions hit at the interior knots [m].
     """
 
+    _DIM: ClassVar[int] = 2
+    _CATCH: ClassVar[type] = Catch
+
     durations: np.ndarray
     catch: Catch
     via: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "durations", _durations("slack.durations", self.durations))
-        object.__setattr__(self, "via", _points("slack.via", self.via))
-        if not isinstance(self.catch, Catch):
-            raise ConfigError(f"`slack.catch` must be a Catch, got {type(self.catch).__name__}.")
+        object.__setattr__(self, "via", _points("slack.via", self.via, dim=self._DIM))
+        if not isinstance(self.catch, self._CATCH):
+            raise ConfigError(f"`slack.catch` must be a {self._CATCH.__name__}, got {type(self.catch).__name__}.")
         if self.via.shape[0] != self.durations.size - 1:
             raise TrajectoryError(f"a slack phase with {self.durations.size} segment durations needs "
                                   f"{self.durations.size - 1} via points, got {self.via.shape[0]}.")
@@ -794,20 +816,23 @@ def _check_vehicle(vehicle: object) -> Vehicle:
     return vehicle
 
 
-def _check_phases(phases: object) -> tuple:
+def _check_phases(phases: object, taut: type | None = None, slack: type | None = None) -> tuple:
+    """The phase specs as a tuple, checked to alternate ``taut``, ``slack``, ..., ``taut`` (the
+    planar TautPhase / SlackPhase by default; the 3D planner passes its own) and to connect."""
+    taut, slack = taut or TautPhase, slack or SlackPhase
     try:
         ph = tuple(phases)  # type: ignore[arg-type]
     except TypeError:
-        raise ConfigError(f"`phases` must be a sequence of TautPhase / SlackPhase, got {phases!r}.") from None
+        raise ConfigError(f"`phases` must be a sequence of {taut.__name__} / {slack.__name__}, got {phases!r}.") from None
     if len(ph) == 0 or len(ph) % 2 == 0:
         raise TrajectoryError(f"`phases` must alternate taut, slack, taut, ... and start and end taut (an odd "
                               f"count), got {len(ph)} phases.")
     for i, p in enumerate(ph):
-        want = TautPhase if i % 2 == 0 else SlackPhase
-        if not isinstance(p, want):
+        want = taut if i % 2 == 0 else slack
+        if not (isinstance(p, want) and p._DIM == want._DIM):
             raise TrajectoryError(f"`phases[{i}]` must be a {want.__name__} (phases alternate taut, slack, taut, "
                                   f"...), got {type(p).__name__}: the phases cannot connect.")
-        if want is TautPhase:
+        if want is taut:
             last = i == len(ph) - 1
             if last and p.release is not None:
                 raise TrajectoryError(f"`phases[{i}]` is the last phase and must end at a `goal`, not a `release` "
@@ -826,6 +851,112 @@ def _solve(waypoints, durations, k, start, end, where: str) -> PiecewisePolynomi
                                   start_derivatives=start, end_derivatives=end)
     except TrajectoryError as exc:
         raise TrajectoryError(f"{where}: {exc}") from None
+
+
+def _check_orders(order: object, release_continuity: object, start_derivatives: object, dim: int) -> tuple:
+    """(k, release_continuity, x_L^(1..k-1) at t = 0) of a planner call, validated."""
+    if isinstance(order, bool) or not isinstance(order, numbers.Integral) or int(order) not in _ORDERS:
+        raise ConfigError(f"`order` must be one of {_ORDERS} (the moment needs x_L^(6)), got {order!r}.")
+    k = int(order)
+    if isinstance(release_continuity, bool) or not isinstance(release_continuity, numbers.Integral) \
+            or not 1 <= int(release_continuity) <= k - 3:
+        raise ConfigError(f"`release_continuity` must be an integer in [1, {k - 3}], got {release_continuity!r}.")
+    if start_derivatives is None:
+        return k, int(release_continuity), np.zeros((k - 1, dim))
+    jet_in = np.array(start_derivatives, dtype=float)
+    if jet_in.shape != (k - 1, dim) or not np.all(np.isfinite(jet_in)):
+        raise ConfigError(f"`start_derivatives` must be a finite ({k - 1}, {dim}) array, got {start_derivatives!r}.")
+    return k, int(release_continuity), jet_in
+
+
+def _solve_taut(spec, pos_in: np.ndarray, jet_in: np.ndarray, k: int, t0: float, g: float, where: str) -> tuple:
+    """Solve a taut phase (planar or 3D spec): x_L from ``pos_in`` with the jet ``jet_in``.
+
+    A phase ending in a release meets S_1 exactly: xddot_L(t_1) = -g e3 with the chosen jerk,
+    and its last segment is snapped so that a(t_1) = 0 with b = a / (t - t_1) kept as a
+    polynomial (no 0/0 at the release). Returns ``(phase, xl_end, b_end)``: the x_L and b jets
+    to order k - 1 at t_1 (None for the last phase, which ends at its goal).
+    """
+    dim = spec._DIM
+    ge3 = g * np.eye(dim)[-1]
+    if spec.release is not None:
+        r = spec.release
+        end = np.full((k - 1, dim), np.nan)
+        end[0], end[1], end[2] = r.velocity, -ge3, r.jerk
+        if r.snap is not None:
+            end[3] = r.snap
+        if r.crackle is not None:
+            end[4] = r.crackle
+        target = r.position
+    else:
+        end = None if spec.goal_derivatives is None else np.array(spec.goal_derivatives, dtype=float)
+        target = spec.goal
+    W = np.vstack([pos_in[None], spec.via, target[None]])
+    tr = _solve(W, spec.durations, k, jet_in, end, where)
+    t1 = t0 + tr.duration
+    if spec.release is None:
+        return _Phase(TAUT, t0, t1, tr), None, None
+    C = np.array(tr.coeffs)
+    C[-1], bq = _ph.release_quotient(C[-1], float(tr.durations[-1]), g)
+    tr = PiecewisePolynomial(coeffs=C, durations=tr.durations, order=k, method=tr.method)
+    bpoly = PiecewisePolynomial(coeffs=bq[None], durations=tr.durations[-1:], order=1, method="release")
+    xl_end = tr._eval(np.array([tr.duration]), tuple(range(k)))[0]                 # (k, dim)
+    b_end = bpoly._eval(np.array([float(tr.durations[-1])]), tuple(range(k)))[0]
+    return _Phase(TAUT, t0, t1, tr, release_b=bpoly), xl_end, b_end
+
+
+def _solve_slack(spec, release_state: tuple, k: int, vehicle: Vehicle, t0: float, release_continuity: int,
+                 where: str) -> tuple:
+    """Solve a slack phase (planar or 3D spec): x_Q from the release jet to the catch point.
+
+    The load flies the ballistic arc from the release (x_L, v_L); at t_2 the quadrotor is on the
+    sphere, x_Q = x_L - l p, with the pre-impact velocity the catch spec fixes (its separation
+    rate along p, its tangential rate across it). The thrust-vector derivatives beyond
+    ``release_continuity`` are left free at the release. Returns ``(phase, xl2, vl2, xq_end,
+    end)``: the load at t_2^-, the x_Q jet to order k - 1 at t_2^-, and the end conditions.
+    """
+    dim = spec._DIM
+    c = spec.catch
+    mq, ml, l = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length
+    ge3 = vehicle.gravity * np.eye(dim)[-1]
+    x1, v1, xq_jet = release_state
+    D = spec.duration
+    t2 = t0 + D
+    xl2 = x1 + v1 * D - 0.5 * ge3 * D * D                      # ballistic arc (12)
+    vl2 = v1 - ge3 * D
+    n = c.direction
+    end = np.full((k - 1, dim), np.nan)
+    end[0] = vl2 - (c.separation_rate * n + l * c.tangential_rate)
+    if c.quad_derivatives is None:
+        end[1] = (ml / mq) * ge3              # thrust vector (m_Q + m_L) g e3 at the catch
+        end[2] = 0.0
+    else:
+        qd = c.quad_derivatives
+        if qd.shape != (k - 2, dim):
+            raise ConfigError(f"`{where}.catch.quad_derivatives` must have shape ({k - 2}, {dim}) for order "
+                              f"{k}, got {qd.shape}.")
+        end[1:] = qd
+    W = np.vstack([xq_jet[0][None], spec.via, (xl2 - l * n)[None]])
+    start = xq_jet[1:].copy()
+    start[2 + release_continuity:] = np.nan      # thrust-vector derivatives left free
+    tr = _solve(W, spec.durations, k, start, end, where)
+    xq_end = tr._eval(np.array([tr.duration]), tuple(range(k)))[0]                 # (k, dim)
+    return _Phase(SLACK, t0, t2, tr, load_start=(x1.copy(), v1.copy())), xl2, vl2, xq_end, end
+
+
+def _catch_orders(end: np.ndarray, k: int, tension_rates) -> tuple:
+    """Orders of the thrust-vector jet matched through a catch, and the tension rates beyond.
+
+    F is matched to the order the slack phase fixed at its end (at least F, F': the state; for
+    k > 6 also the orders x_L^(k-1) needs); beyond it the post-impact tension's derivatives are
+    ``catch.tension_rates`` (default zero). Returns ``(n_F, rates)``.
+    """
+    known = end[1:]
+    n_known = int(np.argmax(np.isnan(known[:, 0]))) if np.any(np.isnan(known[:, 0])) else known.shape[0]
+    n_F = max(2, n_known, k - 4)
+    need = max(0, k - 2 - n_F)
+    rates = None if tension_rates is None else np.concatenate([tension_rates, np.zeros(need)])[:need]
+    return n_F, rates
 
 
 def plan_hybrid(
@@ -906,13 +1037,7 @@ def plan_hybrid(
     """
     t_wall = _time.perf_counter()
     vehicle = _check_vehicle(vehicle)
-    if isinstance(order, bool) or not isinstance(order, numbers.Integral) or int(order) not in _ORDERS:
-        raise ConfigError(f"`order` must be one of {_ORDERS} (the moment needs x_L^(6)), got {order!r}.")
-    k = int(order)
-    if isinstance(release_continuity, bool) or not isinstance(release_continuity, numbers.Integral) \
-            or not 1 <= int(release_continuity) <= k - 3:
-        raise ConfigError(f"`release_continuity` must be an integer in [1, {k - 3}], got {release_continuity!r}.")
-    release_continuity = int(release_continuity)
+    k, release_continuity, jet_in = _check_orders(order, release_continuity, start_derivatives, DIM)
     x0 = _vec("start", start)
     specs = _check_phases(phases)
     obstacles = check_obstacles(obstacles)
@@ -924,13 +1049,6 @@ def plan_hybrid(
                 f"the window opening top - bottom = {o.opening:.6g} m is not wider than the load (diameter "
                 f"2 load_radius = {2 * load_radius:.6g} m): the load cannot pass the window constraint.")
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
-    ge3 = np.array([0.0, g])
-    if start_derivatives is None:
-        jet_in = np.zeros((k - 1, DIM))
-    else:
-        jet_in = np.array(start_derivatives, dtype=float)
-        if jet_in.shape != (k - 1, DIM) or not np.all(np.isfinite(jet_in)):
-            raise ConfigError(f"`start_derivatives` must be a finite ({k - 1}, 2) array, got {start_derivatives!r}.")
     pos_in = x0
     t0 = 0.0
     solved: list[_Phase] = []
@@ -939,39 +1057,17 @@ def plan_hybrid(
     for i, spec in enumerate(specs):
         where = f"phases[{i}] ({'taut' if i % 2 == 0 else 'slack'})"
         if isinstance(spec, TautPhase):
-            if spec.release is not None:
-                r = spec.release
-                end = np.full((k - 1, DIM), np.nan)
-                end[0], end[1], end[2] = r.velocity, -ge3, r.jerk
-                if r.snap is not None:
-                    end[3] = r.snap
-                if r.crackle is not None:
-                    end[4] = r.crackle
-                target = r.position
-            else:
-                end = None if spec.goal_derivatives is None else np.array(spec.goal_derivatives, dtype=float)
-                target = spec.goal
-            W = np.vstack([pos_in[None], spec.via, target[None]])
-            tr = _solve(W, spec.durations, k, jet_in, end, where)
-            t1 = t0 + tr.duration
-            if spec.release is None:
-                solved.append(_Phase(TAUT, t0, t1, tr))
-                break
-            # S_1 exactly: snap the last segment so a(t_1) = 0, and b = a / (t - t_1) on it.
-            C = np.array(tr.coeffs)
-            C[-1], bq = _ph.release_quotient(C[-1], float(tr.durations[-1]), g)
-            tr = PiecewisePolynomial(coeffs=C, durations=tr.durations, order=k, method=tr.method)
-            bpoly = PiecewisePolynomial(coeffs=bq[None], durations=tr.durations[-1:], order=1, method="release")
-            ph = _Phase(TAUT, t0, t1, tr, release_b=bpoly)
+            ph, xl_end, b_end = _solve_taut(spec, pos_in, jet_in, k, t0, g, where)
             solved.append(ph)
+            if xl_end is None:
+                break
+            t1 = ph.t_end
             # Slack-phase x_Q jet at t_1^+ to order k - 1: position and velocity are those of
             # x_L - l b/|b| (the limit at t_1^-); from the acceleration on, the thrust-vector jet F
             # is continuous (attitude and body rate are states), not x_Q's: x_Q^(j) jumps by
             # (m_L/m_Q) x_L^(j)(t_1) for j >= 3 as the cable force -T p and its rate vanish.
-            xl_end = tr._eval(np.array([tr.duration]), tuple(range(k)))[0]          # (k, 2)
-            b_end = bpoly._eval(np.array([float(tr.durations[-1])]), tuple(range(k)))[0]
             xq_end = _ph.release_slack_jet(xl_end, b_end, vehicle)                     # (k, 2)
-            fl1 = _taut_flag(ph, np.array([tr.duration]), vehicle, np.array([t1]))
+            fl1 = _taut_flag(ph, np.array([ph.duration]), vehicle, np.array([t1]))
             x_taut = fl1.state[0]
             xs_rel = _model.taut_to_slack(x_taut, vehicle)
             events.append(PlanEvent(t1, SLACK, xs_rel.copy(), xs_rel.copy()))
@@ -979,32 +1075,10 @@ def plan_hybrid(
             t0 = t1
         else:
             c = spec.catch
-            x1, v1, xq_jet = release_state
-            D = spec.duration
-            t2 = t0 + D
-            xl2 = x1 + v1 * D - 0.5 * ge3 * D * D
-            vl2 = v1 - ge3 * D
-            n = c.direction
-            xq2 = xl2 - l * n
-            vq2 = vl2 - (c.separation_rate * n + l * c.swing_rate * _perp(n))
-            end = np.full((k - 1, DIM), np.nan)
-            end[0] = vq2
-            if c.quad_derivatives is None:
-                end[1] = (ml / mq) * ge3
-                end[2] = 0.0
-            else:
-                qd = c.quad_derivatives
-                if qd.shape != (k - 2, DIM):
-                    raise ConfigError(f"`{where}.catch.quad_derivatives` must have shape ({k - 2}, 2) for order "
-                                      f"{k}, got {qd.shape}.")
-                end[1:] = qd
-            W = np.vstack([xq_jet[0][None], spec.via, xq2[None]])
-            start = xq_jet[1:].copy()
-            start[2 + release_continuity:] = np.nan      # thrust-vector derivatives left free
-            tr = _solve(W, spec.durations, k, start, end, where)
-            solved.append(_Phase(SLACK, t0, t2, tr, load_start=(x1.copy(), v1.copy())))
+            ph, xl2, vl2, xq_end, end = _solve_slack(spec, release_state, k, vehicle, t0, release_continuity, where)
+            solved.append(ph)
+            t2, n = ph.t_end, c.direction
             # pre-impact state and thrust-vector jet at t_2^-
-            xq_end = tr._eval(np.array([tr.duration]), tuple(range(k)))[0]             # (k, 2)
             F = _ph.quad_force_jet(xq_end, vehicle)                                    # (k - 2, 2)
             phi_q = jets.atan2(-F[None, :2, 0], F[None, :2, 1])[0]
             pre = np.empty(_model.N_XS)
@@ -1018,14 +1092,7 @@ def plan_hybrid(
             x_post = _model.slack_to_taut(post, vehicle)
             vl_post = post[[_model.S_VXL, _model.S_VZL]]
             pdot = (vl_post - post[[_model.S_VXQ, _model.S_VZQ]]) / l
-            # F is matched to the order the slack phase fixed at its end (at least F, F': the state;
-            # for k > 6 also the orders x_L^(k-1) needs, from the solved slack polynomial); beyond it
-            # the post-impact tension's derivatives are ``catch.tension_rates`` (default zero).
-            known = end[1:].copy()
-            n_known = int(np.argmax(np.isnan(known[:, 0]))) if np.any(np.isnan(known[:, 0])) else known.shape[0]
-            n_F = max(2, n_known, k - 4)
-            need = max(0, k - 2 - n_F)
-            rates = None if c.tension_rates is None else np.concatenate([c.tension_rates, np.zeros(need)])[:need]
+            n_F, rates = _catch_orders(end, k, c.tension_rates)
             x_jet, T_jet, _ = _ph.catch_jet(xl2, vl_post, n, pdot, F[:n_F], vehicle, order=k - 1, tension_rates=rates)
             if not T_jet[0] > 0.0:
                 raise TrajectoryError(

@@ -8,15 +8,20 @@ outside, as in the time allocation of minimum-snap planners: minimise
     J(T) = log( sum_phases integral |x^(k)|^2 dt  +  rho * sum(T) )          (feasible plans)
     J(T) = J_INFEASIBLE + sum_c log(1 + violation_c / max(|threshold_c|, floor))   (otherwise)
 
-(the logarithm: the cost spans decades, 1e10 and more at k = 6) over log-durations within bounds, by bounded Nelder-Mead (scipy; derivative-free because the
+(the logarithm: the cost spans decades, 1e10 and more at k = 6) over log-durations within
+bounds: a coarse design, then bounded Nelder-Mead (scipy; derivative-free because the
 feasibility checks are max/min over a grid, kinked). An infeasible plan always ranks below a
 feasible one, and among infeasible plans the one closer to feasibility ranks higher, so the
-search can start from durations that violate constraints. The x^(k) integral of a taut phase is
-that of the load, of a slack phase that of the quadrotor (the flat output of each mode).
+search can start from durations that violate constraints; when it does, a first phase minimises
+the violations with a 2 % margin on every check and stops at the first feasible plan (a penalty
+alone creeps up to the boundary from outside and never crosses it). The x^(k) integral of a
+taut phase is that of the load, of a slack phase that of the quadrotor (the flat output of each
+mode).
 
 Deterministic (no randomness, no clock); never worse than the starting durations when they are
-feasible; the result is re-checked: a plan that fails any check raises TrajectoryError naming the
-constraints, never a silent infeasible plan.
+feasible; the returned plan passes every check of its feasibility report (dense grid), and when
+no searched plan does, TrajectoryError names the constraints the best one violates: never a
+silent infeasible plan.
 """
 
 from __future__ import annotations

@@ -32,7 +32,6 @@ mode at a switching instant right-continuous (slack at t_1, taut at t_2).
 from __future__ import annotations
 
 import dataclasses
-import numbers
 import time as _time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -47,13 +46,15 @@ from ..flatness.spatial import SpatialFlag
 from ..models import spatial as _m3
 from ..params import Vehicle
 from . import hybrid_phases as _ph
-from .hybrid import (CHECK_DT, MAX_TILT, MIN_RELEASE_JERK, MOMENTUM_TOL, SLACK, SLACK_MARGIN, SWITCH_WINDOW, TAUT,
+from .hybrid import (CHECK_DT, MAX_TILT, MOMENTUM_TOL, SLACK, SLACK_MARGIN, SWITCH_WINDOW, TAUT,
                      TENSION_MARGIN_FRACTION, FeasibilityReport, HybridPlan, InputLimits, PlanCheck, PlanEvent,
-                     _durations, _grid, _Phase, _ph_check_b, _positive, _release_jets, _solve, feasibility)
+                     _grid, _Phase, _ph_check_b, _positive, _release_jets, feasibility)
+from .hybrid import (Release, SlackPhase, TautPhase, _catch_orders, _check_catch_common, _check_orders,
+                     _solve_slack, _solve_taut)
+from .hybrid import _check_phases as _check_phases_d
 from .hybrid import _points as _points_d
 from .hybrid import _vec as _vec_d
 from .hybrid_obstacles import _finite, clearances
-from .polynomial import PiecewisePolynomial
 
 __all__ = [
     "Release3D", "Catch3D", "TautPhase3D", "SlackPhase3D", "Window3D", "Ceiling3D", "Ground3D", "QuadFlag",
@@ -62,7 +63,6 @@ __all__ = [
 ]
 
 DIM = 3
-_ORDERS = (6, 7, 8)
 #: [-] |p . pdot| / max(1, |pdot|) above which a catch's cable rate is not perpendicular to p.
 PERP_TOL = 1e-9
 
@@ -418,7 +418,7 @@ def _check_obstacles(obstacles: object) -> tuple:
 # ------------------------------------------------------------------------------- phase specs
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class Release3D:
+class Release3D(Release):
     """End of a taut phase on S_1 (tension zero): the load's jet at t_1 (as :class:`.hybrid.Release`).
 
     Parameters
@@ -431,26 +431,7 @@ class Release3D:
         x_L^(4), x_L^(5) at t_1; None leaves them free. The acceleration is fixed by S_1: -g e3.
     """
 
-    position: np.ndarray
-    velocity: np.ndarray
-    jerk: np.ndarray
-    snap: np.ndarray | None = None
-    crackle: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        for name in ("position", "velocity", "jerk"):
-            object.__setattr__(self, name, _vec(f"release.{name}", getattr(self, name)))
-        for name in ("snap", "crackle"):
-            object.__setattr__(self, name, _vec(f"release.{name}", getattr(self, name), allow_none=True))
-        if not np.linalg.norm(self.jerk) >= MIN_RELEASE_JERK:
-            raise TrajectoryError(
-                f"`release.jerk` must have norm >= {MIN_RELEASE_JERK} m/s^3 (it fixes the cable direction "
-                f"p = jerk/|jerk| where the tension reaches zero), got {self.jerk.tolist()!r}.")
-
-    @property
-    def direction(self) -> np.ndarray:
-        """p(t_1) = x_L^(3)(t_1) / |x_L^(3)(t_1)|."""
-        return self.jerk / np.linalg.norm(self.jerk)
+    _DIM = 3
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -486,37 +467,21 @@ class Catch3D:
         d = d / nd
         d.setflags(write=False)
         object.__setattr__(self, "direction", d)
-        try:
-            s = float(self.separation_rate)
-        except (TypeError, ValueError):
-            raise ConfigError(f"`catch.separation_rate` must be a number in m/s, got {self.separation_rate!r}.") from None
-        if not (np.isfinite(s) and s > 0.0):
-            raise TrajectoryError(
-                f"`catch.separation_rate` must be > 0 m/s (the cable tightens only while the load moves away "
-                f"from the quadrotor, guard S_2), got {self.separation_rate!r}.")
-        object.__setattr__(self, "separation_rate", s)
+        _check_catch_common(self, DIM)
         w = _vec("catch.cable_rate", self.cable_rate)
         if abs(float(w @ d)) > PERP_TOL * max(1.0, float(np.linalg.norm(w))):
             raise ConfigError(f"`catch.cable_rate` must be perpendicular to `catch.direction` (|p| = 1), got "
                               f"p . pdot = {float(w @ d):.3g} 1/s.")
         object.__setattr__(self, "cable_rate", w)
-        if self.quad_derivatives is not None:
-            q = np.array(self.quad_derivatives, dtype=float)
-            if q.ndim != 2 or q.shape[1] != DIM or np.any(np.isinf(q)):
-                raise ConfigError(f"`catch.quad_derivatives` must be a (k - 2, 3) array (NaN rows free), got "
-                                  f"{self.quad_derivatives!r}.")
-            q.setflags(write=False)
-            object.__setattr__(self, "quad_derivatives", q)
-        if self.tension_rates is not None:
-            r = np.atleast_1d(np.array(self.tension_rates, dtype=float))
-            if r.ndim != 1 or not np.all(np.isfinite(r)):
-                raise ConfigError(f"`catch.tension_rates` must be a finite 1-D array [N/s^k], got {self.tension_rates!r}.")
-            r.setflags(write=False)
-            object.__setattr__(self, "tension_rates", r)
+
+    @property
+    def tangential_rate(self) -> np.ndarray:
+        """pdot through the impact [1/s] (the cable rate)."""
+        return self.cable_rate
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class TautPhase3D:
+class TautPhase3D(TautPhase):
     """A taut phase: the load (flat output x_L) through via points (as :class:`.hybrid.TautPhase`).
 
     Parameters
@@ -533,32 +498,12 @@ class TautPhase3D:
         x_L^(1..k-1) at the goal; default rest.
     """
 
-    durations: np.ndarray
-    via: np.ndarray | None = None
-    release: Release3D | None = None
-    goal: np.ndarray | None = None
-    goal_derivatives: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "durations", _durations("taut.durations", self.durations))
-        object.__setattr__(self, "via", _points("taut.via", self.via))
-        object.__setattr__(self, "goal", _vec("taut.goal", self.goal, allow_none=True))
-        if self.via.shape[0] != self.durations.size - 1:
-            raise TrajectoryError(f"a taut phase with {self.durations.size} segment durations needs "
-                                  f"{self.durations.size - 1} via points, got {self.via.shape[0]}.")
-        if self.release is not None and not isinstance(self.release, Release3D):
-            raise ConfigError(f"`taut.release` must be a Release3D, got {type(self.release).__name__}.")
-        if (self.release is None) == (self.goal is None):
-            raise TrajectoryError("a taut phase must end either in a `release` (a slack phase follows) or at a "
-                                  f"`goal` (the last phase), got release={self.release!r}, goal={self.goal!r}.")
-
-    @property
-    def duration(self) -> float:
-        return float(self.durations.sum())
+    _DIM = 3
+    _RELEASE = Release3D
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class SlackPhase3D:
+class SlackPhase3D(SlackPhase):
     """A zero-tension phase: the quadrotor (flat output x_Q) flies while the load is ballistic.
 
     Parameters
@@ -570,22 +515,8 @@ class SlackPhase3D:
         Quadrotor positions at the interior knots [m].
     """
 
-    durations: np.ndarray
-    catch: Catch3D
-    via: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "durations", _durations("slack.durations", self.durations))
-        object.__setattr__(self, "via", _points("slack.via", self.via))
-        if not isinstance(self.catch, Catch3D):
-            raise ConfigError(f"`slack.catch` must be a Catch3D, got {type(self.catch).__name__}.")
-        if self.via.shape[0] != self.durations.size - 1:
-            raise TrajectoryError(f"a slack phase with {self.durations.size} segment durations needs "
-                                  f"{self.durations.size - 1} via points, got {self.via.shape[0]}.")
-
-    @property
-    def duration(self) -> float:
-        return float(self.durations.sum())
+    _DIM = 3
+    _CATCH = Catch3D
 
 
 # ------------------------------------------------------------------------------- records
@@ -828,27 +759,7 @@ def _check_vehicle(vehicle: object) -> Vehicle:
 
 
 def _check_phases(phases: object) -> tuple:
-    try:
-        ph = tuple(phases)  # type: ignore[arg-type]
-    except TypeError:
-        raise ConfigError(f"`phases` must be a sequence of TautPhase3D / SlackPhase3D, got {phases!r}.") from None
-    if len(ph) == 0 or len(ph) % 2 == 0:
-        raise TrajectoryError(f"`phases` must alternate taut, slack, taut, ... and start and end taut (an odd "
-                              f"count), got {len(ph)} phases.")
-    for i, p in enumerate(ph):
-        want = TautPhase3D if i % 2 == 0 else SlackPhase3D
-        if not isinstance(p, want):
-            raise TrajectoryError(f"`phases[{i}]` must be a {want.__name__} (phases alternate taut, slack, taut, "
-                                  f"...), got {type(p).__name__}: the phases cannot connect.")
-        if want is TautPhase3D:
-            last = i == len(ph) - 1
-            if last and p.release is not None:
-                raise TrajectoryError(f"`phases[{i}]` is the last phase and must end at a `goal`, not a `release` "
-                                      "(no slack phase follows).")
-            if not last and p.release is None:
-                raise TrajectoryError(f"`phases[{i}]` is followed by a slack phase and must end in a `release` "
-                                      "(xddot_L = -g e3), got a `goal`: the phases cannot connect.")
-    return ph
+    return _check_phases_d(phases, TautPhase3D, SlackPhase3D)
 
 
 def _slack_state(x_l, v_l, x_q, v_q, q: QuadFlag, i: int = 0) -> np.ndarray:
@@ -916,13 +827,7 @@ def plan_hybrid_3d(
     """
     t_wall = _time.perf_counter()
     vehicle = _check_vehicle(vehicle)
-    if isinstance(order, bool) or not isinstance(order, numbers.Integral) or int(order) not in _ORDERS:
-        raise ConfigError(f"`order` must be one of {_ORDERS} (the moment needs x_L^(6)), got {order!r}.")
-    k = int(order)
-    if isinstance(release_continuity, bool) or not isinstance(release_continuity, numbers.Integral) \
-            or not 1 <= int(release_continuity) <= k - 3:
-        raise ConfigError(f"`release_continuity` must be an integer in [1, {k - 3}], got {release_continuity!r}.")
-    release_continuity = int(release_continuity)
+    k, release_continuity, jet_in = _check_orders(order, release_continuity, start_derivatives, DIM)
     yaw_fn = _check_yaw(yaw)
     x0 = _vec("start", start)
     specs = _check_phases(phases)
@@ -938,13 +843,6 @@ def plan_hybrid_3d(
                     f"wider than the load (diameter 2 load_radius = {2 * load_radius:.6g} m): the load cannot pass "
                     "the window constraint.")
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
-    ge3 = np.array([0.0, 0.0, g])
-    if start_derivatives is None:
-        jet_in = np.zeros((k - 1, DIM))
-    else:
-        jet_in = np.array(start_derivatives, dtype=float)
-        if jet_in.shape != (k - 1, DIM) or not np.all(np.isfinite(jet_in)):
-            raise ConfigError(f"`start_derivatives` must be a finite ({k - 1}, 3) array, got {start_derivatives!r}.")
     pos_in = x0
     t0 = 0.0
     solved: list[_Phase] = []
@@ -953,78 +851,30 @@ def plan_hybrid_3d(
     for i, spec in enumerate(specs):
         where = f"phases[{i}] ({'taut' if i % 2 == 0 else 'slack'})"
         if isinstance(spec, TautPhase3D):
-            if spec.release is not None:
-                r = spec.release
-                end = np.full((k - 1, DIM), np.nan)
-                end[0], end[1], end[2] = r.velocity, -ge3, r.jerk          # S_1: xddot_L = -g e3
-                if r.snap is not None:
-                    end[3] = r.snap
-                if r.crackle is not None:
-                    end[4] = r.crackle
-                target = r.position
-            else:
-                end = None if spec.goal_derivatives is None else np.array(spec.goal_derivatives, dtype=float)
-                target = spec.goal
-            W = np.vstack([pos_in[None], spec.via, target[None]])
-            tr = _solve(W, spec.durations, k, jet_in, end, where)
-            t1 = t0 + tr.duration
-            if spec.release is None:
-                solved.append(_Phase(TAUT, t0, t1, tr))
-                break
-            # S_1 exactly: snap the last segment so a(t_1) = 0, and b = a / (t - t_1) on it.
-            C = np.array(tr.coeffs)
-            C[-1], bq = _ph.release_quotient(C[-1], float(tr.durations[-1]), g)
-            tr = PiecewisePolynomial(coeffs=C, durations=tr.durations, order=k, method=tr.method)
-            bpoly = PiecewisePolynomial(coeffs=bq[None], durations=tr.durations[-1:], order=1, method="release")
-            ph = _Phase(TAUT, t0, t1, tr, release_b=bpoly)
+            ph, xl_end, b_end = _solve_taut(spec, pos_in, jet_in, k, t0, g, where)
             solved.append(ph)
+            if xl_end is None:
+                break
+            t1 = ph.t_end
             # x_Q jet at t_1^+: state and thrust vector continuous, x_Q^(j>=3) jumps (release_slack_jet).
-            xl_end = tr._eval(np.array([tr.duration]), tuple(range(k)))[0]          # (k, 3)
-            b_end = bpoly._eval(np.array([float(tr.durations[-1])]), tuple(range(k)))[0]
             xq_end = _ph.release_slack_jet(xl_end, b_end, vehicle)
-            fl1 = _taut_flag3(ph, np.array([tr.duration]), vehicle, np.array([t1]), yaw_fn(np.array([t1])))
+            fl1 = _taut_flag3(ph, np.array([ph.duration]), vehicle, np.array([t1]), yaw_fn(np.array([t1])))
             xs_rel = _m3.taut_to_slack(fl1.state[0], vehicle)
             events.append(PlanEvent(t1, SLACK, xs_rel.copy(), xs_rel.copy()))
             release_state = (xl_end[0].copy(), xl_end[1].copy(), xq_end)
             t0 = t1
         else:
             c = spec.catch
-            x1, v1, xq_jet = release_state
-            D = spec.duration
-            t2 = t0 + D
-            xl2 = x1 + v1 * D - 0.5 * ge3 * D * D                     # ballistic arc (12)
-            vl2 = v1 - ge3 * D
-            n = c.direction
-            xq2 = xl2 - l * n
-            vq2 = vl2 - (c.separation_rate * n + l * c.cable_rate)
-            end = np.full((k - 1, DIM), np.nan)
-            end[0] = vq2
-            if c.quad_derivatives is None:
-                end[1] = (ml / mq) * ge3          # thrust vector (m_Q + m_L) g e3 at the catch
-                end[2] = 0.0
-            else:
-                qd = c.quad_derivatives
-                if qd.shape != (k - 2, DIM):
-                    raise ConfigError(f"`{where}.catch.quad_derivatives` must have shape ({k - 2}, 3) for order "
-                                      f"{k}, got {qd.shape}.")
-                end[1:] = qd
-            W = np.vstack([xq_jet[0][None], spec.via, xq2[None]])
-            start_q = xq_jet[1:].copy()
-            start_q[2 + release_continuity:] = np.nan
-            tr = _solve(W, spec.durations, k, start_q, end, where)
-            solved.append(_Phase(SLACK, t0, t2, tr, load_start=(x1.copy(), v1.copy())))
-            xq_end = tr._eval(np.array([tr.duration]), tuple(range(k)))[0]             # (k, 3)
+            ph, xl2, vl2, xq_end, end = _solve_slack(spec, release_state, k, vehicle, t0, release_continuity, where)
+            solved.append(ph)
+            t2, n = ph.t_end, c.direction
             F = _ph.quad_force_jet(xq_end, vehicle)                                    # (k - 2, 3)
             q = attitude_from_force(F[None, :3], yaw_fn(np.array([t2])), _inertia(vehicle), np.array([t2]))
             pre = _slack_state(xl2, vl2, xq_end[0], xq_end[1], q)
             post = _m3.impact(pre, vehicle)
             vl_post = post[_m3.IS_V_L]
             pdot = (vl_post - post[_m3.IS_V_Q]) / l
-            known = end[1:].copy()
-            n_known = int(np.argmax(np.isnan(known[:, 0]))) if np.any(np.isnan(known[:, 0])) else known.shape[0]
-            n_F = max(2, n_known, k - 4)
-            need = max(0, k - 2 - n_F)
-            rates = None if c.tension_rates is None else np.concatenate([c.tension_rates, np.zeros(need)])[:need]
+            n_F, rates = _catch_orders(end, k, c.tension_rates)
             x_jet, T_jet, _ = _ph.catch_jet(xl2, vl_post, n, pdot, F[:n_F], vehicle, order=k - 1, tension_rates=rates)
             if not T_jet[0] > 0.0:
                 raise TrajectoryError(
