@@ -18,7 +18,10 @@ obliquely: the problem does not reduce to the planar one. The plan
 Yaw psi(t) turns smoothly by ``YAW_TURN`` over the flight (a 3D attitude throughout). The script
 plans (bar: < 2 s), checks on a 1 ms grid, flies the plan's inputs open loop through the 3D
 hybrid model (``models.hybrid.simulate_hybrid(..., model=spatial_model())``, RK4 with located
-events), and writes ``reports/window_passage_3d.json`` and ``reports/window_passage_3d.png``.
+events), flies it closed loop from a 2 cm load offset (``sim.hybrid_tracking_3d.fly_plan_3d``: the
+3D geometric cascade while taut, a geometric quadrotor-position law while slack and near the
+switches; ``--no-closed-loop`` skips it), and writes ``reports/window_passage_3d.json`` and
+``reports/window_passage_3d.png``.
 """
 
 from __future__ import annotations
@@ -32,12 +35,13 @@ from pathlib import Path
 
 import numpy as np
 
-from slung_ctrl import HUMMINGBIRD, Vehicle
+from slung_ctrl import HUMMINGBIRD, Gains, Vehicle
 from slung_ctrl.models import spatial
 from slung_ctrl.trajectory.hybrid import InputLimits
 from slung_ctrl.trajectory.hybrid_spatial import (Catch3D, Ceiling3D, Ground3D, Release3D, SlackPhase3D, TautPhase3D,
                                                   Window3D, compare_simulation_3d, pivot_swing_3d, plan_hybrid_3d,
                                                   simulate_plan_3d)
+from slung_ctrl.sim.hybrid_tracking_3d import SLACK_PD, SWITCH_TENSION, fly_plan_3d, tension_along_3d
 
 REPORTS = Path(__file__).resolve().parents[1] / "reports"
 VEHICLE: Vehicle = HUMMINGBIRD
@@ -63,6 +67,8 @@ SLACK = {"durations": (0.48,), "angle": 0.7854, "quad_speed": 4.8, "quad_vz": -0
 RECOVERY = {"k_d": 2.5, "k_v": 2.4, "k_x": 1.2, "blend": 0.35, "duration": 6.0, "goal_x": 6.5, "goal_dy": 0.8,
             "skip": 0.24, "end_segment": 1.5}
 YAW_TURN = np.radians(30.0)                      # [rad] yaw change over the flight
+#: closed loop: the planar window passage's cascade gains (tier 1 on all three body axes)
+GAINS = Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))
 
 
 def _step(t: float, t0: float, w: float) -> float:
@@ -190,6 +196,14 @@ def make_plan(swing: dict = SWING, slack: dict = SLACK, recovery: dict = RECOVER
     return plan_hybrid_3d(VEHICLE, ph1["start"], _phases(ph1, slack, last, rates), check=check, **kw)
 
 
+# ------------------------------------------------------------------------------ closed loop
+
+def fly_closed_loop(plan, dt: float = 1e-3, *, gains: Gains = GAINS, slack_pd: tuple = SLACK_PD,
+                    x0: np.ndarray | None = None):
+    """Fly the plan closed loop in 3D (:func:`slung_ctrl.sim.hybrid_tracking_3d.fly_plan_3d`)."""
+    return fly_plan_3d(plan, gains, dt, slack_pd=slack_pd, switch_tension=SWITCH_TENSION, x0=x0)
+
+
 # ------------------------------------------------------------------------------ report
 
 def _tension_along(plan, sim) -> np.ndarray:
@@ -229,8 +243,10 @@ def _jsonable(obj):
     return obj
 
 
-def run(dt: float = 1e-3, *, plot: bool = True, write: bool = True, out_dir: Path | None = None) -> dict:
-    """Plan, check and fly open loop; returns the plan, the run and a summary (and writes them)."""
+def run(dt: float = 1e-3, *, plot: bool = True, write: bool = True, out_dir: Path | None = None,
+        closed_loop: bool = True, perturbation: float = 0.02) -> dict:
+    """Plan, check, fly open loop and (``closed_loop``) closed loop from a load offset of
+    ``perturbation`` [m] along x; returns the plan, the runs and a summary (and writes them)."""
     out_dir = REPORTS if out_dir is None else Path(out_dir)
     t0 = time.perf_counter()
     plan = make_plan()
@@ -267,6 +283,15 @@ def run(dt: float = 1e-3, *, plot: bool = True, write: bool = True, out_dir: Pat
         "open_loop": ol,
     }
     out = {"plan": plan, "sim": sim, "summary": summary}
+    if closed_loop:
+        x0 = plan.initial_state().copy()
+        x0[spatial.IX_L.start] += perturbation     # a load offset the feedback must remove
+        cl, u_cl = fly_closed_loop(plan, x0=x0)
+        dev = np.linalg.norm(cl.xs[:, spatial.IS_X_L] - plan.sample(cl.t).x_L, axis=-1)
+        out["closed"], out["closed_u_fn"] = cl, u_cl
+        summary["closed_loop"] = dict(compare_simulation_3d(plan, cl), initial_load_offset_m=perturbation,
+                                      max_load_dev_m=float(dev.max()), final_load_dev_m=float(dev[-1]),
+                                      dt_s=float(np.max(np.diff(cl.t))))
     if write:
         out_dir.mkdir(parents=True, exist_ok=True)
         tp = np.linspace(0.0, plan.duration, int(np.ceil(plan.duration / dt)) + 1)
@@ -281,6 +306,10 @@ def run(dt: float = 1e-3, *, plot: bool = True, write: bool = True, out_dir: Pat
                                  sim.mode),
             "summary": _jsonable(summary),
         }
+        if closed_loop:
+            cl = out["closed"]
+            doc["closed_loop_simulation"] = _trace(cl.t, cl.xs[:, spatial.IS_X_L], cl.xs[:, spatial.IS_X_Q],
+                                                   tension_along_3d(cl, out["closed_u_fn"], VEHICLE), cl.mode)
         (out_dir / "window_passage_3d.json").write_text(json.dumps(doc))
     if plot:
         _figure(out, out_dir)
@@ -312,6 +341,10 @@ def _figure(out: dict, out_dir: Path) -> None:
     ax.plot(*smp.x_Q.T, "r-", lw=1.5, label="quadrotor, plan")
     ax.plot(*sim.xs[:, spatial.IS_X_L].T, "c--", lw=1, label="load, open loop")
     ax.plot(*sim.xs[:, spatial.IS_X_Q].T, "m--", lw=1, label="quadrotor, open loop")
+    if "closed" in out:
+        cl = out["closed"]
+        ax.plot(*cl.xs[:, spatial.IS_X_L].T, "g:", lw=1.2, label="load, closed loop (2 cm offset)")
+        ax.plot(*cl.xs[:, spatial.IS_X_Q].T, "y:", lw=1.2, label="quadrotor, closed loop")
     step = max(1, t.size // 50)
     for i in range(0, t.size, step):
         ax.plot(*np.stack([smp.x_L[i], smp.x_Q[i]]).T, color="0.6" if smp.mode[i] == "taut" else "orange", lw=0.6)
@@ -345,6 +378,13 @@ def _figure(out: dict, out_dir: Path) -> None:
         a.set_xlabel("t [s]")
         a.set_ylabel(lab)
         a.grid(alpha=0.3)
+        if key == "tension" and "closed" in out:
+            # closed-loop tracking error of the load on a second axis
+            cl = out["closed"]
+            dev = np.linalg.norm(cl.xs[:, spatial.IS_X_L] - plan.sample(cl.t).x_L, axis=-1)
+            a2 = a.twinx()
+            a2.plot(cl.t, 100.0 * dev, "g-", lw=0.8)
+            a2.set_ylabel("closed loop |x_L - x_L^d| [cm]", color="g", fontsize=8)
     fig.subplots_adjust(left=0.05, right=0.98, bottom=0.07, top=0.95, wspace=0.3, hspace=0.25)
     out_dir.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_dir / "window_passage_3d.png", dpi=110)
@@ -356,8 +396,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--dt", type=float, default=1e-3, help="open-loop step [s] (default 1e-3; <= 1e-3)")
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
     p.add_argument("--out", type=Path, default=REPORTS, help="output directory (default reports/)")
+    p.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop run")
     a = p.parse_args(argv)
-    out = run(a.dt, plot=not a.no_plot, out_dir=a.out)
+    out = run(a.dt, plot=not a.no_plot, out_dir=a.out, closed_loop=not a.no_closed_loop)
     s = out["summary"]
     ol = s["open_loop"]
     print(f"planning time          {s['planning_time_s']:.3f} s (feasible: {s['plan_feasible']}; checks on a "
@@ -374,6 +415,10 @@ def main(argv: list[str] | None = None) -> int:
     cl = ol["sim_clearances_certified_m"]
     print(f"clearances (sim, {ol['sim_grid_dt_s'] * 1e3:.1f} ms grid, minus half a step) "
           + ", ".join(f"{k} {v:.3f}" for k, v in cl.items() if np.isfinite(v)) + " m")
+    if "closed_loop" in s:
+        c = s["closed_loop"]
+        print(f"closed loop vs plan    load max {c['max_load_dev_m']:.3f} m, final {c['final_load_dev_m']:.4f} m "
+              f"(from a {c['initial_load_offset_m']} m offset); slack {c['sim_slack_intervals']}")
     return 0
 
 

@@ -342,8 +342,8 @@ def test_bad_specs_are_rejected():
 
 
 def test_flipping_plan_fails_the_tilt_check(planar_scenario):
-    """A 3 s recovery makes the planned quadrotor flip (phi_Q -> pi): the planar report does not
-    check it, the 3D one names it (``tilt max``)."""
+    """A 3 s recovery makes the planned quadrotor flip (phi_Q -> pi): both reports name it
+    (``tilt max``: |phi_Q| in the plane, the angle of R e3 from e3 in 3D)."""
     wp = planar_scenario["wp"]
     rec = dict(wp.RECOVERY, duration=3.0)
     sc = dict(planar_scenario)
@@ -352,6 +352,7 @@ def test_flipping_plan_fails_the_tilt_check(planar_scenario):
     sc["phases"] = wp._phases(wp.swing_phase(), wp.SLACK, last, rates)
     p2 = h2.plan_hybrid(wp.VEHICLE, sc["start"], sc["phases"], check=False, **sc["kw"])
     assert np.abs(p2.sample(np.linspace(0, p2.duration, 2001)).phi_Q[:, 0]).max() > 3.0
+    assert [c.name for c in p2.report.failed()] == ["tilt max"]
     x0, phases, kw = _embed_scenario(sc, BETA)
     with pytest.raises(TrajectoryError, match="tilt max"):
         h3.plan_hybrid_3d(HUMMINGBIRD, x0, phases, yaw=BETA + 0.5, **kw)

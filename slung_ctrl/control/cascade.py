@@ -314,6 +314,30 @@ def load_attitude_tier(phi_l, dphi_l, phi_l_d, dphi_l_d, ddphi_l_d, thrust, gain
     return phi_q_c, v, saturated, e, edot
 
 
+def thrust_split(e_x, e_v, a_l_d, a_q_d, gains_x, vehicle: Vehicle, split: str = "paper"):
+    """A and B of (37)-(38), planar or 3D (the last axis is vertical; its size is the dimension).
+
+    ``split="paper"``: A = -k_p^x e_x - k_d^x e_v + m_L (xddot_L^d + g e3) (37),
+    B = m_Q (xddot_Q^d + g e3) (first line of (38), erratum P3-0); ``"mass_weighted"``: the
+    feedback shared by mass, erratum P3-5. Returns (A, B), each (..., d).
+    """
+    kp, kd = (_col(k) for k in gains_x)
+    mq, ml = _col(vehicle.quad_mass), _col(vehicle.load_mass)
+    d = np.shape(e_x)[-1]
+    g = np.asarray(vehicle.gravity, dtype=float)
+    ge3 = np.stack(np.broadcast_arrays(*([0.0] * (d - 1)), g), axis=-1)
+    fb = kp * e_x + kd * e_v
+    if check_split(split) == "paper":
+        A = -fb + ml * (a_l_d + ge3)                                      # (37)
+        B = mq * (a_q_d + ge3)                                            # (38), first line
+        B = np.broadcast_to(B, np.broadcast_shapes(B.shape, A.shape))
+    else:
+        m = mq + ml
+        A = ml * (a_l_d + ge3) - (ml / m) * fb                            # P3-5
+        B = mq * (a_q_d + ge3) - (mq / m) * fb
+    return A, B
+
+
 def load_position_tier(x_l, v_l, phi_q, x_l_d, v_l_d, a_l_d, a_q_d, gains_x, vehicle: Vehicle, split: str = "paper"):
     """Tier 3, Prop. 3, (35)-(38): thrust f and commanded load angle phi_L^d.
 
@@ -338,20 +362,9 @@ def load_position_tier(x_l, v_l, phi_q, x_l_d, v_l_d, a_l_d, a_q_d, gains_x, veh
     f, phi_l_d : (...) arrays
     A, B, e_x, e_v : (..., 2) arrays
     """
-    kp, kd = (_col(k) for k in gains_x)
-    mq, ml, g = _col(vehicle.quad_mass), _col(vehicle.load_mass), vehicle.gravity
     e_x = np.asarray(x_l, dtype=float) - x_l_d
     e_v = np.asarray(v_l, dtype=float) - v_l_d
-    ge3 = np.stack(np.broadcast_arrays(0.0, np.asarray(g, dtype=float)), axis=-1)
-    fb = kp * e_x + kd * e_v
-    if check_split(split) == "paper":
-        A = -fb + ml * (a_l_d + ge3)                                      # (37)
-        B = mq * (a_q_d + ge3)                                            # (38), first line
-        B = np.broadcast_to(B, np.broadcast_shapes(B.shape, A.shape))
-    else:
-        m = mq + ml
-        A = ml * (a_l_d + ge3) - (ml / m) * fb                            # P3-5
-        B = mq * (a_q_d + ge3) - (mq / m) * fb
+    A, B = thrust_split(e_x, e_v, a_l_d, a_q_d, gains_x, vehicle, split)
     S = A + B
     f = -S[..., 0] * np.sin(phi_q) + S[..., 1] * np.cos(phi_q)            # (35): (A+B).R e3
     phi_l_d = np.arctan2(-A[..., 0], A[..., 1])                           # (36): p_d = -A/|A|

@@ -101,11 +101,14 @@ def fly_plan(plan, gains: Gains, dt: float = 1e-3, *, slack_pd: tuple = SLACK_PD
     return simulate_hybrid(v, x0, u_fn, t_grid), u_fn
 
 
-def tension_along(sim: HybridTrajectory, u_fn, vehicle) -> np.ndarray:
-    """(T,) cable tension [N] of a simulated run under the input law that flew it (0 when slack)."""
+def tension_along(sim: HybridTrajectory, u_fn, vehicle, model=planar) -> np.ndarray:
+    """(T,) cable tension [N] of a simulated run under the input law that flew it (0 when slack).
+
+    ``model``: the module of the run's dynamics (:mod:`slung_ctrl.models.planar` or ``.spatial``:
+    its ``slack_to_taut`` and ``tension``)."""
     T = np.zeros(sim.t.size)
     for i, (t, xs, md) in enumerate(zip(sim.t, sim.xs, sim.mode)):
         if md == "taut":
-            x = planar.slack_to_taut(xs, vehicle)
-            T[i] = float(planar.tension(x, u_fn(float(t), x, "taut"), vehicle))
+            x = model.slack_to_taut(xs, vehicle)
+            T[i] = float(model.tension(x, u_fn(float(t), x, "taut"), vehicle))
     return T
