@@ -63,10 +63,12 @@ def unreachable_message(result) -> str:
         what = f"{result.after.verdict}: {', '.join(failing[:3])}{' ...' if len(failing) > 3 else ''}; "
     else:
         what = ""
+    # the region margin is t - 1: say how much of the required region the best certificate covers
+    reach = f", the certified set covers {1.0 + m:.3g} x requirements.region" if which == "roa.contains_region" else ""
     return (f"{result.config.source}: unreachable target: the best gains found within synthesis.bounds "
             f"({result.search.n_linear} linear evaluations, {result.search.n_roa} certificates) do not pass "
-            f"({what}smallest normalised margin {m:.4g} at {which}); widen the bounds, raise the budget or relax "
-            "the requirements.")
+            f"({what}smallest normalised margin {m:.4g} at {which}{reach}); widen the bounds, raise the budget or "
+            "relax the requirements.")
 
 
 def synth_file(input_path: str | Path, output_path: str | Path, *, quick: bool = False, seed: int | None = None,
