@@ -25,6 +25,8 @@ Schema (SI units, radians); keys marked * are required::
     requirements:                          # see slung_ctrl.params.Requirements
       phase_margin_deg: 45, gain_margin_db: 6, tier_separation: 3, decay_rate: 0.05
       region: {load_position: 0.1, load_velocity: 0.1, load_angle: 0.1, quad_angle: 0.1}
+      mass_error: {load_fraction*, max_offset*}  # optional: the steady load offset [m] caused by a
+                                           # relative load-mass error must stay below max_offset
     simulation: {samples: 2000, horizon: 20.0, seed: 0, dt: 0.002}
     controller: {split: paper}             # tier-3 law of (37)-(38): "paper" (printed: all feedback
                                            # in A) or "mass_weighted" (erratum P3-5)
@@ -44,7 +46,7 @@ import numpy as np
 import yaml
 
 from .errors import ConfigError
-from .params import Gains, Region, Requirements, Vehicle
+from .params import Gains, MassError, Region, Requirements, Vehicle
 
 __all__ = ["VerifyConfig", "ReferenceSpec", "SimulationSettings", "load", "loads", "CERTIFICATE_KEYS"]
 
@@ -244,7 +246,7 @@ def loads(text: str, source: str = "<string>") -> VerifyConfig:
 
     req = _mapping(doc, top.get("requirements"), "requirements", {
         "phase_margin_deg": False, "gain_margin_db": False, "tier_separation": False, "decay_rate": False,
-        "region": False})
+        "region": False, "mass_error": False})
     rkw = {}
     for k in ("phase_margin_deg", "gain_margin_db"):
         if k in req:
@@ -259,6 +261,10 @@ def loads(text: str, source: str = "<string>") -> VerifyConfig:
     reg = _mapping(doc, req.get("region"), "requirements.region",
                    {"load_position": False, "load_velocity": False, "load_angle": False, "quad_angle": False})
     rkw["region"] = Region(**{k: _number(doc, v, f"requirements.region.{k}", nonneg=True) for k, v in reg.items()})
+    if "mass_error" in req:
+        me = _mapping(doc, req["mass_error"], "requirements.mass_error", {"load_fraction": True, "max_offset": True})
+        rkw["mass_error"] = MassError(**{k: _number(doc, v, f"requirements.mass_error.{k}", positive=True)
+                                         for k, v in me.items()})
     requirements = Requirements(**rkw)
 
     sim = _mapping(doc, top.get("simulation"), "simulation",

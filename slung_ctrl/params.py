@@ -13,7 +13,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["Vehicle", "Gains", "Region", "Requirements", "HUMMINGBIRD"]
+__all__ = ["Vehicle", "Gains", "Region", "MassError", "Requirements", "HUMMINGBIRD"]
 
 
 def _check_positive(name: str, value: object) -> np.ndarray:
@@ -206,6 +206,37 @@ class Region:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class MassError:
+    """Robustness to a load-mass error: the steady load offset it causes must stay small.
+
+    The controller's model has m_L; the real load is m_L (1 + load_fraction). At hover the
+    cascade then settles with the load displaced vertically by dm_L g / k_p^x, for both tier-3
+    splits: the thrust f = (A + B) . R e3 carries the extra weight through the position
+    feedback alone (there is no integral action). The gate requires it below ``max_offset``.
+
+    Parameters
+    ----------
+    load_fraction : float
+        Relative load-mass error |dm_L| / m_L (> 0).
+    max_offset : float
+        Largest accepted steady load offset [m] (> 0).
+    """
+
+    load_fraction: float = 0.1
+    max_offset: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("load_fraction", "max_offset"):
+            v = float(getattr(self, name))
+            if not (np.isfinite(v) and v > 0.0):
+                raise ConfigError(f"`requirements.mass_error.{name}` must be a finite number > 0, got {v!r}.")
+            object.__setattr__(self, name, v)
+
+    def as_dict(self) -> dict:
+        return {"load_fraction": self.load_fraction, "max_offset": self.max_offset}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Requirements:
     """What makes the verification gate pass (defaults as documented in the README).
 
@@ -221,6 +252,9 @@ class Requirements:
         Minimum certified exponential decay rate [1/s].
     region : Region
         Initial errors that must lie inside the certified region of attraction.
+    mass_error : MassError, optional
+        Required robustness to a load-mass error (None: the offset for a 10 % error is
+        reported, not required).
     """
 
     phase_margin_deg: float = 45.0
@@ -228,8 +262,11 @@ class Requirements:
     tier_separation: float = 3.0
     decay_rate: float = 0.05
     region: Region = field(default_factory=Region)
+    mass_error: MassError | None = None
 
     def __post_init__(self) -> None:
+        if self.mass_error is not None and not isinstance(self.mass_error, MassError):
+            raise ConfigError(f"`requirements.mass_error` must be a MassError, got {type(self.mass_error).__name__}.")
         for name in ("phase_margin_deg", "gain_margin_db", "tier_separation", "decay_rate"):
             v = float(getattr(self, name))
             if not np.isfinite(v):

@@ -331,3 +331,41 @@ def test_synthesis_from_each_failing_example_passes(tmp_path, name):
     assert cli.main([str(out), "--quick", "--no-progress"]) == 0
     header = out.read_text().split("\nname:")[0]
     assert "before" in header and "after" in header
+
+
+def test_mass_error_requirement_enters_the_score():
+    """requirements.mass_error adds (max_offset - dm_L g / k_p^x) / max_offset to the margins
+    (closed form of slung_ctrl.verify.checks.mass_error_offset), and nothing without it."""
+    from slung_ctrl.params import MassError
+    from slung_ctrl.verify.checks import mass_error_offset
+
+    req = Requirements()
+    g = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.3, 0.6))
+    plain = search.linear_margins(HUMMINGBIRD, g, req, inner_bandwidth_max=100.0)
+    assert "linear.hover.mass_error_offset" not in plain
+    me = MassError(load_fraction=0.1, max_offset=0.1)
+    m = search.linear_margins(HUMMINGBIRD, g, dataclasses.replace(req, mass_error=me), inner_bandwidth_max=100.0)
+    want = (0.1 - 0.1 * HUMMINGBIRD.load_mass * HUMMINGBIRD.gravity / 0.3) / 0.1
+    assert m["linear.hover.mass_error_offset"] == pytest.approx(want, rel=1e-12)
+    assert mass_error_offset(HUMMINGBIRD, g, 0.1) == pytest.approx(0.1 * 0.09 * 9.81 / 0.3, rel=1e-12)
+    assert search.group_of("linear.hover.mass_error_offset") == "stability"
+
+
+@pytest.mark.slow
+def test_synthesis_meets_a_mass_error_requirement(tmp_path):
+    """From the mass-weighted example (offset 0.29 m for a 10 % heavier load) with a 10 cm bound:
+    the tuned file passes, its k_p^x holds the offset below 10 cm."""
+    from slung_ctrl import cli
+
+    text = (ROOT / "examples" / "hummingbird-mass-weighted.yaml").read_text()
+    text = text.replace("simulation:", "  mass_error: {load_fraction: 0.1, max_offset: 0.1}\nsimulation:", 1)
+    text = text.replace(": 0.008 ", ": 0.002 ")
+    text += "synthesis:\n  bounds:\n    load_position: {kp: [0.9, 9.0], kd: [0.3, 6.0]}\n"
+    src = tmp_path / "g.yaml"
+    src.write_text(text)
+    assert cli.main([str(src), "--quick", "--no-progress"]) == 1
+    out = tmp_path / "tuned.yaml"
+    assert synth_cli.main([str(src), "-o", str(out), "--quick", "--no-progress"]) == 0
+    assert cli.main([str(out), "--quick", "--no-progress"]) == 0
+    cfg = config.load(out)
+    assert 0.1 * cfg.vehicle.load_mass * cfg.vehicle.gravity / cfg.gains.load_position[0] < 0.1

@@ -10,7 +10,7 @@ import pytest
 from slung_ctrl import Gains, HUMMINGBIRD, config, references
 from slung_ctrl.control import cascade
 from slung_ctrl.models import planar
-from slung_ctrl.params import Region
+from slung_ctrl.params import MassError, Region
 from slung_ctrl.verify import checks, closed_loop, interval as iv, linear, roa
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -279,3 +279,48 @@ def test_monte_carlo_inside_passing_example_10000_runs():
     out = montecarlo.inside_check(cert, cfg.vehicle, cfg.gains, references.hover(), samples=10000,
                                   horizon=cfg.simulation.horizon, seed=0)
     assert out["samples"] >= 10000 and out["failures"] == 0
+
+
+MASS_OFFSET_RTOL = 1e-4    # settled simulation vs the closed form (residual transient ~e^-16)
+
+
+@pytest.mark.parametrize("split,gains", [
+    ("paper", Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))),
+    ("mass_weighted", Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.3, 0.6)))])
+def test_mass_error_offset_matches_a_mismatched_plant(split, gains):
+    """The load 10 % heavier than the controller assumes: the cascade settles with the load
+    dm_L g / k_p^x below the reference (both splits), no horizontal offset, cable vertical."""
+    from slung_ctrl.sim import simulate_batch
+
+    plant = dataclasses.replace(HUMMINGBIRD, load_mass=1.1 * HUMMINGBIRD.load_mass)
+    ref = references.hover((0.0, 1.0))
+    x0 = np.zeros((1, 8))
+    x0[0, planar.ZL] = 1.0
+    res = simulate_batch(plant, gains, ref, x0, 60.0, 0.01, controller_vehicle=HUMMINGBIRD, split=split)
+    want = checks.mass_error_offset(HUMMINGBIRD, gains, 0.1)
+    xf = res.x_final[0]
+    assert xf[planar.ZL] - 1.0 == pytest.approx(-want, rel=MASS_OFFSET_RTOL)
+    assert abs(xf[planar.XL]) < 1e-9 and abs(xf[planar.PHI_L]) < 1e-9 and abs(xf[planar.PHI_Q]) < 1e-9
+
+
+def test_mass_error_requirement_gates_only_when_given(tmp_path):
+    """Absent: reported as info (10 % error); given: a required check whose verdict flips at
+    the closed-form offset (relative 1e-6 either side)."""
+    cfg = config.load(PASSING)
+    info = {c.id: c for c in _linear_only(cfg)}["linear.hover.mass_error_offset"]
+    assert info.status == "info" and not info.required
+    off = checks.mass_error_offset(cfg.vehicle, cfg.gains, 0.1)
+    assert info.value == pytest.approx(off, rel=1e-15)
+    for factor, expect in ((1 + 1e-6, "pass"), (1 - 1e-6, "fail")):
+        req = dataclasses.replace(cfg.requirements, mass_error=MassError(load_fraction=0.1, max_offset=off * factor))
+        got = {c.id: c for c in _linear_only(dataclasses.replace(cfg, requirements=req))}
+        c = got["linear.hover.mass_error_offset"]
+        assert c.required and c.status == expect
+    # the YAML key, strict
+    text = PASSING.read_text().replace("requirements:\n", "requirements:\n  mass_error: {load_fraction: 0.2, max_offset: 0.5}\n", 1)
+    assert config.loads(text).requirements.mass_error == MassError(load_fraction=0.2, max_offset=0.5)
+    bad = text.replace("max_offset: 0.5", "max_offset: -1")
+    with pytest.raises(config.ConfigError, match="requirements.mass_error.max_offset"):
+        config.loads(bad)
+    with pytest.raises(config.ConfigError, match="requirements.mass_error.max_offset is required"):
+        config.loads(text.replace(", max_offset: 0.5", ""))

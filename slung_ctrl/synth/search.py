@@ -11,6 +11,8 @@ checks of :mod:`slung_ctrl.verify.checks`; w_k the weights of ``synthesis.weight
 * ``linear.<point>.separation.<inner>_over_<outer>`` (r - r_req) / r_req (``separation``);
 * ``linear.closed_loop.max_real_eig``: -max Re(eig) / decay_rate_req of the 8-state hover
   closed loop (``stability``);
+* ``linear.hover.mass_error_offset`` (when ``requirements.mass_error`` is given):
+  (max_offset - dm_L g / k_p^x) / max_offset (``stability``);
 * ``synth.linear_decay``: (-max Re(eig) - decay_rate_req) / decay_rate_req (``region``): a
   necessary condition of the region certificate (its LDI contains the linearisation), so the
   cheap stage does not drift to loops too slow to certify, and no SDP is spent where it fails;
@@ -112,7 +114,7 @@ def vector_to_gains(k: np.ndarray, *, log: bool = True) -> Gains:
 # ------------------------------------------------------------------------------ margins
 
 GROUP_OF = {"phase_margin": "phase_margin", "gain_margin": "gain_margin", "separation": "separation",
-            "max_real_eig": "stability", "stable": "stability", "contains_region": "region",
+            "max_real_eig": "stability", "stable": "stability", "mass_error_offset": "stability", "contains_region": "region",
             "certificate": "region", "linear_decay": "region", "inner_bandwidth": "bandwidth", "thrust_max": "actuator",
             "thrust_min": "actuator", "moment_max": "actuator"}
 
@@ -177,6 +179,11 @@ def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *
     # V' <= -2 lambda V needs every eigenvalue left of -lambda (a cheap screen for the SDP)
     out["synth.linear_decay"] = _rel(-max_re, req.decay_rate, FLOORS["rate"])
     out["_max_real_eig"] = max_re
+    if req.mass_error is not None:
+        from ..verify.checks import mass_error_offset
+
+        off = mass_error_offset(vehicle, gains, req.mass_error.load_fraction)
+        out["linear.hover.mass_error_offset"] = (req.mass_error.max_offset - off) / req.mass_error.max_offset
     bw1 = rep.points["hover"][1]["quad_attitude"].analysis.bandwidth
     out["synth.inner_bandwidth"] = _rel(inner_bandwidth_max, bw1, 1e-9) if np.isfinite(bw1) else np.nan
     out["_inner_bandwidth"] = bw1

@@ -97,7 +97,9 @@ def header(result: SynthesisResult) -> list[str]:
         "# Optimised: the six cascade gains (log-gains within the bounds below) to maximise the smallest",
         "# normalised margin (> 0 passes) over the required checks: phase and gain margins of each tier,",
         "# tier separation, closed-loop eigenvalues, certified decay rate and certified region relative",
-        f"# to requirements.region; subject to a tier-1 bandwidth <= {_fmt(st.inner_bandwidth_max)} rad/s and the "
+        *(["# to requirements.region, the steady offset under requirements.mass_error;"]
+          if cfg.requirements.mass_error is not None else []),
+        f"# {'' if cfg.requirements.mass_error is not None else 'to requirements.region; '}subject to a tier-1 bandwidth <= {_fmt(st.inner_bandwidth_max)} rad/s and the "
         "vehicle's",
         "# thrust and moment limits. Method: slung_ctrl.synth.search (Nelder-Mead on the linear margins,",
         f"# then a compass search with the region certificate): {sr.n_linear} linear evaluations, {sr.n_roa} "

@@ -34,6 +34,9 @@ __all__ = ["run", "build_reference", "roa_settings", "roa_checks_from", "QUICK"]
 # --quick: what is cut (documented in the README)
 # (and the Prop. 1-2 rate certificates, which are reported but never gate, are skipped)
 QUICK = {"mc_samples": 200, "mc_horizon": 5.0, "probe": False, "roa_grid": 4, "roa_golden_steps": 2, "roa_rate_steps": 2}
+#: Load-mass error whose offset is reported when requirements.mass_error is absent (10 %, the
+#: chirp study's mismatched plant).
+MASS_ERROR_FRACTION = 0.1
 MC_DT = 2e-3  # [s] RK4 step of the Monte-Carlo runs (the sim accuracy test's step)
 REFERENCE_DT = 0.01        # [s] sampling of the reference's nominal over the horizon
 PROBE_HORIZON = 15.0       # [s] horizon of the runs beyond the certified set (convergence only)
@@ -117,7 +120,30 @@ def _linear_checks(cfg: VerifyConfig, reference, flag, quick: bool = False) -> t
         detail += f"; agrees with the analytic hover matrix to {err:.1e}"
     checks.append(_check("linear.closed_loop.max_real_eig", "pass" if max_re < 0 else "fail", max_re, 0.0, -max_re,
                          "1/s", detail))
+    checks.append(_mass_error_check(cfg))
     return checks, out
+
+
+def mass_error_offset(vehicle, gains, load_fraction: float) -> float:
+    """Steady load offset [m] at hover when the load is m_L (1 + load_fraction) and the cascade
+    assumes m_L: dm_L g / k_p^x, for both tier-3 splits (see :class:`slung_ctrl.params.MassError`);
+    inf when k_p^x <= 0 (no restoring force)."""
+    kp = float(gains.load_position[0])
+    return load_fraction * float(vehicle.load_mass) * float(vehicle.gravity) / kp if kp > 0 else np.inf
+
+
+def _mass_error_check(cfg: VerifyConfig) -> CheckResult:
+    me = cfg.requirements.mass_error
+    frac = MASS_ERROR_FRACTION if me is None else me.load_fraction
+    offset = mass_error_offset(cfg.vehicle, cfg.gains, frac)
+    detail = (f"steady load offset at hover with the load {100 * frac:.3g} % heavier than the controller assumes: "
+              "dm_L g / k_p^x (no integral action)")
+    if me is None:
+        return _check("linear.hover.mass_error_offset", "info", offset, float("nan"), float("nan"), "m",
+                      detail + "; not required (requirements.mass_error absent)", required=False)
+    margin = (me.max_offset - offset) / me.max_offset
+    return _check("linear.hover.mass_error_offset", "pass" if offset < me.max_offset else "fail", offset,
+                  me.max_offset, margin, "m", detail + "; margin: relative")
 
 
 def _condition_checks(cfg: VerifyConfig, flag, quick: bool = False) -> tuple[list, dict]:
@@ -289,7 +315,9 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
                                  "gain_margin_db": cfg.requirements.gain_margin_db,
                                  "tier_separation": cfg.requirements.tier_separation,
                                  "decay_rate": cfg.requirements.decay_rate,
-                                 "region": cfg.requirements.region.as_dict()},
+                                 "region": cfg.requirements.region.as_dict(),
+                                 "mass_error": (None if cfg.requirements.mass_error is None
+                                                else cfg.requirements.mass_error.as_dict())},
                 "reference": {"kind": cfg.reference.kind, **dict(cfg.reference.params)},
                 "controller": {"split": cfg.split},
                 "constants": cond["constants"]}
