@@ -460,3 +460,29 @@ def test_closed_loop_flight_of_the_plan_removes_an_offset(window_run, window_mod
     # the references are precomputed at exactly the times RK4 asks for them
     g = np.linspace(0.0, 1.0, 11)
     assert np.all(np.isin(g[:-1] + 0.5 * np.diff(g), stage_times(g)))
+
+
+def test_planar_pivot_swing_matches_the_angle_form_pendulum():
+    """hybrid_phases.pivot_swing (the vector form in the angle chart) against an independent
+    integration of phiddot = -(g sin phi + p_perp . a_Q) / l, with a moving pivot; and the
+    tension T = m_L (l phidot^2 - p . a_Q + g cos phi)."""
+    from scipy.integrate import solve_ivp
+
+    from slung_ctrl.trajectory import hybrid_phases as hp
+
+    v = HUMMINGBIRD
+    g, l, ml = v.gravity, v.cable_length, v.load_mass
+    acc = lambda t: np.array([1.5 * np.sin(2.0 * t), 0.4 * np.cos(3.0 * t)])  # noqa: E731
+    sw = hp.pivot_swing(v, (0.2, 1.0), (0.5, 0.0), 0.3, -0.4, lambda t, y: acc(t), 2.0)
+
+    def rhs(t, y):
+        a = acc(t)
+        return [y[2], y[3], a[0], a[1], y[5], -(g * np.sin(y[4]) + np.cos(y[4]) * a[0] + np.sin(y[4]) * a[1]) / l]
+
+    ref = solve_ivp(rhs, (0.0, 2.0), [0.2, 1.0, 0.5, 0.0, 0.3, -0.4], method="DOP853", rtol=1e-11, atol=1e-12,
+                    dense_output=True)
+    for t in (0.5, 1.3, 2.0):
+        y = ref.sol(t)
+        np.testing.assert_allclose(sw["state"](t), y, atol=1e-7)
+        a, p = acc(t), np.array([np.sin(y[4]), -np.cos(y[4])])
+        assert sw["tension"](t) == pytest.approx(ml * (l * y[5] ** 2 - p @ a + g * np.cos(y[4])), abs=1e-7)

@@ -959,6 +959,40 @@ def _catch_orders(end: np.ndarray, k: int, tension_rates) -> tuple:
     return n_F, rates
 
 
+def _catch(where: str, catch, pre: np.ndarray, t2: float, xl2: np.ndarray, F: np.ndarray, end: np.ndarray, k: int,
+           vehicle: Vehicle, model, iv_l, iv_q) -> tuple:
+    """The catch at t_2 (planar or 3D): reset Delta_2 and the post-impact flat jet.
+
+    ``pre`` is the slack state just before the jerk in the coordinates of ``model``
+    (:mod:`slung_ctrl.models.planar` or ``.spatial``: its ``impact``, ``slack_to_taut``,
+    ``taut_to_slack``, ``energy_slack``), ``iv_l`` / ``iv_q`` index the load and quadrotor
+    velocities in it, ``F`` the thrust-vector jet at t_2^-. The inelastic impulse conserves the
+    total momentum (re-checked to MOMENTUM_TOL) and the next taut phase starts from the load jet
+    :func:`.hybrid_phases.catch_jet` builds on the post-impact state. Returns ``(x_jet, event)``.
+    """
+    mq, ml, l = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length
+    post = model.impact(pre, vehicle)
+    vl_post = post[iv_l]
+    pdot = (vl_post - post[iv_q]) / l
+    n_F, rates = _catch_orders(end, k, catch.tension_rates)
+    x_jet, T_jet, _ = _ph.catch_jet(xl2, vl_post, catch.direction, pdot, F[:n_F], vehicle, order=k - 1,
+                                    tension_rates=rates)
+    if not T_jet[0] > 0.0:
+        raise TrajectoryError(
+            f"{where}: the phases cannot connect at the re-tension t = {t2:.6g} s: the tension just after the "
+            f"impact would be T = {T_jet[0]:.6g} N <= 0 (m_L/m (m_Q l |pdot|^2 - p . F) <= 0, erratum M3), so the "
+            "cable would not stay taut; raise the thrust along the cable (`catch.quad_derivatives`) or the "
+            "cable's tangential rate.")
+    mom = lambda xs: ml * xs[iv_l] + mq * xs[iv_q]  # noqa: E731
+    if not np.max(np.abs(mom(pre) - mom(post))) <= MOMENTUM_TOL * max(1.0, float(np.abs(mom(pre)).max())):
+        raise TrajectoryError(f"{where}: momentum not conserved by the impact to {MOMENTUM_TOL} N s.")
+    lost = float(model.energy_slack(pre, vehicle) - model.energy_slack(post, vehicle))
+    ev = PlanEvent(t2, TAUT, pre, model.taut_to_slack(model.slack_to_taut(post, vehicle), vehicle),
+                   impulse=mq * ml / (mq + ml) * catch.separation_rate, energy_lost=lost,
+                   impact_speed=catch.separation_rate, tension_after=float(T_jet[0]))
+    return x_jet, ev
+
+
 def plan_hybrid(
     vehicle: Vehicle,
     start: object,
@@ -1048,7 +1082,7 @@ def plan_hybrid(
             raise TrajectoryError(
                 f"the window opening top - bottom = {o.opening:.6g} m is not wider than the load (diameter "
                 f"2 load_radius = {2 * load_radius:.6g} m): the load cannot pass the window constraint.")
-    mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
+    ml, g = vehicle.load_mass, vehicle.gravity
     pos_in = x0
     t0 = 0.0
     solved: list[_Phase] = []
@@ -1077,7 +1111,7 @@ def plan_hybrid(
             c = spec.catch
             ph, xl2, vl2, xq_end, end = _solve_slack(spec, release_state, k, vehicle, t0, release_continuity, where)
             solved.append(ph)
-            t2, n = ph.t_end, c.direction
+            t2 = ph.t_end
             # pre-impact state and thrust-vector jet at t_2^-
             F = _ph.quad_force_jet(xq_end, vehicle)                                    # (k - 2, 2)
             phi_q = jets.atan2(-F[None, :2, 0], F[None, :2, 1])[0]
@@ -1088,26 +1122,9 @@ def plan_hybrid(
             pre[[_model.S_VXL, _model.S_VZL]] = vl2
             pre[[_model.S_VXQ, _model.S_VZQ]] = xq_end[1]
             pre[_model.S_DPHI_Q] = phi_q[1]
-            post = _model.impact(pre, vehicle)
-            x_post = _model.slack_to_taut(post, vehicle)
-            vl_post = post[[_model.S_VXL, _model.S_VZL]]
-            pdot = (vl_post - post[[_model.S_VXQ, _model.S_VZQ]]) / l
-            n_F, rates = _catch_orders(end, k, c.tension_rates)
-            x_jet, T_jet, _ = _ph.catch_jet(xl2, vl_post, n, pdot, F[:n_F], vehicle, order=k - 1, tension_rates=rates)
-            if not T_jet[0] > 0.0:
-                raise TrajectoryError(
-                    f"{where}: the phases cannot connect at the re-tension t = {t2:.6g} s: the tension just after "
-                    f"the impact would be T = {T_jet[0]:.6g} N <= 0 (f cos(phi_Q - phi_L) + m_Q l phidot_L^2 <= 0), "
-                    "so the cable would not stay taut; raise the thrust along the cable "
-                    "(`catch.quad_derivatives`) or the swing rate.")
-            mom = lambda xs: ml * xs[[_model.S_VXL, _model.S_VZL]] + mq * xs[[_model.S_VXQ, _model.S_VZQ]]  # noqa: E731
-            mu = mq * ml / (mq + ml)
-            lost = float(_model.energy_slack(pre, vehicle) - _model.energy_slack(post, vehicle))
-            events.append(PlanEvent(t2, TAUT, pre, _model.taut_to_slack(x_post, vehicle),
-                                    impulse=mu * c.separation_rate, energy_lost=lost,
-                                    impact_speed=c.separation_rate, tension_after=float(T_jet[0])))
-            if not np.max(np.abs(mom(pre) - mom(post))) <= MOMENTUM_TOL * max(1.0, float(np.abs(mom(pre)).max())):
-                raise TrajectoryError(f"{where}: momentum not conserved by the impact to {MOMENTUM_TOL} N s.")
+            x_jet, ev = _catch(where, c, pre, t2, xl2, F, end, k, vehicle, _model,
+                               [_model.S_VXL, _model.S_VZL], [_model.S_VXQ, _model.S_VZQ])
+            events.append(ev)
             pos_in = xl2
             jet_in = x_jet[1:k]
             t0 = t2

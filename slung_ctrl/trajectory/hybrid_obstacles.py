@@ -153,19 +153,21 @@ OBSTACLE_TYPES = (Window, Ceiling, Ground, Box)
 CHORD_POINTS = 17
 
 
-def check_obstacles(obstacles: object) -> tuple:
-    """Validate a sequence of obstacles (Window, Ceiling, Ground, Box)."""
+def check_obstacles(obstacles: object, types: tuple = OBSTACLE_TYPES) -> tuple:
+    """Validate a sequence of obstacles of the given ``types`` (default the planar Window,
+    Ceiling, Ground, Box; the 3D planner passes its own); one obstacle alone is accepted too."""
+    names = "/".join(t.__name__ for t in types)
     if obstacles is None:
         return ()
-    if isinstance(obstacles, OBSTACLE_TYPES):
+    if isinstance(obstacles, types):
         obstacles = (obstacles,)
     try:
         obs = tuple(obstacles)  # type: ignore[arg-type]
     except TypeError:
-        raise ConfigError(f"`obstacles` must be a sequence of Window/Ceiling/Ground/Box, got {obstacles!r}.") from None
+        raise ConfigError(f"`obstacles` must be a sequence of {names}, got {obstacles!r}.") from None
     for o in obs:
-        if not isinstance(o, OBSTACLE_TYPES):
-            raise ConfigError(f"`obstacles` entries must be Window, Ceiling, Ground or Box, got {o!r}.")
+        if not isinstance(o, types):
+            raise ConfigError(f"`obstacles` entries must be one of {names}, got {o!r}.")
     return obs
 
 

@@ -56,20 +56,89 @@ from ..errors import TrajectoryError
 from ..flatness import jets
 from ..params import Vehicle
 
-__all__ = ["pivot_swing", "release_quotient", "direction_jet", "release_quad_jet", "release_slack_jet", "ballistic_jet", "quad_force_jet",
+__all__ = ["pivot_swing", "pivot_swing_vector", "release_quotient", "direction_jet", "release_quad_jet", "release_slack_jet", "ballistic_jet", "quad_force_jet",
            "planar_quad_flag", "catch_jet"]
 
 
 
+def pivot_swing_vector(vehicle: Vehicle, x_q0, v_q0, p0, pdot0, accel, t_end: float, *,
+                       tension_event: float | None = None) -> dict:
+    """The load swinging about a quadrotor that follows a prescribed acceleration (plane or 3D).
+
+    A planning aid for physically plausible via points: the quadrotor is a kinematic pivot, and
+    r = x_L - x_Q obeys m_L (rddot + a_Q + g e3) = -T p with p = r/|r| and the tension that
+    keeps |r| = l, T = m_L (|rdot|^2 / |r| - p . (a_Q + g e3)) (the radial part of
+    m_L xddot_L = -T p - m_L g e3; |r| and r . rdot are invariants of the flow). The dimension d
+    (2 or 3, e3 the last axis) is that of ``x_q0``. Integrated by ``scipy.integrate.solve_ivp``
+    (DOP853, rtol 1e-10).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    x_q0, v_q0 : (d,)
+        Quadrotor position [m] and velocity [m/s] at t = 0.
+    p0, pdot0 : (d,)
+        Cable direction (quadrotor to load, normalised here) and its rate [1/s] (normal to p0).
+    accel : callable ``accel(t, y) -> (d,)``
+        Quadrotor acceleration [m/s^2]; y = [x_Q, v_Q, r, rdot] (4 d,).
+    t_end : float
+        [s].
+    tension_event : float, optional
+        Stop when T falls through this value [N] (e.g. 0 for a release) after t = 1e-6 s.
+
+    Returns
+    -------
+    dict with ``sol``, ``t_end`` [s] (the event time if it fired), ``load(t)``, ``quad(t)``,
+    ``load_velocity(t)`` (d,) [m, m/s], ``load_acceleration(t)`` (d,) [m/s^2], ``tension(t)``
+    [N] and ``state(t)`` (4 d,).
+    """
+    from scipy.integrate import solve_ivp  # lazy: planning aid only
+
+    x_q0 = np.asarray(x_q0, dtype=float)
+    d = x_q0.size
+    g, l, ml = vehicle.gravity, vehicle.cable_length, vehicle.load_mass
+    ge3 = g * np.eye(d)[-1]
+
+    def parts(t, y):
+        a = np.asarray(accel(t, y), dtype=float)
+        r, rd = y[2 * d:3 * d], y[3 * d:]
+        nr = np.sqrt(r @ r)
+        p = r / nr
+        return a, p, ml * (rd @ rd / nr - p @ (a + ge3))
+
+    def rhs(t, y):
+        a, p, T = parts(t, y)
+        return np.concatenate([y[d:2 * d], a, y[3 * d:], -(T / ml) * p - ge3 - a])
+
+    events = None
+    if tension_event is not None:
+        ev = lambda t, y: parts(t, y)[2] - tension_event if t > 1e-6 else 1.0  # noqa: E731
+        ev.terminal, ev.direction = True, -1
+        events = ev
+    p0 = np.asarray(p0, dtype=float) / np.linalg.norm(p0)
+    y0 = np.concatenate([x_q0, np.asarray(v_q0, float), l * p0, l * np.asarray(pdot0, float)])
+    sol = solve_ivp(rhs, (0.0, float(t_end)), y0, method="DOP853", rtol=1e-10, atol=1e-11, dense_output=True,
+                    events=events, max_step=0.01)
+    if sol.status < 0:
+        raise TrajectoryError(f"the pivot swing could not be integrated: {sol.message}")
+    t_stop = float(sol.t_events[0][0]) if events is not None and sol.t_events[0].size else float(sol.t[-1])
+
+    def load_acceleration(t):
+        _, p, T = parts(t, sol.sol(t))
+        return -(T / ml) * p - ge3
+
+    return {"sol": sol, "t_end": t_stop, "state": sol.sol,
+            "load": lambda t: sol.sol(t)[0:d] + sol.sol(t)[2 * d:3 * d], "quad": lambda t: sol.sol(t)[0:d],
+            "load_velocity": lambda t: sol.sol(t)[d:2 * d] + sol.sol(t)[3 * d:],
+            "load_acceleration": load_acceleration, "tension": lambda t: float(parts(t, sol.sol(t))[2])}
+
+
 def pivot_swing(vehicle: Vehicle, x_q0, v_q0, phi0: float, dphi0: float, accel, t_end: float, *,
                 tension_event: float | None = None):
-    """The planar load swinging about a quadrotor that follows a prescribed acceleration.
+    """:func:`pivot_swing_vector` in the plane, in the angle chart of :mod:`slung_ctrl.models.planar`.
 
-    A planning aid for physically plausible via points: with the quadrotor position as a
-    kinematic pivot, (18)-(19) reduce to the pendulum
-    phiddot_L = -(g sin phi_L + p_perp . a_Q) / l, p_perp = [cos phi_L, sin phi_L], and the
-    tension T = m_L (l phidot_L^2 - p . a_Q + g cos phi_L) (the radial part of m_L xddot_L =
-    -T p - m_L g e3). Integrated by ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10).
+    p = [sin phi_L, -cos phi_L]; the pendulum reads phiddot_L = -(g sin phi_L + p_perp . a_Q) / l
+    with p_perp = [cos phi_L, sin phi_L], and T = m_L (l phidot_L^2 - p . a_Q + g cos phi_L).
 
     Parameters
     ----------
@@ -87,47 +156,22 @@ def pivot_swing(vehicle: Vehicle, x_q0, v_q0, phi0: float, dphi0: float, accel, 
 
     Returns
     -------
-    dict with ``sol`` (the OdeSolution), ``t_end`` [s] (the event time if it fired),
-    ``load(t) -> (2,)`` [m], ``state(t) -> (6,)``, ``tension(t) -> float`` [N] and
-    ``load_acceleration(t) -> (2,)`` [m/s^2].
+    dict with ``sol`` (the OdeSolution of the vector form), ``t_end`` [s] (the event time if it
+    fired), ``load(t) -> (2,)`` [m], ``state(t) -> (6,)`` (the angle chart above),
+    ``tension(t) -> float`` [N] and ``load_acceleration(t) -> (2,)`` [m/s^2].
     """
-    from scipy.integrate import solve_ivp  # lazy: planning aid only
+    l = vehicle.cable_length
 
-    g, l, ml = vehicle.gravity, vehicle.cable_length, vehicle.load_mass
+    def chart(y):
+        """[x_Q, v_Q, r, rdot] (8,) -> [x_Q, z_Q, xdot_Q, zdot_Q, phi_L, phidot_L]."""
+        r, rd = y[4:6], y[6:8]
+        phi = np.arctan2(r[0], -r[1])
+        return np.concatenate([y[0:4], [phi, (np.cos(phi) * rd[0] + np.sin(phi) * rd[1]) / l]])
 
-    def rhs(t, y):
-        a = np.asarray(accel(t, y), dtype=float)
-        phi, w = y[4], y[5]
-        return np.concatenate([y[2:4], a, [w, -(g * np.sin(phi) + np.cos(phi) * a[0] + np.sin(phi) * a[1]) / l]])
-
-    def tension(t, y):
-        a = np.asarray(accel(t, y), dtype=float)
-        phi, w = y[4], y[5]
-        return ml * (l * w * w - (np.sin(phi) * a[0] - np.cos(phi) * a[1]) + g * np.cos(phi))
-
-    events = None
-    if tension_event is not None:
-        ev = lambda t, y: tension(t, y) - tension_event if t > 1e-6 else 1.0  # noqa: E731
-        ev.terminal, ev.direction = True, -1
-        events = ev
-    y0 = np.concatenate([np.asarray(x_q0, float), np.asarray(v_q0, float), [phi0, dphi0]])
-    sol = solve_ivp(rhs, (0.0, float(t_end)), y0, method="DOP853", rtol=1e-10, atol=1e-11, dense_output=True,
-                    events=events, max_step=0.01)
-    if sol.status < 0:
-        raise TrajectoryError(f"the pivot swing could not be integrated: {sol.message}")
-    t_stop = float(sol.t_events[0][0]) if events is not None and sol.t_events[0].size else float(sol.t[-1])
-
-    def load(t):
-        y = sol.sol(t)
-        return y[0:2] + l * np.array([np.sin(y[4]), -np.cos(y[4])])
-
-    def load_acceleration(t):
-        y = sol.sol(t)
-        p = np.array([np.sin(y[4]), -np.cos(y[4])])
-        return -(tension(t, y) / ml) * p - np.array([0.0, g])
-
-    return {"sol": sol, "t_end": t_stop, "load": load, "state": sol.sol,
-            "tension": lambda t: float(tension(t, sol.sol(t))), "load_acceleration": load_acceleration}
+    sw = pivot_swing_vector(vehicle, x_q0, v_q0, [np.sin(phi0), -np.cos(phi0)],
+                            dphi0 * np.array([np.cos(phi0), np.sin(phi0)]), lambda t, y: accel(t, chart(y)), t_end,
+                            tension_event=tension_event)
+    return {**sw, "state": lambda t: chart(sw["state"](t))}
 
 
 def release_quotient(coeffs: np.ndarray, duration: float, gravity: float) -> tuple[np.ndarray, np.ndarray]:

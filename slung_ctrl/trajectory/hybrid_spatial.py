@@ -46,15 +46,15 @@ from ..flatness.spatial import SpatialFlag
 from ..models import spatial as _m3
 from ..params import Vehicle
 from . import hybrid_phases as _ph
-from .hybrid import (CHECK_DT, MAX_TILT, MOMENTUM_TOL, SLACK, SLACK_MARGIN, SWITCH_WINDOW, TAUT,
+from .hybrid import (CHECK_DT, MAX_TILT, SLACK, SLACK_MARGIN, SWITCH_WINDOW, TAUT,
                      TENSION_MARGIN_FRACTION, FeasibilityReport, HybridPlan, InputLimits, PlanCheck, PlanEvent,
                      _grid, _Phase, _ph_check_b, _positive, _release_jets, feasibility)
-from .hybrid import (Release, SlackPhase, TautPhase, _catch_orders, _check_catch_common, _check_orders,
+from .hybrid import (Release, SlackPhase, TautPhase, _catch, _check_catch_common, _check_orders,
                      _solve_slack, _solve_taut)
 from .hybrid import _check_phases as _check_phases_d
 from .hybrid import _points as _points_d
 from .hybrid import _vec as _vec_d
-from .hybrid_obstacles import _finite, clearances
+from .hybrid_obstacles import _finite, check_obstacles, clearances
 
 __all__ = [
     "Release3D", "Catch3D", "TautPhase3D", "SlackPhase3D", "Window3D", "Ceiling3D", "Ground3D", "QuadFlag",
@@ -192,73 +192,8 @@ def _spatial_flag_from_jets(x_l, psi, x_q, p, tension, force, vehicle, t) -> Spa
 
 # ------------------------------------------------------------------------------- planning aid
 
-def pivot_swing_3d(vehicle: Vehicle, x_q0, v_q0, p0, pdot0, accel: Callable, t_end: float, *,
-                   tension_event: float | None = None) -> dict:
-    """The load swinging in 3D about a quadrotor that follows a prescribed acceleration.
-
-    The 3D analogue of :func:`.hybrid_phases.pivot_swing`, a planning aid for physically
-    plausible via points: the quadrotor is a kinematic pivot, r = x_L - x_Q obeys
-    m_L (rddot + a_Q + g e3) = -T p with p = r/|r| and the tension that keeps |r| = l,
-    T = m_L (|rdot|^2 / |r| - p . (a_Q + g e3)) (radial part of (24); |r| and r . rdot are then
-    invariants of the flow). Integrated by ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10).
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-    x_q0, v_q0 : (3,)
-        Quadrotor position [m] and velocity [m/s] at t = 0.
-    p0, pdot0 : (3,)
-        Cable direction (unit, quadrotor to load) and its rate [1/s] (perpendicular to p0).
-    accel : callable ``accel(t, y) -> (3,)``
-        Quadrotor acceleration [m/s^2]; y = [x_Q, v_Q, r, rdot] (12,).
-    t_end : float
-        [s].
-    tension_event : float, optional
-        Stop when T falls through this value [N] (after t = 1e-6 s).
-
-    Returns
-    -------
-    dict with ``sol``, ``t_end`` [s], ``load(t)``, ``quad(t)``, ``load_velocity(t)`` (3,) [m, m/s],
-    ``load_acceleration(t)`` (3,) [m/s^2], ``tension(t)`` [N] and ``state(t)`` (12,).
-    """
-    from scipy.integrate import solve_ivp  # lazy: planning aid only
-
-    g, l, ml = vehicle.gravity, vehicle.cable_length, vehicle.load_mass
-    ge3 = np.array([0.0, 0.0, g])
-
-    def parts(t, y):
-        a = np.asarray(accel(t, y), dtype=float)
-        r, rd = y[6:9], y[9:12]
-        nr = np.sqrt(r @ r)
-        p = r / nr
-        T = ml * (rd @ rd / nr - p @ (a + ge3))
-        return a, p, T
-
-    def rhs(t, y):
-        a, p, T = parts(t, y)
-        return np.concatenate([y[3:6], a, y[9:12], -(T / ml) * p - ge3 - a])
-
-    events = None
-    if tension_event is not None:
-        ev = lambda t, y: parts(t, y)[2] - tension_event if t > 1e-6 else 1.0  # noqa: E731
-        ev.terminal, ev.direction = True, -1
-        events = ev
-    p0 = np.asarray(p0, dtype=float) / np.linalg.norm(p0)
-    y0 = np.concatenate([np.asarray(x_q0, float), np.asarray(v_q0, float), l * p0, l * np.asarray(pdot0, float)])
-    sol = solve_ivp(rhs, (0.0, float(t_end)), y0, method="DOP853", rtol=1e-10, atol=1e-11, dense_output=True,
-                    events=events, max_step=0.01)
-    if sol.status < 0:
-        raise TrajectoryError(f"the 3D pivot swing could not be integrated: {sol.message}")
-    t_stop = float(sol.t_events[0][0]) if events is not None and sol.t_events[0].size else float(sol.t[-1])
-
-    def load_acceleration(t):
-        y = sol.sol(t)
-        _, p, T = parts(t, y)
-        return -(T / ml) * p - ge3
-
-    return {"sol": sol, "t_end": t_stop, "state": sol.sol, "load": lambda t: sol.sol(t)[0:3] + sol.sol(t)[6:9],
-            "quad": lambda t: sol.sol(t)[0:3], "load_velocity": lambda t: sol.sol(t)[3:6] + sol.sol(t)[9:12],
-            "load_acceleration": load_acceleration, "tension": lambda t: float(parts(t, sol.sol(t))[2])}
+#: The 3D pivot swing (a planning aid): :func:`.hybrid_phases.pivot_swing_vector` with (3,) vectors.
+pivot_swing_3d = _ph.pivot_swing_vector
 
 
 # ------------------------------------------------------------------------------- obstacles
@@ -401,18 +336,7 @@ _OBSTACLES = (Window3D, Ceiling3D, Ground3D)
 
 
 def _check_obstacles(obstacles: object) -> tuple:
-    if obstacles is None:
-        return ()
-    if isinstance(obstacles, _OBSTACLES):
-        obstacles = (obstacles,)
-    try:
-        obs = tuple(obstacles)  # type: ignore[arg-type]
-    except TypeError:
-        raise ConfigError(f"`obstacles` must be a sequence of Window3D/Ceiling3D/Ground3D, got {obstacles!r}.") from None
-    for o in obs:
-        if not isinstance(o, _OBSTACLES):
-            raise ConfigError(f"`obstacles` entries must be Window3D, Ceiling3D or Ground3D, got {o!r}.")
-    return obs
+    return check_obstacles(obstacles, _OBSTACLES)
 
 
 # ------------------------------------------------------------------------------- phase specs
@@ -842,7 +766,7 @@ def plan_hybrid_3d(
                     f"the window opening (width right - left = {w:.6g} m, height top - bottom = {h:.6g} m) is not "
                     f"wider than the load (diameter 2 load_radius = {2 * load_radius:.6g} m): the load cannot pass "
                     "the window constraint.")
-    mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
+    ml, g = vehicle.load_mass, vehicle.gravity
     pos_in = x0
     t0 = 0.0
     solved: list[_Phase] = []
@@ -867,29 +791,12 @@ def plan_hybrid_3d(
             c = spec.catch
             ph, xl2, vl2, xq_end, end = _solve_slack(spec, release_state, k, vehicle, t0, release_continuity, where)
             solved.append(ph)
-            t2, n = ph.t_end, c.direction
+            t2 = ph.t_end
             F = _ph.quad_force_jet(xq_end, vehicle)                                    # (k - 2, 3)
             q = attitude_from_force(F[None, :3], yaw_fn(np.array([t2])), _inertia(vehicle), np.array([t2]))
             pre = _slack_state(xl2, vl2, xq_end[0], xq_end[1], q)
-            post = _m3.impact(pre, vehicle)
-            vl_post = post[_m3.IS_V_L]
-            pdot = (vl_post - post[_m3.IS_V_Q]) / l
-            n_F, rates = _catch_orders(end, k, c.tension_rates)
-            x_jet, T_jet, _ = _ph.catch_jet(xl2, vl_post, n, pdot, F[:n_F], vehicle, order=k - 1, tension_rates=rates)
-            if not T_jet[0] > 0.0:
-                raise TrajectoryError(
-                    f"{where}: the phases cannot connect at the re-tension t = {t2:.6g} s: the tension just after "
-                    f"the impact would be T = {T_jet[0]:.6g} N <= 0 (m_L/m (m_Q l |pdot|^2 - p . F) <= 0, erratum M3), "
-                    "so the cable would not stay taut; raise the thrust along the cable (`catch.quad_derivatives`) "
-                    "or the cable rate.")
-            mom = lambda xs: ml * xs[_m3.IS_V_L] + mq * xs[_m3.IS_V_Q]  # noqa: E731
-            mu = mq * ml / (mq + ml)
-            lost = float(_m3.energy_slack(pre, vehicle) - _m3.energy_slack(post, vehicle))
-            events.append(PlanEvent(t2, TAUT, pre, _m3.taut_to_slack(_m3.slack_to_taut(post, vehicle), vehicle),
-                                    impulse=mu * c.separation_rate, energy_lost=lost,
-                                    impact_speed=c.separation_rate, tension_after=float(T_jet[0])))
-            if not np.max(np.abs(mom(pre) - mom(post))) <= MOMENTUM_TOL * max(1.0, float(np.abs(mom(pre)).max())):
-                raise TrajectoryError(f"{where}: momentum not conserved by the impact to {MOMENTUM_TOL} N s.")
+            x_jet, ev = _catch(where, c, pre, t2, xl2, F, end, k, vehicle, _m3, _m3.IS_V_L, _m3.IS_V_Q)
+            events.append(ev)
             pos_in = xl2
             jet_in = x_jet[1:k]
             t0 = t2
