@@ -22,7 +22,7 @@ from ..models import planar
 from ..models.hybrid import HybridTrajectory, simulate_hybrid
 from ..params import Gains
 
-__all__ = ["fly_plan", "stage_times", "tension_along", "SWITCH_TENSION", "SLACK_PD"]
+__all__ = ["fly_plan", "stage_times", "stage_lookup", "time_grid", "tension_along", "SWITCH_TENSION", "SLACK_PD"]
 
 #: [N] planned tension below which the x_Q law flies instead of the cascade (see module docstring).
 SWITCH_TENSION = 0.3
@@ -36,6 +36,30 @@ def stage_times(t_grid: np.ndarray) -> np.ndarray:
     t0, h = t[:-1], np.diff(t)
     # the stage times exactly as RK4 forms them (t0 + h may differ from t1 in the last bit)
     return np.unique(np.concatenate([t, t0 + 0.5 * h, t0 + h]))
+
+
+def time_grid(horizon: float, dt: float) -> np.ndarray:
+    """Uniform RK4 grid over [0, horizon] whose step does not exceed ``dt``."""
+    n = max(1, int(np.ceil(horizon / dt - 1e-9)))
+    return np.linspace(0.0, horizon, n + 1)
+
+
+def stage_lookup(t_grid: np.ndarray, evaluate):
+    """The references at every RK4 stage time of ``t_grid``, evaluated once (vectorised).
+
+    ``evaluate(times) -> table`` computes them for an array of times; returns ``lookup(t) ->
+    (table, i)``: the precomputed table and the row of t, or a fresh one-row table (row 0) for a
+    time off the grid (the event location's fractional steps).
+    """
+    keys = stage_times(t_grid)
+    table = evaluate(keys)
+    index = {float(k): i for i, k in enumerate(keys)}
+
+    def lookup(t):
+        i = index.get(float(t))
+        return (table, i) if i is not None else (evaluate(np.array([float(t)])), 0)
+
+    return lookup
 
 
 def fly_plan(plan, gains: Gains, dt: float = 1e-3, *, slack_pd: tuple = SLACK_PD,
@@ -64,26 +88,15 @@ def fly_plan(plan, gains: Gains, dt: float = 1e-3, *, slack_pd: tuple = SLACK_PD
         The run and the input law ``u_fn(t, x, mode)`` that flew it.
     """
     v = plan.vehicle
-    n = max(1, int(round(plan.duration / dt)))
-    t_grid = np.linspace(0.0, plan.duration, n + 1)
-    keys = stage_times(t_grid)
-    # the references at every RK4 stage time, computed once (vectorised) and looked up
-    ff_all = Feedforward.from_flag(plan.taut_flag(keys))
-    ref_all = plan.sample(keys)
-    index = {float(k): i for i, k in enumerate(keys)}
+    t_grid = time_grid(plan.duration, dt)
+    refs = stage_lookup(t_grid, lambda tt: (Feedforward.from_flag(plan.taut_flag(tt)), plan.sample(tt)))
     kp_q, kd_q = gains.quad_attitude
     kp, kd = slack_pd
 
-    def refs(t):
-        i = index.get(float(t))
-        if i is not None:
-            return ff_all.take(i), ref_all, i
-        return Feedforward.from_flag(plan.taut_flag(np.array([t]))).take(0), plan.sample(np.array([t])), 0
-
     def u_fn(t, x, mode):
-        ff, ref, i = refs(t)
+        (ff, ref), i = refs(t)
         if mode == "taut" and ref.tension[i] >= switch_tension:
-            u, _ = control(x, ff, gains, v)
+            u, _ = control(x, ff.take(i), gains, v)
             return u
         if mode == "taut":
             x = planar.taut_to_slack(x, v)

@@ -27,7 +27,7 @@ from ..models import spatial as _m
 from ..models.hybrid import HybridTrajectory, simulate_hybrid, spatial_model
 from ..models.spatial import _cross, _dot, _matvec
 from ..params import Gains
-from .hybrid_tracking import SLACK_PD, SWITCH_TENSION, stage_times, tension_along
+from .hybrid_tracking import SLACK_PD, SWITCH_TENSION, stage_lookup, tension_along, time_grid
 
 __all__ = ["fly_plan_3d", "quad_position_law", "tension_along_3d", "SWITCH_TENSION", "SLACK_PD"]
 
@@ -141,22 +141,11 @@ def fly_plan_3d(plan, gains: Gains, dt: float = 1e-3, *, slack_pd: tuple = SLACK
     if not (0.0 < horizon <= plan.duration):
         raise ConfigError(f"`t_end` must be in (0, {plan.duration:.6g}] s (the plan's duration), got {t_end!r}.")
     v = plan.vehicle
-    n = max(1, int(np.ceil(horizon / dt - 1e-9)))                       # uniform step <= dt
-    t_grid = np.linspace(0.0, horizon, n + 1)
-    keys = stage_times(t_grid)
-    # the references at every RK4 stage time, computed once (vectorised) and looked up
-    ref_all, ff_all = _references(plan, keys)
-    index = {float(k): i for i, k in enumerate(keys)}
-
-    def refs(t):
-        i = index.get(float(t))
-        if i is not None:
-            return ref_all, ff_all, i
-        r, f = _references(plan, np.array([float(t)]))
-        return r, f, 0
+    t_grid = time_grid(horizon, dt)
+    refs = stage_lookup(t_grid, lambda tt: _references(plan, tt))
 
     def u_fn(t, x, mode):
-        ref, ff, i = refs(t)
+        (ref, ff), i = refs(t)
         if mode == "taut" and ref["tension"][i] >= switch_tension:
             u, _ = control3d(x, ff.take(i), gains, v, split=split, errors=errors)
             return u

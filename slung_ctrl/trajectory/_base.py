@@ -170,6 +170,14 @@ class Evaluable:
         """T [s], the total duration ``sum(durations)``."""
         return float(self.knots[-1])
 
+    def _set_cost(self, axis_cost: np.ndarray) -> None:
+        """Freeze the per-axis cost (44) and its sum; an overflow is an error, not inf."""
+        if not np.all(np.isfinite(axis_cost)):
+            raise TrajectoryError("the cost (44) overflows float64 for these coefficients; rescale positions or time.")
+        axis_cost.setflags(write=False)
+        object.__setattr__(self, "axis_cost", axis_cost)
+        object.__setattr__(self, "cost", float(axis_cost.sum()))
+
     def _times(self, t: object, clamp: bool) -> tuple[np.ndarray, tuple]:
         try:
             tt = np.asarray(t, dtype=float)

@@ -236,11 +236,7 @@ class PiecewisePolynomial(Evaluable):
         L = monomial_cost_factor(C.shape[1] - 1, k)
         with np.errstate(over="ignore", invalid="ignore"):
             ac = np.einsum("s,sqa->a", T ** (1.0 - 2.0 * k), np.einsum("qi,sia->sqa", L, C) ** 2)
-        if not np.all(np.isfinite(ac)):
-            raise TrajectoryError("the cost (44) overflows float64 for these coefficients; rescale positions or time.")
-        ac.setflags(write=False)
-        object.__setattr__(self, "axis_cost", ac)
-        object.__setattr__(self, "cost", float(ac.sum()))
+        self._set_cost(ac)
 
     @property
     def dim(self) -> int:

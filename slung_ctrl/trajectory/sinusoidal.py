@@ -161,11 +161,7 @@ class SinusoidalTrajectory(Evaluable):
         with np.errstate(over="ignore", invalid="ignore"):
             ac = 0.5 * (u * u).sum(0) + 0.5 * (v * v).sum(0) + 2.0 * np.einsum("ja,jl,la->a", u, X, v)
             ac = np.maximum(ac, 0.0) * knots[-1] ** (1.0 - 2.0 * k)
-        if not np.all(np.isfinite(ac)):
-            raise TrajectoryError("the cost (44) overflows float64 for these coefficients; rescale positions or time.")
-        ac.setflags(write=False)
-        object.__setattr__(self, "axis_cost", ac)
-        object.__setattr__(self, "cost", float(ac.sum()))
+        self._set_cost(ac)
 
     @property
     def dim(self) -> int:
