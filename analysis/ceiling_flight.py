@@ -29,7 +29,8 @@ from slung_ctrl.trajectory.hybrid import (Box, Ceiling, Ground, InputLimits, Tau
                                           plan_hybrid, simulate_plan)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import window_passage as _wp  # noqa: E402  (shared closed-loop law and report helpers)
+import window_passage as _wp  # noqa: E402  (shared closed-loop law)
+from _hybrid_common import jsonable, profile_panels, trace  # noqa: E402
 
 REPORTS = Path(__file__).resolve().parents[1] / "reports"
 VEHICLE: Vehicle = HUMMINGBIRD
@@ -126,9 +127,9 @@ def run(dt: float = 1e-3, *, plot: bool = True, closed_loop: bool = True, write:
                            "cable_length": VEHICLE.cable_length, "quad_inertia": float(VEHICLE.planar_inertia),
                            "gravity": VEHICLE.gravity},
                "ceiling": CEILING.as_dict(), "box": BOX.as_dict(),
-               "plan": _wp._trace(s.t, s.x_L, s.x_Q, s.tension, s.mode),
-               "simulation": _wp._trace(sim.t, sim.xs[:, [0, 1]], sim.xs[:, [2, 3]], T_sim, sim.mode),
-               "summary": _wp._jsonable(summary)}
+               "plan": trace(s.t, s.x_L, s.x_Q, s.tension, s.mode),
+               "simulation": trace(sim.t, sim.xs[:, [0, 1]], sim.xs[:, [2, 3]], T_sim, sim.mode),
+               "summary": jsonable(summary)}
         (REPORTS / "ceiling_flight.json").write_text(json.dumps(doc))
     if plot:
         _figure(out)
@@ -164,12 +165,7 @@ def _figure(out: dict) -> None:
     ax.set_title(f"Ceiling flight: load swings {s['max_load_angle_deg']:.0f} deg over a {BOX.z_max:.1f} m box "
                  f"(hanging bottom {s['hanging_load_bottom_m']:.2f} m); planned in {s['planning_time_s']:.2f} s")
     ax.legend(fontsize=7, ncol=3, loc="lower left")
-    for j, (key, lab) in enumerate([("tension", "tension T [N]"), ("thrust", "thrust f [N]"), ("moment", "moment M [N m]")]):
-        a = fig.add_subplot(2, 3, 4 + j)
-        a.plot(sim.t, getattr(smp, key), "k-", lw=1)
-        a.set_xlabel("t [s]")
-        a.set_ylabel(lab)
-        a.grid(alpha=0.3)
+    profile_panels(fig, sim.t, smp)
     fig.tight_layout()
     REPORTS.mkdir(exist_ok=True)
     fig.savefig(REPORTS / "ceiling_flight.png", dpi=110)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -39,6 +40,9 @@ from slung_ctrl.sim.hybrid_tracking import fly_plan, tension_along
 from slung_ctrl.trajectory import hybrid_phases as hp
 from slung_ctrl.trajectory.hybrid import (Catch, Ceiling, Ground, InputLimits, Release, SlackPhase, TautPhase,
                                           Window, compare_simulation, plan_hybrid, simulate_plan)
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _hybrid_common import jsonable, profile_panels, trace  # noqa: E402
 
 REPORTS = Path(__file__).resolve().parents[1] / "reports"
 VEHICLE: Vehicle = HUMMINGBIRD
@@ -187,11 +191,6 @@ def _tension_along(sim, u_fn) -> np.ndarray:
     return tension_along(sim, u_fn, VEHICLE)
 
 
-def _trace(t, x_l, x_q, tension, mode) -> dict:
-    return {"t": np.round(t, 9).tolist(), "x_L": np.round(x_l, 9).tolist(), "x_Q": np.round(x_q, 9).tolist(),
-            "tension": np.round(tension, 9).tolist(), "mode": [str(m) for m in mode]}
-
-
 def run(dt: float = 5e-4, *, plot: bool = True, closed_loop: bool = True, write: bool = True,
         perturbation: float = 0.02) -> dict:
     """Plan, check, fly open and closed loop; returns the plan, the runs and a summary."""
@@ -241,30 +240,15 @@ def run(dt: float = 5e-4, *, plot: bool = True, closed_loop: bool = True, write:
             "window": WINDOW.as_dict(),
             "ceiling": CEILING.as_dict(),
             "load_radius": LOAD_RADIUS, "quad_radius": QUAD_RADIUS,
-            "plan": _trace(smp.t, smp.x_L, smp.x_Q, smp.tension, smp.mode),
-            "simulation": _trace(sim.t, sim.xs[:, [0, 1]], sim.xs[:, [2, 3]], _tension_along(sim, ol_u), sim.mode),
-            "summary": _jsonable(summary),
+            "plan": trace(smp.t, smp.x_L, smp.x_Q, smp.tension, smp.mode),
+            "simulation": trace(sim.t, sim.xs[:, [0, 1]], sim.xs[:, [2, 3]], _tension_along(sim, ol_u), sim.mode),
+            "summary": jsonable(summary),
         }
         (REPORTS / "window_passage.json").write_text(json.dumps(doc))
     if plot:
         _figure(out)
     return out
 
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        f = float(obj)
-        return f if np.isfinite(f) else str(f)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    return obj
 
 
 def _figure(out: dict) -> None:
@@ -303,20 +287,7 @@ def _figure(out: dict) -> None:
                  f"slack {s['slack_duration_s']:.3f} s; impact {s['impact_speed_mps']:.2f} m/s, "
                  f"{s['energy_lost_J']:.3f} J lost; planned in {s['planning_time_s']:.2f} s")
     ax.legend(fontsize=7, ncol=3, loc="upper left")
-    for j, (key, lab) in enumerate([("tension", "tension T [N]"), ("thrust", "thrust f [N]"),
-                                    ("moment", "moment M [N m]")]):
-        a = fig.add_subplot(2, 3, 4 + j)
-        a.plot(t, getattr(smp, key), "k-", lw=1)
-        for (ta, tb) in plan.slack_intervals():
-            a.axvspan(ta, tb, color="orange", alpha=0.3)
-        if key == "thrust":
-            a.axhline(LIMITS.thrust_max, color="r", ls="--", lw=0.8)
-        if key == "moment":
-            a.axhline(LIMITS.moment_max, color="r", ls="--", lw=0.8)
-            a.axhline(-LIMITS.moment_max, color="r", ls="--", lw=0.8)
-        a.set_xlabel("t [s]")
-        a.set_ylabel(lab)
-        a.grid(alpha=0.3)
+    profile_panels(fig, t, smp, plan.slack_intervals(), LIMITS)
     fig.tight_layout()
     REPORTS.mkdir(exist_ok=True)
     fig.savefig(REPORTS / "window_passage.png", dpi=110)

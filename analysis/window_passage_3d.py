@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from dataclasses import asdict
 from math import erf
@@ -42,6 +43,9 @@ from slung_ctrl.trajectory.hybrid_spatial import (Catch3D, Ceiling3D, Ground3D, 
                                                   Window3D, compare_simulation_3d, pivot_swing_3d, plan_hybrid_3d,
                                                   simulate_plan_3d)
 from slung_ctrl.sim.hybrid_tracking_3d import SLACK_PD, SWITCH_TENSION, fly_plan_3d, tension_along_3d
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _hybrid_common import jsonable, profile_panels, trace  # noqa: E402
 
 REPORTS = Path(__file__).resolve().parents[1] / "reports"
 VEHICLE: Vehicle = HUMMINGBIRD
@@ -223,26 +227,6 @@ def _tension_along(plan, sim) -> np.ndarray:
     return T
 
 
-def _trace(t, x_l, x_q, tension, mode) -> dict:
-    return {"t": np.round(t, 9).tolist(), "x_L": np.round(x_l, 9).tolist(), "x_Q": np.round(x_q, 9).tolist(),
-            "tension": np.round(tension, 9).tolist(), "mode": [str(m) for m in mode]}
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        f = float(obj)
-        return f if np.isfinite(f) else str(f)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    return obj
-
-
 def run(dt: float = 1e-3, *, plot: bool = True, write: bool = True, out_dir: Path | None = None,
         closed_loop: bool = True, perturbation: float = 0.02) -> dict:
     """Plan, check, fly open loop and (``closed_loop``) closed loop from a load offset of
@@ -297,18 +281,18 @@ def run(dt: float = 1e-3, *, plot: bool = True, write: bool = True, out_dir: Pat
         tp = np.linspace(0.0, plan.duration, int(np.ceil(plan.duration / dt)) + 1)
         sp = plan.sample(tp)
         doc = {
-            "vehicle": {k: _jsonable(np.asarray(getattr(VEHICLE, k)).tolist()) for k in
+            "vehicle": {k: jsonable(np.asarray(getattr(VEHICLE, k)).tolist()) for k in
                         ("quad_mass", "load_mass", "cable_length", "quad_inertia", "gravity")},
             "window": wall.as_dict(),
             "obstacles": [dict(o.as_dict(), kind=o.name) for o in plan.obstacles],
-            "plan": _trace(tp, sp.x_L, sp.x_Q, sp.tension, sp.mode),
-            "simulation": _trace(sim.t, sim.xs[:, spatial.IS_X_L], sim.xs[:, spatial.IS_X_Q], _tension_along(plan, sim),
+            "plan": trace(tp, sp.x_L, sp.x_Q, sp.tension, sp.mode),
+            "simulation": trace(sim.t, sim.xs[:, spatial.IS_X_L], sim.xs[:, spatial.IS_X_Q], _tension_along(plan, sim),
                                  sim.mode),
-            "summary": _jsonable(summary),
+            "summary": jsonable(summary),
         }
         if closed_loop:
             cl = out["closed"]
-            doc["closed_loop_simulation"] = _trace(cl.t, cl.xs[:, spatial.IS_X_L], cl.xs[:, spatial.IS_X_Q],
+            doc["closed_loop_simulation"] = trace(cl.t, cl.xs[:, spatial.IS_X_L], cl.xs[:, spatial.IS_X_Q],
                                                    tension_along_3d(cl, out["closed_u_fn"], VEHICLE), cl.mode)
         (out_dir / "window_passage_3d.json").write_text(json.dumps(doc))
     if plot:
@@ -369,22 +353,14 @@ def _figure(out: dict, out_dir: Path) -> None:
     ax2.set_title("wall view: plan samples within 0.5 m of the wall plane; black: the opening", fontsize=9)
     ax2.set_aspect("equal")
     ax2.legend(fontsize=7)
-    for j, (key, lab) in enumerate([("tension", "tension T [N]"), ("thrust", "thrust f [N]"), ("moment", "|M| [N m]")]):
-        a = fig.add_subplot(2, 3, 4 + j)
-        y = getattr(smp, key)
-        a.plot(t, np.linalg.norm(y, axis=-1) if key == "moment" else y, "k-", lw=1)
-        for (ta, tb) in plan.slack_intervals():
-            a.axvspan(ta, tb, color="orange", alpha=0.3)
-        a.set_xlabel("t [s]")
-        a.set_ylabel(lab)
-        a.grid(alpha=0.3)
-        if key == "tension" and "closed" in out:
-            # closed-loop tracking error of the load on a second axis
-            cl = out["closed"]
-            dev = np.linalg.norm(cl.xs[:, spatial.IS_X_L] - plan.sample(cl.t).x_L, axis=-1)
-            a2 = a.twinx()
-            a2.plot(cl.t, 100.0 * dev, "g-", lw=0.8)
-            a2.set_ylabel("closed loop |x_L - x_L^d| [cm]", color="g", fontsize=8)
+    a = profile_panels(fig, t, smp, plan.slack_intervals(), moment_norm=True)[0]
+    if "closed" in out:
+        # closed-loop tracking error of the load on a second axis of the tension panel
+        cl = out["closed"]
+        dev = np.linalg.norm(cl.xs[:, spatial.IS_X_L] - plan.sample(cl.t).x_L, axis=-1)
+        a2 = a.twinx()
+        a2.plot(cl.t, 100.0 * dev, "g-", lw=0.8)
+        a2.set_ylabel("closed loop |x_L - x_L^d| [cm]", color="g", fontsize=8)
     fig.subplots_adjust(left=0.05, right=0.98, bottom=0.07, top=0.95, wspace=0.3, hspace=0.25)
     out_dir.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_dir / "window_passage_3d.png", dpi=110)
