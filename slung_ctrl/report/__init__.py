@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ConfigError
+from ..verify.output import fsync_dir, umask_mode
 
 __all__ = ["write_report", "render", "ReportFiles", "HTML_NAME", "PDF_NAME"]
 
@@ -98,27 +99,12 @@ def render(report, *, config=None, command: str | None = None) -> dict[str, byte
     return {HTML_NAME: text.encode("utf-8"), PDF_NAME: pdf_bytes}
 
 
-def _umask_mode(base: int) -> int:
-    umask = os.umask(0)
-    os.umask(umask)
-    return base & ~umask
-
-
 def _write_file(path: Path, data: bytes) -> None:
     with open(path, "wb") as f:
         f.write(data)
         f.flush()
         os.fsync(f.fileno())
-    os.chmod(path, _umask_mode(0o666))
-
-
-def _fsync_dir(folder: Path) -> None:
-    with contextlib.suppress(OSError, AttributeError):
-        fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+    os.chmod(path, umask_mode(0o666))
 
 
 def _install(files: dict[str, bytes], out: Path) -> None:
@@ -142,7 +128,7 @@ def _install(files: dict[str, bytes], out: Path) -> None:
             try:
                 for name, data in files.items():
                     _write_file(tmp / name, data)
-                os.chmod(tmp, _umask_mode(0o777))
+                os.chmod(tmp, umask_mode(0o777))
                 os.rename(tmp, out)
             except BaseException:
                 for name in files:
@@ -151,7 +137,7 @@ def _install(files: dict[str, bytes], out: Path) -> None:
                 with contextlib.suppress(OSError):
                     tmp.rmdir()
                 raise
-            _fsync_dir(out.parent)
+            fsync_dir(out.parent)
             return
         temps = {}
         try:
@@ -167,7 +153,7 @@ def _install(files: dict[str, bytes], out: Path) -> None:
                 with contextlib.suppress(OSError):
                     t.unlink()
             raise
-        _fsync_dir(out)
+        fsync_dir(out)
     except BaseException:
         for parent in reversed(created):
             with contextlib.suppress(OSError):

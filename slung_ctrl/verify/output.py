@@ -357,13 +357,28 @@ def write_junit(path: str | os.PathLike, outcomes: Sequence[VerifyReport | Input
 
 # --------------------------------------------------------------------------- files
 
+def umask_mode(base: int) -> int:
+    """``base`` (e.g. 0o666 for a file, 0o777 for a folder) less the process umask, as ``open`` gives."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return base & ~umask
+
+
+def fsync_dir(folder: Path) -> None:
+    """Make a rename or creation in ``folder`` durable (POSIX; a no-op where not possible)."""
+    with contextlib.suppress(OSError, AttributeError):
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
 def _new_file_mode(path: Path) -> int:
     """The mode an ordinary ``open(path, "w")`` would give: keep an existing file's, else 0666 & ~umask."""
     with contextlib.suppress(OSError):
         return stat.S_IMODE(path.stat().st_mode)
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
+    return umask_mode(0o666)
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], *, binary: bool = False) -> None:
@@ -387,13 +402,7 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], *, binary
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
-    # make the rename itself durable (POSIX; not possible on every platform)
-    with contextlib.suppress(OSError, AttributeError):
-        dfd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
+    fsync_dir(folder)                     # make the rename itself durable
 
 
 # --------------------------------------------------------------------------- progress
