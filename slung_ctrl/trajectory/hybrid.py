@@ -512,6 +512,16 @@ class PlanSample:
     input: np.ndarray
     flags: tuple = ()
 
+    @property
+    def tilt(self) -> np.ndarray:
+        """(M,) angle of the thrust axis R e3 from e3 [rad]: |phi_Q| wrapped to [0, pi]."""
+        return np.abs(np.angle(np.exp(1j * self.phi_Q[:, 0])))
+
+    @property
+    def moment_size(self) -> np.ndarray:
+        """(M,) the moment as the limits read it [N m]: M itself in the plane (signed)."""
+        return self.moment
+
 
 @dataclass(frozen=True, slots=True)
 class _Phase:
@@ -1246,13 +1256,13 @@ def feasibility(plan: HybridPlan, *, tension_margin: float | None = None, switch
         add("thrust max", smp.thrust, limits.thrust_max, "N", upper=True, times=t,
             detail="thrust {val:.4g} N above the limit {thr:.4g} N at t = {t:.4f} s")
     if np.isfinite(limits.moment_max):
-        add("moment max", np.abs(smp.moment), limits.moment_max, "N m", upper=True, times=t,
+        add("moment max", np.abs(smp.moment_size), limits.moment_max, "N m", upper=True, times=t,
             detail="|moment| {val:.4g} N m above the limit {thr:.4g} N m at t = {t:.4f} s")
     if max_tilt is not None:
         max_tilt = _positive("max_tilt", max_tilt)
-        tilt = np.abs(np.angle(np.exp(1j * smp.phi_Q[:, 0])))
-        add("tilt max", tilt, max_tilt, "rad", upper=True, times=t,
-            detail="tilt |phi_Q| {val:.4g} rad above {thr:.4g} rad at t = {t:.4f} s (the quadrotor would flip)")
+        add("tilt max", smp.tilt, max_tilt, "rad", upper=True, times=t,
+            detail="tilt of the thrust axis from vertical {val:.4g} rad above {thr:.4g} rad at t = {t:.4f} s (the "
+                   "quadrotor would flip; in 3D the yaw construction is singular at 90 deg)")
     for o in plan.obstacles:
         cl = clearances(o, smp.x_L, smp.x_Q, taut, plan.load_radius, plan.quad_radius)
         desc = str(o.as_dict()).replace("{", "{{").replace("}", "}}")
@@ -1265,7 +1275,7 @@ def feasibility(plan: HybridPlan, *, tension_margin: float | None = None, switch
     return FeasibilityReport(
         checks=tuple(checks), ok=all(c.ok for c in checks), slack_intervals=tuple(plan.slack_intervals()),
         min_tension=min_t, thrust_range=(float(smp.thrust.min()), float(smp.thrust.max())),
-        moment_range=(float(smp.moment.min()), float(smp.moment.max())),
+        moment_range=(float(smp.moment_size.min()), float(smp.moment_size.max())),
         impact_speeds=tuple(e.impact_speed for e in catches), impulses=tuple(e.impulse for e in catches),
         energy_lost=tuple(e.energy_lost for e in catches), grid_dt=check_dt)
 

@@ -47,8 +47,8 @@ from ..models import spatial as _m3
 from ..params import Vehicle
 from . import hybrid_phases as _ph
 from .hybrid import (CHECK_DT, MAX_TILT, SLACK, SLACK_MARGIN, SWITCH_WINDOW, TAUT,
-                     TENSION_MARGIN_FRACTION, FeasibilityReport, HybridPlan, InputLimits, PlanCheck, PlanEvent,
-                     _grid, _Phase, _ph_check_b, _positive, _release_jets, feasibility)
+                     TENSION_MARGIN_FRACTION, FeasibilityReport, HybridPlan, InputLimits, PlanEvent,
+                     _Phase, _ph_check_b, _positive, _release_jets, feasibility)
 from .hybrid import (Release, SlackPhase, TautPhase, _catch, _check_catch_common, _check_orders,
                      _solve_slack, _solve_taut)
 from .hybrid import _check_phases as _check_phases_d
@@ -497,6 +497,16 @@ class PlanSample3D:
     input: np.ndarray
     flags: tuple = ()
 
+    @property
+    def tilt(self) -> np.ndarray:
+        """(M,) angle of the thrust axis b3 = R e3 from e3 [rad]."""
+        return np.arccos(np.clip(self.R[:, 2, 2], -1.0, 1.0))
+
+    @property
+    def moment_size(self) -> np.ndarray:
+        """(M,) |M| = ||M||_2 [N m], what the moment limit bounds in 3D."""
+        return np.linalg.norm(self.moment, axis=-1)
+
 
 def _constant_yaw(psi: float) -> Callable:
     def yaw(t):
@@ -815,48 +825,18 @@ def plan_hybrid_3d(
 
 # ------------------------------------------------------------------------------- feasibility, simulation
 
-class _NormMomentView:
-    """The 3D plan seen by :func:`.hybrid.feasibility`: ``sample().moment`` is |M| (M,) [N m]."""
-
-    __slots__ = ("_plan",)
-
-    def __init__(self, plan: HybridPlan3D) -> None:
-        self._plan = plan
-
-    def __getattr__(self, name: str):
-        return getattr(self._plan, name)
-
-    def sample(self, t):
-        s = self._plan.sample(t)
-        return dataclasses.replace(s, moment=np.linalg.norm(s.moment, axis=-1))
-
-
 def feasibility_3d(plan: HybridPlan3D, *, max_tilt: float = MAX_TILT, **kwargs) -> FeasibilityReport:
-    """Dense-grid feasibility of a 3D plan: :func:`.hybrid.feasibility`'s checks plus a tilt check.
+    """Dense-grid feasibility of a 3D plan: the checks of :func:`.hybrid.feasibility`.
 
-    Keyword arguments as :func:`.hybrid.feasibility` (tension_margin, switch_window, slack_margin,
-    limits, check_dt); the moment check uses |M| = ||M||_2. The grid: uniform ``check_dt``
-    (default 1 ms) plus every knot and switch time.
-
-    ``tilt max``: the angle between the thrust axis b3 = R e3 and e3 stays <= ``max_tilt`` [rad]
-    (default 80 deg). Not a check of the planar planner: a quadrotor flipping over is a valid
-    flat trajectory in the plane, but in 3D the yaw construction is singular where b3 is
-    horizontal along the heading (|b3 x b1c| = 0), so a flipping plan is rejected here.
+    Keyword arguments as there (tension_margin, switch_window, slack_margin, limits,
+    check_dt); the 3D sample supplies |M| = ||M||_2 for the moment limit and the angle of
+    b3 = R e3 from e3 for ``tilt max`` (default 80 deg: beyond 90 deg the quadrotor flips and the
+    yaw construction is singular where b3 is horizontal along the heading). The grid: uniform
+    ``check_dt`` (default 1 ms) plus every knot and switch time.
     """
     if not isinstance(plan, HybridPlan3D):
         raise ConfigError(f"`plan` must be a HybridPlan3D, got {type(plan).__name__}.")
-    max_tilt = _positive("max_tilt", max_tilt)
-    # the planar tilt check reads phi_Q; the 3D one below reads R e3
-    rep = feasibility(_NormMomentView(plan), **kwargs, max_tilt=None)  # type: ignore[arg-type]
-    t = _grid(plan, rep.grid_dt)
-    b3z = plan.sample(t).R[:, 2, 2]
-    tilt = np.arccos(np.clip(b3z, -1.0, 1.0))
-    j = int(np.argmax(tilt))
-    ok = bool(tilt[j] <= max_tilt)
-    chk = PlanCheck("tilt max", ok, float(tilt[j]), max_tilt, "rad", float(t[j]),
-                    f"tilt of the thrust axis {np.degrees(tilt[j]):.4g} deg > {np.degrees(max_tilt):.4g} deg at "
-                    f"t = {t[j]:.4f} s (the quadrotor would flip; the yaw construction is singular at 90 deg)", True)
-    return dataclasses.replace(rep, checks=rep.checks + (chk,), ok=rep.ok and ok)
+    return feasibility(plan, max_tilt=max_tilt, **kwargs)  # type: ignore[arg-type]
 
 
 def simulate_plan_3d(plan: HybridPlan3D, dt: float = 1e-3, *, restitution: float = 0.0):
