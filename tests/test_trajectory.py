@@ -39,7 +39,6 @@ RTOL_IDENTITY = 1e-10  # exact identities evaluated in floating point
 RTOL_CLOSED = 1e-9  # solver vs closed form / independent algorithm
 ATOL_WAYPOINT = 1e-9  # [m], waypoints hit
 RTOL_CONTINUITY = 1e-8  # jump / max |derivative| at knots
-RTOL_SOLVER = 1e-6  # cvxpy/Clarabel vs direct
 RTOL_QUAD = 1e-9  # Gauss-Legendre quadrature of smooth integrands
 TOL_INEQ = 1e-6  # inequality re-check at the sample points (relative)
 
@@ -316,16 +315,64 @@ def test_random_problems_hit_waypoints(n_seg, d, k, seed):
 # ---------------------------------------------------------------------------------------
 
 
+def clarabel_deviation_bound(W, T, direct, t):
+    """Largest |cvx(t) - direct(t)| that Clarabel's tolerances allow, per sample time.
+
+    Both results satisfy the equalities A c = B (the cvxpy path projects onto them exactly),
+    so D = c_cvx - c_direct lies in null(A) = range(Z). The direct result is the KKT optimum,
+    hence J(c_cvx) - J(c_direct) = D^T H D exactly (the cross term vanishes on null(A)), and by
+    Cauchy-Schwarz in the metric M = Z^T H Z: |e(t)^T D| <= sqrt(e^T Z M^-1 Z^T e * D^T H D).
+    Returns g(t) = e^T Z M^-1 Z^T e, so that the bound is sqrt(g(t) * cost gap).
+    """
+    k, n, N = direct.order, direct.degree, T.size
+    zeros = np.zeros((k - 1, W.shape[1]))
+    prob = build_problem(W, T, k, degree=n, continuity=None, start=zeros, end=zeros, interior={})
+    A, _ = prob.constraints()
+    Z = null_space(A.toarray())
+    if Z.shape[1] == 0:  # the equalities alone fix the trajectory
+        return np.zeros(t.size)
+    H0 = monomial_hessian(n, k)
+    H = np.zeros((N * (n + 1), N * (n + 1)))
+    for s in range(N):
+        H[s * (n + 1):(s + 1) * (n + 1), s * (n + 1):(s + 1) * (n + 1)] = T[s] ** (1 - 2 * k) * H0
+    seg = np.clip(np.searchsorted(direct.knots, t, side="right") - 1, 0, N - 1)
+    tau = (t - direct.knots[seg]) / T[seg]
+    E = np.zeros((t.size, N * (n + 1)))
+    for i in range(t.size):
+        E[i, seg[i] * (n + 1):(seg[i] + 1) * (n + 1)] = tau[i] ** np.arange(n + 1)
+    G = E @ Z
+    return np.einsum("ti,ti->t", G, np.linalg.solve(Z.T @ H @ Z, G.T).T)
+
+
+# Clarabel runs with tol_gap_rel = 1e-10 (trajectory.qp) on its equilibrated, normalised
+# problem; the gap it leaves in J of (44) is bounded here by 100x that, relative.
+RTOL_CLARABEL_GAP = 1e-8
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("degree", [None, 13])
-def test_direct_matches_clarabel(rng, degree):
-    W, T = random_problem(rng, 9)
+def test_direct_matches_clarabel(seed, degree):
+    # The deviation is what the solver's tolerance implies, not a fixed atol: in the degree-13
+    # space the cost is flat in some directions, so |dx| ~ sqrt(gap) (3.6e-6 m under cvxpy 1.9.4).
+    W, T = random_problem(np.random.default_rng(seed), 9)
     direct = minimum_derivative(W, T, degree=degree)
     cvx = minimum_derivative(W, T, degree=degree, method="cvxpy")
     assert cvx.method == "cvxpy:CLARABEL"
-    assert cvx.cost == pytest.approx(direct.cost, rel=RTOL_SOLVER)
     np.testing.assert_allclose(cvx(cvx.knots), W, rtol=0, atol=ATOL_WAYPOINT)
+    gap = cvx.cost - direct.cost
+    D = (cvx.coeffs - direct.coeffs).reshape(-1, W.shape[1])
+    k, n = direct.order, direct.degree
+    JD = sum(T[s] ** (1 - 2 * k) * np.einsum("ia,ij,ja->", D[s * (n + 1):(s + 1) * (n + 1)],
+                                                monomial_hessian(n, k), D[s * (n + 1):(s + 1) * (n + 1)])
+             for s in range(T.size))
+    rounding = RTOL_IDENTITY * direct.cost
+    assert gap >= -rounding  # the direct result is the optimum
+    assert gap == pytest.approx(JD, abs=rounding)  # J(c) - J* = D^T H D on null(A)
+    assert gap <= RTOL_CLARABEL_GAP * direct.cost
     t = np.linspace(0, direct.duration, 401)
-    np.testing.assert_allclose(cvx(t), direct(t), rtol=0, atol=RTOL_SOLVER * np.abs(W).max())
+    g = clarabel_deviation_bound(W, T, direct, t)
+    bound = np.sqrt(g * RTOL_CLARABEL_GAP * direct.cost) + ATOL_WAYPOINT
+    assert np.all(np.abs(cvx(t) - direct(t)).max(axis=1) <= bound)
 
 
 def test_scs_solver_path(rng):
