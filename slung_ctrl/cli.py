@@ -3,7 +3,7 @@
 ::
 
     slung-verify GAINS.yaml [GAINS2.yaml | FOLDER ...] [--json OUT] [--junit OUT]
-                 [--report DIR] [--quick] [--seed N] [--timings] [--no-progress]
+                 [--report DIR] [--quick] [--seed N] [--timings] [--no-progress] [--max-bytes N]
     slung-verify synth GAINS.yaml -o TUNED.yaml [--quick] [--seed N] [--no-progress] ...
 
 Exit codes: 0 every required check passes, 1 a required check fails, 2 bad input or usage,
@@ -43,6 +43,13 @@ def _nonneg_int(s: str) -> int:
     return v
 
 
+def _pos_int(s: str) -> int:
+    v = _nonneg_int(s)
+    if v == 0:
+        raise argparse.ArgumentTypeError(f"expected an integer > 0, got {s!r}")
+    return v
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``slung-verify``."""
     p = argparse.ArgumentParser(
@@ -64,6 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timings", action="store_true",
                    help="print the time of each stage and include timings in --json/--junit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (there is none unless stderr is a TTY)")
+    p.add_argument("--max-bytes", type=_pos_int, metavar="N",
+                   help="input size limit per gain file [bytes] (default 1 MiB, or $SLUNG_MAX_BYTES)")
     p.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     return p
 
@@ -186,7 +195,7 @@ def _run(args: argparse.Namespace) -> int:
                 outcomes.append(output.InputError(source=path, message=error, exit_code=2))
                 continue
             try:
-                config = load(path)
+                config = load(path, max_bytes=args.max_bytes)
             except ConfigError as exc:
                 _err(str(exc))
                 outcomes.append(output.InputError(source=path, message=" ".join(str(exc).split()), exit_code=2))

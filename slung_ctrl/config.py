@@ -5,6 +5,25 @@ Every error is one sentence that names the file, the line and the key path, e.g.
 meaningless values (masses, lengths, inertia <= 0, NaN, inf) are input errors; gains that are
 finite numbers of any sign load fine and are judged by the verification checks.
 
+Hostile or odd input is refused before it can cost time or memory:
+
+* the size (``MAX_BYTES``, 1 MiB; ``max_bytes=``, ``$SLUNG_MAX_BYTES``, ``--max-bytes``) is
+  checked with ``stat`` before reading and the read itself is bounded;
+* the text must be UTF-8 without control characters, and hold exactly one YAML document
+  whose top level is a mapping;
+* the YAML is composed into a node graph first (a private ``SafeLoader`` subclass). Nesting
+  deeper than ``MAX_DEPTH`` is refused while scanning and composing. On the graph, before any
+  Python object is constructed: more than ``MAX_NODES`` nodes with every alias expanded
+  (counted with memoisation per node, so an alias bomb costs what its text costs), recursive
+  aliases, duplicate keys at every level (both lines named) and integers of more than
+  ``MAX_INT_DIGITS`` digits;
+* YAML 1.2 floats with an exponent (``1e9``, ``-2E+3``, ``1.0e-12``) are numbers (YAML 1.1,
+  PyYAML's default, reads ``1e9`` as a string);
+* the vehicle must hover within its limits: thrust_min < (m_Q + m_L) g < thrust_max, the
+  reference's nominal thrust within them, and the certificate's bounds on kappa = f/(m_Q l)
+  consistent (0 < alpha_min <= every nominal kappa <= alpha), each message with the numbers;
+* ``simulation.samples`` <= ``MAX_SAMPLES``, horizon / dt <= ``MAX_STEPS`` steps.
+
 Schema (SI units, radians); keys marked * are required::
 
     name: str                              # default: the file's stem
@@ -12,7 +31,7 @@ Schema (SI units, radians); keys marked * are required::
       quad_mass*, load_mass*, cable_length*, quad_inertia*   # m_Q, m_L, l, J_Q (> 0)
       gravity: 9.81
       thrust_max: none                     # f_max [N] (> 0); alpha = f_max / (m_Q l)
-      thrust_min: none                     # f_min [N] (>= 0)
+      thrust_min: none                     # f_min [N] (> 0); alpha_min = f_min / (m_Q l)
       moment_max: none                     # |M| <= M_max [N m]
     gains*:
       quad_attitude*: {kp*, kd*}           # k_p^Q, k_d^Q, eq. (25)
@@ -39,6 +58,8 @@ from __future__ import annotations
 import difflib
 import hashlib
 import math
+import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,7 +69,9 @@ import yaml
 from .errors import ConfigError
 from .params import Gains, MassError, Region, Requirements, Vehicle
 
-__all__ = ["VerifyConfig", "ReferenceSpec", "SimulationSettings", "load", "loads", "CERTIFICATE_KEYS"]
+__all__ = ["VerifyConfig", "ReferenceSpec", "SimulationSettings", "load", "loads", "max_bytes_default",
+           "CERTIFICATE_KEYS", "MAX_BYTES", "MAX_BYTES_ENV", "MAX_NODES", "MAX_DEPTH", "MAX_INT_DIGITS",
+           "MAX_SAMPLES", "MAX_STEPS"]
 
 CERTIFICATE_KEYS = ("alpha", "alpha_min", "beta", "C", "d1", "d2", "d3", "c1", "c2", "c_Q")
 _REFERENCE_KEYS = {
@@ -65,6 +88,19 @@ class ReferenceSpec:
 
     kind: str = "hover"
     params: dict = field(default_factory=dict)
+
+    def build(self):
+        """The :mod:`slung_ctrl.references` object (as ``verify.checks.build_reference``)."""
+        from . import references
+
+        p = dict(self.params)
+        if self.kind == "hover":
+            return references.hover(position=p.get("position", (0.0, 0.0)))
+        if self.kind == "sinusoid":
+            return references.sinusoid(amplitude=p["amplitude"], frequency_hz=p["frequency_hz"],
+                                       center=p.get("center", (0.0, 0.0)), phase=p.get("phase", 0.0))
+        return references.chirp(amplitude=p["amplitude"], f0_hz=p["f0_hz"], f1_hz=p["f1_hz"], duration=p["duration"],
+                                center=p.get("center", (0.0, 0.0)), sweep=p.get("sweep", "linear"))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -96,28 +132,182 @@ class VerifyConfig:
     split: str = "paper"
 
 
+#: Input size limit [bytes] of a gains file (a real one is ~2 kB); the environment variable
+#: ``SLUNG_MAX_BYTES`` or ``max_bytes=`` (CLI ``--max-bytes``) overrides it.
+MAX_BYTES = 1 << 20
+MAX_BYTES_ENV = "SLUNG_MAX_BYTES"
+#: Largest number of YAML nodes the document may have once every alias is expanded
+#: (a gains file has ~100; an alias bomb has 10^9 and more). Counted on the composed node
+#: graph, before anything is constructed.
+MAX_NODES = 10_000
+#: Deepest nesting of collections (a gains file nests 4 deep); deeper input is refused while it
+#: is composed, before Python's recursion limit is reached.
+MAX_DEPTH = 32
+#: Most digits an integer may have (float range ends at 309 digits; nothing here needs more than 20).
+MAX_INT_DIGITS = 30
+#: Largest ``simulation.samples`` (one Monte-Carlo batch holds every run's state; 2000 is the default).
+MAX_SAMPLES = 100_000
+#: Largest number of RK4 steps ``simulation.horizon / simulation.dt`` of one Monte-Carlo run.
+MAX_STEPS = 10_000_000
+#: Longest error message excerpt of an offending value [characters].
+_SHOW = 60
+
+# YAML 1.2 floats with an exponent and no dot (1e9, -2E+3, .5e1 has a dot but 1.1 needs a sign on
+# the exponent): PyYAML's YAML 1.1 resolver reads them as strings.
+_FLOAT12 = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
+
+
+class _Refused(Exception):
+    """Input the composer refuses (too deep): carries the mark and the problem."""
+
+    def __init__(self, problem: str, mark):
+        super().__init__(problem)
+        self.problem, self.problem_mark = problem, mark
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader with YAML 1.2 exponent floats and a nesting limit while composing."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+
+    def fetch_flow_collection_start(self, TokenClass):
+        # refused while scanning: the scanner keeps state per flow level, so 10^4 nested '[' would
+        # cost seconds before the composer's limit is reached
+        if self.flow_level >= MAX_DEPTH:
+            raise _Refused(f"nested deeper than {MAX_DEPTH} levels", self.get_mark())
+        super().fetch_flow_collection_start(TokenClass)
+
+    def compose_node(self, parent, index):
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise _Refused(f"nested deeper than {MAX_DEPTH} levels", self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT12, list("-+0123456789."))
+
+_INT_TAG = "tag:yaml.org,2002:int"
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+def _line_of_offset(text: str, offset: int) -> int:
+    return text.count("\n", 0, max(0, offset)) + 1
+
+
 class _Doc:
-    """Parsed YAML with the line of every key path, for error messages."""
+    """Parsed YAML with the line of every key path, for error messages.
+
+    The text is composed into a node graph first (cheap: an alias is a reference to its anchor's
+    node). On that graph, before anything is constructed: the size with every alias expanded
+    (memoised per node, so an alias bomb costs as much as its text) against ``MAX_NODES``,
+    recursive aliases, duplicate keys at every level (both lines named), integers of more than
+    ``MAX_INT_DIGITS`` digits. Only then are Python objects constructed.
+    """
 
     def __init__(self, text: str, source: str):
         self.source = source
         self.lines: dict[str, int] = {}
+        loader = None
         try:
-            node = yaml.compose(text, Loader=yaml.SafeLoader)
-            self.data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            line = f":{mark.line + 1}" if mark is not None else ""
-            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-            raise ConfigError(f"{source}{line}: not valid YAML: {problem}.") from None
+            loader = _Loader(text)
+            node = loader.get_single_node()
+            if node is not None:
+                self._inspect(node)
+                self.data = loader.construct_document(node)
+            else:
+                self.data = None
+        except (yaml.YAMLError, _Refused) as exc:
+            raise self._yaml_error(exc, text) from None
+        except RecursionError:
+            raise ConfigError(f"{source}: not valid YAML: nested too deeply.") from None
+        finally:
+            if loader is not None:
+                loader.dispose()
         if node is not None:
             self._walk(node, "")
+
+    def _yaml_error(self, exc, text: str) -> ConfigError:
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        if isinstance(exc, yaml.reader.ReaderError):
+            line = f":{_line_of_offset(text, exc.position)}"
+            ch = exc.character if isinstance(exc.character, int) else ord(exc.character)
+            problem = f"control character U+{ch:04X} at offset {exc.position} is not allowed (a gains file is YAML text)"
+        else:
+            line = f":{mark.line + 1}" if mark is not None else ""
+            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            if problem == "but found another document":
+                problem = "one document expected, found a second one ('---')"
+            elif "'\\t'" in problem:
+                problem += " (indent with spaces, not tabs)"
+        return ConfigError(f"{self.source}{line}: not valid YAML: {problem}.")
+
+    def _at(self, node) -> str:
+        return f"{self.source}:{node.start_mark.line + 1}"
+
+    def _inspect(self, root) -> None:
+        """Budget, recursion, duplicate keys and integer length on the node graph."""
+        size: dict[int, int] = {}
+        depth: dict[int, int] = {}
+        active: set[int] = set()
+
+        def visit(node, path: str) -> int:
+            k = id(node)
+            if k in size:
+                return size[k]
+            if k in active:
+                raise ConfigError(f"{self._at(node)}: {path or 'the document'}: a recursive alias (an anchor used "
+                                  "inside itself) is not allowed.")
+            active.add(k)
+            n, d = 1, 0
+            if isinstance(node, yaml.ScalarNode):
+                if node.tag == _INT_TAG and len(node.value) > MAX_INT_DIGITS:
+                    raise ConfigError(f"{self._at(node)}: {path or 'the document'} must be a number of at most "
+                                      f"{MAX_INT_DIGITS} digits, got an integer of {len(node.value)} characters.")
+            elif isinstance(node, yaml.SequenceNode):
+                for i, child in enumerate(node.value):
+                    n += visit(child, f"{path}[{i}]")
+                    d = max(d, depth[id(child)])
+                    if n > MAX_NODES:
+                        break
+            elif isinstance(node, yaml.MappingNode):
+                seen: dict = {}
+                for kn, vn in node.value:
+                    key = kn.value if isinstance(kn, yaml.ScalarNode) else None
+                    p = f"{path}.{key}" if path else str(key)
+                    if key is not None and kn.tag != _MERGE_TAG:
+                        sig = (kn.tag, key)
+                        if sig in seen:
+                            m0, m1 = seen[sig].start_mark, kn.start_mark
+                            where = (f"line {m0.line + 1}, again on line {m1.line + 1}" if m0.line != m1.line else
+                                     f"line {m0.line + 1} column {m0.column + 1}, again at column {m1.column + 1}")
+                            raise ConfigError(f"{self._at(kn)}: {p}: duplicate key (first given on {where}).")
+                        seen[sig] = kn
+                    n += visit(kn, p) + visit(vn, p)
+                    d = max(d, depth[id(kn)], depth[id(vn)])
+                    if n > MAX_NODES:
+                        break
+            active.discard(k)
+            size[k], depth[k] = n, d + 1
+            if d + 1 > MAX_DEPTH:
+                raise ConfigError(f"{self._at(node)}: {path or 'the document'}: nested deeper than {MAX_DEPTH} levels "
+                                  "once aliases are expanded.")
+            if n > MAX_NODES:
+                raise ConfigError(f"{self._at(node)}: {path or 'the document'}: more than {MAX_NODES} YAML nodes once "
+                                  "aliases are expanded (an alias bomb?); a gains file needs about 100.")
+            return n
+
+        visit(root, "")
 
     def _walk(self, node, path: str) -> None:
         if isinstance(node, yaml.MappingNode):
             for k, v in node.value:
                 p = f"{path}.{k.value}" if path else str(k.value)
-                self.lines[p] = k.start_mark.line + 1
+                self.lines.setdefault(p, k.start_mark.line + 1)
                 self._walk(v, p)
 
     def error(self, path: str, message: str) -> ConfigError:
@@ -130,7 +320,11 @@ class _Doc:
 
 
 def _fmt(v: object) -> str:
-    return repr(v) if isinstance(v, str) else str(v)
+    """A value for an error message: strings quoted, long ones cut (one short line)."""
+    if isinstance(v, (list, tuple, dict)) and len(repr(v)) > _SHOW:
+        return f"a {'mapping' if isinstance(v, dict) else 'list'} of {len(v)} items"
+    s = repr(v) if isinstance(v, str) else str(v)
+    return s if len(s) <= _SHOW else s[: _SHOW - 3] + "..."
 
 
 def _mapping(doc: _Doc, value: object, path: str, allowed: dict[str, bool]) -> dict:
@@ -138,8 +332,14 @@ def _mapping(doc: _Doc, value: object, path: str, allowed: dict[str, bool]) -> d
     if value is None:
         value = {}
     if not isinstance(value, dict):
+        if not path:
+            kind = "a list" if isinstance(value, list) else f"the scalar {_fmt(value)}"
+            raise doc.error(path, f"the top level must be a mapping of sections (vehicle, gains, ...), got {kind}.")
         raise doc.error(path, f"{path} must be a mapping, got {_fmt(value)}.")
     for k in value:
+        if not isinstance(k, str):
+            where = f"{path}.{k}" if path else str(k)
+            raise doc.error(where, f"{where}: keys must be names, got {_fmt(k)} ({type(k).__name__}).")
         if k not in allowed:
             close = difflib.get_close_matches(str(k), list(allowed), n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else f" (expected one of {', '.join(allowed)})"
@@ -155,7 +355,11 @@ def _mapping(doc: _Doc, value: object, path: str, allowed: dict[str, bool]) -> d
 def _number(doc: _Doc, value: object, path: str, *, positive: bool = False, nonneg: bool = False) -> float:
     bad = isinstance(value, bool) or not isinstance(value, (int, float))
     if not bad:
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:               # an integer beyond float range
+            raise doc.error(path, f"{path} must be a finite number, got an integer beyond float range "
+                                  f"({len(str(abs(value)))} digits).") from None
         bad = not math.isfinite(value)
     if bad:
         raise doc.error(path, f"{path} must be a finite number, got {_fmt(value)}.")
@@ -189,9 +393,65 @@ def _int(doc: _Doc, value: object, path: str, minimum: int) -> int:
     return value
 
 
-def loads(text: str, source: str = "<string>") -> VerifyConfig:
-    """Parse and validate a gains document (see the module docstring for the schema)."""
-    doc = _Doc(text, source)
+def max_bytes_default() -> int:
+    """The input size limit [bytes]: ``$SLUNG_MAX_BYTES`` when set (an integer > 0), else ``MAX_BYTES``."""
+    env = os.environ.get(MAX_BYTES_ENV, "").strip()
+    if not env:
+        return MAX_BYTES
+    try:
+        v = int(env)
+    except ValueError:
+        v = 0
+    if v <= 0:
+        raise ConfigError(f"${MAX_BYTES_ENV} must be an integer number of bytes > 0, got {env[:_SHOW]!r}.")
+    return v
+
+
+def _too_big(source: str, size: int, limit: int) -> ConfigError:
+    return ConfigError(f"{source}: the file is larger than the input limit of {limit} bytes (got {size}"
+                       f"{'' if size > limit + 1 else ' or more'} bytes); raise it with --max-bytes or "
+                       f"${MAX_BYTES_ENV} if this is really a gains file.")
+
+
+def loads(text: str, source: str = "<string>", *, max_bytes: int | None = None) -> VerifyConfig:
+    """Parse and validate a gains document (see the module docstring for the schema).
+
+    Parameters
+    ----------
+    text : str
+        The document.
+    source : str
+        Its name in error messages (the file path).
+    max_bytes : int, optional
+        Size limit of ``text`` in UTF-8 bytes (default :func:`max_bytes_default`).
+
+    Raises
+    ------
+    ConfigError
+        One line: the file, the line, the key path and what is wrong.
+    """
+    limit = max_bytes_default() if max_bytes is None else int(max_bytes)
+    if len(text) > limit or len(text.encode("utf-8", "surrogatepass")) > limit:
+        raise _too_big(source, len(text.encode("utf-8", "surrogatepass")), limit)
+    try:
+        doc = _Doc(text, source)
+        if doc.data is None:
+            raise ConfigError(f"{source}: the file holds no YAML document (expected a mapping with vehicle and "
+                              "gains sections).")
+        cfg = _build(doc, text, source)
+        _check_feasible(doc, cfg)
+    except ConfigError as exc:
+        msg = " ".join(str(exc).split())
+        if not msg.startswith(source):
+            msg = f"{source}: {msg}"
+        raise ConfigError(msg) from None
+    except RecursionError:
+        raise ConfigError(f"{source}: not valid YAML: nested too deeply.") from None
+    return cfg
+
+
+def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
+    """The config of a parsed document (every field checked)."""
     top = _mapping(doc, doc.data, "", {"name": False, "vehicle": True, "gains": True, "reference": False,
                                        "certificate": False, "requirements": False, "simulation": False,
                                        "controller": False, "synthesis": False})
@@ -202,9 +462,17 @@ def loads(text: str, source: str = "<string>") -> VerifyConfig:
             for k in ("quad_mass", "load_mass", "cable_length", "gravity") if k in veh}
     vals["quad_inertia"] = _inertia(doc, veh["quad_inertia"], "vehicle.quad_inertia")
     vehicle = Vehicle(**vals)
-    limits = {k: (None if veh.get(k) is None else
-                  _number(doc, veh[k], f"vehicle.{k}", positive=(k != "thrust_min"), nonneg=(k == "thrust_min")))
-              for k in ("thrust_max", "thrust_min", "moment_max")}
+    # thrust_min > 0: it is the lower bound alpha_min = thrust_min/(m_Q l) of the Prop. 2 certificate
+    limits = {k: (None if veh.get(k) is None else _number(doc, veh[k], f"vehicle.{k}", positive=True))
+              for k in ("thrust_max", "moment_max")}
+    if veh.get("thrust_min") is not None:
+        limits["thrust_min"] = _number(doc, veh["thrust_min"], "vehicle.thrust_min")
+        if not limits["thrust_min"] > 0:
+            raise doc.error("vehicle.thrust_min", f"vehicle.thrust_min must be > 0 (alpha_min = thrust_min/(m_Q l) "
+                                                  "bounds f/(m_Q l) from below; omit it to use the reference's lowest "
+                                                  f"nominal thrust), got {limits['thrust_min']}.")
+    else:
+        limits["thrust_min"] = None
     if limits["thrust_max"] is not None and limits["thrust_min"] is not None \
             and limits["thrust_min"] >= limits["thrust_max"]:
         raise doc.error("vehicle.thrust_min", f"vehicle.thrust_min must be < vehicle.thrust_max, "
@@ -242,7 +510,7 @@ def loads(text: str, source: str = "<string>") -> VerifyConfig:
     reference = ReferenceSpec(kind=kind, params=params)
 
     cert = _mapping(doc, top.get("certificate"), "certificate", {k: False for k in CERTIFICATE_KEYS})
-    certificate = {k: _number(doc, v, f"certificate.{k}") for k, v in cert.items()}
+    certificate = {k: _number(doc, v, f"certificate.{k}", nonneg=True) for k, v in cert.items()}
 
     req = _mapping(doc, top.get("requirements"), "requirements", {
         "phase_margin_deg": False, "gain_margin_db": False, "tier_separation": False, "decay_rate": False,
@@ -272,12 +540,24 @@ def loads(text: str, source: str = "<string>") -> VerifyConfig:
     skw = {}
     if "samples" in sim:
         skw["samples"] = _int(doc, sim["samples"], "simulation.samples", 1)
+        if skw["samples"] > MAX_SAMPLES:
+            raise doc.error("simulation.samples", f"simulation.samples must be at most {MAX_SAMPLES} (one "
+                                                  f"Monte-Carlo batch holds every run), got {skw['samples']}.")
     if "seed" in sim:
         skw["seed"] = _int(doc, sim["seed"], "simulation.seed", 0)
     for k in ("horizon", "dt"):
         if k in sim:
             skw[k] = _number(doc, sim[k], f"simulation.{k}", positive=True)
     simulation = SimulationSettings(**skw)
+    steps = simulation.horizon / simulation.dt
+    if steps < 1.0:
+        raise doc.error("simulation.dt" if "dt" in sim else "simulation.horizon",
+                        f"simulation.dt must not exceed simulation.horizon, got dt {simulation.dt} > horizon "
+                        f"{simulation.horizon}.")
+    if steps > MAX_STEPS:
+        raise doc.error("simulation.horizon" if "horizon" in sim else "simulation.dt",
+                        f"simulation.horizon / simulation.dt must be at most {MAX_STEPS} RK4 steps, got "
+                        f"{simulation.horizon:g} / {simulation.dt:g} = {steps:.4g}.")
 
     ctl = _mapping(doc, top.get("controller"), "controller", {"split": False})
     split = ctl.get("split", "paper")
@@ -292,11 +572,124 @@ def loads(text: str, source: str = "<string>") -> VerifyConfig:
                         requirements=requirements, simulation=simulation, split=split, **limits)
 
 
-def load(path: str | Path) -> VerifyConfig:
-    """Read and validate a gains file; errors name the file, line and key path."""
-    p = Path(path)
+#: Sampling step [s] of the reference's nominal thrust range (the verifier's ``REFERENCE_DT``).
+_REFERENCE_DT = 0.01
+
+
+def _reference_thrust(doc: _Doc, cfg: VerifyConfig) -> tuple[float, float]:
+    """(min, max) nominal thrust [N] of the reference over the horizon (hover: (m_Q + m_L) g)."""
+    v = cfg.vehicle
+    hover = float(v.quad_mass + v.load_mass) * float(v.gravity)
+    if cfg.reference.kind == "hover":
+        return hover, hover
+    from .errors import FlatnessError
+    from .flatness import planar as flat
+
+    T = cfg.simulation.horizon
+    t = np.linspace(0.0, T, max(2, min(int(round(T / _REFERENCE_DT)) + 1, 200_001)))
     try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read the file ({exc.__class__.__name__}: {getattr(exc, 'strerror', None) or exc}).") from None
-    return loads(text, source=str(path))
+        f = flat.flag(cfg.reference.build().flat(t), v, t=t).thrust[:, 0]
+    except (FlatnessError, ConfigError) as exc:
+        raise doc.error("reference", f"reference ({cfg.reference.kind}) cannot be flown by this vehicle: "
+                                     f"{' '.join(str(exc).split())}") from None
+    if not np.all(np.isfinite(f)):
+        raise doc.error("reference", f"reference ({cfg.reference.kind}): its nominal thrust is not finite.")
+    return float(f.min()), float(f.max())
+
+
+def _check_feasible(doc: _Doc, cfg: VerifyConfig) -> None:
+    """The vehicle can hover and fly the reference within its limits, and the certificate's
+    bounds on kappa = f/(m_Q l) are consistent: 0 < alpha_min <= (every nominal kappa) <= alpha,
+    with alpha and alpha_min as :func:`slung_ctrl.verify.conditions.derive_constants` takes them
+    (certificate.alpha, else thrust_max/(m_Q l), else the reference's max; alike for alpha_min)."""
+    v = cfg.vehicle
+    mq, ml, l, g = (float(x) for x in (v.quad_mass, v.load_mass, v.cable_length, v.gravity))
+    H = (mq + ml) * g
+    hover = f"the hover thrust (m_Q + m_L) g = ({mq:g} + {ml:g}) x {g:g} = {H:.6g} N"
+    tmax, tmin = cfg.thrust_max, cfg.thrust_min
+    if tmax is not None and not H < tmax:
+        raise doc.error("vehicle.thrust_max", f"vehicle.thrust_max = {tmax:g} N is not above {hover} "
+                                              "(vehicle.quad_mass, vehicle.load_mass): the vehicle cannot hover.")
+    if tmin is not None and not tmin < H:
+        raise doc.error("vehicle.thrust_min", f"vehicle.thrust_min = {tmin:g} N is not below {hover} "
+                                              "(vehicle.quad_mass, vehicle.load_mass): the vehicle cannot hover.")
+    f_lo, f_hi = _reference_thrust(doc, cfg)
+    kind = cfg.reference.kind
+    if kind != "hover":
+        if not f_lo > 0:
+            raise doc.error("reference", f"reference ({kind}) needs a nominal thrust of {f_lo:.6g} N <= 0 (the "
+                                         "load would fall faster than gravity).")
+        if tmax is not None and f_hi > tmax:
+            raise doc.error("vehicle.thrust_max", f"vehicle.thrust_max = {tmax:g} N is below the peak nominal thrust "
+                                                  f"{f_hi:.6g} N of the reference ({kind}).")
+        if tmin is not None and f_lo < tmin:
+            raise doc.error("vehicle.thrust_min", f"vehicle.thrust_min = {tmin:g} N is above the lowest nominal thrust "
+                                                  f"{f_lo:.6g} N of the reference ({kind}).")
+    ml_ = mq * l
+    cert = cfg.certificate
+    if "alpha" in cert:
+        alpha, a_key = cert["alpha"], "certificate.alpha"
+    elif tmax is not None:
+        alpha, a_key = tmax / ml_, "vehicle.thrust_max"
+    else:
+        alpha, a_key = f_hi / ml_, "the reference"
+    if "alpha_min" in cert:
+        amin, m_key = cert["alpha_min"], "certificate.alpha_min"
+    elif tmin is not None:
+        amin, m_key = tmin / ml_, "vehicle.thrust_min"
+    else:
+        amin, m_key = f_lo / ml_, "the reference"
+    k_lo, k_hi = f_lo / ml_, f_hi / ml_
+    nominal = (f"kappa = f/(m_Q l) = {k_lo:.6g} 1/s^2 at hover" if kind == "hover" else
+               f"kappa = f/(m_Q l) in [{k_lo:.6g}, {k_hi:.6g}] 1/s^2 over the reference")
+    if not amin > 0:
+        raise doc.error("certificate.alpha_min", f"certificate.alpha_min must be > 0 (a lower bound on f/(m_Q l)), "
+                                                 f"got {amin:g}.")
+    if "alpha" in cert and alpha < k_hi:
+        raise doc.error("certificate.alpha", f"certificate.alpha = {alpha:g} 1/s^2 is below the nominal {nominal}: "
+                                             "it must bound f/(m_Q l) from above.")
+    if "alpha_min" in cert and amin > k_lo:
+        raise doc.error("certificate.alpha_min", f"certificate.alpha_min = {amin:g} 1/s^2 is above the nominal "
+                                                 f"{nominal}: it must bound f/(m_Q l) from below.")
+    if amin > alpha:
+        key = "certificate.alpha_min" if "alpha_min" in cert else "certificate.alpha" if "alpha" in cert else "vehicle"
+        raise doc.error(key, f"{m_key} gives alpha_min = {amin:.6g} 1/s^2 above alpha = {alpha:.6g} 1/s^2 from "
+                             f"{a_key}: the bounds on f/(m_Q l) contradict each other.")
+    if "beta" in cert and cert["beta"] > 1:
+        raise doc.error("certificate.beta", f"certificate.beta must lie in [0, 1] (the chain after (57)), got "
+                                            f"{cert['beta']:g}.")
+
+
+def load(path: str | Path, *, max_bytes: int | None = None) -> VerifyConfig:
+    """Read and validate a gains file; errors name the file, line and key path.
+
+    The size is checked before the file is read (``stat``) and again while reading (at most
+    ``max_bytes + 1`` bytes are read, for files whose size ``stat`` does not tell: pipes, devices).
+
+    Parameters
+    ----------
+    path : str or Path
+    max_bytes : int, optional
+        Size limit [bytes] (default :func:`max_bytes_default`: 1 MiB or ``$SLUNG_MAX_BYTES``).
+    """
+    p = Path(path)
+    source = str(path)
+    limit = max_bytes_default() if max_bytes is None else int(max_bytes)
+    try:
+        with open(p, "rb") as f:
+            st = os.fstat(f.fileno())
+            if st.st_size > limit:
+                raise _too_big(source, st.st_size, limit)
+            data = f.read(limit + 1)
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the file ({exc.__class__.__name__}: "
+                          f"{getattr(exc, 'strerror', None) or exc}).") from None
+    if len(data) > limit:
+        raise _too_big(source, len(data), limit)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise ConfigError(f"{source}:{line}: not UTF-8 text: byte 0x{data[exc.start]:02x} at offset {exc.start} "
+                          "(a gains file is YAML text in UTF-8).") from None
+    return loads(text, source=source, max_bytes=limit)

@@ -181,7 +181,7 @@ BAD_INPUTS = {
     "unknown_key": (BASE_YAML.format(name="u").replace("load_mass:", "load_mas:"), "vehicle.load_mas"),
     "nan_mass": (BASE_YAML.format(name="n").replace("quad_mass: 0.5", "quad_mass: .nan"), "vehicle.quad_mass"),
     "gain_fast": (BASE_YAML.format(name="f").replace("kd: 1.25", "kd: fast"), "gains.load_attitude.kd"),
-    "not_utf8": (b"\xff\xfe\x00name: x".decode("latin-1"), "cannot read"),
+    "not_utf8": (b"\xff\xfe\x00name: x".decode("latin-1"), "not UTF-8 text"),
 }
 
 
