@@ -195,7 +195,10 @@ def _run(args: argparse.Namespace) -> int:
                 outcomes.append(output.InputError(source=path, message=error, exit_code=2))
                 continue
             try:
-                config = load(path, max_bytes=args.max_bytes)
+                with warnings.catch_warnings():
+                    if not _debug():    # numpy chatter on absurd numbers: the message says what is wrong
+                        warnings.simplefilter("ignore")
+                    config = load(path, max_bytes=args.max_bytes)
             except ConfigError as exc:
                 _err(str(exc))
                 outcomes.append(output.InputError(source=path, message=" ".join(str(exc).split()), exit_code=2))

@@ -60,6 +60,7 @@ import hashlib
 import math
 import os
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -149,6 +150,8 @@ MAX_INT_DIGITS = 30
 MAX_SAMPLES = 100_000
 #: Largest number of RK4 steps ``simulation.horizon / simulation.dt`` of one Monte-Carlo run.
 MAX_STEPS = 10_000_000
+#: Longest ``name`` [characters] (it becomes a report folder and a JUnit suite name).
+MAX_NAME = 200
 #: Longest error message excerpt of an offending value [characters].
 _SHOW = 60
 
@@ -165,33 +168,74 @@ class _Refused(Exception):
         self.problem, self.problem_mark = problem, mark
 
 
-class _Loader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 exponent floats and a nesting limit while composing."""
+class _Resolver(yaml.resolver.Resolver):
+    """PyYAML's (YAML 1.1) implicit types plus YAML 1.2 floats with an exponent and no dot."""
 
-    def __init__(self, stream):
-        super().__init__(stream)
+
+_Resolver.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT12, list("-+0123456789."))
+
+
+class _Limited:
+    """Composer limits: nesting depth and node count, checked per node while composing (so a
+    1 MiB flow list stops after MAX_NODES nodes, not after building half a million)."""
+
+    def _limits_init(self) -> None:
         self._depth = 0
-
-    def fetch_flow_collection_start(self, TokenClass):
-        # refused while scanning: the scanner keeps state per flow level, so 10^4 nested '[' would
-        # cost seconds before the composer's limit is reached
-        if self.flow_level >= MAX_DEPTH:
-            raise _Refused(f"nested deeper than {MAX_DEPTH} levels", self.get_mark())
-        super().fetch_flow_collection_start(TokenClass)
+        self._nodes = 0
 
     def compose_node(self, parent, index):
         self._depth += 1
         try:
             if self._depth > MAX_DEPTH:
-                raise _Refused(f"nested deeper than {MAX_DEPTH} levels", self.peek_event().start_mark)
-            return super().compose_node(parent, index)
+                raise _Refused(f"YAML nested deeper than {MAX_DEPTH} levels (a gains file nests 4)", self.peek_event().start_mark)
+            self._nodes += 1
+            if self._nodes > MAX_NODES:
+                raise _Refused(f"more than {MAX_NODES} YAML nodes (a gains file has about 100)",
+                               self.peek_event().start_mark)
+            return yaml.composer.Composer.compose_node(self, parent, index)
         finally:
             self._depth -= 1
 
 
-_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT12, list("-+0123456789."))
+try:  # libyaml scans and parses in C (1 MiB in milliseconds); composing stays in Python, with the limits
+    from yaml._yaml import CParser as _CParser
+except ImportError:  # pragma: no cover - PyYAML built without libyaml
+    _CParser = None
+
+if _CParser is not None:
+    class _Loader(_Limited, yaml.composer.Composer, _CParser, yaml.constructor.SafeConstructor, _Resolver):
+        """libyaml events, the Python composer with limits, the safe constructor, YAML 1.2 floats."""
+
+        def __init__(self, stream):
+            _CParser.__init__(self, stream)
+            yaml.composer.Composer.__init__(self)
+            yaml.constructor.SafeConstructor.__init__(self)
+            _Resolver.__init__(self)
+            self._limits_init()
+else:  # pragma: no cover
+    class _Loader(_Limited, yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser, yaml.composer.Composer,
+                  yaml.constructor.SafeConstructor, _Resolver):
+        """The pure-Python SafeLoader with the limits and YAML 1.2 floats."""
+
+        def __init__(self, stream):
+            yaml.reader.Reader.__init__(self, stream)
+            yaml.scanner.Scanner.__init__(self)
+            yaml.parser.Parser.__init__(self)
+            yaml.composer.Composer.__init__(self)
+            yaml.constructor.SafeConstructor.__init__(self)
+            _Resolver.__init__(self)
+            self._limits_init()
+
+        def fetch_flow_collection_start(self, TokenClass):
+            # refused while scanning: the scanner keeps state per flow level, so 10^4 nested '['
+            # would cost seconds before the composer's limit is reached
+            if self.flow_level >= MAX_DEPTH:
+                raise _Refused(f"YAML nested deeper than {MAX_DEPTH} levels (a gains file nests 4)", self.get_mark())
+            super().fetch_flow_collection_start(TokenClass)
+
 
 _INT_TAG = "tag:yaml.org,2002:int"
+_STR_TAG = "tag:yaml.org,2002:str"
 _MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
@@ -217,7 +261,7 @@ class _Doc:
             loader = _Loader(text)
             node = loader.get_single_node()
             if node is not None:
-                self._inspect(node)
+                self._inspect(node, loader)
                 self.data = loader.construct_document(node)
             else:
                 self.data = None
@@ -238,18 +282,21 @@ class _Doc:
             ch = exc.character if isinstance(exc.character, int) else ord(exc.character)
             problem = f"control character U+{ch:04X} at offset {exc.position} is not allowed (a gains file is YAML text)"
         else:
-            line = f":{mark.line + 1}" if mark is not None else ""
+            # libyaml puts an error at the end of the stream on a line after the last one
+            line = f":{min(mark.line + 1, text.count(chr(10)) + 1)}" if mark is not None else ""
             problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
             if problem == "but found another document":
                 problem = "one document expected, found a second one ('---')"
-            elif "'\\t'" in problem:
-                problem += " (indent with spaces, not tabs)"
+            if mark is not None and "\t" in (text.splitlines()[mark.line:mark.line + 1] or [""])[0]:
+                problem += " (a tab on this line: indent with spaces)"
+        if isinstance(exc, _Refused):
+            return ConfigError(f"{self.source}{line}: refused: {problem}.")
         return ConfigError(f"{self.source}{line}: not valid YAML: {problem}.")
 
     def _at(self, node) -> str:
         return f"{self.source}:{node.start_mark.line + 1}"
 
-    def _inspect(self, root) -> None:
+    def _inspect(self, root, loader) -> None:
         """Budget, recursion, duplicate keys and integer length on the node graph."""
         size: dict[int, int] = {}
         depth: dict[int, int] = {}
@@ -264,10 +311,22 @@ class _Doc:
                                   "inside itself) is not allowed.")
             active.add(k)
             n, d = 1, 0
+            if node.tag not in loader.yaml_constructors and node.tag != _MERGE_TAG:
+                raise ConfigError(f"{self._at(node)}: {path or 'the document'}: unknown YAML tag {node.tag!r} (a gains "
+                                  "file needs none).")
             if isinstance(node, yaml.ScalarNode):
                 if node.tag == _INT_TAG and len(node.value) > MAX_INT_DIGITS:
                     raise ConfigError(f"{self._at(node)}: {path or 'the document'} must be a number of at most "
                                       f"{MAX_INT_DIGITS} digits, got an integer of {len(node.value)} characters.")
+                if node.tag not in (_STR_TAG, _MERGE_TAG):   # e.g. `!!int fast`: the constructor's error, located
+                    try:
+                        loader.construct_object(node)
+                    except (yaml.YAMLError, ValueError, TypeError, OverflowError) as exc:
+                        what = (f"no constructor for the tag {node.tag}" if isinstance(exc, yaml.constructor.ConstructorError)
+                                else getattr(exc, "problem", None) or str(exc))
+                        raise ConfigError(f"{self._at(node)}: {path or 'the document'}: cannot read "
+                                          f"{_fmt(node.value)} as {node.tag.rsplit(':', 1)[-1]} "
+                                          f"({' '.join(str(what).split())[:2 * _SHOW]}).") from None
             elif isinstance(node, yaml.SequenceNode):
                 for i, child in enumerate(node.value):
                     n += visit(child, f"{path}[{i}]")
@@ -489,7 +548,7 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
     if not isinstance(ref, dict):
         raise doc.error("reference", f"reference must be a mapping, got {_fmt(ref)}.")
     kind = ref.get("kind", "hover")
-    if kind not in _REFERENCE_KEYS:
+    if not isinstance(kind, str) or kind not in _REFERENCE_KEYS:
         raise doc.error("reference.kind", f"reference.kind must be one of {', '.join(_REFERENCE_KEYS)}, got {_fmt(kind)}.")
     _mapping(doc, ref, "reference", _REFERENCE_KEYS[kind])
     params: dict = {}
@@ -565,8 +624,11 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
         raise doc.error("controller.split", f"controller.split must be 'paper' or 'mass_weighted', got {_fmt(split)}.")
 
     name = top.get("name", Path(source).stem)
-    if not isinstance(name, str) or not name:
+    if not isinstance(name, str) or not name.strip():
         raise doc.error("name", f"name must be a non-empty string, got {_fmt(name)}.")
+    if len(name) > MAX_NAME or not name.isprintable():
+        raise doc.error("name", f"name must be one printable line of at most {MAX_NAME} characters (it names "
+                                f"report folders and JUnit suites), got {_fmt(name)}.")
     return VerifyConfig(name=name, source=source, sha256=hashlib.sha256(text.encode()).hexdigest(),
                         vehicle=vehicle, gains=gains, reference=reference, certificate=certificate,
                         requirements=requirements, simulation=simulation, split=split, **limits)
@@ -588,7 +650,9 @@ def _reference_thrust(doc: _Doc, cfg: VerifyConfig) -> tuple[float, float]:
     T = cfg.simulation.horizon
     t = np.linspace(0.0, T, max(2, min(int(round(T / _REFERENCE_DT)) + 1, 200_001)))
     try:
-        f = flat.flag(cfg.reference.build().flat(t), v, t=t).thrust[:, 0]
+        with warnings.catch_warnings(), np.errstate(all="ignore"):   # overflow is reported below, once
+            warnings.simplefilter("ignore")
+            f = flat.flag(cfg.reference.build().flat(t), v, t=t).thrust[:, 0]
     except (FlatnessError, ConfigError) as exc:
         raise doc.error("reference", f"reference ({cfg.reference.kind}) cannot be flown by this vehicle: "
                                      f"{' '.join(str(exc).split())}") from None
@@ -606,6 +670,9 @@ def _check_feasible(doc: _Doc, cfg: VerifyConfig) -> None:
     mq, ml, l, g = (float(x) for x in (v.quad_mass, v.load_mass, v.cable_length, v.gravity))
     H = (mq + ml) * g
     hover = f"the hover thrust (m_Q + m_L) g = ({mq:g} + {ml:g}) x {g:g} = {H:.6g} N"
+    if not math.isfinite(H) or not math.isfinite(H / (mq * l)):
+        raise doc.error("vehicle", f"vehicle: {hover} and kappa = (m_Q + m_L) g/(m_Q l) = {H / (mq * l):.6g} 1/s^2 "
+                                   f"(l = {l:g} m) must be finite.")
     tmax, tmin = cfg.thrust_max, cfg.thrust_min
     if tmax is not None and not H < tmax:
         raise doc.error("vehicle.thrust_max", f"vehicle.thrust_max = {tmax:g} N is not above {hover} "

@@ -50,8 +50,61 @@ def test_malformed_case_gives_its_line(name):
     with pytest.raises(ConfigError) as exc:
         config.load(path)
     msg = str(exc.value)
-    assert msg == EXPECTED[name].replace("{file}", str(path))
+    want = EXPECTED[name].replace("{file}", str(path))
+    if config._CParser is None and "not valid YAML" in want:   # pure-Python PyYAML words its errors differently
+        want = want.split("not valid YAML")[0]
+        assert msg.startswith(want + "not valid YAML"), msg
+    else:
+        assert msg == want
     assert "\n" not in msg and msg.startswith(f"{path}")
+
+
+def _base():
+    return EXAMPLE.read_text()
+
+
+# documents of about 1 MiB (just under the limit) that a pure-Python parser needs seconds for
+BIG = {
+    "many keys": (lambda n: "synthesis:\n" + "".join(f"  k{i}: {i}\n" for i in range(n // 8)),
+                  "more than 10000 YAML nodes"),
+    "long flow list": (lambda n: "synthesis: [" + "1," * (n // 2 - 10) + "1]\n", "more than 10000 YAML nodes"),
+    "many anchors": (lambda n: "synthesis:\n" + "".join(f"  k{i}: &a{i} 1\n" for i in range(n // 14)),
+                     "more than 10000 YAML nodes"),
+    "one long comment": (lambda n: "# " + "x" * (n - 10) + "\n", None),
+    "one long scalar": (lambda n: "synthesis: " + "x" * (n - 20) + "\n", None),
+    "many comment lines": (lambda n: "#\n" * (n // 2 - 10), None),
+    "deep flow": (lambda n: "synthesis: " + "[" * (n // 2 - 10) + "]" * (n // 2 - 10) + "\n",
+                  "YAML nested deeper than 32 levels"),
+    "deep block": (lambda n: "synthesis:\n" + "".join(" " * (i + 1) + f"k{i}:\n" for i in range(1400)),
+                   "YAML nested deeper than 32 levels"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BIG))
+def test_big_documents_are_cheap(case):
+    """Near the size limit, every shape of document is accepted or refused in well under the
+    CLI's budget (in-process; libyaml scans, the composer stops at its limits)."""
+    make, needle = BIG[case]
+    base = _base()
+    n = config.MAX_BYTES - len(base) - 64
+    extra = make(n)
+    if len(extra) > n:                       # cut at a line end
+        extra = extra[: extra.rindex("\n", 0, n) + 1]
+    text = base + extra
+    assert config.MAX_BYTES // 2 < len(text.encode()) <= config.MAX_BYTES
+    t0 = time.perf_counter()
+    try:
+        c = config.loads(text, "big.yaml")
+        err = None
+    except ConfigError as exc:
+        err = str(exc)
+    dt = time.perf_counter() - t0
+    print(f"{case}: {dt:.3f} s: {err}")
+    if needle is None:
+        assert err is None and c.name == "hummingbird-certified"
+    else:
+        assert err is not None and err.startswith("big.yaml:") and needle in err
+    assert dt < TIME_BUDGET_S / 2
 
 
 def _run_cli(args, env=None, cwd=None):
@@ -179,3 +232,26 @@ def test_aliases_within_budget_load():
 def test_example_files_still_load():
     for p in sorted((ROOT / "examples").glob("*.yaml")):
         assert config.load(p).source == str(p)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+_YAML_BITS = st.sampled_from(["[", "]", "{", "}", ",", ":", "- ", "&a ", "*a", "! ", "!!str ", "!!int ", "? ", "|",
+                              ">", "#", "'", '"', "\t", "\n", "  ", "---\n", "...\n", "<<: ", "1e999", "9" * 40,
+                              ".nan", "~", "\x00", "\ufeff", "\u2028", "%YAML 1.2\n"])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.data())
+def test_mutated_example_never_crashes(data):
+    """Random YAML-significant edits of a real gains file: it loads or gives one ConfigError line
+    naming the file, never another exception."""
+    text = _base()
+    for _ in range(data.draw(st.integers(1, 4))):
+        i = data.draw(st.integers(0, len(text)))
+        text = text[:i] + data.draw(_YAML_BITS) + text[i + data.draw(st.integers(0, 3)):]
+    try:
+        config.loads(text, "m.yaml")
+    except ConfigError as exc:
+        msg = str(exc)
+        assert msg.startswith("m.yaml") and "\n" not in msg, msg

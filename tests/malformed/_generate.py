@@ -56,6 +56,12 @@ cases["string-gain"] = BASE.replace("kd: 0.8", "kd: fast")
 cases["unknown-key"] = BASE.replace("load_attitude:", "load_atitude:")
 cases["nul-byte"] = BASE.replace("kd: 0.12", "kd: 0.12\x00")
 cases["bad-yaml"] = BASE.replace("{kp: 0.02, kd: 0.12}", "{kp: 0.02, kd: 0.12")
+cases["reference-kind-list"] = BASE + "reference: {kind: [hover]}\n"
+cases["reference-overflow"] = BASE + "reference: {kind: sinusoid, amplitude: [1.0e300, 1.0e300], frequency_hz: 1.0e300}\n"
+cases["python-tag"] = BASE.replace("kp: 3600.0", "kp: !!python/object/apply:os.system [echo]")
+cases["int-tag-on-word"] = BASE.replace("kp: 3600.0", "kp: !!int fast")
+cases["name-too-long"] = BASE.replace("name: base", "name: " + "n" * 300)
+cases["tiny-cable"] = BASE.replace("cable_length: 1.0", "cable_length: 1.0e-320")
 for name, text in cases.items():
     (HERE / f"{name}.yaml").write_text(text, encoding="utf-8")
 (HERE / "non-utf8.yaml").write_bytes(BASE.replace("name: base", "name: b\xe4se").encode("latin-1"))
