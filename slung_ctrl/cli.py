@@ -26,7 +26,7 @@ from pathlib import Path
 
 from . import __version__
 
-__all__ = ["main", "build_parser", "expand_inputs"]
+__all__ = ["main", "build_parser", "expand_inputs", "report_folders"]
 
 PROG = "slung-verify"
 DEBUG_ENV = "SLUNG_DEBUG"
@@ -112,17 +112,25 @@ def expand_inputs(items: list[str]) -> list[tuple[str, str | None]]:
     return out
 
 
-def _check_output(opt: str, path: Path | None) -> str | None:
-    """A usage error for an output path that cannot be written, else None (checked before any work)."""
+def _check_output(opt: str, path: Path | None, *, folder: bool = False) -> str | None:
+    """A usage error for an output path that cannot be written, else None (checked before any work).
+
+    Missing parent folders are fine (they are created when the output is written, like
+    ``--report``'s): the nearest existing ancestor must be a writable folder.
+    """
     if path is None:
         return None
-    if path.is_dir():
+    if not folder and path.is_dir():
         return f"{path}: {opt} must name a file, got a folder."
-    parent = path.parent
-    if not parent.is_dir():
-        return f"{path}: {opt}: the folder '{parent}' does not exist."
-    if not os.access(parent, os.W_OK | os.X_OK):
-        return f"{path}: {opt}: the folder '{parent}' is not writable."
+    if folder and path.exists() and not path.is_dir():
+        return f"{path}: {opt} must name a folder, got a file."
+    ancestor = path.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        return f"{path}: {opt}: '{ancestor}' is not a folder."
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        return f"{path}: {opt}: the folder '{ancestor}' is not writable."
     return None
 
 
@@ -135,6 +143,14 @@ def _verify(config, *, quick: bool, seed: int | None, progress):
 
 def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "report"
+
+
+def report_folders(reports) -> list[str]:
+    """The ``--report DIR/<folder>`` of each report with several inputs: the slug of its name,
+    made unique in input order (``<name>``, ``<name>-2``, ...; :func:`.verify.output.unique_names`)."""
+    from .verify.output import unique_names
+
+    return unique_names(_slug(r.name) for r in reports)
 
 
 def _internal(output, path: str, exc: BaseException, during: str = ""):
@@ -169,8 +185,9 @@ def _run(args: argparse.Namespace) -> int:
     from .verify import output
 
     # Usage problems are found before minutes of verification, and leave no files behind.
-    for opt, path in (("--json", args.json), ("--junit", args.junit)):
-        msg = _check_output(opt, path)
+    for opt, path, folder in (("--json", args.json, False), ("--junit", args.junit, False),
+                              ("--report", args.report, True)):
+        msg = _check_output(opt, path, folder=folder)
         if msg:
             _err(msg)
             return 2
@@ -248,18 +265,27 @@ def _run(args: argparse.Namespace) -> int:
 
 def _write_outputs(args, outcomes, reports, multi: bool, output) -> int:
     """Write --json, --junit and --report; returns 0, 2 (cannot write) or 3 (internal error)."""
+    def json_job():
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        output.write_json(args.json, output.json_document(outcomes, multi=multi, timings=args.timings))
+
+    def junit_job():
+        args.junit.parent.mkdir(parents=True, exist_ok=True)
+        output.write_junit(args.junit, outcomes, timings=args.timings)
+
+    def reports_job():
+        from .report import write_report
+
+        # inputs that share a name get distinct folders: <name>, <name>-2, ... in input order
+        for r, folder in zip(reports, report_folders(reports)):
+            write_report(r, args.report if not multi else args.report / folder)
+
     jobs = []
     if args.json is not None:
-        jobs.append((args.json, lambda: output.write_json(args.json, output.json_document(
-            outcomes, multi=multi, timings=args.timings))))
+        jobs.append((args.json, json_job))
     if args.junit is not None:
-        jobs.append((args.junit, lambda: output.write_junit(args.junit, outcomes, timings=args.timings)))
+        jobs.append((args.junit, junit_job))
     if args.report is not None:
-        def reports_job():
-            from .report import write_report
-
-            for r in reports:
-                write_report(r, args.report if not multi else args.report / _slug(r.name))
         jobs.append((args.report, reports_job))
     code = 0
     for path, job in jobs:

@@ -148,10 +148,49 @@ def test_usage_errors_exit_two(argv, capsys, no_pipeline):
     assert "usage: slung-verify" in err and "Traceback" not in err
 
 
-def test_output_folder_missing_is_usage_error(tmp_path, capsys, no_pipeline):
+def test_output_under_a_file_is_usage_error(tmp_path, capsys, no_pipeline):
     g = write_gains(tmp_path, "ok")
-    assert cli.main([str(g), "--json", str(tmp_path / "nope" / "o.json")]) == 2
-    assert one_stderr_line(capsys.readouterr().err).startswith(str(tmp_path / "nope" / "o.json"))
+    for opt in ("--json", "--junit", "--report"):
+        target = tmp_path / "ok.yaml" / "sub" / "o.out"
+        assert cli.main([str(g), opt, str(target)]) == 2
+        line = one_stderr_line(capsys.readouterr().err)
+        assert line.startswith(f"{target}: {opt}: '{g}' is not a folder"), line
+    assert cli.main([str(g), "--report", str(g)]) == 2
+    assert "--report must name a folder, got a file" in one_stderr_line(capsys.readouterr().err)
+    assert sorted(os.listdir(tmp_path)) == ["ok.yaml"]
+
+
+def test_missing_output_folders_are_created(tmp_path, fake_pipeline, capsys):
+    g = write_gains(tmp_path, "ok")
+    js, xml = tmp_path / "out" / "a" / "verdict.json", tmp_path / "out" / "b" / "junit.xml"
+    assert cli.main([str(g), "--json", str(js), "--junit", str(xml)]) == 0
+    assert json.loads(js.read_text())["name"] == "ok"
+    assert ET.parse(xml).getroot().find("testsuite").get("name") == "ok"
+
+
+def test_bad_input_creates_no_output_folder(tmp_path, capsys):
+    bad = write_gains(tmp_path, "bad", "gains: {}\n")
+    assert cli.main([str(bad), "--json", str(tmp_path / "out" / "v.json"), "--junit", str(tmp_path / "o2" / "j.xml")]) == 2
+    assert sorted(os.listdir(tmp_path)) == ["bad.yaml"]
+
+
+def test_shared_names_get_distinct_folders_and_suites(tmp_path, fake_pipeline, monkeypatch, capsys):
+    """Two files (and a third differing only in case) named alike: report folders <name>,
+    <name>-2, <name>-3 in input order, and unique JUnit suite names; the JSON keeps the names."""
+    import slung_ctrl.report as rep
+
+    for stem, name in (("a", "same"), ("b", "same"), ("c", "Same"), ("d", "same-2")):
+        write_gains(tmp_path, stem, BASE_YAML.format(name=name))
+    seen = []
+    monkeypatch.setattr(rep, "write_report", lambda r, d: seen.append((r.name, Path(d).name)))
+    xml, js = tmp_path / "j.xml", tmp_path / "v.json"
+    files = [str(tmp_path / f"{s}.yaml") for s in "abcd"]
+    assert cli.main(files + ["--report", str(tmp_path / "rep"), "--junit", str(xml), "--json", str(js)]) == 0
+    assert seen == [("same", "same"), ("same", "same-2"), ("Same", "Same-3"), ("same-2", "same-2-2")]
+    suites = [s.get("name") for s in ET.parse(xml).getroot().findall("testsuite")]
+    assert suites == ["same", "same-2", "Same-3", "same-2-2"]
+    assert [r["name"] for r in json.loads(js.read_text())["reports"]] == ["same", "same", "Same", "same-2"]
+    assert cli.report_folders([report_with_verdict("x", "pass")] * 3) == ["x", "x-2", "x-3"]
 
 
 def test_report_option(tmp_path, capsys, monkeypatch):
@@ -658,3 +697,65 @@ def test_examples_full_run(path, tmp_path, capsys):
     assert cli.main([str(path), "--json", str(tmp_path / "r.json"), "--timings"]) == EXIT_CODES[want]
     doc = json.loads((tmp_path / "r.json").read_text())
     assert doc["verdict"] == want and doc["settings"]["quick"] is False and "timings" in doc
+
+
+# --------------------------------------------------------------------------- the README's CI recipe
+
+def readme_ci_command() -> list[str]:
+    """The `slung-verify ...` line of the README's GitHub Actions job, split as a shell would."""
+    import shlex
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    m = re.search(r"^\s*run: (slung-verify [^\n#]+)$", text, re.M)
+    assert m, "the README's CI job has no `run: slung-verify ...` line"
+    return shlex.split(m.group(1))
+
+
+def _run_readme_recipe(tmp_path, extra: list[str], files: list[Path]):
+    """The README's command in a fresh folder holding `gains/` = a copy of ``files`` from
+    examples/ (and nothing else: no out/ folder), as the console script would run it."""
+    import shutil
+
+    argv = readme_ci_command()
+    assert argv[0] == "slung-verify" and "gains/" in argv
+    (tmp_path / "gains").mkdir()
+    for f in files:
+        shutil.copy(f, tmp_path / "gains" / f.name)
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "CI": "true"}
+    code = "import sys; from slung_ctrl.cli import main; sys.exit(main(sys.argv[1:]))"
+    p = subprocess.run([sys.executable, "-c", code, *argv[1:], *extra], cwd=tmp_path, env=env,
+                       capture_output=True, text=True, timeout=3000)
+    return argv, p
+
+
+def _check_recipe_outputs(tmp_path, argv, p, files):
+    want = [expected_verdict(f) for f in files]
+    assert p.returncode == output.worst_exit(EXIT_CODES[w] for w in want), p.stderr
+    assert p.stderr == "", p.stderr
+    out = {a: tmp_path / argv[argv.index(a) + 1] for a in ("--json", "--junit", "--report")}
+    doc = json.loads(out["--json"].read_text())
+    assert [r["verdict"] for r in doc["reports"]] == want and doc["errors"] == []
+    suites = [s.get("name") for s in ET.parse(out["--junit"]).getroot().findall("testsuite")]
+    assert len(suites) == len(files) == len(set(suites))
+    folders = cli.report_folders([report_with_verdict(r["name"], "pass") for r in doc["reports"]])
+    assert sorted(os.listdir(out["--report"])) == sorted(folders)
+    for folder in folders:
+        assert (out["--report"] / folder / "report.html").read_bytes().startswith(b"<!DOCTYPE html>")
+        assert (out["--report"] / folder / "report.pdf").read_bytes().startswith(b"%PDF-")
+
+
+@needs_pipeline
+def test_readme_ci_recipe_on_a_copy_of_examples_quick(tmp_path):
+    """The README's CI command line on a copy of two examples (one passing, one failing) in an
+    empty folder (out/ missing), with --quick appended to keep the default suite short; the
+    slow test runs it as written on all of examples/."""
+    files = [ROOT / "examples" / "hummingbird-certified.yaml", ROOT / "examples" / "fail-unstable.yaml"]
+    argv, p = _run_readme_recipe(tmp_path, ["--quick"], files)
+    _check_recipe_outputs(tmp_path, argv, p, sorted(files))
+
+
+@pytest.mark.slow
+@needs_pipeline
+def test_readme_ci_recipe_as_written(tmp_path):
+    argv, p = _run_readme_recipe(tmp_path, [], EXAMPLES)
+    _check_recipe_outputs(tmp_path, argv, p, EXAMPLES)

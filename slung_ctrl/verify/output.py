@@ -39,7 +39,7 @@ import numpy as np
 from .results import SCHEMA_VERSION, VerifyReport, jsonable
 
 __all__ = [
-    "JSON_DIGITS", "WIDTH", "EXIT_SEVERITY", "VERDICT_OF_EXIT", "InputError", "worst_exit", "fmt_num",
+    "JSON_DIGITS", "WIDTH", "EXIT_SEVERITY", "VERDICT_OF_EXIT", "InputError", "worst_exit", "unique_names", "fmt_num",
     "format_report", "format_timings", "format_overall", "stable", "json_document", "dumps_json",
     "write_json", "junit_tree", "write_junit", "atomic_write", "ProgressBar", "progress_wanted",
 ]
@@ -79,6 +79,20 @@ class InputError:
 
     def to_dict(self) -> dict:
         return {"source": self.source, "message": self.message, "exit_code": self.exit_code, "kind": self.kind}
+
+
+def unique_names(names: Iterable[str]) -> list[str]:
+    """``names`` made distinct in order: a repeat of ``x`` becomes ``x-2``, ``x-3``, ... (compared
+    case-insensitively, for case-insensitive file systems); deterministic by input order."""
+    used: set[str] = set()
+    out = []
+    for name in names:
+        cand, k = name, 2
+        while cand.casefold() in used:
+            cand, k = f"{name}-{k}", k + 1
+        used.add(cand.casefold())
+        out.append(cand)
+    return out
 
 
 def worst_exit(codes: Iterable[int]) -> int:
@@ -300,13 +314,16 @@ def junit_tree(outcomes: Sequence[VerifyReport | InputError], *, timings: bool =
     checks (the paper's printed conditions, info) are passing testcases whose
     ``<system-out>`` states their status, so that CI marks exactly what the exit code gates.
     An input without a report is a suite of one testcase ``input.load`` (bad input) or
-    ``input.verify`` (internal error) with an ``<error>``.
+    ``input.verify`` (internal error) with an ``<error>``. Suite names are unique
+    (:func:`unique_names`: a repeated name gets ``-2``, ``-3``, ... in input order).
     """
     root = ET.Element("testsuites", name="slung-verify")
     totals = {"tests": 0, "failures": 0, "errors": 0}
-    for o in outcomes:
+    # suite names must be unique (CI tools merge suites of one name): repeats get -2, -3, ...
+    names = unique_names(_x(o.source if isinstance(o, InputError) else o.name) for o in outcomes)
+    for o, suite_name in zip(outcomes, names):
         if isinstance(o, InputError):
-            suite = ET.SubElement(root, "testsuite", name=_x(o.source), tests="1", failures="0", errors="1",
+            suite = ET.SubElement(root, "testsuite", name=suite_name, tests="1", failures="0", errors="1",
                                   skipped="0")
             case = ET.SubElement(suite, "testcase", classname="input",
                                  name="input.load" if o.exit_code == 2 else "input.verify")
@@ -317,7 +334,7 @@ def junit_tree(outcomes: Sequence[VerifyReport | InputError], *, timings: bool =
             continue
         n_fail = sum(c.required and c.status == "fail" for c in o.checks)
         n_err = sum(c.required and c.status == "inconclusive" for c in o.checks)
-        attrs = {"name": _x(o.name), "tests": str(len(o.checks)), "failures": str(n_fail), "errors": str(n_err),
+        attrs = {"name": suite_name, "tests": str(len(o.checks)), "failures": str(n_fail), "errors": str(n_err),
                  "skipped": "0"}
         if timings and o.timings:
             attrs["time"] = f"{sum(float(v) for v in dict(o.timings).values()):.3f}"
