@@ -345,9 +345,16 @@ def test_table_lists_every_check_failing_required_first(capsys):
     assert "LMI solver failed on every box" in lines[pos["roa.certificate"] + 1]
     assert "phase margin at crossover" not in text
     row = lines[pos["linear.hover.quad_attitude.phase_margin"]].split()
-    assert row == ["*", "linear.hover.quad_attitude.phase_margin", "pass", "76.35", "45", "0.6966", "deg"]
-    assert lines[pos["prop3.eq40"]].split() == ["prop3.eq40", "info", "15", "nan", "nan", "N/rad"]
+    # the headroom column is absolute, in the unit: 76.35 - 45 = 31.35 deg (the margin 0.6966 is relative)
+    assert row == ["*", "linear.hover.quad_attitude.phase_margin", "pass", "76.35", "45", "31.35", "deg"]
+    assert lines[pos["prop3.eq40"]].split() == ["prop3.eq40", "info", "15", "nan", "-", "N/rad"]
     assert lines[pos["linear.hover.quad_attitude.gain_margin"]].split()[3:6] == ["inf", "6", "inf"]
+    assert lines[pos["prop2.eq33"]].split()[2:] == ["4.75", "1.122", "-3.627", "1/s"]   # smaller is better
+    assert lines[pos["roa.certificate"]].split()[3:] == ["0", "1", "-"]               # a flag has no distance
+    # the printed conditions have their own section, after the gating and the other checks
+    head = next(i for i, ln in enumerate(lines) if ln.startswith("the paper's conditions as printed"))
+    assert "several are wrong" in lines[head] and pos["prop2.eq33"] > head
+    assert max(pos[c.id] for c in r.checks if c.required) < head
     summary = text[text.index("(* = required"):]
     assert "verdict: FAIL (exit 1)" in summary and "1 required fail, 1 inconclusive" in summary
     assert "load_position +-0.1235 m" in summary and "1.235 x required" in summary
@@ -360,7 +367,7 @@ def test_table_long_id_gets_own_line():
     lines = text.splitlines()
     i = next(i for i, ln in enumerate(lines) if long_id in ln)
     assert lines[i].split() == ["*", long_id]
-    assert lines[i + 1].split() == ["pass", "2", "0", "1"]
+    assert lines[i + 1].split() == ["pass", "2", "0", "2"]
     assert all(len(ln) <= MAX_WIDTH for ln in lines if long_id not in ln)
 
 
@@ -759,3 +766,35 @@ def test_readme_ci_recipe_on_a_copy_of_examples_quick(tmp_path):
 def test_readme_ci_recipe_as_written(tmp_path):
     argv, p = _run_readme_recipe(tmp_path, [], EXAMPLES)
     _check_recipe_outputs(tmp_path, argv, p, EXAMPLES)
+
+
+# --------------------------------------------------------------------------- headroom
+
+def test_headroom_is_absolute_and_signed_by_the_good_side():
+    from slung_ctrl.verify.results import headroom_of
+
+    assert headroom_of(18.08, 6.0, (18.08 - 6.0) / 6.0) == pytest.approx(12.08)       # larger is better, dB
+    assert headroom_of(4.0, 6.0, (4.0 - 6.0) / 6.0) == pytest.approx(-2.0)
+    assert headroom_of(0.02, 0.05, (0.05 - 0.02) / 0.05) == pytest.approx(0.03)       # smaller is better, m
+    assert headroom_of(0.08, 0.05, (0.05 - 0.08) / 0.05) == pytest.approx(-0.03)
+    assert headroom_of(-0.1, 0.0, 0.1) == pytest.approx(0.1)                          # max real eig < 0
+    assert headroom_of(math.inf, 6.0, math.inf) == math.inf
+    assert headroom_of(0.0, 0.0, -0.0) == 0.0                                         # 0 failures of 0 allowed
+    assert math.isnan(headroom_of(1.0, 1.0, 1.0)) and math.isnan(headroom_of(0.0, 1.0, -1.0))   # flags
+    assert math.isnan(headroom_of(math.nan, 1.0, -math.inf))
+    c = CheckResult(id="x", status="pass", value=0.1, threshold=0.2, margin=0.2, headroom=0.01)
+    assert c.headroom == 0.01                                                          # given (an interval)
+    d = c.to_dict()
+    assert d["headroom"] == 0.01 and d["margin"] == 0.2                               # both in the JSON
+
+
+def test_json_has_headroom_beside_the_relative_margin(tmp_path, monkeypatch):
+    g = write_gains(tmp_path, "ok")
+    monkeypatch.setattr(cli, "_verify", lambda c, **k: make_report(c.name))
+    out = tmp_path / "r.json"
+    cli.main([str(g), "--json", str(out)])
+    by_id = {c["id"]: c for c in json.loads(out.read_text())["checks"]}
+    pm = by_id["linear.hover.quad_attitude.phase_margin"]
+    assert pm["margin"] == pytest.approx(0.696564783423, rel=JSON_REL)
+    assert pm["headroom"] == pytest.approx(76.34541525402449 - 45.0, rel=JSON_REL)
+    assert by_id["roa.certificate"]["headroom"] is None                                # NaN -> null

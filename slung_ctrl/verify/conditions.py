@@ -679,7 +679,7 @@ def check_conditions(
         mar = min(c2 - lo43, hi43 - c2) / hi43
         st = "pass" if mar > 0 else "fail"
         out.append(CheckResult(id="prop3.eq43.corrected", status=st, value=c2, threshold=hi43, margin=mar,
-                               unit="1/s", required=True,
+                               unit="1/s", required=True, headroom=min(c2 - lo43, hi43 - c2),
                                detail=f"Exact PD interval of the corrected W_x: {lo43:.6g} < c2 < {hi43:.6g} (a lower bound "
                                       "is needed for beta > 0, P3-4). Margin: relative min(c2 - lo, hi - c2)/hi."))
     else:

@@ -40,7 +40,7 @@ from .results import SCHEMA_VERSION, VerifyReport, jsonable
 
 __all__ = [
     "JSON_DIGITS", "WIDTH", "EXIT_SEVERITY", "VERDICT_OF_EXIT", "InputError", "worst_exit", "unique_names", "fmt_num",
-    "format_report", "format_timings", "format_overall", "stable", "json_document", "dumps_json",
+    "format_report", "format_timings", "format_overall", "check_sections", "is_printed_condition", "fmt_headroom", "stable", "json_document", "dumps_json",
     "write_json", "junit_tree", "write_junit", "atomic_write", "ProgressBar", "progress_wanted",
 ]
 
@@ -127,32 +127,71 @@ def _one_line(s: str) -> str:
     return " ".join(str(s).split())
 
 
-def _row(marker, cid, status, value, threshold, margin, unit, w_id, w_unit) -> str:
-    return (f"{marker:1} {cid:<{w_id}} {status:<12} {value:>10} {threshold:>10} {margin:>10} "
+def _row(marker, cid, status, value, threshold, headroom, unit, w_id, w_unit) -> str:
+    return (f"{marker:1} {cid:<{w_id}} {status:<12} {value:>10} {threshold:>10} {headroom:>10} "
             f"{unit:<{w_unit}}").rstrip()
 
 
-def format_report(report: VerifyReport, *, width: int = WIDTH) -> str:
-    """The terminal table of one report: every check, failing required checks first.
+#: Suffixes of the corrected / exact forms of a printed condition id ``prop*.X``.
+CORRECTED_SUFFIXES = (".corrected", ".exact")
+PRINTED_LABEL = ("the paper's conditions as printed (Props. 1-3): never gating, several are wrong as printed "
+                 "(see analysis/ERRATA.md)")
+OTHER_LABEL = "not gating: corrected conditions, rate certificates and info"
 
-    Columns: required marker (``*``), id, status, value, threshold, margin, unit. Required
-    checks that did not pass come first, each followed by its ``detail``; then the other
-    checks in report order; then :func:`format_summary`. Lines stay within ``width`` columns
-    (an id longer than its column gets a line of its own).
+
+def is_printed_condition(c) -> bool:
+    """True for a non-gating check of a Prop. 1-3 condition exactly as printed (``prop*.X``, not
+    ``.corrected``/``.exact``)."""
+    return (not c.required and c.id.startswith("prop")
+            and not any(c.id.endswith(suf) for suf in CORRECTED_SUFFIXES))
+
+
+def check_sections(report: VerifyReport) -> tuple[list, list, list]:
+    """(gating, other, printed): the required checks, failures first (fail, then inconclusive,
+    then the rest in report order); the other non-gating checks; the paper's printed conditions
+    (:func:`is_printed_condition`), both in report order."""
+    failing = report.failing()
+    seen = {id(c) for c in failing}
+    gating = failing + [c for c in report.checks if c.required and id(c) not in seen]
+    printed = [c for c in report.checks if is_printed_condition(c)]
+    other = [c for c in report.checks if not c.required and not is_printed_condition(c)]
+    return gating, other, printed
+
+
+def fmt_headroom(c) -> str:
+    """The absolute headroom of a check for a table: ``-`` where it has none to show (a pass/fail
+    flag), ``nan`` where its value could not be computed."""
+    h = c.headroom
+    if h is None or (isinstance(h, float) and math.isnan(h)):
+        return "nan" if math.isnan(c.value) else "-"
+    return fmt_num(h)
+
+
+def format_report(report: VerifyReport, *, width: int = WIDTH) -> str:
+    """The terminal table of one report, in sections.
+
+    1. The gating (required) checks: those that did not pass first (fail, then inconclusive),
+       each followed by its ``detail``, then the passing ones.
+    2. The other non-gating checks (corrected conditions, rate certificates, info).
+    3. The paper's printed Prop. 1-3 conditions, labelled as such (several are wrong).
+
+    Columns: required marker (``*``), id, status, value, threshold, headroom, unit. The
+    headroom is absolute, in the check's unit (value - threshold, signed so that > 0 is room
+    to spare); the relative margin is in the JSON. Then :func:`format_summary`. Lines stay
+    within ``width`` columns (an id longer than its column gets a line of its own).
     """
     checks = list(report.checks)
-    failing = report.failing()
-    failing_ids = {id(c) for c in failing}
-    rest = [c for c in checks if id(c) not in failing_ids]
+    gating, other, printed = check_sections(report)
+    failing_ids = {id(c) for c in report.failing()}
     w_unit = max([4] + [len(c.unit) for c in checks])
     fixed = 2 + 1 + 12 + 3 * 11 + 1 + w_unit       # everything but the id column
     w_id = max(8, min(max([2] + [len(c.id) for c in checks]), width - fixed))
+    rule = "-" * min(width, w_id + fixed)
     lines = [f"{report.name}  ({report.source}, sha256 {report.sha256[:12]})",
-             _row("", "id", "status", "value", "threshold", "margin", "unit", w_id, w_unit),
-             "-" * min(width, w_id + fixed)]
+             _row("", "id", "status", "value", "threshold", "headroom", "unit", w_id, w_unit), rule]
 
     def add(c, with_detail: bool) -> None:
-        cells = (c.status, fmt_num(c.value), fmt_num(c.threshold), fmt_num(c.margin), c.unit)
+        cells = (c.status, fmt_num(c.value), fmt_num(c.threshold), fmt_headroom(c), c.unit)
         marker = "*" if c.required else ""
         if len(c.id) > w_id:
             lines.append(f"{marker:1} {c.id}")
@@ -163,13 +202,25 @@ def format_report(report: VerifyReport, *, width: int = WIDTH) -> str:
             lines.append(textwrap.fill(_one_line(c.detail), width=width, initial_indent=" " * 6,
                                        subsequent_indent=" " * 6, break_on_hyphens=False))
 
-    for c in failing:
-        add(c, True)
-    if failing and rest:
-        lines.append("-" * min(width, w_id + fixed))
-    for c in rest:
-        add(c, False)
-    lines.append("(* = required: gates the verdict)")
+    def heading(text: str) -> None:
+        lines.append(rule)
+        lines.extend(textwrap.wrap(text, width=width, subsequent_indent="  ", break_on_hyphens=False))
+
+    lines.append("gating checks (* = required: these decide the verdict)")
+    for k, c in enumerate(gating):
+        if k and id(gating[k - 1]) in failing_ids and id(c) not in failing_ids:
+            lines.append("")                       # failures, then the passing ones
+        add(c, id(c) in failing_ids)
+    if other:
+        heading(OTHER_LABEL)
+        for c in other:
+            add(c, False)
+    if printed:
+        heading(PRINTED_LABEL)
+        for c in printed:
+            add(c, False)
+    lines.append(rule)
+    lines.append("(* = required: gates the verdict; headroom = value - threshold in the unit, > 0 is room to spare)")
     lines.extend(format_summary(report, width=width))
     return "\n".join(lines)
 
@@ -303,7 +354,8 @@ def _x(s: Any) -> str:
 def _summary(c) -> str:
     unit = f" {c.unit}" if c.unit else ""
     return (f"{c.id}: {c.status}, value {fmt_num(c.value)}{unit}, threshold {fmt_num(c.threshold)}{unit}, "
-            f"margin {fmt_num(c.margin)}")
+            f"headroom {fmt_headroom(c)}{unit if fmt_headroom(c) not in ('-', 'nan') else ''}, "
+            f"margin {fmt_num(c.margin)} (relative)")
 
 
 def junit_tree(outcomes: Sequence[VerifyReport | InputError], *, timings: bool = False) -> ET.ElementTree:

@@ -30,7 +30,8 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ["STATUSES", "CheckResult", "Certificate", "VerifyReport", "verdict_of", "jsonable", "SCHEMA_VERSION", "EXIT_CODES"]
+__all__ = ["STATUSES", "CheckResult", "Certificate", "VerifyReport", "verdict_of", "jsonable", "headroom_of",
+           "SCHEMA_VERSION", "EXIT_CODES"]
 
 STATUSES = ("pass", "fail", "inconclusive", "info")
 
@@ -69,6 +70,31 @@ def jsonable(x: Any, digits: int | None = None, *, strict: bool = False) -> Any:
     return x if strict else str(x)
 
 
+def headroom_of(value: float, threshold: float, margin: float) -> float:
+    """Absolute headroom of a check [its unit]: ``|value - threshold|`` with the sign of ``margin``.
+
+    Every check's ``margin`` is signed so that > 0 passes, and is (value - threshold) or
+    (threshold - value), absolute or divided by a positive scale; so its sign tells which side
+    of the threshold is good, and the result is value - threshold where larger is better and
+    threshold - value where smaller is better. NaN when any input is NaN, when the direction is
+    unknown (margin 0 with value != threshold), and for pass/fail flags (value and threshold in
+    {0, 1}, margin +-1: ``*.stable``, ``roa.certificate``), which have no distance to show.
+    """
+    v, t, m = float(value), float(threshold), float(margin)
+    if math.isnan(v) or math.isnan(t) or math.isnan(m):
+        return math.nan
+    if t == 1.0 and v in (0.0, 1.0) and abs(m) == 1.0:
+        return math.nan
+    d = v - t
+    if math.isnan(d):                          # inf - inf
+        return math.nan
+    if d == 0.0:
+        return 0.0
+    if m == 0.0:
+        return math.nan
+    return math.copysign(abs(d), m)
+
+
 def _freeze_mapping(m: Mapping | None) -> Mapping:
     return MappingProxyType(dict(m or {}))
 
@@ -98,6 +124,11 @@ class CheckResult:
     required : bool
         True when the check must pass for a verification gate to pass. Checks of the
         paper's printed conditions are never required: several are wrong (errata P2-*, P3-*).
+    headroom : float, optional
+        Absolute headroom in ``unit``: value - threshold, signed so that > 0 is room to spare
+        (threshold - value for checks where smaller is better). Default
+        :func:`headroom_of` (value, threshold, margin); give it where the check is not a
+        one-sided comparison of value with threshold (e.g. an interval).
     """
 
     id: str
@@ -108,12 +139,15 @@ class CheckResult:
     unit: str = ""
     detail: str = ""
     required: bool = False
+    headroom: float | None = None
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
             raise ConfigError(f"`status` must be one of {STATUSES}, got {self.status!r}.")
         for name in ("value", "threshold", "margin"):
             object.__setattr__(self, name, float(getattr(self, name)))
+        h = headroom_of(self.value, self.threshold, self.margin) if self.headroom is None else self.headroom
+        object.__setattr__(self, "headroom", float(h))
 
     @property
     def passed(self) -> bool:
@@ -126,6 +160,7 @@ class CheckResult:
             "id": self.id, "status": self.status, "value": jsonable(self.value),
             "threshold": jsonable(self.threshold), "margin": jsonable(self.margin),
             "unit": self.unit, "detail": self.detail, "required": bool(self.required),
+            "headroom": jsonable(self.headroom),
         }
 
 
