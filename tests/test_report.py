@@ -140,8 +140,9 @@ def test_html_is_balanced_and_self_contained(rendered):
 
 
 def n_figures(report) -> int:
-    """Bode, step and pole figures per operating point, plus the slices and the tracking run."""
-    return 3 * len(report.linear["points"]) + 2
+    """The first-screen summary, Bode, step and pole figures per operating point, the slices and
+    the tracking run."""
+    return 1 + 3 * len(report.linear["points"]) + 2
 
 
 def test_html_lists_every_check_and_embeds_every_figure(rendered, verified):
@@ -154,7 +155,7 @@ def test_html_lists_every_check_and_embeds_every_figure(rendered, verified):
     # the checks table has one row per check, failing ones first
     assert p.tags["figure"] == p.tags["svg"] == p.tags["figcaption"]
     assert p.tags["figure"] == n_figures(report)
-    for key in ("bode-hover", "step-hover", "poles-hover", "region-slices", "tracking"):
+    for key in ("summary", "bode-hover", "step-hover", "poles-hover", "region-slices", "tracking"):
         assert f'id="fig-{key}"' in rendered["html"]
     assert f"verdict {report.verdict.upper()}" in rendered["html"]
     assert report.sha256 in rendered["html"]
@@ -443,3 +444,63 @@ def test_cli_writes_the_report(tmp_path):
     assert (out / "report.html").read_bytes().startswith(b"<!DOCTYPE html>")
     assert (out / "report.pdf").read_bytes().startswith(b"%PDF-")
     shutil.rmtree(out)
+
+
+# --------------------------------------------------------------------------- first screen and sections
+
+def _section(html_text: str, anchor: str) -> str:
+    i = html_text.index(f'id="{anchor}"')
+    j = html_text.find("<section", i + 1)
+    return html_text[i: j if j > 0 else len(html_text)]
+
+
+def test_first_screen_is_verdict_gating_checks_and_one_figure(rendered, verified):
+    """The verdict section holds the banner, the gating checks (and nothing else) and the summary
+    figure; the printed conditions have their own section, labelled as the paper's, several wrong."""
+    _, report = verified
+    first = _section(rendered["html"], "verdict")
+    p = parse(first.split(">", 1)[1].rsplit("</section>", 1)[0])
+    assert first.count("<figure") == 1 and 'id="fig-summary"' in first
+    assert first.index("verdict verdict-") < first.index("<table") < first.index("<figure")
+    cells = p.cells
+    gating = [c.id for c in report.checks if c.required]
+    shown = [x for x in cells if x in {c.id for c in report.checks}]
+    assert sorted(shown) == sorted(gating)                        # gating checks only
+    assert not any(x.startswith("prop") for x in shown)
+    pm = next(c for c in report.checks if c.id == "linear.hover.quad_attitude.phase_margin")
+    row = cells[cells.index(pm.id) - 1: cells.index(pm.id) + 6]
+    assert row[5] == output_fmt(pm.value - pm.threshold) and row[6] == "deg"   # absolute headroom, its unit
+    printed = _section(rendered["html"], "propositions")
+    assert "The paper&#x27;s printed conditions" in printed and "several" in printed and "ERRATA" in printed
+
+
+def output_fmt(x):
+    from slung_ctrl.verify.output import fmt_num
+
+    return fmt_num(x)
+
+
+def test_gating_table_puts_failures_first():
+    import dataclasses
+
+    from slung_ctrl.verify.output import check_sections
+    from slung_ctrl.verify.results import CheckResult, VerifyReport
+
+    mk = lambda i, st, req: CheckResult(id=i, status=st, value=1, threshold=0, margin=1, required=req)  # noqa: E731
+    checks = (mk("a", "pass", True), mk("prop2.eq33", "fail", False), mk("d", "inconclusive", True),
+              mk("e", "fail", True), mk("prop2.eq33.exact", "pass", False), mk("cert.prop1.rate", "pass", False))
+    r = VerifyReport(name="m", source="m.yaml", sha256="0" * 64, verdict="fail", checks=checks, region={},
+                     monte_carlo={}, linear={}, certificates={}, settings={}, timings={}, versions={})
+    gating, other, printed = check_sections(r)
+    assert [c.id for c in gating] == ["e", "d", "a"]
+    assert [c.id for c in other] == ["prop2.eq33.exact", "cert.prop1.rate"]
+    assert [c.id for c in printed] == ["prop2.eq33"]
+    del dataclasses
+
+
+def test_matrices_hide_rounding_noise():
+    from slung_ctrl.report.document import MATRIX_ZERO, fmt_matrix
+
+    M = np.array([[1234.5678, 3e-14, -2.0e-5], [3e-14, 2.1234567, np.inf], [-1e-300, 0.0, -0.5]])
+    assert fmt_matrix(M) == [["1235", "0", "-2e-05"], ["0", "2.123", "inf"], ["0", "0", "-0.5"]]
+    assert 3e-14 < MATRIX_ZERO * 1234.5678 < 2e-5

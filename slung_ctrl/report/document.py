@@ -16,14 +16,15 @@ from typing import Callable
 
 import numpy as np
 
-from ..verify.output import fmt_num, format_summary
+from ..verify.output import OTHER_LABEL, check_sections, fmt_headroom, fmt_num, format_summary
 from ..verify.results import VerifyReport
 
 __all__ = ["Heading", "Para", "Table", "FigureBlock", "Document", "build_document", "sorted_checks", "check_group",
-           "proposition_rows", "STATUS_ORDER"]
+           "proposition_rows", "fmt_matrix", "STATUS_ORDER", "MATRIX_SIG", "MATRIX_ZERO"]
 
 STATUS_ORDER = {"fail": 0, "inconclusive": 1, "pass": 2, "info": 3}
-MATRIX_SIG = 6  # significant digits of matrix entries
+MATRIX_SIG = 4       # significant digits of matrix entries
+MATRIX_ZERO = 1e-9   # entries below MATRIX_ZERO x the matrix's largest |entry| print as 0 (rounding noise)
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,10 +83,20 @@ def _f(x, sig: int = 4) -> str:
     return fmt_num(x, sig)
 
 
+def fmt_matrix(M) -> list[list[str]]:
+    """Entries of ``M`` at ``MATRIX_SIG`` significant digits, with those below ``MATRIX_ZERO``
+    times the largest |entry| shown as ``0`` (1e-16 next to 1e3 is rounding noise, not data)."""
+    M = np.asarray(M, float)
+    finite = np.abs(M[np.isfinite(M)])
+    scale = float(finite.max()) if finite.size else 0.0
+    return [[("0" if np.isfinite(v) and abs(v) <= MATRIX_ZERO * scale else _f(v, MATRIX_SIG)) for v in row]
+            for row in M]
+
+
 def _matrix_rows(M, names=None) -> tuple:
     M = np.asarray(M, float)
     names = names or [str(k) for k in range(M.shape[0])]
-    return tuple((names[r], *(_f(v, MATRIX_SIG) for v in M[r])) for r in range(M.shape[0]))
+    return tuple((names[r], *cells) for r, cells in enumerate(fmt_matrix(M)))
 
 
 def _kv(mapping, skip=()) -> tuple:
@@ -150,39 +161,78 @@ def proposition_rows(report: VerifyReport) -> list[tuple]:
 def _cell_check(c) -> tuple:
     if c is None:
         return ("-", "", "", "")
-    return (c.status, _f(c.value), _f(c.threshold), _f(c.margin))
+    return (c.status, _f(c.value), _f(c.threshold), fmt_headroom(c))
+
+
+def _check_rows(checks, *, detail) -> tuple:
+    """Table rows (#, id, status, value, threshold, headroom, unit, detail); ``detail(c)`` says
+    whether the row carries its detail text."""
+    return tuple((str(k + 1), c.id, c.status, _f(c.value), _f(c.threshold), fmt_headroom(c), c.unit,
+                  c.detail if detail(c) else "") for k, c in enumerate(checks))
+
+
+_CHECK_COLUMNS = ("#", "check id", "status", "value", "threshold", "headroom", "unit", "detail")
 
 
 # ----------------------------------------------------------------------------- sections
 
-def _verdict_section(report: VerifyReport) -> list:
+def _verdict_section(report: VerifyReport, figs) -> list:
+    """The first screen: the verdict, the gating checks (failures first, with their details)
+    and the summary figure of their margins."""
     req = [c for c in report.checks if c.required]
     n = {s: sum(c.status == s for c in req) for s in ("pass", "fail", "inconclusive")}
+    gating, other, printed = check_sections(report)
+    failing = {id(c) for c in report.failing()}
     out = [Heading(1, "Verdict", "verdict"),
            Para(f"{report.verdict.upper()} (exit code {report.exit_code}): {n['fail']} required check(s) fail, "
                 f"{n['inconclusive']} inconclusive, {n['pass']} pass of {len(req)} required; "
                 f"{len(report.checks) - len(req)} further checks are reported and never gate.",
                 f"verdict-{report.verdict}")]
-    failing = report.failing()
-    if failing:
-        out.append(Heading(2, "Why", "why"))
-        for c in failing:
-            out.append(Para(f"{c.id}: {c.status}: value {_f(c.value)} {c.unit} against threshold "
-                            f"{_f(c.threshold)} {c.unit} (margin {_f(c.margin)}). {c.detail}".replace("  ", " "), "why"))
-    others = [c for c in report.checks if not c.required and c.status in ("fail", "inconclusive")]
-    if others:
-        out.append(Para("Not gating but not passing: " + ", ".join(f"{c.id} ({c.status})" for c in others)
-                        + ". The paper's printed conditions are reported for comparison; several are wrong as "
-                          "printed (see the proposition table).", "note"))
-    for line in format_summary(report, width=10_000):
+    for line in format_summary(report, width=10_000)[1:]:      # the region and Monte-Carlo lines
         out.append(Para(line, "mono"))
-    rows = tuple((str(k + 1), c.id, "yes" if c.required else "no", c.status, _f(c.value), _f(c.threshold),
-                  _f(c.margin), c.unit, c.detail) for k, c in enumerate(sorted_checks(report)))
-    out.append(Table(("#", "check id", "required", "status", "value", "threshold", "margin", "unit", "detail"), rows,
-                     caption=f"All {len(report.checks)} checks: required ones that did not pass first, then the "
-                             "other non-passing ones, passes, and info.",
-                     status_col=3, wide_col=8, numeric=(0, 4, 5, 6)))
+    out.append(Table(_CHECK_COLUMNS, _check_rows(gating, detail=lambda c: id(c) in failing),
+                     caption=f"The {len(gating)} gating checks (required: they decide the verdict), those that did "
+                             "not pass first, with their details. Headroom: value - threshold in the check's unit, "
+                             "signed so that > 0 is room to spare (threshold - value where smaller is better); "
+                             "the relative margin is in the JSON.",
+                     status_col=2, wide_col=7, numeric=(0, 3, 4, 5)))
+    out.append(figs.block_from("summary", "Gating checks at a glance",
+                               "One bar per gating check, in the order of the table above: its margin (the JSON "
+                               "'margin', > 0 passes; relative for most checks, each check's detail states its "
+                               "scale) clipped to +-2, coloured by status; on the right the status and the absolute "
+                               "headroom in the check's unit.", _summary_builder(report)))
+    if other or printed:
+        out.append(Para(f"Not gating: {len(other)} corrected conditions, rate certificates and info checks "
+                        f"(section '{OTHER_LABEL[0].upper() + OTHER_LABEL[1:]}') and the paper's {len(printed)} "
+                        "printed Prop. 1-3 conditions (their own section: several are wrong as printed).", "note"))
     return out
+
+
+def _summary_builder(report: VerifyReport):
+    def build():
+        from .summary import gating_figure
+
+        return gating_figure(report)
+    return build
+
+
+def _other_section(report: VerifyReport) -> list:
+    _, other, _ = check_sections(report)
+    if not other:
+        return []
+    return [Heading(1, OTHER_LABEL[0].upper() + OTHER_LABEL[1:], "not-gating"),
+            Table(_CHECK_COLUMNS, _check_rows(other, detail=lambda c: True),
+                  caption="Reported, never gating: the corrected and exact forms of the Prop. 1-3 conditions "
+                          "(necessary, not sufficient: only the region certificate, re-checked, gates), the Prop. "
+                          "1-2 rate certificates and info.", status_col=2, wide_col=7, numeric=(0, 3, 4, 5))]
+
+
+def _details_section(report: VerifyReport) -> list:
+    gating, _, _ = check_sections(report)
+    return [Heading(1, "Gating checks: details", "gating-details"),
+            Table(_CHECK_COLUMNS, _check_rows(gating, detail=lambda c: True),
+                  caption="Every gating check with its detail (the formula and how the margin is scaled).",
+                  status_col=2, wide_col=7, numeric=(0, 3, 4, 5))]
 
 
 def _vehicle_section(report: VerifyReport, config) -> list:
@@ -271,16 +321,19 @@ def _proposition_section(report: VerifyReport) -> list:
     for base, printed, kind, corr in proposition_rows(report):
         p, c = _cell_check(printed), _cell_check(corr)
         detail = " | ".join(x.detail for x in (printed, corr) if x is not None)
-        rows.append((base, *p, kind or "-", *c, detail))
-    out = [Heading(1, "Proposition conditions: as printed and corrected", "propositions"),
-           Para("The gain conditions of Propositions 1-3 exactly as printed in the paper (id prop*.*) next to "
-                "their corrected or exact forms (id suffix .corrected / .exact; errata ids in the details). "
-                "None of them gates the verdict: several printed conditions are wrong, and the corrected "
-                "Prop. 3 chain is necessary, not sufficient."),
-           Table(("condition", "printed: status", "value", "threshold", "margin", "form", "corrected: status",
-                  "value", "threshold", "margin", "detail"), tuple(rows),
-                 caption="Printed versus corrected conditions (status columns coloured: the corrected one).",
-                 status_col=6, wide_col=10, numeric=(2, 3, 4, 7, 8, 9))]
+        unit = next((x.unit for x in (printed, corr) if x is not None and x.unit), "")
+        rows.append((base, *p, kind or "-", *c, unit, detail))
+    out = [Heading(1, "The paper's printed conditions (Props. 1-3): not gating, several wrong", "propositions"),
+           Para("The gain conditions of Propositions 1-3 exactly as printed in the paper (id prop*.*), several of "
+                "which are wrong as printed (see analysis/ERRATA.md; errata ids in the details), next to their "
+                "corrected or exact forms (id suffix .corrected / .exact). None of them gates the verdict: a "
+                "printed condition that fails says nothing about these gains, and the corrected Prop. 3 chain is "
+                "necessary, not sufficient.", "note"),
+           Table(("condition", "printed: status", "value", "threshold", "headroom", "form",
+                  "corrected: status", "value", "threshold", "headroom", "unit", "detail"), tuple(rows),
+                 caption="Printed versus corrected conditions (status columns coloured: the corrected one). "
+                         "Headroom: absolute, in the unit, > 0 is room to spare.",
+                 status_col=6, wide_col=11, numeric=(2, 3, 4, 7, 8, 9))]
     consts = dict(dict(report.settings).get("constants") or {})
     if consts:
         src = dict(consts.get("sources") or {})
@@ -461,6 +514,11 @@ class _FigureFactory:
     def __init__(self):
         self.n = 0
 
+    def block_from(self, key: str, heading: str, caption: str, build: Callable) -> FigureBlock:
+        """A figure from a zero-argument builder (one that is not in :mod:`.figures`)."""
+        self.n += 1
+        return FigureBlock(key=key, title=f"Figure {self.n}. {heading}", caption=caption, build=build)
+
     def block(self, key: str, heading: str, caption: str, func: str, *args, **kw) -> FigureBlock:
         from . import figures
 
@@ -503,9 +561,9 @@ def build_document(report: VerifyReport, config, *, command: str = "", file_hash
         return cache["run"]
 
     figs = _FigureFactory()
-    blocks = [*_verdict_section(report), *_vehicle_section(report, config),
-              *_linear_section(report, config, loops_at, figs), *_proposition_section(report),
-              *_certificate_section(report), *_region_section(report, figs, study),
+    blocks = [*_verdict_section(report, figs), *_vehicle_section(report, config),
+              *_linear_section(report, config, loops_at, figs), *_details_section(report), *_other_section(report),
+              *_proposition_section(report), *_certificate_section(report), *_region_section(report, figs, study),
               *_tracking_section(figs, run, config), *_footer(report, command=command, file_hash=file_hash)]
     return Document(title=f"slung-verify report: {report.name}",
                     subtitle=f"verdict {report.verdict.upper()}; {report.source} (sha256 {report.sha256[:12]})",

@@ -44,6 +44,7 @@ p.note{color:#444;font-size:13px}
 p.mono{font-family:"DejaVu Sans Mono",Menlo,Consolas,monospace;font-size:12px;margin:2px 0}
 figure{margin:14px 0;border:1px solid #e4e4e4;padding:6px;background:#fff}
 figure svg{width:100%;height:auto;display:block}
+figure#fig-summary svg{max-width:860px}
 figcaption{font-size:12.5px;color:#333;margin-top:4px}
 figcaption b{color:#000}
 .tablewrap{overflow-x:auto}
