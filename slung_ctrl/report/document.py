@@ -59,12 +59,18 @@ class Table:
 
 @dataclass(frozen=True, slots=True)
 class FigureBlock:
-    """A figure: ``build()`` returns a matplotlib Figure (called once per render)."""
+    """A figure: ``build()`` returns a matplotlib Figure (called once per render).
+
+    ``inline``, when given, is ``(height_in, draw)`` with ``draw(fig, rect)`` drawing the same
+    figure into a text page (rect in figure fractions): the PDF then shows it in the text flow
+    (the first page) instead of on a page of its own.
+    """
 
     key: str
     title: str
     caption: str
     build: Callable = field(repr=False, compare=False)
+    inline: tuple | None = field(default=None, repr=False, compare=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -200,12 +206,18 @@ def _verdict_section(report: VerifyReport, figs) -> list:
                                "One bar per gating check, in the order of the table above: its margin (the JSON "
                                "'margin', > 0 passes; relative for most checks, each check's detail states its "
                                "scale) clipped to +-2, coloured by status; on the right the status and the absolute "
-                               "headroom in the check's unit.", _summary_builder(report)))
+                               "headroom in the check's unit.", _summary_builder(report), _summary_inline(report)))
     if other or printed:
         out.append(Para(f"Not gating: {len(other)} corrected conditions, rate certificates and info checks "
                         f"(section '{OTHER_LABEL[0].upper() + OTHER_LABEL[1:]}') and the paper's {len(printed)} "
                         "printed Prop. 1-3 conditions (their own section: several are wrong as printed).", "note"))
     return out
+
+
+def _summary_inline(report: VerifyReport) -> tuple:
+    from .summary import draw_gating, figure_height
+
+    return figure_height(report), lambda fig, rect: draw_gating(fig, rect, report)
 
 
 def _summary_builder(report: VerifyReport):
@@ -514,10 +526,10 @@ class _FigureFactory:
     def __init__(self):
         self.n = 0
 
-    def block_from(self, key: str, heading: str, caption: str, build: Callable) -> FigureBlock:
+    def block_from(self, key: str, heading: str, caption: str, build: Callable, inline=None) -> FigureBlock:
         """A figure from a zero-argument builder (one that is not in :mod:`.figures`)."""
         self.n += 1
-        return FigureBlock(key=key, title=f"Figure {self.n}. {heading}", caption=caption, build=build)
+        return FigureBlock(key=key, title=f"Figure {self.n}. {heading}", caption=caption, build=build, inline=inline)
 
     def block(self, key: str, heading: str, caption: str, func: str, *args, **kw) -> FigureBlock:
         from . import figures

@@ -246,6 +246,22 @@ def _figure_page(p: _Pager, fig: Figure, block: FigureBlock) -> None:
     p.pdf.savefig(fig)
 
 
+def _inline_figure(p: _Pager, block: FigureBlock) -> None:
+    """A figure drawn into the text flow (``block.inline``), its caption below it."""
+    h, draw = block.inline
+    lines = _wrap(f"{block.title}. {block.caption}", p.chars(CAPTION_PT, SANS_ADVANCE))
+    cap_h = len(lines) * CAPTION_PT * 1.32 / 72.0
+    p.room(h + cap_h + 0.1)
+    fig = p.fig
+    W, H = fig.get_size_inches()
+    left = MARGIN[0] - 0.3                      # the figure's own margins hold its tick labels
+    draw(fig, (left / W, 1 - (p.y + h) / H, (W - 2 * left) / W, h / H))
+    p.y += h + 0.04
+    for s in lines:
+        p.line(s, pt=CAPTION_PT, family=SANS, color="0.2")
+    p.space(0.08)
+
+
 def render_pdf(doc: Document, figures: dict) -> bytes:
     """The PDF bytes of ``doc``; ``figures`` maps each figure key to its built Figure.
 
@@ -291,6 +307,8 @@ def render_pdf(doc: Document, figures: dict) -> bytes:
                 p.space(0.06)
             elif isinstance(b, Table):
                 _table(p, b)
+            elif isinstance(b, FigureBlock) and b.inline is not None:
+                _inline_figure(p, b)
             elif isinstance(b, FigureBlock):
                 _figure_page(p, figures[b.key], b)
             else:  # pragma: no cover

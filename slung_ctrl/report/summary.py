@@ -18,7 +18,7 @@ from ..verify.output import check_sections, fmt_headroom
 from ..verify.results import VerifyReport
 from .figures import _figure
 
-__all__ = ["gating_figure", "MARGIN_CLIP", "STATUS_COLOURS"]
+__all__ = ["gating_figure", "draw_gating", "figure_height", "MARGIN_CLIP", "STATUS_COLOURS"]
 
 MARGIN_CLIP = 2.0    # bars end at +-2 (a relative margin of 200 %); longer ones get an arrow
 STATUS_COLOURS = {"pass": "#2e8b57", "fail": "#c0392b", "inconclusive": "#d4a017", "info": "#888888"}
@@ -28,11 +28,36 @@ ROW_IN = 0.165       # [in] per check
 def gating_figure(report: VerifyReport) -> Figure:
     """Horizontal bars of the required checks' margins, labelled with status and headroom."""
     gating, _, _ = check_sections(report)
-    n = max(1, len(gating))
-    fig, axs = _figure(0.95 + ROW_IN * n, 1, 1, f"Gating checks of '{report.name}': verdict "
-                       f"{report.verdict.upper()} (exit {report.exit_code})", left=3.3, right=1.55, top=0.42,
+    fig, axs = _figure(figure_height(report), 1, 1, _title(report), left=LEFT_IN, right=RIGHT_IN, top=0.42,
                        bottom=0.42)
-    ax = axs[0, 0]
+    _draw(axs[0, 0], gating)
+    return fig
+
+
+def figure_height(report: VerifyReport) -> float:
+    """Height [in] of the figure (it grows with the number of gating checks)."""
+    return 0.95 + ROW_IN * max(1, sum(c.required for c in report.checks))
+
+
+def draw_gating(fig: Figure, rect: tuple, report: VerifyReport) -> None:
+    """The same bars drawn into ``fig`` (a PDF text page) inside ``rect`` = (left, bottom, width,
+    height) in figure fractions, the title above them."""
+    gating, _, _ = check_sections(report)
+    W, H = fig.get_size_inches()
+    x0, y0, w, h = rect
+    ax = fig.add_axes((x0 + LEFT_IN / W, y0 + 0.42 / H, w - (LEFT_IN + RIGHT_IN) / W, h - 0.84 / H))
+    ax.set_title(_title(report), fontsize=8.5)
+    _draw(ax, gating)
+
+
+LEFT_IN, RIGHT_IN = 3.3, 1.55     # [in] room for the check ids and the headroom labels
+
+
+def _title(report: VerifyReport) -> str:
+    return f"Gating checks of '{report.name}': verdict {report.verdict.upper()} (exit {report.exit_code})"
+
+
+def _draw(ax, gating) -> None:
     y = np.arange(len(gating))[::-1].astype(float)
     for yk, c in zip(y, gating):
         m = c.margin
@@ -60,4 +85,3 @@ def gating_figure(report: VerifyReport) -> Figure:
     ax.set_xlabel(f"margin (> 0 passes; relative for most checks), clipped to +-{MARGIN_CLIP:g}")
     ax.text(1.02, 1.0, "status  headroom", transform=ax.transAxes, va="bottom", ha="left", fontsize=6.5,
             weight="bold")
-    return fig
