@@ -70,7 +70,7 @@ import yaml
 from .errors import ConfigError
 from .params import Gains, MassError, Region, Requirements, Vehicle
 
-__all__ = ["VerifyConfig", "ReferenceSpec", "SimulationSettings", "load", "loads", "max_bytes_default",
+__all__ = ["VerifyConfig", "ReferenceSpec", "SimulationSettings", "load", "loads", "read_text", "max_bytes_default",
            "CERTIFICATE_KEYS", "MAX_BYTES", "MAX_BYTES_ENV", "MAX_NODES", "MAX_DEPTH", "MAX_INT_DIGITS",
            "MAX_SAMPLES", "MAX_STEPS"]
 
@@ -739,6 +739,12 @@ def load(path: str | Path, *, max_bytes: int | None = None) -> VerifyConfig:
     max_bytes : int, optional
         Size limit [bytes] (default :func:`max_bytes_default`: 1 MiB or ``$SLUNG_MAX_BYTES``).
     """
+    limit = max_bytes_default() if max_bytes is None else int(max_bytes)
+    return loads(read_text(path, max_bytes=limit), source=str(path), max_bytes=limit)
+
+
+def read_text(path: str | Path, *, max_bytes: int | None = None) -> str:
+    """The UTF-8 text of a gains file, size-checked before it is read (see :func:`load`)."""
     p = Path(path)
     source = str(path)
     limit = max_bytes_default() if max_bytes is None else int(max_bytes)
@@ -759,4 +765,4 @@ def load(path: str | Path, *, max_bytes: int | None = None) -> VerifyConfig:
         line = data.count(b"\n", 0, exc.start) + 1
         raise ConfigError(f"{source}:{line}: not UTF-8 text: byte 0x{data[exc.start]:02x} at offset {exc.start} "
                           "(a gains file is YAML text in UTF-8).") from None
-    return loads(text, source=source, max_bytes=limit)
+    return text

@@ -86,13 +86,11 @@ def synth_file(input_path: str | Path, output_path: str | Path, *, quick: bool =
     from .core import synthesise
     from .tuned import check_output_path, write_tuned
 
+    from ..config import read_text
+
     src = Path(input_path)
     check_output_path(output_path, source=str(src))
-    try:
-        text = src.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{src}: cannot read the file ({exc.__class__.__name__}: "
-                          f"{getattr(exc, 'strerror', None) or exc}).") from None
+    text = read_text(input_path)        # size-checked before reading, UTF-8 (slung_ctrl.config)
     cfg, st = _settings.loads(text, source=str(input_path))
     over = {k: v for k, v in (("seed", seed), ("budget_linear", budget_linear), ("budget_roa", budget_roa))
             if v is not None}
