@@ -60,6 +60,7 @@ import hashlib
 import math
 import os
 import re
+import stat
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -152,6 +153,8 @@ MAX_SAMPLES = 100_000
 MAX_STEPS = 10_000_000
 #: Longest ``name`` [characters] (it becomes a report folder and a JUnit suite name).
 MAX_NAME = 200
+#: Longest error message after the file name [characters].
+MAX_MESSAGE = 400
 #: Longest error message excerpt of an offending value [characters].
 _SHOW = 60
 
@@ -337,7 +340,7 @@ class _Doc:
                 seen: dict = {}
                 for kn, vn in node.value:
                     key = kn.value if isinstance(kn, yaml.ScalarNode) else None
-                    p = f"{path}.{key}" if path else str(key)
+                    p = f"{path}.{_short(str(key))}" if path else _short(str(key))
                     if key is not None and kn.tag != _MERGE_TAG:
                         sig = (kn.tag, key)
                         if sig in seen:
@@ -386,6 +389,11 @@ def _fmt(v: object) -> str:
     return s if len(s) <= _SHOW else s[: _SHOW - 3] + "..."
 
 
+def _short(key: str) -> str:
+    """A key for a message: cut when it is longer than ``_SHOW`` characters."""
+    return key if len(key) <= _SHOW else key[: _SHOW - 3] + "..."
+
+
 def _mapping(doc: _Doc, value: object, path: str, allowed: dict[str, bool]) -> dict:
     """Check a mapping: only ``allowed`` keys (name -> required)."""
     if value is None:
@@ -397,13 +405,13 @@ def _mapping(doc: _Doc, value: object, path: str, allowed: dict[str, bool]) -> d
         raise doc.error(path, f"{path} must be a mapping, got {_fmt(value)}.")
     for k in value:
         if not isinstance(k, str):
-            where = f"{path}.{k}" if path else str(k)
+            where = f"{path}.{_fmt(k)}" if path else _fmt(k)
             raise doc.error(where, f"{where}: keys must be names, got {_fmt(k)} ({type(k).__name__}).")
         if k not in allowed:
             close = difflib.get_close_matches(str(k), list(allowed), n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else f" (expected one of {', '.join(allowed)})"
-            where = f"{path}.{k}" if path else str(k)
-            raise doc.error(where, f"{where}: unknown key{hint}.")
+            where = f"{path}.{_short(k)}" if path else _short(k)
+            raise doc.error(f"{path}.{k}" if path else k, f"{where}: unknown key{hint}.")
     for k, req in allowed.items():
         if req and k not in value:
             where = f"{path}.{k}" if path else k
@@ -503,6 +511,8 @@ def loads(text: str, source: str = "<string>", *, max_bytes: int | None = None) 
         msg = " ".join(str(exc).split())
         if not msg.startswith(source):
             msg = f"{source}: {msg}"
+        if len(msg) > len(source) + MAX_MESSAGE:     # a last guard: one readable line
+            msg = msg[: len(source) + MAX_MESSAGE - 3] + "..."
         raise ConfigError(msg) from None
     except RecursionError:
         raise ConfigError(f"{source}: not valid YAML: nested too deeply.") from None
@@ -749,6 +759,9 @@ def read_text(path: str | Path, *, max_bytes: int | None = None) -> str:
     source = str(path)
     limit = max_bytes_default() if max_bytes is None else int(max_bytes)
     try:
+        if stat.S_ISFIFO(os.stat(p).st_mode) or stat.S_ISSOCK(os.stat(p).st_mode):
+            # opening a pipe without a writer would wait for ever
+            raise ConfigError(f"{source}: not a regular file (a named pipe or socket); give the gains file itself.")
         with open(p, "rb") as f:
             st = os.fstat(f.fileno())
             if st.st_size > limit:

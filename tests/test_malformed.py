@@ -255,3 +255,22 @@ def test_mutated_example_never_crashes(data):
     except ConfigError as exc:
         msg = str(exc)
         assert msg.startswith("m.yaml") and "\n" not in msg, msg
+
+
+def test_long_keys_give_a_short_line():
+    """A 900 kB key (explicit `? key` form: libyaml refuses longer simple keys) is named cut short,
+    on its own line."""
+    text = _base().replace("  quad_mass: 0.5", "  ? " + "q" * 900_000 + "\n  : 0.5")
+    with pytest.raises(ConfigError) as exc:
+        config.loads(text, "g.yaml")
+    msg = str(exc.value)
+    assert msg.startswith("g.yaml:10: vehicle.qqq") and "...: unknown key" in msg and len(msg) < 300
+
+
+def test_named_pipe_is_refused_without_waiting(tmp_path):
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+    t0 = time.perf_counter()
+    with pytest.raises(ConfigError, match=r"pipe.yaml: not a regular file \(a named pipe or socket\)"):
+        config.load(fifo)
+    assert time.perf_counter() - t0 < 1.0
