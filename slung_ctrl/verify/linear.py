@@ -251,10 +251,14 @@ def _loop_mass(vehicle: Vehicle, split: str) -> float:
 
 
 def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, split: str = "paper",
-               backend: str = "control") -> dict[str, TierLoop]:
+               backend: str = "control", actuator: tuple | None = None) -> dict[str, TierLoop]:
     """The four loops of the cascade at an operating point with kappa = f/(m_Q l) [1/s^2].
 
     kappa defaults to hover, (m_Q + m_L) g / (m_Q l); ``split`` selects the tier-3 law.
+    ``actuator`` = (H_num, H_den) is a transfer function H(s) between the controller's commands
+    (f, M) and the plant (a sampled controller's hold and latency, :mod:`.sampled`); None is H = 1.
+    The tiers' inner commands (phi_Q^c, phi_L^d) stay inside the controller, so H enters only
+    where M and f reach the plant.
     """
     mq, ml, l = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length
     m = mq + ml
@@ -262,21 +266,28 @@ def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, sp
     kpQ, kdQ = gains.quad_attitude
     kpL, kdL = gains.load_attitude
     kpx, kdx = gains.load_position
-    D1 = np.array([1.0, kdQ, kpQ])
-    g2_num = np.array([kap * kpQ])
-    # s^2 D1 + kappa (D1 - kpQ) = s^2 D1 + kappa (s^2 + kdQ s)
-    g2_den = np.polyadd(np.polymul([1.0, 0.0, 0.0], D1), kap * np.array([1.0, kdQ, 0.0]))
+    hn, hd = (np.array([1.0]), np.array([1.0])) if actuator is None else (np.atleast_1d(np.asarray(a, float))
+                                                                          for a in actuator)
+    # tier 1: s^2 phi_Q = H (k_p^Q (phi_Q^c - phi_Q) - k_d^Q phidot_Q), so
+    # T1 = k_p^Q H_n / D1 with D1 = s^2 H_d + H_n (k_d^Q s + k_p^Q) (H = 1: s^2 + k_d^Q s + k_p^Q)
+    l1n, l1d = np.polymul([kdQ, kpQ], hn), np.polymul([1.0, 0.0, 0.0], hd)
+    t1n = kpQ * hn
+    D1 = np.polyadd(l1d, l1n)
+    # tier 2: s^2 phi_L = kappa (T1 (phi_L + v) - phi_L), so G2 = kappa t1n / (D1 (s^2 + kappa) - kappa t1n)
+    g2_num = kap * t1n
+    g2_den = np.polysub(np.polymul(D1, [1.0, 0.0, kap]), kap * np.pad(t1n, (D1.size + 2 - t1n.size, 0)))
     # T2 = kpL G2 / (1 + L2) = kpL g2_num / (g2_den + (kdL s + kpL) g2_num)
     cl2_den = np.polyadd(g2_den, np.polymul([kdL, kpL], g2_num))
     t2n, t2d = kpL * g2_num, cl2_den
     mx = _loop_mass(vehicle, split)
     l3n = np.polymul([kdx, kpx], t2n)
     l3d = np.polymul([mx, 0.0, 0.0], t2d)
+    l3zn, l3zd = np.polymul([kdx, kpx], hn), np.polymul([m, 0.0, 0.0], hd)
     loops = (
-        ("quad_attitude", [kdQ, kpQ], [1.0, 0.0, 0.0], [kpQ], D1),
+        ("quad_attitude", l1n, l1d, t1n, D1),
         ("load_attitude", np.polymul([kdL, kpL], g2_num), g2_den, t2n, t2d),
         ("load_position", l3n, l3d, l3n, np.polyadd(l3d, l3n)),
-        ("load_position_vertical", [kdx, kpx], [m, 0.0, 0.0], [kdx, kpx], [m, kdx, kpx]),
+        ("load_position_vertical", l3zn, l3zd, l3zn, np.polyadd(l3zd, l3zn)),
     )
     out = {}
     for name, ln, ld, tn, td in loops:
