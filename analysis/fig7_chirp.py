@@ -41,6 +41,7 @@ from slung_ctrl.sim import simulate_batch
 
 REPORTS = Path(__file__).resolve().parents[1] / "reports"
 GAINS = Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))
+SPLIT = "paper"                 # tier-3 law of (37)-(38) as printed (erratum P3-5 has the other)
 AMPLITUDE = (0.5, 0.4)          # [m]
 F0, F1, SWEEP_RATE = 0.2, 0.6, 0.3 / 60.0   # [Hz], [Hz], [Hz/s]
 DT = 1e-3
@@ -68,7 +69,8 @@ def main() -> dict:
                     cable_length=1.0, quad_inertia=0.0023)
     x0 = np.repeat(ref.feedforward([0.0], nominal).state, 3, axis=0)
     x0[0, planar.XL] += 0.05
-    res = simulate_batch(plant, GAINS, ref, x0, duration, DT, controller_vehicle=nominal, record_dt=0.01)
+    res = simulate_batch(plant, GAINS, ref, x0, duration, DT, controller_vehicle=nominal, split=SPLIT,
+                         record_dt=0.01)
     t = res.t
     freq = ref.frequency(t)
     theta = ref.phase_jet(t)[:, 0]

@@ -51,6 +51,7 @@ import numpy as np
 
 from slung_ctrl import references
 from slung_ctrl.synth import core, search, settings, tracking
+from slung_ctrl.verify import checks
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORTS = ROOT / "reports"
@@ -88,17 +89,16 @@ def amplitude_for_swing(vehicle, shape, swing: float = SWING_DEG, f_hz: float = 
 
 def region_size(cfg, gains, quick: bool) -> dict:
     """Certified region factor at the required rate, and the gate's certified rate and factor."""
-    from slung_ctrl.verify import roa
+    from slung_ctrl.verify import checks
 
     kw = search.roa_settings(quick)
     req = cfg.requirements
+    loop = checks.build_closed_loop(cfg).with_gains(gains)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        at_req = roa.certify_hover(cfg.vehicle, gains, req.region, req.decay_rate, thrust_max=cfg.thrust_max,
-                                   thrust_min=cfg.thrust_min, moment_max=cfg.moment_max, **kw)
+        at_req = checks.certify(loop, req.region, req.decay_rate, **kw)
         kw.pop("rate_steps")
-        gate = roa.certify_hover(cfg.vehicle, gains, req.region, req.decay_rate, thrust_max=cfg.thrust_max,
-                                 thrust_min=cfg.thrust_min, moment_max=cfg.moment_max, **kw)
+        gate = checks.certify(loop, req.region, req.decay_rate, **kw)
     return {"status": at_req.status, "factor_at_required_rate": float(at_req.region_factor),
             "certified_box_m_or_rad": float(at_req.region_factor) * req.region.load_position,
             "gate_rate": float(gate.rate) if gate.certified else 0.0,
@@ -129,6 +129,7 @@ def main(argv: list[str] | None = None) -> dict:
         text += "synthesis:\n  budget: {linear: 90, roa: 2}\n"
     cfg, st = settings.loads(text, source=str(EXAMPLE))
     veh = cfg.vehicle
+    loop = checks.build_closed_loop(cfg)    # split and actuator limits of the example
 
     # ---- structural limit of (29), for Fig. 7's shape and for a horizontal-only sinusoid
     amps = {}
@@ -166,8 +167,10 @@ def main(argv: list[str] | None = None) -> dict:
     runs = {}
     for ak, a in amps.items():
         sp = dataclasses.replace(spec, amplitude=tuple(a), dt=dt)
-        runs[(ak, "A")] = tracking.chirp_metrics(veh, gl, sp, rms_until_hz=RMS_UNTIL)
-        runs[(ak, "C")] = tracking.chirp_metrics(veh, gl, sp, plant=heavy, rms_until_hz=RMS_UNTIL)
+        runs[(ak, "A")] = tracking.chirp_metrics(veh, gl, sp, split=loop.split, limits=loop.limits,
+                                                       rms_until_hz=RMS_UNTIL)
+        runs[(ak, "C")] = tracking.chirp_metrics(veh, gl, sp, split=loop.split, limits=loop.limits, plant=heavy,
+                                                       rms_until_hz=RMS_UNTIL)
     for i, (name, g) in enumerate(sets.items()):
         verdict, m, which = gate_verdict(cfg, g, quick)
         rec = {"gains": search.gains_to_vector(g, log=False).tolist(), "gate": verdict, "smallest_margin": m,
@@ -204,13 +207,13 @@ def main(argv: list[str] | None = None) -> dict:
     REPORTS.mkdir(exist_ok=True)
     (REPORTS / "synth_chirp_study.json").write_text(json.dumps(out, indent=2, sort_keys=True, default=float) + "\n")
     if not args.no_plot:
-        _plot(veh, sets, dataclasses.replace(spec, amplitude=tuple(a40)), dt)
+        _plot(loop, sets, dataclasses.replace(spec, amplitude=tuple(a40)), dt)
     out["wall_s"] = time.perf_counter() - t_start
     print(f"wrote {REPORTS / 'synth_chirp_study.json'} ({out['wall_s']:.0f} s)")
     return out
 
 
-def _plot(veh, sets, spec, dt) -> None:
+def _plot(loop, sets, spec, dt) -> None:
     import matplotlib
     matplotlib.use(os.environ.get("MPLBACKEND", "Agg"))
     import matplotlib.pyplot as plt
@@ -218,11 +221,13 @@ def _plot(veh, sets, spec, dt) -> None:
     from slung_ctrl.models import planar
     from slung_ctrl.sim import simulate_batch
 
+    veh = loop.vehicle
     ref = references.chirp(amplitude=spec.amplitude, f0_hz=spec.f0_hz, f1_hz=spec.f1_hz, duration=spec.duration)
     gl = list(sets.values())
     x0 = np.repeat(ref.feedforward([0.0], veh).state, len(gl), axis=0)
     x0[:, planar.XL] += spec.initial_error
-    res = simulate_batch(veh, tracking.stack_gains(gl), ref, x0, spec.duration, dt, record_dt=0.01)
+    res = simulate_batch(veh, tracking.stack_gains(gl), ref, x0, spec.duration, dt, limits=loop.limits, split=loop.split,
+                         record_dt=0.01)
     f = ref.frequency(res.t)
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for i, name in enumerate(sets):

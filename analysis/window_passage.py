@@ -56,6 +56,7 @@ LIMITS = InputLimits(thrust_min=0.5, thrust_max=15.0, moment_max=1.0)
 # Closed loop: the issue tracker's example gains (examples/hummingbird.yaml) for the taut cascade,
 # and a PD on the quadrotor position (per unit mass) for the slack phase.
 GAINS = Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))
+SPLIT = "paper"                 # tier-3 law of (37)-(38) as printed (erratum P3-5 has the other)
 SLACK_PD = hybrid_tracking.SLACK_PD             # [1/s^2, 1/s]
 # The cascade's load-attitude reference p_d = -A/|A| (36) is undefined as the tension goes to zero
 # (A -> 0 at the release): below this planned tension the quadrotor-position law flies instead.
@@ -184,7 +185,7 @@ def fly_closed_loop(plan, dt: float = 1e-3, *, gains: Gains = GAINS, slack_pd: t
                     x0: np.ndarray | None = None):
     """Fly the plan closed loop (:func:`slung_ctrl.sim.hybrid_tracking.fly_plan`: the cascade
     while taut, the quadrotor-position law while slack and near the switches)."""
-    return fly_plan(plan, gains, dt, slack_pd=slack_pd, switch_tension=SWITCH_TENSION, x0=x0)
+    return fly_plan(plan, gains, dt, slack_pd=slack_pd, switch_tension=SWITCH_TENSION, x0=x0, split=SPLIT)
 
 
 def _tension_along(sim, u_fn) -> np.ndarray:

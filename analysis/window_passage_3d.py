@@ -73,6 +73,7 @@ RECOVERY = {"k_d": 2.5, "k_v": 2.4, "k_x": 1.2, "blend": 0.35, "duration": 6.0, 
 YAW_TURN = np.radians(30.0)                      # [rad] yaw change over the flight
 #: closed loop: the planar window passage's cascade gains (tier 1 on all three body axes)
 GAINS = Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))
+SPLIT = "paper"                 # tier-3 law of (37)-(38) as printed (erratum P3-5 has the other)
 
 
 def _step(t: float, t0: float, w: float) -> float:
@@ -205,7 +206,7 @@ def make_plan(swing: dict = SWING, slack: dict = SLACK, recovery: dict = RECOVER
 def fly_closed_loop(plan, dt: float = 1e-3, *, gains: Gains = GAINS, slack_pd: tuple = SLACK_PD,
                     x0: np.ndarray | None = None):
     """Fly the plan closed loop in 3D (:func:`slung_ctrl.sim.hybrid_tracking_3d.fly_plan_3d`)."""
-    return fly_plan_3d(plan, gains, dt, slack_pd=slack_pd, switch_tension=SWITCH_TENSION, x0=x0)
+    return fly_plan_3d(plan, gains, dt, slack_pd=slack_pd, switch_tension=SWITCH_TENSION, x0=x0, split=SPLIT)
 
 
 # ------------------------------------------------------------------------------ report

@@ -177,6 +177,7 @@ def _run(args: argparse.Namespace) -> int:
     multi = len(args.inputs) > 1 or any(Path(p).is_dir() for p in args.inputs)
     show_progress = output.progress_wanted(sys.stderr, disabled=args.no_progress)
     outcomes: list = []
+    configs: dict = {}                  # id(report) -> the VerifyConfig it verified (for --report)
     bar = None
     t_start = time.perf_counter()
     try:
@@ -216,6 +217,7 @@ def _run(args: argparse.Namespace) -> int:
                 print(output.format_timings(report, extra={"total (wall)": wall}))
             sys.stdout.flush()
             outcomes.append(report)
+            configs[id(report)] = config
     except KeyboardInterrupt:
         if bar:
             bar.close()
@@ -231,10 +233,10 @@ def _run(args: argparse.Namespace) -> int:
     reports = [o for o in outcomes if not isinstance(o, output.InputError)]
     if not multi and not reports:
         return code                     # nothing verified: no output files
-    return output.worst_exit([code, _write_outputs(args, outcomes, reports, multi, output)])
+    return output.worst_exit([code, _write_outputs(args, outcomes, reports, multi, output, configs)])
 
 
-def _write_outputs(args, outcomes, reports, multi: bool, output) -> int:
+def _write_outputs(args, outcomes, reports, multi: bool, output, configs: dict) -> int:
     """Write --json, --junit and --report; returns 0, 2 (cannot write) or 3 (internal error)."""
     jobs = []
     if args.json is not None:
@@ -247,7 +249,7 @@ def _write_outputs(args, outcomes, reports, multi: bool, output) -> int:
             from .report import write_report
 
             for r in reports:
-                write_report(r, args.report if not multi else args.report / _slug(r.name))
+                write_report(r, args.report if not multi else args.report / _slug(r.name), config=configs[id(r)])
         jobs.append((args.report, reports_job))
     code = 0
     for path, job in jobs:

@@ -28,6 +28,7 @@ from slung_ctrl.sim import kernel, simulate_batch
 from slung_ctrl.sim.batch import DEFAULT_DT
 
 GAINS = Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))
+SPLIT = "paper"    # tier-3 law of (37)-(38) as printed
 CHUNK = 4096
 
 
@@ -43,7 +44,7 @@ def initial_states(ref, batch: int) -> np.ndarray:
 def time_batch(ref, x0, horizon, threads):
     """Wall-clock and process CPU time of one simulate_batch call."""
     t, c = time.perf_counter(), time.process_time()
-    res = simulate_batch(HUMMINGBIRD, GAINS, ref, x0, horizon, DEFAULT_DT, record_dt=0.1,
+    res = simulate_batch(HUMMINGBIRD, GAINS, ref, x0, horizon, DEFAULT_DT, split=SPLIT, record_dt=0.1,
                          chunk_size=CHUNK, threads=threads)
     return time.perf_counter() - t, time.process_time() - c, res
 

@@ -34,7 +34,7 @@ Tiers (inner to outer)
    ``split="mass_weighted"`` (erratum P3-5) distributes the feedback by mass instead,
    A = m_L (xddot_L^d + g e3) - (m_L/m)(k_p^x e_x + k_d^x e_v),
    B = m_Q (xddot_Q^d + g e3) - (m_Q/m)(k_p^x e_x + k_d^x e_v), with the same A + B and f.
-   With the printed split (the default) the horizontal loop behaves like
+   With the printed split the horizontal loop behaves like
    m_L e'' = -k_p^x e - k_d^x e' and the vertical one like m e'' = -k_p^x e - k_d^x e'; with
    the mass-weighted split both behave like m e'' = ... (tested on the linearisation).
 
@@ -314,7 +314,7 @@ def load_attitude_tier(phi_l, dphi_l, phi_l_d, dphi_l_d, ddphi_l_d, thrust, gain
     return phi_q_c, v, saturated, e, edot
 
 
-def thrust_split(e_x, e_v, a_l_d, a_q_d, gains_x, vehicle: Vehicle, split: str = "paper"):
+def thrust_split(e_x, e_v, a_l_d, a_q_d, gains_x, vehicle: Vehicle, split: str):
     """A and B of (37)-(38), planar or 3D (the last axis is vertical; its size is the dimension).
 
     ``split="paper"``: A = -k_p^x e_x - k_d^x e_v + m_L (xddot_L^d + g e3) (37),
@@ -338,7 +338,7 @@ def thrust_split(e_x, e_v, a_l_d, a_q_d, gains_x, vehicle: Vehicle, split: str =
     return A, B
 
 
-def load_position_tier(x_l, v_l, phi_q, x_l_d, v_l_d, a_l_d, a_q_d, gains_x, vehicle: Vehicle, split: str = "paper"):
+def load_position_tier(x_l, v_l, phi_q, x_l_d, v_l_d, a_l_d, a_q_d, gains_x, vehicle: Vehicle, split: str):
     """Tier 3, Prop. 3, (35)-(38): thrust f and commanded load angle phi_L^d.
 
     Parameters
@@ -374,7 +374,7 @@ def load_position_tier(x_l, v_l, phi_q, x_l_d, v_l_d, a_l_d, a_q_d, gains_x, veh
 # ------------------------------------------------------------------------------ cascade
 
 def control(x: np.ndarray, ff: Feedforward, gains: Gains, vehicle: Vehicle, *,
-            limits: ActuatorLimits | None = None, split: str = "paper") -> tuple[np.ndarray, ControlDiagnostics]:
+            limits: ActuatorLimits | None = None, split: str) -> tuple[np.ndarray, ControlDiagnostics]:
     """The cascade of Fig. 2 in the flight mode of ``ff``: u = [f, M] and diagnostics.
 
     Parameters
@@ -389,6 +389,8 @@ def control(x: np.ndarray, ff: Feedforward, gains: Gains, vehicle: Vehicle, *,
         The controller's model (m_Q, m_L, l, J_Q, g).
     limits : ActuatorLimits, optional
     split : "paper" or "mass_weighted"
+        Required: the tier-3 law (no default, so no caller silently picks one; a
+        :class:`Cascade` carries it).
 
     Returns
     -------
@@ -519,7 +521,14 @@ def nominal(reference: Any, t: object, vehicle: Vehicle, *, elementwise: bool = 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Cascade:
-    """The cascade bound to gains, a vehicle model and a reference: ``update(t, x) -> (u, diag)``.
+    """The closed-loop spec: the one record of the controller that is verified.
+
+    It binds the gains, the controller's vehicle model, the tier-3 split, the actuator limits
+    and the reference. Build it once (for a gains file:
+    :func:`slung_ctrl.verify.checks.build_closed_loop`) and pass it to everything that
+    evaluates the loop (linear analysis, conditions, certificates, Monte Carlo, synthesis,
+    report figures), so no consumer can pick a different model variant. No field has a
+    default.
 
     Parameters
     ----------
@@ -528,33 +537,70 @@ class Cascade:
         The controller's model.
     reference : a :mod:`slung_ctrl.references` object
         Its ``mode`` selects the flight mode.
-    limits : ActuatorLimits, optional
     split : "paper" or "mass_weighted"
+        The tier-3 law of (37)-(38) (erratum P3-5).
+    thrust_max, thrust_min, moment_max : float or None
+        Actuator limits [N], [N], [N m] as the gains file gives them (None: none). The
+        simulated controller clips f to [0, thrust_max] and |M| to moment_max
+        (:attr:`limits`); ``thrust_min`` is a floor the certificate must prove, not a clip.
     """
 
     gains: Gains
     vehicle: Vehicle
     reference: Any
-    limits: ActuatorLimits | None = None
-    split: str = "paper"
+    split: str
+    thrust_max: float | None
+    thrust_min: float | None
+    moment_max: float | None
 
     def __post_init__(self) -> None:
         check_gains(self.gains)
         check_reference(self.reference)
         check_split(self.split)
-        check_limits(self.limits)
         if not isinstance(self.vehicle, Vehicle):
             raise ConfigError(f"`vehicle` must be a slung_ctrl.Vehicle, got {type(self.vehicle).__name__}.")
+        for name, positive in (("thrust_max", True), ("thrust_min", False), ("moment_max", True)):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            try:
+                fv = float(v)
+            except (TypeError, ValueError):
+                raise ConfigError(f"`{name}` must be a number or None, got {v!r}.") from None
+            if not (fv > 0.0 if positive else fv >= 0.0) or np.isnan(fv):
+                raise ConfigError(f"`{name}` must be {'> 0' if positive else '>= 0'} or None, got {v!r}.")
+            object.__setattr__(self, name, fv)
+        if self.thrust_max is not None and self.thrust_min is not None and self.thrust_min >= self.thrust_max:
+            raise ConfigError(f"`thrust_min` must be < `thrust_max`, got {self.thrust_min} >= {self.thrust_max}.")
 
     @property
     def mode(self) -> str:
         return self.reference.mode
 
+    @property
+    def limits(self) -> ActuatorLimits | None:
+        """The limits the simulated controller applies: f in [0, thrust_max], |M| <= moment_max
+        (None when the vehicle has neither)."""
+        if self.thrust_max is None and self.moment_max is None:
+            return None
+        return ActuatorLimits(thrust_max=np.inf if self.thrust_max is None else self.thrust_max,
+                              moment_max=np.inf if self.moment_max is None else self.moment_max)
+
+    def with_gains(self, gains: Gains) -> "Cascade":
+        """The same loop with other gains (synthesis)."""
+        from dataclasses import replace
+
+        return replace(self, gains=gains)
+
     def nominal(self, t: object) -> Feedforward:
         """Feedforward at times t (T,)."""
         return nominal(self.reference, t, self.vehicle)
 
+    def control(self, x: np.ndarray, ff: Feedforward) -> tuple[np.ndarray, ControlDiagnostics]:
+        """:func:`control` with this loop's gains, vehicle, limits and split."""
+        return control(x, ff, self.gains, self.vehicle, limits=self.limits, split=self.split)
+
     def update(self, t: float, x: np.ndarray) -> tuple[np.ndarray, ControlDiagnostics]:
         """Command u = [f, M] (..., 2) for state(s) x (..., 8) at one time t [s]."""
         ff = self.nominal(np.array([float(t)])).take(0)
-        return control(x, ff, self.gains, self.vehicle, limits=self.limits, split=self.split)
+        return self.control(x, ff)

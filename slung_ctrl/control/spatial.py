@@ -323,7 +323,7 @@ def load_attitude_tier3d(p, omega, p_d, omega_d, domega_d, thrust, gains_l, quad
     return b3_c, w_norm, saturated, e_p, e_om
 
 
-def load_position_tier3d(x_l, v_l, b3, x_l_d, v_l_d, a_l_d, a_q_d, gains_x, vehicle: Vehicle, split: str = "paper"):
+def load_position_tier3d(x_l, v_l, b3, x_l_d, v_l_d, a_l_d, a_q_d, gains_x, vehicle: Vehicle, split: str):
     """Tier 3, (35)-(38) in 3D: thrust f and commanded cable direction p_d.
 
     Parameters
@@ -356,7 +356,7 @@ def load_position_tier3d(x_l, v_l, b3, x_l_d, v_l_d, a_l_d, a_q_d, gains_x, vehi
 # ------------------------------------------------------------------------------ cascade
 
 def control3d(x: np.ndarray, ff: Feedforward3D, gains: Gains, vehicle: Vehicle, *,
-              limits: ActuatorLimits | None = None, split: str = "paper",
+              limits: ActuatorLimits | None = None, split: str,
               errors: str = "geodesic") -> tuple[np.ndarray, ControlDiagnostics3D]:
     """The 3D cascade (load-position mode): u = [f, M_1, M_2, M_3] and diagnostics.
 

@@ -52,34 +52,35 @@ def _file_sha256(path: str) -> str:
 
 
 def _config_for(report, config):
-    """The VerifyConfig of ``report``: the one given, else reloaded from ``report.source``;
-    either way it must be the file that was verified (same SHA-256)."""
-    if config is None:
-        from ..config import load
+    """``config`` checked to be the VerifyConfig ``report`` verified (same SHA-256). The YAML is
+    never reloaded: the file may have changed since, and the figures must show the very
+    controller that was verified (:func:`slung_ctrl.verify.checks.build_closed_loop` of it)."""
+    from ..config import VerifyConfig
 
-        config = load(report.source)
+    if not isinstance(config, VerifyConfig):
+        raise ConfigError(f"`config` must be the VerifyConfig the report verified, got {type(config).__name__}.")
     if config.sha256 != report.sha256:
         raise ConfigError(f"`config` must be the gains file the report verified (sha256 {report.sha256[:12]}), "
                           f"got {config.source} with sha256 {config.sha256[:12]}; re-run the verification.")
     return config
 
 
-def render(report, *, config=None, command: str | None = None) -> dict[str, bytes]:
+def render(report, *, config, command: str | None = None) -> dict[str, bytes]:
     """The report files in memory: ``{"report.html": bytes, "report.pdf": bytes}``.
 
     Parameters
     ----------
     report : VerifyReport
-    config : VerifyConfig, optional
-        The configuration behind ``report`` (vehicle, gains, reference for the figures that
-        are recomputed); reloaded from ``report.source`` when omitted.
+    config : VerifyConfig
+        The configuration ``report`` verified (required; the YAML is not reloaded). The
+        figures' data come from its closed-loop spec.
     command : str, optional
         The command line shown in the footer (default: ``sys.argv``, shell-quoted).
 
     Raises
     ------
     ConfigError
-        ``config`` (or the file at ``report.source``) is not the file that was verified.
+        ``config`` is not the configuration that was verified.
     """
     import matplotlib
 
@@ -161,7 +162,7 @@ def _install(files: dict[str, bytes], out: Path) -> None:
         raise
 
 
-def write_report(report, out_dir, *, config=None, command: str | None = None) -> ReportFiles:
+def write_report(report, out_dir, *, config, command: str | None = None) -> ReportFiles:
     """Write ``report.html`` and ``report.pdf`` of ``report`` into the folder ``out_dir``.
 
     Everything is rendered in memory first; the folder (and any missing parent) appears only

@@ -483,23 +483,25 @@ def build_document(report: VerifyReport, config, *, command: str = "", file_hash
         SHA-256 of the input file as it is now (shown next to the verified one).
     """
     from ..verify import linear
-    from ..verify.checks import build_reference
+    from ..verify.checks import build_closed_loop
     from . import figures
 
+    loop = build_closed_loop(config)   # the spec the verification evaluated (same config, same sha256)
     lin = dict(report.linear)
-    loops_at = {label: linear.tier_loops(config.vehicle, config.gains, kappa=float(pt["kappa"]), split=config.split)
+    loops_at = {label: linear.tier_loops(loop.vehicle, loop.gains, kappa=float(pt["kappa"]), split=loop.split)
                 for label, pt in dict(lin.get("points") or {}).items() if pt.get("kappa") is not None}
-    reference = build_reference(config.reference)
     cache: dict = {}
 
     def study():
         if "study" not in cache:
-            cache["study"] = figures.slice_study(report, config, reference)
+            required = dict(dict(report.region).get("required") or config.requirements.region.as_dict())
+            cache["study"] = figures.slice_study(report, loop, required)
         return cache["study"]
 
     def run():
         if "run" not in cache:
-            cache["run"] = figures.tracking_run(config, reference)
+            cache["run"] = figures.tracking_run(loop, config.requirements.region, config.simulation.horizon,
+                                                dt=max(config.simulation.dt, figures.TRACK_DT))
         return cache["run"]
 
     figs = _FigureFactory()

@@ -2,14 +2,19 @@
 
 Every figure function takes plain data (python-control loops, simulation results, the
 report's mappings) and returns a :class:`matplotlib.figure.Figure`; nothing here writes a
-file. Data the report does not hold is recomputed from the public API:
+file. Data the report does not hold is computed from the closed-loop spec that was verified
+(a :class:`slung_ctrl.control.Cascade` from :func:`slung_ctrl.verify.checks.build_closed_loop`:
+its vehicle, gains, split, actuator limits and reference), never from a controller of its own:
+
+* :func:`closed_loop_jacobian` - :func:`slung_ctrl.verify.linear.closed_loop_jacobian`, the very
+  function of the verification's eigenvalue check;
 
 * :func:`slice_study` - a grid of initial errors on 2D slices of the error space (e_x-edot_x,
-  e_L-e_Q, e_z-edot_z), simulated in one batch with :func:`slung_ctrl.sim.simulate_batch` and
+  e_L-e_Q, e_z-edot_z), simulated in one batch with :func:`slung_ctrl.sim.simulate_loop` and
   classified by outcome (the empirical boundary is the contour between the classes);
 * :func:`tracking_run` - one closed-loop run from a corner of ``requirements.region``, with the
   quadrotor path (:func:`slung_ctrl.models.planar.quad_position`) and the cable tension
-  (:func:`slung_ctrl.models.planar.tension` under :func:`slung_ctrl.control.cascade.control`).
+  (:func:`slung_ctrl.models.planar.tension` under :meth:`slung_ctrl.control.Cascade.control`).
 
 Determinism: the slice grid and the tracking run involve no random draw; :func:`to_svg` sets
 ``svg.hashsalt`` per figure and drops the SVG date, so the same input gives the same bytes.
@@ -29,14 +34,13 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-from ..control import cascade  # noqa: E402
 from ..models import planar  # noqa: E402
 from ..verify.montecarlo import AXIS_CAPS  # noqa: E402
 from ..verify.roa import STATE_NAMES  # noqa: E402
 
 __all__ = [
     "RC", "TIER_LABELS", "SLICES", "OUTCOMES", "SliceStudy", "TrackingRun", "symlog_grid", "decay_test_form",
-    "closed_loop_jacobian",
+    "closed_loop_jacobian", "slice_initial_errors", "tracking_initial_error",
     "slice_study", "tracking_run", "bode_figure", "step_figure", "pole_figure",
     "region_slices_figure", "tracking_figure", "to_svg", "frequency_response", "relayout",
 ]
@@ -149,24 +153,16 @@ class SliceStudy:
         return [{OUTCOMES[k][0]: int((o == k).sum()) for k in OUTCOMES} for o in self.outcome]
 
 
-def closed_loop_jacobian(config, reference) -> np.ndarray:
-    """8x8 Jacobian of the nonlinear closed loop at the reference's start (error coordinates),
-    by :func:`slung_ctrl.verify.linear.numeric_jacobian` (as the verification's eigenvalue check)."""
+def closed_loop_jacobian(loop) -> np.ndarray:
+    """8x8 Jacobian of the nonlinear closed loop ``loop`` at its reference's start (error
+    coordinates): :func:`slung_ctrl.verify.linear.closed_loop_jacobian`, as the verification's
+    eigenvalue check."""
     from ..verify import linear
 
-    veh = config.vehicle
-    ff0 = cascade.nominal(reference, np.array([0.0]), veh).take(0)
-    x_ref = reference.feedforward(np.array([0.0]), veh).state[0]
-
-    def closed(E):
-        X = x_ref[None, :] + E
-        u, _ = cascade.control(X, ff0, config.gains, veh)
-        return planar.rhs(X, u, veh)
-
-    return linear.numeric_jacobian(closed, np.zeros(8))
+    return linear.closed_loop_jacobian(loop)
 
 
-def decay_test_form(report, config, reference, required: dict) -> tuple[np.ndarray, float, str]:
+def decay_test_form(report, loop, required: dict) -> tuple[np.ndarray, float, str]:
     """The quadratic form V = e^T P e and rate of the slice test, and which one it is.
 
     1. the certified P and its certified rate, when the region is certified;
@@ -180,7 +176,7 @@ def decay_test_form(report, config, reference, required: dict) -> tuple[np.ndarr
     reg = dict(report.region)
     if reg.get("certified") and reg.get("P") is not None:
         return np.asarray(reg["P"], float), float(reg.get("rate") or 0.0), "certificate"
-    A = closed_loop_jacobian(config, reference)
+    A = closed_loop_jacobian(loop)
     if np.all(np.isfinite(A)) and np.linalg.eigvals(A).real.max() < 0.0:
         P = solve_continuous_lyapunov(A.T, -np.eye(8))
         P = 0.5 * (P + P.T)
@@ -204,18 +200,10 @@ def symlog_grid(lin: float, cap: float, n: int) -> np.ndarray:
     return np.sign(s) * np.where(a <= 1.0, a * lin, lin * 10.0 ** (a - 1.0))
 
 
-def slice_study(report, config, reference, *, n: int = SLICE_GRID, horizon: float = SLICE_HORIZON,
-                dt: float = SLICE_DT) -> SliceStudy:
-    """Simulate an ``n x n`` grid of initial errors on each slice of ``SLICES``, all in one batch.
-
-    A run "decays" when it did not diverge and V(e(T)) <= V(e(0)) exp(-2 rate T) at the horizon
-    T, with V and the rate from :func:`decay_test_form` (angle error modulo 2 pi, as in
-    :mod:`slung_ctrl.verify.montecarlo`). The grid is deterministic: no random draw.
-    """
-    from ..sim import simulate_batch
-
-    required = dict(dict(report.region).get("required") or config.requirements.region.as_dict())
-    P, rate, form = decay_test_form(report, config, reference, required)
+def slice_initial_errors(report, loop, required: dict, *, n: int = SLICE_GRID) -> tuple[np.ndarray, list, tuple]:
+    """The slices' initial errors E0 (3 n^2, 8) in ``SLICES`` order, each slice's grid and
+    bounds, and the decay test (P, rate, form) of :func:`decay_test_form`."""
+    P, rate, form = decay_test_form(report, loop, required)
     certified = form == "certificate"
     Pinv = np.linalg.inv(P)
     blocks, meta = [], []
@@ -236,10 +224,29 @@ def slice_study(report, config, reference, *, n: int = SLICE_GRID, horizon: floa
         blocks.append(E)
         meta.append(dict(axes=(i, j), grid=(gx, gy), lin=lin, box=box,
                          ellipse=Pij if certified else None, shadow=shadow if certified else None))
-    E0 = np.concatenate(blocks)
-    x_ref0 = reference.feedforward(np.array([0.0]), config.vehicle).state[0]
-    res = simulate_batch(config.vehicle, config.gains, reference, x_ref0[None, :] + E0, horizon, dt,
-                         record_dt=horizon / 4.0)
+    return np.concatenate(blocks), meta, (P, rate, form)
+
+
+def slice_study(report, loop, required: dict | None = None, *, n: int = SLICE_GRID,
+                horizon: float = SLICE_HORIZON, dt: float = SLICE_DT) -> SliceStudy:
+    """Simulate an ``n x n`` grid of initial errors on each slice of ``SLICES``, all in one batch,
+    under the closed-loop spec ``loop`` (:func:`slung_ctrl.sim.simulate_loop`).
+
+    ``required``: the required region (``requirements.region`` as a dict); default: the one the
+    report records.
+
+    A run "decays" when it did not diverge and V(e(T)) <= V(e(0)) exp(-2 rate T) at the horizon
+    T, with V and the rate from :func:`decay_test_form` (angle error modulo 2 pi, as in
+    :mod:`slung_ctrl.verify.montecarlo`). The grid is deterministic: no random draw.
+    """
+    from ..sim import simulate_loop
+
+    if required is None:
+        required = dict(dict(report.region).get("required") or {})
+    E0, meta, (P, rate, form) = slice_initial_errors(report, loop, required, n=n)
+    certified = form == "certificate"
+    x_ref0 = loop.reference.feedforward(np.array([0.0]), loop.vehicle).state[0]
+    res = simulate_loop(loop, x_ref0[None, :] + E0, horizon, dt, record_dt=horizon / 4.0)
     xr = res.x_ref if res.x_ref.ndim == 3 else res.x_ref[None]
     Ef = res.x[:, -1] - xr[:, -1]
     Ef[:, 2] = np.angle(np.exp(1j * Ef[:, 2]))  # load angle error modulo 2 pi (as verify.montecarlo)
@@ -292,27 +299,29 @@ class TrackingRun:
     dt: float
 
 
-def tracking_run(config, reference, *, horizon: float | None = None, dt: float | None = None) -> TrackingRun:
-    """Simulate the reference from x_ref(0) + e0, e0 the all-positive corner of the required region.
+def tracking_initial_error(region) -> np.ndarray:
+    """e0 (8,) of the tracking run: the all-positive corner of ``region`` (a Region), rates zero."""
+    return np.array([region.load_position, region.load_position, region.load_angle, region.quad_angle,
+                     region.load_velocity, region.load_velocity, 0.0, 0.0], float)
+
+
+def tracking_run(loop, region, horizon: float, *, dt: float = TRACK_DT) -> TrackingRun:
+    """Simulate ``loop`` (the closed-loop spec) from x_ref(0) + e0, e0 the all-positive corner of
+    ``region`` (:func:`tracking_initial_error`), for ``horizon`` [s] with RK4 step ``dt`` [s].
 
     The tension is recomputed at the recorded states with the same controller and model
-    (:func:`cascade.control`, :func:`planar.tension`); the nominal from the flat flag.
+    (:meth:`Cascade.control`, :func:`planar.tension`); the nominal from the flat flag.
     """
-    from ..sim import simulate_batch
+    from ..sim import simulate_loop
 
-    veh = config.vehicle
-    horizon = float(config.simulation.horizon if horizon is None else horizon)
-    dt = float(max(config.simulation.dt, TRACK_DT) if dt is None else dt)
-    reg = config.requirements.region
-    e0 = np.array([reg.load_position, reg.load_position, reg.load_angle, reg.quad_angle,
-                   reg.load_velocity, reg.load_velocity, 0.0, 0.0], float)
-    x_ref0 = reference.feedforward(np.array([0.0]), veh).state[0]
-    res = simulate_batch(veh, config.gains, reference, (x_ref0 + e0)[None, :], horizon, dt,
-                         record_dt=max(TRACK_RECORD_DT, dt))
+    veh = loop.vehicle
+    horizon, dt = float(horizon), float(dt)
+    e0 = tracking_initial_error(region)
+    x_ref0 = loop.reference.feedforward(np.array([0.0]), veh).state[0]
+    res = simulate_loop(loop, (x_ref0 + e0)[None, :], horizon, dt, record_dt=max(TRACK_RECORD_DT, dt))
     run = res.run(0)
-    flag = reference.feedforward(run.t, veh)
-    ff = cascade.nominal(reference, run.t, veh)
-    u, _ = cascade.control(run.x, ff, config.gains, veh)
+    flag = loop.reference.feedforward(run.t, veh)
+    u, _ = loop.control(run.x, loop.nominal(run.t))
     ten = np.where(run.slack_history, 0.0, planar.tension(run.x, u, veh))
     return TrackingRun(t=run.t, e0=e0, x=run.x, x_ref=flag.state, x_q=planar.quad_position(run.x, veh),
                        x_q_ref=flag.x_Q[..., 0, :], tension=ten, tension_ref=flag.tension[..., 0],

@@ -51,7 +51,7 @@ from ..models import planar as _model
 from ..params import Gains, Vehicle
 from . import kernel as _kernel
 
-__all__ = ["Status", "BatchResult", "SimResult", "simulate_batch", "simulate", "DEFAULT_DT",
+__all__ = ["Status", "BatchResult", "SimResult", "simulate_batch", "simulate", "simulate_loop", "DEFAULT_DT",
            "DEFAULT_RECORD_DT", "DEFAULT_CONVERGE_TOL", "DIVERGENCE_BOUNDS"]
 
 #: [s] default RK4 step: the step of the solve_ivp accuracy test (tests/test_sim.py).
@@ -755,7 +755,7 @@ def _expand(ff: _cascade.Feedforward) -> _cascade.Feedforward:
 
 def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarray, horizon: float,
                    dt: float = DEFAULT_DT, *, controller_vehicle: Vehicle | None = None,
-                   limits: _cascade.ActuatorLimits | None = None, split: str = "paper",
+                   limits: _cascade.ActuatorLimits | None = None, split: str,
                    record_dt: float | None = None, t0: float = 0.0, restitution: float = 0.0,
                    converge_tol: float = DEFAULT_CONVERGE_TOL, settle_time: float | None = None,
                    divergence_bounds: dict | None = None, chunk_size: int = 4096,
@@ -1015,3 +1015,18 @@ def simulate(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarray, hor
     if x.shape != (_model.N_X,):
         raise ConfigError(f"`x0` must have shape ({_model.N_X},), got shape {x.shape}.")
     return simulate_batch(vehicle, gains, reference, x[None], horizon, dt, **kw).run(0)
+
+
+def simulate_loop(loop: _cascade.Cascade, x0: np.ndarray, horizon: float, dt: float = DEFAULT_DT,
+                  **kw: Any) -> BatchResult:
+    """:func:`simulate_batch` of a closed-loop spec: the plant and the controller's model are
+    ``loop.vehicle``, with ``loop.gains``, ``loop.reference``, ``loop.split`` and
+    ``loop.limits``; ``kw`` are the other options of :func:`simulate_batch` (not those five).
+    """
+    if not isinstance(loop, _cascade.Cascade):
+        raise ConfigError(f"`loop` must be a slung_ctrl.control.Cascade, got {type(loop).__name__}.")
+    clash = sorted({"limits", "split", "controller_vehicle"} & set(kw))
+    if clash:
+        raise ConfigError(f"`{clash[0]}` comes from the closed-loop spec `loop`; do not pass it to simulate_loop.")
+    return simulate_batch(loop.vehicle, loop.gains, loop.reference, x0, horizon, dt, limits=loop.limits,
+                          split=loop.split, **kw)

@@ -63,7 +63,7 @@ def stage_lookup(t_grid: np.ndarray, evaluate):
 
 
 def fly_plan(plan, gains: Gains, dt: float = 1e-3, *, slack_pd: tuple = SLACK_PD,
-             switch_tension: float = SWITCH_TENSION, x0: np.ndarray | None = None):
+             switch_tension: float = SWITCH_TENSION, x0: np.ndarray | None = None, split: str):
     """Fly a planar :class:`slung_ctrl.trajectory.hybrid.HybridPlan` closed loop.
 
     Parameters
@@ -81,6 +81,8 @@ def fly_plan(plan, gains: Gains, dt: float = 1e-3, *, slack_pd: tuple = SLACK_PD
         Planned tension [N] below which the x_Q law flies.
     x0 : (8,) array, optional
         Initial taut state (default: the plan's).
+    split : "paper" or "mass_weighted"
+        Tier-3 feedback split of the cascade (erratum P3-5); required.
 
     Returns
     -------
@@ -96,7 +98,7 @@ def fly_plan(plan, gains: Gains, dt: float = 1e-3, *, slack_pd: tuple = SLACK_PD
     def u_fn(t, x, mode):
         (ff, ref), i = refs(t)
         if mode == "taut" and ref.tension[i] >= switch_tension:
-            u, _ = control(x, ff.take(i), gains, v)
+            u, _ = control(x, ff.take(i), gains, v, split=split)
             return u
         if mode == "taut":
             x = planar.taut_to_slack(x, v)

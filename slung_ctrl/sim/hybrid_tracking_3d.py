@@ -99,7 +99,7 @@ def _references(plan, t: np.ndarray) -> tuple[dict, Feedforward3D]:
 
 
 def fly_plan_3d(plan, gains: Gains, dt: float = 1e-3, *, slack_pd: tuple = SLACK_PD,
-                switch_tension: float = SWITCH_TENSION, x0: np.ndarray | None = None, split: str = "paper",
+                switch_tension: float = SWITCH_TENSION, x0: np.ndarray | None = None, split: str,
                 errors: str = "geodesic", t_end: float | None = None):
     """Fly a :class:`slung_ctrl.trajectory.hybrid_spatial.HybridPlan3D` closed loop in 3D.
 

@@ -68,7 +68,7 @@ from typing import Callable, Mapping
 import numpy as np
 
 from ..errors import ConfigError
-from ..params import Gains, Region, Requirements, Vehicle
+from ..params import Gains, Region, Requirements
 from .settings import GAIN_NAMES, SynthesisSettings
 
 __all__ = ["Evaluation", "SearchResult", "Problem", "gains_to_vector", "vector_to_gains", "round_sig",
@@ -131,22 +131,23 @@ def _rel(value: float, threshold: float, floor: float) -> float:
     return (value - threshold) / max(abs(threshold), floor)
 
 
-def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *, inner_bandwidth_max: float,
-                   region: Region | None = None, thrust_max: float | None = None, thrust_min: float | None = None,
-                   moment_max: float | None = None, split: str = "paper") -> dict:
+def linear_margins(loop, requirements: Requirements, *, inner_bandwidth_max: float,
+                   region: Region | None = None) -> dict:
     """Normalised margins of the linear checks at hover and of the synthesis constraints.
 
     Parameters
     ----------
-    vehicle, gains, requirements
+    loop : Cascade
+        The closed-loop spec (:func:`slung_ctrl.verify.checks.build_closed_loop`, with the
+        candidate gains): vehicle, gains, split and the actuator limits thrust_max,
+        thrust_min, moment_max [N], [N], [N m] (None: no constraint).
+    requirements
         As in :mod:`slung_ctrl.verify.checks`.
     inner_bandwidth_max : float
         Cap on the tier-1 closed-loop bandwidth [rad/s].
     region : Region, optional
         Where the actuator demand is checked (its 64 vertices, angle rates zero; default
         ``requirements.region``).
-    thrust_max, thrust_min, moment_max : float, optional
-        Actuator limits [N], [N], [N m]; None: no constraint.
 
     Returns
     -------
@@ -155,17 +156,19 @@ def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *
         plus ``"_max_real_eig"`` [1/s] and ``"_inner_bandwidth"`` [rad/s] for reporting.
     """
     from ..verify import linear
-    from ..verify.closed_loop import hover_closed_loop_array, hover_quantities
+    from ..verify.closed_loop import NUMPY_OPS, hover_closed_loop_array, hover_quantities
     from ..verify.roa import region_vertices
 
+    vehicle, gains, split = loop.vehicle, loop.gains, loop.split
+    thrust_max, thrust_min, moment_max = loop.thrust_max, loop.thrust_min, loop.moment_max
     req = requirements
     out: dict = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")       # python-control chatter on marginal loops
         rep = linear.analyse(vehicle, gains, split=split, backend="numpy")  # = python-control's to 1e-6
     for label, (_, loops) in rep.points.items():
-        for tier, loop in loops.items():
-            a = loop.analysis
+        for tier, tier_loop in loops.items():
+            a = tier_loop.analysis
             pre = f"linear.{label}.{tier}"
             out[f"{pre}.phase_margin"] = _rel(a.pm_deg, req.phase_margin_deg, FLOORS["phase_margin"]) if a.stable else np.nan
             out[f"{pre}.gain_margin"] = _rel(a.gm_db, req.gain_margin_db, FLOORS["gain_margin"]) if a.stable else np.nan
@@ -189,7 +192,7 @@ def linear_margins(vehicle: Vehicle, gains: Gains, requirements: Requirements, *
     out["_inner_bandwidth"] = bw1
     if thrust_max is not None or thrust_min is not None or moment_max is not None:
         V = region_vertices(req.region if region is None else region)
-        q = hover_quantities([V[:, i] for i in range(8)], vehicle, gains, split=split)
+        q = hover_quantities([V[:, i] for i in range(8)], vehicle, gains, NUMPY_OPS, split)
         f = np.asarray(q["f"], float)
         if thrust_max is not None:
             out["synth.thrust_max"] = (thrust_max - f.max()) / thrust_max
@@ -312,7 +315,10 @@ class Problem:
         for name in ("quad_mass", "load_mass", "cable_length", "gravity"):
             if np.ndim(getattr(config.vehicle, name)) != 0:
                 raise ConfigError(f"{config.source}: synthesis needs a scalar `vehicle.{name}`.")
+        from ..verify.checks import build_closed_loop
+
         self.config = config
+        self.loop = build_closed_loop(config)   # the spec every candidate is evaluated in (its gains replaced)
         self.settings = settings
         self.quick = quick
         self.roa_kw = roa_settings(quick)
@@ -353,9 +359,8 @@ class Problem:
         self.n_linear += 1
         cfg = self.config
         g = vector_to_gains(np.asarray(k), log=False)
-        m = linear_margins(cfg.vehicle, g, cfg.requirements, inner_bandwidth_max=self.settings.inner_bandwidth_max,
-                           thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max,
-                           split=cfg.split)
+        m = linear_margins(self.loop.with_gains(g), cfg.requirements,
+                           inner_bandwidth_max=self.settings.inner_bandwidth_max)
         s, b = score_of(m, self.settings.weights)
         ev = Evaluation(g, MappingProxyType(m), s, b, "linear")
         self._cache[key] = ev
@@ -364,6 +369,7 @@ class Problem:
     def full(self, k: np.ndarray) -> Evaluation:
         """Linear part plus the certificate at the required rate; counts against budget.roa."""
         from ..verify import roa
+        from ..verify.checks import certify
 
         ev = self.linear(k)
         if ev.stage == "roa":
@@ -379,9 +385,8 @@ class Problem:
             self.n_roa += 1
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                cert = roa.certify_hover(cfg.vehicle, ev.gains, cfg.requirements.region, cfg.requirements.decay_rate,
-                                         thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min,
-                                         moment_max=cfg.moment_max, split=cfg.split, **self.roa_kw)
+                cert = certify(self.loop.with_gains(ev.gains), cfg.requirements.region, cfg.requirements.decay_rate,
+                               **self.roa_kw)
         m = dict(ev.margins)
         m.update(region_margins(cert, cfg.requirements, ev.score))
         s, b = score_of(m, self.settings.weights)

@@ -123,8 +123,8 @@ def stack_gains(gains_list) -> Gains:
     return Gains(quad_attitude=(k[:, 0], k[:, 1]), load_attitude=(k[:, 2], k[:, 3]), load_position=(k[:, 4], k[:, 5]))
 
 
-def chirp_metrics(vehicle: Vehicle, gains_list, spec: TrackingSpec, *, plant: Vehicle | None = None,
-                  rms_until_hz: float | None = None) -> ChirpMetrics:
+def chirp_metrics(vehicle: Vehicle, gains_list, spec: TrackingSpec, *, split: str, limits=None,
+                  plant: Vehicle | None = None, rms_until_hz: float | None = None) -> ChirpMetrics:
     """Simulate each gain set on the chirp of ``spec`` and measure the tracking (see the module docstring).
 
     Parameters
@@ -133,6 +133,10 @@ def chirp_metrics(vehicle: Vehicle, gains_list, spec: TrackingSpec, *, plant: Ve
         The controller's model (and the plant unless ``plant``).
     gains_list : sequence of Gains
     spec : TrackingSpec
+    split : "paper" or "mass_weighted"
+        The tier-3 law (required: the spec's, :attr:`slung_ctrl.control.Cascade.split`).
+    limits : ActuatorLimits, optional
+        The actuator limits (the spec's :attr:`slung_ctrl.control.Cascade.limits`).
     plant : Vehicle, optional
         A different plant (mass errors).
     rms_until_hz : float, optional
@@ -147,7 +151,7 @@ def chirp_metrics(vehicle: Vehicle, gains_list, spec: TrackingSpec, *, plant: Ve
     x0 = np.repeat(ref.feedforward([0.0], vehicle).state, B, axis=0)
     x0[:, planar.XL] += spec.initial_error
     res = simulate_batch(vehicle if plant is None else plant, stack_gains(gains_list), ref, x0, spec.duration, spec.dt,
-                         controller_vehicle=vehicle, record_dt=max(spec.dt, 0.01))
+                         controller_vehicle=vehicle, limits=limits, split=split, record_dt=max(spec.dt, 0.01))
     t, err = res.t, np.asarray(res.error)
     freq = ref.frequency(t)
     until = spec.f1_hz if rms_until_hz is None else float(rms_until_hz)
@@ -215,7 +219,8 @@ def optimise_tracking(config, settings, *, plants=None, iterations: int = 6, ste
     def measure(ks):
         nonlocal sims
         gl = [prob.linear(k).gains for k in ks]
-        ms = [chirp_metrics(veh, gl, spec, plant=p, rms_until_hz=cap) for p in plants]
+        ms = [chirp_metrics(veh, gl, spec, split=prob.loop.split, limits=prob.loop.limits, plant=p, rms_until_hz=cap)
+              for p in plants]
         sims += len(plants)
         f = np.minimum(ms[0].f_tracked, cap)
         rms = np.mean([m.rms_error for m in ms], axis=0)

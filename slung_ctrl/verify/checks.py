@@ -29,7 +29,7 @@ from .. import __version__
 from ..config import VerifyConfig
 from .results import CheckResult, VerifyReport, verdict_of
 
-__all__ = ["run", "build_reference", "roa_settings", "roa_checks_from", "QUICK"]
+__all__ = ["run", "build_reference", "build_closed_loop", "certify", "roa_settings", "roa_checks_from", "QUICK"]
 
 # --quick: what is cut (documented in the README)
 # (and the Prop. 1-2 rate certificates, which are reported but never gate, are skipped)
@@ -57,6 +57,33 @@ def build_reference(spec):
                             center=p.get("center", (0.0, 0.0)), sweep=p.get("sweep", "linear"))
 
 
+def build_closed_loop(cfg: VerifyConfig):
+    """The closed-loop spec of a verified configuration: a :class:`slung_ctrl.control.Cascade`
+    with its vehicle, gains, tier-3 split, actuator limits and reference.
+
+    Built once per run; every stage of :func:`run` (and the report's figures, and the
+    synthesis) evaluates this record, so they all describe the same controller.
+    """
+    from ..control import Cascade
+
+    return Cascade(gains=cfg.gains, vehicle=cfg.vehicle, reference=build_reference(cfg.reference), split=cfg.split,
+                   thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max)
+
+
+def certify(loop, region, rate: float, *, ref=None, **settings):
+    """:func:`.roa.certify_hover` of the spec ``loop``: its vehicle, gains, split and limits.
+
+    ``ref`` is the :class:`.closed_loop.Nominal` to cover (hover by default); ``settings`` are
+    the search's keywords (:func:`roa_settings`).
+    """
+    from . import roa
+    from .closed_loop import HOVER
+
+    return roa.certify_hover(loop.vehicle, loop.gains, region, rate, thrust_max=loop.thrust_max,
+                             thrust_min=loop.thrust_min, moment_max=loop.moment_max, split=loop.split,
+                             ref=HOVER if ref is None else ref, **settings)
+
+
 def _check(id, status, value, threshold, margin, unit="", detail="", required=True) -> CheckResult:
     return CheckResult(id=id, status=status, value=value, threshold=threshold, margin=margin, unit=unit,
                        detail=detail, required=required)
@@ -71,23 +98,21 @@ def _ge(id, value, threshold, unit, detail, required=True) -> CheckResult:
                   detail + "; margin: relative", required)
 
 
-def _linear_checks(cfg: VerifyConfig, reference, flag, quick: bool = False) -> tuple[list, dict]:
-    from ..control import cascade
-    from ..models import planar
+def _linear_checks(cfg: VerifyConfig, loop, flag, quick: bool = False) -> tuple[list, dict]:
     from . import linear
 
-    veh, gains, req = cfg.vehicle, cfg.gains, cfg.requirements
+    veh, gains, req = loop.vehicle, loop.gains, cfg.requirements
     kappas = {}
     if cfg.reference.kind != "hover":
         f = flag.thrust[:, 0]
         kappas = {"kappa_min": float(f.min() / (veh.quad_mass * veh.cable_length)),
                   "kappa_max": float(f.max() / (veh.quad_mass * veh.cable_length))}
-    rep = linear.analyse(veh, gains, kappas, split=cfg.split, backend="numpy" if quick else "control")
+    rep = linear.analyse(veh, gains, kappas, split=loop.split, backend="numpy" if quick else "control")
     checks, out = [], {"points": {}, "separation": rep.separation}
     for label, (kap, loops) in rep.points.items():
         out["points"][label] = {"kappa": kap, "tiers": {k: t.analysis.to_dict() for k, t in loops.items()}}
-        for tier, loop in loops.items():
-            a = loop.analysis
+        for tier, tier_loop in loops.items():
+            a = tier_loop.analysis
             pre = f"linear.{label}.{tier}"
             checks.append(_check(f"{pre}.stable", "pass" if a.stable else "fail", float(a.stable), 1.0,
                                  1.0 if a.stable else -1.0, "",
@@ -101,26 +126,18 @@ def _linear_checks(cfg: VerifyConfig, reference, flag, quick: bool = False) -> t
             checks.append(_ge(f"linear.{label}.separation.{pair.replace('/', '_over_')}", r, req.tier_separation, "",
                               f"closed-loop bandwidth ratio {pair}"))
     # full 8-state closed loop at the reference's start: FD Jacobian of the nonlinear model
-    ff0 = cascade.nominal(reference, np.array([0.0]), veh).take(0)
-    x_ref = flag.state[0]
-
-    def closed(E):
-        X = x_ref[None, :] + E
-        u, _ = cascade.control(X, ff0, gains, veh, split=cfg.split)
-        return planar.rhs(X, u, veh)
-
-    J = linear.numeric_jacobian(closed, np.zeros(8))
+    J = linear.closed_loop_jacobian(loop)
     eig = np.linalg.eigvals(J)
     out["closed_loop_eigenvalues"] = [[float(e.real), float(e.imag)] for e in np.sort_complex(eig)]
     max_re = float(eig.real.max())
     detail = "largest real part of the 8-state closed-loop Jacobian (finite differences, O(h^4))"
     if cfg.reference.kind == "hover":
-        err = float(np.abs(J - linear.hover_state_matrix(veh, gains, cfg.split)).max())
+        err = float(np.abs(J - linear.hover_state_matrix(veh, gains, loop.split)).max())
         out["jacobian_vs_analytic"] = err
         detail += f"; agrees with the analytic hover matrix to {err:.1e}"
     checks.append(_check("linear.closed_loop.max_real_eig", "pass" if max_re < 0 else "fail", max_re, 0.0, -max_re,
                          "1/s", detail))
-    checks.append(_mass_error_check(cfg))
+    checks.append(_mass_error_check(cfg, loop))
     return checks, out
 
 
@@ -132,10 +149,10 @@ def mass_error_offset(vehicle, gains, load_fraction: float) -> float:
     return load_fraction * float(vehicle.load_mass) * float(vehicle.gravity) / kp if kp > 0 else np.inf
 
 
-def _mass_error_check(cfg: VerifyConfig) -> CheckResult:
+def _mass_error_check(cfg: VerifyConfig, loop) -> CheckResult:
     me = cfg.requirements.mass_error
     frac = MASS_ERROR_FRACTION if me is None else me.load_fraction
-    offset = mass_error_offset(cfg.vehicle, cfg.gains, frac)
+    offset = mass_error_offset(loop.vehicle, loop.gains, frac)
     detail = (f"steady load offset at hover with the load {100 * frac:.3g} % heavier than the controller assumes: "
               "dm_L g / k_p^x (no integral action)")
     if me is None:
@@ -146,11 +163,11 @@ def _mass_error_check(cfg: VerifyConfig) -> CheckResult:
                   me.max_offset, margin, "m", detail + "; margin: relative")
 
 
-def _condition_checks(cfg: VerifyConfig, flag, quick: bool = False) -> tuple[list, dict]:
+def _condition_checks(cfg: VerifyConfig, loop, flag, quick: bool = False) -> tuple[list, dict]:
     from . import conditions, lmi
 
-    veh, gains = cfg.vehicle, cfg.gains
-    kw = dict(thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min,
+    veh, gains = loop.vehicle, loop.gains
+    kw = dict(thrust_max=loop.thrust_max, thrust_min=loop.thrust_min,
               reference_flag=None if cfg.reference.kind == "hover" else flag,
               region=cfg.requirements.region, given=dict(cfg.certificate))
     consts = conditions.derive_constants(veh, gains, **kw)
@@ -177,17 +194,14 @@ def _condition_checks(cfg: VerifyConfig, flag, quick: bool = False) -> tuple[lis
     return checks, {"constants": consts.to_dict() if hasattr(consts, "to_dict") else {}, "certificates": certs}
 
 
-def _roa_checks(cfg: VerifyConfig, flag, quick: bool):
-    from . import roa
+def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool):
     from .closed_loop import HOVER, Nominal
 
     req = cfg.requirements
     # a moving reference: one certificate for every time, with the nominal quantities as
     # intervals enclosing the whole reference over the horizon
     ref = HOVER if cfg.reference.kind == "hover" else Nominal.enclosing(flag, REFERENCE_DT)
-    cert = roa.certify_hover(cfg.vehicle, cfg.gains, req.region, req.decay_rate, thrust_max=cfg.thrust_max,
-                             thrust_min=cfg.thrust_min, moment_max=cfg.moment_max, split=cfg.split, ref=ref,
-                             **roa_settings(quick))
+    cert = certify(loop, req.region, req.decay_rate, ref=ref, **roa_settings(quick))
     checks, region = roa_checks_from(cert, req)
     return cert, checks, region
 
@@ -234,16 +248,7 @@ def roa_checks_from(cert, req) -> tuple[list, dict]:
     return checks, region
 
 
-def _limits(cfg: VerifyConfig):
-    """The vehicle's actuator limits for the simulator (None when it has none)."""
-    if cfg.thrust_max is None and cfg.moment_max is None:
-        return None
-    from ..control import ActuatorLimits
-
-    return ActuatorLimits(thrust_max=cfg.thrust_max or np.inf, moment_max=cfg.moment_max or np.inf)
-
-
-def _monte_carlo(cfg: VerifyConfig, cert, reference, quick: bool, seed: int, progress) -> tuple[list, dict]:
+def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress) -> tuple[list, dict]:
     from . import montecarlo
 
     sim = cfg.simulation
@@ -252,9 +257,7 @@ def _monte_carlo(cfg: VerifyConfig, cert, reference, quick: bool, seed: int, pro
     if not cert.certified:
         return [_check("mc.inside", "info", 0.0, 0.0, float("nan"), "",
                        "not run: there is no certified set to sample", required=False)], {"inside": {"samples": 0, "failures": 0}}
-    limits = _limits(cfg)
-    inside = montecarlo.inside_check(cert, cfg.vehicle, cfg.gains, reference, samples=n, horizon=horizon, seed=seed,
-                                     dt=MC_DT, limits=limits, split=cfg.split)
+    inside = montecarlo.inside_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT)
     if progress:
         progress("monte_carlo", 0.6)
     fails = inside["failures"]
@@ -265,9 +268,8 @@ def _monte_carlo(cfg: VerifyConfig, cert, reference, quick: bool, seed: int, pro
     checks = [_check("mc.inside", "pass" if fails == 0 else "fail", float(fails), 0.0, -float(fails), "runs", detail)]
     out = {"inside": inside}
     if not quick:
-        out.update(montecarlo.probe_beyond(cert, cfg.vehicle, cfg.gains, reference, horizon=min(horizon, PROBE_HORIZON),
-                                           seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES, limits=limits,
-                                           split=cfg.split))
+        out.update(montecarlo.probe_beyond(cert, loop, horizon=min(horizon, PROBE_HORIZON),
+                                           seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES))
     return checks, out
 
 
@@ -295,16 +297,16 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     def ref_stage():
         from ..flatness import planar as flat
 
-        reference = build_reference(cfg.reference)
+        loop = build_closed_loop(cfg)
         T = cfg.simulation.horizon
         t = np.linspace(0.0, T, max(2, int(round(T / REFERENCE_DT)) + 1))
-        return reference, flat.flag(reference.flat(t), cfg.vehicle, t=t)
+        return loop, flat.flag(loop.reference.flat(t), loop.vehicle, t=t)
 
-    reference, flag = stage("reference", ref_stage)
-    lin_checks, lin = stage("linear", _linear_checks, cfg, reference, flag, quick)
-    cond_checks, cond = stage("conditions", _condition_checks, cfg, flag, quick)
-    cert, roa_checks, region = stage("roa", _roa_checks, cfg, flag, quick)
-    mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, reference, quick, seed, progress)
+    loop, flag = stage("reference", ref_stage)
+    lin_checks, lin = stage("linear", _linear_checks, cfg, loop, flag, quick)
+    cond_checks, cond = stage("conditions", _condition_checks, cfg, loop, flag, quick)
+    cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick)
+    mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, loop, quick, seed, progress)
     checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)
     certificates = dict(cond["certificates"])
     certificates["roa"] = {k: v for k, v in region.items() if k in ("status", "certified", "P", "rate", "level", "detail",
@@ -319,7 +321,7 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
                                  "mass_error": (None if cfg.requirements.mass_error is None
                                                 else cfg.requirements.mass_error.as_dict())},
                 "reference": {"kind": cfg.reference.kind, **dict(cfg.reference.params)},
-                "controller": {"split": cfg.split},
+                "controller": {"split": loop.split},
                 "constants": cond["constants"]}
     return VerifyReport(name=cfg.name, source=cfg.source, sha256=cfg.sha256, verdict=verdict_of(checks), checks=checks,
                         region=region, monte_carlo=mc, linear=lin, certificates=certificates, settings=settings,

@@ -24,6 +24,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from ..control.cascade import check_split
 from ..params import Gains, Vehicle
 
 __all__ = ["NUMPY_OPS", "Nominal", "HOVER", "hover_closed_loop", "hover_closed_loop_array", "hover_quantities"]
@@ -94,7 +95,7 @@ class Nominal:
 HOVER = Nominal()
 
 
-def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops=NUMPY_OPS, split: str = "paper",
+def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops, split: str,
                      ref: Nominal = HOVER) -> dict:
     """Controller internals along the error state ``e`` (a sequence of 8 components) about the
     nominal ``ref`` (hover by default).
@@ -110,7 +111,7 @@ def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops=NUMPY_OPS, split: st
     phl, phq, dphl = ref.phl + el, ref.phq + eq, ref.dphl + del_
     fb1 = -kpx * ex - kdx * vx
     fb2 = -kpx * ez - kdx * vz
-    if split == "paper":
+    if check_split(split) == "paper":
         A1, A2 = fb1 + ml * ref.a_l[0], fb2 + ml * (ref.a_l[1] + g)
         B1, B2 = mq * ref.a_q[0], mq * (ref.a_q[1] + g)
     else:  # mass-weighted split of erratum P3-5: A + B unchanged
@@ -129,7 +130,7 @@ def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops=NUMPY_OPS, split: st
             "phl": phl, "phq": phq, "dphl": dphl}
 
 
-def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops=NUMPY_OPS, split: str = "paper",
+def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
                       ref: Nominal = HOVER) -> list:
     """Time derivative of the error state e = x - x^d(t), a list of 8 components (same type as
     ``e``): the closed loop minus the nominal's own derivative (zero at e = 0)."""
@@ -150,7 +151,7 @@ def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops=NUMPY_OPS, split: s
     return rows
 
 
-def hover_closed_loop_array(E: np.ndarray, vehicle: Vehicle, gains: Gains, split: str = "paper",
+def hover_closed_loop_array(E: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
                             ref: Nominal = HOVER) -> np.ndarray:
     """Vectorised numpy form: E (..., 8) -> Edot (..., 8)."""
     E = np.asarray(E, float)

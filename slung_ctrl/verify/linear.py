@@ -32,7 +32,7 @@ import numpy as np
 
 from ..params import Gains, Vehicle
 
-__all__ = ["LoopAnalysis", "TierLoop", "tier_loops", "analyse_loop", "gain_margin_interval",
+__all__ = ["LoopAnalysis", "TierLoop", "tier_loops", "closed_loop_jacobian", "analyse_loop", "gain_margin_interval",
            "hover_state_matrix", "numeric_jacobian", "LinearReport", "analyse"]
 
 _STABLE_TOL = 1e-9  # closed-loop poles with Re >= -tol count as not asymptotically stable
@@ -250,7 +250,7 @@ def _loop_mass(vehicle: Vehicle, split: str) -> float:
     return vehicle.load_mass if split == "paper" else vehicle.total_mass
 
 
-def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, split: str = "paper",
+def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, split: str,
                backend: str = "control") -> dict[str, TierLoop]:
     """The four loops of the cascade at an operating point with kappa = f/(m_Q l) [1/s^2].
 
@@ -285,7 +285,7 @@ def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, sp
     return out
 
 
-def hover_state_matrix(vehicle: Vehicle, gains: Gains, split: str = "paper") -> np.ndarray:
+def hover_state_matrix(vehicle: Vehicle, gains: Gains, split: str) -> np.ndarray:
     """Analytic 8x8 closed-loop state matrix at hover (state order of models.planar).
 
     Small-angle linearisation of models.planar.rhs under the cascade at a hover reference
@@ -319,6 +319,27 @@ def hover_state_matrix(vehicle: Vehicle, gains: Gains, split: str = "paper") -> 
     return A
 
 
+def closed_loop_jacobian(loop, t: float = 0.0) -> np.ndarray:
+    """8x8 Jacobian of the nonlinear closed loop of the spec ``loop`` (a
+    :class:`slung_ctrl.control.Cascade`) at its reference's state at time t [s], in error
+    coordinates: :func:`numeric_jacobian` of :func:`slung_ctrl.models.planar.rhs` under
+    :meth:`Cascade.control` (its split and actuator limits). The verification's eigenvalue
+    check and the report's figures both use this one function.
+    """
+    from ..models import planar
+
+    tt = np.array([float(t)])
+    ff0 = loop.nominal(tt).take(0)
+    x_ref = loop.reference.feedforward(tt, loop.vehicle).state[0]
+
+    def closed(E):
+        X = x_ref[None, :] + E
+        u, _ = loop.control(X, ff0)
+        return planar.rhs(X, u, loop.vehicle)
+
+    return numeric_jacobian(closed, np.zeros(8))
+
+
 def numeric_jacobian(f, x0: np.ndarray, step: float = 1e-4) -> np.ndarray:
     """Jacobian of f at x0 by central differences with one Richardson extrapolation (O(h^4)).
 
@@ -343,7 +364,7 @@ class LinearReport:
 
 
 def analyse(vehicle: Vehicle, gains: Gains, kappas: dict[str, float] | None = None, *,
-            split: str = "paper", backend: str = "control") -> LinearReport:
+            split: str, backend: str = "control") -> LinearReport:
     """Tier loops at hover (and at extra operating points ``kappas``: label -> kappa)."""
     pts = {"hover": vehicle.hover_thrust / (vehicle.quad_mass * vehicle.cable_length)}
     pts.update(kappas or {})

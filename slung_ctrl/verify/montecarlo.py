@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import Gains, Vehicle
 from .roa import STATE_NAMES, RoaCertificate
 
 __all__ = ["sample_ellipsoid", "inside_check", "probe_beyond", "AXIS_CAPS", "SHELLS"]
@@ -40,24 +39,23 @@ def sample_ellipsoid(P: np.ndarray, n: int, rng: np.random.Generator, *, boundar
     return (y * r[:, None]) @ C.T
 
 
-def _simulate(vehicle, gains, reference, E0, horizon, dt, split, limits, record_dt):
-    from ..sim import simulate_batch
+def _simulate(loop, E0, horizon, dt, record_dt):
+    from ..sim import simulate_loop
 
-    x_ref0 = reference.feedforward(np.array([0.0]), vehicle).state[0]
-    x0 = x_ref0[None, :] + E0
-    return simulate_batch(vehicle, gains, reference, x0, horizon, dt, split=split, limits=limits,
-                          record_dt=record_dt)
+    x_ref0 = loop.reference.feedforward(np.array([0.0]), loop.vehicle).state[0]
+    return simulate_loop(loop, x_ref0[None, :] + E0, horizon, dt, record_dt=record_dt)
 
 
-def inside_check(cert: RoaCertificate, vehicle: Vehicle, gains: Gains, reference, *, samples: int,
-                 horizon: float, seed: int, dt: float = 2e-3, split: str = "paper", limits=None,
+def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, seed: int, dt: float = 2e-3,
                  record_dt: float = 0.05) -> dict:
-    """Simulate ``samples`` initial errors in the certified set (half interior, half boundary)."""
+    """Simulate ``samples`` initial errors in the certified set (half interior, half boundary)
+    under the closed-loop spec ``loop`` (a :class:`slung_ctrl.control.Cascade`: its vehicle,
+    gains, reference, split and actuator limits)."""
     rng = np.random.default_rng(seed)
     n_b = samples // 2
     E0 = np.concatenate([sample_ellipsoid(cert.P, samples - n_b, rng),
                          sample_ellipsoid(cert.P, n_b, rng, boundary=True)])
-    res = _simulate(vehicle, gains, reference, E0, horizon, dt, split, limits, record_dt)
+    res = _simulate(loop, E0, horizon, dt, record_dt)
     E = res.x - (res.x_ref if res.x_ref.ndim == 3 else res.x_ref[None])
     E[..., 2] = np.angle(np.exp(1j * E[..., 2]))  # load angle error modulo 2 pi
     V = np.einsum("bti,ij,btj->bt", E, cert.P, E)
@@ -80,10 +78,10 @@ def inside_check(cert: RoaCertificate, vehicle: Vehicle, gains: Gains, reference
     return out
 
 
-def probe_beyond(cert: RoaCertificate, vehicle: Vehicle, gains: Gains, reference, *, horizon: float,
-                 seed: int, shell_samples: int = 200, dt: float = 2e-3, split: str = "paper", limits=None,
-                 shells: tuple = SHELLS) -> dict:
-    """Shells of the scaled certified set and rays along each axis; conservatism per axis."""
+def probe_beyond(cert: RoaCertificate, loop, *, horizon: float, seed: int, shell_samples: int = 200,
+                 dt: float = 2e-3, shells: tuple = SHELLS) -> dict:
+    """Shells of the scaled certified set and rays along each axis; conservatism per axis
+    (closed-loop spec ``loop`` as in :func:`inside_check`)."""
     rng = np.random.default_rng(seed + 1)
     blocks, labels = [], []
     for s in shells:
@@ -100,7 +98,7 @@ def probe_beyond(cert: RoaCertificate, vehicle: Vehicle, gains: Gains, reference
                 rays.append(e)
                 labels.append(("ray", k, mult, c))
     E0 = np.concatenate(blocks + [np.array(rays)])
-    res = _simulate(vehicle, gains, reference, E0, horizon, dt, split, limits, 0.1)
+    res = _simulate(loop, E0, horizon, dt, 0.1)
     # "recovers": no divergence, and V has decayed at the certified rate by the end of the run
     # (as inside the certified set, but judged at the end only); an absolute error threshold
     # would be set by the horizon of the slow vertical loop rather than by stability

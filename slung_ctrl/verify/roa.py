@@ -116,7 +116,7 @@ def region_vertices(region: Region) -> np.ndarray:
     return out
 
 
-def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str = "paper",
+def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
                       ref: Nominal = HOVER) -> list:
     """Interval LDI over the box |e| <= b (and every nominal in ``ref``'s intervals): a list of
     (Ac, R) interval matrices, one per vertex of the asin sector theta (the Jacobian is affine
@@ -141,7 +141,7 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str 
 
 def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max: float | None = None,
                     thrust_min: float | None = None, moment_max: float | None = None,
-                    split: str = "paper", ref: Nominal = HOVER) -> dict:
+                    split: str, ref: Nominal = HOVER) -> dict:
     """Interval bounds over the box of what the model and controller assume; ``ok`` if all hold."""
     b = np.asarray(b, float)
     xs = [iv.Interval(-bk, bk) for bk in b]
@@ -330,7 +330,7 @@ class _Sdp:
         return Pz, [tau.value.copy() for tau in self.taus], float(self.s.value), solver, status
 
 
-def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray, split: str = "paper") -> np.ndarray | None:
+def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray, split: str) -> np.ndarray | None:
     """Bounding box of the linear-Lyapunov ellipsoid through the region (the box's shape)."""
     from scipy.linalg import solve_continuous_lyapunov
 
@@ -344,7 +344,7 @@ def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray, split: str 
 
 def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *,
                   thrust_max: float | None = None, thrust_min: float | None = None,
-                  moment_max: float | None = None, split: str = "paper", ref: Nominal = HOVER, n_grid: int = 6, rounds: int = 2, rate_steps: int = 4,
+                  moment_max: float | None = None, split: str, ref: Nominal = HOVER, n_grid: int = 6, rounds: int = 2, rate_steps: int = 4,
                   golden_steps: int = 4) -> RoaCertificate:
     """Search for the certificate of the module docstring that covers the most of ``region``.
 
