@@ -149,7 +149,7 @@ def test_actuator_limits_clip_and_flag(rng, vehicle):
     x = _random_states(rng, 30, vehicle)
     ff = C.nominal(R.hover(), np.zeros(30), vehicle)
     lim = C.ActuatorLimits(thrust_max=5.0, moment_max=0.05)
-    u, d = C.control(x, ff, GAINS, vehicle, limits=lim)
+    u, d = C.control(x, ff, GAINS, vehicle, limits=lim, split="paper")
     assert np.all((u[:, 0] >= 0.0) & (u[:, 0] <= 5.0)) and np.all(np.abs(u[:, 1]) <= 0.05)
     np.testing.assert_array_equal(d.thrust_saturated, (d.thrust_cmd < 0.0) | (d.thrust_cmd > 5.0))
     np.testing.assert_array_equal(d.moment_saturated, np.abs(d.moment_cmd) > 0.05)
@@ -162,7 +162,7 @@ def test_load_attitude_mode_feedforward(vehicle):
     t = np.linspace(0.0, 2.0, 9)
     ff = C.nominal(ref, t, vehicle)
     x = np.nan_to_num(ff.state)
-    u, d = C.control(x, ff, GAINS, vehicle)
+    u, d = C.control(x, ff, GAINS, vehicle, split="paper")
     ang = ref.angle(t)
     want = ang[:, 0] + np.arcsin(ang[:, 2] * vehicle.quad_mass * vehicle.cable_length / vehicle.hover_thrust)
     np.testing.assert_allclose(d.phi_q_c, want, atol=1e-12)
@@ -178,35 +178,58 @@ def test_batched_vehicle_equals_loop(rng):
     x = _random_states(rng, 3, vb)
     ref = R.sinusoid((0.3, 0.1), 0.3)
     ff = C.nominal(ref, np.array([0.4, 0.4, 0.4]), vb, elementwise=True)
-    u, _ = C.control(x, ff, GAINS, vb)
+    u, _ = C.control(x, ff, GAINS, vb, split="paper")
     for i in range(3):
         vi = Vehicle(quad_mass=vb.quad_mass[i], load_mass=vb.load_mass[i], cable_length=vb.cable_length[i],
                      quad_inertia=vb.quad_inertia[i])
-        ui, _ = C.control(x[i], C.nominal(ref, [0.4], vi).take(0), GAINS, vi)
+        ui, _ = C.control(x[i], C.nominal(ref, [0.4], vi).take(0), GAINS, vi, split="paper")
         np.testing.assert_allclose(u[i], ui, rtol=1e-13, atol=1e-13)
 
 
 def test_bad_input_is_a_config_error(vehicle):
     with pytest.raises(ConfigError, match="load_position.kp"):
         Gains(quad_attitude=(1.0, 1.0), load_attitude=(1.0, 1.0), load_position=(np.nan, 1.0))
+    none = dict(thrust_max=None, thrust_min=None, moment_max=None)
     with pytest.raises(ConfigError, match="`gains`"):
-        C.Cascade(gains=(1, 2), vehicle=vehicle, reference=R.hover())
+        C.Cascade(gains=(1, 2), vehicle=vehicle, reference=R.hover(), split="paper", **none)
     with pytest.raises(ConfigError, match="`reference`"):
-        C.Cascade(gains=GAINS, vehicle=vehicle, reference=object())
+        C.Cascade(gains=GAINS, vehicle=vehicle, reference=object(), split="paper", **none)
     with pytest.raises(ConfigError, match="`split`"):
-        C.Cascade(gains=GAINS, vehicle=vehicle, reference=R.hover(), split="even")
+        C.Cascade(gains=GAINS, vehicle=vehicle, reference=R.hover(), split="even", **none)
+    with pytest.raises(TypeError, match="split"):      # no default: the record names its model variant
+        C.Cascade(gains=GAINS, vehicle=vehicle, reference=R.hover(), **none)
+    with pytest.raises(ConfigError, match="`thrust_min`"):
+        C.Cascade(gains=GAINS, vehicle=vehicle, reference=R.hover(), split="paper", thrust_max=5.0,
+                  thrust_min=6.0, moment_max=None)
+    with pytest.raises(ConfigError, match="`moment_max`"):
+        C.Cascade(gains=GAINS, vehicle=vehicle, reference=R.hover(), split="paper", thrust_max=None,
+                  thrust_min=None, moment_max=-1.0)
     with pytest.raises(ConfigError, match="thrust_max"):
         C.ActuatorLimits(thrust_max=0.0)
     with pytest.raises(ConfigError, match="`x`"):
-        C.control(np.zeros(7), C.nominal(R.hover(), [0.0], vehicle).take(0), GAINS, vehicle)
+        C.control(np.zeros(7), C.nominal(R.hover(), [0.0], vehicle).take(0), GAINS, vehicle, split="paper")
     with pytest.raises(ConfigError, match="`reference`"):
         C.nominal(R.load_attitude(amplitude=1.0, frequency_hz=3.0), [0.0, 0.1], vehicle)
 
 
-def test_cascade_update_contract(vehicle):
+@pytest.mark.parametrize("split", C.SPLITS)
+def test_cascade_update_contract(rng, vehicle, split):
     ref = R.sinusoid((0.3, 0.1), 0.3)
-    ctl = C.Cascade(gains=GAINS, vehicle=vehicle, reference=ref)
+    ctl = C.Cascade(gains=GAINS, vehicle=vehicle, reference=ref, split=split, thrust_max=6.5, thrust_min=None,
+                    moment_max=0.05)
     fl = ref.feedforward([0.7], vehicle)
     u, d = ctl.update(0.7, fl.state[0])
     np.testing.assert_allclose(u, fl.input[0], atol=FF_ATOL)
     assert ctl.mode == "load_position" and d.asin_arg.shape == ()
+    # off the nominal: exactly control() with the record's split and limits
+    x = _random_states(rng, 40, vehicle)
+    ff = C.nominal(ref, [0.7], vehicle).take(0)
+    u, d = ctl.update(0.7, x)
+    want, _ = C.control(x, ff, GAINS, vehicle, limits=C.ActuatorLimits(thrust_max=6.5, moment_max=0.05), split=split)
+    np.testing.assert_array_equal(u, want)
+    assert d.moment_saturated.any()
+    np.testing.assert_array_equal(d.thrust_saturated, (d.thrust_cmd < 0.0) | (d.thrust_cmd > 6.5))
+    assert ctl.limits == C.ActuatorLimits(thrust_max=6.5, moment_max=0.05)
+    assert C.Cascade(gains=GAINS, vehicle=vehicle, reference=ref, split=split, thrust_max=None, thrust_min=0.5,
+                     moment_max=None).limits is None
+    assert ctl.with_gains(GAINS) == ctl

@@ -153,18 +153,18 @@ def test_chordal_errors_restrict_to_sine_form(rng, vehicle):
     fl2 = fp.flag(flat[..., 1:], vehicle)
     ff2 = C.Feedforward.from_flag(fl2)
     xp = fl2.state + rng.normal(scale=[0.05, 0.05, 0.05, 0.1, 0.05, 0.05, 0.05, 0.3], size=fl2.state.shape)
-    _, dp = C.control(xp, ff2, GAINS, vehicle)
+    _, dp = C.control(xp, ff2, GAINS, vehicle, split="paper")
     f = dp.thrust_cmd
     (kpq, kdq), (kpl, kdl) = GAINS.quad_attitude, GAINS.load_attitude
     v = -kpl * np.sin(dp.e_l) - kdl * dp.edot_l + ff2.phi_l[..., 2] * vehicle.quad_mass * vehicle.cable_length / f
     phi_c = xp[..., P.PHI_L] + np.arcsin(v)
     M = vehicle.planar_inertia * (-kpq * np.sin(xp[..., P.PHI_Q] - phi_c) - kdq * dp.edot_q + ff2.phi_q[..., 2])
     u3, _ = CS.control3d(S.from_planar(xp), CS.Feedforward3D.from_flag(fs.flag(flat, yaw, vehicle)), GAINS, vehicle,
-                         errors="chordal")
+                         errors="chordal", split="paper")
     assert np.all(np.abs(v) < 1.0)
     assert np.max(np.abs(u3[..., 0] - f)) < EXACT and np.max(np.abs(u3[..., 1] - M)) < EXACT
     u_geo, _ = CS.control3d(S.from_planar(xp), CS.Feedforward3D.from_flag(fs.flag(flat, yaw, vehicle)), GAINS,
-                            vehicle)
+                            vehicle, split="paper")
     assert np.max(np.abs(u_geo[..., 1] - M)) > 1e-4                      # the two laws do differ
 
 
@@ -232,7 +232,7 @@ def test_moment_limit_keeps_the_direction(rng, vehicle):
     x = np.stack([_chart(np.concatenate([[0, 0, 1.0], np.zeros(3), [0.1, -0.1], [0, 0], d, np.zeros(3)]))
                   for d in rng.normal(scale=0.2, size=(8, 3))])
     lim = ActuatorLimits(thrust_max=5.0, moment_max=0.02)
-    u, d = CS.control3d(x, ff, GAINS, vehicle, limits=lim)
+    u, d = CS.control3d(x, ff, GAINS, vehicle, limits=lim, split="paper")
     assert np.all(np.linalg.norm(u[:, 1:], axis=-1) <= lim.moment_max * (1 + 1e-12)) and np.all(d.moment_saturated)
     norms = np.linalg.norm(u[:, 1:], axis=-1) * np.linalg.norm(d.moment_cmd, axis=-1)
     cos = np.sum(u[:, 1:] * d.moment_cmd, -1) / norms
@@ -310,17 +310,17 @@ def test_bad_input_raises_config_error(vehicle):
     ff = _hover_ff3(vehicle)
     x = ff.state
     with pytest.raises(ConfigError, match="`x`"):
-        CS.control3d(x[:8], ff, GAINS, vehicle)
+        CS.control3d(x[:8], ff, GAINS, vehicle, split="paper")
     with pytest.raises(ConfigError, match="`ff`"):
-        CS.control3d(x, C.Feedforward.from_flag(fp.flag(np.zeros((7, 2)) + [0, 1], vehicle)), GAINS, vehicle)
+        CS.control3d(x, C.Feedforward.from_flag(fp.flag(np.zeros((7, 2)) + [0, 1], vehicle)), GAINS, vehicle, split="paper")
     with pytest.raises(ConfigError, match="`gains`"):
-        CS.control3d(x, ff, (1.0, 2.0), vehicle)
+        CS.control3d(x, ff, (1.0, 2.0), vehicle, split="paper")
     with pytest.raises(ConfigError, match="`split`"):
         CS.control3d(x, ff, GAINS, vehicle, split="even")
     with pytest.raises(ConfigError, match="`errors`"):
-        CS.control3d(x, ff, GAINS, vehicle, errors="euler")
+        CS.control3d(x, ff, GAINS, vehicle, errors="euler", split="paper")
     with pytest.raises(ConfigError, match="`limits`"):
-        CS.control3d(x, ff, GAINS, vehicle, limits=5.0)
+        CS.control3d(x, ff, GAINS, vehicle, limits=5.0, split="paper")
     with pytest.raises(ConfigError, match="`flag`"):
         CS.Feedforward3D.from_flag(ff)
     with pytest.raises(ConfigError, match="Feedforward3D.R"):
@@ -388,7 +388,7 @@ def test_fly_plan_3d_through_the_window_fast(window_plan):
     within 0.1 m of the plan (measured max 2.0 cm: the initial offset, 0.66 cm at 3.6 s)."""
     from slung_ctrl.sim.hybrid_tracking_3d import fly_plan_3d
 
-    sim, _ = fly_plan_3d(window_plan, GAINS, 2e-3, x0=_offset_start(window_plan), t_end=3.6)
+    sim, _ = fly_plan_3d(window_plan, GAINS, 2e-3, x0=_offset_start(window_plan), t_end=3.6, split="paper")
     dev = _check_flight(window_plan, sim)
     assert dev[-1] < 0.5 * OFFSET
 
@@ -400,7 +400,7 @@ def test_fly_plan_3d_through_the_window_full(window_plan):
     4.0 s, after the catch) and the offset smaller at the end (measured 1.5 mm)."""
     from slung_ctrl.sim.hybrid_tracking_3d import fly_plan_3d, tension_along_3d
 
-    sim, u_fn = fly_plan_3d(window_plan, GAINS, 1e-3, x0=_offset_start(window_plan))
+    sim, u_fn = fly_plan_3d(window_plan, GAINS, 1e-3, x0=_offset_start(window_plan), split="paper")
     dev = _check_flight(window_plan, sim)
     assert dev[-1] < 0.25 * OFFSET
     T = tension_along_3d(sim, u_fn, window_plan.vehicle)
@@ -411,8 +411,8 @@ def test_fly_plan_3d_bad_input(window_plan):
     from slung_ctrl.sim.hybrid_tracking_3d import fly_plan_3d
 
     with pytest.raises(ConfigError, match="`plan`"):
-        fly_plan_3d(object(), GAINS)
+        fly_plan_3d(object(), GAINS, split="paper")
     with pytest.raises(ConfigError, match="`dt`"):
-        fly_plan_3d(window_plan, GAINS, -1.0)
+        fly_plan_3d(window_plan, GAINS, -1.0, split="paper")
     with pytest.raises(ConfigError, match="`t_end`"):
-        fly_plan_3d(window_plan, GAINS, t_end=100.0)
+        fly_plan_3d(window_plan, GAINS, t_end=100.0, split="paper")

@@ -451,7 +451,7 @@ def test_closed_loop_flight_of_the_plan_removes_an_offset(window_run, window_mod
     plan = window_run["plan"]
     x0 = plan.initial_state().copy()
     x0[planar.XL] += 0.02
-    sim, _ = fly_plan(plan, window_module.GAINS, 1e-3, x0=x0)
+    sim, _ = fly_plan(plan, window_module.GAINS, 1e-3, x0=x0, split=window_module.SPLIT)
     assert [e.kind for e in sim.events] == ["slack", "taut"]
     (p1, p2), = plan.slack_intervals()
     assert abs(sim.events[0].t - p1) < 5e-3 and abs(sim.events[1].t - p2) < 5e-3

@@ -28,7 +28,7 @@ def _ivp_final(vehicle, gains, ff, x0, horizon):
     """Final states of the readable closed loop by DOP853 (constant feedforward: hover)."""
     def f(t, y):
         x = y.reshape(-1, 8)
-        u, _ = C.control(x, ff, gains, vehicle)
+        u, _ = C.control(x, ff, gains, vehicle, split="paper")
         return P.rhs(x, u, vehicle).ravel()
 
     sol = solve_ivp(f, (0.0, horizon), x0.ravel(), method="DOP853", rtol=IVP_RTOL, atol=IVP_ATOL)
@@ -44,7 +44,7 @@ def test_rk4_matches_solve_ivp_on_large_taut_runs(vehicle):
     x0[3, [P.XL, P.PHI_L]] = [0.2, 0.05]
     x0[4, [P.XL, P.VXL]] = [0.5, 1.0]                                # enters asin saturation
     ff = C.nominal(R.hover(), [0.0], vehicle).take(0)
-    res = simulate_batch(vehicle, GAINS, R.hover(), x0, 10.0)
+    res = simulate_batch(vehicle, GAINS, R.hover(), x0, 10.0, split="paper")
     assert res.dt == DEFAULT_DT and not res.slack.any()
     want = _ivp_final(vehicle, GAINS, ff, x0, 10.0)
     err = np.max(np.abs(res.x_final - want), axis=1)
@@ -64,11 +64,11 @@ def test_rk4_matches_solve_ivp_on_a_sinusoid(vehicle):
 
     def f(t, y):
         x = y.reshape(-1, 8)
-        u, _ = C.control(x, C.nominal(ref, [t], vehicle).take(0), GAINS, vehicle)
+        u, _ = C.control(x, C.nominal(ref, [t], vehicle).take(0), GAINS, vehicle, split="paper")
         return P.rhs(x, u, vehicle).ravel()
 
     sol = solve_ivp(f, (0.0, 10.0), x0.ravel(), method="DOP853", rtol=IVP_RTOL, atol=IVP_ATOL)
-    res = simulate_batch(vehicle, GAINS, ref, x0, 10.0)
+    res = simulate_batch(vehicle, GAINS, ref, x0, 10.0, split="paper")
     err = np.max(np.abs(res.x_final - sol.y[:, -1].reshape(-1, 8)), axis=1)
     tol = np.where(res.asin_saturated_steps == 0, FINAL_ATOL, SATURATED_ATOL)
     assert np.all(err < tol), err
@@ -112,7 +112,7 @@ def test_hover_regulation_converges(vehicle):
     x0[0, [P.XL, P.PHI_L]] = [0.5, 0.3]
     x0[1, [P.ZL, P.PHI_L]] = [0.5, -0.3]
     x0[2, [P.XL, P.ZL, P.PHI_L]] = [-0.5, 0.5, 0.3]
-    res = simulate_batch(vehicle, GAINS, R.hover(), x0, 25.0, 2e-3)
+    res = simulate_batch(vehicle, GAINS, R.hover(), x0, 25.0, 2e-3, split="paper")
     assert res.converged.all() and not res.diverged.any()
     # the third start saturates tier 2 (v -> -1 commands phi_Q - phi_L = -pi/2: no tension),
     # loses tension briefly and still converges
@@ -129,7 +129,7 @@ def test_inner_loop_slower_than_middle_loop_fails(vehicle):
                   load_position=(0.36, 0.33))
     x0 = np.zeros((2, 8))
     x0[:, [P.XL, P.PHI_L]] = [0.5, 0.3]
-    res = simulate_batch(vehicle, gains, R.hover(), x0, 6.0, 2e-3)
+    res = simulate_batch(vehicle, gains, R.hover(), x0, 6.0, 2e-3, split="paper")
     assert not res.converged.any()
     assert np.all(res.slack | res.diverged)
     assert np.all(res.error.max(axis=1) > 2.0)                       # metres away
@@ -140,12 +140,12 @@ def test_events_match_the_single_run_hybrid_integrator(vehicle):
     x0 = np.zeros(8)
     x0[[P.PHI_Q, P.DPHI_Q, P.VXL]] = [1.5, 20.0, 3.0]
     horizon, dt = 0.6, 1e-3
-    res = simulate(vehicle, GAINS, R.hover(), x0, horizon, dt, record_dt=dt)
+    res = simulate(vehicle, GAINS, R.hover(), x0, horizon, dt, record_dt=dt, split="paper")
     ff = C.nominal(R.hover(), [0.0], vehicle).take(0)
 
     def u_fn(t, x, mode):
         xt = P.slack_to_taut(x, vehicle) if mode == "slack" else x
-        return C.control(xt, ff, GAINS, vehicle)[0]
+        return C.control(xt, ff, GAINS, vehicle, split="paper")[0]
 
     ref = hybrid.simulate_hybrid(vehicle, x0, u_fn, np.linspace(0.0, horizon, int(round(horizon / dt)) + 1))
     kinds = [e.kind for e in ref.events]
@@ -175,14 +175,14 @@ def test_batch_equals_loop(vehicle):
     kw = dict(controller_vehicle=vehicle, record_dt=0.05)
     ref = R.sinusoid((0.2, 0.1), 0.3)
     x0 += ref.feedforward([0.0], vehicle).state
-    res = simulate_batch(plant, gains, ref, x0, 1.5, **kw)
+    res = simulate_batch(plant, gains, ref, x0, 1.5, **kw, split="paper")
     assert res.slack[1] and res.diverged[3] and not res.diverged[:3].any()
     for i in range(B):
         vi = Vehicle(quad_mass=plant.quad_mass[i], load_mass=plant.load_mass[i],
                      cable_length=plant.cable_length[i], quad_inertia=plant.quad_inertia[i])
         gi = Gains(quad_attitude=(gains.quad_attitude[0][i], 60.0), load_attitude=(5.5, 1.25),
                    load_position=(0.36, gains.load_position[1][i]))
-        one = simulate(vi, gi, ref, x0[i], 1.5, **kw)
+        one = simulate(vi, gi, ref, x0[i], 1.5, **kw, split="paper")
         np.testing.assert_allclose(one.x, res.x[i], rtol=0, atol=LOOP_ATOL)
         assert one.status == res.status[i] and one.slack_events == res.slack_events[i]
         np.testing.assert_allclose(one.first_slack_time, res.first_slack_time[i], atol=LOOP_ATOL)
@@ -198,12 +198,12 @@ def test_batch_with_per_run_controller_model_equals_loop(vehicle):
     x0[1, [P.PHI_Q, P.DPHI_Q, P.VXL]] = [1.5, 20.0, 3.0]
     x0[2, [P.ZL, P.PHI_L]] = [0.3, 0.2]
     x0 += ref.feedforward([0.0], vehicle).state
-    res = simulate_batch(plant, GAINS, ref, x0, 1.0, record_dt=0.05)
+    res = simulate_batch(plant, GAINS, ref, x0, 1.0, record_dt=0.05, split="paper")
     assert res.x_ref.shape == (3, res.t.size, 8) and res.slack[1]
     for i in range(3):
         vi = Vehicle(quad_mass=plant.quad_mass[i], load_mass=plant.load_mass[i],
                      cable_length=plant.cable_length[i], quad_inertia=plant.quad_inertia[i])
-        one = simulate(vi, GAINS, ref, x0[i], 1.0, record_dt=0.05)
+        one = simulate(vi, GAINS, ref, x0[i], 1.0, record_dt=0.05, split="paper")
         np.testing.assert_allclose(one.x, res.x[i], rtol=0, atol=LOOP_ATOL)
         np.testing.assert_allclose(one.x_ref, res.x_ref[i], rtol=0, atol=LOOP_ATOL)
         assert one.status == res.status[i]
@@ -212,7 +212,7 @@ def test_batch_with_per_run_controller_model_equals_loop(vehicle):
 def test_quad_attitude_mode_is_eq26(vehicle):
     """Prop. 1 alone: e'' = -900 e - 60 e' is critically damped, e(t) = e0 (1 + 30 t) exp(-30 t)."""
     ref = R.quad_attitude(angle=0.2)
-    res = simulate(vehicle, GAINS, ref, np.zeros(8), 0.6, 1e-3, record_dt=0.01)
+    res = simulate(vehicle, GAINS, ref, np.zeros(8), 0.6, 1e-3, record_dt=0.01, split="paper")
     e = res.x[:, P.PHI_Q] - 0.2
     want = -0.2 * (1.0 + 30.0 * res.t) * np.exp(-30.0 * res.t)
     np.testing.assert_allclose(e, want, rtol=0, atol=1e-8)
@@ -223,7 +223,7 @@ def test_load_attitude_mode_tracks(vehicle):
     ref = R.load_attitude(angle=0.0, amplitude=0.2, frequency_hz=0.3)
     x0 = np.zeros(8)
     x0[P.PHI_L] = 0.1
-    res = simulate(vehicle, GAINS, ref, x0, 4.0, 1e-3)
+    res = simulate(vehicle, GAINS, ref, x0, 4.0, 1e-3, split="paper")
     assert res.converged and res.error[-1] < 1e-3 and not res.asin_saturated
 
 
@@ -232,7 +232,7 @@ def test_divergence_is_a_status_not_an_exception(vehicle):
                   load_position=(0.36, 0.33))
     x0 = np.zeros((2, 8))
     x0[:, P.PHI_Q] = 0.05
-    res = simulate_batch(vehicle, gains, R.hover(), x0, 3.0, 2e-3)
+    res = simulate_batch(vehicle, gains, R.hover(), x0, 3.0, 2e-3, split="paper")
     assert res.status[1] & Status.DIVERGED and not res.diverged[0] and res.converged[0]
     assert np.all(np.isfinite(res.x)) and 0.0 < res.diverged_time[1] < 3.0
     np.testing.assert_array_equal(res.x[1, -1], res.x_final[1])      # frozen
@@ -242,12 +242,12 @@ def test_actuator_saturation_is_flagged(vehicle):
     x0 = np.zeros(8)
     x0[P.ZL] = -0.5
     lim = C.ActuatorLimits(thrust_max=5.9)   # hover needs 5.79 N, the climb asks 5.97 N
-    res = simulate(vehicle, GAINS, R.hover(), x0, 1.0, 2e-3, limits=lim)
+    res = simulate(vehicle, GAINS, R.hover(), x0, 1.0, 2e-3, limits=lim, split="paper")
     assert res.actuator_saturated and res.actuator_saturated_steps > 0
 
 
 def test_result_is_a_frozen_record(vehicle):
-    res = simulate_batch(vehicle, GAINS, R.hover(), np.zeros((2, 8)), 0.1, 1e-3, record_dt=0.01)
+    res = simulate_batch(vehicle, GAINS, R.hover(), np.zeros((2, 8)), 0.1, 1e-3, record_dt=0.01, split="paper")
     assert res.t.shape == (11,) and res.x.shape == (2, 11, 8)
     assert res.converged.shape == (2,) and res.converged.dtype == bool and res.status.shape == (2,)
     with pytest.raises(dataclasses.FrozenInstanceError):
@@ -270,9 +270,10 @@ def test_result_is_a_frozen_record(vehicle):
                           quad_inertia=0.0023)), "vehicle"),
     (dict(restitution=2.0), "restitution"),
     (dict(record_dt=0.0), "record_dt"),
+    (dict(split="even"), "split"),
 ])
 def test_bad_input_names_the_argument(vehicle, kw, arg):
-    args = dict(vehicle=vehicle, gains=GAINS, reference=R.hover(), x0=np.zeros((2, 8)), horizon=1.0)
+    args = dict(vehicle=vehicle, gains=GAINS, reference=R.hover(), x0=np.zeros((2, 8)), horizon=1.0, split="paper")
     args.update(kw)
     with pytest.raises(ConfigError, match=f"`{arg}`"):
         simulate_batch(**args)
@@ -305,3 +306,31 @@ def test_paper_figure_scripts(tmp_path, monkeypatch):
     for case in fig7.values():
         assert case["f_tracked_hz"] >= 0.49 and case["quad_ptp_reduction"] > 0.6
     assert (tmp_path / "fig9_quad_motion.png").exists()
+
+
+def test_split_has_no_default(vehicle):
+    """No silent model variant: the tier-3 split must be named (or come from a Cascade)."""
+    with pytest.raises(TypeError, match="split"):
+        simulate_batch(vehicle, GAINS, R.hover(), np.zeros((1, 8)), 0.1)
+    with pytest.raises(TypeError, match="split"):
+        C.control(np.zeros(8), C.nominal(R.hover(), [0.0], vehicle).take(0), GAINS, vehicle)
+
+
+@pytest.mark.parametrize("split", C.SPLITS)
+def test_simulate_loop_is_simulate_batch_of_the_spec(vehicle, split):
+    """sim.simulate_loop runs the spec's gains, reference, split and limits, nothing else."""
+    from slung_ctrl.sim import simulate_loop
+
+    loop = C.Cascade(gains=GAINS, vehicle=vehicle, reference=R.hover(), split=split, thrust_max=5.9,
+                     thrust_min=None, moment_max=0.05)
+    x0 = np.zeros((2, 8))
+    x0[:, P.ZL] = [-0.5, 0.2]
+    x0[1, P.XL] = 0.3
+    res = simulate_loop(loop, x0, 1.0, 2e-3, record_dt=0.01)
+    want = simulate_batch(vehicle, GAINS, R.hover(), x0, 1.0, 2e-3, limits=loop.limits, split=split, record_dt=0.01)
+    np.testing.assert_array_equal(res.x, want.x)
+    assert res.actuator_saturated[0]                      # the limits were applied
+    free = simulate_batch(vehicle, GAINS, R.hover(), x0, 1.0, 2e-3, split=split, record_dt=0.01)
+    assert np.abs(free.x - res.x).max() > 1e-6
+    with pytest.raises(ConfigError, match="`split`"):
+        simulate_loop(loop, x0, 1.0, split="paper")
