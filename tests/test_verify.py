@@ -33,14 +33,28 @@ def test_interval_functions_enclose_their_range(rng, fn, ref):
         assert out.hi - out.lo <= (ys.max() - ys.min()) + 1e-5  # tight up to the sampling resolution
 
 
-def test_interval_ldi_contains_the_nonlinear_closed_loop(rng):
+LIMITS = cascade.ActuatorLimits(thrust_max=5.75, moment_max=10.0)  # bind on about half the sampled states
+CLOSED_LOOP_RTOL, CLOSED_LOOP_ATOL = 1e-12, 1e-10                   # two expressions of one closed loop
+
+
+@pytest.mark.parametrize("split", cascade.SPLITS)
+def test_interval_ldi_contains_the_nonlinear_closed_loop(rng, split):
     """The property the certificate uses: F(e) = A(e) e with A(e) in the interval LDI, i.e. each
-    F_i(e) lies in the hull over the sector vertices of [(Ac e)_i - (R |e|)_i, (Ac e)_i + (R |e|)_i]."""
+    F_i(e) lies in the hull over the sector vertices of [(Ac e)_i - (R |e|)_i, (Ac e)_i + (R |e|)_i];
+    and F is planar.rhs under cascade.control with the same split (limits not binding in the box)."""
     b = np.array([0.02, 0.02, 0.05, 0.05, 0.05, 0.05, 0.2, 0.5])
-    ldi = roa.interval_jacobian(b, HUMMINGBIRD, GAINS)
+    ldi = roa.interval_jacobian(b, HUMMINGBIRD, GAINS, split)
     E = rng.uniform(-b, b, size=(5000, 8))
     E[:50] = b * np.sign(rng.normal(size=(50, 8)))  # corners too
-    F = closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, GAINS)
+    F = closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, GAINS, split)
+    ff = cascade.nominal(references.hover(), np.array([0.0]), HUMMINGBIRD).take(0)
+    lim = cascade.ActuatorLimits(thrust_max=15.0, moment_max=5.0)
+    assumed = roa.box_assumptions(b, HUMMINGBIRD, GAINS, thrust_max=lim.thrust_max, moment_max=lim.moment_max,
+                                  split=split)
+    assert assumed["ok"], assumed                  # the box proves the limits never bind ...
+    u, d = cascade.control(E, ff, GAINS, HUMMINGBIRD, limits=lim, split=split)
+    assert not (d.thrust_saturated.any() or d.moment_saturated.any())    # ... and indeed they do not
+    np.testing.assert_allclose(F, planar.rhs(E, u, HUMMINGBIRD), rtol=CLOSED_LOOP_RTOL, atol=CLOSED_LOOP_ATOL)
     lo = np.min([E @ A.T - np.abs(E) @ R.T for A, R in ldi], axis=0)
     hi = np.max([E @ A.T + np.abs(E) @ R.T for A, R in ldi], axis=0)
     tol = 1e-12 * (1 + np.abs(F))
@@ -53,18 +67,29 @@ def test_interval_ldi_contains_the_nonlinear_closed_loop(rng):
         assert np.all(R[rows].sum(axis=1) < 0.5 * np.abs(A[rows]).sum(axis=1))
 
 
-def test_closed_loop_expression_equals_model_under_cascade(rng):
-    """verify.closed_loop is an independent expression of planar.rhs(x, cascade.control(x))."""
+@pytest.mark.parametrize("split", cascade.SPLITS)
+@pytest.mark.parametrize("limits", [None, LIMITS])
+def test_closed_loop_expression_equals_model_under_cascade(rng, split, limits):
+    """verify.closed_loop is an independent expression of planar.rhs(x, cascade.control(x)), for
+    both splits; with actuator limits, wherever they do not bind (the certificate proves that
+    they do not, :func:`roa.box_assumptions`), and where they bind the two differ."""
     ref = references.hover(position=(0.3, -0.2))
     ff = cascade.nominal(ref, np.array([0.0]), HUMMINGBIRD).take(0)
     x_ref = np.array([0.3, -0.2, 0, 0, 0, 0, 0, 0.0])
     E = rng.normal(scale=[0.3, 0.3, 0.2, 0.2, 0.3, 0.3, 0.5, 1.0], size=(256, 8))
-    u, _ = cascade.control(x_ref + E, ff, GAINS, HUMMINGBIRD)
-    np.testing.assert_allclose(closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, GAINS),
-                               planar.rhs(x_ref + E, u, HUMMINGBIRD), rtol=1e-12, atol=1e-10)
+    u, d = cascade.control(x_ref + E, ff, GAINS, HUMMINGBIRD, limits=limits, split=split)
+    F = closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, GAINS, split)
+    want = planar.rhs(x_ref + E, u, HUMMINGBIRD)
+    free = ~(d.thrust_saturated | d.moment_saturated)
+    assert free.sum() > 50
+    np.testing.assert_allclose(F[free], want[free], rtol=CLOSED_LOOP_RTOL, atol=CLOSED_LOOP_ATOL)
+    if limits is not None:
+        assert (~free).sum() > 10
+        assert np.all(np.abs(F[~free] - want[~free]).max(axis=1) > 1e-6)
 
 
-def test_closed_loop_expression_about_a_moving_reference(rng):
+@pytest.mark.parametrize("split", cascade.SPLITS)
+def test_closed_loop_expression_about_a_moving_reference(rng, split):
     """About a sinusoid, at several times: the error dynamics equal the model under the cascade
     minus the nominal's own derivative, and vanish at e = 0."""
     from slung_ctrl.flatness import planar as flat
@@ -77,10 +102,11 @@ def test_closed_loop_expression_about_a_moving_reference(rng):
         E = rng.normal(scale=[0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.1, 0.2], size=(64, 8))
         ff = cascade.nominal(ref, t[k:k + 1], HUMMINGBIRD).take(0)
         X = fl.state[k] + E
-        u, _ = cascade.control(X, ff, GAINS, HUMMINGBIRD)
-        np.testing.assert_allclose(closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, GAINS, ref=nom),
+        u, _ = cascade.control(X, ff, GAINS, HUMMINGBIRD, split=split)
+        np.testing.assert_allclose(closed_loop.hover_closed_loop_array(E, HUMMINGBIRD, GAINS, split, ref=nom),
                                    planar.rhs(X, u, HUMMINGBIRD) - fl.state_dot[k], atol=1e-10)
-        assert np.abs(closed_loop.hover_closed_loop_array(np.zeros(8), HUMMINGBIRD, GAINS, ref=nom)).max() < 1e-11
+        assert np.abs(closed_loop.hover_closed_loop_array(np.zeros(8), HUMMINGBIRD, GAINS, split,
+                                                          ref=nom)).max() < 1e-11
 
 
 def test_moving_reference_certificate_holds_along_the_reference(rng):
@@ -148,6 +174,12 @@ def test_tier_loops_match_the_full_linearisation(g, split):
     J2 = linear.numeric_jacobian(
         lambda E: planar.rhs(E, cascade.control(E, ff, g, HUMMINGBIRD, split=split)[0], HUMMINGBIRD), np.zeros(8))
     np.testing.assert_allclose(J2, A, atol=1e-6)
+    # and the spec's Jacobian (the verification's and the report's), with limits that do not
+    # bind at hover, is that same one
+    for lim in ((None, None), (15.0, 1.0)):
+        loop = cascade.Cascade(gains=g, vehicle=HUMMINGBIRD, reference=references.hover(), split=split,
+                               thrust_max=lim[0], thrust_min=None, moment_max=lim[1])
+        np.testing.assert_array_equal(linear.closed_loop_jacobian(loop), J2)
 
 
 @pytest.mark.parametrize("split", ["paper", "mass_weighted"])
@@ -169,7 +201,7 @@ def test_numpy_margins_equal_python_control(split):
 
 @pytest.fixture(scope="module")
 def certificate():
-    return roa.certify_hover(HUMMINGBIRD, GAINS, SMALL, 0.05, thrust_max=15.0)
+    return roa.certify_hover(HUMMINGBIRD, GAINS, SMALL, 0.05, thrust_max=15.0, split="paper")
 
 
 def test_certificate_found_and_rechecked(certificate):
@@ -190,7 +222,9 @@ def test_certificate_holds_for_the_true_dynamics(certificate, rng):
 
     E = np.concatenate([sample_ellipsoid(c.P, 20000, rng), sample_ellipsoid(c.P, 20000, rng, boundary=True)])
     ff = cascade.nominal(references.hover(), np.array([0.0]), HUMMINGBIRD).take(0)
-    u, diag = cascade.control(E, ff, GAINS, HUMMINGBIRD)
+    u, diag = cascade.control(E, ff, GAINS, HUMMINGBIRD, limits=cascade.ActuatorLimits(thrust_max=15.0),
+                              split="paper")
+    assert not diag.thrust_saturated.any()
     Ed = planar.rhs(E, u, HUMMINGBIRD)
     V = np.einsum("ki,ij,kj->k", E, c.P, E)
     Vdot = 2 * np.einsum("ki,ij,kj->k", E, c.P, Ed)
@@ -201,7 +235,7 @@ def test_certificate_holds_for_the_true_dynamics(certificate, rng):
 def test_recheck_rejects_a_perturbed_certificate(certificate):
     c = certificate
     b = c.box_halfwidths
-    ldi_z = roa.scale_ldi(roa.interval_jacobian(b, HUMMINGBIRD, GAINS), b)
+    ldi_z = roa.scale_ldi(roa.interval_jacobian(b, HUMMINGBIRD, GAINS, "paper"), b)
     Pz = c.P * b[None, :] * b[:, None]
     vz = roa.region_vertices(SMALL) / b
     good = roa.recheck(Pz, c.tau, ldi_z, c.rate, np.ones(8), vz, c.region_factor)
@@ -219,21 +253,22 @@ def test_unstable_gains_are_never_certified(rng):
         g = Gains(quad_attitude=(rng.uniform(-50, 4000), rng.uniform(-10, 120)),
                   load_attitude=(rng.uniform(-1, 6), rng.uniform(-0.5, 1.5)),
                   load_position=(rng.uniform(-0.05, 0.4), rng.uniform(-0.2, 0.4)))
-        if np.max(np.linalg.eigvals(linear.hover_state_matrix(HUMMINGBIRD, g)).real) >= 0:
+        split = cascade.SPLITS[n_unstable % 2]
+        if np.max(np.linalg.eigvals(linear.hover_state_matrix(HUMMINGBIRD, g, split)).real) >= 0:
             n_unstable += 1
-            assert not roa.certify_hover(HUMMINGBIRD, g, SMALL, 0.0, rounds=1, n_grid=3).certified
+            assert not roa.certify_hover(HUMMINGBIRD, g, SMALL, 0.0, split=split, rounds=1, n_grid=3).certified
     assert n_unstable >= 5
 
 
 # ------------------------------------------------------------------ the gate
 
 def _linear_only(cfg):
-    ref, flag = checks.build_reference(cfg.reference), None
     from slung_ctrl.flatness import planar as flat
 
+    loop = checks.build_closed_loop(cfg)
     t = np.linspace(0, 1, 3)
-    flag = flat.flag(ref.flat(t), cfg.vehicle, t=t)
-    return checks._linear_checks(cfg, ref, flag)[0]
+    flag = flat.flag(loop.reference.flat(t), cfg.vehicle, t=t)
+    return checks._linear_checks(cfg, loop, flag)[0]
 
 
 def test_no_false_pass_at_a_relative_1e6_margin():
@@ -274,10 +309,9 @@ def test_monte_carlo_inside_passing_example_10000_runs():
     cfg = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, samples=10000))
     from slung_ctrl.verify import montecarlo
 
-    cert = roa.certify_hover(cfg.vehicle, cfg.gains, cfg.requirements.region, cfg.requirements.decay_rate,
-                             thrust_max=cfg.thrust_max)
-    out = montecarlo.inside_check(cert, cfg.vehicle, cfg.gains, references.hover(), samples=10000,
-                                  horizon=cfg.simulation.horizon, seed=0)
+    loop = checks.build_closed_loop(cfg)
+    cert = checks.certify(loop, cfg.requirements.region, cfg.requirements.decay_rate)
+    out = montecarlo.inside_check(cert, loop, samples=10000, horizon=cfg.simulation.horizon, seed=0)
     assert out["samples"] >= 10000 and out["failures"] == 0
 
 
