@@ -167,10 +167,10 @@ def test_report_option(tmp_path, capsys, monkeypatch):
     else:  # once reports exist: the CLI hands each report to write_report
         import slung_ctrl.report as rep
         seen = []
-        monkeypatch.setattr(rep, "write_report", lambda r, d: seen.append((r.name, Path(d))))
+        monkeypatch.setattr(rep, "write_report", lambda r, d, *, config: seen.append((r.name, Path(d), config.source)))
         monkeypatch.setattr(cli, "_verify", lambda c, **k: report_with_verdict(c.name, "pass"))
         assert cli.main([str(g), "--report", str(out)]) == 0
-        assert seen == [("ok", out)]
+        assert seen == [("ok", out, str(g))]      # with the config it verified: the YAML is not reloaded
 
 
 # --------------------------------------------------------------------------- bad input

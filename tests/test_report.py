@@ -250,7 +250,7 @@ def test_bode_margins_match_the_loops(verified):
 
     config, report = verified
     pt = report.linear["points"]["hover"]
-    loops = tier_loops(config.vehicle, config.gains, kappa=pt["kappa"])
+    loops = tier_loops(config.vehicle, config.gains, kappa=pt["kappa"], split=config.split)
     for name, a in pt["tiers"].items():
         L = loops[name].L
         w = np.array([a["wgc"]])
@@ -280,11 +280,11 @@ def test_slice_grid_inside_the_certified_set_decays(verified):
     """The certificate promises V(e(t)) <= V(e(0)) exp(-2 rate t) from inside {V <= 1}: every
     grid point there must be classified 'decays, taut' (a soundness check of the picture)."""
     from slung_ctrl.report import figures
-    from slung_ctrl.verify.checks import build_reference
+    from slung_ctrl.verify.checks import build_closed_loop
 
     config, report = verified
     assert report.region["certified"]
-    study = figures.slice_study(report, config, build_reference(config.reference), n=8, horizon=4.0)
+    study = figures.slice_study(report, build_closed_loop(config), n=8, horizon=4.0)
     assert study.form == "certificate" and study.rate == report.region["rate"]
     P = np.asarray(report.region["P"])
     inside_any = 0
@@ -302,11 +302,11 @@ def test_slice_grid_inside_the_certified_set_decays(verified):
 def test_tracking_run_hover_nominal(verified):
     """Hover nominal: T = m_L g, quadrotor at l above the load; the run ends near it."""
     from slung_ctrl.report import figures
-    from slung_ctrl.verify.checks import build_reference
+    from slung_ctrl.verify.checks import build_closed_loop
 
     config, _ = verified
     v = config.vehicle
-    run = figures.tracking_run(config, build_reference(config.reference))
+    run = figures.tracking_run(build_closed_loop(config), config.requirements.region, config.simulation.horizon)
     assert np.allclose(run.tension_ref, v.load_mass * v.gravity, rtol=IDENTITY_RTOL)
     assert np.allclose(run.x_q_ref, [0.0, v.cable_length], rtol=0, atol=1e-12)
     assert np.allclose(run.x_q[0], run.x[0, :2] + v.cable_length * np.array([-np.sin(run.x[0, 2]), np.cos(run.x[0, 2])]),
@@ -387,6 +387,83 @@ def test_report_onto_a_file_is_an_os_error(tmp_path):
     with pytest.raises(NotADirectoryError):
         rep._install({rep.HTML_NAME: b""}, f)
     assert f.read_text() == "x"
+
+
+FIGURE_DATA_ATOL = 1e-9   # issue 10 bar: the report's figure data are the verified loop's
+
+
+@pytest.mark.parametrize("example", ["hummingbird-mass-weighted.yaml", "hummingbird-certified.yaml"])
+def test_figure_data_are_the_verified_loops(example):
+    """Issue 10: for both splits the report's closed-loop Jacobian, region slices and tracking run
+    are those of the verified loop (its split and actuator limits) to 1e-9, recomputed here from
+    the config by the low-level API with every model choice named; and they are not those of the
+    other split (the report once ran the paper split for a mass-weighted file: 8.3e3 apart)."""
+    import dataclasses
+    import warnings
+
+    from slung_ctrl.config import load
+    from slung_ctrl.control import ActuatorLimits, cascade
+    from slung_ctrl.models import planar
+    from slung_ctrl.report import figures
+    from slung_ctrl.sim import simulate_batch
+    from slung_ctrl.verify import checks, linear
+
+    config = load(ROOT / "examples" / example)
+    assert config.split == ("mass_weighted" if "mass" in example else "paper")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        report = checks.run(config, quick=True)
+    assert report.settings["controller"]["split"] == config.split
+    ref = checks.build_reference(config.reference)
+    veh, gains, split = config.vehicle, config.gains, config.split
+    limits = ActuatorLimits(thrust_max=config.thrust_max, moment_max=np.inf if config.moment_max is None
+                            else config.moment_max)
+    loop = checks.build_closed_loop(config)             # what build_document hands the figures
+    # 1. the Jacobian: the verified eigenvalues, and planar.rhs under cascade.control with the split
+    J = figures.closed_loop_jacobian(loop)
+    ff0 = cascade.nominal(ref, np.array([0.0]), veh).take(0)
+    x_ref = ref.feedforward(np.array([0.0]), veh).state[0]
+    J_own = linear.numeric_jacobian(lambda E: planar.rhs(x_ref + E, cascade.control(
+        x_ref + E, ff0, gains, veh, limits=limits, split=split)[0], veh), np.zeros(8))
+    np.testing.assert_allclose(J, J_own, rtol=0, atol=FIGURE_DATA_ATOL)
+    eig = np.array([complex(*e) for e in report.linear["closed_loop_eigenvalues"]])
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(J)), eig, rtol=0, atol=FIGURE_DATA_ATOL)
+    other = "paper" if split == "mass_weighted" else "mass_weighted"
+    J_other = figures.closed_loop_jacobian(dataclasses.replace(loop, split=other))
+    assert np.abs(J_other - J).max() > 1e3                   # the test tells the splits apart
+    # 2. the slices: each run's final error is the verified loop's
+    n, horizon = 4, 2.0
+    required = config.requirements.region.as_dict()
+    study = figures.slice_study(report, loop, required, n=n, horizon=horizon)
+    E0, _, _ = figures.slice_initial_errors(report, loop, required, n=n)
+    res = simulate_batch(veh, gains, ref, x_ref[None, :] + E0, horizon, figures.SLICE_DT, limits=limits, split=split,
+                         record_dt=horizon / 4.0)
+    Ef = res.x[:, -1] - res.x_ref[-1]
+    Ef[:, 2] = np.angle(np.exp(1j * Ef[:, 2]))
+    np.testing.assert_allclose(np.concatenate([f.reshape(-1, 8) for f in study.final_error]), Ef, rtol=0,
+                               atol=FIGURE_DATA_ATOL)
+    # 3. the tracking run: states and tension of the verified loop
+    run = figures.tracking_run(loop, config.requirements.region, 5.0)
+    e0 = figures.tracking_initial_error(config.requirements.region)
+    one = simulate_batch(veh, gains, ref, (x_ref + e0)[None, :], 5.0, figures.TRACK_DT, limits=limits, split=split,
+                         record_dt=figures.TRACK_RECORD_DT).run(0)
+    np.testing.assert_allclose(run.x, one.x, rtol=0, atol=FIGURE_DATA_ATOL)
+    u, _ = cascade.control(one.x, cascade.nominal(ref, one.t, veh), gains, veh, limits=limits, split=split)
+    np.testing.assert_allclose(run.tension, planar.tension(one.x, u, veh), rtol=0, atol=FIGURE_DATA_ATOL)
+    wrong = figures.tracking_run(dataclasses.replace(loop, split=other), config.requirements.region, 5.0)
+    assert np.abs(wrong.x - run.x).max() > 1e-6
+
+
+def test_write_report_needs_the_verified_config(verified, tmp_path):
+    """The report never reloads the YAML: without the VerifyConfig it refuses."""
+    from slung_ctrl import report as rep
+
+    _, report = verified
+    with pytest.raises(TypeError, match="config"):
+        rep.write_report(report, tmp_path / "r")
+    with pytest.raises(ConfigError, match="VerifyConfig"):
+        rep.write_report(report, tmp_path / "r", config=str(EXAMPLE))
+    assert not (tmp_path / "r").exists()
 
 
 def test_config_must_be_the_verified_file(verified, tmp_path):

@@ -70,7 +70,7 @@ def test_synthesis_from_failing_example_passes_the_gate(synthesised):
     assert m > 0.0, which
     # the inner-loop bandwidth cap holds (python-control's bandwidth of the tier-1 command response)
     from slung_ctrl.verify import linear
-    bw1 = linear.analyse(cfg.vehicle, res.gains).points["hover"][1]["quad_attitude"].analysis.bandwidth
+    bw1 = linear.analyse(cfg.vehicle, res.gains, split=cfg.split).points["hover"][1]["quad_attitude"].analysis.bandwidth
     assert bw1 <= st.inner_bandwidth_max
 
 
@@ -128,11 +128,22 @@ def _pd_double_integrator(kp, kd):
     return pm, math.sqrt(w2)
 
 
-def test_linear_margins_match_closed_forms():
+def _hover_loop(gains, split="paper", thrust_max=None, thrust_min=None, moment_max=None):
+    """The closed-loop spec of HUMMINGBIRD at hover with these gains."""
+    from slung_ctrl import references
+    from slung_ctrl.control import Cascade
+
+    return Cascade(gains=gains, vehicle=HUMMINGBIRD, reference=references.hover(), split=split,
+                   thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
+
+
+@pytest.mark.parametrize("split", ["paper", "mass_weighted"])
+def test_linear_margins_match_closed_forms(split):
+    """Tier 1 and the vertical loop do not depend on the split: the same closed forms for both."""
     g = Gains(quad_attitude=(2500.0, 70.0), load_attitude=(4.0, 1.0), load_position=(0.05, 0.2))
     req = Requirements()
     cap = 120.0
-    m = search.linear_margins(HUMMINGBIRD, g, req, inner_bandwidth_max=cap)
+    m = search.linear_margins(_hover_loop(g, split), req, inner_bandwidth_max=cap)
     pm1, bw1 = _pd_double_integrator(2500.0, 70.0)
     mass = HUMMINGBIRD.total_mass
     pmz, _ = _pd_double_integrator(0.05 / mass, 0.2 / mass)
@@ -341,10 +352,10 @@ def test_mass_error_requirement_enters_the_score():
 
     req = Requirements()
     g = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.3, 0.6))
-    plain = search.linear_margins(HUMMINGBIRD, g, req, inner_bandwidth_max=100.0)
+    plain = search.linear_margins(_hover_loop(g), req, inner_bandwidth_max=100.0)
     assert "linear.hover.mass_error_offset" not in plain
     me = MassError(load_fraction=0.1, max_offset=0.1)
-    m = search.linear_margins(HUMMINGBIRD, g, dataclasses.replace(req, mass_error=me), inner_bandwidth_max=100.0)
+    m = search.linear_margins(_hover_loop(g), dataclasses.replace(req, mass_error=me), inner_bandwidth_max=100.0)
     want = (0.1 - 0.1 * HUMMINGBIRD.load_mass * HUMMINGBIRD.gravity / 0.3) / 0.1
     assert m["linear.hover.mass_error_offset"] == pytest.approx(want, rel=1e-12)
     assert mass_error_offset(HUMMINGBIRD, g, 0.1) == pytest.approx(0.1 * 0.09 * 9.81 / 0.3, rel=1e-12)

@@ -114,6 +114,9 @@ class SliceStudy:
     outcome : tuple of (n, n) int arrays
         ``outcome[s][a, b]`` is the code (``OUTCOMES``) of the run from
         (grid[s][0][b], grid[s][1][a]).
+    final_error : tuple of (n, n, 8) arrays
+        The error x(T) - x_ref(T) of each run at the horizon (load angle modulo 2 pi), the
+        data the outcome is judged on.
     lin : tuple of (2,) arrays
         Linear range of each axis (the certified set's projection, at least the required box).
     ellipse, shadow : tuple of (2, 2) arrays or None
@@ -134,6 +137,7 @@ class SliceStudy:
     axes: tuple
     grid: tuple
     outcome: tuple
+    final_error: tuple
     lin: tuple
     ellipse: tuple
     shadow: tuple
@@ -257,7 +261,9 @@ def slice_study(report, loop, required: dict | None = None, *, n: int = SLICE_GR
     decays = ~bad & (V1 <= V0 * np.exp(-2.0 * rate * horizon))
     code = np.where(bad, 3, np.where(decays, np.where(res.slack, 1, 0), 2))
     outcome = tuple(code[s * n * n:(s + 1) * n * n].reshape(n, n) for s in range(len(SLICES)))
+    final = tuple(Ef[s * n * n:(s + 1) * n * n].reshape(n, n, 8) for s in range(len(SLICES)))
     return SliceStudy(axes=tuple(m["axes"] for m in meta), grid=tuple(m["grid"] for m in meta), outcome=outcome,
+                      final_error=final,
                       lin=tuple(m["lin"] for m in meta), ellipse=tuple(m["ellipse"] for m in meta),
                       shadow=tuple(m["shadow"] for m in meta), box=tuple(m["box"] for m in meta),
                       certified=certified, form=form, rate=rate, horizon=float(horizon), dt=float(res.dt))
