@@ -93,7 +93,7 @@ class VerifyConfig:
     certificate: dict = field(default_factory=dict)
     requirements: Requirements = field(default_factory=Requirements)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
-    split: str = "paper"
+    split: str                            # tier-3 law, "paper" or "mass_weighted": no default (the loader sets it)
 
 
 class _Doc:
