@@ -380,3 +380,20 @@ def test_synthesis_meets_a_mass_error_requirement(tmp_path):
     assert cli.main([str(out), "--quick", "--no-progress"]) == 0
     cfg = config.load(out)
     assert 0.1 * cfg.vehicle.load_mass * cfg.vehicle.gravity / cfg.gains.load_position[0] < 0.1
+
+
+def test_actuator_margins_come_from_the_spec():
+    """linear_margins reads the actuator limits and the split from the closed-loop spec: the
+    thrust margin is (f_max - max f) / f_max over the region's vertices, f from the spec's split."""
+    from slung_ctrl.verify.closed_loop import NUMPY_OPS, hover_quantities
+    from slung_ctrl.verify.roa import region_vertices
+
+    req = Requirements()
+    g = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.3, 0.6))
+    assert "synth.thrust_max" not in search.linear_margins(_hover_loop(g), req, inner_bandwidth_max=100.0)
+    V = region_vertices(req.region)
+    for split in ("paper", "mass_weighted"):
+        m = search.linear_margins(_hover_loop(g, split, thrust_max=6.0, moment_max=0.5), req, inner_bandwidth_max=100.0)
+        f = np.asarray(hover_quantities([V[:, i] for i in range(8)], HUMMINGBIRD, g, NUMPY_OPS, split)["f"])
+        assert m["synth.thrust_max"] == pytest.approx((6.0 - f.max()) / 6.0, rel=1e-12)
+        assert "synth.moment_max" in m and "synth.thrust_min" not in m

@@ -358,3 +358,17 @@ def test_mass_error_requirement_gates_only_when_given(tmp_path):
         config.loads(bad)
     with pytest.raises(config.ConfigError, match="requirements.mass_error.max_offset is required"):
         config.loads(text.replace(", max_offset: 0.5", ""))
+
+
+@pytest.mark.parametrize("example", ["hummingbird-certified.yaml", "hummingbird-mass-weighted.yaml"])
+def test_build_closed_loop_is_the_verified_config(example):
+    """The one closed-loop spec of a gains file: its vehicle, gains, split, limits and reference."""
+    cfg = config.load(EXAMPLES / example)
+    loop = checks.build_closed_loop(cfg)
+    assert isinstance(loop, cascade.Cascade)
+    assert (loop.vehicle, loop.gains, loop.split) == (cfg.vehicle, cfg.gains, cfg.split)
+    assert (loop.thrust_max, loop.thrust_min, loop.moment_max) == (cfg.thrust_max, cfg.thrust_min, cfg.moment_max)
+    assert loop.limits == cascade.ActuatorLimits(thrust_max=cfg.thrust_max, moment_max=np.inf)
+    assert loop.reference == checks.build_reference(cfg.reference)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        loop.split = "paper"
