@@ -70,7 +70,7 @@ def test_synthesis_from_failing_example_passes_the_gate(synthesised):
     assert m > 0.0, which
     # the inner-loop bandwidth cap holds (python-control's bandwidth of the tier-1 command response)
     from slung_ctrl.verify import linear
-    bw1 = linear.analyse(cfg.vehicle, res.gains).points["hover"][1]["quad_attitude"].analysis.bandwidth
+    bw1 = linear.analyse(cfg.vehicle, res.gains, split=cfg.split).points["hover"][1]["quad_attitude"].analysis.bandwidth
     assert bw1 <= st.inner_bandwidth_max
 
 
@@ -128,11 +128,22 @@ def _pd_double_integrator(kp, kd):
     return pm, math.sqrt(w2)
 
 
-def test_linear_margins_match_closed_forms():
+def _hover_loop(gains, split="paper", thrust_max=None, thrust_min=None, moment_max=None):
+    """The closed-loop spec of HUMMINGBIRD at hover with these gains."""
+    from slung_ctrl import references
+    from slung_ctrl.control import Cascade
+
+    return Cascade(gains=gains, vehicle=HUMMINGBIRD, reference=references.hover(), split=split,
+                   thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
+
+
+@pytest.mark.parametrize("split", ["paper", "mass_weighted"])
+def test_linear_margins_match_closed_forms(split):
+    """Tier 1 and the vertical loop do not depend on the split: the same closed forms for both."""
     g = Gains(quad_attitude=(2500.0, 70.0), load_attitude=(4.0, 1.0), load_position=(0.05, 0.2))
     req = Requirements()
     cap = 120.0
-    m = search.linear_margins(HUMMINGBIRD, g, req, inner_bandwidth_max=cap)
+    m = search.linear_margins(_hover_loop(g, split), req, inner_bandwidth_max=cap)
     pm1, bw1 = _pd_double_integrator(2500.0, 70.0)
     mass = HUMMINGBIRD.total_mass
     pmz, _ = _pd_double_integrator(0.05 / mass, 0.2 / mass)
@@ -341,10 +352,10 @@ def test_mass_error_requirement_enters_the_score():
 
     req = Requirements()
     g = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.3, 0.6))
-    plain = search.linear_margins(HUMMINGBIRD, g, req, inner_bandwidth_max=100.0)
+    plain = search.linear_margins(_hover_loop(g), req, inner_bandwidth_max=100.0)
     assert "linear.hover.mass_error_offset" not in plain
     me = MassError(load_fraction=0.1, max_offset=0.1)
-    m = search.linear_margins(HUMMINGBIRD, g, dataclasses.replace(req, mass_error=me), inner_bandwidth_max=100.0)
+    m = search.linear_margins(_hover_loop(g), dataclasses.replace(req, mass_error=me), inner_bandwidth_max=100.0)
     want = (0.1 - 0.1 * HUMMINGBIRD.load_mass * HUMMINGBIRD.gravity / 0.3) / 0.1
     assert m["linear.hover.mass_error_offset"] == pytest.approx(want, rel=1e-12)
     assert mass_error_offset(HUMMINGBIRD, g, 0.1) == pytest.approx(0.1 * 0.09 * 9.81 / 0.3, rel=1e-12)
@@ -369,3 +380,20 @@ def test_synthesis_meets_a_mass_error_requirement(tmp_path):
     assert cli.main([str(out), "--quick", "--no-progress"]) == 0
     cfg = config.load(out)
     assert 0.1 * cfg.vehicle.load_mass * cfg.vehicle.gravity / cfg.gains.load_position[0] < 0.1
+
+
+def test_actuator_margins_come_from_the_spec():
+    """linear_margins reads the actuator limits and the split from the closed-loop spec: the
+    thrust margin is (f_max - max f) / f_max over the region's vertices, f from the spec's split."""
+    from slung_ctrl.verify.closed_loop import NUMPY_OPS, hover_quantities
+    from slung_ctrl.verify.roa import region_vertices
+
+    req = Requirements()
+    g = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.3, 0.6))
+    assert "synth.thrust_max" not in search.linear_margins(_hover_loop(g), req, inner_bandwidth_max=100.0)
+    V = region_vertices(req.region)
+    for split in ("paper", "mass_weighted"):
+        m = search.linear_margins(_hover_loop(g, split, thrust_max=6.0, moment_max=0.5), req, inner_bandwidth_max=100.0)
+        f = np.asarray(hover_quantities([V[:, i] for i in range(8)], HUMMINGBIRD, g, NUMPY_OPS, split)["f"])
+        assert m["synth.thrust_max"] == pytest.approx((6.0 - f.max()) / 6.0, rel=1e-12)
+        assert "synth.moment_max" in m and "synth.thrust_min" not in m
