@@ -203,6 +203,7 @@ def _run(args: argparse.Namespace) -> int:
     multi = len(args.inputs) > 1 or any(Path(p).is_dir() for p in args.inputs)
     show_progress = output.progress_wanted(sys.stderr, disabled=args.no_progress)
     outcomes: list = []
+    configs: dict = {}                  # id(report) -> the VerifyConfig it verified (for --report)
     bar = None
     t_start = time.perf_counter()
     try:
@@ -245,6 +246,7 @@ def _run(args: argparse.Namespace) -> int:
                 print(output.format_timings(report, extra={"total (wall)": wall}))
             sys.stdout.flush()
             outcomes.append(report)
+            configs[id(report)] = config
     except KeyboardInterrupt:
         if bar:
             bar.close()
@@ -260,10 +262,10 @@ def _run(args: argparse.Namespace) -> int:
     reports = [o for o in outcomes if not isinstance(o, output.InputError)]
     if not multi and not reports:
         return code                     # nothing verified: no output files
-    return output.worst_exit([code, _write_outputs(args, outcomes, reports, multi, output)])
+    return output.worst_exit([code, _write_outputs(args, outcomes, reports, multi, output, configs)])
 
 
-def _write_outputs(args, outcomes, reports, multi: bool, output) -> int:
+def _write_outputs(args, outcomes, reports, multi: bool, output, configs: dict) -> int:
     """Write --json, --junit and --report; returns 0, 2 (cannot write) or 3 (internal error)."""
     def json_job():
         args.json.parent.mkdir(parents=True, exist_ok=True)
@@ -278,7 +280,7 @@ def _write_outputs(args, outcomes, reports, multi: bool, output) -> int:
 
         # inputs that share a name get distinct folders: <name>, <name>-2, ... in input order
         for r, folder in zip(reports, report_folders(reports)):
-            write_report(r, args.report if not multi else args.report / folder)
+            write_report(r, args.report if not multi else args.report / folder, config=configs[id(r)])
 
     jobs = []
     if args.json is not None:

@@ -182,7 +182,7 @@ def test_shared_names_get_distinct_folders_and_suites(tmp_path, fake_pipeline, m
     for stem, name in (("a", "same"), ("b", "same"), ("c", "Same"), ("d", "same-2")):
         write_gains(tmp_path, stem, BASE_YAML.format(name=name))
     seen = []
-    monkeypatch.setattr(rep, "write_report", lambda r, d: seen.append((r.name, Path(d).name)))
+    monkeypatch.setattr(rep, "write_report", lambda r, d, *, config: seen.append((r.name, Path(d).name)))
     xml, js = tmp_path / "j.xml", tmp_path / "v.json"
     files = [str(tmp_path / f"{s}.yaml") for s in "abcd"]
     assert cli.main(files + ["--report", str(tmp_path / "rep"), "--junit", str(xml), "--json", str(js)]) == 0
@@ -206,10 +206,10 @@ def test_report_option(tmp_path, capsys, monkeypatch):
     else:  # once reports exist: the CLI hands each report to write_report
         import slung_ctrl.report as rep
         seen = []
-        monkeypatch.setattr(rep, "write_report", lambda r, d: seen.append((r.name, Path(d))))
+        monkeypatch.setattr(rep, "write_report", lambda r, d, *, config: seen.append((r.name, Path(d), config.source)))
         monkeypatch.setattr(cli, "_verify", lambda c, **k: report_with_verdict(c.name, "pass"))
         assert cli.main([str(g), "--report", str(out)]) == 0
-        assert seen == [("ok", out)]
+        assert seen == [("ok", out, str(g))]      # with the config it verified: the YAML is not reloaded
 
 
 # --------------------------------------------------------------------------- bad input
