@@ -148,10 +148,49 @@ def test_usage_errors_exit_two(argv, capsys, no_pipeline):
     assert "usage: slung-verify" in err and "Traceback" not in err
 
 
-def test_output_folder_missing_is_usage_error(tmp_path, capsys, no_pipeline):
+def test_output_under_a_file_is_usage_error(tmp_path, capsys, no_pipeline):
     g = write_gains(tmp_path, "ok")
-    assert cli.main([str(g), "--json", str(tmp_path / "nope" / "o.json")]) == 2
-    assert one_stderr_line(capsys.readouterr().err).startswith(str(tmp_path / "nope" / "o.json"))
+    for opt in ("--json", "--junit", "--report"):
+        target = tmp_path / "ok.yaml" / "sub" / "o.out"
+        assert cli.main([str(g), opt, str(target)]) == 2
+        line = one_stderr_line(capsys.readouterr().err)
+        assert line.startswith(f"{target}: {opt}: '{g}' is not a folder"), line
+    assert cli.main([str(g), "--report", str(g)]) == 2
+    assert "--report must name a folder, got a file" in one_stderr_line(capsys.readouterr().err)
+    assert sorted(os.listdir(tmp_path)) == ["ok.yaml"]
+
+
+def test_missing_output_folders_are_created(tmp_path, fake_pipeline, capsys):
+    g = write_gains(tmp_path, "ok")
+    js, xml = tmp_path / "out" / "a" / "verdict.json", tmp_path / "out" / "b" / "junit.xml"
+    assert cli.main([str(g), "--json", str(js), "--junit", str(xml)]) == 0
+    assert json.loads(js.read_text())["name"] == "ok"
+    assert ET.parse(xml).getroot().find("testsuite").get("name") == "ok"
+
+
+def test_bad_input_creates_no_output_folder(tmp_path, capsys):
+    bad = write_gains(tmp_path, "bad", "gains: {}\n")
+    assert cli.main([str(bad), "--json", str(tmp_path / "out" / "v.json"), "--junit", str(tmp_path / "o2" / "j.xml")]) == 2
+    assert sorted(os.listdir(tmp_path)) == ["bad.yaml"]
+
+
+def test_shared_names_get_distinct_folders_and_suites(tmp_path, fake_pipeline, monkeypatch, capsys):
+    """Two files (and a third differing only in case) named alike: report folders <name>,
+    <name>-2, <name>-3 in input order, and unique JUnit suite names; the JSON keeps the names."""
+    import slung_ctrl.report as rep
+
+    for stem, name in (("a", "same"), ("b", "same"), ("c", "Same"), ("d", "same-2")):
+        write_gains(tmp_path, stem, BASE_YAML.format(name=name))
+    seen = []
+    monkeypatch.setattr(rep, "write_report", lambda r, d, *, config: seen.append((r.name, Path(d).name)))
+    xml, js = tmp_path / "j.xml", tmp_path / "v.json"
+    files = [str(tmp_path / f"{s}.yaml") for s in "abcd"]
+    assert cli.main(files + ["--report", str(tmp_path / "rep"), "--junit", str(xml), "--json", str(js)]) == 0
+    assert seen == [("same", "same"), ("same", "same-2"), ("Same", "Same-3"), ("same-2", "same-2-2")]
+    suites = [s.get("name") for s in ET.parse(xml).getroot().findall("testsuite")]
+    assert suites == ["same", "same-2", "Same-3", "same-2-2"]
+    assert [r["name"] for r in json.loads(js.read_text())["reports"]] == ["same", "same", "Same", "same-2"]
+    assert cli.report_folders([report_with_verdict("x", "pass")] * 3) == ["x", "x-2", "x-3"]
 
 
 def test_report_option(tmp_path, capsys, monkeypatch):
@@ -181,7 +220,7 @@ BAD_INPUTS = {
     "unknown_key": (BASE_YAML.format(name="u").replace("load_mass:", "load_mas:"), "vehicle.load_mas"),
     "nan_mass": (BASE_YAML.format(name="n").replace("quad_mass: 0.5", "quad_mass: .nan"), "vehicle.quad_mass"),
     "gain_fast": (BASE_YAML.format(name="f").replace("kd: 1.25", "kd: fast"), "gains.load_attitude.kd"),
-    "not_utf8": (b"\xff\xfe\x00name: x".decode("latin-1"), "cannot read"),
+    "not_utf8": (b"\xff\xfe\x00name: x".decode("latin-1"), "not UTF-8 text"),
 }
 
 
@@ -306,9 +345,16 @@ def test_table_lists_every_check_failing_required_first(capsys):
     assert "LMI solver failed on every box" in lines[pos["roa.certificate"] + 1]
     assert "phase margin at crossover" not in text
     row = lines[pos["linear.hover.quad_attitude.phase_margin"]].split()
-    assert row == ["*", "linear.hover.quad_attitude.phase_margin", "pass", "76.35", "45", "0.6966", "deg"]
-    assert lines[pos["prop3.eq40"]].split() == ["prop3.eq40", "info", "15", "nan", "nan", "N/rad"]
+    # the headroom column is absolute, in the unit: 76.35 - 45 = 31.35 deg (the margin 0.6966 is relative)
+    assert row == ["*", "linear.hover.quad_attitude.phase_margin", "pass", "76.35", "45", "31.35", "deg"]
+    assert lines[pos["prop3.eq40"]].split() == ["prop3.eq40", "info", "15", "nan", "-", "N/rad"]
     assert lines[pos["linear.hover.quad_attitude.gain_margin"]].split()[3:6] == ["inf", "6", "inf"]
+    assert lines[pos["prop2.eq33"]].split()[2:] == ["4.75", "1.122", "-3.627", "1/s"]   # smaller is better
+    assert lines[pos["roa.certificate"]].split()[3:] == ["0", "1", "-"]               # a flag has no distance
+    # the printed conditions have their own section, after the gating and the other checks
+    head = next(i for i, ln in enumerate(lines) if ln.startswith("the paper's conditions as printed"))
+    assert "several are wrong" in lines[head] and pos["prop2.eq33"] > head
+    assert max(pos[c.id] for c in r.checks if c.required) < head
     summary = text[text.index("(* = required"):]
     assert "verdict: FAIL (exit 1)" in summary and "1 required fail, 1 inconclusive" in summary
     assert "load_position +-0.1235 m" in summary and "1.235 x required" in summary
@@ -321,7 +367,7 @@ def test_table_long_id_gets_own_line():
     lines = text.splitlines()
     i = next(i for i, ln in enumerate(lines) if long_id in ln)
     assert lines[i].split() == ["*", long_id]
-    assert lines[i + 1].split() == ["pass", "2", "0", "1"]
+    assert lines[i + 1].split() == ["pass", "2", "0", "2"]
     assert all(len(ln) <= MAX_WIDTH for ln in lines if long_id not in ln)
 
 
@@ -658,3 +704,97 @@ def test_examples_full_run(path, tmp_path, capsys):
     assert cli.main([str(path), "--json", str(tmp_path / "r.json"), "--timings"]) == EXIT_CODES[want]
     doc = json.loads((tmp_path / "r.json").read_text())
     assert doc["verdict"] == want and doc["settings"]["quick"] is False and "timings" in doc
+
+
+# --------------------------------------------------------------------------- the README's CI recipe
+
+def readme_ci_command() -> list[str]:
+    """The `slung-verify ...` line of the README's GitHub Actions job, split as a shell would."""
+    import shlex
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    m = re.search(r"^\s*run: (slung-verify [^\n#]+)$", text, re.M)
+    assert m, "the README's CI job has no `run: slung-verify ...` line"
+    return shlex.split(m.group(1))
+
+
+def _run_readme_recipe(tmp_path, extra: list[str], files: list[Path]):
+    """The README's command in a fresh folder holding `gains/` = a copy of ``files`` from
+    examples/ (and nothing else: no out/ folder), as the console script would run it."""
+    import shutil
+
+    argv = readme_ci_command()
+    assert argv[0] == "slung-verify" and "gains/" in argv
+    (tmp_path / "gains").mkdir()
+    for f in files:
+        shutil.copy(f, tmp_path / "gains" / f.name)
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "CI": "true"}
+    code = "import sys; from slung_ctrl.cli import main; sys.exit(main(sys.argv[1:]))"
+    p = subprocess.run([sys.executable, "-c", code, *argv[1:], *extra], cwd=tmp_path, env=env,
+                       capture_output=True, text=True, timeout=3000)
+    return argv, p
+
+
+def _check_recipe_outputs(tmp_path, argv, p, files):
+    want = [expected_verdict(f) for f in files]
+    assert p.returncode == output.worst_exit(EXIT_CODES[w] for w in want), p.stderr
+    assert p.stderr == "", p.stderr
+    out = {a: tmp_path / argv[argv.index(a) + 1] for a in ("--json", "--junit", "--report")}
+    doc = json.loads(out["--json"].read_text())
+    assert [r["verdict"] for r in doc["reports"]] == want and doc["errors"] == []
+    suites = [s.get("name") for s in ET.parse(out["--junit"]).getroot().findall("testsuite")]
+    assert len(suites) == len(files) == len(set(suites))
+    folders = cli.report_folders([report_with_verdict(r["name"], "pass") for r in doc["reports"]])
+    assert sorted(os.listdir(out["--report"])) == sorted(folders)
+    for folder in folders:
+        assert (out["--report"] / folder / "report.html").read_bytes().startswith(b"<!DOCTYPE html>")
+        assert (out["--report"] / folder / "report.pdf").read_bytes().startswith(b"%PDF-")
+
+
+@needs_pipeline
+def test_readme_ci_recipe_on_a_copy_of_examples_quick(tmp_path):
+    """The README's CI command line on a copy of two examples (one passing, one failing) in an
+    empty folder (out/ missing), with --quick appended to keep the default suite short; the
+    slow test runs it as written on all of examples/."""
+    files = [ROOT / "examples" / "hummingbird-certified.yaml", ROOT / "examples" / "fail-unstable.yaml"]
+    argv, p = _run_readme_recipe(tmp_path, ["--quick"], files)
+    _check_recipe_outputs(tmp_path, argv, p, sorted(files))
+
+
+@pytest.mark.slow
+@needs_pipeline
+def test_readme_ci_recipe_as_written(tmp_path):
+    argv, p = _run_readme_recipe(tmp_path, [], EXAMPLES)
+    _check_recipe_outputs(tmp_path, argv, p, EXAMPLES)
+
+
+# --------------------------------------------------------------------------- headroom
+
+def test_headroom_is_absolute_and_signed_by_the_good_side():
+    from slung_ctrl.verify.results import headroom_of
+
+    assert headroom_of(18.08, 6.0, (18.08 - 6.0) / 6.0) == pytest.approx(12.08)       # larger is better, dB
+    assert headroom_of(4.0, 6.0, (4.0 - 6.0) / 6.0) == pytest.approx(-2.0)
+    assert headroom_of(0.02, 0.05, (0.05 - 0.02) / 0.05) == pytest.approx(0.03)       # smaller is better, m
+    assert headroom_of(0.08, 0.05, (0.05 - 0.08) / 0.05) == pytest.approx(-0.03)
+    assert headroom_of(-0.1, 0.0, 0.1) == pytest.approx(0.1)                          # max real eig < 0
+    assert headroom_of(math.inf, 6.0, math.inf) == math.inf
+    assert headroom_of(0.0, 0.0, -0.0) == 0.0                                         # 0 failures of 0 allowed
+    assert math.isnan(headroom_of(1.0, 1.0, 1.0)) and math.isnan(headroom_of(0.0, 1.0, -1.0))   # flags
+    assert math.isnan(headroom_of(math.nan, 1.0, -math.inf))
+    c = CheckResult(id="x", status="pass", value=0.1, threshold=0.2, margin=0.2, headroom=0.01)
+    assert c.headroom == 0.01                                                          # given (an interval)
+    d = c.to_dict()
+    assert d["headroom"] == 0.01 and d["margin"] == 0.2                               # both in the JSON
+
+
+def test_json_has_headroom_beside_the_relative_margin(tmp_path, monkeypatch):
+    g = write_gains(tmp_path, "ok")
+    monkeypatch.setattr(cli, "_verify", lambda c, **k: make_report(c.name))
+    out = tmp_path / "r.json"
+    cli.main([str(g), "--json", str(out)])
+    by_id = {c["id"]: c for c in json.loads(out.read_text())["checks"]}
+    pm = by_id["linear.hover.quad_attitude.phase_margin"]
+    assert pm["margin"] == pytest.approx(0.696564783423, rel=JSON_REL)
+    assert pm["headroom"] == pytest.approx(76.34541525402449 - 45.0, rel=JSON_REL)
+    assert by_id["roa.certificate"]["headroom"] is None                                # NaN -> null
