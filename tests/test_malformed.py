@@ -23,7 +23,8 @@ from slung_ctrl.errors import ConfigError
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "tests" / "malformed"
 EXAMPLE = ROOT / "examples" / "hummingbird-certified.yaml"
-TIME_BUDGET_S = 2.0           # wall time of one `slung-verify BAD.yaml` (interpreter start included)
+TIME_BUDGET_S = 2.0           # CPU time of one `slung-verify BAD.yaml` (interpreter start included)
+HANG_GUARD_S = 5 * TIME_BUDGET_S  # wall time: CPU time does not see a wait, this does (load-tolerant)
 MEMORY_BUDGET_KB = 200 * 1024  # peak resident set of that process [KiB, as ru_maxrss on Linux]
 
 
@@ -119,12 +120,14 @@ def _run_cli(args, env=None, cwd=None):
 # A small launcher runs the CLI and reports the peak RSS of its only child: a child forked straight
 # from pytest would inherit pytest's own high-water mark (Linux keeps ru_maxrss across exec).
 _LAUNCHER = ("import resource, subprocess, sys; rc = subprocess.call(sys.argv[2:], stdout=subprocess.DEVNULL); "
-             "open(sys.argv[1], 'w').write(str(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)); "
+             "r = resource.getrusage(resource.RUSAGE_CHILDREN); "
+             "open(sys.argv[1], 'w').write(f'{r.ru_maxrss} {r.ru_utime + r.ru_stime}'); "
              "sys.exit(rc)")
 
 
 def _run_measured(args, tmp_path, env=None):
-    """Run `slung-verify ARGS` in a child: (returncode, stderr, wall [s], peak RSS [KiB] of the CLI process)."""
+    """Run `slung-verify ARGS` in a child: (returncode, stderr, wall [s], peak RSS [KiB], CPU time [s] of the CLI
+    process). CPU time is the budget: it does not depend on what else the machine runs."""
     cli = [sys.executable, "-c", "import sys; from slung_ctrl.cli import main; sys.exit(main(sys.argv[1:]))", *args]
     full_env = {**os.environ, "PYTHONPATH": str(ROOT), **(env or {})}
     rss_file = tmp_path / "maxrss"
@@ -132,7 +135,8 @@ def _run_measured(args, tmp_path, env=None):
     p = subprocess.run([sys.executable, "-c", _LAUNCHER, str(rss_file), *cli], stderr=subprocess.PIPE, env=full_env,
                        timeout=60)
     wall = time.perf_counter() - t0   # includes the launcher's own start (~20 ms): an upper bound
-    return p.returncode, p.stderr.decode(), wall, int(rss_file.read_text())
+    rss, cpu = rss_file.read_text().split()
+    return p.returncode, p.stderr.decode(), wall, int(rss), float(cpu)
 
 
 # the heaviest cases for the parser and the validation, and one of each kind
@@ -144,13 +148,13 @@ MEASURED = ["alias-bomb.yaml", "alias-recursive.yaml", "int-5000-digits.yaml", "
 @pytest.mark.parametrize("name", MEASURED)
 def test_cli_bad_input_is_one_line_fast_and_small(name, tmp_path):
     path = CASES / name
-    code, err, wall, rss_kb = _run_measured([str(path), "--quick", "--no-progress"], tmp_path)
-    print(f"{name}: exit {code}, {wall:.2f} s, peak RSS {rss_kb / 1024:.1f} MiB")
+    code, err, wall, rss_kb, cpu = _run_measured([str(path), "--quick", "--no-progress"], tmp_path)
+    print(f"{name}: exit {code}, {wall:.2f} s wall, {cpu:.2f} s CPU, peak RSS {rss_kb / 1024:.1f} MiB")
     assert code == 2, err
     assert err.count("\n") == 1 and err.endswith("\n"), err
     assert "Traceback" not in err and "internal error" not in err
     assert err.strip() == EXPECTED[name].replace("{file}", str(path))
-    assert wall < TIME_BUDGET_S
+    assert cpu < TIME_BUDGET_S and wall < HANG_GUARD_S
     assert rss_kb < MEMORY_BUDGET_KB
 
 
@@ -159,12 +163,12 @@ def test_size_limit_is_checked_before_reading(tmp_path):
     big = tmp_path / "big.yaml"
     with open(big, "wb") as f:
         f.truncate(300 * 2**20)
-    code, err, wall, rss_kb = _run_measured([str(big), "--quick", "--no-progress"], tmp_path)
-    print(f"300 MB file: exit {code}, {wall:.2f} s, peak RSS {rss_kb / 1024:.1f} MiB")
+    code, err, wall, rss_kb, cpu = _run_measured([str(big), "--quick", "--no-progress"], tmp_path)
+    print(f"300 MB file: exit {code}, {wall:.2f} s wall, {cpu:.2f} s CPU, peak RSS {rss_kb / 1024:.1f} MiB")
     assert code == 2 and err.count("\n") == 1, err
     assert err.startswith(f"{big}: the file is larger than the input limit of {config.MAX_BYTES} bytes "
                           f"(got {300 * 2**20} bytes)")
-    assert wall < TIME_BUDGET_S and rss_kb < MEMORY_BUDGET_KB
+    assert cpu < TIME_BUDGET_S and wall < HANG_GUARD_S and rss_kb < MEMORY_BUDGET_KB
 
 
 def test_size_limit_bounds_the_read_of_files_without_a_size(tmp_path):
