@@ -1,0 +1,572 @@
+"""Shell certificate of the region of attraction: the scalar nonlinear V-dot bounded directly.
+
+The LDI certificate of :mod:`.roa` proves V-dot <= -2 lambda V on {V <= c_in} (V = e^T P e,
+its own level c_in = 1) but is capped at millimetres, because it bounds terms that are
+quadratic in e by linear gains over the whole box. This module keeps the same P and proves
+the decrease on the shell {c_in <= V <= c} for a much larger c, by branch and bound over
+cells, so quadratic terms keep their size:
+
+1. Coordinates. The generalised eigenvectors T of (Q, P), Q = -(A^T P + P A + 2 lambda P)
+   with A the hover Jacobian, give e = T z with e^T P e = |z|^2 and e^T Q e = sum q_i z_i^2
+   (both up to rounding; the deviations of T^T P T from I and of T^T Q T from diag(q) are
+   bounded by midpoint-radius interval matrix products and enter as margins delta, eta).
+2. The identity W(e) := V-dot + 2 lambda V = -e^T Q e + 2 e^T P g(e), g(e) = f(e) - A e, holds
+   exactly for any matrix A (A only makes g small: g = O(|e|^2) at hover). On a cell (a box
+   in z) the first term is bounded above exactly by -sum q_i min z_i^2 + eta max |z|^2
+   (separable), and the second, h = 2 z^T G(z) with G = T^T P g(Tz), by interval arithmetic
+   (:mod:`.interval`, outward rounding) in mean-value form: G(z) in G(z0) + J_G(cell)(z - z0),
+   with G(z0) a point enclosure at the cell centre and J_G the interval Jacobian over the
+   cell (forward-mode interval derivatives through :func:`.closed_loop.hover_closed_loop`,
+   the one expression of the closed loop). The mean-value form keeps the enclosure of h
+   O(|z|^2 r) wide, so cells may be a sizeable fraction of their distance to 0.
+   The saturated asin of (29) enters with its derivative 1/sqrt(1 - v^2); a cell on which
+   |v| may reach 1 is undecided (the certificate stays where (30) holds).
+3. On each cell the model's assumptions are checked as in :func:`.roa.box_assumptions`:
+   tension T > 0, A_2 > 0, f_min < f < f_max, |M| < M_max. The inner set's come from the LDI box.
+4. Branch and bound. Cells start as the bounding box [-sqrt(c), sqrt(c)]^8 of the outer
+   level; cells that miss the shell are dropped, proved ones kept, the others split in half
+   along the coordinate whose first-order term contributes most. A cell that is still
+   undecided below a minimum relative size, or any cell left when the budget runs out, lowers
+   the level to the smallest |z|^2 it reaches (the shell below that is covered by proved
+   cells), never a pass beyond what was proved.
+5. Re-check (:func:`recheck`): the final proved cell list is re-evaluated with fresh
+   enclosures, independently of the search, and the cells must cover the shell (checked by
+   rebuilding the dyadic partition from the cell list: cells are stored as integer dyadic
+   coordinates, so coverage is an exact volume sum over the cells that meet the shell).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..params import Gains, Vehicle
+from . import interval as iv
+from .closed_loop import HOVER, Nominal, hover_closed_loop, hover_quantities
+from .linear import hover_state_matrix
+
+__all__ = ["ShellCertificate", "certify_shell", "recheck", "shell_coordinates", "cell_bounds", "DERIVATIVE_OPS"]
+
+EPS = np.finfo(float).eps
+MIN_REL_HALFWIDTH = 1.0 / 64.0  # a cell below this half-width (relative to the root box) is not split further
+PROVE_MARGIN = 0.0              # W upper bound must be < -PROVE_MARGIN * |z|^2_min (strict)
+LEVEL_SAFETY = 1.0 - 1e-9       # the certified level is this factor below the proved one
+INNER_REL_MARGIN = 1e-8         # inner LDI margin relative to the matrices' norms (rounding ~1e-15)
+CHUNK = 4096                    # cells evaluated per vectorised batch
+
+
+class _DerivOps:
+    """Interval namespace with derivative-based asin: asin(sat(v)) = asin(v) where |v| < 1."""
+
+    sin, cos, atan = staticmethod(iv.sin), staticmethod(iv.cos), staticmethod(iv.atan)
+
+    @staticmethod
+    def asin_sat(v, v0=0.0):
+        vr = v.v if isinstance(v, iv.IDual) else v
+        if np.any((vr.lo <= -1.0) | (vr.hi >= 1.0)):
+            raise _Undecided("the asin argument of (29) may reach +-1")
+        return iv.asin(v)
+
+
+DERIVATIVE_OPS = _DerivOps
+
+
+class _Undecided(Exception):
+    pass
+
+
+@dataclass(frozen=True, slots=True)
+class ShellCertificate:
+    """A certified set {e^T P e <= level} on which V-dot <= -2 rate V, or why not.
+
+    status: "certified" (level > inner_level, the shell proved and re-checked), "not_certified"
+    (nothing proved beyond the inner set) or "inconclusive".
+    cells: counts {proved, split, undecided, dropped}; cell_data: the proved cells as
+    (z-centre, half-widths) arrays, in the coordinates ``T`` (e = T z), for the re-check.
+    """
+
+    status: str
+    method: str = "shell"
+    P: np.ndarray | None = None
+    level: float = 0.0
+    inner_level: float = 1.0
+    rate: float = 0.0
+    T: np.ndarray | None = None
+    cells: dict = field(default_factory=dict)
+    rounds: tuple = ()
+    inner_tau: tuple | None = None
+    inner_box: np.ndarray | None = None
+    margins: dict = field(default_factory=dict)
+    assumptions: dict = field(default_factory=dict)
+    proof_time: float = 0.0
+    detail: str = ""
+
+    @property
+    def certified(self) -> bool:
+        return self.status == "certified"
+
+    def region_factor(self, vertices: np.ndarray) -> float:
+        """Largest t with t x every vertex inside {e^T P e <= level}."""
+        vmax = float(np.max(np.einsum("ki,ij,kj->k", vertices, self.P, vertices)))
+        return float(np.sqrt(self.level / vmax)) if vmax > 0 else np.inf
+
+    def axis_extent(self) -> np.ndarray:
+        return np.sqrt(self.level / np.diag(self.P))
+
+    def projection_extent(self) -> np.ndarray:
+        return np.sqrt(self.level * np.diag(np.linalg.inv(self.P)))
+
+
+# -- rigorous matrix products (midpoint-radius, rounding bounded by gamma_n |A||B|)
+
+def _gamma(n: int) -> float:
+    return 2.0 * (n + 2) * EPS
+
+
+def _imatmul(A, Ar, B, Br):
+    """Enclosure (mid, rad) of the product of [A +- Ar] and [B +- Br] (float matrices)."""
+    n = A.shape[-1]
+    C = A @ B
+    aA, aB = np.abs(A), np.abs(B)
+    R = aA @ Br + Ar @ aB + Ar @ Br + _gamma(n) * (aA @ aB + np.abs(C)) + 1e-300
+    return C, R * (1.0 + 4 * n * EPS)
+
+
+def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray | None = None) -> dict:
+    """T, q and the margins delta (|z^T (T^T P T - I) z| <= delta |z|^2) and eta
+    (z^T T^T Q T z >= sum q_i z_i^2 - eta |z|^2), and M = T^T P with its error radius.
+
+    T: the generalised eigenvectors of (Q, P) when None; a given T (a re-check) is used as it
+    is, with q the diagonal of T^T Q T and every deviation in delta and eta."""
+    from scipy.linalg import eigh
+
+    P = 0.5 * (P + P.T)
+    Q = -(A.T @ P + P @ A + 2.0 * rate * P)
+    Q = 0.5 * (Q + Q.T)
+    if T is None:
+        q, T = eigh(Q, P)
+    else:
+        T = np.asarray(T, float)
+        q = np.diag(T.T @ Q @ T).copy()
+    Z = np.zeros_like(P)
+    # Q's own rounding: Q = -(A^T P + P A + 2 lam P) computed in floats
+    AtP, AtPr = _imatmul(A.T, Z, P, Z)
+    Qexact = -(AtP + AtP.T + 2.0 * rate * P)
+    Qr = 2.0 * AtPr + _gamma(4) * (2.0 * np.abs(AtP) + 2.0 * rate * np.abs(P))
+    # T^T P T and T^T Q T with radii
+    PT, PTr = _imatmul(P, Z, T, Z)
+    TPT, TPTr = _imatmul(T.T, Z, PT, PTr)
+    QT, QTr = _imatmul(Qexact, Qr, T, Z)
+    TQT, TQTr = _imatmul(T.T, Z, QT, QTr)
+    dP = np.abs(TPT - np.eye(8)) + TPTr
+    dQ = np.abs(TQT - np.diag(q)) + TQTr
+    delta = float(np.sqrt(np.sum(dP ** 2))) * (1 + 1e-10) + 1e-300
+    eta = float(np.sqrt(np.sum(dQ ** 2))) * (1 + 1e-10) + 1e-300
+    M, Mr = _imatmul(T.T, Z, P, Z)
+    AT, ATr = _imatmul(A, Z, T, Z)
+    return {"T": T, "q": q, "delta": delta, "eta": eta, "M": M, "Mr": Mr, "AT": AT, "ATr": ATr, "A": A}
+
+
+def _ivec_matmul(M, Mr, x: iv.Interval):
+    """[M +- Mr] @ x for x an interval array (..., n): returns (..., m) interval."""
+    xm, xr = x.mid, x.rad
+    c = xm @ M.T
+    r = np.abs(xm) @ Mr.T + xr @ (np.abs(M) + Mr).T + _gamma(M.shape[1]) * (np.abs(xm) @ np.abs(M).T)
+    r = (r + np.abs(c) * 4 * EPS + 1e-300) * (1.0 + 1e-12)
+    return iv.Interval(c - r, c + r)
+
+
+def _sq_min(lo, hi):
+    return np.where((lo <= 0) & (hi >= 0), 0.0, np.minimum(lo * lo, hi * hi))
+
+
+def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, gains: Gains, *, split: str,
+                ref: Nominal = HOVER, thrust_max=None, thrust_min=None, moment_max=None) -> dict:
+    """Upper bound of W = V-dot + 2 lambda V on each cell z0 +- r (arrays (N, 8)), with the
+    per-coordinate contributions of its first-order terms (for choosing split directions)
+    and whether the model's assumptions hold on the cell. NaN bound: undecided (e.g. |v| >= 1)."""
+    N = z0.shape[0]
+    T, q, eta = coords["T"], coords["q"], coords["eta"]
+    # e = T z: the centre e0 (rounding padded) and the cell's hull
+    e0 = z0 @ T.T
+    pad = _gamma(8) * (np.abs(z0) @ np.abs(T).T) + 1e-300
+    erad = (r @ np.abs(T).T) * (1 + 16 * EPS) + pad
+    out_W = np.full(N, np.nan)
+    contrib = np.zeros((N, 8))
+    ok_assume = np.zeros(N, bool)
+    try:
+        # interval derivative over the cell (gradients with respect to z)
+        Tg = np.broadcast_to(T[None, :, :], (N, 8, 8))
+        xs = [iv.IDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]),
+                       iv.Interval(Tg[:, k, :], Tg[:, k, :])) for k in range(8)]
+        rows = hover_closed_loop(xs, vehicle, gains, _DerivOps, split, ref)
+        qs = hover_quantities([x.v for x in xs], vehicle, gains, _DerivOps, split, ref)
+        # point enclosure at the centre
+        xc = [iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]) for k in range(8)]
+        rows_c = hover_closed_loop(xc, vehicle, gains, _DerivOps, split, ref)
+    except (_Undecided, ZeroDivisionError, ValueError):
+        return _cell_bounds_split(z0, r, coords, vehicle, gains, split=split, ref=ref, thrust_max=thrust_max,
+                                  thrust_min=thrust_min, moment_max=moment_max)
+
+    def stack(vals, shape_last=None):
+        lo = np.stack([np.broadcast_to(_iv(v).lo, (N,) if shape_last is None else (N, shape_last)) for v in vals], axis=1)
+        hi = np.stack([np.broadcast_to(_iv(v).hi, (N,) if shape_last is None else (N, shape_last)) for v in vals], axis=1)
+        return iv.Interval(lo, hi)
+
+    def _iv(v):
+        return v if isinstance(v, iv.Interval) else iv.Interval.of(v)
+
+    fval = stack([rw.v if isinstance(rw, iv.IDual) else rw for rw in rows])            # (N, 8)
+    fjac = stack([rw.g if isinstance(rw, iv.IDual) else iv.Interval(np.zeros(8)) for rw in rows], 8)  # (N, 8, 8)
+    fc = stack(rows_c)
+    # g = f - A e over the cell (value), at the centre, and its z-Jacobian J_f - A T
+    A, AT, ATr = coords["A"], coords["AT"], coords["ATr"]
+    ecell = iv.Interval(e0 - erad, e0 + erad)
+    ecen = iv.Interval(e0 - pad, e0 + pad)
+    Z8 = np.zeros((8, 8))
+    gval = fval - _ivec_matmul(A, Z8, ecell)
+    gc = fc - _ivec_matmul(A, Z8, ecen)
+    ATi = iv.Interval(AT - ATr, AT + ATr)
+    gjac = fjac - iv.Interval(ATi.lo[None], ATi.hi[None])
+    M, Mr = coords["M"], coords["Mr"]
+    G_direct = _ivec_matmul(M, Mr, gval)
+    Gc = _ivec_matmul(M, Mr, gc)
+    # J_G = M J_g: apply to each column (transpose to (N, 8cols, 8rows))
+    gjt = iv.Interval(np.swapaxes(gjac.lo, 1, 2), np.swapaxes(gjac.hi, 1, 2))
+    JG = _ivec_matmul(M, Mr, gjt)                                  # (N, col j, row i)
+    JGabs = np.maximum(np.abs(JG.lo), np.abs(JG.hi))               # |dG_i/dz_j|
+    # G over the cell, mean-value form: Gc + J_G (z - z0), |z - z0| <= r
+    spread = np.einsum("nji,nj->ni", JGabs, r) * (1 + 16 * EPS)
+    G_mv = iv.Interval(iv._down(Gc.lo - spread), iv._up(Gc.hi + spread))
+    G = iv.Interval(np.maximum(G_mv.lo, G_direct.lo), np.minimum(G_mv.hi, G_direct.hi))
+    zc = iv.Interval(z0 - r, z0 + r)
+    hsum = (zc * G)
+    h_direct = 2.0 * np.sum(hsum.hi, axis=1)
+    # centred form: h = 2 z0.Gc + 2 d.Gc + 2 z0^T J d + 2 d^T J d with d in [-r, r], J in J_G
+    z0i = iv.Interval(z0)
+    h0 = (z0i * Gc).hi.sum(axis=1)
+    Gcabs = np.maximum(np.abs(Gc.lo), np.abs(Gc.hi))
+    zJ_lo = np.einsum("nji,ni->nj", np.where(z0[:, None, :] >= 0, JG.lo, JG.hi), z0)   # (z0^T J)_j lower
+    zJ_hi = np.einsum("nji,ni->nj", np.where(z0[:, None, :] >= 0, JG.hi, JG.lo), z0)
+    zJabs = np.maximum(np.abs(zJ_lo), np.abs(zJ_hi)) * (1 + 16 * EPS) + 8 * EPS * np.einsum("nji,ni->nj", JGabs, np.abs(z0))
+    h_cent = 2.0 * (h0 + np.sum(r * Gcabs, axis=1) + np.sum(r * zJabs, axis=1)
+                    + np.einsum("nj,nji,ni->n", r, JGabs, r))
+    h_ub = np.minimum(h_direct, h_cent) * (1 + 16 * EPS) + 1e-300
+    zlo, zhi = z0 - r, z0 + r
+    sqmin = _sq_min(zlo, zhi)
+    sqmax = np.maximum(zlo * zlo, zhi * zhi)
+    quad_ub = -np.sum(q[None, :] * sqmin, axis=1) + eta * np.sum(sqmax, axis=1)
+    quad_ub = quad_ub + np.abs(quad_ub) * 64 * EPS
+    out_W = quad_ub + h_ub
+    # split score: first-order terms of the bound per coordinate
+    Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
+    contrib = r * (2.0 * Gabs + 2.0 * np.einsum("nji,ni->nj", JGabs, np.abs(z0) + r) + 2.0 * np.abs(q)[None, :] * np.abs(z0))
+    ok_assume = _assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
+    return {"W": out_W, "contrib": contrib, "assume": ok_assume}
+
+
+def _assumptions_ok(qs, xs, vehicle, gains, thrust_max, thrust_min, moment_max, ref):
+    kpQ, kdQ = gains.quad_attitude
+    ok = (np.asarray(qs["tension"].lo) > 0.0) & (np.asarray(qs["A2"].lo) > 0.0)
+    ok &= np.asarray(qs["f"].lo) > (thrust_min or 0.0)
+    if thrust_max is not None:
+        ok &= np.asarray(qs["f"].hi) < thrust_max
+    if moment_max is not None:
+        M = vehicle.planar_inertia * (-kpQ * (qs["d"] - qs["w"]) - kdQ * xs[7] + ref.ddphq)
+        ok &= np.maximum(np.abs(M.lo), np.abs(M.hi)) < moment_max
+    return np.broadcast_to(ok, np.shape(xs[0].lo)).copy()
+
+
+def _cell_bounds_split(z0, r, coords, vehicle, gains, **kw):
+    """A batch raised (some cell has |v| >= 1 or A_2 / f straddling 0): evaluate the cells one
+    by one in halves of the batch so that only the offending cells come out undecided."""
+    N = z0.shape[0]
+    if N == 1:
+        return {"W": np.array([np.nan]), "contrib": np.maximum(r, 0.0), "assume": np.array([False])}
+    h = N // 2
+    a = cell_bounds(z0[:h], r[:h], coords, vehicle, gains, **kw)
+    b = cell_bounds(z0[h:], r[h:], coords, vehicle, gains, **kw)
+    return {k: np.concatenate([a[k], b[k]]) for k in a}
+
+
+def _evaluate(z0, r, coords, vehicle, gains, kw):
+    if not len(z0):
+        return {"W": np.zeros(0), "contrib": np.zeros((0, 8)), "assume": np.zeros(0, bool)}
+    outs = [cell_bounds(z0[i:i + CHUNK], r[i:i + CHUNK], coords, vehicle, gains, **kw) for i in range(0, len(z0), CHUNK)]
+    return {k: np.concatenate([o[k] for o in outs]) for k in outs[0]}
+
+
+def _meets(z0, r, lo2, hi2):
+    """Whether the cells z0 +- r meet the shell lo2 <= |z|^2 <= hi2 (exact min/max of |z|^2 on a box)."""
+    lo, hi = z0 - r, z0 + r
+    m2 = np.sum(_sq_min(lo, hi), axis=1)
+    M2 = np.sum(np.maximum(lo * lo, hi * hi), axis=1)
+    return (m2 < hi2) & (M2 > lo2), m2
+
+
+def _split(z0, r, j):
+    idx = np.arange(len(z0))
+    rn = r.copy()
+    rn[idx, j] *= 0.5
+    za, zb = z0.copy(), z0.copy()
+    za[idx, j] -= rn[idx, j]
+    zb[idx, j] += rn[idx, j]
+    return np.concatenate([za, zb]), np.concatenate([rn, rn])
+
+
+def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells):
+    """Branch and bound on the z-shell a2 <= |z|^2 <= b2 from the root box [-sqrt(b2), sqrt(b2)]^8.
+
+    Returns the |z|^2 bound reached (b2 if the whole layer is proved), the per-cell decisions
+    (key -> -1 proved, j >= 0 split along j; cells beyond the reached bound are absent or
+    undecided) and counts."""
+    R = np.sqrt(b2)
+    z0, r = np.zeros((1, 8)), np.full((1, 8), R)
+    min_r = MIN_REL_HALFWIDTH * R
+    cur = b2
+    decisions = {}
+    counts = {"proved": 0, "split": 0, "undecided": 0, "dropped": 0}
+    why = ""
+    while len(z0):
+        keep, m2 = _meets(z0, r, a2, cur)
+        counts["dropped"] += int((~keep).sum())
+        z0, r, m2 = z0[keep], r[keep], m2[keep]
+        if not len(z0):
+            break
+        if time.perf_counter() > deadline or len(z0) > max_cells:
+            why = "budget" if time.perf_counter() > deadline else "cell limit"
+            counts["undecided"] += len(z0)
+            cur = min(cur, float(m2.min()))
+            break
+        ev = _evaluate(z0, r, coords, vehicle, gains, kw)
+        W, ok = ev["W"], ev["assume"]
+        good = np.isfinite(W) & (W < -PROVE_MARGIN * m2) & ok
+        small = ~good & (r.max(axis=1) <= min_r)
+        if small.any():
+            cur = min(cur, float(m2[small].min()))
+            why = why or "a cell at the minimum size could not be proved"
+            counts["undecided"] += int(small.sum())
+        for zz, rr in zip(z0[good], r[good]):
+            decisions[zz.tobytes() + rr.tobytes()] = -1
+        counts["proved"] += int(good.sum())
+        rest = ~good & ~small
+        z0, r, contrib = z0[rest], r[rest], ev["contrib"][rest]
+        contrib = np.where(np.isfinite(contrib), contrib, r)
+        j = np.argmax(np.where(r > min_r * 0.999, contrib, -1.0), axis=1)
+        for zz, rr, jj in zip(z0, r, j):
+            decisions[zz.tobytes() + rr.tobytes()] = int(jj)
+        counts["split"] += len(z0)
+        z0, r = _split(z0, r, j)
+    return cur, decisions, counts, why
+
+
+def _replay(a2, b2, decisions):
+    """The layer's tree at the final bound b2, from the search's per-cell decisions:
+    per round (proved mask over the cells that meet the shell, split axes of the others)."""
+    R = np.sqrt(b2)
+    z0, r = np.zeros((1, 8)), np.full((1, 8), R)
+    rounds = []
+    while len(z0):
+        keep, _ = _meets(z0, r, a2, b2)
+        z0, r = z0[keep], r[keep]
+        if not len(z0):
+            break
+        d = np.array([decisions.get(zz.tobytes() + rr.tobytes(), -2) for zz, rr in zip(z0, r)], int)
+        if np.any(d == -2):
+            raise RuntimeError("shell replay: a cell inside the reached level has no decision")
+        prov = d == -1
+        rounds.append((prov, d[~prov].astype(np.uint8)))
+        z0, r = _split(z0[~prov], r[~prov], d[~prov])
+    return rounds
+
+
+def inner_check(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gains: Gains, *, split: str = "paper",
+                ref: Nominal = HOVER, thrust_max=None, thrust_min=None, moment_max=None, T=None) -> dict:
+    """V-dot <= -2 rate V on {e^T P e <= level} for a given P, by the interval LDI of :mod:`.roa`
+    on the set's bounding box b (no SDP): for every sector vertex (Ac, R),
+    lambda_max(Ac^T P + P Ac + 2 rate P) + lambda_max(|P| R + R^T |P|) < 0, since
+    2 e^T P dA e <= 2 |e|^T |P| R |e| for |dA| <= R. Plus the model's assumptions on b."""
+    from . import roa
+
+    P = 0.5 * (P + P.T)
+    b = np.sqrt(level * np.diag(np.linalg.inv(P))) * (1.0 + 1e-9)
+    out = {"level": float(level), "box": b.tolist()}
+    assume = roa.box_assumptions(b, vehicle, gains, thrust_max=thrust_max, thrust_min=thrust_min,
+                                 moment_max=moment_max, split=split, ref=ref)
+    out["assumptions_ok"] = bool(assume["ok"])
+    try:
+        ldi = roa.interval_jacobian(b, vehicle, gains, split, ref)
+    except (ZeroDivisionError, ValueError) as exc:
+        out.update(ok=False, why=str(exc), margin=-np.inf)
+        return out
+    margin = np.inf
+    # in the coordinates e = T z of the shell (V = |z|^2 there): 2 e^T P dA e = 2 z^T (T^T P dA T) z
+    # and |T^T P dA T| <= |T^T P| R |T| (entrywise, padded for rounding)
+    T = shell_coordinates(P, hover_state_matrix(vehicle, gains, split), rate)["T"] if T is None else T
+    TP = np.abs(T.T @ P) * (1 + 1e-12)
+    aT = np.abs(T)
+    for Ac, R in ldi:
+        S = T.T @ (Ac.T @ P + P @ Ac + 2.0 * rate * P) @ T
+        S = 0.5 * (S + S.T)
+        D = TP @ (R * (1 + 1e-12)) @ aT
+        D = D + D.T
+        top = np.linalg.eigvalsh(S).max() + np.linalg.eigvalsh(D).max()
+        scale = np.linalg.norm(S, 2) + np.linalg.norm(D, 2) + np.linalg.norm(T.T @ P @ T, 2)
+        margin = min(margin, float(-top / max(scale, 1e-300)))
+    out["margin"] = margin
+    out["ok"] = bool(margin > INNER_REL_MARGIN and assume["ok"])
+    return out
+
+
+def inner_check_ldi(P: np.ndarray, level: float, rate: float, tau, box, vehicle: Vehicle, gains: Gains, *,
+                    split: str = "paper", ref: Nominal = HOVER, thrust_max=None, thrust_min=None,
+                    moment_max=None) -> dict:
+    """The inner set proved by an LDI certificate of :mod:`.roa` (its multipliers ``tau`` and
+    box ``box``): its numpy re-check (:func:`.roa.recheck`) on the fresh interval LDI of the box,
+    with {e^T (P / level) e <= 1} inside the box, plus the model's assumptions on the box."""
+    from . import roa
+
+    b = np.asarray(box, float)
+    Pz = (np.asarray(P, float) / level) * b[None, :] * b[:, None]
+    try:
+        ldi_z = roa.scale_ldi(roa.interval_jacobian(b, vehicle, gains, split, ref), b)
+    except (ZeroDivisionError, ValueError) as exc:
+        return {"ok": False, "why": str(exc), "margin": -np.inf}
+    chk = roa.recheck(Pz, [np.asarray(t, float) for t in tau], ldi_z, rate, np.ones(8), np.zeros((1, 8)), 1.0)
+    assume = roa.box_assumptions(b, vehicle, gains, thrust_max=thrust_max, thrust_min=thrust_min,
+                                 moment_max=moment_max, split=split, ref=ref)
+    return {"ok": bool(chk["ok"] and assume["ok"]), "margin": chk["lmi_margin"], "kind": "ldi",
+            "level": float(level), "box": b.tolist()}
+
+
+def inner_level(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, **kw) -> float:
+    """Largest level (bisection on a log scale) that :func:`inner_check` proves; 0 if none."""
+    scale = 1.0 / float(np.max(np.diag(np.linalg.inv(P))))   # level whose set has a unit box
+    lo, hi = 1e-16 * scale, 1e-16 * scale
+    if not inner_check(P, lo, rate, vehicle, gains, **kw)["ok"]:
+        return 0.0
+    while inner_check(P, hi * 16.0, rate, vehicle, gains, **kw)["ok"] and hi < 1e6 * scale:
+        hi *= 16.0
+    lo, hi = hi, hi * 16.0
+    for _ in range(12):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if inner_check(P, mid, rate, vehicle, gains, **kw)["ok"] else (lo, mid)
+    return float(lo)
+
+
+def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gains: Gains, *,
+                  split: str = "paper", thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER,
+                  inner: float | None = None, inner_tau=None, inner_box=None, budget: float = 180.0,
+                  max_cells: int = 1_000_000, progress=None) -> ShellCertificate:
+    """Branch and bound of the module docstring on the shell {inner <= V <= level}.
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        V = e^T P e (state order of :data:`.roa.STATE_NAMES`).
+    level : float
+        The largest outer level to try; the certified level is at most this.
+    inner : float, optional
+        The inner level, proved by :func:`inner_check`; by default the largest one it proves.
+        With ``inner_tau`` and ``inner_box`` (an LDI certificate of :mod:`.roa` for this P, whose
+        set is {e^T P e <= inner}) it is proved by that certificate's re-check instead.
+    budget : float
+        Wall-clock budget [s] of the search; what is undecided when it runs out lowers the level.
+    max_cells : int
+        Largest number of active cells per round (memory); beyond it the level is lowered.
+    """
+    t0 = time.perf_counter()
+    P = 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
+    kw = dict(split=split, ref=ref, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
+    if np.linalg.eigvalsh(P).min() <= 0.0:
+        return ShellCertificate("not_certified", P=P, rate=rate, detail="P is not positive definite")
+    c_in = inner_level(P, rate, vehicle, gains, **kw) if inner is None else float(inner)
+    if inner_tau is not None:
+        inner_rec = inner_check_ldi(P, c_in, rate, inner_tau, inner_box, vehicle, gains, **kw)
+    else:
+        inner_rec = inner_check(P, c_in, rate, vehicle, gains, **kw) if c_in > 0 else {"ok": False}
+    if not inner_rec["ok"]:
+        return ShellCertificate("not_certified", P=P, rate=rate, proof_time=time.perf_counter() - t0,
+                                detail="no inner set: the interval LDI with this P fails on every box tried "
+                                       "(the linearisation does not decay at the rate in V's metric)")
+    A = hover_state_matrix(vehicle, gains, split)
+    coords = shell_coordinates(P, A, rate)
+    delta = coords["delta"]
+    a2, b2 = c_in / (1.0 + delta), level / (1.0 - delta)
+    cur, dec, counts, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, t0 + budget, max_cells)
+    reached = level if cur >= b2 else cur * (1.0 - delta) * LEVEL_SAFETY
+    elapsed = time.perf_counter() - t0
+    if reached <= c_in:
+        return ShellCertificate("not_certified", P=P, level=c_in, inner_level=c_in, rate=rate, T=coords["T"],
+                                cells=counts, proof_time=elapsed,
+                                detail=f"the shell proof reached no level beyond the inner set ({why})")
+    rounds = _replay(a2, reached / (1.0 - delta), dec)
+    detail = (f"V-dot bounded by branch and bound on the shell {c_in:.4g} <= V <= {reached:.4g} "
+              f"({counts['proved']} cells proved, {counts['split']} splits")
+    detail += f"; level lowered: {why})" if why else ")"
+    return ShellCertificate("certified", P=P, level=float(reached), inner_level=float(c_in), rate=float(rate),
+                            T=coords["T"], cells=counts, rounds=tuple(rounds),
+                            inner_tau=None if inner_tau is None else tuple(np.asarray(t, float) for t in inner_tau),
+                            inner_box=None if inner_box is None else np.asarray(inner_box, float),
+                            margins={"delta": delta, "eta": coords["eta"], "q_min": float(coords["q"].min()),
+                                     "inner_margin": inner_rec["margin"]},
+                            proof_time=elapsed, detail=detail)
+
+
+def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: str = "paper", ref: Nominal = HOVER,
+            thrust_max=None, thrust_min=None, moment_max=None, P: np.ndarray | None = None,
+            level: float | None = None) -> dict:
+    """Re-verify a shell proof independently of the search that produced it.
+
+    The inner set is re-proved (:func:`inner_check`); the coordinates' margins are recomputed
+    from P and the stored T; the dyadic tree is replayed from the stored per-round decisions
+    with the shell recomputed from the levels (so every point of the shell lies in a cell the
+    proof claims), and every claimed cell is re-evaluated with fresh enclosures. ``P`` and
+    ``level`` override the certificate's (to test that a wrong claim is rejected).
+    ``ok`` only if everything holds.
+    """
+    t0 = time.perf_counter()
+    P = cert.P if P is None else 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
+    level = cert.level if level is None else float(level)
+    kw = dict(split=split, ref=ref, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
+    out = {"ok": False, "why": ""}
+    if cert.inner_tau is not None:
+        inner_rec = inner_check_ldi(P, cert.inner_level, cert.rate, cert.inner_tau, cert.inner_box, vehicle, gains, **kw)
+    else:
+        inner_rec = inner_check(P, cert.inner_level, cert.rate, vehicle, gains, T=cert.T, **kw)
+    if not inner_rec["ok"]:
+        out["why"] = "the inner set is not proved"
+        return out
+    A = hover_state_matrix(vehicle, gains, split)
+    coords = shell_coordinates(P, A, cert.rate, T=cert.T)
+    delta = coords["delta"]
+    if not delta < 0.5:
+        out["why"] = "T does not map the unit ball onto V's sets (delta >= 0.5)"
+        return out
+    a2, b2 = cert.inner_level / (1.0 + delta), level / (1.0 - delta)
+    R = np.sqrt(b2)
+    z0, r = np.zeros((1, 8)), np.full((1, 8), R)
+    n_proved = 0
+    for prov, axes in cert.rounds:
+        keep, _ = _meets(z0, r, a2, b2)
+        z0, r = z0[keep], r[keep]
+        if len(z0) != len(prov) or int((~prov).sum()) != len(axes):
+            out["why"] = "the cell tree does not match the shell of the claimed level"
+            return out
+        ev = _evaluate(z0[prov], r[prov], coords, vehicle, gains, kw)
+        _, m2 = _meets(z0[prov], r[prov], a2, b2)
+        good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
+        if not good.all():
+            out["why"] = f"{int((~good).sum())} claimed cells fail the fresh enclosure"
+            return out
+        n_proved += len(good)
+        z0, r = _split(z0[~prov], r[~prov], axes.astype(int))
+    keep, _ = _meets(z0, r, a2, b2)
+    if keep.any():
+        out["why"] = f"{int(keep.sum())} cells of the shell are not covered by the proof"
+        return out
+    out.update(ok=True, cells=n_proved, delta=delta, eta=coords["eta"], inner_margin=inner_rec["margin"],
+               time=time.perf_counter() - t0)
+    return out
