@@ -291,9 +291,18 @@ def _cell_bounds_split(z0, r, coords, vehicle, gains, **kw):
     return {k: np.concatenate([a[k], b[k]]) for k in a}
 
 
-def _evaluate(z0, r, coords, vehicle, gains, kw):
+def _evaluate_chunk(args):
+    z0, r, coords, vehicle, gains, kw = args
+    return cell_bounds(z0, r, coords, vehicle, gains, **kw)
+
+
+def _evaluate(z0, r, coords, vehicle, gains, kw, pool=None):
     if not len(z0):
         return {"W": np.zeros(0), "contrib": np.zeros((0, 8)), "assume": np.zeros(0, bool)}
+    if pool is not None and len(z0) > CHUNK:
+        parts = list(pool.map(_evaluate_chunk, [(z0[i:i + CHUNK], r[i:i + CHUNK], coords, vehicle, gains, kw)
+                                                for i in range(0, len(z0), CHUNK)]))
+        return {k: np.concatenate([o[k] for o in parts]) for k in parts[0]}
     outs = [cell_bounds(z0[i:i + CHUNK], r[i:i + CHUNK], coords, vehicle, gains, **kw) for i in range(0, len(z0), CHUNK)]
     return {k: np.concatenate([o[k] for o in outs]) for k in outs[0]}
 
@@ -316,7 +325,7 @@ def _split(z0, r, j):
     return np.concatenate([za, zb]), np.concatenate([rn, rn])
 
 
-def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells):
+def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=None):
     """Branch and bound on the z-shell a2 <= |z|^2 <= b2 from the root box [-sqrt(b2), sqrt(b2)]^8.
 
     Returns the |z|^2 bound reached (b2 if the whole layer is proved), the per-cell decisions
@@ -340,7 +349,7 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells):
             counts["undecided"] += len(z0)
             cur = min(cur, float(m2.min()))
             break
-        ev = _evaluate(z0, r, coords, vehicle, gains, kw)
+        ev = _evaluate(z0, r, coords, vehicle, gains, kw, pool)
         W, ok = ev["W"], ev["assume"]
         good = np.isfinite(W) & (W < -PROVE_MARGIN * m2) & ok
         small = ~good & (r.max(axis=1) <= min_r)
@@ -459,7 +468,7 @@ def inner_level(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, **kw
 def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gains: Gains, *,
                   split: str = "paper", thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER,
                   inner: float | None = None, inner_tau=None, inner_box=None, budget: float = 180.0,
-                  max_cells: int = 1_000_000, progress=None) -> ShellCertificate:
+                  max_cells: int = 1_000_000, workers: int = 1, progress=None) -> ShellCertificate:
     """Branch and bound of the module docstring on the shell {inner <= V <= level}.
 
     Parameters
@@ -476,6 +485,8 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
         Wall-clock budget [s] of the search; what is undecided when it runs out lowers the level.
     max_cells : int
         Largest number of active cells per round (memory); beyond it the level is lowered.
+    workers : int
+        Processes evaluating the cells (1: in this process).
     """
     t0 = time.perf_counter()
     P = 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
@@ -495,7 +506,17 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     coords = shell_coordinates(P, A, rate)
     delta = coords["delta"]
     a2, b2 = c_in / (1.0 + delta), level / (1.0 - delta)
-    cur, dec, counts, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, t0 + budget, max_cells)
+    pool = None
+    if workers > 1:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"))
+    try:
+        cur, dec, counts, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, t0 + budget, max_cells, pool)
+    finally:
+        if pool is not None:
+            pool.shutdown()
     reached = level if cur >= b2 else cur * (1.0 - delta) * LEVEL_SAFETY
     elapsed = time.perf_counter() - t0
     if reached <= c_in:
@@ -570,3 +591,90 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
     out.update(ok=True, cells=n_proved, delta=delta, eta=coords["eta"], inner_margin=inner_rec["margin"],
                time=time.perf_counter() - t0)
     return out
+
+
+def ldi_inner(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, *, steps: int = 14, **kw) -> dict | None:
+    """The largest inner level (bisection on a log scale) on which the interval LDI of
+    :mod:`.roa` proves V-dot <= -2 rate V for this fixed P: an SDP in the multipliers tau only,
+    re-checked by :func:`inner_check_ldi`. Returns {level, tau, box} or None."""
+    import cvxpy as cp
+    from . import roa
+
+    P = 0.5 * (P + P.T)
+    rows = list(roa.UNCERTAIN_ROWS)
+    E = np.eye(8)[:, rows]
+
+    def attempt(level):
+        b = np.sqrt(level * np.diag(np.linalg.inv(P))) * (1.0 + 1e-6)
+        if not roa.box_assumptions(b, vehicle, gains, **kw)["ok"]:
+            return None
+        try:
+            ldi_z = roa.scale_ldi(roa.interval_jacobian(b, vehicle, gains, kw.get("split", "paper"),
+                                                        kw.get("ref", HOVER)), b)
+        except (ZeroDivisionError, ValueError):
+            return None
+        Pz = (P / level) * b[None, :] * b[:, None]
+        taus, cons = [], []
+        for Ac, R in ldi_z:
+            tau = cp.Variable(len(rows), nonneg=True)
+            rho = R.sum(axis=1)
+            S = Ac.T @ Pz + Pz @ Ac + 2.0 * rate * Pz
+            D = sum(tau[k] * np.diag(rho[i] * R[i]) for k, i in enumerate(rows))
+            M = cp.bmat([[S + D, Pz @ E], [E.T @ Pz, -cp.diag(tau)]])
+            scale = float(np.linalg.norm(S, 2))
+            cons += [0.5 * (M + M.T) << -1e-6 * scale * np.eye(8 + len(rows)), tau >= 1e-9]
+            taus.append(tau)
+        prob = cp.Problem(cp.Minimize(0), cons)
+        try:
+            prob.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError:
+            return None
+        if prob.status not in ("optimal", "optimal_inaccurate"):
+            return None
+        tau = [t.value.copy() for t in taus]
+        chk = inner_check_ldi(P, level, rate, tau, b, vehicle, gains, **kw)
+        return {"level": float(level), "tau": tau, "box": b} if chk["ok"] else None
+
+    scale = 1.0 / float(np.max(np.diag(np.linalg.inv(P))))   # the level whose set has unit bounding box
+    lo, hi = 1e-10 * scale, 1e-10 * scale
+    best = attempt(lo)
+    if best is None:
+        return None
+    while hi < scale:
+        r = attempt(hi * 10.0)
+        if r is None:
+            break
+        best, hi = r, hi * 10.0
+    lo, hi = hi, hi * 10.0
+    for _ in range(steps - 0):
+        if hi / lo < 1.05:
+            break
+        mid = np.sqrt(lo * hi)
+        r = attempt(mid)
+        if r is None:
+            hi = mid
+        else:
+            best, lo = r, mid
+    return best
+
+
+def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: Gains, *, budget: float = 180.0,
+                  **kw) -> ShellCertificate:
+    """Shell proofs for increasing target ``levels`` while the budget lasts: the best certified
+    one (the largest level), else the last attempt. Each attempt gets the budget that is left."""
+    t0 = time.perf_counter()
+    best, last = None, None
+    for c in sorted(levels):
+        left = budget - (time.perf_counter() - t0)
+        if left <= 0:
+            break
+        cert = certify_shell(P, c, rate, vehicle, gains, budget=left, **kw)
+        last = cert
+        if cert.certified and (best is None or cert.level > best.level):
+            best = cert
+        if not cert.certified or cert.level < c:
+            break
+    out = best or last
+    import dataclasses
+
+    return dataclasses.replace(out, proof_time=time.perf_counter() - t0)

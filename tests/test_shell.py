@@ -1,0 +1,122 @@
+"""The shell certificate (verify.shell): its cell enclosures hold for the TRUE closed loop
+(planar.rhs under cascade.control, not the closed_loop expression the proof evaluates), the
+certified set decays at the certified rate, the re-check rejects wrong claims, and unstable
+gains are never certified."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slung_ctrl import Gains, config, references
+from slung_ctrl.control import cascade
+from slung_ctrl.models import planar
+from slung_ctrl.params import Region
+from slung_ctrl.verify import roa, shell
+from slung_ctrl.verify.linear import hover_state_matrix
+from slung_ctrl.verify.montecarlo import sample_ellipsoid
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+REGION = Region(load_position=0.1, load_velocity=0.1, load_angle=0.1, quad_angle=0.1)
+TARGET_FACTOR = 0.07        # of the 0.1 box: a level the search reaches in a few seconds
+SAMPLE_TOL = 1e-12          # relative rounding allowance of the sampled V-dot
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return config.load(EXAMPLES / "hummingbird-certified.yaml")
+
+
+@pytest.fixture(scope="module")
+def ldi(cfg):
+    return roa.certify_hover(cfg.vehicle, cfg.gains, REGION, cfg.requirements.decay_rate, thrust_max=cfg.thrust_max)
+
+
+@pytest.fixture(scope="module")
+def cert(cfg, ldi):
+    vmax = float(np.max(np.einsum("ki,ij,kj->k", roa.region_vertices(REGION), ldi.P, roa.region_vertices(REGION))))
+    return shell.certify_shell(ldi.P, TARGET_FACTOR ** 2 * vmax, ldi.rate, cfg.vehicle, cfg.gains, split=cfg.split,
+                               thrust_max=cfg.thrust_max, inner=1.0, inner_tau=ldi.tau, inner_box=ldi.box_halfwidths,
+                               budget=60.0)
+
+
+def _true_W(E, P, rate, cfg):
+    """V-dot + 2 rate V from the simulator's model and controller."""
+    ff = cascade.nominal(references.hover(), np.array([0.0]), cfg.vehicle).take(0)
+    u, _ = cascade.control(E, ff, cfg.gains, cfg.vehicle, split=cfg.split)
+    Ed = planar.rhs(E, u, cfg.vehicle)
+    V = np.einsum("ki,ij,kj->k", E, P, E)
+    return 2 * np.einsum("ki,ij,kj->k", E, P, Ed) + 2 * rate * V, V, u
+
+
+def test_cell_bounds_enclose_the_true_closed_loop(cfg, ldi, rng):
+    """Upper bounds of W on random cells (near 0 and far out) hold at sampled points of each cell."""
+    A = hover_state_matrix(cfg.vehicle, cfg.gains, cfg.split)
+    coords = shell.shell_coordinates(ldi.P, A, ldi.rate)
+    n = 200
+    z0 = rng.standard_normal((n, 8)) * rng.uniform(0.5, 12.0, (n, 1))
+    r = rng.uniform(0.01, 1.0, (n, 8)) * np.linalg.norm(z0, axis=1, keepdims=True) / 4
+    ev = shell.cell_bounds(z0, r, coords, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max)
+    finite = np.isfinite(ev["W"])
+    assert finite.sum() > n // 2
+    for k in np.flatnonzero(finite):
+        Z = z0[k] + r[k] * rng.uniform(-1, 1, (300, 8))
+        Z[:20] = z0[k] + r[k] * np.sign(rng.standard_normal((20, 8)))   # corners
+        E = Z @ coords["T"].T
+        W, V, _ = _true_W(E, ldi.P, ldi.rate, cfg)
+        assert np.all(W <= ev["W"][k] + SAMPLE_TOL * (1 + np.abs(W))), k
+    # not vacuous: some cells are decided negative
+    assert np.any(ev["W"][finite] < 0)
+
+
+def test_shell_certificate_grows_the_ldi_set_and_is_rechecked(cert, ldi, cfg):
+    assert cert.certified and cert.method == "shell"
+    assert cert.level > 2.0 * cert.inner_level and cert.inner_level == 1.0
+    assert cert.region_factor(roa.region_vertices(REGION)) > 1.4 * ldi.region_factor
+    chk = shell.recheck(cert, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max)
+    assert chk["ok"], chk["why"]
+    assert chk["cells"] == cert.cells["proved"] or chk["cells"] <= cert.cells["proved"]
+    assert chk["time"] < 10.0
+
+
+def test_certified_set_decays_for_the_true_dynamics(cert, cfg, rng):
+    """100,000 states of the certified set, half on its boundary: V-dot <= -2 rate V, taut cable."""
+    P = cert.P / cert.level
+    E = np.concatenate([sample_ellipsoid(P, 50_000, rng), sample_ellipsoid(P, 50_000, rng, boundary=True)])
+    W, V, u = _true_W(E, cert.P, cert.rate, cfg)
+    assert np.all(W <= SAMPLE_TOL * V.max())
+    assert np.all(planar.tension(E, u, cfg.vehicle) > 0)
+
+
+def test_recheck_rejects_a_higher_level_or_a_perturbed_P(cert, cfg, rng):
+    kw = dict(split=cfg.split, thrust_max=cfg.thrust_max)
+    assert not shell.recheck(cert, cfg.vehicle, cfg.gains, level=1.05 * cert.level, **kw)["ok"]
+    bad = cert.P * (1 + 0.01 * rng.standard_normal((8, 8)))
+    assert not shell.recheck(cert, cfg.vehicle, cfg.gains, P=0.5 * (bad + bad.T), **kw)["ok"]
+    # a wrong rate
+    import dataclasses
+
+    assert not shell.recheck(dataclasses.replace(cert, rate=cert.rate + 1.0), cfg.vehicle, cfg.gains, **kw)["ok"]
+
+
+def test_unstable_gains_are_never_certified(cfg, rng):
+    """Random gain sets with an unstable hover linearisation: no shell certificate for any P."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    found = 0
+    for _ in range(40):
+        g = Gains(quad_attitude=(rng.uniform(-50, 4000), rng.uniform(-5, 90)),
+                  load_attitude=(rng.uniform(-2, 10), rng.uniform(-1, 2)),
+                  load_position=(rng.uniform(-0.5, 1), rng.uniform(-0.5, 1)))
+        A = hover_state_matrix(cfg.vehicle, g, cfg.split)
+        if np.max(np.linalg.eigvals(A).real) < 0:
+            continue
+        found += 1
+        # a positive definite P of a shifted (stable) matrix, so that V is a plausible candidate
+        shift = np.max(np.linalg.eigvals(A).real) + 1.0
+        P = solve_continuous_lyapunov((A - shift * np.eye(8)).T, -np.eye(8))
+        c = shell.certify_shell(0.5 * (P + P.T), 1e-4, 0.05, cfg.vehicle, g, split=cfg.split, budget=2.0)
+        assert not c.certified
+        if found >= 5:
+            break
+    assert found >= 3
