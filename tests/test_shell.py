@@ -120,3 +120,18 @@ def test_unstable_gains_are_never_certified(cfg, rng):
         if found >= 5:
             break
     assert found >= 3
+
+
+@pytest.mark.slow
+def test_bench_roa_shell_runs():
+    """analysis/bench/bench_roa_shell.py end to end with a short budget (slow: ~1 min)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "analysis" / "bench" / "bench_roa_shell.py"
+    spec = importlib.util.spec_from_file_location("bench_roa_shell", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = mod.main([str(EXAMPLES / "hummingbird-certified.yaml"), "--budget", "20", "--workers", "1",
+                    "--samples", "20000"])
+    assert out["shell"].certified and out["recheck"]["ok"] and out["sampled_worst"] <= 0.0
+    assert out["fraction"] > out["ldi"].region_factor

@@ -1,0 +1,98 @@
+"""Benchmark: the shell certificate (verify.shell) against the LDI certificate (verify.roa).
+
+For a gain file, with the default 0.1 region (0.1 m, 0.1 m/s, 0.1 rad, 0.1 rad) as the shape:
+the LDI certificate's P and level 1 (the inner set), then the shell proof for increasing
+targets within the budget, its independent re-check, a sampled soundness check with the
+TRUE closed loop (planar.rhs under cascade.control; 100,000 states, half on the boundary),
+and optionally the Monte-Carlo probes beyond the set for the conservatism per axis.
+
+    python analysis/bench/bench_roa_shell.py examples/hummingbird-certified.yaml [--budget 180] [--workers 2] [--probe]
+
+Prints the certified box fraction (t such that t x the 0.1 box lies in the certified set),
+the per-axis extents (each axis alone, and the projection of the set), the time of the search
+and of the re-check, and the conservatism (empirical extent over certified) with --probe.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from slung_ctrl import config, references
+from slung_ctrl.control import cascade
+from slung_ctrl.models import planar
+from slung_ctrl.params import Region
+from slung_ctrl.verify import montecarlo, roa, shell
+
+REGION = Region(load_position=0.1, load_velocity=0.1, load_angle=0.1, quad_angle=0.1)
+FACTORS = (0.05, 0.07, 0.1, 0.125, 0.15, 0.175, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.7, 0.85, 1.0)
+
+
+def true_margin(P, level, rate, cfg, n, rng):
+    """max of (V-dot + 2 rate V) / V over n states of {V <= level}, half on the boundary."""
+    Pn = P / level
+    E = np.concatenate([montecarlo.sample_ellipsoid(Pn, n - n // 2, rng),
+                        montecarlo.sample_ellipsoid(Pn, n // 2, rng, boundary=True)])
+    ff = cascade.nominal(references.hover(), np.array([0.0]), cfg.vehicle).take(0)
+    u, _ = cascade.control(E, ff, cfg.gains, cfg.vehicle, split=cfg.split)
+    Ed = planar.rhs(E, u, cfg.vehicle)
+    V = np.einsum("ki,ij,kj->k", E, P, E)
+    W = 2 * np.einsum("ki,ij,kj->k", E, P, Ed) + 2 * rate * V
+    return float(np.max(W / V)), bool(np.all(planar.tension(E, u, cfg.vehicle) > 0))
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("gains")
+    ap.add_argument("--budget", type=float, default=180.0)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--samples", type=int, default=100_000)
+    ap.add_argument("--probe", action="store_true")
+    args = ap.parse_args(argv)
+    cfg = config.load(args.gains)
+    lim = dict(split=cfg.split, thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max)
+    t0 = time.perf_counter()
+    ldi = roa.certify_hover(cfg.vehicle, cfg.gains, REGION, cfg.requirements.decay_rate, **lim)
+    t_ldi = time.perf_counter() - t0
+    vert = roa.region_vertices(REGION)
+    print(f"{cfg.name}: LDI {ldi.status}, box fraction {ldi.region_factor:.4f} of the 0.1 box, {t_ldi:.1f} s")
+    if not ldi.certified:
+        return {"ldi": ldi}
+    vmax = float(np.max(np.einsum("ki,ij,kj->k", vert, ldi.P, vert)))
+    levels = [f * f * vmax for f in FACTORS if f * f * vmax > 1.0]
+    cert = shell.search_levels(ldi.P, levels, ldi.rate, cfg.vehicle, cfg.gains, budget=args.budget, inner=1.0,
+                               inner_tau=ldi.tau, inner_box=ldi.box_halfwidths, workers=args.workers, **lim)
+    print(f"shell: {cert.status}, level {cert.level:.4g} (inner {cert.inner_level:.4g}), "
+          f"search {cert.proof_time:.1f} s, cells {cert.cells}")
+    print(f"  {cert.detail}")
+    out = {"ldi": ldi, "shell": cert}
+    if not cert.certified:
+        return out
+    frac = cert.region_factor(vert)
+    print(f"  certified box fraction: {frac:.4f} of the 0.1 box ({frac / ldi.region_factor:.1f}x the LDI's)")
+    names = roa.STATE_NAMES
+    print("  axis extent (alone): " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.axis_extent())))
+    print("  projection extent:   " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.projection_extent())))
+    chk = shell.recheck(cert, cfg.vehicle, cfg.gains, **lim)
+    print(f"  re-check: ok={chk['ok']} {chk.get('why', '')} in {chk.get('time', float('nan')):.1f} s")
+    rng = np.random.default_rng(0)
+    worst, taut = true_margin(cert.P, cert.level, cert.rate, cfg, args.samples, rng)
+    print(f"  sampled (true loop, {args.samples} states): max (V-dot + 2 rate V)/V = {worst:.4g}  taut: {taut}")
+    hi_worst, _ = true_margin(cert.P, 1.05 * cert.level, cert.rate, cfg, args.samples, rng)
+    hi_chk = shell.recheck(cert, cfg.vehicle, cfg.gains, level=1.05 * cert.level, **lim)
+    print(f"  level +5 %: re-check ok={hi_chk['ok']} ({hi_chk['why']}); sampled max {hi_worst:.4g}")
+    out.update(fraction=frac, recheck=chk, sampled_worst=worst)
+    if args.probe:
+        rc = roa.RoaCertificate("certified", P=cert.P / cert.level, rate=cert.rate)
+        pr = montecarlo.probe_beyond(rc, cfg.vehicle, cfg.gains, references.hover(), horizon=15.0, seed=0,
+                                     shell_samples=100, split=cfg.split)
+        print("  conservatism (empirical / certified axis extent; * = capped by the probes): " + ", ".join(
+            f"{n} {pr['conservatism'][n]:.3g}{'*' if pr['empirical_extent_capped'][n] else ''}" for n in names))
+        out["probe"] = pr
+    return out
+
+
+if __name__ == "__main__":
+    main()
