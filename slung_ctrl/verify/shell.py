@@ -253,13 +253,19 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     zJabs = np.maximum(np.abs(zJ_lo), np.abs(zJ_hi)) * (1 + 16 * EPS) + 8 * EPS * np.einsum("nji,ni->nj", JGabs, np.abs(z0))
     h_cent = 2.0 * (h0 + np.sum(r * Gcabs, axis=1) + np.sum(r * zJabs, axis=1)
                     + np.einsum("nj,nji,ni->n", r, JGabs, r))
-    h_ub = np.minimum(h_direct, h_cent) * (1 + 16 * EPS) + 1e-300
+    # the sums above are rounded to nearest: pad each by 32 eps times the sum of its terms' sizes
+    pad_direct = 2.0 * np.sum(np.maximum(np.abs(hsum.lo), np.abs(hsum.hi)), axis=1)
+    pad_cent = 2.0 * np.sum(np.abs(z0) * Gcabs, axis=1) + (h_cent - 2.0 * h0)   # h_cent - 2 h0 >= 0
+    h_ub = np.minimum(h_direct + 32 * EPS * pad_direct, h_cent + 32 * EPS * np.abs(pad_cent)) + 1e-300
     zlo, zhi = z0 - r, z0 + r
-    sqmin = _sq_min(zlo, zhi)
-    sqmax = np.maximum(zlo * zlo, zhi * zhi)
-    quad_ub = -np.sum(q[None, :] * sqmin, axis=1) + eta * np.sum(sqmax, axis=1)
-    quad_ub = quad_ub + np.abs(quad_ub) * 64 * EPS
+    sqmin = _sq_min(zlo, zhi) * (1 - 4 * EPS)
+    sqmax = np.maximum(zlo * zlo, zhi * zhi) * (1 + 4 * EPS)
+    # -q_i z_i^2 is largest at the smallest z_i^2 when q_i >= 0, at the largest when q_i < 0
+    qsq = np.where(q[None, :] >= 0, q[None, :] * sqmin, q[None, :] * sqmax)
+    quad_ub = -np.sum(qsq, axis=1) + eta * np.sum(sqmax, axis=1)
+    quad_ub = quad_ub + 32 * EPS * (np.sum(np.abs(qsq), axis=1) + eta * np.sum(sqmax, axis=1))
     out_W = quad_ub + h_ub
+    out_W = out_W + 4 * EPS * (np.abs(quad_ub) + np.abs(h_ub))
     # split score: first-order terms of the bound per coordinate
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
     contrib = r * (2.0 * Gabs + 2.0 * np.einsum("nji,ni->nj", JGabs, np.abs(z0) + r) + 2.0 * np.abs(q)[None, :] * np.abs(z0))
@@ -310,8 +316,8 @@ def _evaluate(z0, r, coords, vehicle, gains, kw, pool=None):
 def _meets(z0, r, lo2, hi2):
     """Whether the cells z0 +- r meet the shell lo2 <= |z|^2 <= hi2 (exact min/max of |z|^2 on a box)."""
     lo, hi = z0 - r, z0 + r
-    m2 = np.sum(_sq_min(lo, hi), axis=1)
-    M2 = np.sum(np.maximum(lo * lo, hi * hi), axis=1)
+    m2 = np.sum(_sq_min(lo, hi), axis=1) * (1 - 32 * EPS)    # rounded sums: bounds padded outward
+    M2 = np.sum(np.maximum(lo * lo, hi * hi), axis=1) * (1 + 32 * EPS)
     return (m2 < hi2) & (M2 > lo2), m2
 
 
