@@ -135,3 +135,19 @@ def test_bench_roa_shell_runs():
                     "--samples", "20000"])
     assert out["shell"].certified and out["recheck"]["ok"] and out["sampled_worst"] <= 0.0
     assert out["fraction"] > out["ldi"].region_factor
+
+
+def test_proof_round_trips_through_json_and_rechecks(cert, cfg):
+    import json
+
+    back = shell.ShellCertificate.from_dict(json.loads(json.dumps(cert.to_dict())))
+    assert back.level == cert.level and np.array_equal(back.P, cert.P)
+    chk = shell.recheck(back, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max)
+    assert chk["ok"], chk["why"]
+    # a proof with one claimed cell dropped from the tree no longer covers the shell
+    m, a = back.rounds[-1]
+    broken = tuple(back.rounds[:-1]) + ((m[1:], a),)
+    import dataclasses
+
+    assert not shell.recheck(dataclasses.replace(back, rounds=broken), cfg.vehicle, cfg.gains, split=cfg.split,
+                             thrust_max=cfg.thrust_max)["ok"]

@@ -113,7 +113,40 @@ class ShellCertificate:
         return float(np.sqrt(self.level / vmax)) if vmax > 0 else np.inf
 
     def axis_extent(self) -> np.ndarray:
+        """Largest |e_k| on each axis alone inside the set (others zero)."""
         return np.sqrt(self.level / np.diag(self.P))
+
+    def to_dict(self) -> dict:
+        """JSON-able record holding everything :func:`recheck` needs (the proof): P, the levels,
+        the rate, T, the inner LDI multipliers and box, and the cell tree (per round: the proved
+        mask as packed bits in hex and the split axes as hex bytes)."""
+        rounds = [{"n": int(len(m)), "proved": np.packbits(m.astype(np.uint8)).tobytes().hex(),
+                   "axes": np.asarray(a, np.uint8).tobytes().hex()} for m, a in self.rounds]
+        return {"method": self.method, "status": self.status, "P": np.asarray(self.P).tolist(),
+                "level": float(self.level), "inner_level": float(self.inner_level), "rate": float(self.rate),
+                "T": None if self.T is None else np.asarray(self.T).tolist(), "cells": dict(self.cells),
+                "inner": None if self.inner_tau is None else {"tau": [np.asarray(t).tolist() for t in self.inner_tau],
+                                                              "box": np.asarray(self.inner_box).tolist()},
+                "rounds": rounds, "margins": dict(self.margins), "proof_time": float(self.proof_time),
+                "detail": self.detail}
+
+    @staticmethod
+    def from_dict(d: dict) -> "ShellCertificate":
+        """Inverse of :meth:`to_dict` (a proof read back, to be re-checked before it counts)."""
+        rounds = []
+        for rd in d.get("rounds", []):
+            n = int(rd["n"])
+            m = np.unpackbits(np.frombuffer(bytes.fromhex(rd["proved"]), np.uint8))[:n].astype(bool)
+            rounds.append((m, np.frombuffer(bytes.fromhex(rd["axes"]), np.uint8).copy()))
+        inner = d.get("inner")
+        return ShellCertificate(d["status"], method=d.get("method", "shell"), P=np.asarray(d["P"], float),
+                                level=float(d["level"]), inner_level=float(d["inner_level"]), rate=float(d["rate"]),
+                                T=None if d.get("T") is None else np.asarray(d["T"], float), cells=dict(d.get("cells", {})),
+                                rounds=tuple(rounds),
+                                inner_tau=None if inner is None else tuple(np.asarray(t, float) for t in inner["tau"]),
+                                inner_box=None if inner is None else np.asarray(inner["box"], float),
+                                margins=dict(d.get("margins", {})), proof_time=float(d.get("proof_time", 0.0)),
+                                detail=d.get("detail", ""))
 
     def projection_extent(self) -> np.ndarray:
         return np.sqrt(self.level * np.diag(np.linalg.inv(self.P)))
