@@ -57,6 +57,106 @@ INNER_REL_MARGIN = 1e-8         # inner LDI margin relative to the matrices' nor
 CHUNK = 4096                    # cells evaluated per vectorised batch
 
 
+def _ex(i: iv.Interval) -> iv.Interval:
+    return iv.Interval(i.lo[..., None], i.hi[..., None])
+
+
+class CDual:
+    """A centred interval jet over a cell z0 +- r: the value enclosure ``v``, the gradient
+    enclosure ``g`` (..., n) with respect to z over the cell, and a point enclosure ``c`` of the
+    value at z0. After every operation ``v`` is intersected with its mean-value form
+    c + g [-r, r], so the correlations between the coordinates of e = T z (which the interval
+    hull of e loses) are kept at every node; ``g`` then uses the tighter ranges."""
+
+    __slots__ = ("v", "g", "c", "r")
+    __array_priority__ = 1002
+
+    def __init__(self, v, g, c, r):
+        spread = iv._up(np.sum(np.maximum(np.abs(g.lo), np.abs(g.hi)) * r, axis=-1) * (1 + 16 * EPS))
+        lo = np.maximum(v.lo, iv._down(c.lo - spread))
+        hi = np.minimum(v.hi, iv._up(c.hi + spread))
+        self.v, self.g, self.c, self.r = iv.Interval(lo, np.maximum(lo, hi)), g, c, r
+
+    def _lift(self, o) -> "CDual":
+        if isinstance(o, CDual):
+            return o
+        o = iv.Interval.of(o)
+        z = np.zeros(self.g.lo.shape)
+        return CDual(o, iv.Interval(z, z), o, self.r)
+
+    def _chain(self, v, c, dv) -> "CDual":
+        return CDual(v, self.g * _ex(dv), c, self.r)
+
+    def __add__(self, o):
+        o = self._lift(o)
+        return CDual(self.v + o.v, self.g + o.g, self.c + o.c, self.r)
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return CDual(-self.v, -self.g, -self.c, self.r)
+
+    def __sub__(self, o):
+        o = self._lift(o)
+        return CDual(self.v - o.v, self.g - o.g, self.c - o.c, self.r)
+
+    def __rsub__(self, o):
+        return self._lift(o) - self
+
+    def __mul__(self, o):
+        o = self._lift(o)
+        return CDual(self.v * o.v, self.g * _ex(o.v) + _ex(self.v) * o.g, self.c * o.c, self.r)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o):
+        o = self._lift(o)
+        q = self.v / o.v
+        return CDual(q, (self.g - _ex(q) * o.g) * _ex(o.v.reciprocal()), self.c / o.c, self.r)
+
+    def __rtruediv__(self, o):
+        return self._lift(o) / self
+
+    def square(self):
+        return CDual(self.v.square(), 2.0 * _ex(self.v) * self.g, self.c.square(), self.r)
+
+    def __pow__(self, k):
+        if k != 2:
+            raise NotImplementedError("only squares")
+        return self.square()
+
+
+class _CenteredOps:
+    """Namespace of the closed loop over :class:`CDual` (and plain intervals)."""
+
+    @staticmethod
+    def sin(a):
+        if isinstance(a, CDual):
+            return a._chain(iv.sin(a.v), iv.sin(a.c), iv.cos(a.v))
+        return iv.sin(a)
+
+    @staticmethod
+    def cos(a):
+        if isinstance(a, CDual):
+            return a._chain(iv.cos(a.v), iv.cos(a.c), -iv.sin(a.v))
+        return iv.cos(a)
+
+    @staticmethod
+    def atan(a):
+        if isinstance(a, CDual):
+            return a._chain(iv.atan(a.v), iv.atan(a.c), 1.0 / (1.0 + a.v.square()))
+        return iv.atan(a)
+
+    @staticmethod
+    def asin_sat(v, v0=0.0):
+        vr = v.v if isinstance(v, CDual) else iv.Interval.of(v)
+        if np.any((vr.lo <= -1.0) | (vr.hi >= 1.0)):
+            raise _Undecided("the asin argument of (29) may reach +-1")
+        if isinstance(v, CDual):
+            return v._chain(iv.asin(v.v), iv.asin(v.c), 1.0 / iv.sqrt(1.0 - v.v.square()))
+        return iv.asin(vr)
+
+
 class _DerivOps:
     """Interval namespace with derivative-based asin: asin(sat(v)) = asin(v) where |v| < 1."""
 
@@ -232,13 +332,12 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     try:
         # interval derivative over the cell (gradients with respect to z)
         Tg = np.broadcast_to(T[None, :, :], (N, 8, 8))
-        xs = [iv.IDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]),
-                       iv.Interval(Tg[:, k, :], Tg[:, k, :])) for k in range(8)]
-        rows = hover_closed_loop(xs, vehicle, gains, _DerivOps, split, ref)
-        qs = hover_quantities([x.v for x in xs], vehicle, gains, _DerivOps, split, ref)
-        # point enclosure at the centre
-        xc = [iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]) for k in range(8)]
-        rows_c = hover_closed_loop(xc, vehicle, gains, _DerivOps, split, ref)
+        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), iv.Interval(Tg[:, k, :], Tg[:, k, :]),
+                    iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), r) for k in range(8)]
+        rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref)
+        qs = hover_quantities(xs, vehicle, gains, _CenteredOps, split, ref)
+        qs = {k: (v.v if isinstance(v, CDual) else v) for k, v in qs.items()}
+        rows_c = [rw.c for rw in rows]
     except (_Undecided, ZeroDivisionError, ValueError):
         return _cell_bounds_split(z0, r, coords, vehicle, gains, split=split, ref=ref, thrust_max=thrust_max,
                                   thrust_min=thrust_min, moment_max=moment_max)
@@ -251,8 +350,8 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     def _iv(v):
         return v if isinstance(v, iv.Interval) else iv.Interval.of(v)
 
-    fval = stack([rw.v if isinstance(rw, iv.IDual) else rw for rw in rows])            # (N, 8)
-    fjac = stack([rw.g if isinstance(rw, iv.IDual) else iv.Interval(np.zeros(8)) for rw in rows], 8)  # (N, 8, 8)
+    fval = stack([rw.v for rw in rows])            # (N, 8)
+    fjac = stack([rw.g for rw in rows], 8)         # (N, 8, 8)
     fc = stack(rows_c)
     # g = f - A e over the cell (value), at the centre, and its z-Jacobian J_f - A T
     A, AT, ATr = coords["A"], coords["AT"], coords["ATr"]
