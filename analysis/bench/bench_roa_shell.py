@@ -75,7 +75,7 @@ def main(argv=None) -> dict:
     names = roa.STATE_NAMES
     print("  axis extent (alone): " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.axis_extent())))
     print("  projection extent:   " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.projection_extent())))
-    chk = shell.recheck(cert, cfg.vehicle, cfg.gains, **lim)
+    chk = shell.recheck(cert, cfg.vehicle, cfg.gains, workers=args.workers, **lim)
     print(f"  re-check: ok={chk['ok']} {chk.get('why', '')} in {chk.get('time', float('nan')):.1f} s")
     rng = np.random.default_rng(0)
     worst, taut = true_margin(cert.P, cert.level, cert.rate, cfg, args.samples, rng)

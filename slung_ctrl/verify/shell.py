@@ -487,9 +487,28 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
             counts["undecided"] += len(z0)
             cur = min(cur, float(m2.min()))
             break
-        ev = _evaluate(z0, r, coords, vehicle, gains, kw, pool)
+        # in slices, so that the budget is kept within one slice's time
+        step = CHUNK * 8
+        parts = []
+        for i in range(0, len(z0), step):
+            if parts and time.perf_counter() > deadline:
+                break
+            parts.append(_evaluate(z0[i:i + step], r[i:i + step], coords, vehicle, gains, kw, pool))
+        ev = {k: np.concatenate([o[k] for o in parts]) for k in parts[0]}
+        n_ev = len(ev["W"])
         W, ok = ev["W"], ev["assume"]
-        good = np.isfinite(W) & (W < -PROVE_MARGIN * m2) & ok
+        good = np.zeros(len(z0), bool)
+        good[:n_ev] = np.isfinite(W) & (W < -PROVE_MARGIN * m2[:n_ev]) & ok
+        if n_ev < len(z0):
+            # out of budget within the round: keep what was proved, and every other cell of the
+            # round (and so its children, whose |z| is no smaller) lies beyond the lowered level
+            for zz, rr in zip(z0[good], r[good]):
+                decisions[zz.tobytes() + rr.tobytes()] = -1
+            counts["proved"] += int(good.sum())
+            counts["undecided"] += int((~good).sum())
+            cur = min(cur, float(m2[~good].min()))
+            why = "budget"
+            break
         small = ~good & (r.max(axis=1) <= min_r)
         if small.any():
             cur = min(cur, float(m2[small].min()))
@@ -644,12 +663,7 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     coords = shell_coordinates(P, A, rate)
     delta = coords["delta"]
     a2, b2 = c_in / (1.0 + delta), level / (1.0 - delta)
-    pool = None
-    if workers > 1:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-
-        pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"))
+    pool = _pool(workers)
     try:
         cur, dec, counts, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, t0 + budget, max_cells, pool)
     finally:
@@ -676,16 +690,34 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
 
 def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: str = "paper", ref: Nominal = HOVER,
             thrust_max=None, thrust_min=None, moment_max=None, P: np.ndarray | None = None,
-            level: float | None = None) -> dict:
+            level: float | None = None, workers: int = 1) -> dict:
     """Re-verify a shell proof independently of the search that produced it.
 
     The inner set is re-proved (:func:`inner_check`); the coordinates' margins are recomputed
     from P and the stored T; the dyadic tree is replayed from the stored per-round decisions
     with the shell recomputed from the levels (so every point of the shell lies in a cell the
     proof claims), and every claimed cell is re-evaluated with fresh enclosures. ``P`` and
-    ``level`` override the certificate's (to test that a wrong claim is rejected).
-    ``ok`` only if everything holds.
+    ``level`` override the certificate's (to test that a wrong claim is rejected); ``workers``
+    processes evaluate the cells. ``ok`` only if everything holds.
     """
+    pool = _pool(workers)
+    try:
+        return _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, P, level, pool)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+
+
+def _pool(workers: int):
+    if workers <= 1:
+        return None
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"))
+
+
+def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, P, level, pool) -> dict:
     t0 = time.perf_counter()
     P = cert.P if P is None else 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
     level = cert.level if level is None else float(level)
@@ -714,7 +746,7 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
         if len(z0) != len(prov) or int((~prov).sum()) != len(axes):
             out["why"] = "the cell tree does not match the shell of the claimed level"
             return out
-        ev = _evaluate(z0[prov], r[prov], coords, vehicle, gains, kw)
+        ev = _evaluate(z0[prov], r[prov], coords, vehicle, gains, kw, pool)
         _, m2 = _meets(z0[prov], r[prov], a2, b2)
         good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
         if not good.all():
