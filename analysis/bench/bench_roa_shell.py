@@ -50,11 +50,15 @@ def main(argv=None) -> dict:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--samples", type=int, default=100_000)
     ap.add_argument("--probe", action="store_true")
+    ap.add_argument("--ldi-rate", type=float, default=None,
+                    help="rate of the LDI certificate that supplies P and the inner set (default: the required "
+                         "decay rate); a higher one leaves V a larger linear decay margin on the shell")
     args = ap.parse_args(argv)
     cfg = config.load(args.gains)
     lim = dict(split=cfg.split, thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max)
     t0 = time.perf_counter()
-    ldi = roa.certify_hover(cfg.vehicle, cfg.gains, REGION, cfg.requirements.decay_rate, **lim)
+    rate = cfg.requirements.decay_rate
+    ldi = roa.certify_hover(cfg.vehicle, cfg.gains, REGION, args.ldi_rate or rate, rate_steps=0, **lim)
     t_ldi = time.perf_counter() - t0
     vert = roa.region_vertices(REGION)
     print(f"{cfg.name}: LDI {ldi.status}, box fraction {ldi.region_factor:.4f} of the 0.1 box, {t_ldi:.1f} s")
@@ -62,7 +66,7 @@ def main(argv=None) -> dict:
         return {"ldi": ldi}
     vmax = float(np.max(np.einsum("ki,ij,kj->k", vert, ldi.P, vert)))
     levels = [f * f * vmax for f in FACTORS if f * f * vmax > 1.0]
-    cert = shell.search_levels(ldi.P, levels, ldi.rate, cfg.vehicle, cfg.gains, budget=args.budget, inner=1.0,
+    cert = shell.search_levels(ldi.P, levels, rate, cfg.vehicle, cfg.gains, budget=args.budget, inner=1.0,
                                inner_tau=ldi.tau, inner_box=ldi.box_halfwidths, workers=args.workers, **lim)
     print(f"shell: {cert.status}, level {cert.level:.4g} (inner {cert.inner_level:.4g}), "
           f"search {cert.proof_time:.1f} s, cells {cert.cells}")
