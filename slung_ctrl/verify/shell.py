@@ -17,8 +17,10 @@ cells, so quadratic terms keep their size:
    (:mod:`.interval`, outward rounding) in mean-value form: G(z) in G(z0) + J_G(cell)(z - z0),
    with G(z0) a point enclosure at the cell centre and J_G the interval Jacobian over the
    cell (forward-mode interval derivatives through :func:`.closed_loop.hover_closed_loop`,
-   the one expression of the closed loop). The mean-value form keeps the enclosure of h
-   O(|z|^2 r) wide, so cells may be a sizeable fraction of their distance to 0.
+   the one expression of the closed loop, over centred jets :class:`CDual`: every node's
+   value range is intersected with its own mean-value form, which keeps the correlations of
+   e = T z that the interval hull of a cell loses). The mean-value form keeps the enclosure of
+   h O(|z|^2 r) wide, so cells may be a sizeable fraction of their distance to 0.
    The saturated asin of (29) enters with its derivative 1/sqrt(1 - v^2); a cell on which
    |v| may reach 1 is undecided (the certificate stays where (30) holds).
 3. On each cell the model's assumptions are checked as in :func:`.roa.box_assumptions`:
@@ -29,10 +31,16 @@ cells, so quadratic terms keep their size:
    undecided below a minimum relative size, or any cell left when the budget runs out, lowers
    the level to the smallest |z|^2 it reaches (the shell below that is covered by proved
    cells), never a pass beyond what was proved.
-5. Re-check (:func:`recheck`): the final proved cell list is re-evaluated with fresh
-   enclosures, independently of the search, and the cells must cover the shell (checked by
-   rebuilding the dyadic partition from the cell list: cells are stored as integer dyadic
-   coordinates, so coverage is an exact volume sum over the cells that meet the shell).
+5. Re-check (:func:`recheck`): the proof is the cell tree (per bisection round: which cells
+   are claimed proved, the split axis of the others). The re-check replays the tree from the
+   root box with the shell recomputed from the claimed levels and margins, so every point of
+   the shell lies in a claimed cell (the replayed cells partition the root box at every round
+   and none may be left at the end), re-evaluates every claimed cell with fresh enclosures and
+   re-proves the inner set; it needs no search and no solver.
+
+The inner set: the LDI certificate's {V <= 1} (re-checked from its multipliers,
+:func:`inner_check_ldi`), or for any other P the fixed-P interval LDI (:func:`ldi_inner`, an SDP
+in the multipliers only, or :func:`inner_check` without multipliers).
 """
 
 from __future__ import annotations
@@ -848,3 +856,44 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
     import dataclasses
 
     return dataclasses.replace(out, proof_time=time.perf_counter() - t0)
+
+
+#: target factors of the required region tried by :func:`certify_region` (increasing)
+REGION_FACTORS = (0.05, 0.07, 0.1, 0.125, 0.15, 0.175, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.7, 0.85, 1.0)
+
+
+def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, split: str = "paper",
+                   thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER, budget: float = 180.0,
+                   workers: int = 2, factors=REGION_FACTORS) -> ShellCertificate:
+    """The shell certificate grown from an LDI certificate of :mod:`.roa` (``ldi``, certified):
+    its P, its set {e^T P e <= 1} as the inner set (re-checked with its multipliers), and target
+    levels at which ``factors`` x ``region`` (a :class:`slung_ctrl.params.Region`) fits, tried in
+    increasing order within ``budget`` seconds. Only targets beyond the LDI's own are tried."""
+    from . import roa
+
+    vert = roa.region_vertices(region)
+    vmax = float(np.max(np.einsum("ki,ij,kj->k", vert, ldi.P, vert)))
+    levels = [f * f * vmax for f in factors if f * f * vmax > 1.0]
+    if not levels:
+        return ShellCertificate("not_certified", P=ldi.P, level=1.0, inner_level=1.0, rate=rate,
+                                detail="the LDI certificate already covers every target")
+    return search_levels(ldi.P, levels, rate, vehicle, gains, budget=budget, split=split, thrust_max=thrust_max,
+                         thrust_min=thrust_min, moment_max=moment_max, ref=ref, inner=1.0, inner_tau=ldi.tau,
+                         inner_box=ldi.box_halfwidths, workers=workers)
+
+
+def region_fields(cert: ShellCertificate, region) -> dict:
+    """The gate's ``region`` record fields of a shell certificate (P, level, rate, box and the
+    shell's own: method, inner_level, cells, proof_time), for :func:`.checks.roa_checks_from`."""
+    from . import roa
+
+    t = cert.region_factor(roa.region_vertices(region)) if cert.certified else 0.0
+    reg = region.as_dict()
+    return {"method": "shell", "P": np.asarray(cert.P).tolist(), "level": float(cert.level),
+            "inner_level": float(cert.inner_level), "rate": float(cert.rate), "region_factor": float(t),
+            "box": {k: float(t * v) for k, v in reg.items()},
+            "cells": {k: int(cert.cells.get(k, 0)) for k in ("proved", "split", "undecided")},
+            "proof_time": float(cert.proof_time),
+            "axis_extent": dict(zip(roa.STATE_NAMES, cert.axis_extent().tolist())),
+            "projection_extent": dict(zip(roa.STATE_NAMES, cert.projection_extent().tolist())),
+            "detail": cert.detail}
