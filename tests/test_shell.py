@@ -151,3 +151,13 @@ def test_proof_round_trips_through_json_and_rechecks(cert, cfg):
 
     assert not shell.recheck(dataclasses.replace(back, rounds=broken), cfg.vehicle, cfg.gains, split=cfg.split,
                              thrust_max=cfg.thrust_max)["ok"]
+
+
+def test_certify_region_and_its_region_fields(ldi, cfg):
+    c = shell.certify_region(ldi, REGION, cfg.requirements.decay_rate, cfg.vehicle, cfg.gains, split=cfg.split,
+                             thrust_max=cfg.thrust_max, budget=30.0, workers=1, factors=(0.05, 0.06))
+    assert c.certified
+    f = shell.region_fields(c, REGION)
+    assert f["method"] == "shell" and f["inner_level"] == 1.0 and set(f["cells"]) == {"proved", "split", "undecided"}
+    assert f["region_factor"] >= 0.06 * (1 - 1e-6) and np.isclose(f["box"]["load_position"], 0.1 * f["region_factor"])
+    assert np.shape(f["P"]) == (8, 8) and f["level"] == c.level
