@@ -11,6 +11,17 @@ and optionally the Monte-Carlo probes beyond the set for the conservatism per ax
 Prints the certified box fraction (t such that t x the 0.1 box lies in the certified set),
 the per-axis extents (each axis alone, and the projection of the set), the time of the search
 and of the re-check, and the conservatism (empirical extent over certified) with --probe.
+
+Measured 2026-12-17 on the shared 2-core machine (load average 3-4, so well under 2 cores),
+budget 180 s, 2 workers:
+
+- hummingbird-certified.yaml: LDI 0.038 of the 0.1 box; shell 0.20 (level 27.9, 60,728 cells,
+  search 147 s, re-check 9.9 s); with ``--ldi-rate 0.07`` 0.25 (level 73.8, 92,114 cells,
+  re-check 13.6 s). Sampled max (V-dot + 2 lambda V)/V over 100,000 states: -0.100 / -0.131.
+  Conservatism (with --probe, LDI-rate 0.05 P): e_x 11*, e_z 10.8*, e_L 24, e_Q 8.4*, edot_x 24,
+  edot_z 63*, edot_L 8, edot_Q 5.6* (* capped by the probes).
+- hummingbird-robust.yaml (mass_weighted): LDI 0.039; shell 0.10 (level 6.71, 305,780 cells,
+  re-check 46 s); ``--ldi-rate 0.2`` gives less (0.05).
 """
 
 from __future__ import annotations
@@ -87,6 +98,11 @@ def main(argv=None) -> dict:
     hi_worst, _ = true_margin(cert.P, 1.05 * cert.level, cert.rate, cfg, args.samples, rng)
     hi_chk = shell.recheck(cert, cfg.vehicle, cfg.gains, level=1.05 * cert.level, **lim)
     print(f"  level +5 %: re-check ok={hi_chk['ok']} ({hi_chk['why']}); sampled max {hi_worst:.4g}")
+    bad = cert.P * (1 + 0.01 * rng.standard_normal((8, 8)))
+    bad = 0.5 * (bad + bad.T)
+    bad_worst, _ = true_margin(bad, cert.level, cert.rate, cfg, args.samples, rng)
+    bad_chk = shell.recheck(cert, cfg.vehicle, cfg.gains, P=bad, workers=args.workers, **lim)
+    print(f"  P perturbed 1 %: re-check ok={bad_chk['ok']} ({bad_chk['why']}); sampled max {bad_worst:.4g}")
     out.update(fraction=frac, recheck=chk, sampled_worst=worst)
     if args.probe:
         rc = roa.RoaCertificate("certified", P=cert.P / cert.level, rate=cert.rate)
