@@ -59,6 +59,7 @@ __all__ = ["ShellCertificate", "certify_shell", "recheck", "shell_coordinates", 
 
 EPS = np.finfo(float).eps
 MIN_REL_HALFWIDTH = 1.0 / 64.0  # a cell below this half-width (relative to the root box) is not split further
+INNER_REFINE = 4.0              # near the inner set the smallest half-width is relative to 4 |z| instead
 PROVE_MARGIN = 0.0              # W upper bound must be < -PROVE_MARGIN * |z|^2_min (strict)
 LEVEL_SAFETY = 1.0 - 1e-9       # the certified level is this factor below the proved one
 INNER_REL_MARGIN = 1e-8         # inner LDI margin relative to the matrices' norms (rounding ~1e-15)
@@ -479,7 +480,6 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
     undecided) and counts."""
     R = np.sqrt(b2)
     z0, r = np.zeros((1, 8)), np.full((1, 8), R)
-    min_r = MIN_REL_HALFWIDTH * R
     cur = b2
     decisions = {}
     counts = {"proved": 0, "split": 0, "undecided": 0, "dropped": 0}
@@ -517,7 +517,10 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
             cur = min(cur, float(m2[~good].min()))
             why = "budget"
             break
-        small = ~good & (r.max(axis=1) <= min_r)
+        # the smallest half-width: MIN_REL_HALFWIDTH of the root box, finer near the inner set
+        M2 = np.sum(np.maximum((z0 - r) ** 2, (z0 + r) ** 2), axis=1)
+        min_rc = MIN_REL_HALFWIDTH * np.minimum(R, INNER_REFINE * np.sqrt(M2))
+        small = ~good & (r.max(axis=1) <= min_rc)
         if small.any():
             cur = min(cur, float(m2[small].min()))
             why = why or "a cell at the minimum size could not be proved"
@@ -528,7 +531,7 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
         rest = ~good & ~small
         z0, r, contrib = z0[rest], r[rest], ev["contrib"][rest]
         contrib = np.where(np.isfinite(contrib), contrib, r)
-        j = np.argmax(np.where(r > min_r * 0.999, contrib, -1.0), axis=1)
+        j = np.argmax(np.where(r > min_rc[rest][:, None] * 0.999, contrib, -1.0), axis=1)
         for zz, rr, jj in zip(z0, r, j):
             decisions[zz.tobytes() + rr.tobytes()] = int(jj)
         counts["split"] += len(z0)
