@@ -161,3 +161,19 @@ def test_certify_region_and_its_region_fields(ldi, cfg):
     assert f["method"] == "shell" and f["inner_level"] == 1.0 and set(f["cells"]) == {"proved", "split", "undecided"}
     assert f["region_factor"] >= 0.06 * (1 - 1e-6) and np.isclose(f["box"]["load_position"], 0.1 * f["region_factor"])
     assert np.shape(f["P"]) == (8, 8) and f["level"] == c.level
+
+
+def test_out_of_budget_lowers_the_level_and_the_lowered_proof_rechecks(ldi, cfg):
+    """A target far beyond a 4 s budget: the level drops to what the proved cells cover, and that
+    proof (a tree cut below its root box) re-checks; never more than the target."""
+    vmax = float(np.max(np.einsum("ki,ij,kj->k", roa.region_vertices(REGION), ldi.P, roa.region_vertices(REGION))))
+    target = 0.3 ** 2 * vmax
+    c = shell.certify_shell(ldi.P, target, ldi.rate, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max,
+                            inner=1.0, inner_tau=ldi.tau, inner_box=ldi.box_halfwidths, budget=4.0)
+    assert c.level < target
+    if c.certified:
+        assert c.root ** 2 > c.level
+        chk = shell.recheck(c, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max)
+        assert chk["ok"], chk["why"]
+    else:
+        assert c.level == c.inner_level

@@ -205,6 +205,7 @@ class ShellCertificate:
     T: np.ndarray | None = None
     cells: dict = field(default_factory=dict)
     rounds: tuple = ()
+    root: float = 0.0
     inner_tau: tuple | None = None
     inner_box: np.ndarray | None = None
     margins: dict = field(default_factory=dict)
@@ -236,7 +237,7 @@ class ShellCertificate:
                 "T": None if self.T is None else np.asarray(self.T).tolist(), "cells": dict(self.cells),
                 "inner": None if self.inner_tau is None else {"tau": [np.asarray(t).tolist() for t in self.inner_tau],
                                                               "box": np.asarray(self.inner_box).tolist()},
-                "rounds": rounds, "margins": dict(self.margins), "proof_time": float(self.proof_time),
+                "rounds": rounds, "root": float(self.root), "margins": dict(self.margins), "proof_time": float(self.proof_time),
                 "detail": self.detail}
 
     @staticmethod
@@ -251,7 +252,7 @@ class ShellCertificate:
         return ShellCertificate(d["status"], method=d.get("method", "shell"), P=np.asarray(d["P"], float),
                                 level=float(d["level"]), inner_level=float(d["inner_level"]), rate=float(d["rate"]),
                                 T=None if d.get("T") is None else np.asarray(d["T"], float), cells=dict(d.get("cells", {})),
-                                rounds=tuple(rounds),
+                                rounds=tuple(rounds), root=float(d.get("root", 0.0)),
                                 inner_tau=None if inner is None else tuple(np.asarray(t, float) for t in inner["tau"]),
                                 inner_box=None if inner is None else np.asarray(inner["box"], float),
                                 margins=dict(d.get("margins", {})), proof_time=float(d.get("proof_time", 0.0)),
@@ -539,10 +540,10 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
     return cur, decisions, counts, why
 
 
-def _replay(a2, b2, decisions):
-    """The layer's tree at the final bound b2, from the search's per-cell decisions:
-    per round (proved mask over the cells that meet the shell, split axes of the others)."""
-    R = np.sqrt(b2)
+def _replay(a2, b2, decisions, R):
+    """The tree from the root box [-R, R]^8 at the final bound b2 (<= R^2), from the search's
+    per-cell decisions: per round (proved mask over the cells that meet the shell, split axes
+    of the others)."""
     z0, r = np.zeros((1, 8)), np.full((1, 8), R)
     rounds = []
     while len(z0):
@@ -686,12 +687,12 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
         return ShellCertificate("not_certified", P=P, level=c_in, inner_level=c_in, rate=rate, T=coords["T"],
                                 cells=counts, proof_time=elapsed,
                                 detail=f"the shell proof reached no level beyond the inner set ({why})")
-    rounds = _replay(a2, reached / (1.0 - delta), dec)
+    rounds = _replay(a2, reached / (1.0 - delta), dec, np.sqrt(b2))
     detail = (f"V-dot bounded by branch and bound on the shell {c_in:.4g} <= V <= {reached:.4g} "
               f"({counts['proved']} cells proved, {counts['split']} splits")
     detail += f"; level lowered: {why})" if why else ")"
     return ShellCertificate("certified", P=P, level=float(reached), inner_level=float(c_in), rate=float(rate),
-                            T=coords["T"], cells=counts, rounds=tuple(rounds),
+                            T=coords["T"], cells=counts, rounds=tuple(rounds), root=float(np.sqrt(b2)),
                             inner_tau=None if inner_tau is None else tuple(np.asarray(t, float) for t in inner_tau),
                             inner_box=None if inner_box is None else np.asarray(inner_box, float),
                             margins={"delta": delta, "eta": coords["eta"], "q_min": float(coords["q"].min()),
@@ -748,7 +749,10 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
         out["why"] = "T does not map the unit ball onto V's sets (delta >= 0.5)"
         return out
     a2, b2 = cert.inner_level / (1.0 + delta), level / (1.0 - delta)
-    R = np.sqrt(b2)
+    R = float(cert.root)
+    if not R * R >= b2:
+        out["why"] = "the root box of the cell tree does not contain the shell of the claimed level"
+        return out
     z0, r = np.zeros((1, 8)), np.full((1, 8), R)
     n_proved = 0
     for prov, axes in cert.rounds:
