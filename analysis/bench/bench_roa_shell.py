@@ -61,6 +61,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--samples", type=int, default=100_000)
     ap.add_argument("--probe", action="store_true")
+    ap.add_argument("--start", type=float, default=0.0, help="smallest target factor of the 0.1 box tried")
     ap.add_argument("--ldi-rate", type=float, default=None,
                     help="rate of the LDI certificate that supplies P and the inner set (default: the required "
                          "decay rate); a higher one leaves V a larger linear decay margin on the shell")
@@ -76,7 +77,7 @@ def main(argv=None) -> dict:
     if not ldi.certified:
         return {"ldi": ldi}
     vmax = float(np.max(np.einsum("ki,ij,kj->k", vert, ldi.P, vert)))
-    levels = [f * f * vmax for f in FACTORS if f * f * vmax > 1.0]
+    levels = [f * f * vmax for f in FACTORS if f * f * vmax > 1.0 and f >= args.start]
     cert = shell.search_levels(ldi.P, levels, rate, cfg.vehicle, cfg.gains, budget=args.budget, inner=1.0,
                                inner_tau=ldi.tau, inner_box=ldi.box_halfwidths, workers=args.workers, **lim)
     print(f"shell: {cert.status}, level {cert.level:.4g} (inner {cert.inner_level:.4g}), "

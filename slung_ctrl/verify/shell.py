@@ -59,7 +59,7 @@ __all__ = ["ShellCertificate", "certify_shell", "recheck", "shell_coordinates", 
 
 EPS = np.finfo(float).eps
 MIN_REL_HALFWIDTH = 1.0 / 64.0  # a cell below this half-width (relative to the root box) is not split further
-INNER_REFINE = 4.0              # near the inner set the smallest half-width is relative to 4 |z| instead
+INNER_REFINE = 1.0              # near the inner set the smallest half-width is relative to |z| instead
 PROVE_MARGIN = 0.0              # W upper bound must be < -PROVE_MARGIN * |z|^2_min (strict)
 LEVEL_SAFETY = 1.0 - 1e-9       # the certified level is this factor below the proved one
 INNER_REL_MARGIN = 1e-8         # inner LDI margin relative to the matrices' norms (rounding ~1e-15)
