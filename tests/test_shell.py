@@ -177,3 +177,8 @@ def test_out_of_budget_lowers_the_level_and_the_lowered_proof_rechecks(ldi, cfg)
         assert chk["ok"], chk["why"]
     else:
         assert c.level == c.inner_level
+
+
+def test_fully_proved_target_keeps_a_root_box_containing_its_shell(cert):
+    """The root box must contain the whole shell of the claimed level (sqrt rounded up)."""
+    assert cert.root ** 2 >= cert.level / (1.0 - cert.margins["delta"])

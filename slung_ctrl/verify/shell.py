@@ -479,7 +479,7 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
     Returns the |z|^2 bound reached (b2 if the whole layer is proved), the per-cell decisions
     (key -> -1 proved, j >= 0 split along j; cells beyond the reached bound are absent or
     undecided) and counts."""
-    R = np.sqrt(b2)
+    R = _root(b2)
     z0, r = np.zeros((1, 8)), np.full((1, 8), R)
     cur = b2
     decisions = {}
@@ -538,6 +538,11 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
         counts["split"] += len(z0)
         z0, r = _split(z0, r, j)
     return cur, decisions, counts, why
+
+
+def _root(b2: float) -> float:
+    """Half-width of the root box for the shell |z|^2 <= b2: sqrt(b2) rounded safely up."""
+    return float(np.sqrt(b2) * (1.0 + 1e-12))
 
 
 def _replay(a2, b2, decisions, R):
@@ -687,12 +692,12 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
         return ShellCertificate("not_certified", P=P, level=c_in, inner_level=c_in, rate=rate, T=coords["T"],
                                 cells=counts, proof_time=elapsed,
                                 detail=f"the shell proof reached no level beyond the inner set ({why})")
-    rounds = _replay(a2, reached / (1.0 - delta), dec, np.sqrt(b2))
+    rounds = _replay(a2, reached / (1.0 - delta), dec, _root(b2))
     detail = (f"V-dot bounded by branch and bound on the shell {c_in:.4g} <= V <= {reached:.4g} "
               f"({counts['proved']} cells proved, {counts['split']} splits")
     detail += f"; level lowered: {why})" if why else ")"
     return ShellCertificate("certified", P=P, level=float(reached), inner_level=float(c_in), rate=float(rate),
-                            T=coords["T"], cells=counts, rounds=tuple(rounds), root=float(np.sqrt(b2)),
+                            T=coords["T"], cells=counts, rounds=tuple(rounds), root=_root(b2),
                             inner_tau=None if inner_tau is None else tuple(np.asarray(t, float) for t in inner_tau),
                             inner_box=None if inner_box is None else np.asarray(inner_box, float),
                             margins={"delta": delta, "eta": coords["eta"], "q_min": float(coords["q"].min()),
