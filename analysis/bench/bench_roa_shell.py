@@ -15,13 +15,13 @@ and of the re-check, and the conservatism (empirical extent over certified) with
 Measured 2026-12-17 on the shared 2-core machine (load average 3-4, so well under 2 cores),
 budget 180 s, 2 workers:
 
-- hummingbird-certified.yaml: LDI 0.038 of the 0.1 box; shell 0.20 (level 27.9, 60,728 cells,
-  search 147 s, re-check 9.9 s); with ``--ldi-rate 0.07`` 0.25 (level 73.8, 92,114 cells,
-  re-check 13.6 s). Sampled max (V-dot + 2 lambda V)/V over 100,000 states: -0.100 / -0.131.
-  Conservatism (with --probe, LDI-rate 0.05 P): e_x 11*, e_z 10.8*, e_L 24, e_Q 8.4*, edot_x 24,
-  edot_z 63*, edot_L 8, edot_Q 5.6* (* capped by the probes).
-- hummingbird-robust.yaml (mass_weighted): LDI 0.039; shell 0.10 (level 6.71, 305,780 cells,
-  re-check 46 s); ``--ldi-rate 0.2`` gives less (0.05).
+- hummingbird-certified.yaml, ``--ldi-rate 0.07 --start 0.35``: LDI 0.029 of the 0.1 box; shell
+  0.40 (level 189, 337,100 cells, search 181 s, re-check 57 s). Sampled max
+  (V-dot + 2 lambda V)/V over 100,000 states of the set: -0.130. With the default LDI rate 0.05:
+  0.20 (an earlier build, before cells near the inner set could shrink further).
+- hummingbird-robust.yaml (mass_weighted), ``--start 0.1``: LDI 0.039; shell 0.10 (level 6.71,
+  304,928 cells, re-check 29 s), sampled max -0.640; ``--ldi-rate 0.2`` gives less (0.05).
+- Both: the level 5 % higher and P perturbed by 1 % are rejected by the re-check.
 """
 
 from __future__ import annotations
