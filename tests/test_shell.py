@@ -29,7 +29,8 @@ def cfg():
 
 @pytest.fixture(scope="module")
 def ldi(cfg):
-    return roa.certify_hover(cfg.vehicle, cfg.gains, REGION, cfg.requirements.decay_rate, thrust_max=cfg.thrust_max)
+    return roa.certify_hover(cfg.vehicle, cfg.gains, REGION, cfg.requirements.decay_rate, split=cfg.split,
+                            thrust_max=cfg.thrust_max)
 
 
 @pytest.fixture(scope="module")

@@ -565,7 +565,7 @@ def _replay(a2, b2, decisions, R):
     return rounds
 
 
-def inner_check(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gains: Gains, *, split: str = "paper",
+def inner_check(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gains: Gains, *, split: str,
                 ref: Nominal = HOVER, thrust_max=None, thrust_min=None, moment_max=None, T=None) -> dict:
     """V-dot <= -2 rate V on {e^T P e <= level} for a given P, by the interval LDI of :mod:`.roa`
     on the set's bounding box b (no SDP): for every sector vertex (Ac, R),
@@ -604,7 +604,7 @@ def inner_check(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gain
 
 
 def inner_check_ldi(P: np.ndarray, level: float, rate: float, tau, box, vehicle: Vehicle, gains: Gains, *,
-                    split: str = "paper", ref: Nominal = HOVER, thrust_max=None, thrust_min=None,
+                    split: str, ref: Nominal = HOVER, thrust_max=None, thrust_min=None,
                     moment_max=None) -> dict:
     """The inner set proved by an LDI certificate of :mod:`.roa` (its multipliers ``tau`` and
     box ``box``): its numpy re-check (:func:`.roa.recheck`) on the fresh interval LDI of the box,
@@ -640,7 +640,7 @@ def inner_level(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, **kw
 
 
 def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gains: Gains, *,
-                  split: str = "paper", thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER,
+                  split: str, thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER,
                   inner: float | None = None, inner_tau=None, inner_box=None, budget: float = 180.0,
                   max_cells: int = 1_000_000, workers: int = 1, progress=None) -> ShellCertificate:
     """Branch and bound of the module docstring on the shell {inner <= V <= level}.
@@ -705,7 +705,7 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
                             proof_time=elapsed, detail=detail)
 
 
-def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: str = "paper", ref: Nominal = HOVER,
+def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: str, ref: Nominal = HOVER,
             thrust_max=None, thrust_min=None, moment_max=None, P: np.ndarray | None = None,
             level: float | None = None, workers: int = 1) -> dict:
     """Re-verify a shell proof independently of the search that produced it.
@@ -799,7 +799,7 @@ def ldi_inner(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, *, ste
         if not roa.box_assumptions(b, vehicle, gains, **kw)["ok"]:
             return None
         try:
-            ldi_z = roa.scale_ldi(roa.interval_jacobian(b, vehicle, gains, kw.get("split", "paper"),
+            ldi_z = roa.scale_ldi(roa.interval_jacobian(b, vehicle, gains, kw["split"],
                                                         kw.get("ref", HOVER)), b)
         except (ZeroDivisionError, ValueError):
             return None
@@ -874,7 +874,7 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
 REGION_FACTORS = (0.05, 0.07, 0.1, 0.125, 0.15, 0.175, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.7, 0.85, 1.0)
 
 
-def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, split: str = "paper",
+def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, split: str,
                    thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER, budget: float = 180.0,
                    workers: int = 2, factors=REGION_FACTORS) -> ShellCertificate:
     """The shell certificate grown from an LDI certificate of :mod:`.roa` (``ldi``, certified):
