@@ -39,6 +39,7 @@ nominal so it cannot disturb the batch.
 from __future__ import annotations
 
 import enum
+import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Any
@@ -52,7 +53,7 @@ from ..params import Gains, Vehicle
 from . import kernel as _kernel
 
 __all__ = ["Status", "BatchResult", "SimResult", "simulate_batch", "simulate", "DEFAULT_DT",
-           "DEFAULT_RECORD_DT", "DEFAULT_CONVERGE_TOL", "DIVERGENCE_BOUNDS"]
+           "DEFAULT_RECORD_DT", "DEFAULT_CONVERGE_TOL", "DIVERGENCE_BOUNDS", "KERNELS", "KERNEL_ENV"]
 
 #: [s] default RK4 step: the step of the solve_ivp accuracy test (tests/test_sim.py).
 DEFAULT_DT = 1e-3
@@ -69,6 +70,17 @@ MAX_EVENTS_PER_STEP = 16
 _MAX_ROOT_ITER = 100
 _DECAY_FLOOR = 1e-10
 _MAX_RECORD_BYTES = 4e9
+#: Kernels of the taut RK4 step (``simulate_batch(kernel=...)``).
+KERNELS = ("auto", "numpy", "numba")
+#: Environment variable that sets what ``kernel="auto"`` means ("numpy" or "numba").
+KERNEL_ENV = "SLUNG_CTRL_KERNEL"
+#: "auto" picks the compiled kernel from this many trajectory-steps (B * n_steps) on: below it
+#: loading the cached machine code (~0.1 s, see analysis/bench/bench_kernel.py) costs more
+#: than it saves.
+AUTO_MIN_WORK = 200_000
+#: Runs per chunk of the compiled kernel at least (its state is in registers, not in cache).
+COMPILED_CHUNK = 65536
+_CT_KEYS = ("cS0", "cS1", "cA0", "cA1", "cv", "cvd", "cM")
 
 
 class Status(enum.IntFlag):
@@ -164,6 +176,9 @@ class BatchResult:
     converge_tol, settle_time : float
         Run i is CONVERGED if it did not diverge and error <= converge_tol from
         time_to_converge <= t_end - settle_time on.
+    kernel : str
+        Taut-step kernel actually used: "numpy" (the reference :mod:`.kernel`) or "numba"
+        (the compiled :mod:`.kernel_numba`).
     """
 
     t: np.ndarray
@@ -191,6 +206,7 @@ class BatchResult:
     n_steps: int
     converge_tol: float
     settle_time: float
+    kernel: str = "numpy"
 
     def _flag(self, s: Status) -> np.ndarray:
         return (self.status & np.uint8(s)) != 0
@@ -329,6 +345,8 @@ class _Chunk:
         self.per_run_consts = S.ctrl_batched or S.gains_batched
         if S.fused:
             self.kernel = _kernel.FusedLoadPosition(n, self.plant, self.ctrl, self.gains, S.limits)
+            if S.compiled:
+                self.P = S.nb.pack_params(self.kernel, n)
         else:
             self.kernel = _kernel.Generic(n, self.plant, self.ctrl, self.gains, S.limits, S.split)
         self._block = (None, None, None)
@@ -351,6 +369,8 @@ class _Chunk:
             if S.fused:
                 cd = _kernel.stage_constants(ff, self.gains, ctrl, S.split)
                 consts = {k: np.broadcast_to(v, (stop - start, self.n)) for k, v in cd.items()}
+                if S.compiled:   # (stages, 7, n) table of the compiled kernel
+                    consts["table"] = np.ascontiguousarray(np.stack([consts[k] for k in _CT_KEYS], axis=1))
             self._block = (start, ff, consts)
         return self._block
 
@@ -363,6 +383,13 @@ class _Chunk:
         if S.fused:
             return _kernel.pack_constants(consts, j - start)
         return ff.take(j - start)
+
+    def ctable(self, j: int) -> tuple:
+        """(table, row) of the compiled kernel's stage constants at stage index j (and j + 1)."""
+        if not self.per_run_consts:
+            return self.S.ctable, j
+        start, _, consts = self._block_for(j)
+        return consts["table"], j - start
 
     def ff_at(self, j: int) -> _cascade.Feedforward:
         """Feedforward at stage index j: shared (scalar record) or per run (n,)."""
@@ -548,8 +575,14 @@ class _Chunk:
         S, n, lo, hi = self.S, self.n, self.lo, self.hi
         h, N = S.h, S.n_steps
         kern = self.kernel
-        Xa = np.ascontiguousarray(S.x0[lo:hi].T)            # (8, n)
-        Xb = np.empty_like(Xa)
+        if S.compiled:      # (15, n) buffers of the compiled kernel: state, a1, tp, flags
+            Wa, Wb = np.zeros((15, n)), np.zeros((15, n))
+            Wa[:8] = S.x0[lo:hi].T
+            Xa, Xb = Wa[:8], Wb[:8]
+            W_of = {id(Xa): Wa, id(Xb): Wb}
+        else:
+            Xa = np.ascontiguousarray(S.x0[lo:hi].T)        # (8, n)
+            Xb = np.empty_like(Xa)
         A, Bf, C = (np.empty((4, n)) for _ in range(3))
         Qs, Vs, QhV = (np.empty((4, n)) for _ in range(3))
         diag = _Diag(tp=np.empty(n), sat_v=np.zeros(n, dtype=bool), sat_f=np.zeros(n, dtype=bool))
@@ -571,10 +604,23 @@ class _Chunk:
         tp_scale = np.asarray(self.plant.load_mass / self.plant.total_mass)
         X, Xprev = Xa, Xb
         halves = {id(Xa): (Xa[:4], Xa[4:]), id(Xb): (Xb[:4], Xb[4:])}   # fixed views: the kernel caches rows
+        nb, lim = S.nb, S.limits is not None
         for k in range(N + 1):
             tk = S.t0 + k * h
             Q, V = halves[id(X)]
-            kern.accel(Q, V, self.consts(2 * k), A, diag)
+            if not S.compiled:
+                kern.accel(Q, V, self.consts(2 * k), A, diag)
+            else:
+                # the compiled step leaves the first stage at the new state in W[8:15]; only
+                # the runs the event path moved (or the start) need it evaluated here
+                W = W_of[id(X)]
+                if k == 0 or exempt.size:
+                    tab, row = self.ctable(2 * k)
+                    nb.accel_cols(W, tab, row, self.P, lim, np.arange(n) if k == 0 else exempt)
+                A = W[8:12]
+                np.copyto(diag.tp, W[12])
+                np.not_equal(W[13], 0.0, out=diag.sat_v)
+                np.not_equal(W[14], 0.0, out=diag.sat_f)
             tp = diag.tp
             if exempt.size:
                 tp[exempt] = np.inf
@@ -622,35 +668,39 @@ class _Chunk:
             # ---- RK4 (Nystrom arrangement) over the chunk, in place:
             # A = a1 (+ a2 + a3), Bf = a2 (+ a3), C = a3 then a4; no other temporaries.
             jm, je = 2 * k + 1, 2 * k + 2
-            cm, ce = self.consts(jm), self.consts(je)
-            mul, add = np.multiply, np.add
-            mul(V, 0.5 * h, out=Qs)
-            add(Qs, Q, out=Qs)                       # Q + h/2 V
-            mul(A, 0.5 * h, out=Vs)
-            add(Vs, V, out=Vs)                       # V + h/2 a1
-            kern.accel(Qs, Vs, cm, Bf)               # a2
-            mul(A, 0.25 * h * h, out=Vs)
-            add(Qs, Vs, out=Qs)                      # Q + h/2 V + h^2/4 a1
-            mul(Bf, 0.5 * h, out=Vs)
-            add(Vs, V, out=Vs)                       # V + h/2 a2
-            add(A, Bf, out=A)                        # a1 + a2
-            kern.accel(Qs, Vs, cm, C)                # a3
-            mul(V, h, out=QhV)
-            add(QhV, Q, out=QhV)                     # Q + h V
-            mul(Bf, 0.5 * h * h, out=Qs)
-            add(Qs, QhV, out=Qs)                     # Q + h V + h^2/2 a2
-            mul(C, h, out=Vs)
-            add(Vs, V, out=Vs)                       # V + h a3
-            add(A, C, out=A)                         # a1 + a2 + a3
-            add(Bf, C, out=Bf)                       # a2 + a3
-            kern.accel(Qs, Vs, ce, C)                # a4
-            Qn, Vn = halves[id(Xprev)]
-            mul(A, h * h / 6.0, out=Qn)
-            add(Qn, QhV, out=Qn)                     # Q + h V + h^2/6 (a1 + a2 + a3)
-            add(Bf, A, out=Bf)
-            add(Bf, C, out=Bf)
-            mul(Bf, h / 6.0, out=Vn)
-            add(Vn, V, out=Vn)                       # V + h/6 (a1 + 2 a2 + 2 a3 + a4)
+            if S.compiled:
+                tab, row = self.ctable(jm)
+                nb.step(W, W_of[id(Xprev)], tab, row, row + 1, self.P, h, lim)
+            else:
+                cm, ce = self.consts(jm), self.consts(je)
+                mul, add = np.multiply, np.add
+                mul(V, 0.5 * h, out=Qs)
+                add(Qs, Q, out=Qs)                       # Q + h/2 V
+                mul(A, 0.5 * h, out=Vs)
+                add(Vs, V, out=Vs)                       # V + h/2 a1
+                kern.accel(Qs, Vs, cm, Bf)               # a2
+                mul(A, 0.25 * h * h, out=Vs)
+                add(Qs, Vs, out=Qs)                      # Q + h/2 V + h^2/4 a1
+                mul(Bf, 0.5 * h, out=Vs)
+                add(Vs, V, out=Vs)                       # V + h/2 a2
+                add(A, Bf, out=A)                        # a1 + a2
+                kern.accel(Qs, Vs, cm, C)                # a3
+                mul(V, h, out=QhV)
+                add(QhV, Q, out=QhV)                     # Q + h V
+                mul(Bf, 0.5 * h * h, out=Qs)
+                add(Qs, QhV, out=Qs)                     # Q + h V + h^2/2 a2
+                mul(C, h, out=Vs)
+                add(Vs, V, out=Vs)                       # V + h a3
+                add(A, C, out=A)                         # a1 + a2 + a3
+                add(Bf, C, out=Bf)                       # a2 + a3
+                kern.accel(Qs, Vs, ce, C)                # a4
+                Qn, Vn = halves[id(Xprev)]
+                mul(A, h * h / 6.0, out=Qn)
+                add(Qn, QhV, out=Qn)                     # Q + h V + h^2/6 (a1 + a2 + a3)
+                add(Bf, A, out=Bf)
+                add(Bf, C, out=Bf)
+                mul(Bf, h / 6.0, out=Vn)
+                add(Vn, V, out=Vn)                       # V + h/6 (a1 + 2 a2 + 2 a3 + a4)
             X, Xprev = Xprev, X
             # ---- slack runs: the event path over [t_k, t_k+1]
             sr = np.nonzero(slack)[0]
@@ -759,7 +809,7 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
                    record_dt: float | None = None, t0: float = 0.0, restitution: float = 0.0,
                    converge_tol: float = DEFAULT_CONVERGE_TOL, settle_time: float | None = None,
                    divergence_bounds: dict | None = None, chunk_size: int = 4096,
-                   threads: int = 1) -> BatchResult:
+                   threads: int = 1, kernel: str = "auto") -> BatchResult:
     """Simulate B closed-loop runs of the cascade on the planar hybrid model.
 
     Parameters
@@ -798,9 +848,20 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     divergence_bounds : dict, optional
         Overrides of :data:`DIVERGENCE_BOUNDS`.
     chunk_size : int
-        Runs per vectorised chunk (memory/cache trade-off).
+        Runs per vectorised chunk of the numpy kernel (memory/cache trade-off); the compiled
+        kernel uses chunks of at least :data:`COMPILED_CHUNK` runs.
     threads : int
-        Chunks simulated in parallel threads (numpy releases the GIL in its kernels).
+        numpy kernel: chunks simulated in parallel threads (numpy releases the GIL in its
+        kernels); compiled kernel: numba threads over the runs of a chunk. Results do not
+        depend on it.
+    kernel : "auto", "numpy" or "numba"
+        Taut RK4 step of the load-position mode: the reference numpy kernel
+        (:mod:`.kernel`) or the compiled one (:mod:`.kernel_numba`, needs numba: the
+        ``fast`` extra), which agree to rounding. "auto" takes the compiled one when numba
+        is installed, the mode is load-position and the batch has at least
+        :data:`AUTO_MIN_WORK` trajectory-steps; the environment variable
+        ``SLUNG_CTRL_KERNEL`` (numpy or numba) overrides what "auto" picks. The attitude
+        modes always run the numpy path. ``result.kernel`` says which one ran.
 
     Returns
     -------
@@ -866,6 +927,10 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
             raise ConfigError(f"`{name}` batched fields must have length B = {B} (the rows of x0), got {size}.")
 
     n_steps = max(1, int(np.ceil(horizon / dt - 1e-9)))
+    nb = _select_kernel(kernel, reference.mode, B * n_steps)
+    compiled = nb is not None
+    if compiled:
+        chunk_size = max(chunk_size, COMPILED_CHUNK)
     h = horizon / n_steps
     rdt = DEFAULT_RECORD_DT if record_dt is None else _positive("record_dt", record_dt)
     every = max(1, int(round(rdt / h)))
@@ -885,7 +950,7 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     n_stages = 2 * n_steps + 1
     S = _Setup(plant=plant, ctrl=ctrl, gains=gains, reference=reference, limits=limits, split=split,
                x0=x0a, h=h, n_steps=n_steps, n_stages=n_stages, t0=t0, restitution=e, mode=mode,
-               fused=fused, bounds=bounds, rec_steps=rec_steps, ctrl_batched=ctrl_batched,
+               fused=fused, compiled=compiled, nb=nb, bounds=bounds, rec_steps=rec_steps, ctrl_batched=ctrl_batched,
                gains_batched=gains_batched, plant_batched=plant_batched,
                check_every=max(1, min(every, 20)),
                block_stages=max(2, int(2e6 // max(1, min(B, chunk_size)))))
@@ -910,6 +975,8 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
             cS = np.ascontiguousarray(np.stack([cd["cS0"], cd["cS1"]], axis=1)[:, :, None])   # (stages, 2, 1)
             cA = np.ascontiguousarray(np.stack([cd["cA0"], cd["cA1"]], axis=1)[:, :, None])
             S.consts = list(zip(cS, cA, cd["cv"].tolist(), cd["cvd"].tolist(), cd["cM"].tolist()))
+            if compiled:
+                S.ctable = np.ascontiguousarray(np.stack([cd[k] for k in _CT_KEYS], axis=1)[:, :, None])
 
     out = {
         "x": np.empty((B, T, _model.N_X)),
@@ -937,13 +1004,58 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     bounds_list = [(lo, min(lo + size, B)) for lo in range(0, B, size)]
     with np.errstate(all="ignore"):
         chunks = [_Chunk(S, lo, hi) for lo, hi in bounds_list]
-        if threads > 1 and len(chunks) > 1:
+        if compiled:
+            import numba
+            before = numba.get_num_threads()
+            numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+            try:
+                for c in chunks:
+                    c.run(out)
+            finally:
+                numba.set_num_threads(before)
+        elif threads > 1 and len(chunks) > 1:
             with ThreadPoolExecutor(max_workers=threads) as pool:
                 list(pool.map(lambda c: c.run(out), chunks))
         else:
             for c in chunks:
                 c.run(out)
     return _finish(out, S, rec_steps, converge_tol, settle, horizon)
+
+
+def _numba_kernel() -> Any:
+    """The compiled kernel module, or None when numba is not installed."""
+    try:
+        from . import kernel_numba
+    except ImportError:
+        return None
+    return kernel_numba
+
+
+def _select_kernel(kernel: Any, mode: str, work: int) -> Any:
+    """The compiled kernel module to use, or None for the numpy kernel."""
+    if kernel not in KERNELS:
+        raise ConfigError(f"`kernel` must be one of {list(KERNELS)}, got {kernel!r}.")
+    if kernel == "auto":
+        env = os.environ.get(KERNEL_ENV, "").strip().lower()
+        if env not in ("", "numpy", "numba"):
+            raise ConfigError(f"environment variable {KERNEL_ENV} must be 'numpy' or 'numba', got {env!r}.")
+        if env == "numpy" or mode != "load_position":
+            return None
+        if env == "":
+            return _numba_kernel() if work >= AUTO_MIN_WORK else None
+        kernel = "numba"
+    if kernel == "numpy":
+        return None
+    if mode != "load_position":
+        _no_compiled(f"the {mode!r} mode has no compiled kernel")
+    nb = _numba_kernel()
+    if nb is None:
+        _no_compiled("numba is not installed (pip install 'slung-ctrl[fast]')")
+    return nb
+
+
+def _no_compiled(why: str) -> None:
+    raise ConfigError(f"`kernel`='numba' (or {KERNEL_ENV}=numba) cannot be used: {why}.")
 
 
 def _finish(out: dict, S: _Setup, rec_steps: np.ndarray, tol: float, settle: float, horizon: float) -> BatchResult:
@@ -985,7 +1097,7 @@ def _finish(out: dict, S: _Setup, rec_steps: np.ndarray, tol: float, settle: flo
         first_slack_time=ro(ev["first_slack_time"]), first_retaut_time=ro(ev["first_retaut_time"]),
         min_tension=ro(tension_min), max_swing=ro(out["swing"]), time_to_converge=ro(ttc),
         decay_rate=ro(decay), diverged_time=ro(out["diverged_time"]), mode=S.mode, dt=S.h,
-        n_steps=S.n_steps, converge_tol=tol, settle_time=settle)
+        n_steps=S.n_steps, converge_tol=tol, settle_time=settle, kernel="numba" if S.compiled else "numpy")
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

@@ -1,0 +1,116 @@
+"""Benchmark: the compiled (numba) taut RK4 kernel against the numpy reference kernel.
+
+Prints, in one process, trajectory-steps/s of ``simulate_batch`` with ``kernel="numpy"`` (1
+thread) and ``kernel="numba"`` on 1 and on 2 threads, medians of ``--repeats`` runs, and their
+ratios; then the compiled kernel's first-call cost (import + load of the cached machine code,
+or a compile when there is no cache) measured in fresh subprocesses.
+
+Bars (issue 13): numba 1 thread >= 5x numpy 1 thread (goal 10x); numba 2 threads >= 1.7x
+numba 1 thread.
+
+Setup as analysis/bench/bench_sim.py: HUMMINGBIRD, the example gains, the reference sinusoid
+(0.3, 0.1) m at 0.3 Hz, nominal + uniform initial errors, RK4 at DEFAULT_DT = 1 ms, history
+every 0.1 s, the paper split, no limits (``--limits`` adds thrust/moment limits).
+
+    python analysis/bench/bench_kernel.py [--batch 4096] [--horizon 2] [--repeats 3] [--limits]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from slung_ctrl import HUMMINGBIRD, Gains, references
+from slung_ctrl.control import cascade
+from slung_ctrl.models import planar
+from slung_ctrl.sim import simulate_batch
+from slung_ctrl.sim.batch import DEFAULT_DT
+
+GAINS = Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))
+LIMITS = cascade.ActuatorLimits(thrust_max=2.0 * HUMMINGBIRD.total_mass * HUMMINGBIRD.gravity, moment_max=0.5)
+
+_COLD = """
+import time, numpy as np
+t = time.perf_counter()
+from slung_ctrl import HUMMINGBIRD, Gains, references
+from slung_ctrl.sim import simulate_batch
+t1 = time.perf_counter()
+g = Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))
+ref = references.sinusoid((0.3, 0.1), 0.3)
+x0 = ref.feedforward([0.0], HUMMINGBIRD).state
+r = simulate_batch(HUMMINGBIRD, g, ref, x0, 0.01, split="paper", kernel="{kernel}")
+print(t1 - t, time.perf_counter() - t1, r.kernel)
+"""
+
+
+def initial_states(ref, batch: int) -> np.ndarray:
+    rng = np.random.default_rng(0)
+    x0 = np.repeat(ref.feedforward([0.0], HUMMINGBIRD).state, batch, axis=0)
+    x0[:, planar.XL] += rng.uniform(-0.3, 0.3, batch)
+    x0[:, planar.ZL] += rng.uniform(-0.3, 0.3, batch)
+    x0[:, planar.PHI_L] += rng.uniform(-0.05, 0.05, batch)
+    return x0
+
+
+def rate(ref, x0, horizon, kernel, threads, limits, repeats):
+    """Median trajectory-steps/s over ``repeats`` calls, and the last result."""
+    els = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        res = simulate_batch(HUMMINGBIRD, GAINS, ref, x0, horizon, DEFAULT_DT, split="paper", limits=limits,
+                             record_dt=0.1, threads=threads, kernel=kernel)
+        els.append(time.perf_counter() - t)
+    assert res.kernel == kernel
+    return x0.shape[0] * res.n_steps / np.median(els), els, res
+
+
+def first_call(kernel: str) -> tuple:
+    """(import s, first simulate_batch call s) in a fresh interpreter."""
+    out = subprocess.run([sys.executable, "-c", _COLD.replace("{kernel}", kernel)], capture_output=True, text=True,
+                         check=True, env=dict(os.environ))
+    a, b, _ = out.stdout.split()
+    return float(a), float(b)
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--batch", type=int, default=4096)
+    p.add_argument("--horizon", type=float, default=2.0)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--limits", action="store_true")
+    args = p.parse_args(argv)
+    ref = references.sinusoid((0.3, 0.1), 0.3)
+    x0 = initial_states(ref, args.batch)
+    limits = LIMITS if args.limits else None
+    print(f"{args.batch} trajectories x {args.horizon:g} s at dt = {DEFAULT_DT:g} s, limits "
+          f"{'on' if limits else 'off'}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, "
+          f"medians of {args.repeats}")
+    simulate_batch(HUMMINGBIRD, GAINS, ref, x0[:2], 0.01, split="paper", limits=limits, kernel="numba")  # warm
+    r = {}
+    for name, kernel, threads in (("numpy, 1 thread", "numpy", 1), ("numba, 1 thread", "numba", 1),
+                                  ("numba, 2 threads", "numba", 2)):
+        r[name], els, res = rate(ref, x0, args.horizon, kernel, threads, limits, args.repeats)
+        print(f"  {name:17s}: {r[name] / 1e6:7.2f} M trajectory-steps/s  (wall s: "
+              f"{', '.join(f'{e:.3f}' for e in els)})")
+        if kernel == "numpy":
+            ref_final = res.x_final
+        else:
+            print(f"  {'':17s}  final states vs numpy: max |diff| = {np.max(np.abs(res.x_final - ref_final)):.1e}")
+    one = r["numba, 1 thread"] / r["numpy, 1 thread"]
+    two = r["numba, 2 threads"] / r["numba, 1 thread"]
+    print(f"  ratio numba 1 thread / numpy 1 thread : {one:5.2f}x (bar >= 5x, goal 10x)")
+    print(f"  ratio numba 2 threads / numba 1 thread: {two:5.2f}x (bar >= 1.7x)")
+    print(f"  ratio numba 2 threads / numpy 1 thread: {r['numba, 2 threads'] / r['numpy, 1 thread']:5.2f}x")
+    for kernel in ("numpy", "numba"):
+        imp, call = first_call(kernel)
+        print(f"  fresh process, kernel={kernel}: import {imp:.2f} s, first (tiny) simulate_batch {call:.2f} s")
+    return {"rates": r, "ratio_1": one, "ratio_2": two}
+
+
+if __name__ == "__main__":
+    main()

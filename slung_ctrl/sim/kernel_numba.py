@@ -1,0 +1,256 @@
+"""Compiled (numba) RK4 step of the fused load-position kernel (internal, optional).
+
+The physics is that of :class:`slung_ctrl.sim.kernel.FusedLoadPosition` (the cascade in
+load-position mode, actuator limits optional, followed by the corrected taut dynamics), in the
+same operation order, evaluated per run with the state in locals: one call advances every
+run of a chunk by one classical RK4 step (Nystrom arrangement, as in
+:mod:`slung_ctrl.sim.batch`) and evaluates the first stage of the next step (accelerations,
+tension and saturation flags) at the new state. Runs are independent, so ``prange`` over runs
+gives the same bits whatever the thread count. No fastmath: reassociation would make a run's
+bits depend on whether it fell in a vectorised loop body or its remainder (i.e. on the
+chunking), and the verify JSON has to be byte-identical across thread and worker counts.
+
+Scalar libm (sin, cos, atan2, asin: ~130 ns per stage together) would bound this kernel at
+numpy's speed, and libm calls stop LLVM from vectorising the loop over runs. So sin/cos,
+atan2 and asin are written out here in branch-free IEEE arithmetic (Cephes' minimax
+polynomials, Cody-Waite reduction by pi/2; asin v = atan2(v, sqrt((1 - v)(1 + v)))): they
+are within a few ulp of libm (``tests/test_kernel_numba.py`` checks 1e-15 absolute) and LLVM
+vectorises the whole RK4 step over runs (AVX2: 4 runs per instruction). The same IEEE
+operations in vector and scalar code give the same bits, so a run's result does not depend on
+its place in the chunk either. The reduction is exact for |angle| < 8e8 rad (the rate bound of
+the divergence check keeps angles far below that). The two kernels agree to rounding;
+``tests/test_kernel_numba.py`` holds their final states equal to 1e-9 over 10 s.
+
+Only imported when numba is installed (see :func:`available`); ``cache=True`` keeps the
+compiled code on disk next to this file (``__pycache__``), so only the first call after an
+install compiles.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..control.cascade import F_FLOOR
+
+__all__ = ["P_ROWS", "pack_params", "step", "accel_cols", "sincos", "atan2", "asin"]
+
+#: Rows of the per-run parameter table (``pack_params``).
+P_ROWS = ("kp", "kd", "kpl", "kdl", "kpq", "kdq", "inv_mql", "mql", "neg_mql_m", "neg_g", "jc", "jp", "j_ratio",
+          "fmax", "mmax")
+_NP = len(P_ROWS)
+
+
+def pack_params(fused, n: int) -> np.ndarray:
+    """(15, n) table of the per-run constants of a :class:`FusedLoadPosition` ``fused``."""
+    P = np.empty((_NP, n))
+    for r, name in enumerate(P_ROWS):
+        if name == "j_ratio":
+            v = 1.0 if fused.j_ratio is None else fused.j_ratio
+        else:
+            v = getattr(fused, name)
+        P[r] = np.broadcast_to(np.asarray(v, dtype=float), (n,))
+    return P
+
+
+_NB = dict(cache=True, error_model="numpy")
+_INL = dict(cache=True, error_model="numpy")   # small: LLVM inlines them
+# (numba-IR inlining of _accel and _rk4, inline="always", takes the compile from ~8 s to
+# ~65 s and did not make LLVM vectorise the loop over runs on this machine: not used.)
+_BIG = dict(cache=True, error_model="numpy")
+#: Runs per parallel work item of :func:`step`.
+BLOCK = 256
+
+# Cody-Waite pi/2 in three parts (Cephes DP1..DP3 doubled: q * PIO2_1 is exact for q < 2^29).
+_PIO2_1, _PIO2_2, _PIO2_3 = 1.5707962512969970703125, 7.5497894158615963533e-08, 5.3903028581581190529e-15
+_TWO_OVER_PI = 0.63661977236758134308
+# Cephes sin.c / cos.c minimax coefficients on |z| <= pi/4
+_S5, _S4, _S3 = 1.58962301576546568060e-10, -2.50507477628578072866e-8, 2.75573136213857245213e-6
+_S2, _S1, _S0 = -1.98412698295895385996e-4, 8.33333333332211858878e-3, -1.66666666666666307295e-1
+_C5, _C4, _C3 = -1.13585365213876817300e-11, 2.08757008419747316778e-9, -2.75573141792967388112e-7
+_C2, _C1, _C0 = 2.48015872888517045348e-5, -1.38888888888730564116e-3, 4.16666666666665929218e-2
+# Cephes atan.c rational approximation on |x| <= 0.66
+_P0, _P1, _P2 = -8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1
+_P3, _P4 = -1.228866684490136173410e2, -6.485021904942025371773e1
+_Q0, _Q1, _Q2 = 2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2
+_Q3, _Q4 = 4.853903996359136964868e2, 1.945506571482613964425e2
+_MOREBITS = 6.123233995736765886130e-17    # pi/2 - fl(pi/2)
+_PIO4 = 7.85398163397448309616e-1
+_PIO2 = 1.57079632679489661923
+_PI = 3.14159265358979323846
+
+
+@njit(**_INL)
+def sincos(x):
+    """(sin x, cos x), within a few ulp of libm for |x| < 8e8 (NaN in, NaN out)."""
+    q = math.floor(x * _TWO_OVER_PI + 0.5)
+    z = ((x - q * _PIO2_1) - q * _PIO2_2) - q * _PIO2_3
+    zz = z * z
+    s = z + z * zz * (((((_S5 * zz + _S4) * zz + _S3) * zz + _S2) * zz + _S1) * zz + _S0)
+    c = (1.0 - 0.5 * zz) + zz * zz * (((((_C5 * zz + _C4) * zz + _C3) * zz + _C2) * zz + _C1) * zz + _C0)
+    m = q - 4.0 * math.floor(q * 0.25)       # quadrant 0..3
+    sn = s if m == 0.0 else (c if m == 1.0 else (-s if m == 2.0 else -c))
+    cs = c if m == 0.0 else (-s if m == 1.0 else (-c if m == 2.0 else s))
+    return sn, cs
+
+
+@njit(**_INL)
+def _atan01(x):
+    """atan x for x in [0, 1]."""
+    big = x > 0.66
+    xr = (x - 1.0) / (x + 1.0) if big else x
+    z = xr * xr
+    p = (((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4
+    qq = ((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4
+    r = xr * (z * p / qq) + xr
+    return (_PIO4 + (r + 0.5 * _MOREBITS)) if big else r
+
+
+@njit(**_INL)
+def atan2(y, x):
+    """atan2(y, x) within ~1 ulp of libm (NaN in, NaN out; atan2(0, 0) = 0)."""
+    ax, ay = abs(x), abs(y)
+    swap = ay > ax
+    num = ax if swap else ay
+    den = ay if swap else ax
+    a = num / den if den != 0.0 else 0.0
+    r = _atan01(a)
+    r = (_PIO2 - r + _MOREBITS) if swap else r
+    r = (_PI - r + 2.0 * _MOREBITS) if x < 0.0 else r
+    return -r if y < 0.0 else r
+
+
+@njit(**_INL)
+def asin(v):
+    """asin v for |v| <= 1, as atan2(v, sqrt((1 - v)(1 + v)))."""
+    return atan2(v, math.sqrt((1.0 - v) * (1.0 + v)))
+
+
+@njit(**_BIG)
+def _accel(i, q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, P, lim):
+    """Accelerations, tp, sat_v, sat_f of run i (the operations of FusedLoadPosition.accel)."""
+    kp, kd, kpl, kdl = P[0, i], P[1, i], P[2, i], P[3, i]
+    kpq, kdq = P[4, i], P[5, i]
+    sL, cL = sincos(q2)
+    sQ, cQ = sincos(q3)
+    S0 = cS0 - (q0 * kp + v0 * kd)
+    S1 = cS1 - (q1 * kp + v1 * kd)
+    A0 = S0 + cA0
+    A1 = S1 + cA1
+    F = S1 * cQ - S0 * sQ
+    satf = False
+    if lim:
+        fmax = P[13, i]
+        satf = (F < 0.0) | (F > fmax)
+        F = 0.0 if F < 0.0 else F                # NaN passes, as np.clip
+        F = fmax if F > fmax else F
+    el = atan2(sL * A1 + cL * A0, cL * A1 - sL * A0)
+    Ff = F_FLOOR if F < F_FLOOR else F
+    vv = cv / Ff - el * kpl
+    vv = vv - v2 * kdl
+    vv = vv + cvd
+    vc = -1.0 if vv < -1.0 else vv
+    vc = 1.0 if vc > 1.0 else vc
+    satv = vv != vc                              # NaN counts as saturated, as np.not_equal
+    eq = (q3 - q2) - asin(vc)
+    aq = cM - (eq * kpq + v3 * kdq)
+    if lim:
+        mmax = P[14, i]
+        M = aq * P[10, i]
+        satf = satf | (abs(M) > mmax)
+        M = -mmax if M < -mmax else M
+        M = mmax if M > mmax else M
+        aq = M / P[11, i]
+    else:
+        aq = aq * P[12, i]
+    sd = sQ * cL - cQ * sL
+    cd = cQ * cL + sQ * sL
+    Fm = F * P[6, i]
+    a2 = Fm * sd
+    TP = Fm * cd + v2 * v2
+    ap = TP * P[8, i]
+    return ap * sL, P[9, i] - ap * cL, a2, aq, TP * P[7, i], satv, satf
+
+
+@njit(**_BIG)
+def _rk4(i, W, Wn, P, h, lim, m0, m1, m2, m3, m4, m5, m6, e0_, e1_, e2_, e3_, e4_, e5_, e6_):
+    """RK4 step of run i with the mid (m*) and end (e*_) stage constants; next first stage.
+
+    W, Wn are (15, n): rows 0-7 the state, 8-11 the first-stage accelerations, 12 tp, 13 and
+    14 sat_v and sat_f as 0.0 / 1.0. Only Wn is written (one output array: LLVM then needs a single
+    run-time alias check to vectorise the loop over runs).
+    """
+    hh = 0.5 * h
+    h4 = 0.25 * h * h
+    h2 = 0.5 * h * h
+    h6 = h * h / 6.0
+    hs = h / 6.0
+    q0, q1, q2, q3 = W[0, i], W[1, i], W[2, i], W[3, i]
+    v0, v1, v2, v3 = W[4, i], W[5, i], W[6, i], W[7, i]
+    b0, b1, b2, b3 = W[8, i], W[9, i], W[10, i], W[11, i]                    # a1
+    s0, s1, s2, s3 = v0 * hh + q0, v1 * hh + q1, v2 * hh + q2, v3 * hh + q3  # Q + h/2 V
+    c0, c1, c2, c3, _, _, _ = _accel(i, s0, s1, s2, s3, b0 * hh + v0, b1 * hh + v1, b2 * hh + v2, b3 * hh + v3,
+                                     m0, m1, m2, m3, m4, m5, m6, P, lim)     # a2
+    s0, s1, s2, s3 = s0 + b0 * h4, s1 + b1 * h4, s2 + b2 * h4, s3 + b3 * h4
+    d0, d1, d2, d3, _, _, _ = _accel(i, s0, s1, s2, s3, c0 * hh + v0, c1 * hh + v1, c2 * hh + v2, c3 * hh + v3,
+                                     m0, m1, m2, m3, m4, m5, m6, P, lim)     # a3
+    w0, w1, w2, w3 = v0 * h + q0, v1 * h + q1, v2 * h + q2, v3 * h + q3      # Q + h V
+    f0, f1, f2, f3, _, _, _ = _accel(i, c0 * h2 + w0, c1 * h2 + w1, c2 * h2 + w2, c3 * h2 + w3,
+                                     d0 * h + v0, d1 * h + v1, d2 * h + v2, d3 * h + v3,
+                                     e0_, e1_, e2_, e3_, e4_, e5_, e6_, P, lim)  # a4
+    t0, t1, t2, t3 = b0 + c0 + d0, b1 + c1 + d1, b2 + c2 + d2, b3 + c3 + d3  # a1 + a2 + a3
+    q0, q1, q2, q3 = t0 * h6 + w0, t1 * h6 + w1, t2 * h6 + w2, t3 * h6 + w3
+    v0 = ((c0 + d0) + t0 + f0) * hs + v0
+    v1 = ((c1 + d1) + t1 + f1) * hs + v1
+    v2 = ((c2 + d2) + t2 + f2) * hs + v2
+    v3 = ((c3 + d3) + t3 + f3) * hs + v3
+    Wn[0, i], Wn[1, i], Wn[2, i], Wn[3, i] = q0, q1, q2, q3
+    Wn[4, i], Wn[5, i], Wn[6, i], Wn[7, i] = v0, v1, v2, v3
+    a0, a1, a2, a3, t, sv, sf = _accel(i, q0, q1, q2, q3, v0, v1, v2, v3, e0_, e1_, e2_, e3_, e4_, e5_, e6_, P, lim)
+    Wn[8, i], Wn[9, i], Wn[10, i], Wn[11, i] = a0, a1, a2, a3
+    Wn[12, i] = t
+    Wn[13, i] = 1.0 if sv else 0.0
+    Wn[14, i] = 1.0 if sf else 0.0
+
+
+@njit(parallel=True, **_NB)
+def step(W, Wn, C, jm, je, P, h, lim):
+    """One RK4 step of every run: W (15, n) -> Wn (15, n) (layout in :func:`_rk4`).
+
+    C is the (stages, 7, m) table of stage constants [cS0, cS1, cA0, cA1, cv, cvd, cM]
+    (m = 1: shared by the runs, else m = n), jm and je the mid and end stage rows.
+    """
+    n = W.shape[1]
+    nblk = (n + BLOCK - 1) // BLOCK
+    if C.shape[2] == 1:
+        m0, m1, m2, m3, m4, m5, m6 = C[jm, 0, 0], C[jm, 1, 0], C[jm, 2, 0], C[jm, 3, 0], C[jm, 4, 0], C[jm, 5, 0], \
+            C[jm, 6, 0]
+        e0, e1, e2, e3, e4, e5, e6 = C[je, 0, 0], C[je, 1, 0], C[je, 2, 0], C[je, 3, 0], C[je, 4, 0], C[je, 5, 0], \
+            C[je, 6, 0]
+        for b in prange(nblk):
+            for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+                _rk4(i, W, Wn, P, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, e2, e3, e4, e5, e6)
+    else:
+        Cm, Ce = C[jm], C[je]
+        for b in prange(nblk):
+            for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+                _rk4(i, W, Wn, P, h, lim, Cm[0, i], Cm[1, i], Cm[2, i], Cm[3, i], Cm[4, i], Cm[5, i], Cm[6, i],
+                     Ce[0, i], Ce[1, i], Ce[2, i], Ce[3, i], Ce[4, i], Ce[5, i], Ce[6, i])
+
+
+@njit(**_NB)
+def accel_cols(W, C, j, P, lim, cols):
+    """First stage at the state W[0:8] into W[8:15] (layout in :func:`_rk4`), runs ``cols`` only."""
+    per_run = C.shape[2] > 1
+    for k in range(cols.size):
+        i = np.int64(cols[k])
+        ci = i if per_run else np.int64(0)
+        a0, a1, a2, a3, t, sv, sf = _accel(i, W[0, i], W[1, i], W[2, i], W[3, i], W[4, i], W[5, i], W[6, i],
+                                           W[7, i], C[j, 0, ci], C[j, 1, ci], C[j, 2, ci], C[j, 3, ci], C[j, 4, ci],
+                                           C[j, 5, ci], C[j, 6, ci], P, lim)
+        W[8, i], W[9, i], W[10, i], W[11, i] = a0, a1, a2, a3
+        W[12, i] = t
+        W[13, i] = 1.0 if sv else 0.0
+        W[14, i] = 1.0 if sf else 0.0
