@@ -13,11 +13,12 @@ chunking), and the verify JSON has to be byte-identical across thread and worker
 Scalar libm (sin, cos, atan2, asin: ~130 ns per stage together) would bound this kernel at
 numpy's speed, and libm calls stop LLVM from vectorising the loop over runs. So sin/cos,
 atan2 and asin are written out here in branch-free IEEE arithmetic (Cephes' minimax
-polynomials, Cody-Waite reduction by pi/2; asin v = atan2(v, sqrt((1 - v)(1 + v)))): they
-are within a few ulp of libm (``tests/test_kernel_numba.py`` checks 1e-15 absolute) and LLVM
-vectorises the whole RK4 step over runs (AVX2: 4 runs per instruction). The same IEEE
-operations in vector and scalar code give the same bits, so a run's result does not depend on
-its place in the chunk either. The reduction is exact for |angle| < 8e8 rad (the rate bound of
+polynomials and rational functions, Cody-Waite reduction by pi/2): they are within a few ulp
+of libm (``tests/test_kernel_numba.py`` checks 1e-15 absolute) and inline into the step. They
+were written branch-free so that LLVM could vectorise the loop over runs; on numba 0.68 it
+does not (the loop body is too large), so the gain is from inlined arithmetic instead of libm
+calls and from the state held in registers. Plain IEEE operations, no FMA contraction: a
+run's bits do not depend on its place in the chunk or on the thread count. The reduction is exact for |angle| < 8e8 rad (the rate bound of
 the divergence check keeps angles far below that). The two kernels agree to rounding;
 ``tests/test_kernel_numba.py`` holds their final states equal to 1e-9 over 10 s.
 
@@ -56,9 +57,10 @@ def pack_params(fused, n: int) -> np.ndarray:
 
 
 _NB = dict(cache=True, error_model="numpy")
-_INL = dict(cache=True, error_model="numpy")   # small: LLVM inlines them
-# (numba-IR inlining of _accel and _rk4, inline="always", takes the compile from ~8 s to
-# ~65 s and did not make LLVM vectorise the loop over runs on this machine: not used.)
+# Every call left in the loop costs: LLVM does not inline across numba's functions here, so
+# the math helpers and _accel are inlined in numba's IR (inline="always"); _rk4 stays a call
+# (inlining it too, with its four _accel sites, takes the compile from ~1 to several minutes).
+_INL = dict(cache=True, error_model="numpy", inline="always")
 _BIG = dict(cache=True, error_model="numpy")
 #: Runs per parallel work item of :func:`step`.
 BLOCK = 256
@@ -76,6 +78,15 @@ _P0, _P1, _P2 = -8.750608600031904122785e-1, -1.615753718733365076637e1, -7.5008
 _P3, _P4 = -1.228866684490136173410e2, -6.485021904942025371773e1
 _Q0, _Q1, _Q2 = 2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2
 _Q3, _Q4 = 4.853903996359136964868e2, 1.945506571482613964425e2
+# Cephes asin.c: P/Q on |x| <= 0.625, R/S (here T) on 1 - |x|
+_A0, _A1, _A2 = 4.253011369004428248960e-3, -6.019598008014123785661e-1, 5.444622390564711410273e0
+_A3, _A4, _A5 = -1.626247967210700244449e1, 1.956261983317594739197e1, -8.198089802484824371615e0
+_B0, _B1, _B2 = -1.474091372988853791896e1, 7.049610280856842141659e1, -1.471791292232726029859e2
+_B3, _B4 = 1.395105614657485689735e2, -4.918853881490881290097e1
+_R0, _R1, _R2 = 2.967721961301243206100e-3, -5.634242780008963776856e-1, 6.968710824104713396794e0
+_R3, _R4 = -2.556901049652824852289e1, 2.853665548261061424989e1
+_T0, _T1, _T2 = -2.194779531642920639778e1, 1.470656354026814941758e2, -3.838770957603691357202e2
+_T3 = 3.424398657913078477438e2
 _MOREBITS = 6.123233995736765886130e-17    # pi/2 - fl(pi/2)
 _PIO4 = 7.85398163397448309616e-1
 _PIO2 = 1.57079632679489661923
@@ -124,11 +135,23 @@ def atan2(y, x):
 
 @njit(**_INL)
 def asin(v):
-    """asin v for |v| <= 1, as atan2(v, sqrt((1 - v)(1 + v)))."""
-    return atan2(v, math.sqrt((1.0 - v) * (1.0 + v)))
+    """asin v for |v| <= 1 (Cephes asin.c: rational on |v| <= 0.625, else via sqrt(2 (1 - |v|)))."""
+    a = abs(v)
+    if a > 0.625:
+        zz = 1.0 - a
+        p = zz * ((((_R0 * zz + _R1) * zz + _R2) * zz + _R3) * zz + _R4) / \
+            ((((zz + _T0) * zz + _T1) * zz + _T2) * zz + _T3)
+        zz = math.sqrt(zz + zz)
+        z = ((_PIO4 - zz) - (zz * p - _MOREBITS)) + _PIO4
+    else:
+        zz = a * a
+        z = zz * (((((_A0 * zz + _A1) * zz + _A2) * zz + _A3) * zz + _A4) * zz + _A5) / \
+            (((((zz + _B0) * zz + _B1) * zz + _B2) * zz + _B3) * zz + _B4)
+        z = a * z + a
+    return -z if v < 0.0 else z
 
 
-@njit(**_BIG)
+@njit(**_INL)
 def _accel(i, q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, P, lim):
     """Accelerations, tp, sat_v, sat_f of run i (the operations of FusedLoadPosition.accel)."""
     kp, kd, kpl, kdl = P[0, i], P[1, i], P[2, i], P[3, i]

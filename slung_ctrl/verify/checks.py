@@ -311,6 +311,7 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
                                                                    "solver", "solver_status", "recheck")}
     versions = _versions()
     settings = {"seed": seed, "quick": quick, "mc_samples": mc.get("inside", {}).get("samples", 0),
+                "kernel": mc.get("inside", {}).get("kernel"),
                 "requirements": {"phase_margin_deg": cfg.requirements.phase_margin_deg,
                                  "gain_margin_db": cfg.requirements.gain_margin_db,
                                  "tier_separation": cfg.requirements.tier_separation,

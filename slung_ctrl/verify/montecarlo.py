@@ -70,7 +70,7 @@ def inside_check(cert: RoaCertificate, vehicle: Vehicle, gains: Gains, reference
     out = {
         "samples": int(samples), "interior": int(samples - n_b), "boundary": int(n_b),
         "failures": int(bad.size), "rate": float(cert.rate), "horizon": float(horizon), "dt": float(res.dt),
-        "seed": int(seed),
+        "seed": int(seed), "kernel": res.kernel,
         "worst_log_ratio": float(worst.max()) if worst.size else float("nan"),
         "max_final_V": float(V[:, -1].max()),
         "failed_initial_errors": [dict(zip(STATE_NAMES, map(float, E0[i]))) for i in bad[:5]],
