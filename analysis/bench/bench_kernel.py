@@ -58,15 +58,18 @@ def initial_states(ref, batch: int) -> np.ndarray:
 
 
 def rate(ref, x0, horizon, kernel, threads, limits, repeats):
-    """Median trajectory-steps/s over ``repeats`` calls, and the last result."""
-    els = []
+    """Median trajectory-steps/s over ``repeats`` calls (wall clock and per busy core from the
+    process CPU time, which other processes on the machine disturb less), and the last result."""
+    els, cpus = [], []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         res = simulate_batch(HUMMINGBIRD, GAINS, ref, x0, horizon, DEFAULT_DT, split="paper", limits=limits,
                              record_dt=0.1, threads=threads, kernel=kernel)
         els.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
     assert res.kernel == kernel
-    return x0.shape[0] * res.n_steps / np.median(els), els, res
+    steps = x0.shape[0] * res.n_steps
+    return steps / np.median(els), steps / np.median(cpus), els, res
 
 
 def first_call(kernel: str) -> tuple:
@@ -91,25 +94,26 @@ def main(argv=None) -> dict:
           f"{'on' if limits else 'off'}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, "
           f"medians of {args.repeats}")
     simulate_batch(HUMMINGBIRD, GAINS, ref, x0[:2], 0.01, split="paper", limits=limits, kernel="numba")  # warm
-    r = {}
+    r, cpu = {}, {}
     for name, kernel, threads in (("numpy, 1 thread", "numpy", 1), ("numba, 1 thread", "numba", 1),
                                   ("numba, 2 threads", "numba", 2)):
-        r[name], els, res = rate(ref, x0, args.horizon, kernel, threads, limits, args.repeats)
-        print(f"  {name:17s}: {r[name] / 1e6:7.2f} M trajectory-steps/s  (wall s: "
-              f"{', '.join(f'{e:.3f}' for e in els)})")
+        r[name], cpu[name], els, res = rate(ref, x0, args.horizon, kernel, threads, limits, args.repeats)
+        print(f"  {name:17s}: {r[name] / 1e6:7.2f} M trajectory-steps/s wall, {cpu[name] / 1e6:6.2f} M/s per busy "
+              f"core (wall s: {', '.join(f'{e:.3f}' for e in els)})")
         if kernel == "numpy":
             ref_final = res.x_final
         else:
             print(f"  {'':17s}  final states vs numpy: max |diff| = {np.max(np.abs(res.x_final - ref_final)):.1e}")
     one = r["numba, 1 thread"] / r["numpy, 1 thread"]
     two = r["numba, 2 threads"] / r["numba, 1 thread"]
-    print(f"  ratio numba 1 thread / numpy 1 thread : {one:5.2f}x (bar >= 5x, goal 10x)")
+    print(f"  ratio numba 1 thread / numpy 1 thread : {one:5.2f}x wall, "
+          f"{cpu['numba, 1 thread'] / cpu['numpy, 1 thread']:5.2f}x per busy core (bar >= 5x, goal 10x)")
     print(f"  ratio numba 2 threads / numba 1 thread: {two:5.2f}x (bar >= 1.7x)")
     print(f"  ratio numba 2 threads / numpy 1 thread: {r['numba, 2 threads'] / r['numpy, 1 thread']:5.2f}x")
     for kernel in ("numpy", "numba"):
         imp, call = first_call(kernel)
         print(f"  fresh process, kernel={kernel}: import {imp:.2f} s, first (tiny) simulate_batch {call:.2f} s")
-    return {"rates": r, "ratio_1": one, "ratio_2": two}
+    return {"rates": r, "cpu_rates": cpu, "ratio_1": one, "ratio_2": two}
 
 
 if __name__ == "__main__":

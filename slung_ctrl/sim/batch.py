@@ -576,7 +576,8 @@ class _Chunk:
         h, N = S.h, S.n_steps
         kern = self.kernel
         if S.compiled:      # (15, n) buffers of the compiled kernel: state, a1, tp, flags
-            Wa, Wb = np.zeros((15, n)), np.zeros((15, n))
+            Wa, Wb, Kw = np.zeros((15, n)), np.zeros((15, n)), np.zeros((3, 4, n))
+            nb_step = S.nb.step_per_run if self.per_run_consts else S.nb.step
             Wa[:8] = S.x0[lo:hi].T
             Xa, Xb = Wa[:8], Wb[:8]
             W_of = {id(Xa): Wa, id(Xb): Wb}
@@ -670,7 +671,7 @@ class _Chunk:
             jm, je = 2 * k + 1, 2 * k + 2
             if S.compiled:
                 tab, row = self.ctable(jm)
-                nb.step(W, W_of[id(Xprev)], tab, row, row + 1, self.P, h, lim)
+                nb_step(W, W_of[id(Xprev)], Kw, tab, row, row + 1, self.P, h, lim)
             else:
                 cm, ce = self.consts(jm), self.consts(je)
                 mul, add = np.multiply, np.add
@@ -1011,8 +1012,11 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
         if compiled:
             import numba
             before = numba.get_num_threads()
-            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS if threads is None
-                                  else min(threads, numba.config.NUMBA_NUM_THREADS))
+            # no more threads than work items (a thread wake-up per step costs more than a
+            # few runs)
+            nth = numba.config.NUMBA_NUM_THREADS if threads is None else threads
+            numba.set_num_threads(max(1, min(nth, numba.config.NUMBA_NUM_THREADS, -(-max(c.n for c in chunks)
+                                                                                   // (2 * nb.BLOCK)))))
             try:
                 for c in chunks:
                     c.run(out)

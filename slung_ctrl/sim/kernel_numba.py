@@ -36,7 +36,7 @@ from numba import njit, prange
 
 from ..control.cascade import F_FLOOR
 
-__all__ = ["P_ROWS", "pack_params", "step", "accel_cols", "sincos", "atan2", "asin"]
+__all__ = ["P_ROWS", "pack_params", "step", "step_per_run", "accel_cols", "sincos", "atan2", "asin"]
 
 #: Rows of the per-run parameter table (``pack_params``).
 P_ROWS = ("kp", "kd", "kpl", "kdl", "kpq", "kdq", "inv_mql", "mql", "neg_mql_m", "neg_g", "jc", "jp", "j_ratio",
@@ -57,9 +57,8 @@ def pack_params(fused, n: int) -> np.ndarray:
 
 
 _NB = dict(cache=True, error_model="numpy")
-# Every call left in the loop costs: LLVM does not inline across numba's functions here, so
-# the math helpers and _accel are inlined in numba's IR (inline="always"); _rk4 stays a call
-# (inlining it too, with its four _accel sites, takes the compile from ~1 to several minutes).
+# LLVM does not inline across numba's functions here, and a call left in a loop body stops
+# the vectoriser: the math helpers and _accel are inlined in numba's IR (inline="always").
 _INL = dict(cache=True, error_model="numpy", inline="always")
 _BIG = dict(cache=True, error_model="numpy")
 #: Runs per parallel work item of :func:`step`.
@@ -198,69 +197,90 @@ def _accel(i, q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, P
 
 
 @njit(**_BIG)
-def _rk4(i, W, Wn, P, h, lim, m0, m1, m2, m3, m4, m5, m6, e0_, e1_, e2_, e3_, e4_, e5_, e6_):
-    """RK4 step of run i with the mid (m*) and end (e*_) stage constants; next first stage.
+def _block(lo, hi, W, Wn, K2, K3, K4, P, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, e2, e3, e4, e5, e6):
+    """RK4 step of runs [lo, hi) with the mid (m*) and end (e*) stage constants.
 
-    W, Wn are (15, n): rows 0-7 the state, 8-11 the first-stage accelerations, 12 tp, 13 and
-    14 sat_v and sat_f as 0.0 / 1.0. Only Wn is written (one output array: LLVM then needs a single
-    run-time alias check to vectorise the loop over runs).
+    W, Wn are (15, n): rows 0-7 the state, 8-11 the first-stage accelerations a1, 12 tp, 13
+    and 14 sat_v and sat_f as 0.0 / 1.0; K2, K3, K4 (4, n) hold a2, a3, a4. One pass over the
+    runs per stage, each with one output array: loops LLVM vectorises (few run-time alias
+    checks, no calls left in the body).
     """
     hh = 0.5 * h
     h4 = 0.25 * h * h
     h2 = 0.5 * h * h
     h6 = h * h / 6.0
     hs = h / 6.0
-    q0, q1, q2, q3 = W[0, i], W[1, i], W[2, i], W[3, i]
-    v0, v1, v2, v3 = W[4, i], W[5, i], W[6, i], W[7, i]
-    b0, b1, b2, b3 = W[8, i], W[9, i], W[10, i], W[11, i]                    # a1
-    s0, s1, s2, s3 = v0 * hh + q0, v1 * hh + q1, v2 * hh + q2, v3 * hh + q3  # Q + h/2 V
-    c0, c1, c2, c3, _, _, _ = _accel(i, s0, s1, s2, s3, b0 * hh + v0, b1 * hh + v1, b2 * hh + v2, b3 * hh + v3,
-                                     m0, m1, m2, m3, m4, m5, m6, P, lim)     # a2
-    s0, s1, s2, s3 = s0 + b0 * h4, s1 + b1 * h4, s2 + b2 * h4, s3 + b3 * h4
-    d0, d1, d2, d3, _, _, _ = _accel(i, s0, s1, s2, s3, c0 * hh + v0, c1 * hh + v1, c2 * hh + v2, c3 * hh + v3,
-                                     m0, m1, m2, m3, m4, m5, m6, P, lim)     # a3
-    w0, w1, w2, w3 = v0 * h + q0, v1 * h + q1, v2 * h + q2, v3 * h + q3      # Q + h V
-    f0, f1, f2, f3, _, _, _ = _accel(i, c0 * h2 + w0, c1 * h2 + w1, c2 * h2 + w2, c3 * h2 + w3,
-                                     d0 * h + v0, d1 * h + v1, d2 * h + v2, d3 * h + v3,
-                                     e0_, e1_, e2_, e3_, e4_, e5_, e6_, P, lim)  # a4
-    t0, t1, t2, t3 = b0 + c0 + d0, b1 + c1 + d1, b2 + c2 + d2, b3 + c3 + d3  # a1 + a2 + a3
-    q0, q1, q2, q3 = t0 * h6 + w0, t1 * h6 + w1, t2 * h6 + w2, t3 * h6 + w3
-    v0 = ((c0 + d0) + t0 + f0) * hs + v0
-    v1 = ((c1 + d1) + t1 + f1) * hs + v1
-    v2 = ((c2 + d2) + t2 + f2) * hs + v2
-    v3 = ((c3 + d3) + t3 + f3) * hs + v3
-    Wn[0, i], Wn[1, i], Wn[2, i], Wn[3, i] = q0, q1, q2, q3
-    Wn[4, i], Wn[5, i], Wn[6, i], Wn[7, i] = v0, v1, v2, v3
-    a0, a1, a2, a3, t, sv, sf = _accel(i, q0, q1, q2, q3, v0, v1, v2, v3, e0_, e1_, e2_, e3_, e4_, e5_, e6_, P, lim)
-    Wn[8, i], Wn[9, i], Wn[10, i], Wn[11, i] = a0, a1, a2, a3
-    Wn[12, i] = t
-    Wn[13, i] = 1.0 if sv else 0.0
-    Wn[14, i] = 1.0 if sf else 0.0
+    for i in range(lo, hi):                     # a2 at (Q + h/2 V, V + h/2 a1)
+        a0, a1, a2, a3, _, _, _ = _accel(
+            i, W[4, i] * hh + W[0, i], W[5, i] * hh + W[1, i], W[6, i] * hh + W[2, i], W[7, i] * hh + W[3, i],
+            W[8, i] * hh + W[4, i], W[9, i] * hh + W[5, i], W[10, i] * hh + W[6, i], W[11, i] * hh + W[7, i],
+            m0, m1, m2, m3, m4, m5, m6, P, lim)
+        K2[0, i], K2[1, i], K2[2, i], K2[3, i] = a0, a1, a2, a3
+    for i in range(lo, hi):                     # a3 at (Q + h/2 V + h^2/4 a1, V + h/2 a2)
+        a0, a1, a2, a3, _, _, _ = _accel(
+            i, (W[4, i] * hh + W[0, i]) + W[8, i] * h4, (W[5, i] * hh + W[1, i]) + W[9, i] * h4,
+            (W[6, i] * hh + W[2, i]) + W[10, i] * h4, (W[7, i] * hh + W[3, i]) + W[11, i] * h4,
+            K2[0, i] * hh + W[4, i], K2[1, i] * hh + W[5, i], K2[2, i] * hh + W[6, i], K2[3, i] * hh + W[7, i],
+            m0, m1, m2, m3, m4, m5, m6, P, lim)
+        K3[0, i], K3[1, i], K3[2, i], K3[3, i] = a0, a1, a2, a3
+    for i in range(lo, hi):                     # a4 at (Q + h V + h^2/2 a2, V + h a3)
+        a0, a1, a2, a3, _, _, _ = _accel(
+            i, K2[0, i] * h2 + (W[4, i] * h + W[0, i]), K2[1, i] * h2 + (W[5, i] * h + W[1, i]),
+            K2[2, i] * h2 + (W[6, i] * h + W[2, i]), K2[3, i] * h2 + (W[7, i] * h + W[3, i]),
+            K3[0, i] * h + W[4, i], K3[1, i] * h + W[5, i], K3[2, i] * h + W[6, i], K3[3, i] * h + W[7, i],
+            e0, e1, e2, e3, e4, e5, e6, P, lim)
+        K4[0, i], K4[1, i], K4[2, i], K4[3, i] = a0, a1, a2, a3
+    for i in range(lo, hi):                     # the update, then a1 of the next step
+        t0 = W[8, i] + K2[0, i] + K3[0, i]
+        t1 = W[9, i] + K2[1, i] + K3[1, i]
+        t2 = W[10, i] + K2[2, i] + K3[2, i]
+        t3 = W[11, i] + K2[3, i] + K3[3, i]
+        q0 = t0 * h6 + (W[4, i] * h + W[0, i])
+        q1 = t1 * h6 + (W[5, i] * h + W[1, i])
+        q2 = t2 * h6 + (W[6, i] * h + W[2, i])
+        q3 = t3 * h6 + (W[7, i] * h + W[3, i])
+        v0 = ((K2[0, i] + K3[0, i]) + t0 + K4[0, i]) * hs + W[4, i]
+        v1 = ((K2[1, i] + K3[1, i]) + t1 + K4[1, i]) * hs + W[5, i]
+        v2 = ((K2[2, i] + K3[2, i]) + t2 + K4[2, i]) * hs + W[6, i]
+        v3 = ((K2[3, i] + K3[3, i]) + t3 + K4[3, i]) * hs + W[7, i]
+        a0, a1, a2, a3, t, sv, sf = _accel(i, q0, q1, q2, q3, v0, v1, v2, v3, e0, e1, e2, e3, e4, e5, e6, P, lim)
+        Wn[0, i], Wn[1, i], Wn[2, i], Wn[3, i] = q0, q1, q2, q3
+        Wn[4, i], Wn[5, i], Wn[6, i], Wn[7, i] = v0, v1, v2, v3
+        Wn[8, i], Wn[9, i], Wn[10, i], Wn[11, i] = a0, a1, a2, a3
+        Wn[12, i] = t
+        Wn[13, i] = 1.0 if sv else 0.0
+        Wn[14, i] = 1.0 if sf else 0.0
 
 
 @njit(parallel=True, **_NB)
-def step(W, Wn, C, jm, je, P, h, lim):
-    """One RK4 step of every run: W (15, n) -> Wn (15, n) (layout in :func:`_rk4`).
+def step(W, Wn, K, C, jm, je, P, h, lim):
+    """One RK4 step of every run: W (15, n) -> Wn (15, n) (layout in :func:`_block`); K is a
+    (3, 4, n) scratch array.
 
-    C is the (stages, 7, m) table of stage constants [cS0, cS1, cA0, cA1, cv, cvd, cM]
-    (m = 1: shared by the runs, else m = n), jm and je the mid and end stage rows.
+    C is the (stages, 7, 1) table of stage constants [cS0, cS1, cA0, cA1, cv, cvd, cM] shared
+    by the runs, jm and je the mid and end stage rows. (Per-run constants: :func:`step_per_run`.)
     """
     n = W.shape[1]
     nblk = (n + BLOCK - 1) // BLOCK
-    if C.shape[2] == 1:
-        m0, m1, m2, m3, m4, m5, m6 = C[jm, 0, 0], C[jm, 1, 0], C[jm, 2, 0], C[jm, 3, 0], C[jm, 4, 0], C[jm, 5, 0], \
-            C[jm, 6, 0]
-        e0, e1, e2, e3, e4, e5, e6 = C[je, 0, 0], C[je, 1, 0], C[je, 2, 0], C[je, 3, 0], C[je, 4, 0], C[je, 5, 0], \
-            C[je, 6, 0]
-        for b in prange(nblk):
-            for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-                _rk4(i, W, Wn, P, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, e2, e3, e4, e5, e6)
-    else:
-        Cm, Ce = C[jm], C[je]
-        for b in prange(nblk):
-            for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-                _rk4(i, W, Wn, P, h, lim, Cm[0, i], Cm[1, i], Cm[2, i], Cm[3, i], Cm[4, i], Cm[5, i], Cm[6, i],
-                     Ce[0, i], Ce[1, i], Ce[2, i], Ce[3, i], Ce[4, i], Ce[5, i], Ce[6, i])
+    m0, m1, m2, m3, m4, m5, m6 = C[jm, 0, 0], C[jm, 1, 0], C[jm, 2, 0], C[jm, 3, 0], C[jm, 4, 0], C[jm, 5, 0], \
+        C[jm, 6, 0]
+    e0, e1, e2, e3, e4, e5, e6 = C[je, 0, 0], C[je, 1, 0], C[je, 2, 0], C[je, 3, 0], C[je, 4, 0], C[je, 5, 0], \
+        C[je, 6, 0]
+    K2, K3, K4 = K[0], K[1], K[2]
+    for b in prange(nblk):
+        _block(b * BLOCK, min(n, (b + 1) * BLOCK), W, Wn, K2, K3, K4, P, h, lim,
+               m0, m1, m2, m3, m4, m5, m6, e0, e1, e2, e3, e4, e5, e6)
+
+
+@njit(**_NB)
+def step_per_run(W, Wn, K, C, jm, je, P, h, lim):
+    """:func:`step` with per-run stage constants C (stages, 7, n) (serial, scalar)."""
+    n = W.shape[1]
+    K2, K3, K4 = K[0], K[1], K[2]
+    for i in range(n):
+        _block(i, i + 1, W, Wn, K2, K3, K4, P, h, lim,
+               C[jm, 0, i], C[jm, 1, i], C[jm, 2, i], C[jm, 3, i], C[jm, 4, i], C[jm, 5, i], C[jm, 6, i],
+               C[je, 0, i], C[je, 1, i], C[je, 2, i], C[je, 3, i], C[je, 4, i], C[je, 5, i], C[je, 6, i])
 
 
 @njit(**_NB)
