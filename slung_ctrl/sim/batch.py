@@ -810,7 +810,7 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
                    record_dt: float | None = None, t0: float = 0.0, restitution: float = 0.0,
                    converge_tol: float = DEFAULT_CONVERGE_TOL, settle_time: float | None = None,
                    divergence_bounds: dict | None = None, chunk_size: int = 4096,
-                   threads: int | None = None, kernel: str = "auto") -> BatchResult:
+                   threads: int = 1, kernel: str = "auto") -> BatchResult:
     """Simulate B closed-loop runs of the cascade on the planar hybrid model.
 
     Parameters
@@ -851,10 +851,12 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     chunk_size : int
         Runs per vectorised chunk of the numpy kernel (memory/cache trade-off); the compiled
         kernel uses chunks of at least :data:`COMPILED_CHUNK` runs.
-    threads : int, optional
+    threads : int
         numpy kernel: chunks simulated in parallel threads (numpy releases the GIL in its
-        kernels; default 1); compiled kernel: numba threads over the runs of a chunk (default
-        numba's NUMBA_NUM_THREADS, i.e. all cores), whose results do not depend on it.
+        kernels); compiled kernel: numba threads over the runs of a chunk (at most
+        NUMBA_NUM_THREADS), whose results do not depend on it. The compiled kernel
+        synchronises its threads once per step: on a machine whose cores are busy with other
+        processes 2 threads can be slower than 1 (analysis/bench/bench_kernel.py).
     kernel : "auto", "numpy" or "numba"
         Taut RK4 step of the load-position mode: the reference numpy kernel
         (:mod:`.kernel`) or the compiled one (:mod:`.kernel_numba`, needs numba: the
@@ -919,8 +921,7 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
         bounds.update({k: _positive(f"divergence_bounds[{k!r}]", v) for k, v in divergence_bounds.items()})
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
         raise ConfigError(f"`chunk_size` must be an integer >= 1, got {chunk_size!r}.")
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
-                                or threads < 1):
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise ConfigError(f"`threads` must be an integer >= 1, got {threads!r}.")
     for name, size in (("vehicle", _vehicle_batch(plant, "vehicle")),
                        ("controller_vehicle", _vehicle_batch(ctrl, "controller_vehicle")),
@@ -933,8 +934,6 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     compiled = nb is not None
     if compiled:
         chunk_size = max(chunk_size, COMPILED_CHUNK)
-    elif threads is None:
-        threads = 1
     h = horizon / n_steps
     rdt = DEFAULT_RECORD_DT if record_dt is None else _positive("record_dt", record_dt)
     every = max(1, int(round(rdt / h)))
@@ -1014,9 +1013,8 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
             before = numba.get_num_threads()
             # no more threads than work items (a thread wake-up per step costs more than a
             # few runs)
-            nth = numba.config.NUMBA_NUM_THREADS if threads is None else threads
-            numba.set_num_threads(max(1, min(nth, numba.config.NUMBA_NUM_THREADS, -(-max(c.n for c in chunks)
-                                                                                   // (2 * nb.BLOCK)))))
+            numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS,
+                                             -(-max(c.n for c in chunks) // (2 * nb.BLOCK)))))
             try:
                 for c in chunks:
                     c.run(out)
