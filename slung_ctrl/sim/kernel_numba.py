@@ -14,15 +14,17 @@ Scalar libm (sin, cos, atan2, asin: ~130 ns per stage together) would bound this
 numpy's speed, and libm calls stop LLVM from vectorising the loop over runs. So sin/cos,
 atan2 and asin are written out here in branch-free IEEE arithmetic (Cephes' minimax
 polynomials and rational functions, Cody-Waite reduction by pi/2): they are within a few ulp
-of libm (``tests/test_kernel_numba.py`` checks 1e-15 absolute) and inline into the step. They
-were written branch-free so that LLVM could vectorise the loop over runs; on numba 0.68 it
-does not (the loop body is too large), so the gain is from inlined arithmetic instead of libm
-calls and from the state held in registers. Plain IEEE operations, no FMA contraction: a
-run's bits do not depend on its place in the chunk or on the thread count. The reduction is exact for |angle| < 8e8 rad (the rate bound of
+of libm (``tests/test_kernel_numba.py`` checks 1e-15 absolute) and are inlined, branch-free,
+into one pass over the runs per RK4 stage, so that LLVM can vectorise those loops. Measured
+(analysis/bench/bench_kernel.py, a busy 2-core machine): only 1.1-1.2x the numpy kernel's
+trajectory-steps/s per core, 1.7x on the verify Monte Carlo, i.e. the loops are evidently not
+vectorised by numba 0.68 as hoped; that is the open item. Plain IEEE operations, no FMA
+contraction: a run's bits do not depend on its place in the chunk or on the thread count.
+The reduction is exact for |angle| < 8e8 rad (the rate bound of
 the divergence check keeps angles far below that). The two kernels agree to rounding;
 ``tests/test_kernel_numba.py`` holds their final states equal to 1e-9 over 10 s.
 
-Only imported when numba is installed (see :func:`available`); ``cache=True`` keeps the
+Only imported when numba is installed (``simulate_batch(kernel=...)`` chooses); ``cache=True`` keeps the
 compiled code on disk next to this file (``__pycache__``), so only the first call after an
 install compiles.
 """
@@ -202,8 +204,8 @@ def _block(lo, hi, W, Wn, K2, K3, K4, P, h, lim, m0, m1, m2, m3, m4, m5, m6, e0,
 
     W, Wn are (15, n): rows 0-7 the state, 8-11 the first-stage accelerations a1, 12 tp, 13
     and 14 sat_v and sat_f as 0.0 / 1.0; K2, K3, K4 (4, n) hold a2, a3, a4. One pass over the
-    runs per stage, each with one output array: loops LLVM vectorises (few run-time alias
-    checks, no calls left in the body).
+    runs per stage, each with one output array (few run-time alias checks, no calls left in
+    the body), meant for LLVM's loop vectoriser.
     """
     hh = 0.5 * h
     h4 = 0.25 * h * h
