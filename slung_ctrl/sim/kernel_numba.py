@@ -15,10 +15,11 @@ numpy's speed, and libm calls stop LLVM from vectorising the loop over runs. So 
 atan2 and asin are written out here in branch-free IEEE arithmetic (Cephes' minimax
 polynomials and rational functions, Cody-Waite reduction by pi/2): they are within a few ulp
 of libm (``tests/test_kernel_numba.py`` checks 1e-15 absolute) and are inlined, branch-free,
-into one pass over the runs per RK4 stage, so that LLVM can vectorise those loops. Measured
-(analysis/bench/bench_kernel.py, a busy 2-core machine): only 1.1-1.2x the numpy kernel's
-trajectory-steps/s per core, 1.7x on the verify Monte Carlo, i.e. the loops are evidently not
-vectorised by numba 0.68 as hoped; that is the open item. Plain IEEE operations, no FMA
+into one pass over the runs per RK4 stage, so that LLVM can vectorise those loops (the three
+stage passes vectorise, the update pass with its flag stores does not). Measured
+(analysis/bench/bench_kernel.py, a busy 2-core machine): ~1.5x the numpy kernel's
+trajectory-steps/s per busy core; the issue's 5x is not reached (open item).
+Plain IEEE operations, no FMA
 contraction: a run's bits do not depend on its place in the chunk or on the thread count.
 The reduction is exact for |angle| < 8e8 rad (the rate bound of
 the divergence check keeps angles far below that). The two kernels agree to rounding;
@@ -205,34 +206,39 @@ def _block(lo, hi, W, Wn, K2, K3, K4, P, h, lim, m0, m1, m2, m3, m4, m5, m6, e0,
     W, Wn are (15, n): rows 0-7 the state, 8-11 the first-stage accelerations a1, 12 tp, 13
     and 14 sat_v and sat_f as 0.0 / 1.0; K2, K3, K4 (4, n) hold a2, a3, a4. One pass over the
     runs per stage, each with one output array (few run-time alias checks, no calls left in
-    the body), meant for LLVM's loop vectoriser.
+    the body) and unsigned indices (numba's wraparound of negative indices would make the
+    addresses non-affine): loops LLVM's loop vectoriser takes (AVX2: 4 runs at a time).
     """
     hh = 0.5 * h
     h4 = 0.25 * h * h
     h2 = 0.5 * h * h
     h6 = h * h / 6.0
     hs = h / 6.0
-    for i in range(lo, hi):                     # a2 at (Q + h/2 V, V + h/2 a1)
+    for k in range(hi - lo):                     # a2 at (Q + h/2 V, V + h/2 a1)
+        i = np.uint64(lo + k)                   # unsigned (see the docstring)
         a0, a1, a2, a3, _, _, _ = _accel(
             i, W[4, i] * hh + W[0, i], W[5, i] * hh + W[1, i], W[6, i] * hh + W[2, i], W[7, i] * hh + W[3, i],
             W[8, i] * hh + W[4, i], W[9, i] * hh + W[5, i], W[10, i] * hh + W[6, i], W[11, i] * hh + W[7, i],
             m0, m1, m2, m3, m4, m5, m6, P, lim)
         K2[0, i], K2[1, i], K2[2, i], K2[3, i] = a0, a1, a2, a3
-    for i in range(lo, hi):                     # a3 at (Q + h/2 V + h^2/4 a1, V + h/2 a2)
+    for k in range(hi - lo):                     # a3 at (Q + h/2 V + h^2/4 a1, V + h/2 a2)
+        i = np.uint64(lo + k)                   # unsigned (see the docstring)
         a0, a1, a2, a3, _, _, _ = _accel(
             i, (W[4, i] * hh + W[0, i]) + W[8, i] * h4, (W[5, i] * hh + W[1, i]) + W[9, i] * h4,
             (W[6, i] * hh + W[2, i]) + W[10, i] * h4, (W[7, i] * hh + W[3, i]) + W[11, i] * h4,
             K2[0, i] * hh + W[4, i], K2[1, i] * hh + W[5, i], K2[2, i] * hh + W[6, i], K2[3, i] * hh + W[7, i],
             m0, m1, m2, m3, m4, m5, m6, P, lim)
         K3[0, i], K3[1, i], K3[2, i], K3[3, i] = a0, a1, a2, a3
-    for i in range(lo, hi):                     # a4 at (Q + h V + h^2/2 a2, V + h a3)
+    for k in range(hi - lo):                     # a4 at (Q + h V + h^2/2 a2, V + h a3)
+        i = np.uint64(lo + k)                   # unsigned (see the docstring)
         a0, a1, a2, a3, _, _, _ = _accel(
             i, K2[0, i] * h2 + (W[4, i] * h + W[0, i]), K2[1, i] * h2 + (W[5, i] * h + W[1, i]),
             K2[2, i] * h2 + (W[6, i] * h + W[2, i]), K2[3, i] * h2 + (W[7, i] * h + W[3, i]),
             K3[0, i] * h + W[4, i], K3[1, i] * h + W[5, i], K3[2, i] * h + W[6, i], K3[3, i] * h + W[7, i],
             e0, e1, e2, e3, e4, e5, e6, P, lim)
         K4[0, i], K4[1, i], K4[2, i], K4[3, i] = a0, a1, a2, a3
-    for i in range(lo, hi):                     # the update, then a1 of the next step
+    for k in range(hi - lo):                     # the update, then a1 of the next step
+        i = np.uint64(lo + k)                   # unsigned (see the docstring)
         t0 = W[8, i] + K2[0, i] + K3[0, i]
         t1 = W[9, i] + K2[1, i] + K3[1, i]
         t2 = W[10, i] + K2[2, i] + K3[2, i]
