@@ -46,9 +46,15 @@ Schema (SI units, radians); keys marked * are required::
       region: {load_position: 0.1, load_velocity: 0.1, load_angle: 0.1, quad_angle: 0.1}
       mass_error: {load_fraction*, max_offset*}  # optional: the steady load offset [m] caused by a
                                            # relative load-mass error must stay below max_offset
+      disk_margin: {gain_db, phase_deg}    # optional (at least one): balanced disk margin of every tier
+      sensitivity_peak: 2.0                # optional: largest Ms = ||1/(1+L)||_inf of every tier (> 1)
+      delay_margin: 0.01                   # optional: smallest delay margin [s] of every tier (> 0)
     simulation: {samples: 2000, horizon: 20.0, seed: 0, dt: 0.002}
     controller: {split: paper}             # tier-3 law of (37)-(38): "paper" (printed: all feedback
                                            # in A) or "mass_weighted" (erratum P3-5)
+                                           # rate_hz, delay_s: 0, pade_order: 4 (optional): the whole
+                                           # cascade sampled at rate_hz, commands applied delay_s late
+                                           # and held (slung_ctrl.params.ControllerTiming)
     synthesis: {...}                       # read by slung_ctrl.synth (bounds, budget, weights);
                                            # verification ignores it
 """
@@ -69,7 +75,7 @@ import numpy as np
 import yaml
 
 from .errors import ConfigError
-from .params import Gains, MassError, Region, Requirements, Vehicle
+from .params import ControllerTiming, DiskMarginRequirement, Gains, MassError, Region, Requirements, Vehicle
 
 __all__ = ["VerifyConfig", "ReferenceSpec", "SimulationSettings", "load", "loads", "read_text", "max_bytes_default",
            "CERTIFICATE_KEYS", "MAX_BYTES", "MAX_BYTES_ENV", "MAX_NODES", "MAX_DEPTH", "MAX_INT_DIGITS",
@@ -132,6 +138,7 @@ class VerifyConfig:
     requirements: Requirements = field(default_factory=Requirements)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     split: str                            # tier-3 law, "paper" or "mass_weighted": no default (the loader sets it)
+    timing: ControllerTiming | None       # sampled controller (None: continuous): no default (the loader sets it)
 
 
 #: Input size limit [bytes] of a gains file (a real one is ~2 kB); the environment variable
@@ -583,7 +590,8 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
 
     req = _mapping(doc, top.get("requirements"), "requirements", {
         "phase_margin_deg": False, "gain_margin_db": False, "tier_separation": False, "decay_rate": False,
-        "region": False, "mass_error": False})
+        "region": False, "mass_error": False, "disk_margin": False, "sensitivity_peak": False,
+        "delay_margin": False})
     rkw = {}
     for k in ("phase_margin_deg", "gain_margin_db"):
         if k in req:
@@ -602,6 +610,23 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
         me = _mapping(doc, req["mass_error"], "requirements.mass_error", {"load_fraction": True, "max_offset": True})
         rkw["mass_error"] = MassError(**{k: _number(doc, v, f"requirements.mass_error.{k}", positive=True)
                                          for k, v in me.items()})
+    if "disk_margin" in req:
+        dm = _mapping(doc, req["disk_margin"], "requirements.disk_margin", {"gain_db": False, "phase_deg": False})
+        if not dm:
+            raise doc.error("requirements.disk_margin", "requirements.disk_margin needs gain_db or phase_deg (or both).")
+        dkw = {k: _number(doc, v, f"requirements.disk_margin.{k}", positive=True) for k, v in dm.items()}
+        if dkw.get("phase_deg", 0.0) > 90.0:
+            raise doc.error("requirements.disk_margin.phase_deg",
+                            f"requirements.disk_margin.phase_deg must be <= 90 (a disk's phase figure is below 90 deg), "
+                            f"got {_fmt(dkw['phase_deg'])}.")
+        rkw["disk_margin"] = DiskMarginRequirement(**dkw)
+    if "sensitivity_peak" in req:
+        rkw["sensitivity_peak"] = _number(doc, req["sensitivity_peak"], "requirements.sensitivity_peak")
+        if not rkw["sensitivity_peak"] > 1.0:
+            raise doc.error("requirements.sensitivity_peak", "requirements.sensitivity_peak must be > 1 (Ms >= 1 for "
+                                                             f"every loop with L -> 0), got {_fmt(rkw['sensitivity_peak'])}.")
+    if "delay_margin" in req:
+        rkw["delay_margin"] = _number(doc, req["delay_margin"], "requirements.delay_margin", positive=True)
     requirements = Requirements(**rkw)
 
     sim = _mapping(doc, top.get("simulation"), "simulation",
@@ -628,10 +653,26 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
                         f"simulation.horizon / simulation.dt must be at most {MAX_STEPS} RK4 steps, got "
                         f"{simulation.horizon:g} / {simulation.dt:g} = {steps:.4g}.")
 
-    ctl = _mapping(doc, top.get("controller"), "controller", {"split": False})
+    ctl = _mapping(doc, top.get("controller"), "controller",
+                   {"split": False, "rate_hz": False, "delay_s": False, "pade_order": False})
     split = ctl.get("split", "paper")
     if split not in ("paper", "mass_weighted"):
         raise doc.error("controller.split", f"controller.split must be 'paper' or 'mass_weighted', got {_fmt(split)}.")
+    timing = None
+    if "rate_hz" in ctl:
+        tkw = {"rate_hz": _number(doc, ctl["rate_hz"], "controller.rate_hz", positive=True)}
+        if "delay_s" in ctl:
+            tkw["delay_s"] = _number(doc, ctl["delay_s"], "controller.delay_s", nonneg=True)
+        if "pade_order" in ctl:
+            tkw["pade_order"] = _int(doc, ctl["pade_order"], "controller.pade_order", 1)
+            if tkw["pade_order"] > 8:
+                raise doc.error("controller.pade_order", f"controller.pade_order must be an integer in 1..8, "
+                                                         f"got {tkw['pade_order']}.")
+        timing = ControllerTiming(**tkw)
+    else:
+        for k in ("delay_s", "pade_order"):
+            if k in ctl:
+                raise doc.error(f"controller.{k}", f"controller.{k} needs controller.rate_hz (the sample rate).")
 
     name = top.get("name", Path(source).stem)
     if not isinstance(name, str) or not name.strip():
@@ -641,7 +682,8 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
                                 f"report folders and JUnit suites), got {_fmt(name)}.")
     return VerifyConfig(name=name, source=source, sha256=hashlib.sha256(text.encode()).hexdigest(),
                         vehicle=vehicle, gains=gains, reference=reference, certificate=certificate,
-                        requirements=requirements, simulation=simulation, split=split, **limits)
+                        requirements=requirements, simulation=simulation, split=split, timing=timing,
+                        **limits)
 
 
 #: Sampling step [s] of the reference's nominal thrust range (the verifier's ``REFERENCE_DT``).

@@ -13,7 +13,8 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["Vehicle", "Gains", "Region", "MassError", "Requirements", "HUMMINGBIRD"]
+__all__ = ["Vehicle", "Gains", "Region", "MassError", "DiskMarginRequirement", "Requirements", "ControllerTiming",
+           "HUMMINGBIRD"]
 
 
 def _check_positive(name: str, value: object) -> np.ndarray:
@@ -237,6 +238,45 @@ class MassError:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class DiskMarginRequirement:
+    """Minimum balanced disk margin of every tier's loop, as its gain and phase figures.
+
+    The balanced disk (skew 0, Seiler, Packard and Gahinet, IEEE CSM 2020) of size alpha
+    guarantees stability for every simultaneous gain factor in [(1 - a/2)/(1 + a/2),
+    (1 + a/2)/(1 - a/2)] and phase change within +-2 atan(a/2): both figures grow with alpha,
+    so either one alone is a bound on alpha. Giving both (``{gain_db: 6, phase_deg: 35}``)
+    gates each figure in its own unit, which is how the numbers are read; the phase figure is
+    the stricter one for the usual pairs (alpha = 0.63 for 35 deg, 0.67 for 6 dB).
+
+    Parameters
+    ----------
+    gain_db : float, optional
+        Minimum disk-based gain margin [dB] (> 0).
+    phase_deg : float, optional
+        Minimum disk-based phase margin [deg] (in (0, 90]).
+    """
+
+    gain_db: float | None = None
+    phase_deg: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.gain_db is None and self.phase_deg is None:
+            raise ConfigError("`requirements.disk_margin` needs gain_db or phase_deg (or both).")
+        for name, hi in (("gain_db", np.inf), ("phase_deg", 90.0)):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            v = float(v)
+            if not (np.isfinite(v) and 0.0 < v <= hi):
+                raise ConfigError(f"`requirements.disk_margin.{name}` must be a finite number in (0, {hi:g}], "
+                                  f"got {v!r}.")
+            object.__setattr__(self, name, v)
+
+    def as_dict(self) -> dict:
+        return {"gain_db": self.gain_db, "phase_deg": self.phase_deg}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Requirements:
     """What makes the verification gate pass (defaults as documented in the README).
 
@@ -255,6 +295,12 @@ class Requirements:
     mass_error : MassError, optional
         Required robustness to a load-mass error (None: the offset for a 10 % error is
         reported, not required).
+    disk_margin : DiskMarginRequirement, optional
+        Minimum balanced disk margin of every tier (None: reported, not required).
+    sensitivity_peak : float, optional
+        Largest accepted Ms = ||1/(1 + L)||_inf of every tier (> 1; None: reported, not required).
+    delay_margin : float, optional
+        Minimum delay margin [s] (phase margin / crossover) of every tier (> 0; None: reported).
     """
 
     phase_margin_deg: float = 45.0
@@ -263,10 +309,24 @@ class Requirements:
     decay_rate: float = 0.05
     region: Region = field(default_factory=Region)
     mass_error: MassError | None = None
+    disk_margin: DiskMarginRequirement | None = None
+    sensitivity_peak: float | None = None
+    delay_margin: float | None = None
 
     def __post_init__(self) -> None:
         if self.mass_error is not None and not isinstance(self.mass_error, MassError):
             raise ConfigError(f"`requirements.mass_error` must be a MassError, got {type(self.mass_error).__name__}.")
+        if self.disk_margin is not None and not isinstance(self.disk_margin, DiskMarginRequirement):
+            raise ConfigError("`requirements.disk_margin` must be a DiskMarginRequirement, got "
+                              f"{type(self.disk_margin).__name__}.")
+        for name, lo in (("sensitivity_peak", 1.0), ("delay_margin", 0.0)):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            v = float(v)
+            if not (np.isfinite(v) and v > lo):
+                raise ConfigError(f"`requirements.{name}` must be a finite number > {lo:g}, got {v!r}.")
+            object.__setattr__(self, name, v)
         for name in ("phase_margin_deg", "gain_margin_db", "tier_separation", "decay_rate"):
             v = float(getattr(self, name))
             if not np.isfinite(v):
@@ -276,3 +336,57 @@ class Requirements:
             raise ConfigError(f"`requirements.tier_separation` must be >= 1, got {self.tier_separation!r}.")
         if self.decay_rate < 0.0:
             raise ConfigError(f"`requirements.decay_rate` must be >= 0, got {self.decay_rate!r}.")
+
+
+#: Pade order of the hold and latency in the linear analysis when the config gives none.
+DEFAULT_PADE_ORDER = 4
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ControllerTiming:
+    """A sampled controller: the whole cascade is one discrete controller.
+
+    Every tier is computed from the state sampled at t_k = k / rate_hz; the commands (f, M)
+    reach the plant at t_k + delay_s and are held (zero-order) until the next command arrives.
+    The linear analysis models this as H(s) = ZOH(s) e^{-s delay} with both exponentials by
+    [n/n] Pade approximants of order ``pade_order`` (:mod:`slung_ctrl.verify.sampled`).
+
+    Parameters
+    ----------
+    rate_hz : float
+        Update rate [Hz] (> 0).
+    delay_s : float
+        Latency [s] from the sample to the applied command (>= 0).
+    pade_order : int
+        Order n of the [n/n] Pade approximants (1..8).
+    """
+
+    rate_hz: float
+    delay_s: float = 0.0
+    pade_order: int = DEFAULT_PADE_ORDER
+
+    def __post_init__(self) -> None:
+        if isinstance(self.rate_hz, bool) or not (np.isfinite(float(self.rate_hz)) and float(self.rate_hz) > 0.0):
+            raise ConfigError(f"`controller.rate_hz` must be a finite number > 0, got {self.rate_hz!r}.")
+        if isinstance(self.delay_s, bool) or not (np.isfinite(float(self.delay_s)) and float(self.delay_s) >= 0.0):
+            raise ConfigError(f"`controller.delay_s` must be a finite number >= 0, got {self.delay_s!r}.")
+        if isinstance(self.pade_order, bool) or int(self.pade_order) != self.pade_order \
+                or not 1 <= int(self.pade_order) <= 8:
+            raise ConfigError(f"`controller.pade_order` must be an integer in 1..8, got {self.pade_order!r}.")
+        object.__setattr__(self, "rate_hz", float(self.rate_hz))
+        object.__setattr__(self, "delay_s", float(self.delay_s))
+        object.__setattr__(self, "pade_order", int(self.pade_order))
+
+    @property
+    def period(self) -> float:
+        """Sample period T = 1 / rate_hz [s]."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def effective_delay(self) -> float:
+        """Latency plus the hold's mean delay T/2 [s] (the phase cost at low frequency)."""
+        return self.delay_s + 0.5 * self.period
+
+    def to_dict(self) -> dict:
+        return {"rate_hz": self.rate_hz, "delay_s": self.delay_s, "pade_order": self.pade_order,
+                "effective_delay_s": self.effective_delay}

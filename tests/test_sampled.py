@@ -6,7 +6,7 @@ import pytest
 
 from slung_ctrl import Gains, Vehicle
 from slung_ctrl.verify.linear import tier_loops
-from slung_ctrl.verify.sampled import ControllerTiming, hold_and_delay, pade
+from slung_ctrl.verify.sampled import ControllerTiming, actuator, hold_and_delay, pade
 
 VEHICLE = Vehicle(quad_mass=0.5, load_mass=0.09, cable_length=1.0, quad_inertia=0.0023)
 GAINS = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.02, 0.12))
@@ -49,7 +49,7 @@ def exact_attitude_pm(rate_hz, delay_samples):
 @pytest.mark.parametrize("rate_hz,delay_s", [(500.0, 0.002), (1000.0, 0.003), (250.0, 0.004)])
 def test_attitude_pm_matches_the_exact_discretisation(rate_hz, delay_s):
     timing = ControllerTiming(rate_hz=rate_hz, delay_s=delay_s)
-    loops = tier_loops(VEHICLE, GAINS, split="paper", backend="numpy", actuator=timing.actuator())
+    loops = tier_loops(VEHICLE, GAINS, split="paper", backend="numpy", actuator=actuator(timing))
     exact = exact_attitude_pm(rate_hz, round(delay_s * rate_hz))
     assert loops["quad_attitude"].analysis.pm_deg == pytest.approx(exact, abs=TOL_PM_PADE_DEG)
 
@@ -62,7 +62,7 @@ def test_fast_sampling_agrees_with_continuous(split):
     T = 1e-3
     cont = tier_loops(VEHICLE, GAINS, split=split, backend="numpy")
     fast = tier_loops(VEHICLE, GAINS, split=split, backend="numpy",
-                      actuator=ControllerTiming(rate_hz=1.0 / T).actuator())
+                      actuator=actuator(ControllerTiming(rate_hz=1.0 / T)))
     for name in cont:
         a, b = cont[name].analysis, fast[name].analysis
         assert b.stable
@@ -83,7 +83,7 @@ def test_slow_sampling_with_latency_breaks_the_attitude_tier():
     # 100 Hz with 10 ms: the hold and latency cost ~ w_c (T/2 + tau) = 92.6 x 0.015 rad = 80 deg
     # of the attitude loop's 65 deg phase margin. The exact discretisation agrees: unstable.
     loops = tier_loops(VEHICLE, GAINS, split="paper", backend="numpy",
-                       actuator=ControllerTiming(rate_hz=100.0, delay_s=0.010).actuator())
+                       actuator=actuator(ControllerTiming(rate_hz=100.0, delay_s=0.010)))
     a = loops["quad_attitude"].analysis
     assert (not a.stable) or a.pm_deg < 0.0
     assert exact_attitude_pm(100.0, 1) == -np.inf

@@ -134,7 +134,7 @@ def _hover_loop(gains, split="paper", thrust_max=None, thrust_min=None, moment_m
     from slung_ctrl.control import Cascade
 
     return Cascade(gains=gains, vehicle=HUMMINGBIRD, reference=references.hover(), split=split,
-                   thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
+                   thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max, timing=None)
 
 
 @pytest.mark.parametrize("split", ["paper", "mass_weighted"])

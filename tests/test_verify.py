@@ -178,7 +178,7 @@ def test_tier_loops_match_the_full_linearisation(g, split):
     # bind at hover, is that same one
     for lim in ((None, None), (15.0, 1.0)):
         loop = cascade.Cascade(gains=g, vehicle=HUMMINGBIRD, reference=references.hover(), split=split,
-                               thrust_max=lim[0], thrust_min=None, moment_max=lim[1])
+                               thrust_max=lim[0], thrust_min=None, moment_max=lim[1], timing=None)
         np.testing.assert_array_equal(linear.closed_loop_jacobian(loop), J2)
 
 

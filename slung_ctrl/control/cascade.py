@@ -68,7 +68,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..models import planar as _model
-from ..params import Gains, Vehicle
+from ..params import ControllerTiming, Gains, Vehicle
 
 __all__ = [
     "MODES", "SPLITS", "F_FLOOR", "REQUIRED_ORDER", "ActuatorLimits", "Feedforward",
@@ -543,6 +543,9 @@ class Cascade:
         Actuator limits [N], [N], [N m] as the gains file gives them (None: none). The
         simulated controller clips f to [0, thrust_max] and |M| to moment_max
         (:attr:`limits`); ``thrust_min`` is a floor the certificate must prove, not a clip.
+    timing : ControllerTiming or None
+        The sampled controller (rate, latency; the whole cascade is one discrete controller whose
+        commands are held) or None for the continuous-time controller.
     """
 
     gains: Gains
@@ -552,8 +555,12 @@ class Cascade:
     thrust_max: float | None
     thrust_min: float | None
     moment_max: float | None
+    timing: ControllerTiming | None
 
     def __post_init__(self) -> None:
+        if self.timing is not None and not isinstance(self.timing, ControllerTiming):
+            raise ConfigError(f"`timing` must be a slung_ctrl.params.ControllerTiming or None, got "
+                              f"{type(self.timing).__name__}.")
         check_gains(self.gains)
         check_reference(self.reference)
         check_split(self.split)

@@ -67,7 +67,8 @@ def build_closed_loop(cfg: VerifyConfig):
     from ..control import Cascade
 
     return Cascade(gains=cfg.gains, vehicle=cfg.vehicle, reference=build_reference(cfg.reference), split=cfg.split,
-                   thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max)
+                   thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max,
+                   timing=cfg.timing)
 
 
 def certify(loop, region, rate: float, *, ref=None, **settings):
@@ -107,8 +108,22 @@ def _linear_checks(cfg: VerifyConfig, loop, flag, quick: bool = False) -> tuple[
         f = flag.thrust[:, 0]
         kappas = {"kappa_min": float(f.min() / (veh.quad_mass * veh.cable_length)),
                   "kappa_max": float(f.max() / (veh.quad_mass * veh.cable_length))}
-    rep = linear.analyse(veh, gains, kappas, split=loop.split, backend="numpy" if quick else "control")
-    checks, out = [], {"points": {}, "separation": rep.separation}
+    actuator, timed = None, ""
+    if loop.timing is not None:
+        from .sampled import actuator as _hold
+
+        actuator = _hold(loop.timing)
+        timed = (f"; sampled controller {loop.timing.rate_hz:g} Hz, latency {1e3 * loop.timing.delay_s:.4g} ms "
+                 f"(effective delay {1e3 * loop.timing.effective_delay:.4g} ms with the hold's T/2), "
+                 f"hold and latency by [{loop.timing.pade_order}/{loop.timing.pade_order}] Pade where f and M "
+                 "reach the plant")
+    rep = linear.analyse(veh, gains, kappas, split=loop.split, backend="numpy" if quick else "control",
+                         actuator=actuator)
+    checks, out = [], {"points": {}, "separation": rep.separation,
+                       "timing": None if loop.timing is None else {
+                           **loop.timing.to_dict(), "model": "the whole cascade is one discrete controller: every "
+                           "tier from the same sample, (f, M) applied delay_s late and held one period; H(s) = "
+                           "ZOH(s) exp(-s delay_s) by Pade between the commands and the plant, in every tier"}}
     for label, (kap, loops) in rep.points.items():
         out["points"][label] = {"kappa": kap, "tiers": {k: t.analysis.to_dict() for k, t in loops.items()}}
         for tier, tier_loop in loops.items():
@@ -116,11 +131,15 @@ def _linear_checks(cfg: VerifyConfig, loop, flag, quick: bool = False) -> tuple[
             pre = f"linear.{label}.{tier}"
             checks.append(_check(f"{pre}.stable", "pass" if a.stable else "fail", float(a.stable), 1.0,
                                  1.0 if a.stable else -1.0, "",
-                                 "closed-loop poles of the tier with its inner tiers closed in the open left half plane"))
+                                 "closed-loop poles of the tier with its inner tiers closed in the open left half plane"
+                                 + timed))
             checks.append(_ge(f"{pre}.phase_margin", a.pm_deg, req.phase_margin_deg, "deg",
-                              f"phase margin at crossover {a.wgc:.4g} rad/s"))
+                              f"phase margin at crossover {a.wgc:.4g} rad/s" + timed))
             checks.append(_ge(f"{pre}.gain_margin", a.gm_db, req.gain_margin_db, "dB",
-                              "exact root-locus gain margin, the smaller of raising and lowering the loop gain"))
+                              "exact root-locus gain margin, the smaller of raising and lowering the loop gain" + timed))
+            shape_checks, shape = _loop_shape_checks(pre, tier_loop, req, timed)
+            checks.extend(shape_checks)
+            out["points"][label]["tiers"][tier]["loop_shape"] = shape
         sep = rep.separation[label]
         for pair, r in sep.items():
             checks.append(_ge(f"linear.{label}.separation.{pair.replace('/', '_over_')}", r, req.tier_separation, "",
@@ -139,6 +158,60 @@ def _linear_checks(cfg: VerifyConfig, loop, flag, quick: bool = False) -> tuple[
                          "1/s", detail))
     checks.append(_mass_error_check(cfg, loop))
     return checks, out
+
+
+def _le(id, value, threshold, unit, detail, required=True) -> CheckResult:
+    """value <= threshold, relative margin; NaN (not computable) fails."""
+    if np.isnan(value):
+        return _check(id, "fail", value, threshold, float("nan"), unit, detail + " (not computable)", required)
+    margin = -np.inf if np.isinf(value) else (threshold - value) / max(abs(threshold), 1e-300)
+    return _check(id, "pass" if value < threshold else "fail", value, threshold, margin, unit,
+                  detail + "; margin: relative", required)
+
+
+def _gate_or_info(row: CheckResult, threshold) -> CheckResult:
+    """A loop-shape row: gating when its requirement is given, else info (not required)."""
+    if threshold is not None:
+        return row
+    return dataclasses.replace(row, status="info", threshold=float("nan"), margin=float("nan"), required=False,
+                               detail=row.detail.replace("; margin: relative", "") + "; not required")
+
+
+def _loop_shape_checks(pre: str, tier_loop, req, timed: str = "") -> tuple[list, dict | None]:
+    """Balanced disk margin, Ms, Mt and delay margin rows of one tier loop (:func:`.loopshape.loop_shape`,
+    exact, numpy only); they gate under requirements.disk_margin / sensitivity_peak / delay_margin."""
+    from . import loopshape
+
+    a = tier_loop.analysis
+    dm = req.disk_margin
+    nan = float("nan")
+    if a.stable:
+        ls = loopshape.loop_shape(tier_loop.L_num, tier_loop.L_den)
+        d = ls.disk
+        alpha, gdb, pdeg, ms, mt = d.alpha, d.gain_db, d.phase_deg, ls.ms, ls.mt
+        shape = ls.to_dict()
+        where = (f"balanced disk (skew 0) alpha = {alpha:.4g} at {d.w:.4g} rad/s, gain factors "
+                 f"[{d.gamma_min:.4g}, {d.gamma_max:.4g}]")
+    else:
+        alpha = gdb = pdeg = ms = mt = nan
+        shape, where = None, "closed loop unstable: no loop shape"
+    rows = [
+        _gate_or_info(_ge(f"{pre}.disk_gain_margin", gdb, nan if dm is None or dm.gain_db is None else dm.gain_db,
+                          "dB", f"disk-based gain margin; {where}" + timed),
+                      None if dm is None else dm.gain_db),
+        _gate_or_info(_ge(f"{pre}.disk_phase_margin", pdeg, nan if dm is None or dm.phase_deg is None else dm.phase_deg,
+                          "deg", f"disk-based phase margin (simultaneous with the gain figure); {where}" + timed),
+                      None if dm is None else dm.phase_deg),
+        _gate_or_info(_le(f"{pre}.sensitivity_peak", ms, nan if req.sensitivity_peak is None else req.sensitivity_peak,
+                          "", "Ms = ||1/(1 + L)||_inf (1/Ms is the distance of L(jw) from -1)" + timed),
+                      req.sensitivity_peak),
+        _check(f"{pre}.comp_sensitivity_peak", "info", mt, nan, nan, "",
+               "Mt = ||L/(1 + L)||_inf at the break point; reported, never gating" + timed, required=False),
+        _gate_or_info(_ge(f"{pre}.delay_margin", a.delay_margin, nan if req.delay_margin is None else req.delay_margin,
+                          "s", f"extra pure delay the loop tolerates: phase margin / crossover {a.wgc:.4g} rad/s"
+                          + timed), req.delay_margin),
+    ]
+    return rows, shape
 
 
 def mass_error_offset(vehicle, gains, load_fraction: float) -> float:
@@ -319,9 +392,18 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
                                  "decay_rate": cfg.requirements.decay_rate,
                                  "region": cfg.requirements.region.as_dict(),
                                  "mass_error": (None if cfg.requirements.mass_error is None
-                                                else cfg.requirements.mass_error.as_dict())},
+                                                else cfg.requirements.mass_error.as_dict()),
+                                 "disk_margin": (None if cfg.requirements.disk_margin is None
+                                                 else cfg.requirements.disk_margin.as_dict()),
+                                 "sensitivity_peak": cfg.requirements.sensitivity_peak,
+                                 "delay_margin": cfg.requirements.delay_margin},
                 "reference": {"kind": cfg.reference.kind, **dict(cfg.reference.params)},
-                "controller": {"split": loop.split},
+                "controller": {"split": loop.split,
+                               "timing": None if loop.timing is None else loop.timing.to_dict(),
+                               "timing_model": ("continuous-time controller" if loop.timing is None else
+                                                "the whole cascade is one discrete controller; the hold and latency "
+                                                "sit where f and M reach the plant (linear: ZOH x delay by Pade; "
+                                                "simulation: commands held and applied delay_s late)")},
                 "constants": cond["constants"]}
     return VerifyReport(name=cfg.name, source=cfg.source, sha256=cfg.sha256, verdict=verdict_of(checks), checks=checks,
                         region=region, monte_carlo=mc, linear=lin, certificates=certificates, settings=settings,

@@ -375,13 +375,14 @@ class LinearReport:
 
 
 def analyse(vehicle: Vehicle, gains: Gains, kappas: dict[str, float] | None = None, *,
-            split: str, backend: str = "control") -> LinearReport:
-    """Tier loops at hover (and at extra operating points ``kappas``: label -> kappa)."""
+            split: str, backend: str = "control", actuator: tuple | None = None) -> LinearReport:
+    """Tier loops at hover (and at extra operating points ``kappas``: label -> kappa);
+    ``actuator`` as in :func:`tier_loops` (every point, every tier)."""
     pts = {"hover": vehicle.hover_thrust / (vehicle.quad_mass * vehicle.cable_length)}
     pts.update(kappas or {})
     points, sep = {}, {}
     for label, kap in pts.items():
-        loops = tier_loops(vehicle, gains, kappa=kap, split=split, backend=backend)
+        loops = tier_loops(vehicle, gains, kappa=kap, split=split, backend=backend, actuator=actuator)
         points[label] = (kap, loops)
         bw = {k: loops[k].analysis.bandwidth for k in loops}
         sep[label] = {"quad_attitude/load_attitude": bw["quad_attitude"] / bw["load_attitude"],

@@ -16,14 +16,13 @@ the attitude loop (python-control ``sample_system``) for delays of whole samples
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from math import factorial
 
 import numpy as np
 
-__all__ = ["ControllerTiming", "pade", "hold_and_delay"]
+from ..params import DEFAULT_PADE_ORDER, ControllerTiming
 
-DEFAULT_PADE_ORDER = 4
+__all__ = ["ControllerTiming", "pade", "hold_and_delay", "actuator"]
 
 
 def _pade_poly(n: int) -> np.ndarray:
@@ -62,30 +61,7 @@ def hold_and_delay(period: float, delay: float, order: int = DEFAULT_PADE_ORDER)
     return np.polymul(hold_num, dn), np.polymul(hold_den, dd)
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class ControllerTiming:
-    """A sampled controller: update rate [Hz], latency [s] from sample to applied command, and
-    the Pade order used for the linear analysis."""
-
-    rate_hz: float
-    delay_s: float = 0.0
-    pade_order: int = DEFAULT_PADE_ORDER
-
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.rate_hz) and self.rate_hz > 0.0):
-            raise ValueError(f"`rate_hz` must be a finite number > 0, got {self.rate_hz!r}.")
-        if not (np.isfinite(self.delay_s) and self.delay_s >= 0.0):
-            raise ValueError(f"`delay_s` must be a finite number >= 0, got {self.delay_s!r}.")
-        if not 1 <= int(self.pade_order) <= 8:
-            raise ValueError(f"`pade_order` must be in 1..8, got {self.pade_order!r}.")
-
-    @property
-    def period(self) -> float:
-        return 1.0 / self.rate_hz
-
-    def actuator(self) -> tuple[np.ndarray, np.ndarray]:
-        """H(s) of the hold and latency, for ``tier_loops(actuator=...)``."""
-        return hold_and_delay(self.period, self.delay_s, self.pade_order)
-
-    def to_dict(self) -> dict:
-        return {"rate_hz": float(self.rate_hz), "delay_s": float(self.delay_s), "pade_order": int(self.pade_order)}
+def actuator(timing: ControllerTiming) -> tuple[np.ndarray, np.ndarray]:
+    """H(s) of a :class:`slung_ctrl.params.ControllerTiming`'s hold and latency, for
+    ``tier_loops(actuator=...)``."""
+    return hold_and_delay(timing.period, timing.delay_s, timing.pade_order)

@@ -1,0 +1,162 @@
+"""The loop-shape gate (#12 part 2) and the sampled controller's linear analysis (#12 part 3)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slung_ctrl import ConfigError, config
+from slung_ctrl.verify import checks, linear, loopshape, sampled
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+CERTIFIED = (EXAMPLES / "hummingbird-certified.yaml").read_text()
+DISK_TOL = 1e-9          # exact loop shape vs python-control on a grid holding the worst frequency
+SAMPLED_REL_TOL = 0.02   # the bar: 1 kHz, zero delay, within 2 % of the continuous loop
+ATTITUDE_HOLD_REL_TOL = 0.05  # the attitude tier's figures at 1 kHz: the hold's w_c T/2 costs ~4 % of its PM
+
+
+def _lin(text, source="g.yaml"):
+    from slung_ctrl.flatness import planar as flat
+
+    cfg = config.loads(text, source)
+    loop = checks.build_closed_loop(cfg)
+    t = np.linspace(0, 1, 3)
+    flag = flat.flag(loop.reference.flat(t), cfg.vehicle, t=t)
+    rows, out = checks._linear_checks(cfg, loop, flag)
+    return cfg, loop, {r.id: r for r in rows}, out
+
+
+def _with(text, requirements="", controller=""):
+    if requirements:
+        text = text.replace("requirements:\n", "requirements:\n" + requirements)
+    if controller:
+        text += f"controller: {controller}\n"
+    return text
+
+
+def test_loop_shape_rows_are_info_without_requirements():
+    _, _, rows, out = _lin(CERTIFIED)
+    for tier in ("quad_attitude", "load_attitude", "load_position", "load_position_vertical"):
+        for key in ("disk_gain_margin", "disk_phase_margin", "sensitivity_peak", "comp_sensitivity_peak",
+                    "delay_margin"):
+            r = rows[f"linear.hover.{tier}.{key}"]
+            assert r.status == "info" and not r.required and np.isfinite(r.value)
+        assert out["points"]["hover"]["tiers"][tier]["loop_shape"]["disk"]["alpha"] > 0
+    assert out["timing"] is None
+
+
+def test_gate_json_disk_margins_equal_python_control_per_tier():
+    ct = pytest.importorskip("control")
+    cfg, loop, _, out = _lin(CERTIFIED)
+    loops = linear.tier_loops(loop.vehicle, loop.gains, split=loop.split)
+    for tier, tl in loops.items():
+        js = out["points"]["hover"]["tiers"][tier]["loop_shape"]
+        w = js["disk"]["w"]
+        grid = np.logspace(-3, 5, 4001)
+        if isinstance(w, float) and w > 0:
+            grid = np.unique(np.concatenate([grid, [w]]))
+        alpha, gdb, pdeg = ct.disk_margins(tl.L, grid, skew=0.0)
+        np.testing.assert_allclose(js["disk"]["alpha"], float(alpha), rtol=DISK_TOL)
+        np.testing.assert_allclose(js["disk"]["gain_db"], float(gdb), rtol=DISK_TOL)
+        np.testing.assert_allclose(js["disk"]["phase_deg"], float(pdeg), rtol=DISK_TOL)
+        # Ms from python-control's frequency response: never above the exact peak, equal at its frequency
+        S = 1 / (1 + tl.L)
+        assert np.abs(S(1j * grid)).max() <= js["ms"] * (1 + DISK_TOL)
+        if isinstance(js["ms_w"], float):
+            np.testing.assert_allclose(abs(S(1j * js["ms_w"])), js["ms"], rtol=DISK_TOL)
+
+
+def test_requirements_gate_both_ways():
+    _, _, rows, _ = _lin(CERTIFIED)
+    ms = rows["linear.hover.quad_attitude.sensitivity_peak"].value
+    pdeg = min(rows[f"linear.hover.{t}.disk_phase_margin"].value for t in
+               ("quad_attitude", "load_attitude", "load_position", "load_position_vertical"))
+    dmin = min(rows[f"linear.hover.{t}.delay_margin"].value for t in
+               ("quad_attitude", "load_attitude", "load_position", "load_position_vertical"))
+    worst_ms = max(rows[f"linear.hover.{t}.sensitivity_peak"].value for t in
+                   ("quad_attitude", "load_attitude", "load_position", "load_position_vertical"))
+    assert ms >= 1.0
+    ok = (f"  disk_margin: {{phase_deg: {pdeg * 0.999}}}\n  sensitivity_peak: {worst_ms * 1.001}\n"
+          f"  delay_margin: {dmin * 0.999}\n")
+    _, _, rows_ok, _ = _lin(_with(CERTIFIED, ok))
+    gate = [r for r in rows_ok.values() if r.id.endswith(("disk_phase_margin", ".sensitivity_peak", "delay_margin"))]
+    assert gate and all(r.required and r.status == "pass" for r in gate)
+    assert all(not r.required for r in rows_ok.values() if r.id.endswith("disk_gain_margin"))  # gain_db not given
+    bad = (f"  disk_margin: {{phase_deg: {pdeg * 1.001}, gain_db: 1}}\n  sensitivity_peak: {worst_ms * 0.999}\n"
+           f"  delay_margin: {dmin * 1.001}\n")
+    _, _, rows_bad, _ = _lin(_with(CERTIFIED, bad))
+    for key in ("disk_phase_margin", ".sensitivity_peak", "delay_margin"):
+        assert sum(r.status == "fail" for r in rows_bad.values() if r.id.endswith(key)) >= 1, key
+    assert all(r.status == "pass" and r.required for r in rows_bad.values() if r.id.endswith("disk_gain_margin"))
+
+
+@pytest.mark.parametrize("req,key,what", [
+    ("  disk_margin: {phase: 30}\n", "requirements.disk_margin.phase", "unknown key (did you mean 'phase_deg'?)"),
+    ("  disk_margin: {}\n", "requirements.disk_margin", "needs gain_db or phase_deg"),
+    ("  disk_margin: {phase_deg: 120}\n", "requirements.disk_margin.phase_deg", "must be <= 90"),
+    ("  disk_margin: {gain_db: -1}\n", "requirements.disk_margin.gain_db", "must be > 0"),
+    ("  sensitivity_peak: 0.9\n", "requirements.sensitivity_peak", "must be > 1"),
+    ("  delay_margin: fast\n", "requirements.delay_margin", "must be a finite number"),
+])
+def test_requirement_errors_name_file_line_and_key(req, key, what):
+    text = _with(CERTIFIED, req)
+    with pytest.raises(ConfigError) as exc:
+        config.loads(text, "gains.yaml")
+    msg = str(exc.value)
+    line = next(i + 1 for i, s in enumerate(text.splitlines()) if s == req.rstrip("\n"))
+    assert msg.startswith(f"gains.yaml:{line}: {key}"), msg
+    assert what in msg and "\n" not in msg
+
+
+@pytest.mark.parametrize("ctl,key,what", [
+    ("{rate_hz: 0}", "controller.rate_hz", "must be > 0"),
+    ("{rate_hz: 500, delay_s: -0.001}", "controller.delay_s", "must be >= 0"),
+    ("{rate_hz: 500, pade_order: 9}", "controller.pade_order", "1..8"),
+    ("{delay_s: 0.003}", "controller.delay_s", "needs controller.rate_hz"),
+    ("{rate: 500}", "controller.rate", "unknown key"),
+])
+def test_controller_timing_errors(ctl, key, what):
+    with pytest.raises(ConfigError) as exc:
+        config.loads(_with(CERTIFIED, controller=ctl), "gains.yaml")
+    msg = str(exc.value)
+    assert key in msg and what in msg and msg.startswith("gains.yaml:"), msg
+
+
+def test_controller_timing_is_carried_by_the_spec():
+    cfg = config.loads(_with(CERTIFIED, controller="{split: paper, rate_hz: 500, delay_s: 0.003}"), "g.yaml")
+    assert cfg.timing.rate_hz == 500.0 and cfg.timing.delay_s == 0.003 and cfg.timing.pade_order == 4
+    assert checks.build_closed_loop(cfg).timing == cfg.timing
+    assert config.loads(CERTIFIED, "g.yaml").timing is None
+
+
+def test_1khz_zero_delay_agrees_with_the_continuous_loop():
+    """Same verdict, every margin within 2 %, except the attitude PM, which loses the hold's exact
+    w_c T/2 (tests/test_sampled.py shows the exact ZOH discretisation loses the same)."""
+    _, _, cont, _ = _lin(CERTIFIED)
+    _, loop, samp, out = _lin(_with(CERTIFIED, controller="{rate_hz: 1000, delay_s: 0}"))
+    assert out["timing"]["rate_hz"] == 1000.0
+    assert [r.id for r in cont.values()] == [r.id for r in samp.values()]
+    for rid, c in cont.items():
+        s = samp[rid]
+        assert (s.status == "fail") == (c.status == "fail"), rid
+        if not np.isfinite(c.value) or rid.endswith((".stable", "max_real_eig", "mass_error_offset")):
+            continue
+        if rid == "linear.hover.quad_attitude.phase_margin":
+            wc = float(cont[rid].detail.split("crossover ")[1].split(" ")[0])
+            hold_cost = np.degrees(wc * loop.timing.period / 2)
+            assert abs((c.value - s.value) - hold_cost) < 0.05 * hold_cost, (c.value, s.value, hold_cost)
+            continue
+        if ".quad_attitude." in rid or "quad_attitude_over" in rid:
+            # the attitude tier's other figures carry the same hold cost (about 4 % of its PM):
+            # measured 2.5 % (disk PM) to 4.4 % (Ms), its bandwidth ratio 2.2 %
+            assert abs(s.value - c.value) <= ATTITUDE_HOLD_REL_TOL * abs(c.value), (rid, c.value, s.value)
+            continue
+        assert abs(s.value - c.value) <= SAMPLED_REL_TOL * abs(c.value), (rid, c.value, s.value)
+
+
+def test_100hz_10ms_fails_the_attitude_tier():
+    _, _, rows, out = _lin(_with(CERTIFIED, controller="{rate_hz: 100, delay_s: 0.010}"))
+    pm, st = rows["linear.hover.quad_attitude.phase_margin"], rows["linear.hover.quad_attitude.stable"]
+    assert pm.status == "fail" or st.status == "fail"
+    assert "100 Hz" in pm.detail and "effective delay 15 ms" in pm.detail
+    assert out["timing"]["effective_delay_s"] == pytest.approx(0.015)
