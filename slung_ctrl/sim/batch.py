@@ -31,6 +31,19 @@ the step is finished in the new mode (several events per step are allowed). In t
 the cascade acts on the taut-chart equivalent of the state (phi_L from the cable direction,
 ``planar.slack_to_taut``), which is also what ``result.x`` reports for slack runs.
 
+Sampled controller (``timing``, a :class:`slung_ctrl.params.ControllerTiming`)
+--------------------------------------------------------------------------------
+The whole cascade is evaluated at t_k = t0 + k / rate_hz from the state at t_k (slack runs: its
+taut-chart equivalent), and that command is applied at t_k + delay_s and held (zero-order) until
+the next command is applied. Before the first command arrives the input is the reference's
+nominal input at t0 (the controller was tracking the nominal before the run started). The RK4
+step is h = period / ceil(period / dt), refined further (more steps per period) until delay_s is a
+whole number of steps (to 1e-9 relative), so every sample and application instant is a step
+boundary and the input is constant over each step; the horizon is rounded up to a whole number
+of steps. The input is then constant across every located slack or impact event too (the events
+see the held input). This path is the readable numpy one (never the fused kernel); a sample whose
+command jumps so that the tension at t_k is <= 0 sends the cable slack at t_k.
+
 Outcomes are values, not exceptions: a run whose state becomes non-finite or leaves the
 divergence bounds is frozen at its last good state, flagged DIVERGED, and parked on the
 nominal so it cannot disturb the batch.
@@ -39,6 +52,7 @@ nominal so it cannot disturb the batch.
 from __future__ import annotations
 
 import enum
+from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Any
@@ -48,7 +62,7 @@ import numpy as np
 from ..control import cascade as _cascade
 from ..errors import ConfigError
 from ..models import planar as _model
-from ..params import Gains, Vehicle
+from ..params import ControllerTiming, Gains, Vehicle
 from . import kernel as _kernel
 
 __all__ = ["Status", "BatchResult", "SimResult", "simulate_batch", "simulate", "simulate_loop", "DEFAULT_DT",
@@ -69,6 +83,10 @@ MAX_EVENTS_PER_STEP = 16
 _MAX_ROOT_ITER = 100
 _DECAY_FLOOR = 1e-10
 _MAX_RECORD_BYTES = 4e9
+#: Relative tolerance for a latency to count as a whole number of RK4 steps (sampled controller).
+_DELAY_STEP_RTOL = 1e-9
+#: Largest factor by which the sampled controller's step is refined to put the latency on a step.
+_MAX_STEP_REFINE = 1000
 
 
 class Status(enum.IntFlag):
@@ -327,7 +345,9 @@ class _Chunk:
         self.gains = _take_gains(S.gains, sl) if S.gains_batched else S.gains
         self.per_run_ff = S.ctrl_batched
         self.per_run_consts = S.ctrl_batched or S.gains_batched
-        if S.fused:
+        if S.timing is not None:      # held input: the readable path with the command as state
+            self.kernel = _HeldInput(n, self.plant)
+        elif S.fused:
             self.kernel = _kernel.FusedLoadPosition(n, self.plant, self.ctrl, self.gains, S.limits)
         else:
             self.kernel = _kernel.Generic(n, self.plant, self.ctrl, self.gains, S.limits, S.split)
@@ -394,6 +414,8 @@ class _Chunk:
         plant = _take_vehicle(self.plant, cols) if self.S.plant_batched else self.plant
         ctrl = _take_vehicle(self.ctrl, cols) if self.S.ctrl_batched else self.ctrl
         gains = _take_gains(self.gains, cols) if self.S.gains_batched else self.gains
+        if self.S.timing is not None:   # the held command of these runs (constant over the step)
+            return plant, ctrl, gains, self.kernel.u[cols].copy()
         return plant, ctrl, gains
 
     def ff3(self, t: np.ndarray, h: np.ndarray, cols: np.ndarray) -> tuple:
@@ -410,6 +432,8 @@ class _Chunk:
         return ff.take(np.arange(m)), ff.take(np.arange(m, 2 * m)), ff.take(np.arange(2 * m, 3 * m))
 
     def _u(self, x: np.ndarray, ff: _cascade.Feedforward, sub: tuple) -> tuple:
+        if len(sub) == 4:               # sampled controller: the held command, not a function of x
+            return np.broadcast_to(sub[3], np.shape(x)[:-1] + (2,)), None
         plant, ctrl, gains = sub
         return _cascade.control(x, ff, gains, ctrl, limits=self.S.limits, split=self.S.split)
 
@@ -571,6 +595,11 @@ class _Chunk:
         tp_scale = np.asarray(self.plant.load_mass / self.plant.total_mass)
         X, Xprev = Xa, Xb
         halves = {id(Xa): (Xa[:4], Xa[4:]), id(Xb): (Xb[:4], Xb[4:])}   # fixed views: the kernel caches rows
+        pending: deque = deque()                        # sampled controller: (apply step, u, sat_v, sat_f)
+        if S.timing is not None:                        # before the first command: the nominal input
+            ff0 = self.ff_at(0)
+            kern.u[:, 0] = np.broadcast_to(np.asarray(ff0.thrust, float), (n,))
+            kern.u[:, 1] = np.broadcast_to(np.asarray(ff0.moment, float), (n,))
         for k in range(N + 1):
             tk = S.t0 + k * h
             Q, V = halves[id(X)]
@@ -602,6 +631,25 @@ class _Chunk:
                     # slack ones are stepped by the event path, their kernel columns are unused
                     self._restage(cand, X, A, diag, k)
                     tp[cand[slack[cand]]] = np.inf
+            # ---- sampled controller: sample at t_k, apply the command due now (held over the step)
+            if S.timing is not None and self._sample_and_apply(k, X, pending):
+                kern.accel(Q, V, None, A, diag)
+                if exempt.size:
+                    diag.tp[exempt] = np.inf
+                diag.tp[slack] = np.inf
+                tp = diag.tp
+                cand = np.nonzero((tp <= 0.0) & ~slack & ~frozen)[0]
+                if cand.size:           # the new command takes the tension to <= 0: slack at t_k
+                    sub = self._sub(cand)
+                    xs_store[cand] = _model.taut_to_slack(X[:, cand].T.copy(), sub[0])
+                    slack[cand] = True
+                    g = cand + lo
+                    st["slack_events"][g] += 1
+                    first = np.isnan(st["first_slack_time"][g])
+                    st["first_slack_time"][g[first]] = tk
+                    X[:, cand] = _model.slack_to_taut(xs_store[cand], sub[0]).T
+                    self._restage(cand, X, A, diag, k)
+                    tp[cand] = np.inf
             # ---- per-step statistics (step starts)
             np.add(n_asin, diag.sat_v, out=n_asin)
             if S.limits is not None:
@@ -678,8 +726,29 @@ class _Chunk:
         out["tension_min"][lo:hi] = np.where(np.isfinite(out["tp_min"][lo:hi]),
                                              out["tp_min"][lo:hi] * tp_scale, np.nan)
 
+    def _sample_and_apply(self, k: int, X: np.ndarray, pending: deque) -> bool:
+        """Sampled controller at step k: evaluate the cascade on the state at t_k when k is a
+        sample step (queued for step k + delay steps), and load the command due at step k into
+        the held input. True when the held input changed."""
+        S, kern = self.S, self.kernel
+        if k % S.sample_steps == 0:
+            u, d = _cascade.control(X.T, self.ff_at(2 * k), self.gains, self.ctrl, limits=S.limits, split=S.split)
+            pending.append((k + S.delay_steps, np.array(u, dtype=float), np.array(d.asin_saturated, bool),
+                            np.array(d.thrust_saturated | d.moment_saturated, bool)))
+        changed = False
+        while pending and pending[0][0] == k:
+            _, u, sv, sf = pending.popleft()
+            kern.u[...] = u
+            kern.sat_v[...] = sv
+            kern.sat_f[...] = sf
+            changed = True
+        return changed
+
     def _restage(self, cols, X, a1, diag, k):
         """First-stage accelerations for runs whose state was replaced (generic path)."""
+        if self.S.timing is not None:
+            self.kernel.restage(cols, X, a1, diag)
+            return
         sub = self._sub(cols)
         ff = self.ff_times(np.full(cols.size, self.S.t0 + k * self.S.h), cols)
         x = X[:, cols].T
@@ -746,6 +815,54 @@ class _Chunk:
         out["derr"][lo:hi, r] = derr
 
 
+class _HeldInput:
+    """Kernel of the sampled controller: the plant under the held command ``u`` (n, 2), with
+    the saturation flags of the evaluation that produced it (:meth:`_Chunk._sample_and_apply`)."""
+
+    def __init__(self, n: int, plant: Any) -> None:
+        self.n, self.plant = n, plant
+        self.X = np.empty((n, _model.N_X))
+        self.u = np.zeros((n, 2))
+        self.sat_v = np.zeros(n, dtype=bool)
+        self.sat_f = np.zeros(n, dtype=bool)
+        self._scale = np.asarray(plant.load_mass / plant.total_mass)
+
+    def accel(self, Q: np.ndarray, V: np.ndarray, ff: Any, out: np.ndarray, diag: Any = None) -> None:
+        """As :meth:`kernel.Generic.accel` with the held input (``ff`` unused)."""
+        X = self.X
+        X[:, :4] = Q.T
+        X[:, 4:] = V.T
+        out[...] = _model.rhs(X, self.u, self.plant)[:, 4:].T
+        if diag is not None:
+            diag.sat_v[...] = self.sat_v
+            diag.sat_f[...] = self.sat_f
+            diag.tp[...] = _model.tension(X, self.u, self.plant) / self._scale
+
+    def restage(self, cols: np.ndarray, X: np.ndarray, a1: np.ndarray, diag: Any) -> None:
+        plant = _take_vehicle(self.plant, cols) if np.ndim(self.plant.load_mass) else self.plant
+        x, u = X[:, cols].T, self.u[cols]
+        a1[:, cols] = _model.rhs(x, u, plant)[:, 4:].T
+        diag.tp[cols] = _model.tension(x, u, plant) / np.asarray(plant.load_mass / plant.total_mass)
+        diag.sat_v[cols] = self.sat_v[cols]
+        diag.sat_f[cols] = self.sat_f[cols]
+
+
+def _sampled_step(timing: ControllerTiming, dt: float) -> tuple[float, int, int]:
+    """RK4 step h [s], steps per sample period and latency steps of a sampled controller
+    (module docstring): h = period / p with p >= ceil(period / dt) the smallest such that the
+    latency is a whole number of steps."""
+    period = timing.period
+    p0 = max(1, int(np.ceil(period / dt - 1e-9)))
+    for p in range(p0, p0 * _MAX_STEP_REFINE + 1):
+        h = period / p
+        d = timing.delay_s / h
+        if abs(d - round(d)) <= _DELAY_STEP_RTOL * max(1.0, d):
+            return h, p, int(round(d))
+    raise ConfigError(f"`timing.delay_s`={timing.delay_s!r} s is not a whole number of steps of period/p for any p "
+                      f"up to {p0 * _MAX_STEP_REFINE} (period {period!r} s); give a latency commensurate with the "
+                      "sample period.")
+
+
 def _expand(ff: _cascade.Feedforward) -> _cascade.Feedforward:
     """Insert a run axis after the time axis of every field of a (stages,) Feedforward."""
     kw = {f: (getattr(ff, f) if f == "mode" else np.asarray(getattr(ff, f))[:, None])
@@ -759,7 +876,7 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
                    record_dt: float | None = None, t0: float = 0.0, restitution: float = 0.0,
                    converge_tol: float = DEFAULT_CONVERGE_TOL, settle_time: float | None = None,
                    divergence_bounds: dict | None = None, chunk_size: int = 4096,
-                   threads: int = 1) -> BatchResult:
+                   threads: int = 1, timing: ControllerTiming | None = None) -> BatchResult:
     """Simulate B closed-loop runs of the cascade on the planar hybrid model.
 
     Parameters
@@ -801,6 +918,10 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
         Runs per vectorised chunk (memory/cache trade-off).
     threads : int
         Chunks simulated in parallel threads (numpy releases the GIL in its kernels).
+    timing : ControllerTiming, optional
+        A sampled controller (module docstring): commands computed every 1/rate_hz, applied
+        delay_s late and held; ``dt`` is then refined so samples and applications fall on steps
+        (``BatchResult.dt``), and the horizon rounded up to whole steps. None: continuous.
 
     Returns
     -------
@@ -865,8 +986,16 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
         if size is not None and size != B:
             raise ConfigError(f"`{name}` batched fields must have length B = {B} (the rows of x0), got {size}.")
 
-    n_steps = max(1, int(np.ceil(horizon / dt - 1e-9)))
-    h = horizon / n_steps
+    if timing is not None and not isinstance(timing, ControllerTiming):
+        raise ConfigError(f"`timing` must be a slung_ctrl.params.ControllerTiming or None, got {type(timing).__name__}.")
+    if timing is None:
+        n_steps = max(1, int(np.ceil(horizon / dt - 1e-9)))
+        h = horizon / n_steps
+        sample_steps = delay_steps = 0
+    else:
+        h, sample_steps, delay_steps = _sampled_step(timing, dt)
+        n_steps = max(1, int(np.ceil(horizon / h - 1e-9)))
+        horizon = n_steps * h
     rdt = DEFAULT_RECORD_DT if record_dt is None else _positive("record_dt", record_dt)
     every = max(1, int(round(rdt / h)))
     rec_steps = np.arange(0, n_steps + 1, every)
@@ -881,12 +1010,15 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     ctrl_batched = _vehicle_batch(ctrl, "controller_vehicle") is not None
     gains_batched = _gains_batch(gains) is not None
     plant_batched = _vehicle_batch(plant, "vehicle") is not None
-    fused = mode == "load_position"
+    # TODO(#12, branch `kernel`): when the numba kernel dispatch (kernel=auto|numpy|numba) lands,
+    # a set `timing` must select the numpy path there (the held input lives only in _HeldInput).
+    fused = mode == "load_position" and timing is None
     n_stages = 2 * n_steps + 1
     S = _Setup(plant=plant, ctrl=ctrl, gains=gains, reference=reference, limits=limits, split=split,
                x0=x0a, h=h, n_steps=n_steps, n_stages=n_stages, t0=t0, restitution=e, mode=mode,
                fused=fused, bounds=bounds, rec_steps=rec_steps, ctrl_batched=ctrl_batched,
-               gains_batched=gains_batched, plant_batched=plant_batched,
+               gains_batched=gains_batched, plant_batched=plant_batched, timing=timing,
+               sample_steps=sample_steps, delay_steps=delay_steps,
                check_every=max(1, min(every, 20)),
                block_stages=max(2, int(2e6 // max(1, min(B, chunk_size)))))
     if not ctrl_batched:
@@ -1020,13 +1152,14 @@ def simulate(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarray, hor
 def simulate_loop(loop: _cascade.Cascade, x0: np.ndarray, horizon: float, dt: float = DEFAULT_DT,
                   **kw: Any) -> BatchResult:
     """:func:`simulate_batch` of a closed-loop spec: the plant and the controller's model are
-    ``loop.vehicle``, with ``loop.gains``, ``loop.reference``, ``loop.split`` and
-    ``loop.limits``; ``kw`` are the other options of :func:`simulate_batch` (not those five).
+    ``loop.vehicle``, with ``loop.gains``, ``loop.reference``, ``loop.split``, ``loop.limits``
+    and ``loop.timing`` (a sampled controller); ``kw`` are the other options of
+    :func:`simulate_batch` (not those).
     """
     if not isinstance(loop, _cascade.Cascade):
         raise ConfigError(f"`loop` must be a slung_ctrl.control.Cascade, got {type(loop).__name__}.")
-    clash = sorted({"limits", "split", "controller_vehicle"} & set(kw))
+    clash = sorted({"limits", "split", "controller_vehicle", "timing"} & set(kw))
     if clash:
         raise ConfigError(f"`{clash[0]}` comes from the closed-loop spec `loop`; do not pass it to simulate_loop.")
     return simulate_batch(loop.vehicle, loop.gains, loop.reference, x0, horizon, dt, limits=loop.limits,
-                          split=loop.split, **kw)
+                          split=loop.split, timing=loop.timing, **kw)

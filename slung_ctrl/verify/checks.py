@@ -276,7 +276,19 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool):
     ref = HOVER if cfg.reference.kind == "hover" else Nominal.enclosing(flag, REFERENCE_DT)
     cert = certify(loop, req.region, req.decay_rate, ref=ref, **roa_settings(quick))
     checks, region = roa_checks_from(cert, req)
+    if loop.timing is not None:  # never certify the continuous loop and call it the sampled one
+        checks = [_sampled_inconclusive(c, loop.timing) for c in checks]
+        region["sampled_controller"] = "the certificate covers the continuous-time loop only"
     return cert, checks, region
+
+
+def _sampled_inconclusive(c: CheckResult, timing) -> CheckResult:
+    """A region check of the continuous certificate under a sampled controller: inconclusive
+    (no inter-sample bound is proved, so the continuous certificate says nothing sound about the
+    held, delayed loop)."""
+    return dataclasses.replace(c, status="inconclusive", detail=(
+        f"{c.detail}; INCONCLUSIVE: the region certificate covers the continuous loop only, the controller is "
+        f"sampled at {timing.rate_hz:g} Hz with {1e3 * timing.delay_s:.4g} ms latency (no inter-sample bound proved)"))
 
 
 def roa_settings(quick: bool) -> dict:
