@@ -160,3 +160,38 @@ def test_100hz_10ms_fails_the_attitude_tier():
     assert pm.status == "fail" or st.status == "fail"
     assert "100 Hz" in pm.detail and "effective delay 15 ms" in pm.detail
     assert out["timing"]["effective_delay_s"] == pytest.approx(0.015)
+
+
+def test_sampled_controller_never_passes_on_the_continuous_certificate():
+    """1 kHz passes every linear check, but the region certificate is of the continuous loop:
+    its rows are inconclusive (never a pass), and the verdict with them."""
+    cfg = config.loads(_with(CERTIFIED, controller="{rate_hz: 1000, delay_s: 0}"), "g.yaml")
+    rep = checks.run(cfg, quick=True)
+    roa = [c for c in rep.checks if c.id.startswith("roa.")]
+    assert roa and all(c.status == "inconclusive" and "continuous loop only" in c.detail for c in roa)
+    assert rep.verdict == "inconclusive"
+    assert rep.settings["controller"]["timing"]["rate_hz"] == 1000.0
+    assert rep.linear["timing"]["delay_s"] == 0.0
+    mc = next(c for c in rep.checks if c.id == "mc.inside")
+    assert "sampled controller (1000 Hz" in mc.detail
+
+
+def test_nyquist_disk_touches_each_tier_loop_at_the_worst_frequency():
+    """The report's exclusion disk is the image of the disk gain interval under f -> -1/f:
+    every L(jw) stays outside it and touches it at the worst frequency."""
+    pytest.importorskip("matplotlib")
+    from slung_ctrl.report.figures import disk_exclusion, frequency_response, nyquist_figure
+
+    _, loop, _, out = _lin(CERTIFIED)
+    tiers = out["points"]["hover"]["tiers"]
+    loops = linear.tier_loops(loop.vehicle, loop.gains, split=loop.split)
+    for name, tl in loops.items():
+        d = tiers[name]["loop_shape"]["disk"]
+        c, r = disk_exclusion(d["gamma_min"], d["gamma_max"])
+        w = np.geomspace(1e-3, 1e5, 20001)
+        dist = np.abs(frequency_response(tl.L, w) - c)
+        assert dist.min() >= r * (1 - 1e-9), name
+        if isinstance(d["w"], float) and d["w"] > 0:
+            assert abs(abs(frequency_response(tl.L, np.array([d["w"]]))[0] - c) - r) <= 1e-7 * r, name
+    fig = nyquist_figure(loops, tiers, title="t")
+    assert len([ax for ax in fig.axes if ax.get_visible()]) == 4

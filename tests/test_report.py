@@ -140,9 +140,9 @@ def test_html_is_balanced_and_self_contained(rendered):
 
 
 def n_figures(report) -> int:
-    """The first-screen summary, Bode, step and pole figures per operating point, the slices and
-    the tracking run."""
-    return 1 + 3 * len(report.linear["points"]) + 2
+    """The first-screen summary, Bode, Nyquist, step and pole figures per operating point, the
+    slices and the tracking run."""
+    return 1 + 4 * len(report.linear["points"]) + 2
 
 
 def test_html_lists_every_check_and_embeds_every_figure(rendered, verified):

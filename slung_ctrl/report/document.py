@@ -296,6 +296,21 @@ def _linear_section(report: VerifyReport, config, loops_at: dict, figs) -> list:
                           "w_pc [rad/s]", "delay margin [s]", "bandwidth [rad/s]", "closed-loop poles [1/s]"),
                          tuple(rows), caption="Margins and closed-loop figures per tier.", wide_col=10,
                          numeric=tuple(range(2, 10))))
+        shape_rows = []
+        for name, a in tiers.items():
+            ls = dict(a.get("loop_shape") or {})
+            d = dict(ls.get("disk") or {})
+            shape_rows.append((name, _f(d.get("alpha")), _f(d.get("gain_db")), _f(d.get("phase_deg")), _f(d.get("w")),
+                               _f(ls.get("ms")), _f(ls.get("mt")), _f(a.get("delay_margin"))))
+        if any(r[1] != _f(None) for r in shape_rows):
+            timing = lin.get("timing")
+            cap = "Loop shapes per tier: balanced disk margin (skew 0), sensitivity peaks, delay margin."
+            if timing:
+                cap += (f" Sampled controller {_f(timing.get('rate_hz'))} Hz, latency {_f(timing.get('delay_s'))} s, "
+                        f"effective delay {_f(timing.get('effective_delay_s'))} s (latency + T/2 of the hold), in "
+                        "every tier where f and M reach the plant.")
+            out.append(Table(("tier", "disk alpha", "disk GM [dB]", "disk PM [deg]", "w worst [rad/s]", "Ms", "Mt",
+                              "delay margin [s]"), tuple(shape_rows), caption=cap, numeric=tuple(range(1, 8))))
         sep = dict(dict(lin.get("separation") or {}).get(label) or {})
         if sep:
             out.append(Table(("bandwidth ratio", "value", "required"),
@@ -309,6 +324,11 @@ def _linear_section(report: VerifyReport, config, loops_at: dict, figs) -> list:
                                   "gain crossover and gain margin (GM) at the phase crossover marked with the "
                                   "report's values; the triangle marks the -3 dB bandwidth of T.",
                                   "bode_figure", loops, tiers, title=f"Bode plots of the tier loops, {label} (kappa {kap})"))
+            out.append(figs.block(f"nyquist-{label}", f"Nyquist plots at '{label}'",
+                                  "Each tier's loop L(jw) with the -1 point and the region the balanced disk margin "
+                                  "keeps it out of (shaded, from the report's disk gain interval); the dot marks the "
+                                  "worst frequency.",
+                                  "nyquist_figure", loops, tiers, title=f"Nyquist plots of the tier loops, {label}"))
             out.append(figs.block(f"step-{label}", f"Step responses at '{label}'",
                                   "Unit-step response of each tier's command response T with the 2 % band.",
                                   "step_figure", loops, title=f"Step responses of the tiers, {label} (kappa {kap})"))
@@ -558,7 +578,14 @@ def build_document(report: VerifyReport, config, *, command: str = "", file_hash
 
     loop = build_closed_loop(config)   # the spec the verification evaluated (same config, same sha256)
     lin = dict(report.linear)
-    loops_at = {label: linear.tier_loops(loop.vehicle, loop.gains, kappa=float(pt["kappa"]), split=loop.split)
+    if loop.timing is not None:      # the spec's sampled controller: the same hold and latency as the linear stage
+        from ..verify.sampled import actuator as _hold
+
+        hold = _hold(loop.timing)
+    else:
+        hold = None
+    loops_at = {label: linear.tier_loops(loop.vehicle, loop.gains, kappa=float(pt["kappa"]), split=loop.split,
+                                         actuator=hold)
                 for label, pt in dict(lin.get("points") or {}).items() if pt.get("kappa") is not None}
     cache: dict = {}
 

@@ -41,7 +41,7 @@ from ..verify.roa import STATE_NAMES  # noqa: E402
 __all__ = [
     "RC", "TIER_LABELS", "SLICES", "OUTCOMES", "SliceStudy", "TrackingRun", "symlog_grid", "decay_test_form",
     "closed_loop_jacobian", "slice_initial_errors", "tracking_initial_error",
-    "slice_study", "tracking_run", "bode_figure", "step_figure", "pole_figure",
+    "slice_study", "tracking_run", "bode_figure", "nyquist_figure", "step_figure", "pole_figure",
     "region_slices_figure", "tracking_figure", "to_svg", "frequency_response", "relayout",
 ]
 
@@ -486,6 +486,67 @@ def bode_figure(loops: dict, tiers: dict, *, title: str) -> Figure:
         am.set_ylim(lo - 5, max(np.nanmax(mag), 10.0) + 5)
     for ax in axs[-1]:
         ax.set_xlabel("frequency [rad/s]")
+    return fig
+
+
+def disk_exclusion(gamma_min: float, gamma_max: float) -> tuple[float, float]:
+    """Centre (on the real axis) and radius of the region of the Nyquist plane that L(jw) must
+    avoid for a disk margin with gain interval [gamma_min, gamma_max]: the image of that gain disk
+    under f -> -1/f, whose real-axis intercepts are -1/gamma_min and -1/gamma_max (gamma_max = inf:
+    a half plane, returned as radius inf)."""
+    if not np.isfinite(gamma_max) or gamma_min <= 0.0:
+        return -0.5 / gamma_min if gamma_min > 0 else -np.inf, np.inf
+    a, b = -1.0 / gamma_min, -1.0 / gamma_max
+    return 0.5 * (a + b), 0.5 * abs(a - b)
+
+
+def nyquist_figure(loops: dict, tiers: dict, *, title: str) -> Figure:
+    """Nyquist plot of each tier's loop L(jw) (w > 0 solid, w < 0 dashed) with the -1 point and
+    the balanced disk margin's exclusion disk (:func:`disk_exclusion`) from the report's values
+    (``tiers[name]["loop_shape"]``); the worst frequency is where the curve touches the disk."""
+    names = [k for k in TIER_LABELS if k in loops]
+    ncols = 2
+    nrows = -(-len(names) // ncols)
+    fig, axs = _figure(3.0 * nrows + 0.7, nrows, ncols, title, hgap=0.5)
+    axs = np.atleast_2d(axs)
+    for i, name in enumerate(names):
+        ax = axs[i // ncols, i % ncols]
+        loop, a = loops[name], dict(tiers.get(name) or {})
+        shape = a.get("loop_shape") or {}
+        disk = dict(shape.get("disk") or {})
+        w = _freq_range(loop, a)
+        L = frequency_response(loop.L, w)
+        col = TIER_COLORS[name]
+        ax.plot(L.real, L.imag, color=col, lw=1.1, label="L(jw), w > 0")
+        ax.plot(L.real, -L.imag, color=col, lw=0.8, ls="--")
+        ax.plot([-1.0], [0.0], "+", color="k", ms=8)
+        txt = "closed loop UNSTABLE" if not a.get("stable", True) else "no loop shape"
+        if disk:
+            gmin, gmax = _num(disk, "gamma_min"), _num(disk, "gamma_max")
+            c, r = disk_exclusion(gmin, gmax)
+            if np.isfinite(r):
+                th = np.linspace(0, 2 * np.pi, 241)
+                ax.fill(c + r * np.cos(th), r * np.sin(th), color="C3", alpha=0.18, lw=0)
+                ax.plot(c + r * np.cos(th), r * np.sin(th), color="C3", lw=0.8, label="disk-margin exclusion")
+            wd = _num(disk, "w")
+            if np.isfinite(wd) and wd > 0:
+                Lw = frequency_response(loop.L, np.array([wd]))[0]
+                ax.plot([Lw.real], [Lw.imag], "o", color="C3", ms=4)
+            txt = (f"alpha {_num(disk, 'alpha'):.3g}: DGM {_num(disk, 'gain_db'):.3g} dB, "
+                   f"DPM {_num(disk, 'phase_deg'):.3g} deg\nMs {_num(shape, 'ms'):.3g}, Mt {_num(shape, 'mt'):.3g}")
+        ax.text(0.02, 0.03, txt, transform=ax.transAxes, fontsize=7, va="bottom")
+        ax.set_xlim(-3.0, 1.5)
+        ax.set_ylim(-2.5, 2.5)
+        ax.set_aspect("equal", adjustable="box")
+        ax.axhline(0.0, color="0.6", lw=0.5)
+        ax.axvline(0.0, color="0.6", lw=0.5)
+        ax.set_title(TIER_LABELS[name], fontsize=8)
+        ax.set_xlabel("Re L")
+        ax.set_ylabel("Im L")
+        if i == 0:
+            ax.legend(loc="upper left", fontsize=6)
+    for j in range(len(names), nrows * ncols):
+        axs[j // ncols, j % ncols].set_visible(False)
     return fig
 
 

@@ -348,6 +348,9 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
     fails = inside["failures"]
     detail = (f"{n} runs from the certified set (half on its boundary), {horizon:g} s: each must keep "
               f"V(e(t)) <= V(e(0)) exp(-2 x {cert.rate:g} t), stay taut and not diverge")
+    if loop.timing is not None:
+        detail += (f"; simulated with the sampled controller ({loop.timing.rate_hz:g} Hz, "
+                   f"{1e3 * loop.timing.delay_s:.4g} ms latency, commands held)")
     if fails:
         detail += f"; SOUNDNESS ALARM: first failing initial error {inside['failed_initial_errors'][0]}"
     checks = [_check("mc.inside", "pass" if fails == 0 else "fail", float(fails), 0.0, -float(fails), "runs", detail)]
