@@ -275,7 +275,7 @@ def test_no_false_pass_at_a_relative_1e6_margin():
     """A requirement set just above what the gains achieve fails; just below, it passes."""
     cfg = config.load(PASSING)
     base = {c.id: c for c in _linear_only(cfg)}
-    pm = min(c.value for k, c in base.items() if k.endswith("phase_margin"))
+    pm = min(c.value for k, c in base.items() if k.endswith(".phase_margin"))
     sep = min(c.value for k, c in base.items() if ".separation." in k)
     for field, value in (("phase_margin_deg", pm), ("tier_separation", sep)):
         for factor, expect in ((1 + 1e-6, "fail"), (1 - 1e-6, "pass")):
