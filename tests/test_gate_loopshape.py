@@ -195,3 +195,22 @@ def test_nyquist_disk_touches_each_tier_loop_at_the_worst_frequency():
             assert abs(abs(frequency_response(tl.L, np.array([d["w"]]))[0] - c) - r) <= 1e-7 * r, name
     fig = nyquist_figure(loops, tiers, title="t")
     assert len([ax for ax in fig.axes if ax.get_visible()]) == 4
+
+
+def test_quick_linear_stage_with_loop_shapes_and_timing_needs_no_python_control():
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np\n"
+            "from slung_ctrl import config\n"
+            "from slung_ctrl.verify import checks\n"
+            "from slung_ctrl.flatness import planar as flat\n"
+            f"cfg = config.loads(open({str(EXAMPLES / 'hummingbird-certified.yaml')!r}).read() + "
+            "'controller: {rate_hz: 500, delay_s: 0.003}\\n', 'g.yaml')\n"
+            "loop = checks.build_closed_loop(cfg)\n"
+            "t = np.linspace(0, 1, 3)\n"
+            "rows, out = checks._linear_checks(cfg, loop, flat.flag(loop.reference.flat(t), cfg.vehicle, t=t), True)\n"
+            "assert any(r.id.endswith('disk_phase_margin') for r in rows)\n"
+            "print('control' in sys.modules)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "False", r.stderr

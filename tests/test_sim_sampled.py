@@ -107,3 +107,16 @@ def test_simulate_loop_takes_the_spec_timing():
     assert np.abs(c.x_final - a.x_final).max() > 1e-6
     with pytest.raises(ConfigError, match="timing"):
         simulate_loop(loop, x0, 0.3, 1e-3, timing=None)
+
+
+def test_1khz_zero_delay_simulation_agrees_with_the_continuous_loop():
+    """Same verdict as the linear stage: at 1 kHz the runs converge like the continuous ones and
+    the trajectories differ by a few percent of the initial error (the hold's T/2 of phase)."""
+    x0 = np.zeros((2, 8))
+    x0[0, P.PHI_Q], x0[1, P.XL] = 0.01, 0.001
+    cont = simulate_loop(_loop(None), x0, 2.0, 1e-3)
+    samp = simulate_loop(_loop("{rate_hz: 1000, delay_s: 0}"), x0, 2.0, 1e-3)
+    np.testing.assert_array_equal(cont.converged, samp.converged)
+    for i, j in ((0, P.PHI_Q), (1, P.XL)):
+        dev = np.abs(cont.x[i, :, j] - samp.x[i, :, j]).max()
+        assert dev < 0.05 * abs(x0[i, j]), (i, dev)
