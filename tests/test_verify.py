@@ -178,7 +178,7 @@ def test_tier_loops_match_the_full_linearisation(g, split):
     # bind at hover, is that same one
     for lim in ((None, None), (15.0, 1.0)):
         loop = cascade.Cascade(gains=g, vehicle=HUMMINGBIRD, reference=references.hover(), split=split,
-                               thrust_max=lim[0], thrust_min=None, moment_max=lim[1])
+                               thrust_max=lim[0], thrust_min=None, moment_max=lim[1], timing=None)
         np.testing.assert_array_equal(linear.closed_loop_jacobian(loop), J2)
 
 
@@ -275,7 +275,7 @@ def test_no_false_pass_at_a_relative_1e6_margin():
     """A requirement set just above what the gains achieve fails; just below, it passes."""
     cfg = config.load(PASSING)
     base = {c.id: c for c in _linear_only(cfg)}
-    pm = min(c.value for k, c in base.items() if k.endswith("phase_margin"))
+    pm = min(c.value for k, c in base.items() if k.endswith(".phase_margin"))
     sep = min(c.value for k, c in base.items() if ".separation." in k)
     for field, value in (("phase_margin_deg", pm), ("tier_separation", sep)):
         for factor, expect in ((1 + 1e-6, "fail"), (1 - 1e-6, "pass")):
