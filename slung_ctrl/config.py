@@ -44,8 +44,8 @@ Schema (SI units, radians); keys marked * are required::
     requirements:                          # see slung_ctrl.params.Requirements
       phase_margin_deg: 45, gain_margin_db: 6, tier_separation: 3, decay_rate: 0.05
       region: {load_position: 0.1, load_velocity: 0.1, load_angle: 0.1, quad_angle: 0.1}
-      mass_error: {load_fraction*, max_offset*}  # optional: the steady load offset [m] caused by a
-                                           # relative load-mass error must stay below max_offset
+      mass_error: {load_fraction: 0.1, max_offset: 0.1}  # gates by default: the steady load
+                                           # offset [m] of a relative load-mass error < max_offset
     simulation: {samples: 2000, horizon: 20.0, seed: 0, dt: 0.002}
     controller: {split: paper}             # tier-3 law of (37)-(38): "paper" (printed: all feedback
                                            # in A) or "mass_weighted" (erratum P3-5)
@@ -69,7 +69,7 @@ import numpy as np
 import yaml
 
 from .errors import ConfigError
-from .params import Gains, MassError, Region, Requirements, Vehicle
+from .params import Gains, MassError, PlantRange, Region, Requirements, Vehicle
 
 __all__ = ["VerifyConfig", "ReferenceSpec", "SimulationSettings", "load", "loads", "read_text", "max_bytes_default",
            "CERTIFICATE_KEYS", "MAX_BYTES", "MAX_BYTES_ENV", "MAX_NODES", "MAX_DEPTH", "MAX_INT_DIGITS",
@@ -132,6 +132,7 @@ class VerifyConfig:
     requirements: Requirements = field(default_factory=Requirements)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     split: str                            # tier-3 law, "paper" or "mass_weighted": no default (the loader sets it)
+    plant: PlantRange | None = None       # the true plant's parameter box (None: exactly ``vehicle``)
 
 
 #: Input size limit [bytes] of a gains file (a real one is ~2 kB); the environment variable
@@ -454,6 +455,26 @@ def _inertia(doc: _Doc, value: object, path: str):
     return _number(doc, value, path, positive=True)
 
 
+def _uncertain(doc: _Doc, value: object, path: str):
+    """A vehicle number, or ``{nominal: x, range: [lo, hi]}``: (nominal, (lo, hi) or None).
+    0 < lo <= hi, finite; the range need not contain the nominal. ``quad_inertia`` may also be
+    a 3x3 matrix (no range)."""
+    if not isinstance(value, dict):
+        if path.endswith("quad_inertia"):
+            return _inertia(doc, value, path), None
+        return _number(doc, value, path, positive=True), None
+    m = _mapping(doc, value, path, {"nominal": True, "range": True})
+    nominal = _number(doc, m["nominal"], f"{path}.nominal", positive=True)
+    r = m["range"]
+    rp = f"{path}.range"
+    if not isinstance(r, (list, tuple)) or len(r) != 2:
+        raise doc.error(rp, f"{rp} must be a list [lo, hi] of two numbers, got {_fmt(r)}.")
+    lo, hi = (_number(doc, v, rp, positive=True) for v in r)
+    if lo > hi:
+        raise doc.error(rp, f"{rp} must have lo <= hi, got [{_fmt(lo)}, {_fmt(hi)}].")
+    return nominal, (lo, hi)
+
+
 def _int(doc: _Doc, value: object, path: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise doc.error(path, f"{path} must be an integer >= {minimum}, got {_fmt(value)}.")
@@ -526,11 +547,27 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
                                        "controller": False, "synthesis": False})
     veh = _mapping(doc, top["vehicle"], "vehicle", {
         "quad_mass": True, "load_mass": True, "cable_length": True, "quad_inertia": True,
-        "gravity": False, "thrust_max": False, "thrust_min": False, "moment_max": False})
-    vals = {k: _number(doc, veh[k], f"vehicle.{k}", positive=True)
-            for k in ("quad_mass", "load_mass", "cable_length", "gravity") if k in veh}
-    vals["quad_inertia"] = _inertia(doc, veh["quad_inertia"], "vehicle.quad_inertia")
+        "gravity": False, "thrust_max": False, "thrust_min": False, "moment_max": False, "thrust_gain": False})
+    ranges = {}
+    vals = {}
+    for k in ("quad_mass", "load_mass", "cable_length", "quad_inertia"):
+        vals[k], r = _uncertain(doc, veh[k], f"vehicle.{k}")
+        if r is not None:
+            ranges[k] = r
+    if "gravity" in veh:
+        vals["gravity"] = _number(doc, veh["gravity"], "vehicle.gravity", positive=True)
+    if "thrust_gain" in veh:
+        kf, r = _uncertain(doc, veh["thrust_gain"], "vehicle.thrust_gain")
+        if r is None:
+            r = (kf, kf)
+        elif kf != 1.0:
+            raise doc.error("vehicle.thrust_gain.nominal", "vehicle.thrust_gain.nominal must be 1 (the controller "
+                                                           f"does not rescale its thrust), got {_fmt(kf)}.")
+        ranges["thrust_gain"] = r
     vehicle = Vehicle(**vals)
+    plant = None
+    if ranges:
+        plant = PlantRange(**{**PlantRange.exact(vehicle).as_dict(), **ranges})
     # thrust_min > 0: it is the lower bound alpha_min = thrust_min/(m_Q l) of the Prop. 2 certificate
     limits = {k: (None if veh.get(k) is None else _number(doc, veh[k], f"vehicle.{k}", positive=True))
               for k in ("thrust_max", "moment_max")}
@@ -599,7 +636,7 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
                    {"load_position": False, "load_velocity": False, "load_angle": False, "quad_angle": False})
     rkw["region"] = Region(**{k: _number(doc, v, f"requirements.region.{k}", nonneg=True) for k, v in reg.items()})
     if "mass_error" in req:
-        me = _mapping(doc, req["mass_error"], "requirements.mass_error", {"load_fraction": True, "max_offset": True})
+        me = _mapping(doc, req["mass_error"], "requirements.mass_error", {"load_fraction": False, "max_offset": False})
         rkw["mass_error"] = MassError(**{k: _number(doc, v, f"requirements.mass_error.{k}", positive=True)
                                          for k, v in me.items()})
     requirements = Requirements(**rkw)
@@ -641,7 +678,7 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
                                 f"report folders and JUnit suites), got {_fmt(name)}.")
     return VerifyConfig(name=name, source=source, sha256=hashlib.sha256(text.encode()).hexdigest(),
                         vehicle=vehicle, gains=gains, reference=reference, certificate=certificate,
-                        requirements=requirements, simulation=simulation, split=split, **limits)
+                        requirements=requirements, simulation=simulation, split=split, plant=plant, **limits)
 
 
 #: Sampling step [s] of the reference's nominal thrust range (the verifier's ``REFERENCE_DT``).

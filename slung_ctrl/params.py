@@ -13,7 +13,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["Vehicle", "Gains", "Region", "MassError", "Requirements", "HUMMINGBIRD"]
+__all__ = ["Vehicle", "PlantRange", "Gains", "Region", "MassError", "Requirements", "HUMMINGBIRD"]
 
 
 def _check_positive(name: str, value: object) -> np.ndarray:
@@ -111,6 +111,76 @@ class Vehicle:
     def hover_thrust(self) -> float | np.ndarray:
         """f at hover, (m_Q + m_L) g [N]."""
         return self.total_mass * self.gravity
+
+
+#: The uncertain plant parameters of :class:`PlantRange`, in their order.
+PLANT_PARAMETERS = ("quad_mass", "load_mass", "cable_length", "quad_inertia", "thrust_gain")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlantRange:
+    """The box of plants a gain set must hold for; the controller keeps its nominal model.
+
+    Each field is the closed interval ``(lo, hi)`` (0 < lo <= hi, finite) of one parameter of
+    the true plant: m_Q, m_L, l, the planar J_Q, and the thrust-gain factor k_f (the plant
+    receives k_f f for the commanded f). A parameter without uncertainty is the single point of
+    its nominal value (k_f: 1). A range may be one point and need not contain the nominal.
+
+    Parameters
+    ----------
+    quad_mass, load_mass, cable_length, quad_inertia, thrust_gain : (float, float)
+    """
+
+    quad_mass: tuple[float, float]
+    load_mass: tuple[float, float]
+    cable_length: tuple[float, float]
+    quad_inertia: tuple[float, float]
+    thrust_gain: tuple[float, float] = (1.0, 1.0)
+
+    def __post_init__(self) -> None:
+        for name in PLANT_PARAMETERS:
+            v = getattr(self, name)
+            try:
+                lo, hi = (float(x) for x in v)
+            except (TypeError, ValueError):
+                raise ConfigError(f"`vehicle.{name}.range` must be [lo, hi], got {v!r}.") from None
+            if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo <= hi):
+                raise ConfigError(f"`vehicle.{name}.range` must be finite with 0 < lo <= hi, got {v!r}.")
+            object.__setattr__(self, name, (lo, hi))
+
+    @classmethod
+    def exact(cls, vehicle: Vehicle) -> "PlantRange":
+        """The single plant equal to ``vehicle`` (scalar planar fields), k_f = 1."""
+        return cls(**{k: (float(getattr(vehicle, a)),) * 2 for k, a in
+                      (("quad_mass", "quad_mass"), ("load_mass", "load_mass"),
+                       ("cable_length", "cable_length"), ("quad_inertia", "planar_inertia"))})
+
+    @property
+    def lo(self) -> np.ndarray:
+        """(5,) lower ends, in the order of PLANT_PARAMETERS."""
+        return np.array([getattr(self, k)[0] for k in PLANT_PARAMETERS])
+
+    @property
+    def hi(self) -> np.ndarray:
+        """(5,) upper ends, in the order of PLANT_PARAMETERS."""
+        return np.array([getattr(self, k)[1] for k in PLANT_PARAMETERS])
+
+    @property
+    def uncertain(self) -> tuple[str, ...]:
+        """The parameters whose range has lo < hi."""
+        return tuple(k for k in PLANT_PARAMETERS if getattr(self, k)[0] < getattr(self, k)[1])
+
+    def vehicle(self, point, nominal: Vehicle) -> tuple[Vehicle, float | np.ndarray]:
+        """The plant at ``point`` ((5,) or (B, 5), order PLANT_PARAMETERS): its Vehicle (gravity
+        of ``nominal``; (B,) fields for a batch) and its thrust gain k_f."""
+        p = np.asarray(point, dtype=float)
+        cols = [p[..., i] if p.ndim > 1 else float(p[i]) for i in range(5)]
+        veh = Vehicle(quad_mass=cols[0], load_mass=cols[1], cable_length=cols[2], quad_inertia=cols[3],
+                      gravity=nominal.gravity)
+        return veh, cols[4]
+
+    def as_dict(self) -> dict:
+        return {k: list(getattr(self, k)) for k in PLANT_PARAMETERS}
 
 
 # Hummingbird-like vehicle of the paper's Sec. V: 1 m cable and a 90 g load (Fig. 5 caption);
@@ -223,7 +293,7 @@ class MassError:
     """
 
     load_fraction: float = 0.1
-    max_offset: float = 0.05
+    max_offset: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("load_fraction", "max_offset"):
@@ -252,9 +322,9 @@ class Requirements:
         Minimum certified exponential decay rate [1/s].
     region : Region
         Initial errors that must lie inside the certified region of attraction.
-    mass_error : MassError, optional
-        Required robustness to a load-mass error (None: the offset for a 10 % error is
-        reported, not required).
+    mass_error : MassError or None
+        Required robustness to a load-mass error; default ``MassError()`` (a 10 % heavier load
+        may move the hovering load by at most 0.1 m). None: the offset is reported, not required.
     """
 
     phase_margin_deg: float = 45.0
@@ -262,7 +332,7 @@ class Requirements:
     tier_separation: float = 3.0
     decay_rate: float = 0.05
     region: Region = field(default_factory=Region)
-    mass_error: MassError | None = None
+    mass_error: MassError | None = field(default_factory=MassError)
 
     def __post_init__(self) -> None:
         if self.mass_error is not None and not isinstance(self.mass_error, MassError):

@@ -189,7 +189,7 @@ def test_batched_vehicle_equals_loop(rng):
 def test_bad_input_is_a_config_error(vehicle):
     with pytest.raises(ConfigError, match="load_position.kp"):
         Gains(quad_attitude=(1.0, 1.0), load_attitude=(1.0, 1.0), load_position=(np.nan, 1.0))
-    none = dict(thrust_max=None, thrust_min=None, moment_max=None)
+    none = dict(thrust_max=None, thrust_min=None, moment_max=None, plant=None)
     with pytest.raises(ConfigError, match="`gains`"):
         C.Cascade(gains=(1, 2), vehicle=vehicle, reference=R.hover(), split="paper", **none)
     with pytest.raises(ConfigError, match="`reference`"):
@@ -200,10 +200,10 @@ def test_bad_input_is_a_config_error(vehicle):
         C.Cascade(gains=GAINS, vehicle=vehicle, reference=R.hover(), **none)
     with pytest.raises(ConfigError, match="`thrust_min`"):
         C.Cascade(gains=GAINS, vehicle=vehicle, reference=R.hover(), split="paper", thrust_max=5.0,
-                  thrust_min=6.0, moment_max=None)
+                  thrust_min=6.0, moment_max=None, plant=None)
     with pytest.raises(ConfigError, match="`moment_max`"):
         C.Cascade(gains=GAINS, vehicle=vehicle, reference=R.hover(), split="paper", thrust_max=None,
-                  thrust_min=None, moment_max=-1.0)
+                  thrust_min=None, moment_max=-1.0, plant=None)
     with pytest.raises(ConfigError, match="thrust_max"):
         C.ActuatorLimits(thrust_max=0.0)
     with pytest.raises(ConfigError, match="`x`"):
@@ -216,7 +216,7 @@ def test_bad_input_is_a_config_error(vehicle):
 def test_cascade_update_contract(rng, vehicle, split):
     ref = R.sinusoid((0.3, 0.1), 0.3)
     ctl = C.Cascade(gains=GAINS, vehicle=vehicle, reference=ref, split=split, thrust_max=6.5, thrust_min=None,
-                    moment_max=0.05)
+                    moment_max=0.05, plant=None)
     fl = ref.feedforward([0.7], vehicle)
     u, d = ctl.update(0.7, fl.state[0])
     np.testing.assert_allclose(u, fl.input[0], atol=FF_ATOL)
@@ -231,5 +231,5 @@ def test_cascade_update_contract(rng, vehicle, split):
     np.testing.assert_array_equal(d.thrust_saturated, (d.thrust_cmd < 0.0) | (d.thrust_cmd > 6.5))
     assert ctl.limits == C.ActuatorLimits(thrust_max=6.5, moment_max=0.05)
     assert C.Cascade(gains=GAINS, vehicle=vehicle, reference=ref, split=split, thrust_max=None, thrust_min=0.5,
-                     moment_max=None).limits is None
+                     moment_max=None, plant=None).limits is None
     assert ctl.with_gains(GAINS) == ctl

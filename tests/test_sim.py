@@ -322,7 +322,7 @@ def test_simulate_loop_is_simulate_batch_of_the_spec(vehicle, split):
     from slung_ctrl.sim import simulate_loop
 
     loop = C.Cascade(gains=GAINS, vehicle=vehicle, reference=R.hover(), split=split, thrust_max=5.9,
-                     thrust_min=None, moment_max=0.05)
+                     thrust_min=None, moment_max=0.05, plant=None)
     x0 = np.zeros((2, 8))
     x0[:, P.ZL] = [-0.5, 0.2]
     x0[1, P.XL] = 0.3

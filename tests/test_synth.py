@@ -134,7 +134,7 @@ def _hover_loop(gains, split="paper", thrust_max=None, thrust_min=None, moment_m
     from slung_ctrl.control import Cascade
 
     return Cascade(gains=gains, vehicle=HUMMINGBIRD, reference=references.hover(), split=split,
-                   thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
+                   thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max, plant=None)
 
 
 @pytest.mark.parametrize("split", ["paper", "mass_weighted"])
@@ -345,13 +345,15 @@ def test_synthesis_from_each_failing_example_passes(tmp_path, name):
 
 
 def test_mass_error_requirement_enters_the_score():
-    """requirements.mass_error adds (max_offset - dm_L g / k_p^x) / max_offset to the margins
-    (closed form of slung_ctrl.verify.checks.mass_error_offset), and nothing without it."""
+    """requirements.mass_error (by default 10 %, 0.1 m) adds (max_offset - dm_L g / k_p^x) /
+    max_offset to the margins (closed form of slung_ctrl.verify.checks.mass_error_offset), and
+    nothing when it is None."""
     from slung_ctrl.params import MassError
     from slung_ctrl.verify.checks import mass_error_offset
 
-    req = Requirements()
+    req = Requirements(mass_error=None)
     g = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.3, 0.6))
+    assert Requirements().mass_error == MassError(load_fraction=0.1, max_offset=0.1)
     plain = search.linear_margins(_hover_loop(g), req, inner_bandwidth_max=100.0)
     assert "linear.hover.mass_error_offset" not in plain
     me = MassError(load_fraction=0.1, max_offset=0.1)

@@ -178,7 +178,7 @@ def test_tier_loops_match_the_full_linearisation(g, split):
     # bind at hover, is that same one
     for lim in ((None, None), (15.0, 1.0)):
         loop = cascade.Cascade(gains=g, vehicle=HUMMINGBIRD, reference=references.hover(), split=split,
-                               thrust_max=lim[0], thrust_min=None, moment_max=lim[1])
+                               thrust_max=lim[0], thrust_min=None, moment_max=lim[1], plant=None)
         np.testing.assert_array_equal(linear.closed_loop_jacobian(loop), J2)
 
 
@@ -337,27 +337,34 @@ def test_mass_error_offset_matches_a_mismatched_plant(split, gains):
     assert abs(xf[planar.XL]) < 1e-9 and abs(xf[planar.PHI_L]) < 1e-9 and abs(xf[planar.PHI_Q]) < 1e-9
 
 
-def test_mass_error_requirement_gates_only_when_given(tmp_path):
-    """Absent: reported as info (10 % error); given: a required check whose verdict flips at
-    the closed-form offset (relative 1e-6 either side)."""
+def test_mass_error_requirement_gates_by_default(tmp_path):
+    """Absent: the default {load_fraction: 0.1, max_offset: 0.1} gates; the offset is the hover
+    equilibrium of the mismatched plant, equal to the closed form dm_L g / k_p^x; the verdict
+    flips at the offset (relative 1e-6 either side). requirements.mass_error None: info only."""
     cfg = config.load(PASSING)
-    info = {c.id: c for c in _linear_only(cfg)}["linear.hover.mass_error_offset"]
-    assert info.status == "info" and not info.required
+    assert cfg.requirements.mass_error == MassError(load_fraction=0.1, max_offset=0.1)
+    c = {c.id: c for c in _linear_only(cfg)}["linear.hover.mass_error_offset"]
     off = checks.mass_error_offset(cfg.vehicle, cfg.gains, 0.1)
-    assert info.value == pytest.approx(off, rel=1e-15)
+    assert c.required and c.status == "pass" and c.value == pytest.approx(off, rel=1e-9)
     for factor, expect in ((1 + 1e-6, "pass"), (1 - 1e-6, "fail")):
         req = dataclasses.replace(cfg.requirements, mass_error=MassError(load_fraction=0.1, max_offset=off * factor))
         got = {c.id: c for c in _linear_only(dataclasses.replace(cfg, requirements=req))}
         c = got["linear.hover.mass_error_offset"]
         assert c.required and c.status == expect
-    # the YAML key, strict
+    req = dataclasses.replace(cfg.requirements, mass_error=None)
+    info = {c.id: c for c in _linear_only(dataclasses.replace(cfg, requirements=req))}["linear.hover.mass_error_offset"]
+    assert info.status == "info" and not info.required
+    # the soft position loop that passed before this default (k_p^x = 0.02 N/m): 4.41 m, fails
+    soft = dataclasses.replace(cfg, gains=dataclasses.replace(cfg.gains, load_position=(0.02, 0.12)))
+    c = {c.id: c for c in _linear_only(soft)}["linear.hover.mass_error_offset"]
+    assert c.status == "fail" and c.value == pytest.approx(0.009 * 9.81 / 0.02, rel=1e-9)
+    # the YAML key, strict; either key may be left at its default
     text = PASSING.read_text().replace("requirements:\n", "requirements:\n  mass_error: {load_fraction: 0.2, max_offset: 0.5}\n", 1)
     assert config.loads(text).requirements.mass_error == MassError(load_fraction=0.2, max_offset=0.5)
     bad = text.replace("max_offset: 0.5", "max_offset: -1")
     with pytest.raises(config.ConfigError, match="requirements.mass_error.max_offset"):
         config.loads(bad)
-    with pytest.raises(config.ConfigError, match="requirements.mass_error.max_offset is required"):
-        config.loads(text.replace(", max_offset: 0.5", ""))
+    assert config.loads(text.replace(", max_offset: 0.5", "")).requirements.mass_error == MassError(load_fraction=0.2)
 
 
 @pytest.mark.parametrize("example", ["hummingbird-certified.yaml", "hummingbird-mass-weighted.yaml"])

@@ -68,7 +68,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..models import planar as _model
-from ..params import Gains, Vehicle
+from ..params import Gains, PlantRange, Vehicle
 
 __all__ = [
     "MODES", "SPLITS", "F_FLOOR", "REQUIRED_ORDER", "ActuatorLimits", "Feedforward",
@@ -543,6 +543,9 @@ class Cascade:
         Actuator limits [N], [N], [N m] as the gains file gives them (None: none). The
         simulated controller clips f to [0, thrust_max] and |M| to moment_max
         (:attr:`limits`); ``thrust_min`` is a floor the certificate must prove, not a clip.
+    plant : PlantRange or None
+        The box of true plants the loop must hold for (the controller keeps ``vehicle``); None:
+        the plant is ``vehicle`` exactly.
     """
 
     gains: Gains
@@ -552,8 +555,11 @@ class Cascade:
     thrust_max: float | None
     thrust_min: float | None
     moment_max: float | None
+    plant: PlantRange | None
 
     def __post_init__(self) -> None:
+        if self.plant is not None and not isinstance(self.plant, PlantRange):
+            raise ConfigError(f"`plant` must be a slung_ctrl.params.PlantRange or None, got {type(self.plant).__name__}.")
         check_gains(self.gains)
         check_reference(self.reference)
         check_split(self.split)

@@ -67,7 +67,8 @@ def build_closed_loop(cfg: VerifyConfig):
     from ..control import Cascade
 
     return Cascade(gains=cfg.gains, vehicle=cfg.vehicle, reference=build_reference(cfg.reference), split=cfg.split,
-                   thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max)
+                   thrust_max=cfg.thrust_max, thrust_min=cfg.thrust_min, moment_max=cfg.moment_max,
+                   plant=cfg.plant)
 
 
 def certify(loop, region, rate: float, *, ref=None, **settings):
@@ -138,27 +139,155 @@ def _linear_checks(cfg: VerifyConfig, loop, flag, quick: bool = False) -> tuple[
     checks.append(_check("linear.closed_loop.max_real_eig", "pass" if max_re < 0 else "fail", max_re, 0.0, -max_re,
                          "1/s", detail))
     checks.append(_mass_error_check(cfg, loop))
+    if loop.plant is not None:
+        checks, out["range"] = _range_checks(cfg, loop, flag, checks, quick)
     return checks, out
+
+
+#: Nominal-plant rows that the range rows replace as gates (``linear.range.*``).
+_RANGED = (".stable", ".phase_margin", ".gain_margin")
+
+
+def _range_point(cfg, loop, flag, p, backend) -> dict:
+    """Values of the ranged linear checks for the plant at box point ``p``."""
+    from . import robust
+
+    plant, kf = loop.plant.vehicle(p, loop.vehicle)
+    req = cfg.requirements
+    kappas = {}
+    if cfg.reference.kind != "hover":  # the plant's kappa under the nominal command, k_f f / (m_Q' l')
+        f = flag.thrust[:, 0] * kf
+        kappas = {"kappa_min": float(f.min() / (plant.quad_mass * plant.cable_length)),
+                  "kappa_max": float(f.max() / (plant.quad_mass * plant.cable_length))}
+    vals = {}
+    eq = None
+    for label, kap in {"hover": None, **kappas}.items():
+        loops, eq_l = robust.mismatched_loops(plant, loop.vehicle, loop.gains, split=loop.split, thrust_gain=kf,
+                                              kappa=kap, backend=backend)
+        eq = eq_l if label == "hover" else eq
+        names = ("quad_attitude", "load_attitude", "load_position", "load_position_vertical")
+        for tier in names:
+            a = None if loops is None else loops[tier].analysis
+            vals[f"{label}.{tier}.stable"] = float(a is not None and a.stable)
+            vals[f"{label}.{tier}.phase_margin"] = np.nan if a is None else a.pm_deg
+            vals[f"{label}.{tier}.gain_margin"] = np.nan if a is None else a.gm_db
+        bw = {t: (np.nan if loops is None else loops[t].analysis.bandwidth) for t in names}
+        vals[f"{label}.separation.quad_attitude_over_load_attitude"] = bw["quad_attitude"] / bw["load_attitude"]
+        vals[f"{label}.separation.load_attitude_over_load_position"] = bw["load_attitude"] / bw["load_position"]
+    vals["closed_loop.max_real_eig"] = eq.max_real_eig if np.isfinite(eq.max_real_eig) else np.inf
+    vals["hover.offset"] = eq.offset
+    # the smallest normalised margin (the worst point is where it is least)
+    rel = [np.inf]
+    for k, v in vals.items():
+        if k.endswith(".phase_margin"):
+            rel.append((v - req.phase_margin_deg) / max(abs(req.phase_margin_deg), 1e-9))
+        elif k.endswith(".gain_margin"):
+            rel.append((v - req.gain_margin_db) / max(abs(req.gain_margin_db), 1e-9))
+        elif ".separation." in k:
+            rel.append((v - req.tier_separation) / req.tier_separation)
+        elif k.endswith(".stable"):
+            rel.append(0.0 if v else -np.inf)
+    rel.append(-vals["closed_loop.max_real_eig"])
+    rel.append((req.mass_error.max_offset - vals["hover.offset"]) / req.mass_error.max_offset
+               if req.mass_error is not None else np.inf)
+    rel = np.nan_to_num(np.array(rel, float), nan=-np.inf)
+    return {"parameters": p, "values": vals, "min_margin": float(rel.min())}
+
+
+def _range_checks(cfg: VerifyConfig, loop, flag, checks: list, quick: bool) -> tuple[list, dict]:
+    """Linear checks and the steady offset over ``loop.plant``, the box of plants.
+
+    Every point of a grid of 3 per uncertain parameter (vertices included) is analysed with
+    the controller's nominal model and the plant's physics (:func:`.robust.mismatched_loops`,
+    at the mismatched hover equilibrium); then a finer grid (half the spacing) around the
+    grid point of the smallest normalised margin. Each ``linear.range.*`` row gates on the
+    worst value over all these plants and names where it is; the nominal-plant rows it
+    replaces are kept as information.
+    """
+    from . import robust
+    from ..params import PLANT_PARAMETERS
+
+    pr, req = loop.plant, cfg.requirements
+    backend = "numpy" if quick else "control"
+    grid = robust.range_grid(pr)
+    pts = [_range_point(cfg, loop, flag, p, backend) for p in grid]
+    worst = min(pts, key=lambda r: r["min_margin"])
+    if pr.uncertain:
+        seen = {tuple(p) for p in grid}
+        for p in robust.refine_grid(pr, worst["parameters"]):
+            if tuple(p) not in seen:
+                pts.append(_range_point(cfg, loop, flag, p, backend))
+    n = len(pts)
+    where = f"worst of {n} plants of the box ({len(grid)} on the grid, vertices included, {n - len(grid)} near " \
+            "its worst point) under the nominal controller"
+    out_checks, worst_of = [], {}
+    for key in pts[0]["values"]:
+        larger_bad = key in ("closed_loop.max_real_eig", "hover.offset")
+        vs = np.array([r["values"][key] for r in pts], float)
+        bad = np.where(np.isnan(vs), np.inf if larger_bad else -np.inf, vs)
+        i = int(np.argmax(bad) if larger_bad else np.argmin(bad))
+        v, at = float(vs[i]), robust.describe_point(pr, pts[i]["parameters"])
+        worst_of[key] = {"value": v, "parameters": dict(zip(PLANT_PARAMETERS, map(float, pts[i]["parameters"])))}
+        cid, det = f"linear.range.{key}", f"{where}; at {at}"
+        if key.endswith(".stable"):
+            ok = bool(np.all(vs == 1.0))
+            out_checks.append(_check(cid, "pass" if ok else "fail", v, 1.0, 1.0 if ok else -1.0, "",
+                                     "tier closed loop stable for every plant; " + det))
+        elif key.endswith(".phase_margin"):
+            out_checks.append(_ge(cid, v, req.phase_margin_deg, "deg", "phase margin, " + det))
+        elif key.endswith(".gain_margin"):
+            out_checks.append(_ge(cid, v, req.gain_margin_db, "dB", "gain margin, " + det))
+        elif ".separation." in key:
+            out_checks.append(_ge(cid, v, req.tier_separation, "", "closed-loop bandwidth ratio, " + det))
+        elif key == "closed_loop.max_real_eig":
+            ok = v < 0
+            out_checks.append(_check(cid, "pass" if ok else "fail", v, 0.0, -v, "1/s",
+                                     "largest real part of the 8-state Jacobian at the mismatched hover "
+                                     "equilibrium, " + det))
+        elif req.mass_error is not None:
+            me = req.mass_error
+            out_checks.append(_check(cid, "pass" if v < me.max_offset else "fail", v, me.max_offset,
+                                     (me.max_offset - v) / me.max_offset if np.isfinite(v) else -np.inf, "m",
+                                     "steady load offset at hover (equilibrium of the mismatched plant, no "
+                                     "integral action), " + det + "; margin: relative"))
+    demoted = []
+    for c in checks:
+        if c.required and c.id.startswith("linear.") and not c.id.startswith("linear.range.") and (
+                c.id == "linear.closed_loop.max_real_eig" or ".separation." in c.id or c.id.endswith(_RANGED)):
+            c = dataclasses.replace(c, required=False, detail=c.detail + "; nominal plant only (the "
+                                    "linear.range rows gate over the box)")
+        demoted.append(c)
+    out = {"box": pr.as_dict(), "uncertain": list(pr.uncertain), "grid_points": len(grid), "points": [
+        {"parameters": dict(zip(PLANT_PARAMETERS, map(float, r["parameters"]))), "min_margin": r["min_margin"],
+         "values": {k: float(v) for k, v in r["values"].items()}} for r in pts], "worst": worst_of}
+    return demoted + out_checks, out
 
 
 def mass_error_offset(vehicle, gains, load_fraction: float) -> float:
     """Steady load offset [m] at hover when the load is m_L (1 + load_fraction) and the cascade
     assumes m_L: dm_L g / k_p^x, for both tier-3 splits (see :class:`slung_ctrl.params.MassError`);
-    inf when k_p^x <= 0 (no restoring force)."""
+    inf when k_p^x <= 0 (no restoring force). The closed form of :func:`.robust.hover_offset`
+    for a pure load-mass error (the gate computes the equilibrium; synthesis scores this)."""
     kp = float(gains.load_position[0])
     return load_fraction * float(vehicle.load_mass) * float(vehicle.gravity) / kp if kp > 0 else np.inf
 
 
 def _mass_error_check(cfg: VerifyConfig, loop) -> CheckResult:
+    from .robust import hover_offset
+
     me = cfg.requirements.mass_error
     frac = MASS_ERROR_FRACTION if me is None else me.load_fraction
-    offset = mass_error_offset(loop.vehicle, loop.gains, frac)
+    veh = loop.vehicle
+    plant = dataclasses.replace(veh, load_mass=float(veh.load_mass) * (1.0 + frac))
+    ho = hover_offset(plant, veh, loop.gains, split=loop.split)
+    offset = ho.offset
     detail = (f"steady load offset at hover with the load {100 * frac:.3g} % heavier than the controller assumes: "
-              "dm_L g / k_p^x (no integral action)")
+              "hover equilibrium of the mismatched plant (closed form dm_L g / k_p^x; no integral action)"
+              + ("" if ho.stable else "; no stable equilibrium"))
     if me is None:
         return _check("linear.hover.mass_error_offset", "info", offset, float("nan"), float("nan"), "m",
-                      detail + "; not required (requirements.mass_error absent)", required=False)
-    margin = (me.max_offset - offset) / me.max_offset
+                      detail + "; not required (requirements.mass_error: null)", required=False)
+    margin = (me.max_offset - offset) / me.max_offset if np.isfinite(offset) else -np.inf
     return _check("linear.hover.mass_error_offset", "pass" if offset < me.max_offset else "fail", offset,
                   me.max_offset, margin, "m", detail + "; margin: relative")
 
@@ -203,7 +332,27 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool):
     ref = HOVER if cfg.reference.kind == "hover" else Nominal.enclosing(flag, REFERENCE_DT)
     cert = certify(loop, req.region, req.decay_rate, ref=ref, **roa_settings(quick))
     checks, region = roa_checks_from(cert, req)
+    if loop.plant is not None:
+        checks = _not_over_range(checks, loop)
     return cert, checks, region
+
+
+def _not_over_range(checks: list, loop) -> list:
+    """With a box of plants the certificate covers the nominal plant only (its LDI has no
+    interval plant parameters yet): no region row may pass on it. A pass becomes inconclusive;
+    a fail stays a fail when the nominal plant is in the box (one plant of the box fails)."""
+    from ..params import PlantRange
+
+    nom = PlantRange.exact(loop.vehicle)
+    inside = bool(np.all((loop.plant.lo <= nom.lo) & (nom.hi <= loop.plant.hi)))
+    out = []
+    for c in checks:
+        if c.status == "pass" or (c.status == "fail" and not inside):
+            c = dataclasses.replace(c, status="inconclusive", detail=c.detail + "; certified for the nominal plant "
+                                    "only, not over vehicle ranges (the region certificate has no interval plant "
+                                    "parameters): inconclusive")
+        out.append(c)
+    return out
 
 
 def roa_settings(quick: bool) -> dict:

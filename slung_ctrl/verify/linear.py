@@ -251,7 +251,8 @@ def _loop_mass(vehicle: Vehicle, split: str) -> float:
 
 
 def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, split: str,
-               backend: str = "control", actuator: tuple | None = None) -> dict[str, TierLoop]:
+               backend: str = "control", actuator: tuple | None = None, inertia_ratio: float = 1.0,
+               loop_mass: float | None = None, vertical_mass: float | None = None) -> dict[str, TierLoop]:
     """The four loops of the cascade at an operating point with kappa = f/(m_Q l) [1/s^2].
 
     kappa defaults to hover, (m_Q + m_L) g / (m_Q l); ``split`` selects the tier-3 law.
@@ -259,9 +260,15 @@ def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, sp
     (f, M) and the plant (a sampled controller's hold and latency, :mod:`.sampled`); None is H = 1.
     The tiers' inner commands (phi_Q^c, phi_L^d) stay inside the controller, so H enters only
     where M and f reach the plant.
+
+    A mismatched plant (:func:`slung_ctrl.verify.robust.mismatched_loops`) enters through
+    ``kappa`` (the plant's f/(m_Q l)), ``inertia_ratio`` (J_Q of the controller over the plant's:
+    M = J_Q u is applied to the plant's J_Q), ``loop_mass`` (A_z / (c g) of the horizontal loop at
+    the equilibrium, c the feedback share of A; default the split's mass) and ``vertical_mass``
+    (the plant's m_Q + m_L over its thrust gain; default m_Q + m_L).
     """
     mq, ml, l = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length
-    m = mq + ml
+    m = mq + ml if vertical_mass is None else float(vertical_mass)
     kap = vehicle.hover_thrust / (mq * l) if kappa is None else float(kappa)
     kpQ, kdQ = gains.quad_attitude
     kpL, kdL = gains.load_attitude
@@ -270,8 +277,9 @@ def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, sp
                                                                           for a in actuator)
     # tier 1: s^2 phi_Q = H (k_p^Q (phi_Q^c - phi_Q) - k_d^Q phidot_Q), so
     # T1 = k_p^Q H_n / D1 with D1 = s^2 H_d + H_n (k_d^Q s + k_p^Q) (H = 1: s^2 + k_d^Q s + k_p^Q)
-    l1n, l1d = np.polymul([kdQ, kpQ], hn), np.polymul([1.0, 0.0, 0.0], hd)
-    t1n = kpQ * hn
+    rJ = float(inertia_ratio)
+    l1n, l1d = np.polymul([rJ * kdQ, rJ * kpQ], hn), np.polymul([1.0, 0.0, 0.0], hd)
+    t1n = rJ * kpQ * hn
     D1 = np.polyadd(l1d, l1n)
     # tier 2: s^2 phi_L = kappa (T1 (phi_L + v) - phi_L), so G2 = kappa t1n / (D1 (s^2 + kappa) - kappa t1n)
     g2_num = kap * t1n
@@ -279,7 +287,7 @@ def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, sp
     # T2 = kpL G2 / (1 + L2) = kpL g2_num / (g2_den + (kdL s + kpL) g2_num)
     cl2_den = np.polyadd(g2_den, np.polymul([kdL, kpL], g2_num))
     t2n, t2d = kpL * g2_num, cl2_den
-    mx = _loop_mass(vehicle, split)
+    mx = _loop_mass(vehicle, split) if loop_mass is None else float(loop_mass)
     l3n = np.polymul([kdx, kpx], t2n)
     l3d = np.polymul([mx, 0.0, 0.0], t2d)
     l3zn, l3zd = np.polymul([kdx, kpx], hn), np.polymul([m, 0.0, 0.0], hd)

@@ -25,7 +25,8 @@ from ..models import planar
 from ..params import Gains, Vehicle
 from .linear import numeric_jacobian
 
-__all__ = ["HoverOffset", "hover_offset"]
+__all__ = ["HoverOffset", "hover_offset", "mismatched_loops", "mismatched_jacobian", "range_grid", "refine_grid",
+           "describe_point"]
 
 _ROOT_TOL = 1e-12  # residual [m/s^2, rad/s^2] below which the equilibrium is accepted
 _STABLE_TOL = 1e-9  # max Re(eig) of the closed-loop Jacobian at the equilibrium
@@ -101,3 +102,89 @@ def hover_offset(plant: Vehicle, controller: Vehicle, gains: Gains, *, split: st
     stable = max_re < -_STABLE_TOL
     offset = float(np.hypot(X[planar.XL], X[planar.ZL])) if stable else np.inf
     return HoverOffset(X, offset, stable, max_re)
+
+
+# ------------------------------------------------------------------ linear loops of a mismatched plant
+
+def mismatched_loops(plant: Vehicle, controller: Vehicle, gains: Gains, *, split: str, thrust_gain: float = 1.0,
+                     kappa: float | None = None, backend: str = "control"):
+    """The four tier loops of :func:`.linear.tier_loops` for ``plant`` under the cascade whose
+    model is ``controller``, linearised at the mismatched hover equilibrium.
+
+    Derivation (small angles about the equilibrium of :func:`hover_offset`, where x_L = angles
+    = 0 and the load sits z_L* off the reference, so horizontal and vertical decouple):
+
+    * tier 1: M = J_Q u with the controller's J_Q, the plant's J_Q' phiddot_Q = M: loop gain
+      times J_Q / J_Q';
+    * tier 2: phiddot_L = kappa' (phi_Q - phi_L), kappa' = k_f f* / (m_Q' l') = m' g / (m_Q' l')
+      (the equilibrium thrust carries the plant's weight); the law (29) has no model parameter
+      at hover;
+    * tier 3 horizontal: xddot_L = -(T'/m_L') phi_L = -g phi_L, and phi_L^d = atan2(-A_x, A_z)
+      with A_x = -c (k_p^x e_x + k_d^x edot_x), c = m_L/m_x the feedback share of A in the
+      controller's split, and A_z* = m_L g - c k_p^x z_L* at the equilibrium: the loop mass is
+      A_z* / (c g) (the split's m_x when z_L* = 0);
+    * tier 3 vertical: m' zddot_L = k_f (k_p^x e_z + k_d^x edot_z): mass m' / k_f.
+
+    ``kappa`` overrides kappa' (the extreme-thrust points of a moving reference). Returns
+    ``(loops, equilibrium)``; loops is None when there is no stable equilibrium.
+    """
+    from . import linear
+
+    eq = hover_offset(plant, controller, gains, split=split, thrust_gain=thrust_gain)
+    if not np.isfinite(eq.offset):
+        return None, eq
+    z = float(eq.state[planar.ZL])
+    A, _ = cascade.thrust_split(np.array([0.0, z]), np.zeros(2), np.zeros(2), np.zeros(2), gains.load_position,
+                                controller, split)
+    mx = linear._loop_mass(controller, split)
+    loop_mass = float(A[..., 1]) * mx / (float(controller.load_mass) * float(controller.gravity))
+    kap = plant.hover_thrust / (plant.quad_mass * plant.cable_length) if kappa is None else float(kappa)
+    loops = linear.tier_loops(controller, gains, kappa=kap, split=split, backend=backend,
+                              inertia_ratio=float(controller.planar_inertia) / float(plant.planar_inertia),
+                              loop_mass=loop_mass, vertical_mass=float(plant.total_mass) / float(thrust_gain))
+    return loops, eq
+
+
+def mismatched_jacobian(plant: Vehicle, controller: Vehicle, gains: Gains, *, split: str,
+                        thrust_gain: float = 1.0) -> tuple[np.ndarray, HoverOffset]:
+    """8x8 numeric Jacobian of planar.rhs(plant) under cascade.control(controller) at the
+    mismatched hover equilibrium (the oracle of :func:`mismatched_loops`)."""
+    eq = hover_offset(plant, controller, gains, split=split, thrust_gain=thrust_gain)
+    f = _closed_loop(plant, controller, gains, split, float(thrust_gain))
+    return numeric_jacobian(f, eq.state), eq
+
+
+# ------------------------------------------------------------------ points of a parameter box
+
+#: Grid points per uncertain parameter (lo, middle, hi: the vertices are on the grid).
+GRID_POINTS = 3
+
+
+def range_grid(plant_range, n: int = GRID_POINTS) -> np.ndarray:
+    """(N, 5) points of the box, order :data:`slung_ctrl.params.PLANT_PARAMETERS`: a grid of n
+    per uncertain parameter (n >= 2 holds every vertex); fixed parameters at their point."""
+    from ..params import PLANT_PARAMETERS
+
+    axes = [np.linspace(*getattr(plant_range, k), n) if k in plant_range.uncertain else
+            np.array([getattr(plant_range, k)[0]]) for k in PLANT_PARAMETERS]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
+
+
+def refine_grid(plant_range, center: np.ndarray, n: int = GRID_POINTS) -> np.ndarray:
+    """Points of a finer grid (half the spacing of :func:`range_grid`) around ``center``,
+    clipped to the box: the finer search near the worst grid point."""
+    from ..params import PLANT_PARAMETERS
+
+    lo, hi = plant_range.lo, plant_range.hi
+    step = (hi - lo) / (2 * (n - 1))
+    axes = [np.unique(np.clip(center[i] + step[i] * np.array([-1.0, 0.0, 1.0]), lo[i], hi[i]))
+            if k in plant_range.uncertain else np.array([center[i]]) for i, k in enumerate(PLANT_PARAMETERS)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
+
+
+def describe_point(plant_range, point: np.ndarray) -> str:
+    """The uncertain parameters of ``point``, e.g. ``load_mass=0.15``."""
+    from ..params import PLANT_PARAMETERS
+
+    return ", ".join(f"{k}={point[i]:.4g}" for i, k in enumerate(PLANT_PARAMETERS) if k in plant_range.uncertain) \
+        or "the single plant"
