@@ -416,6 +416,15 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
         detail += f"; SOUNDNESS ALARM: first failing initial error {inside['failed_initial_errors'][0]}"
     checks = [_check("mc.inside", "pass" if fails == 0 else "fail", float(fails), 0.0, -float(fails), "runs", detail)]
     out = {"inside": inside}
+    if loop.plant is not None:
+        rr = montecarlo.inside_range_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT,
+                                           hover=cfg.reference.kind == "hover")
+        f = rr["failures"]
+        checks.append(_check("mc.range", "pass" if f == 0 else "fail", float(f), 0.0, -float(f), "runs",
+                             f"{n} runs from the nominal certified set, each with plant parameters drawn uniformly "
+                             f"from the box, {horizon:g} s under the nominal controller: each must stay taut, not "
+                             "diverge and (at hover) end closer to its plant's offset equilibrium than it started" + (f"; first failure {rr['failed'][0]}" if f else "")))
+        out["range"] = rr
     if not quick:
         out.update(montecarlo.probe_beyond(cert, loop, horizon=min(horizon, PROBE_HORIZON),
                                            seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES))

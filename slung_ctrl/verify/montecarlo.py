@@ -18,7 +18,8 @@ import numpy as np
 
 from .roa import STATE_NAMES, RoaCertificate
 
-__all__ = ["sample_ellipsoid", "inside_check", "probe_beyond", "AXIS_CAPS", "SHELLS"]
+__all__ = ["sample_ellipsoid", "inside_check", "inside_range_check", "probe_beyond", "AXIS_CAPS", "SHELLS",
+           "plant_batch"]
 
 SHELLS = (1.25, 1.5, 2.0, 3.0, 4.0, 6.0)
 RAY_MULTIPLES = (1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0, 96.0, 128.0, 192.0,
@@ -76,6 +77,60 @@ def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, se
                           "diverged": int(res.diverged.sum())},
     }
     return out
+
+
+def plant_batch(plant_range, points: np.ndarray, nominal):
+    """The (B,)-field Vehicle of the box points (B, 5) with each thrust gain k_f folded into the
+    masses: k_f f on (m_Q, m_L) is the same motion as f on (m_Q / k_f, m_L / k_f) (every term of
+    the planar model but J_Q phiddot_Q = M is homogeneous in the masses and f)."""
+    from dataclasses import replace
+
+    veh, kf = plant_range.vehicle(points, nominal)
+    return replace(veh, quad_mass=veh.quad_mass / kf, load_mass=veh.load_mass / kf)
+
+
+def inside_range_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, seed: int, hover: bool,
+                       dt: float = 2e-3, record_dt: float = 0.05) -> dict:
+    """Monte Carlo over the box ``loop.plant``: initial errors in the (nominal) certified set,
+    as :func:`inside_check`, each with plant parameters drawn uniformly from the box (the
+    controller keeps ``loop.vehicle``). A run passes when it stays taut, does not diverge and,
+    at a hover reference, ends closer (max-norm of the state) to its own plant's equilibrium
+    than it started: the error settles on the mismatched plant's offset, the closed form
+    z_L* - z^d = -(m' / k_f - m) g / k_p^x with x_L, the angles and the rates zero (both splits,
+    :mod:`.robust`), so the nominal V-decay test does not apply."""
+    from ..sim import simulate_batch
+
+    rng = np.random.default_rng(seed + 7)
+    n_b = samples // 2
+    E0 = np.concatenate([sample_ellipsoid(cert.P, samples - n_b, rng),
+                         sample_ellipsoid(cert.P, n_b, rng, boundary=True)])
+    pr = loop.plant
+    lo, hi = pr.lo, pr.hi
+    pts = lo + (hi - lo) * rng.random((samples, lo.size))
+    plant = plant_batch(pr, pts, loop.vehicle)
+    x_ref0 = loop.reference.feedforward(np.array([0.0]), loop.vehicle).state[0]
+    res = simulate_batch(plant, loop.gains, loop.reference, x_ref0[None, :] + E0, horizon, dt,
+                         controller_vehicle=loop.vehicle, limits=loop.limits, split=loop.split, record_dt=record_dt)
+    taut = ~res.slack_history.any(axis=1)
+    ok = taut & ~res.diverged
+    settled = np.ones(samples, bool)
+    if hover:
+        kp = float(loop.gains.load_position[0])
+        X_eq = np.broadcast_to(x_ref0, (samples, 8)).copy()
+        X_eq[:, 1] -= (plant.total_mass - loop.vehicle.total_mass) * loop.vehicle.gravity / kp
+        d0 = np.abs(x_ref0[None, :] + E0 - X_eq).max(axis=1)
+        d1 = np.abs(res.x_final - X_eq).max(axis=1)
+        settled = d1 < d0
+        ok &= settled
+    bad = np.flatnonzero(~ok)
+    from ..params import PLANT_PARAMETERS
+
+    return {"samples": int(samples), "failures": int(bad.size), "horizon": float(horizon), "dt": float(res.dt),
+            "seed": int(seed),
+            "failure_kinds": {"slack": int((~taut).sum()), "diverged": int(res.diverged.sum()),
+                              "not_settled": int((~settled).sum())},
+            "failed": [{"initial_error": dict(zip(STATE_NAMES, map(float, E0[i]))),
+                        "parameters": dict(zip(PLANT_PARAMETERS, map(float, pts[i])))} for i in bad[:5]]}
 
 
 def probe_beyond(cert: RoaCertificate, loop, *, horizon: float, seed: int, shell_samples: int = 200,
