@@ -30,7 +30,9 @@ def test_fig3_writes_figure():
     assert (mod.REPORTS / "fig3_openloop3d.png").stat().st_size > 10_000
 
 
-@pytest.mark.parametrize("script,args", [("bench/bench_trajectory.py", ["--repeats", "1"])])
+@pytest.mark.parametrize("script,args", [("bench/bench_trajectory.py", ["--repeats", "1"]),
+                                         pytest.param("bench/bench_ranges.py", ["--repeats", "1", "--quick"],
+                                                      marks=pytest.mark.slow)])
 def test_bench_scripts_run(script, args):
     assert load(script).main(args) == 0
 

@@ -188,3 +188,28 @@ def test_box_verdict_is_never_better_than_its_vertices():
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.yaml")), ids=lambda p: p.name)
 def test_box_verdict_is_never_better_than_its_vertices_on_every_example(path):
     _range_bar(path, quick=False)
+
+
+def test_range_figure_plots_the_verified_margins():
+    """The report's range figure draws, per tier, the phase margins that the verification
+    computed for each plant of the box (worst plant first), and the offsets; the range record is
+    JSON."""
+    import json
+
+    from slung_ctrl.report import figures
+
+    text = _with((EXAMPLES / "hummingbird-robust.yaml").read_text(), "load_mass", "{nominal: 0.09, range: [0.05, 0.15]}")
+    cfg = config.loads(text)
+    _, lin = checks._linear_checks(cfg, checks.build_closed_loop(cfg), None, quick=True)
+    rng = json.loads(json.dumps(lin["range"]))
+    assert rng["uncertain"] == ["load_mass"] and len(rng["points"]) == 3 + 1 and rng["grid_points"] == 3
+    req = {"phase_margin_deg": 45.0, "gain_margin_db": 6.0, "mass_error": {"load_fraction": 0.1, "max_offset": 0.1}}
+    fig = figures.range_margins_figure(rng, req, title="t")
+    pm_ax, _, off_ax = fig.axes[:3]
+    pts = sorted(rng["points"], key=lambda r: r["min_margin"])
+    want = [r["values"]["hover.load_attitude.phase_margin"] for r in pts]
+    line = next(ln for ln in pm_ax.get_lines() if ln.get_label() == figures.TIER_LABELS["load_attitude"])
+    np.testing.assert_allclose(line.get_ydata(), want, rtol=IDENTITY_TOL)
+    np.testing.assert_allclose(off_ax.get_lines()[0].get_ydata(), [r["values"]["hover.offset"] for r in pts],
+                               rtol=IDENTITY_TOL)
+    assert rng["worst"]["hover.offset"]["parameters"]["load_mass"] == 0.15

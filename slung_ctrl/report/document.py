@@ -318,6 +318,14 @@ def _linear_section(report: VerifyReport, config, loops_at: dict, figs) -> list:
                                   "poles with damping-ratio rays.",
                                   "pole_figure", loops, lin.get("closed_loop_eigenvalues"),
                                   title=f"Pole map, {label}"))
+    if lin.get("range"):
+        rng = dict(lin["range"])
+        out.append(figs.block("range-margins", "Margins across the vehicle range",
+                              f"Hover margins of each tier and the steady load offset for the {len(rng['points'])} "
+                              f"plants analysed over the box {rng['box']} (grid, vertices and the finer search near "
+                              "the worst grid point), nominal controller; required values dashed.",
+                              "range_margins_figure", rng, dict(report.settings.get("requirements") or {}),
+                              title="Margins across the vehicle range"))
     eig = lin.get("closed_loop_eigenvalues") or []
     if eig:
         s = ", ".join(f"{_f(re)}{'+' if im >= 0 else '-'}{_f(abs(im))}j" for re, im in eig)

@@ -565,6 +565,40 @@ def pole_figure(loops: dict, closed_loop_eigenvalues, *, title: str) -> Figure:
     return fig
 
 
+def range_margins_figure(rng: dict, required: dict, *, title: str) -> Figure:
+    """Phase margin, gain margin and steady load offset of every analysed plant of a vehicle
+    range (``report.linear["range"]``, from the verification), plants ordered by their smallest
+    normalised margin (worst first), with the required values dashed."""
+    pts = sorted(rng["points"], key=lambda r: r["min_margin"])
+    x = np.arange(len(pts))
+    fig, axs = _figure(4.6, 1, 3, title, bottom=1.1, wgap=0.7)
+    axs = axs.ravel()
+    for ax, (suffix, req, unit) in zip(axs[:2], ((".phase_margin", required.get("phase_margin_deg"), "PM [deg]"),
+                                                  (".gain_margin", required.get("gain_margin_db"), "GM [dB]"))):
+        for name in TIER_LABELS:
+            v = np.array([r["values"].get(f"hover.{name}{suffix}", np.nan) for r in pts], float)
+            v = np.where(np.isfinite(v), v, np.nan)
+            ax.plot(x, v, "o-", ms=3, lw=0.8, color=TIER_COLORS[name], label=TIER_LABELS[name])
+        if req is not None:
+            ax.axhline(float(req), color="k", ls="--", lw=0.8)
+        ax.set_ylabel(unit)
+    off = np.array([r["values"].get("hover.offset", np.nan) for r in pts], float)
+    axs[2].plot(x, np.where(np.isfinite(off), off, np.nan), "o-", ms=3, lw=0.8, color="k")
+    me = required.get("mass_error") or {}
+    if me.get("max_offset") is not None:
+        axs[2].axhline(float(me["max_offset"]), color="k", ls="--", lw=0.8)
+    axs[2].set_ylabel("steady load offset [m]")
+    names = [k for k in rng.get("uncertain", [])]
+    for ax in axs:
+        ax.set_xlabel("plant (worst first)")
+    if pts and names:
+        axs[0].set_title("worst: " + ", ".join(f"{k}={pts[0]['parameters'][k]:.3g}" for k in names), fontsize=7)
+    h, lab = axs[0].get_legend_handles_labels()
+    fig.legend(h, lab, loc="lower center", ncol=2, fontsize=6.5)
+    relayout(fig, 0.0)
+    return fig
+
+
 # ----------------------------------------------------------------------------- region
 
 def _ellipse_points(M: np.ndarray, n: int = 181) -> np.ndarray:
