@@ -24,4 +24,7 @@ requirements:
     load_velocity: 0.001  # [m/s]
     load_angle: 0.001     # [rad]
     quad_angle: 0.001     # [rad]
+  # loosened from the default {load_fraction: 0.1, max_offset: 0.1}: this example isolates another
+  # failure (the printed split's soft k_p^x leaves metres of offset; fail-mass-error.yaml gates it)
+  mass_error: {load_fraction: 0.1, max_offset: 20.0}  # [-], [m]
 simulation: {samples: 2000, horizon: 20.0, seed: 0}

@@ -371,6 +371,7 @@ def test_synthesis_meets_a_mass_error_requirement(tmp_path):
     from slung_ctrl import cli
 
     text = (ROOT / "examples" / "hummingbird-mass-weighted.yaml").read_text()
+    text = text.replace("{kp: 0.9136, kd: 1.002}", "{kp: 0.3, kd: 0.6}", 1)   # the set before the offset gate
     text = text.replace("simulation:", "  mass_error: {load_fraction: 0.1, max_offset: 0.1}\nsimulation:", 1)
     text = text.replace(": 0.008 ", ": 0.002 ")
     text += "synthesis:\n  bounds:\n    load_position: {kp: [0.9, 9.0], kd: [0.3, 6.0]}\n"
