@@ -149,7 +149,11 @@ def test_box_grid_holds_every_vertex_and_the_refinement_stays_in_the_box():
 # ------------------------------------------------------------------ the gate over a box
 
 def _verdict_and_checks(text, quick=True):
+    from slung_ctrl.verify import output
+
     rep = checks.run(config.loads(text), quick=quick)
+    doc = output.json_document([rep], multi=False)   # strict JSON (no NaN/inf) with the range record
+    assert ("range" in doc["linear"]) == (config.loads(text).plant is not None)
     return rep.verdict, {c.id: c for c in rep.checks}
 
 
