@@ -1,8 +1,8 @@
 # expect: pass
 # Robust to a load-mass error: the steady load offset that a 10 % heavier load causes,
 # dm_L g / k_p^x (no integral action), must stay below 10 cm (requirements.mass_error). The
-# certified examples have soft position loops (k_p^x 0.02-0.3 N/m: offsets of 4.4 m and 0.29 m);
-# these gains were synthesised (`slung-verify synth`, from hummingbird-mass-weighted.yaml with
+# certified examples had soft position loops before this became the default gate (k_p^x 0.02-0.3
+# N/m: offsets of 4.4 m and 0.29 m); these gains were synthesised (`slung-verify synth`, from hummingbird-mass-weighted.yaml with
 # k_p^x bounded to [0.9, 9] N/m) to pass every check with it: offset 9.1 cm, every linear margin
 # held, and a region of attraction certified for the (small) required region below.
 name: hummingbird-robust

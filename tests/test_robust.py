@@ -13,7 +13,7 @@ from slung_ctrl.verify.robust import hover_offset
 
 NOMINAL = Vehicle(quad_mass=0.5, load_mass=0.09, cable_length=1.0, quad_inertia=0.0023)
 GAINS = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.3, 0.6))  # mass-weighted example
-GAINS_PAPER = dataclasses.replace(GAINS, load_position=(0.02, 0.12))  # hummingbird-certified.yaml
+GAINS_PAPER = dataclasses.replace(GAINS, load_position=(0.02, 0.12))  # fail-mass-error.yaml
 GAINS_OF = {"paper": GAINS_PAPER, "mass_weighted": GAINS}
 RTOL_ROOT = 1e-9
 
