@@ -291,6 +291,9 @@ class _Doc:
             problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
             if problem == "but found another document":
                 problem = "one document expected, found a second one ('---')"
+            if "maximum nesting depth" in problem:  # libyaml >= 0.2.6 (PyYAML 6.0.5) has a limit of its own
+                return ConfigError(f"{self.source}{line}: refused: YAML nested deeper than {MAX_DEPTH} levels "
+                                   "(a gains file nests 4).")
             if mark is not None and "\t" in (text.splitlines()[mark.line:mark.line + 1] or [""])[0]:
                 problem += " (a tab on this line: indent with spaces)"
         if isinstance(exc, _Refused):
