@@ -184,7 +184,7 @@ def test_size_limit_is_overridable(tmp_path, monkeypatch):
     p.write_text(text)
     with pytest.raises(ConfigError, match="larger than the input limit"):
         config.load(p)
-    assert config.load(p, max_bytes=4 * 2**20).gains.load_attitude == (4.0, 0.8)
+    assert config.load(p, max_bytes=4 * 2**20).gains.load_attitude == (6.228, 0.7958)  # hummingbird-certified.yaml
     with pytest.raises(ConfigError, match="larger than the input limit"):
         config.loads(text, "padded.yaml")
     monkeypatch.setenv(config.MAX_BYTES_ENV, str(4 * 2**20))
@@ -200,14 +200,14 @@ def test_size_limit_is_overridable(tmp_path, monkeypatch):
 @pytest.mark.parametrize("literal,value", [("1e9", 1e9), ("1.0e9", 1e9), ("1e-12", 1e-12), ("1.0e-12", 1e-12),
                                            ("-2E+3", -2e3), (".5e1", 5.0), ("+3e0", 3.0), ("1_000e-3", 1.0)])
 def test_yaml12_floats_are_numbers(literal, value):
-    text = EXAMPLE.read_text().replace("kp: 3600.0", f"kp: {literal}")
+    text = EXAMPLE.read_text().replace("kp: 5003.0", f"kp: {literal}")
     assert config.loads(text, "g.yaml").gains.quad_attitude[0] == value
 
 
 def test_yaml12_floats_do_not_change_pyyaml():
     """The resolver lives on a private loader: yaml.safe_load keeps YAML 1.1."""
     assert yaml.safe_load("a: 1e9") == {"a": "1e9"}
-    text = EXAMPLE.read_text().replace("kp: 3600.0", "kp: 1e9x")
+    text = EXAMPLE.read_text().replace("kp: 5003.0", "kp: 1e9x")
     with pytest.raises(ConfigError, match=r"gains.quad_attitude.kp must be a finite number, got '1e9x'"):
         config.loads(text, "g.yaml")
 
@@ -220,7 +220,7 @@ def test_duplicate_keys_at_every_level():
     with pytest.raises(ConfigError, match=r"g.yaml:\d+: name: duplicate key"):
         config.loads(base + "name: again\n", "g.yaml")
     # a merge key is not a duplicate (explicit keys override merged ones, as YAML says)
-    c = config.loads(base.replace("  load_position: {kp: 0.02, kd: 0.12}",
+    c = config.loads(base.replace("  load_position: {kp: 0.9136, kd: 1.002}",
                                   "  load_position: {<<: {kp: 1.0, kd: 2.0}, kp: 0.02}"), "g.yaml")
     assert c.gains.load_position == (0.02, 2.0)
 
