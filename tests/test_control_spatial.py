@@ -244,11 +244,12 @@ def test_moment_limit_keeps_the_direction(rng, vehicle):
 
 @pytest.mark.parametrize("split", C.SPLITS)
 def test_hover_linearisation_is_hurwitz_and_decouples_into_planar_loops(split):
-    """examples/hummingbird-certified.yaml: the 3D closed loop linearised at hover (16 minimal
+    """examples/fail-mass-error.yaml (the certified gains before the offset gate, stable with
+    both splits): the 3D closed loop linearised at hover (16 minimal
     coordinates) is Hurwitz, and its spectrum is the planar cascade's (8), the planar horizontal
     part once more (the (x, z) plane) and the yaw pair s^2 + k_d^Q s + k_p^Q (measured: slowest
     Re = -0.1017 1/s, the vertical loop m s^2 + k_d^x s + k_p^x)."""
-    cfg = config.load(ROOT / "examples" / "hummingbird-certified.yaml")
+    cfg = config.load(ROOT / "examples" / "fail-mass-error.yaml")
     V, G = cfg.vehicle, cfg.gains
     ff3 = _hover_ff3(V)
     xi0 = _coords(ff3.state)
