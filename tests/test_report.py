@@ -393,7 +393,7 @@ def test_report_onto_a_file_is_an_os_error(tmp_path):
 FIGURE_DATA_ATOL = 1e-9   # issue 10 bar: the report's figure data are the verified loop's
 
 
-@pytest.mark.parametrize("example", ["hummingbird-mass-weighted.yaml", "hummingbird-certified.yaml"])
+@pytest.mark.parametrize("example", ["hummingbird-mass-weighted.yaml", "fail-mass-error.yaml"])
 def test_figure_data_are_the_verified_loops(example):
     """Issue 10: for both splits the report's closed-loop Jacobian, region slices and tracking run
     are those of the verified loop (its split and actuator limits) to 1e-9, recomputed here from
@@ -410,7 +410,7 @@ def test_figure_data_are_the_verified_loops(example):
     from slung_ctrl.verify import checks, linear
 
     config = load(ROOT / "examples" / example)
-    assert config.split == ("mass_weighted" if "mass" in example else "paper")
+    assert config.split == ("mass_weighted" if "weighted" in example else "paper")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         report = checks.run(config, quick=True)
