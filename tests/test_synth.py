@@ -25,8 +25,12 @@ EXAMPLE = ROOT / "examples" / "hummingbird.yaml"
 # The certified example's required region (1 mm / 1 mrad): the ROA certificate cannot cover the
 # default 0.1 region for any gains found (best factor 0.056, examples/hummingbird.yaml), so a passing target
 # needs it. The example's own failures (phase margins, separation) are what synthesis must fix.
+# The default offset gate (0.1 m) is out of reach of the printed split at this vehicle (k_p^x >= 0.88
+# N/m needs a ~300 rad/s attitude loop), so these searches loosen it beyond any offset within the
+# default bounds (k_p^x >= 0.0036 N/m: 25 m), where it does not shape the search.
 REACHABLE = """requirements:
   region: {load_position: 0.001, load_velocity: 0.001, load_angle: 0.001, quad_angle: 0.001}
+  mass_error: {load_fraction: 0.1, max_offset: 100.0}
 """
 TEST_BUDGET = {"linear": 90, "roa": 2}     # enough to pass from the example (measured: 70 and 2 used)
 DET_BUDGET = {"linear": 30, "roa": 1}
