@@ -1,10 +1,10 @@
 # expect: pass
-# Hummingbird-like vehicle (paper Sec. V: 1 m cable, 90 g load) with gains tuned for verification:
-# a 60 rad/s attitude loop (its rate term acts on the measured rate, so its command response is
-# slower than a PD on the error), time-scale separation of at least 3 between tiers, phase margins of at least 45 deg on every loop,
-# and a region of attraction certified for the (small) required region below. The horizontal loop
-# of the printed law acts on the load mass only (erratum P3-5), so k_d^x is sized for the vertical
-# loop's damping (mass m_Q + m_L) and k_p^x kept low for the horizontal loop's phase margin.
+# Hummingbird-like vehicle (paper Sec. V: 1 m cable, 90 g load) with gains tuned for verification: a 71 rad/s
+# attitude loop (rate term on the measured rate), tier separation >= 3, phase margins >= 45 deg, the default
+# offset gate held (k_p^x 0.9136 N/m: 9.7 cm for a 10 % heavier load), and a region of attraction certified
+# for the (small) required region below. The tier-3 split is the corrected one (erratum P3-5, at the end):
+# with the printed split no k_p^x >= 0.88 N/m was found that keeps the margins with an attitude loop below
+# ~300 rad/s and a certificate (synthesis, #12); the soft printed-split set of old is fail-mass-error.yaml.
 name: hummingbird-certified
 vehicle:
   quad_mass: 0.5          # m_Q [kg]
@@ -14,9 +14,9 @@ vehicle:
   gravity: 9.81
   thrust_max: 15.0        # [N]
 gains:
-  quad_attitude: {kp: 3600.0, kd: 84.0}  # k_p^Q, k_d^Q, eq. (25)
-  load_attitude: {kp: 4.0, kd: 0.8}      # k_p^L, k_d^L, eq. (29)
-  load_position: {kp: 0.02, kd: 0.12}    # k_p^x, k_d^x, eq. (37)
+  quad_attitude: {kp: 5003.0, kd: 68.85} # k_p^Q, k_d^Q, eq. (25)
+  load_attitude: {kp: 6.228, kd: 0.7958} # k_p^L, k_d^L, eq. (29)
+  load_position: {kp: 0.9136, kd: 1.002} # k_p^x, k_d^x, eq. (37)
 reference: {kind: hover}
 requirements:
   phase_margin_deg: 45
@@ -29,3 +29,4 @@ requirements:
     load_angle: 0.001     # [rad]
     quad_angle: 0.001     # [rad]
 simulation: {samples: 2000, horizon: 20.0, seed: 0}
+controller: {split: mass_weighted}  # erratum P3-5

@@ -25,8 +25,12 @@ EXAMPLE = ROOT / "examples" / "hummingbird.yaml"
 # The certified example's required region (1 mm / 1 mrad): the ROA certificate cannot cover the
 # default 0.1 region for any gains found (best factor 0.056, examples/hummingbird.yaml), so a passing target
 # needs it. The example's own failures (phase margins, separation) are what synthesis must fix.
+# The default offset gate (0.1 m) is out of reach of the printed split at this vehicle (k_p^x >= 0.88
+# N/m needs a ~300 rad/s attitude loop), so these searches loosen it beyond any offset within the
+# default bounds (k_p^x >= 0.0036 N/m: 25 m), where it does not shape the search.
 REACHABLE = """requirements:
   region: {load_position: 0.001, load_velocity: 0.001, load_angle: 0.001, quad_angle: 0.001}
+  mass_error: {load_fraction: 0.1, max_offset: 100.0}
 """
 TEST_BUDGET = {"linear": 90, "roa": 2}     # enough to pass from the example (measured: 70 and 2 used)
 DET_BUDGET = {"linear": 30, "roa": 1}
@@ -134,7 +138,7 @@ def _hover_loop(gains, split="paper", thrust_max=None, thrust_min=None, moment_m
     from slung_ctrl.control import Cascade
 
     return Cascade(gains=gains, vehicle=HUMMINGBIRD, reference=references.hover(), split=split,
-                   thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max, timing=None)
+                   thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max, timing=None, plant=None)
 
 
 @pytest.mark.parametrize("split", ["paper", "mass_weighted"])
@@ -345,13 +349,15 @@ def test_synthesis_from_each_failing_example_passes(tmp_path, name):
 
 
 def test_mass_error_requirement_enters_the_score():
-    """requirements.mass_error adds (max_offset - dm_L g / k_p^x) / max_offset to the margins
-    (closed form of slung_ctrl.verify.checks.mass_error_offset), and nothing without it."""
+    """requirements.mass_error (by default 10 %, 0.1 m) adds (max_offset - dm_L g / k_p^x) /
+    max_offset to the margins (closed form of slung_ctrl.verify.checks.mass_error_offset), and
+    nothing when it is None."""
     from slung_ctrl.params import MassError
     from slung_ctrl.verify.checks import mass_error_offset
 
-    req = Requirements()
+    req = Requirements(mass_error=None)
     g = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.3, 0.6))
+    assert Requirements().mass_error == MassError(load_fraction=0.1, max_offset=0.1)
     plain = search.linear_margins(_hover_loop(g), req, inner_bandwidth_max=100.0)
     assert "linear.hover.mass_error_offset" not in plain
     me = MassError(load_fraction=0.1, max_offset=0.1)
@@ -369,6 +375,7 @@ def test_synthesis_meets_a_mass_error_requirement(tmp_path):
     from slung_ctrl import cli
 
     text = (ROOT / "examples" / "hummingbird-mass-weighted.yaml").read_text()
+    text = text.replace("{kp: 0.9136, kd: 1.002}", "{kp: 0.3, kd: 0.6}", 1)   # the set before the offset gate
     text = text.replace("simulation:", "  mass_error: {load_fraction: 0.1, max_offset: 0.1}\nsimulation:", 1)
     text = text.replace(": 0.008 ", ": 0.002 ")
     text += "synthesis:\n  bounds:\n    load_position: {kp: [0.9, 9.0], kd: [0.3, 6.0]}\n"

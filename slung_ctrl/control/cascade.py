@@ -68,7 +68,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..models import planar as _model
-from ..params import ControllerTiming, Gains, Vehicle
+from ..params import ControllerTiming, Gains, PlantRange, Vehicle
 
 __all__ = [
     "MODES", "SPLITS", "F_FLOOR", "REQUIRED_ORDER", "ActuatorLimits", "Feedforward",
@@ -546,6 +546,9 @@ class Cascade:
     timing : ControllerTiming or None
         The sampled controller (rate, latency; the whole cascade is one discrete controller whose
         commands are held) or None for the continuous-time controller.
+    plant : PlantRange or None
+        The box of true plants the loop must hold for (the controller keeps ``vehicle``); None:
+        the plant is ``vehicle`` exactly.
     """
 
     gains: Gains
@@ -556,11 +559,14 @@ class Cascade:
     thrust_min: float | None
     moment_max: float | None
     timing: ControllerTiming | None
+    plant: PlantRange | None
 
     def __post_init__(self) -> None:
         if self.timing is not None and not isinstance(self.timing, ControllerTiming):
             raise ConfigError(f"`timing` must be a slung_ctrl.params.ControllerTiming or None, got "
                               f"{type(self.timing).__name__}.")
+        if self.plant is not None and not isinstance(self.plant, PlantRange):
+            raise ConfigError(f"`plant` must be a slung_ctrl.params.PlantRange or None, got {type(self.plant).__name__}.")
         check_gains(self.gains)
         check_reference(self.reference)
         check_split(self.split)
