@@ -9,7 +9,7 @@ from slung_ctrl import ConfigError, config
 from slung_ctrl.verify import checks, linear, loopshape, sampled
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-CERTIFIED = (EXAMPLES / "hummingbird-certified.yaml").read_text()
+CERTIFIED = (EXAMPLES / "fail-mass-error.yaml").read_text()  # the gains the figures were measured on (paper split)
 DISK_TOL = 1e-9          # exact loop shape vs python-control on a grid holding the worst frequency
 SAMPLED_REL_TOL = 0.02   # the bar: 1 kHz, zero delay, within 2 % of the continuous loop
 ATTITUDE_HOLD_REL_TOL = 0.05  # the attitude tier's figures at 1 kHz: the hold's w_c T/2 costs ~4 % of its PM
@@ -165,7 +165,9 @@ def test_100hz_10ms_fails_the_attitude_tier():
 def test_sampled_controller_never_passes_on_the_continuous_certificate():
     """1 kHz passes every linear check, but the region certificate is of the continuous loop:
     its rows are inconclusive (never a pass), and the verdict with them."""
-    cfg = config.loads(_with(CERTIFIED, controller="{rate_hz: 1000, delay_s: 0}"), "g.yaml")
+    # the offset gate (which these old gains fail) is lifted: the verdict is the certificate's
+    cfg = config.loads(_with(CERTIFIED, "  mass_error: {max_offset: 100}\n", controller="{rate_hz: 1000, delay_s: 0}"),
+                       "g.yaml")
     rep = checks.run(cfg, quick=True)
     roa = [c for c in rep.checks if c.id.startswith("roa.")]
     assert roa and all(c.status == "inconclusive" and "continuous loop only" in c.detail for c in roa)
@@ -205,7 +207,7 @@ def test_quick_linear_stage_with_loop_shapes_and_timing_needs_no_python_control(
             "from slung_ctrl import config\n"
             "from slung_ctrl.verify import checks\n"
             "from slung_ctrl.flatness import planar as flat\n"
-            f"cfg = config.loads(open({str(EXAMPLES / 'hummingbird-certified.yaml')!r}).read() + "
+            f"cfg = config.loads(open({str(EXAMPLES / 'fail-mass-error.yaml')!r}).read() + "
             "'controller: {rate_hz: 500, delay_s: 0.003}\\n', 'g.yaml')\n"
             "loop = checks.build_closed_loop(cfg)\n"
             "t = np.linspace(0, 1, 3)\n"

@@ -15,7 +15,7 @@ from slung_ctrl.params import ControllerTiming
 from slung_ctrl.sim import simulate, simulate_batch, simulate_loop
 from slung_ctrl.verify import checks
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "hummingbird-certified.yaml"
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "fail-mass-error.yaml"  # the old certified gains (paper split)
 HELD_ATOL = 1e-8   # RK4 at 1 ms with a constant input on each step vs DOP853 per hold interval
 GAINS = Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))
 
