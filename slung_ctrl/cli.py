@@ -3,7 +3,8 @@
 ::
 
     slung-verify GAINS.yaml [GAINS2.yaml | FOLDER ...] [--json OUT] [--junit OUT]
-                 [--report DIR] [--quick] [--seed N] [--timings] [--no-progress] [--max-bytes N]
+                 [--report DIR] [--quick] [--roa-budget SECONDS] [--seed N] [--timings] [--no-progress]
+                 [--max-bytes N]
     slung-verify synth GAINS.yaml -o TUNED.yaml [--quick] [--seed N] [--no-progress] ...
 
 Exit codes: 0 every required check passes, 1 a required check fails, 2 bad input or usage,
@@ -50,6 +51,16 @@ def _pos_int(s: str) -> int:
     return v
 
 
+def _seconds(s: str) -> float:
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds >= 0, got {s!r}") from None
+    if not (v >= 0.0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number of seconds >= 0, got {s!r}")
+    return v
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``slung-verify``."""
     p = argparse.ArgumentParser(
@@ -67,6 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--junit", metavar="OUT", type=Path, help="write JUnit XML (one testsuite per gain file)")
     p.add_argument("--report", metavar="DIR", type=Path, help="write HTML/PDF reports into DIR")
     p.add_argument("--quick", action="store_true", help="fewer Monte-Carlo runs and a coarser region search")
+    p.add_argument("--roa-budget", type=_seconds, metavar="SECONDS", default=None,
+                   help="full mode: time budget of the shell region certificate's search when the LDI's set "
+                        "misses requirements.region (default 180; its re-check comes on top)")
     p.add_argument("--seed", type=_nonneg_int, metavar="N", help="Monte-Carlo seed (default: simulation.seed)")
     p.add_argument("--timings", action="store_true",
                    help="print the time of each stage and include timings in --json/--junit")
@@ -134,11 +148,17 @@ def _check_output(opt: str, path: Path | None, *, folder: bool = False) -> str |
     return None
 
 
-def _verify(config, *, quick: bool, seed: int | None, progress):
-    """The verification pipeline (imported lazily: it pulls in cvxpy and python-control)."""
+def _verify(config, *, quick: bool, seed: int | None, progress, **options):
+    """The verification pipeline (imported lazily: it pulls in cvxpy and python-control);
+    ``options``: :func:`slung_ctrl.verify.checks.run`'s keywords set on the command line."""
     from .verify import checks
 
-    return checks.run(config, quick=quick, seed=seed, progress=progress)
+    return checks.run(config, quick=quick, seed=seed, progress=progress, **options)
+
+
+def _run_options(args) -> dict:
+    """Keywords of :func:`_verify` from the command line (only those given)."""
+    return {} if args.roa_budget is None else {"roa_budget": args.roa_budget}
 
 
 def _slug(name: str) -> str:
@@ -230,7 +250,7 @@ def _run(args: argparse.Namespace) -> int:
                 with warnings.catch_warnings():
                     if not _debug():    # solver chatter; every certificate is re-checked anyway
                         warnings.simplefilter("ignore")
-                    report = _verify(config, quick=args.quick, seed=args.seed, progress=bar)
+                    report = _verify(config, quick=args.quick, seed=args.seed, progress=bar, **_run_options(args))
             except Exception as exc:  # noqa: BLE001 - the contract: one line, exit 3
                 if bar:
                     bar.close()

@@ -179,7 +179,9 @@ def decay_test_form(report, loop, required: dict) -> tuple[np.ndarray, float, st
 
     reg = dict(report.region)
     if reg.get("certified") and reg.get("P") is not None:
-        return np.asarray(reg["P"], float), float(reg.get("rate") or 0.0), "certificate"
+        # the certified set is {e^T P e <= level} (level 1 for the LDI, the shell's own level)
+        level = float(reg.get("level") or 1.0)
+        return np.asarray(reg["P"], float) / level, float(reg.get("rate") or 0.0), "certificate"
     A = closed_loop_jacobian(loop)
     if np.all(np.isfinite(A)) and np.linalg.eigvals(A).real.max() < 0.0:
         P = solve_continuous_lyapunov(A.T, -np.eye(8))

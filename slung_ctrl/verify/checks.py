@@ -9,7 +9,10 @@ Four independent lines of evidence, each a list of checks (``required`` ones gat
 2. the paper's Proposition 1-3 conditions as printed and corrected (:mod:`.conditions`,
    never gating) and LMI rate certificates of Props. 1-2 (:mod:`.lmi`, reported);
 3. a certified region of attraction of the full closed loop (:mod:`.roa`), gating on the
-   certified decay rate and on containing ``requirements.region``;
+   certified decay rate and on containing ``requirements.region``; in full mode, when the LDI's
+   set misses the region, the shell certificate (:mod:`.shell`, branch and bound on the
+   nonlinear V-dot, budget ``roa_budget``) grows it, and counts only once its proof contains
+   the region and passes the independent re-check (region ``method`` "shell", else "ldi");
 4. Monte Carlo (:mod:`.montecarlo`): zero failures inside the certified set, and probes
    beyond it for the conservatism ratio.
 
@@ -29,7 +32,8 @@ from .. import __version__
 from ..config import VerifyConfig
 from .results import CheckResult, VerifyReport, verdict_of
 
-__all__ = ["run", "build_reference", "build_closed_loop", "certify", "roa_settings", "roa_checks_from", "QUICK"]
+__all__ = ["run", "build_reference", "build_closed_loop", "certify", "roa_settings", "roa_checks_from", "QUICK",
+           "ROA_BUDGET", "ShellRegion", "shell_region", "shell_applies"]
 
 # --quick: what is cut (documented in the README)
 # (and the Prop. 1-2 rate certificates, which are reported but never gate, are skipped)
@@ -41,6 +45,13 @@ MC_DT = 2e-3  # [s] RK4 step of the Monte-Carlo runs (the sim accuracy test's st
 REFERENCE_DT = 0.01        # [s] sampling of the reference's nominal over the horizon
 PROBE_HORIZON = 15.0       # [s] horizon of the runs beyond the certified set (convergence only)
 PROBE_SHELL_SAMPLES = 100  # runs per shell beyond the certified set
+#: Wall-clock budget [s] of the shell certificate's search in full mode when the LDI's set misses
+#: ``requirements.region`` (CLI ``--roa-budget``); the independent re-check of a proof that
+#: reaches the region comes on top of it.
+ROA_BUDGET = 180.0
+#: The shell search's largest target: this multiple of the required region (the gate needs t > 1).
+SHELL_REGION_MARGIN = 1.01
+SHELL_WORKERS = 2          # processes evaluating the shell's cells (search and re-check)
 
 
 def build_reference(spec):
@@ -194,7 +205,7 @@ def _condition_checks(cfg: VerifyConfig, loop, flag, quick: bool = False) -> tup
     return checks, {"constants": consts.to_dict() if hasattr(consts, "to_dict") else {}, "certificates": certs}
 
 
-def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool):
+def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = ROA_BUDGET):
     from .closed_loop import HOVER, Nominal
 
     req = cfg.requirements
@@ -202,8 +213,104 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool):
     # intervals enclosing the whole reference over the horizon
     ref = HOVER if cfg.reference.kind == "hover" else Nominal.enclosing(flag, REFERENCE_DT)
     cert = certify(loop, req.region, req.decay_rate, ref=ref, **roa_settings(quick))
-    checks, region = roa_checks_from(cert, req)
+    attempt = None
+    if not quick and shell_applies(cfg, loop, cert):
+        cert, attempt = shell_region(loop, cert, req, ref, roa_budget)
+    checks, region = roa_checks_from(cert, req, shell_attempt=attempt)
     return cert, checks, region
+
+
+def shell_applies(cfg: VerifyConfig, loop, ldi) -> bool:
+    """Whether full mode runs the shell certificate (:mod:`.shell`) after the LDI one: only when
+    the LDI certificate holds but its set misses ``requirements.region``. The shell proof is for
+    the nominal vehicle and the continuous-time cascade, so cases it does not cover (parameter
+    ranges, a sampled controller) must return False here and keep the LDI's verdict."""
+    return bool(ldi.certified and ldi.region_factor <= 1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class ShellRegion:
+    """A re-checked shell certificate (:class:`.shell.ShellCertificate`) presented with the
+    interface of :class:`.roa.RoaCertificate`: ``P`` is the shell's P divided by its level, so the
+    certified set is {e^T P e <= 1} as for the LDI (the Monte-Carlo inside check and probes and
+    the report's figures sample exactly the proved set); ``shell`` keeps the proof itself
+    (P, level, cell tree) and ``ldi`` the inner LDI certificate it grew from."""
+
+    shell: object
+    ldi: object
+    region_factor: float
+    recheck: dict
+    detail: str
+    status: str = "certified"
+    method: str = "shell"
+
+    @property
+    def certified(self) -> bool:
+        return self.status == "certified"
+
+    @property
+    def P(self) -> np.ndarray:
+        return np.asarray(self.shell.P, float) / float(self.shell.level)
+
+    @property
+    def rate(self) -> float:
+        return float(self.shell.rate)
+
+    @property
+    def box_halfwidths(self) -> np.ndarray:
+        return self.ldi.box_halfwidths
+
+    @property
+    def assumptions(self) -> dict:
+        return dict(self.shell.assumptions)
+
+    solver = "branch and bound (no solver)"
+    solver_status = "re-checked"
+
+    def axis_extent(self) -> np.ndarray:
+        return 1.0 / np.sqrt(np.diag(self.P))
+
+    def projection_extent(self) -> np.ndarray:
+        return np.sqrt(np.diag(np.linalg.inv(self.P)))
+
+    def contains(self, E: np.ndarray) -> np.ndarray:
+        E = np.asarray(E, float)
+        return np.einsum("...i,ij,...j->...", E, self.P, E) <= 1.0
+
+
+def shell_region(loop, ldi, req, ref, budget: float) -> tuple:
+    """Grow the LDI certificate ``ldi`` (certified, missing ``req.region``) by the shell
+    certificate within ``budget`` seconds (:func:`.shell.certify_region`, targets up to
+    ``SHELL_REGION_MARGIN`` x the required region). Returns (certificate, attempt): a
+    :class:`ShellRegion` when the shell's set contains the region and its proof passes the
+    independent re-check (:func:`.shell.recheck`), else ``ldi`` unchanged; ``attempt`` is a
+    record of how far the shell got (None when it did not run)."""
+    from . import roa, shell
+
+    kw = dict(split=loop.split, thrust_max=loop.thrust_max, thrust_min=loop.thrust_min,
+              moment_max=loop.moment_max, ref=ref)
+    factors = tuple(f for f in shell.REGION_FACTORS if f < 1.0) + (SHELL_REGION_MARGIN,)
+    t0 = time.perf_counter()
+    cert = shell.certify_region(ldi, req.region, ldi.rate, loop.vehicle, loop.gains, budget=budget,
+                                workers=SHELL_WORKERS, factors=factors, **kw)
+    t = cert.region_factor(roa.region_vertices(req.region)) if cert.certified else 0.0
+    attempt = {"status": cert.status, "region_factor": float(t), "level": float(cert.level),
+               "budget": float(budget), "search_time": float(time.perf_counter() - t0),
+               "cells": {k: int(cert.cells.get(k, 0)) for k in ("proved", "split", "undecided")},
+               "detail": cert.detail}
+    if not (cert.certified and t > 1.0):
+        return ldi, attempt
+    chk = shell.recheck(cert, loop.vehicle, loop.gains, workers=SHELL_WORKERS, **kw)
+    attempt["recheck"] = {k: v for k, v in chk.items() if isinstance(v, (bool, int, float, str))}
+    if not chk["ok"]:
+        attempt["detail"] = f"{cert.detail}; its independent re-check FAILED ({chk['why']}): not counted"
+        return ldi, attempt
+    detail = (f"shell certificate (V-dot bounded by branch and bound on the shell {cert.inner_level:.4g} <= V <= "
+              f"{cert.level:.4g} around the LDI's set V <= 1; {cert.cells.get('proved', 0)} cells proved, "
+              f"search {attempt['search_time']:.1f} s of a {budget:g} s budget, independent re-check of "
+              f"{chk['cells']} cells ok in {chk['time']:.1f} s)")
+    out = ShellRegion(shell=cert, ldi=ldi, region_factor=float(t), recheck=attempt["recheck"], detail=detail)
+    return out, attempt
 
 
 def roa_settings(quick: bool) -> dict:
@@ -214,9 +321,14 @@ def roa_settings(quick: bool) -> dict:
             "rate_steps": QUICK["roa_rate_steps"]}
 
 
-def roa_checks_from(cert, req) -> tuple[list, dict]:
+def roa_checks_from(cert, req, shell_attempt: dict | None = None) -> tuple[list, dict]:
     """The gate's region checks from a certificate: it exists, its rate meets
-    ``req.decay_rate`` and it contains ``req.region`` (factor t >= 1); plus the region record."""
+    ``req.decay_rate`` and it contains ``req.region`` (factor t > 1); plus the region record.
+
+    ``cert`` is a :class:`.roa.RoaCertificate` (region ``method`` "ldi", level 1) or a
+    :class:`ShellRegion` (method "shell": the record's P and level are the shell's own, the set
+    {e^T P e <= level}, plus :func:`.shell.region_fields`). ``shell_attempt`` (from
+    :func:`shell_region`) says how far a shell proof that does not count got."""
     from . import roa
 
     status = {"certified": "pass", "not_certified": "fail", "inconclusive": "inconclusive"}[cert.status]
@@ -229,8 +341,12 @@ def roa_checks_from(cert, req) -> tuple[list, dict]:
                       if cert.rate != req.decay_rate else
                       _check("roa.decay_rate", "pass", cert.rate, req.decay_rate, 0.0, "1/s",
                              "certified exponential rate, exactly the required one (certified at that rate)"))
-        checks.append(_ge("roa.contains_region", t, 1.0, "",
-                          "largest t such that t x requirements.region (rates zero) lies in the certified set"))
+        why = "largest t such that t x requirements.region (rates zero) lies in the certified set"
+        if getattr(cert, "method", "ldi") == "shell":
+            why += " (the shell certificate's set)"
+        elif shell_attempt is not None:
+            why += f" (the LDI's set); {_shell_progress(shell_attempt, req)}"
+        checks.append(_ge("roa.contains_region", t, 1.0, "", why))
     else:
         for cid, unit in (("roa.decay_rate", "1/s"), ("roa.contains_region", "")):
             checks.append(_check(cid, status, 0.0, req.decay_rate if unit else 1.0, float("nan"), unit,
@@ -244,8 +360,30 @@ def roa_checks_from(cert, req) -> tuple[list, dict]:
                        "projection_extent": dict(zip(roa.STATE_NAMES, cert.projection_extent().tolist())),
                        "P": cert.P.tolist(), "level": 1.0, "box_halfwidths": cert.box_halfwidths.tolist(),
                        "assumptions": dict(cert.assumptions), "recheck": dict(cert.recheck),
-                       "solver": cert.solver, "solver_status": cert.solver_status})
+                       "solver": cert.solver, "solver_status": cert.solver_status,
+                       "method": "ldi", "inner_level": 1.0})
+        if getattr(cert, "method", "ldi") == "shell":
+            from . import shell
+
+            fields = shell.region_fields(cert.shell, req.region)
+            fields.pop("detail", None)
+            region.update(fields)           # P and level: the shell's own, set {e^T P e <= level}
+    if shell_attempt is not None:
+        region["shell_attempt"] = dict(shell_attempt)
     return checks, region
+
+
+def _shell_progress(attempt: dict, req) -> str:
+    """How far a shell proof that does not count got, for the contains-region detail."""
+    budget, spent = attempt["budget"], attempt["search_time"]
+    if attempt.get("recheck") is not None and not attempt["recheck"].get("ok", False):
+        return f"the shell proof reached {attempt['region_factor']:.2f}x of the required region but FAILED its re-check"
+    if attempt["status"] != "certified":
+        return f"the shell proof reached no level beyond the LDI's set in {spent:.0f} s ({attempt['detail']})"
+    out = f"shell proof reached {attempt['region_factor']:.2f}x of the required region in {spent:.0f} s"
+    if spent >= 0.95 * budget:
+        out += f" (out of its {budget:g} s budget, --roa-budget)"
+    return out
 
 
 def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress) -> tuple[list, dict]:
@@ -274,8 +412,11 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
 
 
 def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
-        progress: Callable[[str, float], None] | None = None) -> VerifyReport:
-    """Verify one gain file; see the module docstring for what is checked."""
+        progress: Callable[[str, float], None] | None = None, roa_budget: float = ROA_BUDGET) -> VerifyReport:
+    """Verify one gain file; see the module docstring for what is checked.
+
+    ``roa_budget``: wall-clock seconds of the shell certificate's search (full mode, only when
+    the LDI's set misses ``requirements.region``; :data:`ROA_BUDGET` by default)."""
     # cvxpy takes ~1 s to import; start it now so it overlaps the reference and linear stages
     # (the import lock makes the certificate stage wait for it if it is not done)
     import threading
@@ -305,14 +446,16 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     loop, flag = stage("reference", ref_stage)
     lin_checks, lin = stage("linear", _linear_checks, cfg, loop, flag, quick)
     cond_checks, cond = stage("conditions", _condition_checks, cfg, loop, flag, quick)
-    cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick)
+    cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick, roa_budget)
     mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, loop, quick, seed, progress)
     checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)
     certificates = dict(cond["certificates"])
     certificates["roa"] = {k: v for k, v in region.items() if k in ("status", "certified", "P", "rate", "level", "detail",
-                                                                   "solver", "solver_status", "recheck")}
+                                                                   "solver", "solver_status", "recheck", "method",
+                                                                   "inner_level")}
     versions = _versions()
     settings = {"seed": seed, "quick": quick, "mc_samples": mc.get("inside", {}).get("samples", 0),
+                "roa_budget": None if quick else float(roa_budget),
                 "requirements": {"phase_margin_deg": cfg.requirements.phase_margin_deg,
                                  "gain_margin_db": cfg.requirements.gain_margin_db,
                                  "tier_separation": cfg.requirements.tier_separation,
