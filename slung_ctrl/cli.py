@@ -4,7 +4,7 @@
 
     slung-verify GAINS.yaml [GAINS2.yaml | FOLDER ...] [--json OUT] [--junit OUT]
                  [--report DIR] [--quick] [--roa-budget SECONDS] [--seed N] [--timings] [--no-progress]
-                 [--max-bytes N]
+                 [--max-bytes N] [--certificate-out FILE] [--certificate FILE [--certificate-only]]
     slung-verify synth GAINS.yaml -o TUNED.yaml [--quick] [--seed N] [--no-progress] ...
 
 Exit codes: 0 every required check passes, 1 a required check fails, 2 bad input or usage,
@@ -81,6 +81,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--roa-budget", type=_seconds, metavar="SECONDS", default=None,
                    help="full mode: time budget of the shell region certificate's search when the LDI's set "
                         "misses requirements.region (default 180; its re-check comes on top)")
+    p.add_argument("--certificate-out", metavar="FILE", type=Path,
+                   help="write the region proof (shell certificate and the gains file's sha256) as JSON "
+                        "(one gains file; full mode)")
+    p.add_argument("--certificate", metavar="FILE", type=Path,
+                   help="re-check this region proof (from --certificate-out) instead of searching; one that does "
+                        "not match the gains file or fails its re-check is reported, and the search runs")
+    p.add_argument("--certificate-only", action="store_true",
+                   help="with --certificate: never search; the given proof must hold (check roa.given_proof)")
     p.add_argument("--seed", type=_nonneg_int, metavar="N", help="Monte-Carlo seed (default: simulation.seed)")
     p.add_argument("--timings", action="store_true",
                    help="print the time of each stage and include timings in --json/--junit")
@@ -158,7 +166,31 @@ def _verify(config, *, quick: bool, seed: int | None, progress, **options):
 
 def _run_options(args) -> dict:
     """Keywords of :func:`_verify` from the command line (only those given)."""
-    return {} if args.roa_budget is None else {"roa_budget": args.roa_budget}
+    out = {} if args.roa_budget is None else {"roa_budget": args.roa_budget}
+    if getattr(args, "given_proof", None) is not None:
+        out.update(certificate=args.given_proof, certificate_only=args.certificate_only)
+    return out
+
+
+#: Largest --certificate file [bytes] (a proof of the 0.1 box is a few MB of cell tree)
+PROOF_MAX_BYTES = 256 << 20
+
+
+def _read_proof(path: Path) -> tuple[dict | None, str | None]:
+    """The JSON proof of --certificate, or an error line naming the file."""
+    import json
+
+    try:
+        if path.stat().st_size > PROOF_MAX_BYTES:
+            return None, f"{path}: --certificate: larger than {PROOF_MAX_BYTES} bytes, not a proof file."
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        return None, f"{path}: --certificate: cannot read ({exc.__class__.__name__}: {exc.strerror or exc})."
+    except (UnicodeDecodeError, ValueError) as exc:
+        return None, f"{path}: --certificate: not a JSON proof ({' '.join(str(exc).split())[:200]})."
+    if not isinstance(doc, dict) or "proof" not in doc or "gains_sha256" not in doc:
+        return None, f"{path}: --certificate: expected an object with keys gains_sha256 and proof (--certificate-out)."
+    return doc, None
 
 
 def _slug(name: str) -> str:
@@ -221,6 +253,10 @@ def _run(args: argparse.Namespace) -> int:
 
     targets = expand_inputs(args.inputs)
     multi = len(args.inputs) > 1 or any(Path(p).is_dir() for p in args.inputs)
+    msg = _proof_options(args, multi)
+    if msg:
+        _err(msg)
+        return 2
     show_progress = output.progress_wanted(sys.stderr, disabled=args.no_progress)
     outcomes: list = []
     configs: dict = {}                  # id(report) -> the VerifyConfig it verified (for --report)
@@ -285,6 +321,35 @@ def _run(args: argparse.Namespace) -> int:
     return output.worst_exit([code, _write_outputs(args, outcomes, reports, multi, output, configs)])
 
 
+def _proof_options(args, multi: bool) -> str | None:
+    """Usage problems of --certificate, --certificate-only and --certificate-out; reads the proof."""
+    args.given_proof = None
+    if args.certificate_only and args.certificate is None:
+        return "--certificate-only needs --certificate FILE."
+    if (args.certificate is not None or args.certificate_out is not None) and multi:
+        return "--certificate and --certificate-out take one gains file (a proof belongs to one file)."
+    msg = _check_output("--certificate-out", args.certificate_out)
+    if msg:
+        return msg
+    if args.certificate is not None:
+        args.given_proof, msg = _read_proof(args.certificate)
+        return msg
+    return None
+
+
+def _write_proof(path: Path, report) -> None:
+    """--certificate-out: the report's region proof, or a stderr line saying there is none."""
+    import json
+
+    proof = dict(dict(report.certificates).get("roa") or {}).get("proof")
+    if proof is None:
+        _err(f"{path}: --certificate-out: not written: the region evidence is the LDI certificate "
+             "(no shell proof was needed or counted).")
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(proof), encoding="utf-8")
+
+
 def _write_outputs(args, outcomes, reports, multi: bool, output, configs: dict) -> int:
     """Write --json, --junit and --report; returns 0, 2 (cannot write) or 3 (internal error)."""
     def json_job():
@@ -309,6 +374,8 @@ def _write_outputs(args, outcomes, reports, multi: bool, output, configs: dict) 
         jobs.append((args.junit, junit_job))
     if args.report is not None:
         jobs.append((args.report, reports_job))
+    if args.certificate_out is not None and reports:
+        jobs.append((args.certificate_out, lambda: _write_proof(args.certificate_out, reports[0])))
     code = 0
     for path, job in jobs:
         try:

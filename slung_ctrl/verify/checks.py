@@ -205,7 +205,8 @@ def _condition_checks(cfg: VerifyConfig, loop, flag, quick: bool = False) -> tup
     return checks, {"constants": consts.to_dict() if hasattr(consts, "to_dict") else {}, "certificates": certs}
 
 
-def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = ROA_BUDGET):
+def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = ROA_BUDGET, given=None,
+                given_only: bool = False):
     from .closed_loop import HOVER, Nominal
 
     req = cfg.requirements
@@ -215,9 +216,29 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = 
     cert = certify(loop, req.region, req.decay_rate, ref=ref, **roa_settings(quick))
     attempt = None
     if not quick and shell_applies(cfg, loop, cert):
-        cert, attempt = shell_region(loop, cert, req, ref, roa_budget)
+        cert, attempt = shell_region(loop, cert, req, ref, roa_budget, given=given, given_only=given_only,
+                                     sha256=cfg.sha256)
     checks, region = roa_checks_from(cert, req, shell_attempt=attempt)
+    if given is not None:
+        checks.append(_given_check(cert, attempt, quick, given_only))
     return cert, checks, region
+
+
+def _given_check(cert, attempt, quick: bool, given_only: bool) -> CheckResult:
+    """``roa.given_proof``: what became of a proof given with ``--certificate`` (required only
+    with ``--certificate-only``)."""
+    why = (attempt or {}).get("given")
+    if why is None:
+        why = ("not used: --quick runs the LDI certificate only" if quick else
+               "not used: the LDI certificate already contains the required region" if cert.certified else
+               "not used: there is no LDI certificate for the shell to grow from")
+        ok = cert.certified and not quick
+    else:
+        ok = why == "ok"
+        why = ("the given proof matches the gains file, passes its re-check and contains the required region"
+               if ok else why)
+    status = "pass" if ok else ("fail" if given_only else "info")
+    return _check("roa.given_proof", status, float(ok), 1.0, 1.0 if ok else -1.0, "", why, required=given_only)
 
 
 def shell_applies(cfg: VerifyConfig, loop, ldi) -> bool:
@@ -278,17 +299,31 @@ class ShellRegion:
         return np.einsum("...i,ij,...j->...", E, self.P, E) <= 1.0
 
 
-def shell_region(loop, ldi, req, ref, budget: float) -> tuple:
+def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = None, given_only: bool = False,
+                 sha256: str = "") -> tuple:
     """Grow the LDI certificate ``ldi`` (certified, missing ``req.region``) by the shell
     certificate within ``budget`` seconds (:func:`.shell.certify_region`, targets up to
     ``SHELL_REGION_MARGIN`` x the required region). Returns (certificate, attempt): a
     :class:`ShellRegion` when the shell's set contains the region and its proof passes the
     independent re-check (:func:`.shell.recheck`), else ``ldi`` unchanged; ``attempt`` is a
-    record of how far the shell got (None when it did not run)."""
+    record of how far the shell got (None when it did not run).
+
+    ``given``: a proof written by ``--certificate-out`` ({"gains_sha256", "proof"}); it is
+    re-checked instead of searching when it is for this gains file (``sha256``), and counts
+    when it passes and contains the region. Otherwise ``attempt["given"]`` says why not, and
+    the search runs (not with ``given_only``)."""
     from . import roa, shell
 
     kw = dict(split=loop.split, thrust_max=loop.thrust_max, thrust_min=loop.thrust_min,
               moment_max=loop.moment_max, ref=ref)
+    if given is not None:
+        out, attempt = _given_proof(loop, ldi, req, given, sha256, kw)
+        if out is not ldi or given_only:
+            return out, attempt
+        why = attempt["given"]
+        out, attempt = shell_region(loop, ldi, req, ref, budget)
+        attempt["given"] = f"{why}; searched again"
+        return out, attempt
     factors = tuple(f for f in shell.REGION_FACTORS if f < 1.0) + (SHELL_REGION_MARGIN,)
     t0 = time.perf_counter()
     cert = shell.certify_region(ldi, req.region, ldi.rate, loop.vehicle, loop.gains, budget=budget,
@@ -319,6 +354,43 @@ def roa_settings(quick: bool) -> dict:
         return {}
     return {"n_grid": QUICK["roa_grid"], "golden_steps": QUICK["roa_golden_steps"],
             "rate_steps": QUICK["roa_rate_steps"]}
+
+
+def _given_proof(loop, ldi, req, given: dict, sha256: str, kw: dict) -> tuple:
+    """Re-check a given shell proof (see :func:`shell_region`)."""
+    from . import roa, shell
+
+    attempt = {"status": "not_certified", "region_factor": 0.0, "level": 0.0, "budget": 0.0, "search_time": 0.0,
+               "cells": {}, "detail": "given proof (--certificate)"}
+    if not isinstance(given, dict) or given.get("gains_sha256") != sha256:
+        attempt["given"] = ("the given proof is for another gains file (its gains_sha256 does not match this "
+                            "file's sha256)")
+        return ldi, attempt
+    try:
+        cert = shell.ShellCertificate.from_dict(given["proof"])
+        if np.asarray(cert.P).shape != (8, 8):
+            raise ValueError("P is not 8x8")
+    except (KeyError, TypeError, ValueError) as exc:
+        attempt["given"] = f"the given proof is malformed ({exc.__class__.__name__}: {exc})"
+        return ldi, attempt
+    t = cert.region_factor(roa.region_vertices(req.region)) if cert.status == "certified" else 0.0
+    attempt.update(status=cert.status, region_factor=float(t), level=float(cert.level),
+                   cells={k: int(cert.cells.get(k, 0)) for k in ("proved", "split", "undecided")})
+    if not t > 1.0:
+        attempt["given"] = f"the given proof's set covers only {t:.3g}x of the required region"
+        return ldi, attempt
+    try:
+        chk = shell.recheck(cert, loop.vehicle, loop.gains, workers=SHELL_WORKERS, **kw)
+    except (KeyError, TypeError, ValueError, IndexError, np.linalg.LinAlgError) as exc:
+        chk = {"ok": False, "why": f"malformed ({exc.__class__.__name__}: {exc})"}
+    attempt["recheck"] = {k: v for k, v in chk.items() if isinstance(v, (bool, int, float, str))}
+    if not chk["ok"]:
+        attempt["given"] = f"the given proof FAILED its re-check ({chk['why']})"
+        return ldi, attempt
+    attempt["given"] = "ok"
+    detail = (f"shell certificate given with --certificate (shell {cert.inner_level:.4g} <= V <= {cert.level:.4g}; "
+              f"independent re-check of {chk['cells']} cells ok in {chk['time']:.1f} s; no search)")
+    return ShellRegion(shell=cert, ldi=ldi, region_factor=float(t), recheck=attempt["recheck"], detail=detail), attempt
 
 
 def roa_checks_from(cert, req, shell_attempt: dict | None = None) -> tuple[list, dict]:
@@ -412,11 +484,15 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
 
 
 def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
-        progress: Callable[[str, float], None] | None = None, roa_budget: float = ROA_BUDGET) -> VerifyReport:
+        progress: Callable[[str, float], None] | None = None, roa_budget: float = ROA_BUDGET,
+        certificate: dict | None = None, certificate_only: bool = False) -> VerifyReport:
     """Verify one gain file; see the module docstring for what is checked.
 
     ``roa_budget``: wall-clock seconds of the shell certificate's search (full mode, only when
-    the LDI's set misses ``requirements.region``; :data:`ROA_BUDGET` by default)."""
+    the LDI's set misses ``requirements.region``; :data:`ROA_BUDGET` by default).
+    ``certificate``: a shell proof as written by ``--certificate-out`` (the report's
+    ``certificates.roa.proof``), re-checked instead of searching (:func:`shell_region`);
+    ``certificate_only``: never search, and the check ``roa.given_proof`` is required."""
     # cvxpy takes ~1 s to import; start it now so it overlaps the reference and linear stages
     # (the import lock makes the certificate stage wait for it if it is not done)
     import threading
@@ -446,13 +522,16 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     loop, flag = stage("reference", ref_stage)
     lin_checks, lin = stage("linear", _linear_checks, cfg, loop, flag, quick)
     cond_checks, cond = stage("conditions", _condition_checks, cfg, loop, flag, quick)
-    cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick, roa_budget)
+    cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick, roa_budget, certificate,
+                                     certificate_only)
     mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, loop, quick, seed, progress)
     checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)
     certificates = dict(cond["certificates"])
     certificates["roa"] = {k: v for k, v in region.items() if k in ("status", "certified", "P", "rate", "level", "detail",
                                                                    "solver", "solver_status", "recheck", "method",
                                                                    "inner_level")}
+    if getattr(cert, "method", "ldi") == "shell":   # the proof itself (what --certificate re-checks)
+        certificates["roa"]["proof"] = {"gains_sha256": cfg.sha256, "proof": cert.shell.to_dict()}
     versions = _versions()
     settings = {"seed": seed, "quick": quick, "mc_samples": mc.get("inside", {}).get("samples", 0),
                 "roa_budget": None if quick else float(roa_budget),
