@@ -134,3 +134,56 @@ def _pass(cfg):
                       required=True)
     return VerifyReport(name=cfg.name, source=cfg.source, sha256=cfg.sha256, verdict="pass", checks=(chk,),
                         region={}, monte_carlo={}, linear={}, certificates={}, settings={}, timings={}, versions={})
+
+
+def test_given_proof_is_rechecked_instead_of_searching(setup, grown):
+    cfg, loop, ldi = setup
+    cert, _ = grown
+    given = {"gains_sha256": cfg.sha256, "proof": cert.shell.to_dict()}
+    out, attempt = checks.shell_region(loop, ldi, cfg.requirements, HOVER, BUDGET, given=given, given_only=True,
+                                       sha256=cfg.sha256)
+    assert isinstance(out, checks.ShellRegion) and attempt["given"] == "ok" and attempt["search_time"] == 0.0
+    assert out.shell.level == cert.shell.level
+    assert checks._given_check(out, attempt, False, True).status == "pass"
+
+
+def test_given_proof_for_other_gains_or_a_wrong_level_is_reported(setup, grown):
+    """A proof for another gains file, or one whose claimed level is raised, does not count;
+    with --certificate-only the gate fails (no search), otherwise the search runs again."""
+    cfg, loop, ldi = setup
+    cert, _ = grown
+    d = cert.shell.to_dict()
+    other = {"gains_sha256": "0" * 64, "proof": d}
+    out, attempt = checks.shell_region(loop, ldi, cfg.requirements, HOVER, BUDGET, given=other, given_only=True,
+                                       sha256=cfg.sha256)
+    assert out is ldi and "another gains file" in attempt["given"]
+    c = checks._given_check(out, attempt, False, True)
+    assert c.status == "fail" and c.required
+    raised = {"gains_sha256": cfg.sha256, "proof": dict(d, level=1.5 * d["level"])}
+    out, attempt = checks.shell_region(loop, ldi, cfg.requirements, HOVER, BUDGET, given=raised, given_only=True,
+                                       sha256=cfg.sha256)
+    assert out is ldi and "FAILED its re-check" in attempt["given"]
+    out, attempt = checks.shell_region(loop, ldi, cfg.requirements, HOVER, BUDGET, given=raised, sha256=cfg.sha256)
+    assert isinstance(out, checks.ShellRegion) and attempt["given"].endswith("searched again")
+    assert checks._given_check(out, attempt, False, False).status == "info"
+
+
+def test_cli_certificate_options(tmp_path, monkeypatch, capsys):
+    g = EXAMPLES / "hummingbird-certified.yaml"
+    seen = {}
+    monkeypatch.setattr(cli, "_verify", lambda c, *, quick, seed, progress, **o: (seen.update(o), _pass(c))[1])
+    assert cli.main([str(g), "--certificate-only", "--no-progress"]) == 2
+    bad = tmp_path / "p.json"
+    bad.write_text("{not json")
+    assert cli.main([str(g), "--certificate", str(bad), "--no-progress"]) == 2
+    assert cli.main([str(g), "--certificate", str(tmp_path / "missing.json"), "--no-progress"]) == 2
+    assert cli.main([str(g), str(g), "--certificate-out", str(tmp_path / "o.json"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "--certificate-only needs" in err and "not a JSON proof" in err and "cannot read" in err
+    good = tmp_path / "good.json"
+    good.write_text('{"gains_sha256": "x", "proof": {}}')
+    assert cli.main([str(g), "--certificate", str(good), "--certificate-only", "--no-progress"]) == 0
+    assert seen["certificate"] == {"gains_sha256": "x", "proof": {}} and seen["certificate_only"] is True
+    out = tmp_path / "proof.json"
+    assert cli.main([str(g), "--certificate-out", str(out), "--no-progress"]) == 0
+    assert not out.exists() and "not written" in capsys.readouterr().err

@@ -865,6 +865,9 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
         if not cert.certified or cert.level < c:
             break
     out = best or last
+    if out is None:     # no budget for a single attempt
+        return ShellCertificate("not_certified", P=P, level=1.0, inner_level=1.0, rate=rate,
+                                detail=f"no attempt: the budget ({budget:g} s) ran out before the first target")
     import dataclasses
 
     return dataclasses.replace(out, proof_time=time.perf_counter() - t0)
