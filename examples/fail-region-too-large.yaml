@@ -1,10 +1,11 @@
 # expect: fail
 # The gains of hummingbird-certified.yaml with a softer load-position loop (k_p^x 0.007 instead
 # of 0.02): every linear check still passes and the simulated runs converge, but the required region
-# (3 mm, 3 mm/s, 3 mrad) is larger than what the region-of-attraction certificate covers for
-# these gains (about 1.8 mm): roa.contains_region fails. `slung-verify synth` finds gains that
-# certify it. (The issue template's 10 cm region, as in hummingbird.yaml, is beyond the quadratic
-# certificate for any gains found: its best factor is 0.056.)
+# (6 cm, 6 cm/s, 60 mrad) is larger than what the region-of-attraction certificate covers for
+# these gains: roa.contains_region fails. The LDI certificate covers about 1.8 mm; the shell
+# certificate of full mode reached 0.25 x the 0.1 box (2.5 cm) in its default 180 s budget
+# (measured on 2 shared cores), well short of the 6 cm asked for. (`slung-verify synth` scores
+# with the LDI certificate, capped at millimetres, so it cannot fix this file.)
 name: fail-region-too-large
 vehicle:
   quad_mass: 0.5          # m_Q [kg]
@@ -24,8 +25,8 @@ requirements:
   tier_separation: 3
   decay_rate: 0.05
   region:
-    load_position: 0.003    # [m]
-    load_velocity: 0.003    # [m/s]
-    load_angle: 0.003       # [rad]
-    quad_angle: 0.003       # [rad]
+    load_position: 0.06     # [m]
+    load_velocity: 0.06     # [m/s]
+    load_angle: 0.06        # [rad]
+    quad_angle: 0.06        # [rad]
 simulation: {samples: 2000, horizon: 20.0, seed: 0}

@@ -329,10 +329,12 @@ def test_chirp_study_runs_and_reaches_the_structural_limit():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["fail-slow-inner", "fail-phase-margin", "fail-region-too-large", "fail-unstable"])
+@pytest.mark.parametrize("name", ["fail-slow-inner", "fail-phase-margin", "fail-unstable"])
 def test_synthesis_from_each_failing_example_passes(tmp_path, name):
     """The issue's bar: from every failing example (as bundled, default synthesis settings) the
-    tuned file passes the gate, and its smallest margin is above the start's."""
+    tuned file passes the gate, and its smallest margin is above the start's. Not
+    fail-region-too-large: since issue 11 it asks for 6 cm, beyond the shell certificate's reach
+    in its budget and far beyond the LDI certificate that synthesis scores with."""
     from slung_ctrl import cli
 
     src = ROOT / "examples" / f"{name}.yaml"

@@ -243,6 +243,8 @@ def format_summary(report: VerifyReport, *, width: int = WIDTH) -> list[str]:
                 s += ", contains it)" if reg.get("contains_required") else ", does NOT contain it)"
             if reg.get("rate") is not None:
                 s += f"; rate {fmt_num(reg['rate'])} 1/s"
+            if reg.get("method") == "shell":
+                s += f"; shell certificate, level {fmt_num(reg.get('level'))}, re-checked"
         else:
             s = f"region: not certified (status {reg.get('status', 'unknown')})"
             if reg.get("required"):
