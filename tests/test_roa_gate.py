@@ -187,3 +187,43 @@ def test_cli_certificate_options(tmp_path, monkeypatch, capsys):
     out = tmp_path / "proof.json"
     assert cli.main([str(g), "--certificate-out", str(out), "--no-progress"]) == 0
     assert not out.exists() and "not written" in capsys.readouterr().err
+
+
+def test_report_figures_use_the_certified_level():
+    """The report's region slices test decay on {e^T P e <= level}: P / level for a shell region."""
+    from types import SimpleNamespace
+
+    from slung_ctrl.report import figures
+
+    P = np.diag(np.arange(1.0, 9.0))
+    rep = SimpleNamespace(region={"certified": True, "P": P.tolist(), "level": 4.0, "rate": 0.05}, settings={})
+    Pf, rate, form = figures.decay_test_form(rep, None, {})
+    assert form == "certificate" and rate == 0.05
+    np.testing.assert_allclose(Pf, P / 4.0)
+    rep = SimpleNamespace(region={"certified": True, "P": P.tolist(), "rate": 0.05}, settings={})
+    np.testing.assert_allclose(figures.decay_test_form(rep, None, {})[0], P)     # LDI: level 1
+
+
+@pytest.mark.slow
+def test_full_run_with_a_shell_region_writes_and_rechecks_its_proof(tmp_path):
+    """End to end (about 90 s): hummingbird-certified's gains asked for 2 cm / 20 mrad, beyond
+    the LDI's 3.8 mm: full mode passes with region.method "shell" (search measured 37 s of 180 s,
+    re-check 4 s), writes the proof, and --certificate-only re-checks it without searching."""
+    import json
+
+    text = (EXAMPLES / "hummingbird-certified.yaml").read_text()
+    for k in ("load_position: 0.001", "load_velocity: 0.001", "load_angle: 0.001", "quad_angle: 0.001"):
+        assert k in text
+        text = text.replace(k, k.replace("0.001", "0.02 "))
+    g = tmp_path / "g.yaml"
+    g.write_text(text)
+    proof, js = tmp_path / "proof.json", tmp_path / "r.json"
+    assert cli.main([str(g), "--no-progress", "--json", str(js), "--certificate-out", str(proof)]) == 0
+    region = json.loads(js.read_text())["region"]
+    assert region["method"] == "shell" and region["level"] > 1.0 and region["region_factor"] > 1.0
+    assert json.loads(proof.read_text())["proof"]["level"] == region["level"]
+    assert cli.main([str(g), "--no-progress", "--json", str(js), "--certificate", str(proof),
+                     "--certificate-only"]) == 0
+    doc = json.loads(js.read_text())
+    assert {c["id"]: c["status"] for c in doc["checks"]}["roa.given_proof"] == "pass"
+    assert "no search" in doc["region"]["detail"]
