@@ -51,6 +51,9 @@ PROBE_SHELL_SAMPLES = 100  # runs per shell beyond the certified set
 ROA_BUDGET = 180.0
 #: The shell search's largest target: this multiple of the required region (the gate needs t > 1).
 SHELL_REGION_MARGIN = 1.01
+#: Extra first targets (fractions of the required region) for an LDI set far inside the region:
+#: the search stops at the first target it cannot prove, so it climbs in steps.
+SHELL_SMALL_FACTORS = (0.01, 0.02, 0.03)
 SHELL_WORKERS = 2          # processes evaluating the shell's cells (search and re-check)
 
 
@@ -324,7 +327,7 @@ def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = Non
         out, attempt = shell_region(loop, ldi, req, ref, budget)
         attempt["given"] = f"{why}; searched again"
         return out, attempt
-    factors = tuple(f for f in shell.REGION_FACTORS if f < 1.0) + (SHELL_REGION_MARGIN,)
+    factors = SHELL_SMALL_FACTORS + tuple(f for f in shell.REGION_FACTORS if f < 1.0) + (SHELL_REGION_MARGIN,)
     t0 = time.perf_counter()
     cert = shell.certify_region(ldi, req.region, ldi.rate, loop.vehicle, loop.gains, budget=budget,
                                 workers=SHELL_WORKERS, factors=factors, **kw)
