@@ -221,7 +221,7 @@ def test_full_run_with_a_shell_region_writes_and_rechecks_its_proof(tmp_path):
     assert cli.main([str(g), "--no-progress", "--json", str(js), "--certificate-out", str(proof)]) == 0
     region = json.loads(js.read_text())["region"]
     assert region["method"] == "shell" and region["level"] > 1.0 and region["region_factor"] > 1.0
-    assert json.loads(proof.read_text())["proof"]["level"] == region["level"]
+    assert json.loads(proof.read_text())["proof"]["level"] == pytest.approx(region["level"], rel=1e-11)  # JSON: 12 digits
     assert cli.main([str(g), "--no-progress", "--json", str(js), "--certificate", str(proof),
                      "--certificate-only"]) == 0
     doc = json.loads(js.read_text())
