@@ -5,6 +5,7 @@ stands (never inconclusive, never a pass beyond what was proved). The Monte-Carl
 report sample the set actually certified, {e^T P e <= level}."""
 
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
@@ -139,7 +140,7 @@ def _pass(cfg):
 def test_given_proof_is_rechecked_instead_of_searching(setup, grown):
     cfg, loop, ldi = setup
     cert, _ = grown
-    given = {"gains_sha256": cfg.sha256, "proof": cert.shell.to_dict()}
+    given = {"gains_sha256": cfg.sha256, "proof": json.dumps(cert.shell.to_dict())}
     out, attempt = checks.shell_region(loop, ldi, cfg.requirements, HOVER, BUDGET, given=given, given_only=True,
                                        sha256=cfg.sha256)
     assert isinstance(out, checks.ShellRegion) and attempt["given"] == "ok" and attempt["search_time"] == 0.0
@@ -209,7 +210,6 @@ def test_full_run_with_a_shell_region_writes_and_rechecks_its_proof(tmp_path):
     """End to end (about 90 s): hummingbird-certified's gains asked for 2 cm / 20 mrad, beyond
     the LDI's 3.8 mm: full mode passes with region.method "shell" (search measured 37 s of 180 s,
     re-check 4 s), writes the proof, and --certificate-only re-checks it without searching."""
-    import json
 
     text = (EXAMPLES / "hummingbird-certified.yaml").read_text()
     for k in ("load_position: 0.001", "load_velocity: 0.001", "load_angle: 0.001", "quad_angle: 0.001"):
@@ -221,7 +221,10 @@ def test_full_run_with_a_shell_region_writes_and_rechecks_its_proof(tmp_path):
     assert cli.main([str(g), "--no-progress", "--json", str(js), "--certificate-out", str(proof)]) == 0
     region = json.loads(js.read_text())["region"]
     assert region["method"] == "shell" and region["level"] > 1.0 and region["region_factor"] > 1.0
-    assert json.loads(proof.read_text())["proof"]["level"] == pytest.approx(region["level"], rel=1e-11)  # JSON: 12 digits
+    written = json.loads(proof.read_text())
+    assert json.loads(written["proof"])["level"] == pytest.approx(region["level"], rel=1e-11)  # JSON: 12 digits
+    # the report's copy is the same exact proof (JSON text, not rounded to the report's 12 digits)
+    assert json.loads(js.read_text())["certificates"]["roa"]["proof"] == written
     assert cli.main([str(g), "--no-progress", "--json", str(js), "--certificate", str(proof),
                      "--certificate-only"]) == 0
     doc = json.loads(js.read_text())

@@ -370,7 +370,12 @@ def _given_proof(loop, ldi, req, given: dict, sha256: str, kw: dict) -> tuple:
                             "file's sha256)")
         return ldi, attempt
     try:
-        cert = shell.ShellCertificate.from_dict(given["proof"])
+        d = given["proof"]
+        if isinstance(d, str):      # as written by --certificate-out / the report (exact JSON text)
+            import json
+
+            d = json.loads(d)
+        cert = shell.ShellCertificate.from_dict(d)
         if np.asarray(cert.P).shape != (8, 8):
             raise ValueError("P is not 8x8")
     except (KeyError, TypeError, ValueError) as exc:
@@ -534,7 +539,11 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
                                                                    "solver", "solver_status", "recheck", "method",
                                                                    "inner_level")}
     if getattr(cert, "method", "ldi") == "shell":   # the proof itself (what --certificate re-checks)
-        certificates["roa"]["proof"] = {"gains_sha256": cfg.sha256, "proof": cert.shell.to_dict()}
+        # as JSON text: the report's numbers are written to 12 digits, which would break the proof
+        # (its root box, levels and T must be exact); this object is a valid --certificate file
+        import json
+
+        certificates["roa"]["proof"] = {"gains_sha256": cfg.sha256, "proof": json.dumps(cert.shell.to_dict())}
     versions = _versions()
     settings = {"seed": seed, "quick": quick, "mc_samples": mc.get("inside", {}).get("samples", 0),
                 "roa_budget": None if quick else float(roa_budget),
