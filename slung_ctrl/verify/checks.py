@@ -9,7 +9,10 @@ Four independent lines of evidence, each a list of checks (``required`` ones gat
 2. the paper's Proposition 1-3 conditions as printed and corrected (:mod:`.conditions`,
    never gating) and LMI rate certificates of Props. 1-2 (:mod:`.lmi`, reported);
 3. a certified region of attraction of the full closed loop (:mod:`.roa`), gating on the
-   certified decay rate and on containing ``requirements.region``;
+   certified decay rate and on containing ``requirements.region``; in full mode, when the LDI's
+   set misses the region, the shell certificate (:mod:`.shell`, branch and bound on the
+   nonlinear V-dot, budget ``roa_budget``) grows it, and counts only once its proof contains
+   the region and passes the independent re-check (region ``method`` "shell", else "ldi");
 4. Monte Carlo (:mod:`.montecarlo`): zero failures inside the certified set, and probes
    beyond it for the conservatism ratio.
 
@@ -29,7 +32,8 @@ from .. import __version__
 from ..config import VerifyConfig
 from .results import CheckResult, VerifyReport, verdict_of
 
-__all__ = ["run", "build_reference", "build_closed_loop", "certify", "roa_settings", "roa_checks_from", "QUICK"]
+__all__ = ["run", "build_reference", "build_closed_loop", "certify", "roa_settings", "roa_checks_from", "QUICK",
+           "ROA_BUDGET", "ShellRegion", "shell_region", "shell_applies"]
 
 # --quick: what is cut (documented in the README)
 # (and the Prop. 1-2 rate certificates, which are reported but never gate, are skipped)
@@ -41,6 +45,16 @@ MC_DT = 2e-3  # [s] RK4 step of the Monte-Carlo runs (the sim accuracy test's st
 REFERENCE_DT = 0.01        # [s] sampling of the reference's nominal over the horizon
 PROBE_HORIZON = 15.0       # [s] horizon of the runs beyond the certified set (convergence only)
 PROBE_SHELL_SAMPLES = 100  # runs per shell beyond the certified set
+#: Wall-clock budget [s] of the shell certificate's search in full mode when the LDI's set misses
+#: ``requirements.region`` (CLI ``--roa-budget``); the independent re-check of a proof that
+#: reaches the region comes on top of it.
+ROA_BUDGET = 180.0
+#: The shell search's largest target: this multiple of the required region (the gate needs t > 1).
+SHELL_REGION_MARGIN = 1.01
+#: Extra first targets (fractions of the required region) for an LDI set far inside the region:
+#: the search stops at the first target it cannot prove, so it climbs in steps.
+SHELL_SMALL_FACTORS = (0.01, 0.02, 0.03)
+SHELL_WORKERS = 2          # processes evaluating the shell's cells (search and re-check)
 
 
 def build_reference(spec):
@@ -395,7 +409,8 @@ def _condition_checks(cfg: VerifyConfig, loop, flag, quick: bool = False) -> tup
     return checks, {"constants": consts.to_dict() if hasattr(consts, "to_dict") else {}, "certificates": certs}
 
 
-def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool):
+def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = ROA_BUDGET, given=None,
+                given_only: bool = False):
     from .closed_loop import HOVER, Nominal
 
     req = cfg.requirements
@@ -403,7 +418,13 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool):
     # intervals enclosing the whole reference over the horizon
     ref = HOVER if cfg.reference.kind == "hover" else Nominal.enclosing(flag, REFERENCE_DT)
     cert = certify(loop, req.region, req.decay_rate, ref=ref, **roa_settings(quick))
-    checks, region = roa_checks_from(cert, req)
+    attempt = None
+    if not quick and shell_applies(cfg, loop, cert):
+        cert, attempt = shell_region(loop, cert, req, ref, roa_budget, given=given, given_only=given_only,
+                                     sha256=cfg.sha256)
+    checks, region = roa_checks_from(cert, req, shell_attempt=attempt)
+    if given is not None:
+        checks.append(_given_check(cert, attempt, quick, given_only))
     if loop.timing is not None:  # never certify the continuous loop and call it the sampled one
         checks = [_sampled_inconclusive(c, loop.timing) for c in checks]
         region["sampled_controller"] = "the certificate covers the continuous-time loop only"
@@ -439,6 +460,132 @@ def _not_over_range(checks: list, loop) -> list:
     return out
 
 
+def _given_check(cert, attempt, quick: bool, given_only: bool) -> CheckResult:
+    """``roa.given_proof``: what became of a proof given with ``--certificate`` (required only
+    with ``--certificate-only``)."""
+    why = (attempt or {}).get("given")
+    if why is None:
+        why = ("not used: --quick runs the LDI certificate only" if quick else
+               "not used: the LDI certificate already contains the required region" if cert.certified else
+               "not used: there is no LDI certificate for the shell to grow from")
+        ok = cert.certified and not quick
+    else:
+        ok = why == "ok"
+        why = ("the given proof matches the gains file, passes its re-check and contains the required region"
+               if ok else why)
+    status = "pass" if ok else ("fail" if given_only else "info")
+    return _check("roa.given_proof", status, float(ok), 1.0, 1.0 if ok else -1.0, "", why, required=given_only)
+
+
+def shell_applies(cfg: VerifyConfig, loop, ldi) -> bool:
+    """Whether full mode runs the shell certificate (:mod:`.shell`) after the LDI one: only when
+    the LDI certificate holds but its set misses ``requirements.region``. The shell proof is for
+    the nominal vehicle and the continuous-time cascade, so cases it does not cover (parameter
+    ranges, a sampled controller) must return False here and keep the LDI's verdict."""
+    if loop.timing is not None or loop.plant is not None:
+        return False
+    return bool(ldi.certified and ldi.region_factor <= 1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class ShellRegion:
+    """A re-checked shell certificate (:class:`.shell.ShellCertificate`) presented with the
+    interface of :class:`.roa.RoaCertificate`: ``P`` is the shell's P divided by its level, so the
+    certified set is {e^T P e <= 1} as for the LDI (the Monte-Carlo inside check and probes and
+    the report's figures sample exactly the proved set); ``shell`` keeps the proof itself
+    (P, level, cell tree) and ``ldi`` the inner LDI certificate it grew from."""
+
+    shell: object
+    ldi: object
+    region_factor: float
+    recheck: dict
+    detail: str
+    status: str = "certified"
+    method: str = "shell"
+
+    @property
+    def certified(self) -> bool:
+        return self.status == "certified"
+
+    @property
+    def P(self) -> np.ndarray:
+        return np.asarray(self.shell.P, float) / float(self.shell.level)
+
+    @property
+    def rate(self) -> float:
+        return float(self.shell.rate)
+
+    @property
+    def box_halfwidths(self) -> np.ndarray:
+        return self.ldi.box_halfwidths
+
+    @property
+    def assumptions(self) -> dict:
+        return dict(self.shell.assumptions)
+
+    solver = "branch and bound (no solver)"
+    solver_status = "re-checked"
+
+    def axis_extent(self) -> np.ndarray:
+        return 1.0 / np.sqrt(np.diag(self.P))
+
+    def projection_extent(self) -> np.ndarray:
+        return np.sqrt(np.diag(np.linalg.inv(self.P)))
+
+    def contains(self, E: np.ndarray) -> np.ndarray:
+        E = np.asarray(E, float)
+        return np.einsum("...i,ij,...j->...", E, self.P, E) <= 1.0
+
+
+def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = None, given_only: bool = False,
+                 sha256: str = "") -> tuple:
+    """Grow the LDI certificate ``ldi`` (certified, missing ``req.region``) by the shell
+    certificate within ``budget`` seconds (:func:`.shell.certify_region`, targets up to
+    ``SHELL_REGION_MARGIN`` x the required region). Returns (certificate, attempt): a
+    :class:`ShellRegion` when the shell's set contains the region and its proof passes the
+    independent re-check (:func:`.shell.recheck`), else ``ldi`` unchanged; ``attempt`` is a
+    record of how far the shell got (None when it did not run).
+
+    ``given``: a proof written by ``--certificate-out`` ({"gains_sha256", "proof"}); it is
+    re-checked instead of searching when it is for this gains file (``sha256``), and counts
+    when it passes and contains the region. Otherwise ``attempt["given"]`` says why not, and
+    the search runs (not with ``given_only``)."""
+    from . import roa, shell
+
+    kw = dict(split=loop.split, thrust_max=loop.thrust_max, thrust_min=loop.thrust_min,
+              moment_max=loop.moment_max, ref=ref)
+    if given is not None:
+        out, attempt = _given_proof(loop, ldi, req, given, sha256, kw)
+        if out is not ldi or given_only:
+            return out, attempt
+        why = attempt["given"]
+        out, attempt = shell_region(loop, ldi, req, ref, budget)
+        attempt["given"] = f"{why}; searched again"
+        return out, attempt
+    factors = SHELL_SMALL_FACTORS + tuple(f for f in shell.REGION_FACTORS if f < 1.0) + (SHELL_REGION_MARGIN,)
+    t0 = time.perf_counter()
+    cert = shell.certify_region(ldi, req.region, ldi.rate, loop.vehicle, loop.gains, budget=budget,
+                                workers=SHELL_WORKERS, factors=factors, **kw)
+    t = cert.region_factor(roa.region_vertices(req.region)) if cert.certified else 0.0
+    attempt = {"status": cert.status, "region_factor": float(t), "level": float(cert.level),
+               "budget": float(budget), "search_time": float(time.perf_counter() - t0),
+               "cells": {k: int(cert.cells.get(k, 0)) for k in ("proved", "split", "undecided")},
+               "detail": cert.detail}
+    if not (cert.certified and t > 1.0):
+        return ldi, attempt
+    chk = shell.recheck(cert, loop.vehicle, loop.gains, workers=SHELL_WORKERS, **kw)
+    attempt["recheck"] = {k: v for k, v in chk.items() if isinstance(v, (bool, int, float, str))}
+    if not chk["ok"]:
+        attempt["detail"] = f"{cert.detail}; its independent re-check FAILED ({chk['why']}): not counted"
+        return ldi, attempt
+    detail = (f"shell certificate (V-dot bounded by branch and bound on the shell {cert.inner_level:.4g} <= V <= "
+              f"{cert.level:.4g} around the LDI's set V <= 1; {cert.cells.get('proved', 0)} cells proved, "
+              f"search {attempt['search_time']:.1f} s of a {budget:g} s budget, independent re-check of "
+              f"{chk['cells']} cells ok in {chk['time']:.1f} s)")
+    out = ShellRegion(shell=cert, ldi=ldi, region_factor=float(t), recheck=attempt["recheck"], detail=detail)
+    return out, attempt
+
+
 def roa_settings(quick: bool) -> dict:
     """Keyword arguments of :func:`.roa.certify_hover` for the full or the --quick search."""
     if not quick:
@@ -447,9 +594,56 @@ def roa_settings(quick: bool) -> dict:
             "rate_steps": QUICK["roa_rate_steps"]}
 
 
-def roa_checks_from(cert, req) -> tuple[list, dict]:
+def _given_proof(loop, ldi, req, given: dict, sha256: str, kw: dict) -> tuple:
+    """Re-check a given shell proof (see :func:`shell_region`)."""
+    from . import roa, shell
+
+    attempt = {"status": "not_certified", "region_factor": 0.0, "level": 0.0, "budget": 0.0, "search_time": 0.0,
+               "cells": {}, "detail": "given proof (--certificate)"}
+    if not isinstance(given, dict) or given.get("gains_sha256") != sha256:
+        attempt["given"] = ("the given proof is for another gains file (its gains_sha256 does not match this "
+                            "file's sha256)")
+        return ldi, attempt
+    try:
+        d = given["proof"]
+        if isinstance(d, str):      # as written by --certificate-out / the report (exact JSON text)
+            import json
+
+            d = json.loads(d)
+        cert = shell.ShellCertificate.from_dict(d)
+        if np.asarray(cert.P).shape != (8, 8):
+            raise ValueError("P is not 8x8")
+    except (KeyError, TypeError, ValueError) as exc:
+        attempt["given"] = f"the given proof is malformed ({exc.__class__.__name__}: {exc})"
+        return ldi, attempt
+    t = cert.region_factor(roa.region_vertices(req.region)) if cert.status == "certified" else 0.0
+    attempt.update(status=cert.status, region_factor=float(t), level=float(cert.level),
+                   cells={k: int(cert.cells.get(k, 0)) for k in ("proved", "split", "undecided")})
+    if not t > 1.0:
+        attempt["given"] = f"the given proof's set covers only {t:.3g}x of the required region"
+        return ldi, attempt
+    try:
+        chk = shell.recheck(cert, loop.vehicle, loop.gains, workers=SHELL_WORKERS, **kw)
+    except (KeyError, TypeError, ValueError, IndexError, np.linalg.LinAlgError) as exc:
+        chk = {"ok": False, "why": f"malformed ({exc.__class__.__name__}: {exc})"}
+    attempt["recheck"] = {k: v for k, v in chk.items() if isinstance(v, (bool, int, float, str))}
+    if not chk["ok"]:
+        attempt["given"] = f"the given proof FAILED its re-check ({chk['why']})"
+        return ldi, attempt
+    attempt["given"] = "ok"
+    detail = (f"shell certificate given with --certificate (shell {cert.inner_level:.4g} <= V <= {cert.level:.4g}; "
+              f"independent re-check of {chk['cells']} cells ok in {chk['time']:.1f} s; no search)")
+    return ShellRegion(shell=cert, ldi=ldi, region_factor=float(t), recheck=attempt["recheck"], detail=detail), attempt
+
+
+def roa_checks_from(cert, req, shell_attempt: dict | None = None) -> tuple[list, dict]:
     """The gate's region checks from a certificate: it exists, its rate meets
-    ``req.decay_rate`` and it contains ``req.region`` (factor t >= 1); plus the region record."""
+    ``req.decay_rate`` and it contains ``req.region`` (factor t > 1); plus the region record.
+
+    ``cert`` is a :class:`.roa.RoaCertificate` (region ``method`` "ldi", level 1) or a
+    :class:`ShellRegion` (method "shell": the record's P and level are the shell's own, the set
+    {e^T P e <= level}, plus :func:`.shell.region_fields`). ``shell_attempt`` (from
+    :func:`shell_region`) says how far a shell proof that does not count got."""
     from . import roa
 
     status = {"certified": "pass", "not_certified": "fail", "inconclusive": "inconclusive"}[cert.status]
@@ -462,8 +656,12 @@ def roa_checks_from(cert, req) -> tuple[list, dict]:
                       if cert.rate != req.decay_rate else
                       _check("roa.decay_rate", "pass", cert.rate, req.decay_rate, 0.0, "1/s",
                              "certified exponential rate, exactly the required one (certified at that rate)"))
-        checks.append(_ge("roa.contains_region", t, 1.0, "",
-                          "largest t such that t x requirements.region (rates zero) lies in the certified set"))
+        why = "largest t such that t x requirements.region (rates zero) lies in the certified set"
+        if getattr(cert, "method", "ldi") == "shell":
+            why += " (the shell certificate's set)"
+        elif shell_attempt is not None:
+            why += f" (the LDI's set); {_shell_progress(shell_attempt, req)}"
+        checks.append(_ge("roa.contains_region", t, 1.0, "", why))
     else:
         for cid, unit in (("roa.decay_rate", "1/s"), ("roa.contains_region", "")):
             checks.append(_check(cid, status, 0.0, req.decay_rate if unit else 1.0, float("nan"), unit,
@@ -477,8 +675,30 @@ def roa_checks_from(cert, req) -> tuple[list, dict]:
                        "projection_extent": dict(zip(roa.STATE_NAMES, cert.projection_extent().tolist())),
                        "P": cert.P.tolist(), "level": 1.0, "box_halfwidths": cert.box_halfwidths.tolist(),
                        "assumptions": dict(cert.assumptions), "recheck": dict(cert.recheck),
-                       "solver": cert.solver, "solver_status": cert.solver_status})
+                       "solver": cert.solver, "solver_status": cert.solver_status,
+                       "method": "ldi", "inner_level": 1.0})
+        if getattr(cert, "method", "ldi") == "shell":
+            from . import shell
+
+            fields = shell.region_fields(cert.shell, req.region)
+            fields.pop("detail", None)
+            region.update(fields)           # P and level: the shell's own, set {e^T P e <= level}
+    if shell_attempt is not None:
+        region["shell_attempt"] = dict(shell_attempt)
     return checks, region
+
+
+def _shell_progress(attempt: dict, req) -> str:
+    """How far a shell proof that does not count got, for the contains-region detail."""
+    budget, spent = attempt["budget"], attempt["search_time"]
+    if attempt.get("recheck") is not None and not attempt["recheck"].get("ok", False):
+        return f"the shell proof reached {attempt['region_factor']:.2f}x of the required region but FAILED its re-check"
+    if attempt["status"] != "certified":
+        return f"the shell proof reached no level beyond the LDI's set in {spent:.0f} s ({attempt['detail']})"
+    out = f"shell proof reached {attempt['region_factor']:.2f}x of the required region in {spent:.0f} s"
+    if spent >= 0.95 * budget:
+        out += f" (out of its {budget:g} s budget, --roa-budget)"
+    return out
 
 
 def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress) -> tuple[list, dict]:
@@ -519,8 +739,15 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
 
 
 def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
-        progress: Callable[[str, float], None] | None = None) -> VerifyReport:
-    """Verify one gain file; see the module docstring for what is checked."""
+        progress: Callable[[str, float], None] | None = None, roa_budget: float = ROA_BUDGET,
+        certificate: dict | None = None, certificate_only: bool = False) -> VerifyReport:
+    """Verify one gain file; see the module docstring for what is checked.
+
+    ``roa_budget``: wall-clock seconds of the shell certificate's search (full mode, only when
+    the LDI's set misses ``requirements.region``; :data:`ROA_BUDGET` by default).
+    ``certificate``: a shell proof as written by ``--certificate-out`` (the report's
+    ``certificates.roa.proof``), re-checked instead of searching (:func:`shell_region`);
+    ``certificate_only``: never search, and the check ``roa.given_proof`` is required."""
     # cvxpy takes ~1 s to import; start it now so it overlaps the reference and linear stages
     # (the import lock makes the certificate stage wait for it if it is not done)
     import threading
@@ -550,15 +777,24 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     loop, flag = stage("reference", ref_stage)
     lin_checks, lin = stage("linear", _linear_checks, cfg, loop, flag, quick)
     cond_checks, cond = stage("conditions", _condition_checks, cfg, loop, flag, quick)
-    cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick)
+    cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick, roa_budget, certificate,
+                                     certificate_only)
     mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, loop, quick, seed, progress)
     checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)
     certificates = dict(cond["certificates"])
     certificates["roa"] = {k: v for k, v in region.items() if k in ("status", "certified", "P", "rate", "level", "detail",
-                                                                   "solver", "solver_status", "recheck")}
+                                                                   "solver", "solver_status", "recheck", "method",
+                                                                   "inner_level")}
+    if getattr(cert, "method", "ldi") == "shell":   # the proof itself (what --certificate re-checks)
+        # as JSON text: the report's numbers are written to 12 digits, which would break the proof
+        # (its root box, levels and T must be exact); this object is a valid --certificate file
+        import json
+
+        certificates["roa"]["proof"] = {"gains_sha256": cfg.sha256, "proof": json.dumps(cert.shell.to_dict())}
     versions = _versions()
     settings = {"seed": seed, "quick": quick, "mc_samples": mc.get("inside", {}).get("samples", 0),
                 "kernel": mc.get("inside", {}).get("kernel"),
+                "roa_budget": None if quick else float(roa_budget),
                 "requirements": {"phase_margin_deg": cfg.requirements.phase_margin_deg,
                                  "gain_margin_db": cfg.requirements.gain_margin_db,
                                  "tier_separation": cfg.requirements.tier_separation,

@@ -245,6 +245,8 @@ def format_summary(report: VerifyReport, *, width: int = WIDTH) -> list[str]:
                 s += f"; rate {fmt_num(reg['rate'])} 1/s"
             if reg.get("sampled_controller"):
                 s += f"; {reg['sampled_controller']} (the controller is sampled: inconclusive)"
+            if reg.get("method") == "shell":
+                s += f"; shell certificate, level {fmt_num(reg.get('level'))}, re-checked"
         else:
             s = f"region: not certified (status {reg.get('status', 'unknown')})"
             if reg.get("required"):
