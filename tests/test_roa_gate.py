@@ -25,7 +25,7 @@ BUDGET = 60.0       # [s] generous: the search stops once the target (1.01 x the
 
 @pytest.fixture(scope="module")
 def setup():
-    cfg = config.load(EXAMPLES / "hummingbird-certified.yaml")
+    cfg = config.load(EXAMPLES / "fail-mass-error.yaml")
     cfg = dataclasses.replace(cfg, requirements=dataclasses.replace(cfg.requirements, region=SHELL_REGION))
     loop = checks.build_closed_loop(cfg)
     ldi = checks.certify(loop, SHELL_REGION, cfg.requirements.decay_rate)
@@ -114,7 +114,7 @@ def test_quick_mode_and_a_covering_ldi_do_not_run_the_shell(setup):
 
 
 def test_cli_roa_budget_is_passed_through_and_validated(tmp_path, monkeypatch, capsys):
-    g = EXAMPLES / "hummingbird-certified.yaml"
+    g = EXAMPLES / "fail-mass-error.yaml"
     seen = {}
 
     monkeypatch.setattr(cli, "_verify", lambda c, *, quick, seed, progress, **o: (seen.update(o), _pass(c))[1])
@@ -170,7 +170,7 @@ def test_given_proof_for_other_gains_or_a_wrong_level_is_reported(setup, grown):
 
 
 def test_cli_certificate_options(tmp_path, monkeypatch, capsys):
-    g = EXAMPLES / "hummingbird-certified.yaml"
+    g = EXAMPLES / "fail-mass-error.yaml"
     seen = {}
     monkeypatch.setattr(cli, "_verify", lambda c, *, quick, seed, progress, **o: (seen.update(o), _pass(c))[1])
     assert cli.main([str(g), "--certificate-only", "--no-progress"]) == 2
@@ -207,11 +207,11 @@ def test_report_figures_use_the_certified_level():
 
 @pytest.mark.slow
 def test_full_run_with_a_shell_region_writes_and_rechecks_its_proof(tmp_path):
-    """End to end (about 90 s): hummingbird-certified's gains asked for 2 cm / 20 mrad, beyond
+    """End to end (about 90 s): the old certified gains (fail-mass-error.yaml) asked for 2 cm / 20 mrad, beyond
     the LDI's 3.8 mm: full mode passes with region.method "shell" (search measured 37 s of 180 s,
     re-check 4 s), writes the proof, and --certificate-only re-checks it without searching."""
 
-    text = (EXAMPLES / "hummingbird-certified.yaml").read_text()
+    text = (EXAMPLES / "fail-mass-error.yaml").read_text()
     for k in ("load_position: 0.001", "load_velocity: 0.001", "load_angle: 0.001", "quad_angle: 0.001"):
         assert k in text
         text = text.replace(k, k.replace("0.001", "0.02 "))
