@@ -24,7 +24,7 @@ SAMPLE_TOL = 1e-12          # relative rounding allowance of the sampled V-dot
 
 @pytest.fixture(scope="module")
 def cfg():
-    return config.load(EXAMPLES / "hummingbird-certified.yaml")
+    return config.load(EXAMPLES / "fail-mass-error.yaml")
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +132,7 @@ def test_bench_roa_shell_runs():
     spec = importlib.util.spec_from_file_location("bench_roa_shell", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    out = mod.main([str(EXAMPLES / "hummingbird-certified.yaml"), "--budget", "20", "--workers", "1",
+    out = mod.main([str(EXAMPLES / "fail-mass-error.yaml"), "--budget", "20", "--workers", "1",
                     "--samples", "20000"])
     assert out["shell"].certified and out["recheck"]["ok"] and out["sampled_worst"] <= 0.0
     assert out["fraction"] > out["ldi"].region_factor

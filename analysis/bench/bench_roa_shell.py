@@ -6,7 +6,7 @@ targets within the budget, its independent re-check, a sampled soundness check w
 TRUE closed loop (planar.rhs under cascade.control; 100,000 states, half on the boundary),
 and optionally the Monte-Carlo probes beyond the set for the conservatism per axis.
 
-    python analysis/bench/bench_roa_shell.py examples/hummingbird-certified.yaml [--budget 180] [--workers 2] [--probe]
+    python analysis/bench/bench_roa_shell.py examples/fail-mass-error.yaml [--budget 180] [--workers 2] [--probe]
 
 Prints the certified box fraction (t such that t x the 0.1 box lies in the certified set),
 the per-axis extents (each axis alone, and the projection of the set), the time of the search
@@ -15,7 +15,7 @@ and of the re-check, and the conservatism (empirical extent over certified) with
 Measured 2026-12-17 on the shared 2-core machine (load average 3-4, so well under 2 cores),
 budget 180 s, 2 workers:
 
-- hummingbird-certified.yaml, ``--ldi-rate 0.07 --start 0.35``: LDI 0.029 of the 0.1 box; shell
+- the old certified gains (hummingbird-certified.yaml before issue 12, now fail-mass-error.yaml), ``--ldi-rate 0.07 --start 0.35``: LDI 0.029 of the 0.1 box; shell
   0.40 (level 189, 337,100 cells, search 181 s, re-check 57 s). Sampled max
   (V-dot + 2 lambda V)/V over 100,000 states of the set: -0.130. With the default LDI rate 0.05:
   0.20 (an earlier build, before cells near the inner set could shrink further).
