@@ -98,7 +98,7 @@ class ReferenceSpec:
     params: dict = field(default_factory=dict)
 
     def build(self):
-        """The :mod:`slung_ctrl.references` object (as ``verify.checks.build_reference``)."""
+        """The :mod:`slung_ctrl.references` object of this section (``verify.checks.build_reference`` calls it)."""
         from . import references
 
         p = dict(self.params)

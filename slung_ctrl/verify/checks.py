@@ -58,17 +58,9 @@ SHELL_WORKERS = 2          # processes evaluating the shell's cells (search and 
 
 
 def build_reference(spec):
-    """The :mod:`slung_ctrl.references` object of a config's ``reference`` section."""
-    from .. import references
-
-    p = dict(spec.params)
-    if spec.kind == "hover":
-        return references.hover(position=p.get("position", (0.0, 0.0)))
-    if spec.kind == "sinusoid":
-        return references.sinusoid(amplitude=p["amplitude"], frequency_hz=p["frequency_hz"],
-                                   center=p.get("center", (0.0, 0.0)), phase=p.get("phase", 0.0))
-    return references.chirp(amplitude=p["amplitude"], f0_hz=p["f0_hz"], f1_hz=p["f1_hz"], duration=p["duration"],
-                            center=p.get("center", (0.0, 0.0)), sweep=p.get("sweep", "linear"))
+    """The :mod:`slung_ctrl.references` object of a config's ``reference`` section
+    (:meth:`slung_ctrl.config.ReferenceSpec.build`, the one place that maps the section)."""
+    return spec.build()
 
 
 def build_closed_loop(cfg: VerifyConfig):
