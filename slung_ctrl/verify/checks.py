@@ -31,6 +31,7 @@ import numpy as np
 from .. import __version__
 from ..config import VerifyConfig
 from .results import CheckResult, VerifyReport, verdict_of
+from .roa import EllipsoidSet
 
 __all__ = ["run", "build_reference", "build_closed_loop", "certify", "roa_settings", "roa_checks_from", "QUICK",
            "ROA_BUDGET", "ShellRegion", "shell_region", "shell_applies"]
@@ -480,7 +481,7 @@ def shell_applies(cfg: VerifyConfig, loop, ldi) -> bool:
 
 
 @dataclasses.dataclass(frozen=True)
-class ShellRegion:
+class ShellRegion(EllipsoidSet):
     """A re-checked shell certificate (:class:`.shell.ShellCertificate`) presented with the
     interface of :class:`.roa.RoaCertificate`: ``P`` is the shell's P divided by its level, so the
     certified set is {e^T P e <= 1} as for the LDI (the Monte-Carlo inside check and probes and
@@ -518,15 +519,6 @@ class ShellRegion:
     solver = "branch and bound (no solver)"
     solver_status = "re-checked"
 
-    def axis_extent(self) -> np.ndarray:
-        return 1.0 / np.sqrt(np.diag(self.P))
-
-    def projection_extent(self) -> np.ndarray:
-        return np.sqrt(np.diag(np.linalg.inv(self.P)))
-
-    def contains(self, E: np.ndarray) -> np.ndarray:
-        E = np.asarray(E, float)
-        return np.einsum("...i,ij,...j->...", E, self.P, E) <= 1.0
 
 
 def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = None, given_only: bool = False,

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..params import Gains, Vehicle
 
-__all__ = ["LoopAnalysis", "TierLoop", "tier_loops", "closed_loop_jacobian", "analyse_loop", "gain_margin_interval",
+__all__ = ["LoopAnalysis", "TierLoop", "tier_loops", "abs_sq_coeffs", "closed_loop_jacobian", "analyse_loop", "gain_margin_interval",
            "hover_state_matrix", "numeric_jacobian", "LinearReport", "analyse"]
 
 _STABLE_TOL = 1e-9  # closed-loop poles with Re >= -tol count as not asymptotically stable
@@ -106,7 +106,7 @@ def _at_jw(p: np.ndarray) -> np.ndarray:
     return np.array([c * (1j) ** (deg - i) for i, c in enumerate(p)])
 
 
-def _abs2(p: np.ndarray) -> np.ndarray:
+def abs_sq_coeffs(p: np.ndarray) -> np.ndarray:
     """Coefficients, in w, of |p(jw)|^2 (real for real w)."""
     q = _at_jw(np.asarray(p, float))
     return np.real(np.polymul(q, np.conj(q)))
@@ -127,7 +127,7 @@ def phase_margin(num: np.ndarray, den: np.ndarray) -> tuple[float, float]:
     (inf, nan) when |L| never crosses 1. Crossovers are the positive real roots of
     |N(jw)|^2 - |D(jw)|^2, refined by one Newton-free re-evaluation of the phase.
     """
-    c = np.polysub(_abs2(num), _abs2(den))
+    c = np.polysub(abs_sq_coeffs(num), abs_sq_coeffs(den))
     ws = _positive_real_roots(c)
     if ws.size == 0:
         return np.inf, np.nan
@@ -144,7 +144,7 @@ def bandwidth(num: np.ndarray, den: np.ndarray) -> float:
     """
     t0 = abs(np.polyval(num, 0.0) / np.polyval(den, 0.0))
     level = t0 * 10.0 ** (-3.0 / 20.0)
-    c = np.polysub(_abs2(num), level * level * _abs2(den))  # |N|^2 - level^2 |D|^2
+    c = np.polysub(abs_sq_coeffs(num), level * level * abs_sq_coeffs(den))  # |N|^2 - level^2 |D|^2
     for w in _positive_real_roots(c):
         # a downward crossing: |T| just above w is below the level
         if abs(np.polyval(num, 1j * w * (1 + 1e-7)) / np.polyval(den, 1j * w * (1 + 1e-7))) < level:

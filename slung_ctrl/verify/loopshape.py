@@ -24,17 +24,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .linear import abs_sq_coeffs
+
+def _num(v: float):
+    """A JSON number, or the string 'inf' for an infinite margin."""
+    return str(v) if np.isinf(v) else float(v)
+
+
 __all__ = ["peak_gain", "DiskMargin", "disk_margin", "LoopShape", "loop_shape"]
 
 _ROOT_IMAG_TOL = 1e-7  # relative imaginary part below which a root of the critical-point polynomial is real
-
-
-def _abs2_coeffs(p: np.ndarray) -> np.ndarray:
-    """Coefficients in w (highest first) of |p(jw)|^2, a real polynomial."""
-    p = np.atleast_1d(np.asarray(p, dtype=float))
-    deg = p.size - 1
-    q = p * (1j) ** (deg - np.arange(p.size))
-    return np.real(np.polymul(q, np.conj(q)))
 
 
 def peak_gain(num, den) -> tuple[float, float]:
@@ -51,7 +50,7 @@ def peak_gain(num, den) -> tuple[float, float]:
     (peak, w) : (float, float)
         w = inf when the supremum is the high-frequency limit.
     """
-    p, q = _abs2_coeffs(num), _abs2_coeffs(den)
+    p, q = abs_sq_coeffs(num), abs_sq_coeffs(den)
     crit = np.polysub(np.polymul(np.polyder(p), q), np.polymul(p, np.polyder(q)))
     crit = np.trim_zeros(crit, "f")
     ws = [0.0]
@@ -85,10 +84,9 @@ class DiskMargin:
     w: float
 
     def to_dict(self) -> dict:
-        f = lambda v: str(v) if np.isinf(v) else float(v)  # noqa: E731
-        return {"skew": f(self.skew), "alpha": f(self.alpha), "gamma_min": f(self.gamma_min),
-                "gamma_max": f(self.gamma_max), "gain_db": f(self.gain_db), "phase_deg": f(self.phase_deg),
-                "w": f(self.w)}
+        return {"skew": _num(self.skew), "alpha": _num(self.alpha), "gamma_min": _num(self.gamma_min),
+                "gamma_max": _num(self.gamma_max), "gain_db": _num(self.gain_db), "phase_deg": _num(self.phase_deg),
+                "w": _num(self.w)}
 
 
 def _disk_figures(alpha: float, skew: float) -> tuple[float, float, float, float]:
@@ -156,9 +154,8 @@ class LoopShape:
     mt_w: float
 
     def to_dict(self) -> dict:
-        f = lambda v: str(v) if np.isinf(v) else float(v)  # noqa: E731
-        return {"disk": self.disk.to_dict(), "ms": f(self.ms), "ms_w": f(self.ms_w), "mt": f(self.mt),
-                "mt_w": f(self.mt_w)}
+        return {"disk": self.disk.to_dict(), "ms": _num(self.ms), "ms_w": _num(self.ms_w), "mt": _num(self.mt),
+                "mt_w": _num(self.mt_w)}
 
 
 def loop_shape(L_num, L_den, *, backend: str = "exact") -> LoopShape:

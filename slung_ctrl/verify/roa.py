@@ -61,8 +61,28 @@ UNCERTAIN_ROWS = (4, 5, 6, 7)       # rows 0-3 are the exact kinematics e' = edo
 RECHECK_REL_MARGIN = 1e-8           # re-check margin relative to the matrix norm (rounding ~1e-15)
 
 
+class EllipsoidSet:
+    """Geometry of a certified set {e^T P e <= 1} (``P`` supplied by the subclass): shared by the
+    LDI certificate here and the shell certificate's view in :mod:`.checks`."""
+
+    __slots__ = ()
+
+    def axis_extent(self) -> np.ndarray:
+        """Largest |e_k| on each axis alone inside the set (others zero): 1/sqrt(P_kk)."""
+        return 1.0 / np.sqrt(np.diag(self.P))
+
+    def projection_extent(self) -> np.ndarray:
+        """Largest |e_k| anywhere in the set: sqrt((P^-1)_kk)."""
+        return np.sqrt(np.diag(np.linalg.inv(self.P)))
+
+    def contains(self, E: np.ndarray) -> np.ndarray:
+        """Whether error states E (..., 8) lie in the certified set."""
+        E = np.asarray(E, float)
+        return np.einsum("...i,ij,...j->...", E, self.P, E) <= 1.0
+
+
 @dataclass(frozen=True, slots=True)
-class RoaCertificate:
+class RoaCertificate(EllipsoidSet):
     """A certified sublevel set {e^T P e <= 1} of the hover closed loop, or why there is none.
 
     status: "certified", "not_certified" (no certificate exists in the searched family, e.g.
@@ -88,19 +108,6 @@ class RoaCertificate:
     @property
     def certified(self) -> bool:
         return self.status == "certified"
-
-    def axis_extent(self) -> np.ndarray:
-        """Largest |e_k| on each axis alone inside the set (others zero): 1/sqrt(P_kk)."""
-        return 1.0 / np.sqrt(np.diag(self.P))
-
-    def projection_extent(self) -> np.ndarray:
-        """Largest |e_k| anywhere in the set: sqrt((P^-1)_kk)."""
-        return np.sqrt(np.diag(np.linalg.inv(self.P)))
-
-    def contains(self, E: np.ndarray) -> np.ndarray:
-        """Whether error states E (..., 8) lie in the certified set."""
-        E = np.asarray(E, float)
-        return np.einsum("...i,ij,...j->...", E, self.P, E) <= 1.0
 
 
 def region_vertices(region: Region) -> np.ndarray:
