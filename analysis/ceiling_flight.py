@@ -4,11 +4,11 @@ A ceiling keeps the quadrotor low (z_Q + r_Q <= 2 m) and a box stands on the gro
 (1.15 m high): with the load hanging 1 m below the quadrotor the pair cannot pass, so the load must
 swing over the box. The quadrotor, starting at rest with the load hanging, accelerates and brakes
 (smooth erf steps) so that the load swings forward over the box, then damps the swing and stops.
-The plan is one taut phase of :func:`slung_ctrl.trajectory.hybrid.plan_hybrid` whose via points
-(every 0.12 s) are sampled from that pivot swing (``trajectory.hybrid_phases.pivot_swing``); the
+The plan is one taut phase of :func:`slung_ctrl.hybrid.plan_hybrid` whose via points
+(every 0.12 s) are sampled from that pivot swing (``hybrid.jets.pivot_swing``); the
 planner checks the tension margin, the ceiling, the box and the ground for the load, the
 quadrotor and the cable chord on a 1 ms grid. The plan's inputs are then flown open loop through
-``models.hybrid.simulate_hybrid`` and closed loop with the paper's cascade (the closed-loop law of
+``hybrid.simulate.simulate_hybrid`` and closed loop with the paper's cascade (the closed-loop law of
 ``window_passage.py``). Writes ``reports/ceiling_flight.json`` and ``reports/ceiling_flight.png``.
 """
 
@@ -24,9 +24,9 @@ import numpy as np
 
 from slung_ctrl import HUMMINGBIRD, Vehicle
 from slung_ctrl.models import planar
-from slung_ctrl.trajectory import hybrid_phases as hp
-from slung_ctrl.trajectory.hybrid import (Box, Ceiling, Ground, InputLimits, TautPhase, compare_simulation,
-                                          plan_hybrid, simulate_plan)
+from slung_ctrl.hybrid import (Box, Ceiling, Ground, InputLimits, TautPhase, compare_simulation, plan_hybrid,
+                               simulate_plan)
+from slung_ctrl.hybrid import jets as hp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import window_passage as _wp  # noqa: E402  (shared closed-loop law)

@@ -1,7 +1,7 @@
 """Window passage with a zero-tension phase (paper Sec. I motivating scenario, Sec. III Definition 1).
 
 A wall at x = 0 has an opening shorter than the 1 m cable, so the quadrotor and its hanging load
-cannot pass together. The plan (taut -> slack -> taut, :func:`slung_ctrl.trajectory.hybrid.plan_hybrid`):
+cannot pass together. The plan (taut -> slack -> taut, :func:`slung_ctrl.hybrid.plan_hybrid`):
 
 1. taut: the load (flat output x_L) is swung up and forward; at the release t_1 it reaches the
    switching surface S_1 (xddot_L = -g e3, tension zero) moving through the opening;
@@ -11,12 +11,12 @@ cannot pass together. The plan (taut -> slack -> taut, :func:`slung_ctrl.traject
    the last taut phase brings the load to rest.
 
 The taut phases are placed on physically plausible paths: their via points (every 0.12 s) are
-sampled from a pivot swing (``trajectory.hybrid_phases.pivot_swing``: the load about a quadrotor
+sampled from a pivot swing (``hybrid.jets.pivot_swing``: the load about a quadrotor
 with a prescribed smooth acceleration), the release jet is where that swing's tension reaches
 zero, and the last phase follows a swing-damping recovery from the planned post-impact state. The
 minimum-derivative solves then give flat outputs whose inputs stay small (|M| ~ 0.3 N m).
 The script plans (< 2 s), checks, flies the plan's inputs open loop through the hybrid model
-(``models.hybrid.simulate_hybrid``, RK4 with events located by Brent's method) and closed loop
+(``hybrid.simulate.simulate_hybrid``, RK4 with events located by Brent's method) and closed loop
 (the paper's cascade in the taut phases, a PD on the quadrotor position through its attitude in
 the slack phase and near the switches), and writes ``reports/window_passage.json`` and
 ``reports/window_passage.png``.
@@ -35,11 +35,11 @@ import numpy as np
 
 from slung_ctrl import HUMMINGBIRD, Gains, Vehicle
 from slung_ctrl.models import planar
-from slung_ctrl.sim import hybrid_tracking
-from slung_ctrl.sim.hybrid_tracking import fly_plan, tension_along
-from slung_ctrl.trajectory import hybrid_phases as hp
-from slung_ctrl.trajectory.hybrid import (Catch, Ceiling, Ground, InputLimits, Release, SlackPhase, TautPhase,
-                                          Window, compare_simulation, plan_hybrid, simulate_plan)
+from slung_ctrl.hybrid import (Catch, Ceiling, Ground, InputLimits, Release, SlackPhase, TautPhase, Window,
+                               compare_simulation, plan_hybrid, simulate_plan)
+from slung_ctrl.hybrid import jets as hp
+from slung_ctrl.hybrid import tracking as hybrid_tracking
+from slung_ctrl.hybrid.tracking import fly_plan, tension_along
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _hybrid_common import jsonable, profile_panels, trace  # noqa: E402
@@ -183,7 +183,7 @@ def make_plan(swing: dict = SWING, slack: dict = SLACK, recovery: dict = RECOVER
 
 def fly_closed_loop(plan, dt: float = 1e-3, *, gains: Gains = GAINS, slack_pd: tuple = SLACK_PD,
                     x0: np.ndarray | None = None):
-    """Fly the plan closed loop (:func:`slung_ctrl.sim.hybrid_tracking.fly_plan`: the cascade
+    """Fly the plan closed loop (:func:`slung_ctrl.hybrid.fly_plan`: the cascade
     while taut, the quadrotor-position law while slack and near the switches)."""
     return fly_plan(plan, gains, dt, slack_pd=slack_pd, switch_tension=SWITCH_TENSION, x0=x0, split=SPLIT)
 

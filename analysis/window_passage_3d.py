@@ -5,7 +5,7 @@ opening 0.8 m high (shorter than the 1 m cable) and 1.4 m wide. The quadrotor fl
 while a lateral acceleration pulse swings the load out of the vertical plane, so the cable, the
 release direction and the ballistic arc are all out of plane and the wall cuts the path
 obliquely: the problem does not reduce to the planar one. The plan
-(:func:`slung_ctrl.trajectory.hybrid_spatial.plan_hybrid_3d`):
+(:func:`slung_ctrl.hybrid.plan_hybrid_3d`):
 
 1. taut: via points every 0.12 s on a 3D pivot swing (``pivot_swing_3d``: the load about a
    quadrotor with a prescribed smooth acceleration) up to the instant its tension reaches zero,
@@ -17,8 +17,8 @@ obliquely: the problem does not reduce to the planar one. The plan
 
 Yaw psi(t) turns smoothly by ``YAW_TURN`` over the flight (a 3D attitude throughout). The script
 plans (bar: < 2 s), checks on a 1 ms grid, flies the plan's inputs open loop through the 3D
-hybrid model (``models.hybrid.simulate_hybrid(..., model=spatial_model())``, RK4 with located
-events), flies it closed loop from a 2 cm load offset (``sim.hybrid_tracking_3d.fly_plan_3d``: the
+hybrid model (``hybrid.simulate.simulate_hybrid(..., model=spatial_model())``, RK4 with located
+events), flies it closed loop from a 2 cm load offset (``hybrid.fly_plan_3d``: the
 3D geometric cascade while taut, a geometric quadrotor-position law while slack and near the
 switches; ``--no-closed-loop`` skips it), and writes ``reports/window_passage_3d.json`` and
 ``reports/window_passage_3d.png``.
@@ -38,11 +38,10 @@ import numpy as np
 
 from slung_ctrl import HUMMINGBIRD, Gains, Vehicle
 from slung_ctrl.models import spatial
-from slung_ctrl.trajectory.hybrid import InputLimits
-from slung_ctrl.trajectory.hybrid_spatial import (Catch3D, Ceiling3D, Ground3D, Release3D, SlackPhase3D, TautPhase3D,
-                                                  Window3D, compare_simulation_3d, pivot_swing_3d, plan_hybrid_3d,
-                                                  simulate_plan_3d)
-from slung_ctrl.sim.hybrid_tracking_3d import SLACK_PD, SWITCH_TENSION, fly_plan_3d, tension_along_3d
+from slung_ctrl.hybrid import (Catch3D, Ceiling3D, Ground3D, InputLimits, Release3D, SlackPhase3D, TautPhase3D,
+                               Window3D, compare_simulation_3d, plan_hybrid_3d, simulate_plan_3d)
+from slung_ctrl.hybrid.spatial import pivot_swing_3d
+from slung_ctrl.hybrid.tracking_3d import SLACK_PD, SWITCH_TENSION, fly_plan_3d, tension_along_3d
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _hybrid_common import jsonable, profile_panels, trace  # noqa: E402
@@ -205,7 +204,7 @@ def make_plan(swing: dict = SWING, slack: dict = SLACK, recovery: dict = RECOVER
 
 def fly_closed_loop(plan, dt: float = 1e-3, *, gains: Gains = GAINS, slack_pd: tuple = SLACK_PD,
                     x0: np.ndarray | None = None):
-    """Fly the plan closed loop in 3D (:func:`slung_ctrl.sim.hybrid_tracking_3d.fly_plan_3d`)."""
+    """Fly the plan closed loop in 3D (:func:`slung_ctrl.hybrid.fly_plan_3d`)."""
     return fly_plan_3d(plan, gains, dt, slack_pd=slack_pd, switch_tension=SWITCH_TENSION, x0=x0, split=SPLIT)
 
 

@@ -331,10 +331,10 @@ def test_bad_input_raises_config_error(vehicle):
 # ------------------------------------------------------------------------------ 3D hybrid flight
 
 def test_quad_position_law_in_plane_equals_the_planar_law(rng, vehicle):
-    """sim.hybrid_tracking_3d.quad_position_law in the (y, z) plane: the planar x_Q law of
+    """hybrid.tracking_3d.quad_position_law in the (y, z) plane: the planar x_Q law of
     sim.hybrid_tracking.fly_plan, f = F_d . R e3, phi_c = atan2(-F_d,x, F_d,z), (25) on phi_c."""
-    from slung_ctrl.sim.hybrid_tracking import SLACK_PD
-    from slung_ctrl.sim.hybrid_tracking_3d import quad_position_law
+    from slung_ctrl.hybrid.tracking import SLACK_PD
+    from slung_ctrl.hybrid.tracking_3d import quad_position_law
 
     n = 20
     xsp = np.column_stack([rng.normal(size=(n, 8)) * 0.3, rng.normal(scale=0.2, size=n), rng.normal(size=n)])
@@ -387,7 +387,7 @@ def test_fly_plan_3d_through_the_window_fast(window_plan):
     """Through release, slack phase and catch (to 3.6 s, 2 ms steps) from a 2 cm load offset:
     one slack interval, both switches within 5 ms of the plan's (measured 0.8 / 3.5 ms), the load
     within 0.1 m of the plan (measured max 2.0 cm: the initial offset, 0.66 cm at 3.6 s)."""
-    from slung_ctrl.sim.hybrid_tracking_3d import fly_plan_3d
+    from slung_ctrl.hybrid.tracking_3d import fly_plan_3d
 
     sim, _ = fly_plan_3d(window_plan, GAINS, 2e-3, x0=_offset_start(window_plan), t_end=3.6, split="paper")
     dev = _check_flight(window_plan, sim)
@@ -399,7 +399,7 @@ def test_fly_plan_3d_through_the_window_full(window_plan):
     """The whole 9.2 s window passage at 1 ms from a 2 cm load offset: switches within 5 ms
     (measured 0.8 / 3.5 ms), the load within 0.1 m of the plan throughout (measured max 3.4 cm at
     4.0 s, after the catch) and the offset smaller at the end (measured 1.5 mm)."""
-    from slung_ctrl.sim.hybrid_tracking_3d import fly_plan_3d, tension_along_3d
+    from slung_ctrl.hybrid.tracking_3d import fly_plan_3d, tension_along_3d
 
     sim, u_fn = fly_plan_3d(window_plan, GAINS, 1e-3, x0=_offset_start(window_plan), split="paper")
     dev = _check_flight(window_plan, sim)
@@ -409,7 +409,7 @@ def test_fly_plan_3d_through_the_window_full(window_plan):
 
 
 def test_fly_plan_3d_bad_input(window_plan):
-    from slung_ctrl.sim.hybrid_tracking_3d import fly_plan_3d
+    from slung_ctrl.hybrid.tracking_3d import fly_plan_3d
 
     with pytest.raises(ConfigError, match="`plan`"):
         fly_plan_3d(object(), GAINS, split="paper")

@@ -5,7 +5,8 @@ import pytest
 from scipy.optimize import brentq
 
 from slung_ctrl import ConfigError
-from slung_ctrl.models import hybrid, planar
+from slung_ctrl.hybrid import simulate as hybrid
+from slung_ctrl.models import planar
 
 EVENT_TOL = 1e-10  # [s]
 

@@ -15,8 +15,7 @@ import pytest
 
 from slung_ctrl import HUMMINGBIRD
 from slung_ctrl.errors import ConfigError, TrajectoryError
-from slung_ctrl.trajectory.hybrid import Catch, Release, SlackPhase, TautPhase, plan_hybrid
-from slung_ctrl.trajectory.hybrid_search import optimise_durations, plan_cost
+from slung_ctrl.hybrid import Catch, Release, SlackPhase, TautPhase, optimise_durations, plan_cost, plan_hybrid
 
 BOUNDS = [(1.0, 5.0), (0.2, 1.0), (1.0, 5.0)]
 INFEASIBLE_START = [2.5, 0.5, 2.5]

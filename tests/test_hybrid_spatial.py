@@ -18,9 +18,10 @@ import pytest
 from slung_ctrl import HUMMINGBIRD, ConfigError, TrajectoryError, Vehicle
 from slung_ctrl.flatness import spatial as flat3
 from slung_ctrl.models import spatial
-from slung_ctrl.trajectory import hybrid as h2
-from slung_ctrl.trajectory import hybrid_spatial as h3
-from slung_ctrl.trajectory.hybrid_obstacles import Window
+from slung_ctrl import hybrid as h2
+from slung_ctrl import hybrid as h3
+from slung_ctrl.hybrid import Window
+from slung_ctrl.hybrid.spatial import attitude_from_force, pivot_swing_3d, quad_flag
 
 ANALYSIS = Path(__file__).resolve().parents[1] / "analysis"
 
@@ -142,7 +143,7 @@ def test_quad_flag_reproduces_rhs_slack(rng, aniso):
     xq = rng.normal(scale=0.5, size=(B, 7, 3))
     xq[:, 2, 2] += 1.0                                    # keep the thrust away from zero
     yaw = rng.normal(size=(B, 3))
-    q = h3.quad_flag(xq, yaw, aniso)
+    q = quad_flag(xq, yaw, aniso)
     xs = np.zeros((B, spatial.N_XS))
     xs[:, spatial.IS_X_Q], xs[:, spatial.IS_V_Q] = xq[:, 0], xq[:, 1]
     xs[:, spatial.IS_R], xs[:, spatial.IS_OMEGA_Q] = q.R.reshape(B, 9), q.Omega
@@ -156,7 +157,7 @@ def test_quad_flag_reproduces_rhs_slack(rng, aniso):
     b1c = np.stack([np.cos(yaw[:, 0]), np.sin(yaw[:, 0]), np.zeros(B)], axis=-1)
     np.testing.assert_allclose(np.sum(q.R[:, :, 1] * b1c, axis=-1), 0.0, atol=IDENTITY)
     # batch equals loop
-    loop = np.stack([h3.quad_flag(xq[i], yaw[i], aniso).moment for i in range(B)])
+    loop = np.stack([quad_flag(xq[i], yaw[i], aniso).moment for i in range(B)])
     np.testing.assert_allclose(q.moment, loop, rtol=0, atol=IDENTITY)
 
 
@@ -168,7 +169,7 @@ def test_quad_flag_rates_match_finite_differences(rng, aniso):
     cy = rng.normal(scale=0.5, size=7)
     t0, h = 0.3, 1e-5
     t = np.array([t0 - h, t0, t0 + h])
-    q = h3.quad_flag(_poly_jets(cq, t, 6), _poly_jets(cy, t, 2), aniso)
+    q = quad_flag(_poly_jets(cq, t, 6), _poly_jets(cy, t, 2), aniso)
     Rdot_fd = (q.R[2] - q.R[0]) / (2 * h)
     Om_hat = q.R[1].T @ Rdot_fd
     Om_fd = np.array([Om_hat[2, 1], Om_hat[0, 2], Om_hat[1, 0]])
@@ -183,7 +184,7 @@ def test_attitude_from_force_agrees_with_spatial_flatness(rng):
     xl = rng.normal(scale=0.3, size=(8, 7, 3))
     yaw = rng.normal(size=(8, 3))
     fl = flat3.flag(xl, yaw, HUMMINGBIRD)
-    att = h3.attitude_from_force(fl.force, yaw, HUMMINGBIRD.inertia_matrix)
+    att = attitude_from_force(fl.force, yaw, HUMMINGBIRD.inertia_matrix)
     np.testing.assert_allclose(att.R, fl.R, atol=IDENTITY)
     np.testing.assert_allclose(att.Omega, fl.Omega, atol=IDENTITY)
     np.testing.assert_allclose(att.moment, fl.moment, atol=IDENTITY)
@@ -382,12 +383,12 @@ def test_pivot_swing_3d_is_a_spherical_pendulum():
     at rest hanging the tension is m_L g."""
     v = HUMMINGBIRD
     p0 = np.array([np.sin(0.5), 0.0, -np.cos(0.5)])
-    sw = h3.pivot_swing_3d(v, np.zeros(3), np.zeros(3), p0, [0.0, 1.2, 0.0], lambda t, y: np.zeros(3), 2.0)
+    sw = pivot_swing_3d(v, np.zeros(3), np.zeros(3), p0, [0.0, 1.2, 0.0], lambda t, y: np.zeros(3), 2.0)
     t = np.linspace(0.0, 2.0, 41)
     r = np.array([sw["load"](s) for s in t])
     vl = np.array([sw["load_velocity"](s) for s in t])
     np.testing.assert_allclose(np.linalg.norm(r, axis=-1), v.cable_length, atol=1e-8)
     e = v.gravity * r[:, 2] + 0.5 * np.sum(vl * vl, axis=-1)
     np.testing.assert_allclose(e, e[0], atol=1e-8)
-    rest = h3.pivot_swing_3d(v, np.zeros(3), np.zeros(3), [0, 0, -1.0], np.zeros(3), lambda t, y: np.zeros(3), 0.5)
+    rest = pivot_swing_3d(v, np.zeros(3), np.zeros(3), [0, 0, -1.0], np.zeros(3), lambda t, y: np.zeros(3), 0.5)
     assert rest["tension"](0.3) == pytest.approx(v.load_mass * v.gravity, rel=IDENTITY)

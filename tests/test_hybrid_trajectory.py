@@ -18,9 +18,9 @@ import pytest
 from slung_ctrl import HUMMINGBIRD, TrajectoryError
 from slung_ctrl.flatness import planar as flat_planar
 from slung_ctrl.models import planar
-from slung_ctrl.trajectory import hybrid_phases as hp
-from slung_ctrl.trajectory.hybrid import (Catch, Ceiling, Ground, Release, SlackPhase, TautPhase, Window,
-                                          compare_simulation, plan_hybrid, simulate_plan)
+from slung_ctrl.hybrid import (Catch, Ceiling, Ground, Release, SlackPhase, TautPhase, Window, compare_simulation,
+                               plan_hybrid, simulate_plan)
+from slung_ctrl.hybrid import jets as hp
 
 ANALYSIS = Path(__file__).resolve().parents[1] / "analysis"
 
@@ -443,12 +443,12 @@ def test_ceiling_flight_script_runs():
 
 
 def test_closed_loop_flight_of_the_plan_removes_an_offset(window_run, window_module):
-    """slung_ctrl.sim.hybrid_tracking.fly_plan: the cascade (taut) and the x_Q law (slack) fly
+    """slung_ctrl.hybrid.fly_plan: the cascade (taut) and the x_Q law (slack) fly
     the window passage from a 2 cm load offset: one slack interval, within 5 ms of the plan's
     (measured 3.7 ms: the offset shifts the release), the load within 10 cm of the plan
     (measured 5.5 cm, just after the catch), and the offset is smaller at the end."""
     from slung_ctrl.models import planar
-    from slung_ctrl.sim.hybrid_tracking import fly_plan, stage_times
+    from slung_ctrl.hybrid.tracking import fly_plan, stage_times
 
     plan = window_run["plan"]
     x0 = plan.initial_state().copy()
@@ -465,12 +465,10 @@ def test_closed_loop_flight_of_the_plan_removes_an_offset(window_run, window_mod
 
 
 def test_planar_pivot_swing_matches_the_angle_form_pendulum():
-    """hybrid_phases.pivot_swing (the vector form in the angle chart) against an independent
+    """hybrid.jets.pivot_swing (the vector form in the angle chart) against an independent
     integration of phiddot = -(g sin phi + p_perp . a_Q) / l, with a moving pivot; and the
     tension T = m_L (l phidot^2 - p . a_Q + g cos phi)."""
     from scipy.integrate import solve_ivp
-
-    from slung_ctrl.trajectory import hybrid_phases as hp
 
     v = HUMMINGBIRD
     g, l, ml = v.gravity, v.cable_length, v.load_mass

@@ -10,7 +10,8 @@ from scipy.integrate import solve_ivp
 
 from slung_ctrl import ConfigError, Gains, Vehicle, references as R
 from slung_ctrl.control import cascade as C
-from slung_ctrl.models import hybrid, planar as P
+from slung_ctrl.hybrid import simulate as hybrid
+from slung_ctrl.models import planar as P
 from slung_ctrl.sim import Status, kernel as K, simulate, simulate_batch
 from slung_ctrl.sim.batch import DEFAULT_DT
 

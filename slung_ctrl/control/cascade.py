@@ -91,7 +91,7 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
     return np.remainder(np.asarray(a, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
 
 
-def _col(v: Any) -> Any:
+def as_column(v: Any) -> Any:
     """A scalar or (B,) vehicle/gain field, broadcastable against (..., 2)."""
     a = np.asarray(v, dtype=float)
     return float(a) if a.ndim == 0 else a[..., None]
@@ -321,8 +321,8 @@ def thrust_split(e_x, e_v, a_l_d, a_q_d, gains_x, vehicle: Vehicle, split: str):
     B = m_Q (xddot_Q^d + g e3) (first line of (38), erratum P3-0); ``"mass_weighted"``: the
     feedback shared by mass, erratum P3-5. Returns (A, B), each (..., d).
     """
-    kp, kd = (_col(k) for k in gains_x)
-    mq, ml = _col(vehicle.quad_mass), _col(vehicle.load_mass)
+    kp, kd = (as_column(k) for k in gains_x)
+    mq, ml = as_column(vehicle.quad_mass), as_column(vehicle.load_mass)
     d = np.shape(e_x)[-1]
     g = np.asarray(vehicle.gravity, dtype=float)
     ge3 = np.stack(np.broadcast_arrays(*([0.0] * (d - 1)), g), axis=-1)

@@ -63,9 +63,9 @@ import numpy as np
 from ..errors import ConfigError
 from ..flatness.spatial import SpatialFlag
 from ..models import spatial as _m
-from ..models.spatial import _cross, _dot, _matvec, _vehicle
+from ..models.spatial import cross, dot, matvec, vehicle_arrays
 from ..params import Gains, Vehicle
-from .cascade import F_FLOOR, SPLITS, ActuatorLimits, _col, check_gains, check_limits, thrust_split
+from .cascade import F_FLOOR, SPLITS, ActuatorLimits, as_column, check_gains, check_limits, thrust_split
 
 __all__ = ["ERRORS", "Feedforward3D", "ControlDiagnostics3D", "attitude_command", "quad_attitude_tier3d",
            "load_attitude_tier3d", "load_position_tier3d", "control3d", "check_errors", "SPLITS"]
@@ -83,7 +83,7 @@ def check_errors(errors: object) -> str:
 
 def _geodesic_scale(sin_part: np.ndarray, cos_part: np.ndarray) -> np.ndarray:
     """theta / sin(theta) with theta = atan2(|sin_part|, cos_part); 1 where sin(theta) ~ 0, theta ~ 0."""
-    s = np.sqrt(_dot(sin_part, sin_part))
+    s = np.sqrt(dot(sin_part, sin_part))
     theta = np.arctan2(s, cos_part)
     return np.where(s > _SMALL, theta / np.maximum(s, _SMALL), 1.0)
 
@@ -230,9 +230,9 @@ def attitude_command(b3_c: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     b3 = np.asarray(b3_c, dtype=float)
     psi = np.asarray(yaw, dtype=float)
     b1d = np.stack(np.broadcast_arrays(np.cos(psi), np.sin(psi), np.zeros_like(psi)), axis=-1)
-    b2 = _cross(b3, b1d)
-    b2 = b2 / np.maximum(np.sqrt(_dot(b2, b2)), _SMALL)[..., None]
-    b1 = _cross(b2, b3)
+    b2 = cross(b3, b1d)
+    b2 = b2 / np.maximum(np.sqrt(dot(b2, b2)), _SMALL)[..., None]
+    b1 = cross(b2, b3)
     return np.stack(np.broadcast_arrays(b1, b2, b3), axis=-1)
 
 
@@ -259,7 +259,7 @@ def quad_attitude_tier3d(R, Omega, R_c, Omega_c, Omegadot_c, gains_q, inertia, e
     M, e_R, e_Omega : (..., 3) arrays
         [N m], [rad], [rad/s].
     """
-    kp, kd = (_col(k) for k in gains_q)
+    kp, kd = (as_column(k) for k in gains_q)
     R, Rc = np.asarray(R, dtype=float), np.asarray(R_c, dtype=float)
     Om = np.asarray(Omega, dtype=float)
     E = np.swapaxes(Rc, -1, -2) @ R
@@ -269,12 +269,12 @@ def quad_attitude_tier3d(R, Omega, R_c, Omega_c, Omegadot_c, gains_q, inertia, e
         # |e_R| = sin(theta), trace(E) = 1 + 2 cos(theta): rescale to the rotation vector theta n
         e_R = e_R * _geodesic_scale(e_R, 0.5 * (np.trace(E, axis1=-2, axis2=-1) - 1.0))[..., None]
     Et = np.swapaxes(E, -1, -2)                                          # R^T R_c
-    Om_c = _matvec(Et, np.asarray(Omega_c, dtype=float))
+    Om_c = matvec(Et, np.asarray(Omega_c, dtype=float))
     e_Om = Om - Om_c
     J = np.asarray(inertia, dtype=float)
-    JOm = _matvec(J, Om)
-    ff = _cross(Om, Om_c) - _matvec(Et, np.asarray(Omegadot_c, dtype=float))
-    M = -kp * _matvec(J, e_R) - kd * _matvec(J, e_Om) + _cross(Om, JOm) - _matvec(J, ff)
+    JOm = matvec(J, Om)
+    ff = cross(Om, Om_c) - matvec(Et, np.asarray(Omegadot_c, dtype=float))
+    M = -kp * matvec(J, e_R) - kd * matvec(J, e_Om) + cross(Om, JOm) - matvec(J, ff)
     return M, e_R, e_Om
 
 
@@ -305,21 +305,21 @@ def load_attitude_tier3d(p, omega, p_d, omega_d, domega_d, thrust, gains_l, quad
         |w| before saturation and |w| > 1.
     e_p, e_omega : (..., 3) arrays
     """
-    kp, kd = (_col(k) for k in gains_l)
+    kp, kd = (as_column(k) for k in gains_l)
     p = np.asarray(p, dtype=float)
-    n = _cross(np.asarray(p_d, dtype=float), p)
+    n = cross(np.asarray(p_d, dtype=float), p)
     e_p = n
     if check_errors(errors) == "geodesic":
-        e_p = n * _geodesic_scale(n, _dot(p_d, p))[..., None]
-    proj = lambda a: a - _dot(a, p)[..., None] * p  # noqa: E731  Pi_p: the tangent plane at p
+        e_p = n * _geodesic_scale(n, dot(p_d, p))[..., None]
+    proj = lambda a: a - dot(a, p)[..., None] * p  # noqa: E731  Pi_p: the tangent plane at p
     e_om = np.asarray(omega, dtype=float) - proj(np.asarray(omega_d, dtype=float))
-    gain_ff = _col(np.asarray(quad_mass) * np.asarray(cable_length)) / np.maximum(thrust, F_FLOOR)[..., None]
+    gain_ff = as_column(np.asarray(quad_mass) * np.asarray(cable_length)) / np.maximum(thrust, F_FLOOR)[..., None]
     w = proj(-kp * e_p - kd * e_om + gain_ff * proj(np.asarray(domega_d, dtype=float)))
-    w_norm = np.sqrt(_dot(w, w))
+    w_norm = np.sqrt(dot(w, w))
     saturated = w_norm > 1.0
     # |w| <= 1 as the planar asin argument is clipped to [-1, 1]
     w = w / np.maximum(w_norm, 1.0)[..., None]
-    b3_c = _cross(p, w) - np.sqrt(np.maximum(1.0 - _dot(w, w), 0.0))[..., None] * p
+    b3_c = cross(p, w) - np.sqrt(np.maximum(1.0 - dot(w, w), 0.0))[..., None] * p
     return b3_c, w_norm, saturated, e_p, e_om
 
 
@@ -348,8 +348,8 @@ def load_position_tier3d(x_l, v_l, b3, x_l_d, v_l_d, a_l_d, a_q_d, gains_x, vehi
     e_x = np.asarray(x_l, dtype=float) - x_l_d
     e_v = np.asarray(v_l, dtype=float) - v_l_d
     A, B = thrust_split(e_x, e_v, a_l_d, a_q_d, gains_x, vehicle, split)
-    f = _dot(A + B, b3)                                                   # (35)
-    p_d = -A / np.sqrt(_dot(A, A))[..., None]                             # (36)
+    f = dot(A + B, b3)                                                   # (35)
+    p_d = -A / np.sqrt(dot(A, A))[..., None]                             # (36)
     return f, p_d, A, B, e_x, e_v
 
 
@@ -393,7 +393,7 @@ def control3d(x: np.ndarray, ff: Feedforward3D, gains: Gains, vehicle: Vehicle, 
         check_gains(gains)  # raises; finite entries are checked once, by Gains itself
     check_limits(limits)
     check_errors(errors)
-    mq, ml, l, g, J = _vehicle(vehicle)
+    mq, ml, l, g, J = vehicle_arrays(vehicle)
     R = x[..., _m.IR].reshape(x.shape[:-1] + (3, 3))
     p, om, Om = x[..., _m.IP], x[..., _m.IOMEGA_L], x[..., _m.IOMEGA_Q]
     f_cmd, p_d, A, B, e_x, e_v = load_position_tier3d(x[..., _m.IX_L], x[..., _m.IV_L], R[..., :, 2], ff.x_l, ff.v_l,
@@ -410,7 +410,7 @@ def control3d(x: np.ndarray, ff: Feedforward3D, gains: Gains, vehicle: Vehicle, 
     M = M_cmd
     moment_sat = np.zeros(np.shape(M_cmd)[:-1], dtype=bool)
     if limits is not None:
-        nM = np.sqrt(_dot(M_cmd, M_cmd))
+        nM = np.sqrt(dot(M_cmd, M_cmd))
         moment_sat = nM > limits.moment_max
         M = M_cmd * np.minimum(1.0, limits.moment_max / np.maximum(nM, _SMALL))[..., None]
     shape = np.broadcast_shapes(np.shape(f), np.shape(M)[:-1])

@@ -103,7 +103,7 @@ def _param(value: object, rank: int) -> np.ndarray | float:
     return float(v) if v.ndim == 0 else v.reshape(v.shape + (1,) * (rank + 1))
 
 
-def _batch_shape(flat_batch: tuple, vehicle: Vehicle) -> tuple:
+def batch_shape(flat_batch: tuple, vehicle: Vehicle) -> tuple:
     """Batch shape of the result: the flat output's, broadcast with batched vehicle fields."""
     fields = ("quad_mass", "load_mass", "cable_length", "gravity")
     try:
@@ -114,7 +114,8 @@ def _batch_shape(flat_batch: tuple, vehicle: Vehicle) -> tuple:
                           "batched vehicle fields.") from None
 
 
-def _check_times(t: object, batch: tuple) -> np.ndarray | None:
+def check_times(t: object, batch: tuple) -> np.ndarray | None:
+    """``t`` as float times broadcastable to ``batch`` (only to name singular samples), or None."""
     if t is None:
         return None
     try:
@@ -123,7 +124,8 @@ def _check_times(t: object, batch: tuple) -> np.ndarray | None:
         raise ConfigError(f"`t` must broadcast to the batch shape {batch}, got shape {np.shape(t)}.") from None
 
 
-def _check_min_tension(min_tension: object) -> float:
+def check_min_tension(min_tension: object) -> float:
+    """``min_tension`` [N] as a finite float >= 0; ConfigError otherwise."""
     try:
         mt = float(min_tension)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -133,7 +135,7 @@ def _check_min_tension(min_tension: object) -> float:
     return mt
 
 
-def _raise_where(bad: np.ndarray, what: str, t: np.ndarray | None) -> None:
+def raise_where(bad: np.ndarray, what: str, t: np.ndarray | None) -> None:
     """Raise FlatnessError if any sample of the boolean batch mask ``bad`` is set."""
     bad = np.asarray(bad) if t is None else np.broadcast_to(bad, np.broadcast_shapes(np.shape(bad), t.shape))
     if not np.any(bad):
@@ -149,12 +151,12 @@ def _raise_where(bad: np.ndarray, what: str, t: np.ndarray | None) -> None:
     raise FlatnessError(msg + ".")
 
 
-def _tension_and_direction(a: np.ndarray, vehicle: Vehicle, min_tension: float, t) -> tuple:
+def tension_and_direction(a: np.ndarray, vehicle: Vehicle, min_tension: float, t) -> tuple:
     """(24): T p = -m_L a with a = xddot_L + g e3 a vector jet; returns (T, p)."""
     ml, g = vehicle.load_mass, vehicle.gravity
     threshold = np.maximum(SINGULAR_RTOL * np.asarray(ml) * g, min_tension)
     # Check the value before the jet recursions divide by |a|.
-    _raise_where(~(np.asarray(ml) * np.linalg.norm(a[..., 0, :], axis=-1) > threshold),
+    raise_where(~(np.asarray(ml) * np.linalg.norm(a[..., 0, :], axis=-1) > threshold),
                  f"cable tension T = m_L |xddot_L + g e3| <= {np.max(threshold):.3g} N "
                  "(load near free fall: p undefined, or below `min_tension`)", t)
     n = jets.norm(a)
@@ -163,7 +165,7 @@ def _tension_and_direction(a: np.ndarray, vehicle: Vehicle, min_tension: float, 
     return tension, p
 
 
-def _thrust_vector(x_l: np.ndarray, p: np.ndarray, a: np.ndarray, vehicle: Vehicle, t) -> tuple:
+def thrust_vector(x_l: np.ndarray, p: np.ndarray, a: np.ndarray, vehicle: Vehicle, t) -> tuple:
     """(1), (22)+(24): x_Q jet and F = f R e3 = m_Q (xddot_Q + g e3) + m_L a; returns (x_Q, F, f)."""
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     K = jets.order(p, 1)
@@ -174,13 +176,13 @@ def _thrust_vector(x_l: np.ndarray, p: np.ndarray, a: np.ndarray, vehicle: Vehic
     force = _param(mq, 1) * (jets.diff(x_q, 2, rank=1) + jets.constant(ge3, K - 2)) \
         + _param(ml, 1) * a[..., :K - 1, :]
     threshold = SINGULAR_RTOL * np.asarray(mq + ml) * g
-    _raise_where(~(np.linalg.norm(force[..., 0, :], axis=-1) > threshold),
+    raise_where(~(np.linalg.norm(force[..., 0, :], axis=-1) > threshold),
                  f"thrust |F| = |m_Q (xddot_Q + g e3) + m_L (xddot_L + g e3)| <= {np.max(threshold):.3g} N "
                  "(zero thrust: R e3 undefined)", t)
     return x_q, force, jets.norm(force)
 
 
-def _accel_plus_gravity(x_l: np.ndarray, g: float) -> np.ndarray:
+def accel_plus_gravity(x_l: np.ndarray, g: float) -> np.ndarray:
     """a = xddot_L + g e3 as a vector jet of order K - 2."""
     a = jets.diff(x_l, 2, rank=1).copy()
     a[..., 0, -1] += g
@@ -218,13 +220,13 @@ def flag(flat: np.ndarray, vehicle: Vehicle, *, t: np.ndarray | None = None,
         or |F| ~ 0 (zero thrust); the message counts the samples and names the first ones.
     """
     x_l = jets.as_jet("flat", flat, rank=1, min_order=FLAT_ORDER, dim=2)[..., :FLAT_ORDER + 1, :]
-    min_tension = _check_min_tension(min_tension)
-    batch = _batch_shape(x_l.shape[:-2], vehicle)
-    t = _check_times(t, batch)
+    min_tension = check_min_tension(min_tension)
+    batch = batch_shape(x_l.shape[:-2], vehicle)
+    t = check_times(t, batch)
     x_l = np.broadcast_to(x_l, batch + x_l.shape[-2:])
-    a = _accel_plus_gravity(x_l, vehicle.gravity)                     # (..., 5, 2)
-    tension, p = _tension_and_direction(a, vehicle, min_tension, t)    # (..., 5), (..., 5, 2)
-    x_q, force, f = _thrust_vector(x_l, p, a, vehicle, t)             # (..., 5, 2), (..., 3, 2)
+    a = accel_plus_gravity(x_l, vehicle.gravity)                     # (..., 5, 2)
+    tension, p = tension_and_direction(a, vehicle, min_tension, t)    # (..., 5), (..., 5, 2)
+    x_q, force, f = thrust_vector(x_l, p, a, vehicle, t)             # (..., 5, 2), (..., 3, 2)
     phi_l = jets.atan2(p[..., 0], -p[..., 1])                          # (..., 5)
     phi_q = jets.atan2(-force[..., 0], force[..., 1])                  # (..., 3)
     moment = np.asarray(vehicle.planar_inertia) * phi_q[..., 2]        # (20)

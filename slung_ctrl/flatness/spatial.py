@@ -28,8 +28,8 @@ from ..errors import ConfigError
 from ..models.spatial import N_U, N_X
 from ..params import Vehicle
 from . import jets
-from .planar import (FLAT_ORDER, SINGULAR_RTOL, _accel_plus_gravity, _batch_shape, _check_min_tension,
-                     _check_times, _raise_where, _tension_and_direction, _thrust_vector)
+from .planar import (FLAT_ORDER, SINGULAR_RTOL, accel_plus_gravity, batch_shape, check_min_tension,
+                     check_times, raise_where, tension_and_direction, thrust_vector)
 
 __all__ = ["SpatialFlag", "attitude_jet", "flag", "state_and_input", "FLAT_ORDER", "SINGULAR_RTOL"]
 
@@ -142,7 +142,7 @@ def attitude_jet(force: np.ndarray, f: np.ndarray, psi: np.ndarray, inertia: np.
     s, c = jets.sin_cos(psi)
     b1c = np.stack([c, s, np.zeros_like(c)], axis=-1)
     b2_raw = jets.cross(b3, b1c)
-    _raise_where(~(np.linalg.norm(b2_raw[..., 0, :], axis=-1) > SINGULAR_RTOL),
+    raise_where(~(np.linalg.norm(b2_raw[..., 0, :], axis=-1) > SINGULAR_RTOL),
                  f"yaw construction singular: |b3 x b1c| <= {SINGULAR_RTOL:g} (thrust axis b3 "
                  "parallel to the heading [cos psi, sin psi, 0])", t)
     b2 = jets.normalise(b2_raw)
@@ -190,23 +190,23 @@ def flag(flat: np.ndarray, yaw: np.ndarray, vehicle: Vehicle, *, t: np.ndarray |
     """
     x_l = jets.as_jet("flat", flat, rank=1, min_order=FLAT_ORDER, dim=3)[..., :FLAT_ORDER + 1, :]
     psi = jets.as_jet("yaw", yaw, rank=0, min_order=2)[..., :3]
-    min_tension = _check_min_tension(min_tension)
+    min_tension = check_min_tension(min_tension)
     try:
         outputs_batch = np.broadcast_shapes(x_l.shape[:-2], psi.shape[:-1])
     except ValueError:
         raise ConfigError(f"the batch shapes of `flat` {x_l.shape[:-2]} and `yaw` {psi.shape[:-1]} "
                           "must broadcast.") from None
-    batch = _batch_shape(outputs_batch, vehicle)
-    t = _check_times(t, batch)
+    batch = batch_shape(outputs_batch, vehicle)
+    t = check_times(t, batch)
     J = vehicle.quad_inertia
     # J_Q as (..., 3, 3); a batched scalar inertia (B,) is isotropic per sample.
     J = J[:, None, None] * np.eye(3) if isinstance(J, np.ndarray) and J.ndim == 1 else vehicle.inertia_matrix
     x_l = np.broadcast_to(x_l, batch + x_l.shape[-2:])
     psi = np.broadcast_to(psi, batch + psi.shape[-1:])
 
-    a = _accel_plus_gravity(x_l, vehicle.gravity)                   # (..., 5, 3)
-    tension, p = _tension_and_direction(a, vehicle, min_tension, t)  # (..., 5), (..., 5, 3)
-    x_q, force, f = _thrust_vector(x_l, p, a, vehicle, t)           # (..., 5, 3), (..., 3, 3)
+    a = accel_plus_gravity(x_l, vehicle.gravity)                   # (..., 5, 3)
+    tension, p = tension_and_direction(a, vehicle, min_tension, t)  # (..., 5), (..., 5, 3)
+    x_q, force, f = thrust_vector(x_l, p, a, vehicle, t)           # (..., 5, 3), (..., 3, 3)
 
     R, Omega, Omegadot, moment = attitude_jet(force, f, psi, J, t)
     omega = jets.cross(p[..., :4, :], jets.diff(p, rank=1))         # (..., 4, 3)

@@ -93,7 +93,7 @@ def _check_last(name: str, a: object, n: int) -> np.ndarray:
     return arr
 
 
-def _vehicle(vehicle: object) -> tuple:
+def vehicle_arrays(vehicle: object) -> tuple:
     """(m_Q, m_L, L, g, J) as arrays; J has shape (..., 3, 3)."""
     if not isinstance(vehicle, Vehicle):
         raise ConfigError(f"`vehicle` must be a slung_ctrl.Vehicle, got {type(vehicle).__name__}.")
@@ -162,25 +162,27 @@ def _rot(x: np.ndarray, sl: slice) -> np.ndarray:
     return x[..., sl].reshape(x.shape[:-1] + (3, 3))
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b over the last axis (np.cross has ~40 us of overhead per call)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a . b over the last axis."""
     return np.sum(a * b, axis=-1)
 
 
-def _matvec(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+def matvec(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """A v over the last axes: (..., n, m) times (..., m)."""
     return (A @ v[..., None])[..., 0]
 
 
 def _attitude_rates(R: np.ndarray, Om: np.ndarray, M: np.ndarray, J: np.ndarray) -> tuple:
     """(9)/(15) Rdot = R hat(Omega), flattened; (10)/(16) Omegadot = J^-1 (M - Omega x J Omega)."""
     Rdot = (R @ hat(Om)).reshape(R.shape[:-2] + (9,))
-    Omdot = _matvec(np.linalg.inv(J), M - _cross(Om, _matvec(J, Om)))
+    Omdot = matvec(np.linalg.inv(J), M - cross(Om, matvec(J, Om)))
     return Rdot, Omdot
 
 
@@ -215,22 +217,22 @@ def rhs(x: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """
     x = _check_last("x", x, N_X)
     u = _check_last("u", u, N_U)
-    mq, ml, l, g, J = _vehicle(vehicle)
+    mq, ml, l, g, J = vehicle_arrays(vehicle)
     batch, (x, u) = _broadcast((mq, ml, l, g, J), ("x", x), ("u", u))
     p, w, Om = x[..., IP], x[..., IOMEGA_L], x[..., IOMEGA_Q]
     R = _rot(x, IR)
     fRe3 = u[..., 0, None] * R[..., :, 2]
-    pdot = _cross(w, p)                                                     # (7)
+    pdot = cross(w, p)                                                     # (7)
     # (6): the load accelerates along p only (the cable force and the p-part of the thrust).
-    a_p = (_dot(p, fRe3) - mq * l * _dot(pdot, pdot)) / (mq + ml)
+    a_p = (dot(p, fRe3) - mq * l * dot(pdot, pdot)) / (mq + ml)
     out = np.empty(batch + (N_X,))
     out[..., IX_L] = x[..., IV_L]                                             # (5)
     out[..., IV_L] = a_p[..., None] * p
     out[..., IV_L.stop - 1] -= g
     out[..., IP] = pdot
     # (8) with the erratum-M4 term that vanishes on omega . p = 0 (see Notes).
-    out[..., IOMEGA_L] = (-_cross(p, fRe3) / (mq * l)[..., None]
-                          + _dot(w, p)[..., None] * pdot)
+    out[..., IOMEGA_L] = (-cross(p, fRe3) / (mq * l)[..., None]
+                          + dot(w, p)[..., None] * pdot)
     out[..., IR], out[..., IOMEGA_Q] = _attitude_rates(R, Om, u[..., 1:], J)  # (9), (10)
     return out
 
@@ -243,18 +245,18 @@ def tension(x: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """
     x = _check_last("x", x, N_X)
     u = _check_last("u", u, N_U)
-    mq, ml, l, g, J = _vehicle(vehicle)
+    mq, ml, l, g, J = vehicle_arrays(vehicle)
     _, (x, u) = _broadcast((mq, ml, l, g, J), ("x", x), ("u", u))
     p = x[..., IP]
-    pdot = _cross(x[..., IOMEGA_L], p)
+    pdot = cross(x[..., IOMEGA_L], p)
     fRe3 = u[..., 0, None] * _rot(x, IR)[..., :, 2]
-    return ml / (mq + ml) * (-_dot(p, fRe3) + mq * l * _dot(pdot, pdot))
+    return ml / (mq + ml) * (-dot(p, fRe3) + mq * l * dot(pdot, pdot))
 
 
 def quad_position(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """x_Q = x_L - L p (paper (1)) [m], shape (..., 3)."""
     x = _check_last("x", x, N_X)
-    parts = _vehicle(vehicle)
+    parts = vehicle_arrays(vehicle)
     _, (x,) = _broadcast(parts, ("x", x))
     return x[..., IX_L] - parts[2][..., None] * x[..., IP]
 
@@ -262,23 +264,23 @@ def quad_position(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 def quad_velocity(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """v_Q = v_L - L pdot with pdot = omega x p (derivative of (1), (7)) [m/s], shape (..., 3)."""
     x = _check_last("x", x, N_X)
-    parts = _vehicle(vehicle)
+    parts = vehicle_arrays(vehicle)
     _, (x,) = _broadcast(parts, ("x", x))
-    return x[..., IV_L] - parts[2][..., None] * _cross(x[..., IOMEGA_L], x[..., IP])
+    return x[..., IV_L] - parts[2][..., None] * cross(x[..., IOMEGA_L], x[..., IP])
 
 
 def _rot_energy(Om: np.ndarray, J: np.ndarray) -> np.ndarray:
-    return 0.5 * _dot(Om, _matvec(J, Om))
+    return 0.5 * dot(Om, matvec(J, Om))
 
 
 def energy(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """Total mechanical energy T + U of the taut system, paper (2)-(3) [J], shape (...,)."""
     x = _check_last("x", x, N_X)
-    mq, ml, l, g, J = _vehicle(vehicle)
+    mq, ml, l, g, J = vehicle_arrays(vehicle)
     vq = quad_velocity(x, vehicle)
     zq = quad_position(x, vehicle)[..., 2]
     vl = x[..., IV_L]
-    kin = 0.5 * ml * _dot(vl, vl) + 0.5 * mq * _dot(vq, vq) + _rot_energy(x[..., IOMEGA_Q], J)
+    kin = 0.5 * ml * dot(vl, vl) + 0.5 * mq * dot(vq, vq) + _rot_energy(x[..., IOMEGA_Q], J)
     return kin + g * (ml * x[..., IX_L.stop - 1] + mq * zq)
 
 
@@ -290,7 +292,7 @@ def input_power(x: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     x = _check_last("x", x, N_X)
     u = _check_last("u", u, N_U)
     vq = quad_velocity(x, vehicle)
-    return u[..., 0] * _dot(_rot(x, IR)[..., :, 2], vq) + _dot(u[..., 1:], x[..., IOMEGA_Q])
+    return u[..., 0] * dot(_rot(x, IR)[..., :, 2], vq) + dot(u[..., 1:], x[..., IOMEGA_Q])
 
 
 # --------------------------------------------------------------------------- slack mode
@@ -312,7 +314,7 @@ def rhs_slack(xs: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """
     xs = _check_last("xs", xs, N_XS)
     u = _check_last("u", u, N_U)
-    mq, ml, l, g, J = _vehicle(vehicle)
+    mq, ml, l, g, J = vehicle_arrays(vehicle)
     batch, (xs, u) = _broadcast((mq, ml, l, g, J), ("xs", xs), ("u", u))
     R = _rot(xs, IS_R)
     out = np.empty(batch + (N_XS,))
@@ -329,9 +331,9 @@ def rhs_slack(xs: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 def energy_slack(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """Total mechanical energy in the slack mode [J], shape (...,)."""
     xs = _check_last("xs", xs, N_XS)
-    mq, ml, l, g, J = _vehicle(vehicle)
+    mq, ml, l, g, J = vehicle_arrays(vehicle)
     vl, vq = xs[..., IS_V_L], xs[..., IS_V_Q]
-    kin = 0.5 * ml * _dot(vl, vl) + 0.5 * mq * _dot(vq, vq) + _rot_energy(xs[..., IS_OMEGA_Q], J)
+    kin = 0.5 * ml * dot(vl, vl) + 0.5 * mq * dot(vq, vq) + _rot_energy(xs[..., IS_OMEGA_Q], J)
     return kin + g * (ml * xs[..., IS_X_L.stop - 1] + mq * xs[..., IS_X_Q.stop - 1])
 
 
@@ -339,8 +341,8 @@ def input_power_slack(xs: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.nda
     """Input power in the slack mode, f (R e3 . v_Q) + M . Omega [W]."""
     xs = _check_last("xs", xs, N_XS)
     u = _check_last("u", u, N_U)
-    return (u[..., 0] * _dot(_rot(xs, IS_R)[..., :, 2], xs[..., IS_V_Q])
-            + _dot(u[..., 1:], xs[..., IS_OMEGA_Q]))
+    return (u[..., 0] * dot(_rot(xs, IS_R)[..., :, 2], xs[..., IS_V_Q])
+            + dot(u[..., 1:], xs[..., IS_OMEGA_Q]))
 
 
 # --------------------------------------------------------------------------- mode transitions
@@ -371,12 +373,12 @@ def slack_to_taut(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     guard |r| = L. Undefined (NaN) at r = 0.
     """
     xs = _check_last("xs", xs, N_XS)
-    parts = _vehicle(vehicle)
+    parts = vehicle_arrays(vehicle)
     _, (xs,) = _broadcast(parts, ("xs", xs))
     l = parts[2]
     r, v = _relative(xs)
-    p = r / np.sqrt(_dot(r, r))[..., None]
-    w = _cross(p, v) / l[..., None]
+    p = r / np.sqrt(dot(r, r))[..., None]
+    w = cross(p, v) / l[..., None]
     batch = np.broadcast_shapes(xs.shape[:-1], w.shape[:-1])
     x = np.empty(batch + (N_X,))
     x[..., IX_L], x[..., IV_L] = xs[..., IS_X_L], xs[..., IS_V_L]
@@ -388,10 +390,10 @@ def slack_to_taut(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 def cable_gap(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """|x_L - x_Q| - L [m]: the slack -> taut guard (zero at re-tension), shape (...,)."""
     xs = _check_last("xs", xs, N_XS)
-    parts = _vehicle(vehicle)
+    parts = vehicle_arrays(vehicle)
     _, (xs,) = _broadcast(parts, ("xs", xs))
     r, _ = _relative(xs)
-    return np.sqrt(_dot(r, r)) - parts[2]
+    return np.sqrt(dot(r, r)) - parts[2]
 
 
 def separation_rate(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
@@ -400,9 +402,9 @@ def separation_rate(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     ``vehicle`` is only type-checked (kept for the same signature as the other guards).
     """
     xs = _check_last("xs", xs, N_XS)
-    _vehicle(vehicle)
+    vehicle_arrays(vehicle)
     r, v = _relative(xs)
-    return _dot(r, v) / np.sqrt(_dot(r, r))
+    return dot(r, v) / np.sqrt(dot(r, r))
 
 
 def impact(xs: np.ndarray, vehicle: Vehicle, restitution: float = 0.0) -> np.ndarray:
@@ -430,7 +432,7 @@ def impact(xs: np.ndarray, vehicle: Vehicle, restitution: float = 0.0) -> np.nda
     """
     xs = _check_last("xs", xs, N_XS)
     e = check_restitution(restitution)
-    mq, ml, l, g, J = _vehicle(vehicle)
+    mq, ml, l, g, J = vehicle_arrays(vehicle)
     batch, (xs,) = _broadcast((mq, ml, l, g, J), ("xs", xs))
     r, v = _relative(xs)
     dv_l, dv_q = impulse(r, v, mq, ml, e)
@@ -450,10 +452,10 @@ def project(x: np.ndarray) -> np.ndarray:
     """
     x = _check_last("x", x, N_X)
     out = np.array(x, dtype=float)
-    p = x[..., IP] / np.sqrt(_dot(x[..., IP], x[..., IP]))[..., None]
+    p = x[..., IP] / np.sqrt(dot(x[..., IP], x[..., IP]))[..., None]
     w = x[..., IOMEGA_L]
     out[..., IP] = p
-    out[..., IOMEGA_L] = w - _dot(w, p)[..., None] * p
+    out[..., IOMEGA_L] = w - dot(w, p)[..., None] * p
     out[..., IR] = project_rotation(_rot(x, IR)).reshape(x.shape[:-1] + (9,))
     return out
 

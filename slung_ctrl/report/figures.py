@@ -339,7 +339,7 @@ def tracking_run(loop, region, horizon: float, *, dt: float = TRACK_DT) -> Track
 
 # ----------------------------------------------------------------------------- layout
 
-def _figure(height: float, nrows: int, ncols: int, title: str, *, left: float = 0.72, right: float = 0.22,
+def new_figure(height: float, nrows: int, ncols: int, title: str, *, left: float = 0.72, right: float = 0.22,
             top: float = 0.55, bottom: float = 0.48, hgap: float = 0.6, wgap: float = 0.78):
     """A page-wide Figure with an ``nrows x ncols`` grid laid out by fixed margins [in].
 
@@ -371,7 +371,7 @@ def _plain_ticks(ax, which: str = "x") -> None:
 
 
 def relayout(fig: Figure, strip: float) -> None:
-    """Re-apply the fixed margins of :func:`_figure` with ``strip`` inches added at the bottom
+    """Re-apply the fixed margins of :func:`new_figure` with ``strip`` inches added at the bottom
     (the figure grows by ``strip``; axes keep their size in inches)."""
     g = getattr(fig, "_slung_grid", None)
     W, H0 = fig.get_size_inches()
@@ -439,7 +439,7 @@ def bode_figure(loops: dict, tiers: dict, *, title: str) -> Figure:
     margins are the ones drawn and printed.
     """
     names = [k for k in TIER_LABELS if k in loops]
-    fig, axs = _figure(2.3 * len(names) + 0.7, len(names), 2, title, hgap=0.62)
+    fig, axs = new_figure(2.3 * len(names) + 0.7, len(names), 2, title, hgap=0.62)
     for r, name in enumerate(names):
         loop, a = loops[name], dict(tiers.get(name) or {})
         w = _freq_range(loop, a)
@@ -509,7 +509,7 @@ def nyquist_figure(loops: dict, tiers: dict, *, title: str) -> Figure:
     names = [k for k in TIER_LABELS if k in loops]
     ncols = 2
     nrows = -(-len(names) // ncols)
-    fig, axs = _figure(3.0 * nrows + 0.7, nrows, ncols, title, hgap=0.5)
+    fig, axs = new_figure(3.0 * nrows + 0.7, nrows, ncols, title, hgap=0.5)
     axs = np.atleast_2d(axs)
     for i, name in enumerate(names):
         ax = axs[i // ncols, i % ncols]
@@ -565,7 +565,7 @@ def step_figure(loops: dict, *, title: str) -> Figure:
     import control as ct
 
     names = [k for k in TIER_LABELS if k in loops]
-    fig, axs = _figure(5.6, 2, 2, title, hgap=0.72)
+    fig, axs = new_figure(5.6, 2, 2, title, hgap=0.72)
     axs = axs.ravel()
     for ax, name in zip(axs, names):
         T = loops[name].T
@@ -592,7 +592,7 @@ def pole_figure(loops: dict, closed_loop_eigenvalues, *, title: str) -> Figure:
     """Closed-loop poles of every tier and of the full 8-state closed loop (with a zoom)."""
     import control as ct
 
-    fig, axs = _figure(4.3, 1, 2, title, bottom=0.95)
+    fig, axs = new_figure(4.3, 1, 2, title, bottom=0.95)
     axs = axs.ravel()
     eig = np.array([complex(r, i) for r, i in (closed_loop_eigenvalues or [])], complex)
     allp = [eig]
@@ -634,7 +634,7 @@ def range_margins_figure(rng: dict, required: dict, *, title: str) -> Figure:
     normalised margin (worst first), with the required values dashed."""
     pts = sorted(rng["points"], key=lambda r: r["min_margin"])
     x = np.arange(len(pts))
-    fig, axs = _figure(4.6, 1, 3, title, bottom=1.1, wgap=0.7)
+    fig, axs = new_figure(4.6, 1, 3, title, bottom=1.1, wgap=0.7)
     axs = axs.ravel()
     for ax, (suffix, req, unit) in zip(axs[:2], ((".phase_margin", required.get("phase_margin_deg"), "PM [deg]"),
                                                   (".gain_margin", required.get("gain_margin_db"), "GM [dB]"))):
@@ -691,7 +691,7 @@ def region_slices_figure(study: SliceStudy) -> Figure:
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
 
     n = len(study.axes)
-    fig, axs = _figure(4.0, 1, n, f"2D slices of the error space: certified set and a {study.outcome[0].shape[0]} x "
+    fig, axs = new_figure(4.0, 1, n, f"2D slices of the error space: certified set and a {study.outcome[0].shape[0]} x "
                        f"{study.outcome[0].shape[1]} grid of simulated initial errors per slice "
                        f"({study.horizon:g} s)", bottom=1.15, wgap=0.72, left=0.68)
     axs = axs.ravel()
@@ -744,7 +744,7 @@ def region_slices_figure(study: SliceStudy) -> Figure:
 
 def tracking_figure(run: TrackingRun, *, title: str) -> Figure:
     """Load path, quadrotor path, swing angle and cable tension of one closed-loop run."""
-    fig, axs = _figure(6.4, 2, 2, title, hgap=0.7)
+    fig, axs = new_figure(6.4, 2, 2, title, hgap=0.7)
     (a, b), (c, d) = axs
     x, xr = run.x, run.x_ref
     a.plot(xr[:, 0], xr[:, 1], "k--", lw=0.9, label="reference")

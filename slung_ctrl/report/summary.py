@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from ..verify.output import check_sections, fmt_headroom
 from ..verify.results import VerifyReport
-from .figures import _figure
+from .figures import new_figure
 
 __all__ = ["gating_figure", "draw_gating", "figure_height", "MARGIN_CLIP", "STATUS_COLOURS"]
 
@@ -28,7 +28,7 @@ ROW_IN = 0.165       # [in] per check
 def gating_figure(report: VerifyReport) -> Figure:
     """Horizontal bars of the required checks' margins, labelled with status and headroom."""
     gating, _, _ = check_sections(report)
-    fig, axs = _figure(figure_height(report), 1, 1, _title(report), left=LEFT_IN, right=RIGHT_IN, top=0.42,
+    fig, axs = new_figure(figure_height(report), 1, 1, _title(report), left=LEFT_IN, right=RIGHT_IN, top=0.42,
                        bottom=0.42)
     _draw(axs[0, 0], gating)
     return fig

@@ -21,7 +21,9 @@ import numbers
 
 import numpy as np
 
+from ..deprecation import moved
 from ..errors import ConfigError, TrajectoryError
+from . import qp  # cheap: cvxpy is imported inside qp.solve_cvxpy only
 from ._base import MAX_ORDER, N_FLAT, check_boundary, check_interior, check_order, check_waypoints_durations
 from .polynomial import PiecewisePolynomial, build_problem, monomial_cost_factor, monomial_hessian, sample_times, solve_direct
 from .sinusoidal import SinusoidalTrajectory, sinusoidal_gram, solve_sinusoidal
@@ -164,8 +166,6 @@ def minimum_derivative(
     if method == "direct" or (method == "auto" and not has_ineq):
         return PiecewisePolynomial(coeffs=solve_direct(prob), durations=T, order=k, method="direct")
 
-    from . import qp  # cvxpy is imported inside qp.solve_cvxpy only
-
     box_b = qp.check_box(box, N, d, W) if box is not None else None
     floor = None
     if min_tension is not None:
@@ -183,6 +183,10 @@ def minimum_derivative(
     samples = DEFAULT_SAMPLES if samples_per_segment is None else samples_per_segment
     return qp.solve_cvxpy(prob, box=box_b, accel_floor=floor, vertical_axis=vertical_axis % d,
                           samples_per_segment=samples, solver=solver)
-from .hybrid import Catch, HybridPlan, InputLimits, Release, SlackPhase, TautPhase, plan_hybrid, simulate_plan  # noqa: E402,F401 (hybrid trajectories, Def. 1)
-from .hybrid_search import DurationSearch, optimise_durations  # noqa: E402,F401 (outer search over durations)
-from .hybrid_spatial import HybridPlan3D, plan_hybrid_3d  # noqa: E402,F401 (3D hybrid trajectories)
+
+
+# Deprecated (issue 14): the hybrid planner moved to slung_ctrl.hybrid; these names stay
+# reachable from here, with a DeprecationWarning, for one release.
+__getattr__ = moved(__name__, "slung_ctrl.hybrid", names=(
+    "Catch", "HybridPlan", "InputLimits", "Release", "SlackPhase", "TautPhase", "plan_hybrid", "simulate_plan",
+    "DurationSearch", "optimise_durations", "HybridPlan3D", "plan_hybrid_3d"))

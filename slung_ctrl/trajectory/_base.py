@@ -158,9 +158,9 @@ def check_deriv(k: object) -> int:
 
 
 class Evaluable:
-    """Mixin: ``__call__`` and ``flat`` over ``_eval(t_flat, orders) -> (M, len(orders), d)``.
+    """Mixin: ``__call__`` and ``flat`` over ``derivatives(t_flat, orders) -> (M, len(orders), d)``.
 
-    Subclasses provide ``durations``, ``knots``, ``dim`` and ``_eval``.
+    Subclasses provide ``durations``, ``knots``, ``dim`` and ``derivatives``.
     """
 
     __slots__ = ()
@@ -215,7 +215,7 @@ class Evaluable:
         """
         r = check_deriv(k)
         tt, shape = self._times(t, clamp)
-        out = self._eval(tt.reshape(-1), (r,))[:, 0, :]
+        out = self.derivatives(tt.reshape(-1), (r,))[:, 0, :]
         return out.reshape(shape + (self.dim,))
 
     def flat(self, t: object, *, clamp: bool = False) -> np.ndarray:
@@ -225,5 +225,5 @@ class Evaluable:
         the 6th derivative of x_L).
         """
         tt, shape = self._times(t, clamp)
-        out = self._eval(tt.reshape(-1), tuple(range(N_FLAT)))
+        out = self.derivatives(tt.reshape(-1), tuple(range(N_FLAT)))
         return out.reshape(shape + (N_FLAT, self.dim))

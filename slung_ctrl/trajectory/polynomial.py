@@ -156,7 +156,7 @@ def sample_times(durations: np.ndarray, samples_per_segment: int) -> tuple[np.nd
     return knots[seg] + tau * T[seg], seg, tau
 
 
-def _eval_matrix(n_seg: int, degree: int, r: int, seg: np.ndarray, tau: np.ndarray) -> sp.csr_matrix:
+def eval_matrix(n_seg: int, degree: int, r: int, seg: np.ndarray, tau: np.ndarray) -> sp.csr_matrix:
     """Sparse rows evaluating d^r / dtau^r at (seg, tau): (len(tau), n_seg (n + 1)), no 1/T^r."""
     n1 = degree + 1
     F = falling(degree, r)[r]
@@ -256,9 +256,10 @@ class PiecewisePolynomial(Evaluable):
     @property
     def waypoints(self) -> np.ndarray:
         """(N + 1, d) positions at the knots [m]."""
-        return self._eval(self.knots, (0,))[:, 0, :]
+        return self.derivatives(self.knots, (0,))[:, 0, :]
 
-    def _eval(self, t: np.ndarray, orders: tuple[int, ...]) -> np.ndarray:
+    def derivatives(self, t: np.ndarray, orders: tuple[int, ...]) -> np.ndarray:
+        """Derivatives of the given orders at flat times t (M,) [s], no checks: (M, len(orders), d)."""
         N, n1, d = self.coeffs.shape
         seg = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, N - 1)
         Ts = self.durations[seg]

@@ -38,7 +38,7 @@ from scipy.sparse.linalg import splu
 
 from ..errors import ConfigError, TrajectoryError
 from ..params import Vehicle
-from .polynomial import PiecewisePolynomial, Problem, _eval_matrix, integrated_legendre_basis, sample_times
+from .polynomial import PiecewisePolynomial, Problem, eval_matrix, integrated_legendre_basis, sample_times
 
 __all__ = ["solve_cvxpy", "check_box", "tension_floor"]
 
@@ -176,7 +176,7 @@ def solve_cvxpy(prob: Problem, *, box: tuple[np.ndarray, np.ndarray] | None = No
     _, seg, tau = sample_times(T, samples_per_segment)
     ineq: dict[str, list] = {}
     if box is not None:
-        S0 = _eval_matrix(N, n, 0, seg, tau) @ Qbig
+        S0 = eval_matrix(N, n, 0, seg, tau) @ Qbig
         lo, hi = (box[0] - x0) / scale, (box[1] - x0) / scale
         cons = []
         for a in range(d):
@@ -187,7 +187,7 @@ def solve_cvxpy(prob: Problem, *, box: tuple[np.ndarray, np.ndarray] | None = No
         if cons:
             ineq["box"] = cons
     if accel_floor is not None:
-        S2 = _eval_matrix(N, n, 2, seg, tau) @ Qbig
+        S2 = eval_matrix(N, n, 2, seg, tau) @ Qbig
         # zddot = T_s^-2 d^2/dtau^2: multiply through by T_s^2 > 0
         ineq["min_tension"] = [S2 @ C[:, vertical_axis] >= accel_floor * T[seg] ** 2 / scale]
 
@@ -232,7 +232,7 @@ def solve_cvxpy(prob: Problem, *, box: tuple[np.ndarray, np.ndarray] | None = No
     # Re-check every inequality with plain numpy on the returned trajectory.
     t_s = traj.knots[seg] + tau * T[seg]
     if box is not None:
-        x = traj._eval(t_s, (0,))[:, 0, :]
+        x = traj.derivatives(t_s, (0,))[:, 0, :]
         viol = max(float(np.max(box[0][seg] - x, initial=-np.inf)), float(np.max(x - box[1][seg], initial=-np.inf)))
         if viol > INEQ_TOL * scale:
             raise TrajectoryError(
@@ -240,7 +240,7 @@ def solve_cvxpy(prob: Problem, *, box: tuple[np.ndarray, np.ndarray] | None = No
                 "the result is inconclusive."
             )
     if accel_floor is not None:
-        zdd = traj._eval(t_s, (2,))[:, 0, vertical_axis]
+        zdd = traj.derivatives(t_s, (2,))[:, 0, vertical_axis]
         viol = float(np.max(accel_floor - zdd))
         if viol > INEQ_TOL * max(1.0, abs(accel_floor)):
             raise TrajectoryError(

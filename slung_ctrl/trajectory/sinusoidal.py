@@ -178,7 +178,8 @@ class SinusoidalTrajectory(Evaluable):
         """P."""
         return self.poly_coeffs.shape[0] - 1
 
-    def _eval(self, t: np.ndarray, orders: tuple[int, ...]) -> np.ndarray:
+    def derivatives(self, t: np.ndarray, orders: tuple[int, ...]) -> np.ndarray:
+        """Derivatives of the given orders at flat times t (M,) [s], no checks: (M, len(orders), d)."""
         Ttot = self.knots[-1]
         s = t / Ttot
         P, M = self.poly_degree, self.n_harmonics

@@ -20,13 +20,15 @@ __all__ = ["Interval", "IDual", "sin", "cos", "asin", "atan", "sqrt", "sat", "va
 _INF = np.inf
 
 
-def _down(x, n=1):
+def round_down(x, n=1):
+    """x moved ``n`` floats towards -inf (outward rounding of a lower bound)."""
     for _ in range(n):
         x = np.nextafter(x, -_INF)
     return x
 
 
-def _up(x, n=1):
+def round_up(x, n=1):
+    """x moved ``n`` floats towards +inf (outward rounding of an upper bound)."""
     for _ in range(n):
         x = np.nextafter(x, _INF)
     return x
@@ -56,7 +58,7 @@ class Interval:
 
     @property
     def rad(self):
-        return _up(0.5 * (self.hi - self.lo))
+        return round_up(0.5 * (self.hi - self.lo))
 
     def contains(self, x) -> np.ndarray:
         return (self.lo <= x) & (x <= self.hi)
@@ -72,7 +74,7 @@ class Interval:
         if isinstance(o, IDual):
             return NotImplemented
         o = Interval.of(o)
-        return Interval(_down(self.lo + o.lo), _up(self.hi + o.hi))
+        return Interval(round_down(self.lo + o.lo), round_up(self.hi + o.hi))
 
     __radd__ = __add__
 
@@ -83,7 +85,7 @@ class Interval:
         if isinstance(o, IDual):
             return NotImplemented
         o = Interval.of(o)
-        return Interval(_down(self.lo - o.hi), _up(self.hi - o.lo))
+        return Interval(round_down(self.lo - o.hi), round_up(self.hi - o.lo))
 
     def __rsub__(self, o):
         if isinstance(o, IDual):
@@ -96,14 +98,14 @@ class Interval:
         o = Interval.of(o)
         p = np.stack(np.broadcast_arrays(self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi))
         p = np.where(np.isnan(p), 0.0, p)  # 0 * inf inside an interval product is 0
-        return Interval(_down(p.min(axis=0)), _up(p.max(axis=0)))
+        return Interval(round_down(p.min(axis=0)), round_up(p.max(axis=0)))
 
     __rmul__ = __mul__
 
     def reciprocal(self):
         if np.any((self.lo <= 0.0) & (self.hi >= 0.0)):
             raise ZeroDivisionError("interval division by an interval containing 0")
-        return Interval(_down(1.0 / self.hi), _up(1.0 / self.lo))
+        return Interval(round_down(1.0 / self.hi), round_up(1.0 / self.lo))
 
     def __truediv__(self, o):
         if isinstance(o, IDual):
@@ -117,8 +119,8 @@ class Interval:
 
     def square(self):
         a, b = np.abs(self.lo), np.abs(self.hi)
-        lo = np.where((self.lo <= 0) & (self.hi >= 0), 0.0, _down(np.minimum(a, b) ** 2))
-        return Interval(lo, _up(np.maximum(a, b) ** 2))
+        lo = np.where((self.lo <= 0) & (self.hi >= 0), 0.0, round_down(np.minimum(a, b) ** 2))
+        return Interval(lo, round_up(np.maximum(a, b) ** 2))
 
     def __pow__(self, k):
         if k != 2:
@@ -131,7 +133,7 @@ class Interval:
 
 
 def _isin(x, lo, hi):
-    return Interval(_down(lo, 4), _up(hi, 4))
+    return Interval(round_down(lo, 4), round_up(hi, 4))
 
 
 def sin(a):
@@ -141,7 +143,7 @@ def sin(a):
     a = Interval.of(a)
     s0, s1 = np.sin(a.lo), np.sin(a.hi)
     lo, hi = np.minimum(s0, s1), np.maximum(s0, s1)
-    lo, hi = _down(lo, 4), _up(hi, 4)
+    lo, hi = round_down(lo, 4), round_up(hi, 4)
     has_max = np.floor((a.hi - np.pi / 2) / (2 * np.pi)) >= np.ceil((a.lo - np.pi / 2) / (2 * np.pi))
     has_min = np.floor((a.hi + np.pi / 2) / (2 * np.pi)) >= np.ceil((a.lo + np.pi / 2) / (2 * np.pi))
     wide = (a.hi - a.lo) >= 2 * np.pi
@@ -167,14 +169,14 @@ def asin(a):
     a = Interval.of(a)
     if np.any((a.lo < -1.0) | (a.hi > 1.0)):
         raise ValueError("asin of an interval outside [-1, 1]")
-    return Interval(np.maximum(_down(np.arcsin(a.lo), 4), -np.pi / 2), np.minimum(_up(np.arcsin(a.hi), 4), np.pi / 2))
+    return Interval(np.maximum(round_down(np.arcsin(a.lo), 4), -np.pi / 2), np.minimum(round_up(np.arcsin(a.hi), 4), np.pi / 2))
 
 
 def atan(a):
     if isinstance(a, IDual):
         return a._chain(atan(a.v), 1.0 / (1.0 + a.v.square()))
     a = Interval.of(a)
-    return Interval(_down(np.arctan(a.lo), 4), _up(np.arctan(a.hi), 4))
+    return Interval(round_down(np.arctan(a.lo), 4), round_up(np.arctan(a.hi), 4))
 
 
 def sqrt(a):
@@ -184,7 +186,7 @@ def sqrt(a):
     a = Interval.of(a)
     if np.any(a.lo < 0.0):
         raise ValueError("sqrt of an interval with negative values")
-    return Interval(_down(np.sqrt(a.lo)), _up(np.sqrt(a.hi)))
+    return Interval(round_down(np.sqrt(a.lo)), round_up(np.sqrt(a.hi)))
 
 
 def sat(a, limit: float = 1.0):

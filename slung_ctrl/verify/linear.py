@@ -242,7 +242,7 @@ def analyse_loop(L_num, L_den, T_num, T_den, *, backend: str = "control") -> Loo
     return LoopAnalysis(True, hi, lo, gm_db, pm, wgc, wpc, delay, bw, poles, damping)
 
 
-def _loop_mass(vehicle: Vehicle, split: str) -> float:
+def position_loop_mass(vehicle: Vehicle, split: str) -> float:
     """Mass the horizontal position loop acts on: m_L with the printed split of (37)-(38)
     (erratum P3-5), m_Q + m_L with the mass-weighted split."""
     if split not in ("paper", "mass_weighted"):
@@ -287,7 +287,7 @@ def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, sp
     # T2 = kpL G2 / (1 + L2) = kpL g2_num / (g2_den + (kdL s + kpL) g2_num)
     cl2_den = np.polyadd(g2_den, np.polymul([kdL, kpL], g2_num))
     t2n, t2d = kpL * g2_num, cl2_den
-    mx = _loop_mass(vehicle, split) if loop_mass is None else float(loop_mass)
+    mx = position_loop_mass(vehicle, split) if loop_mass is None else float(loop_mass)
     l3n = np.polymul([kdx, kpx], t2n)
     l3d = np.polymul([mx, 0.0, 0.0], t2d)
     l3zn, l3zd = np.polymul([kdx, kpx], hn), np.polymul([m, 0.0, 0.0], hd)
@@ -327,7 +327,7 @@ def hover_state_matrix(vehicle: Vehicle, gains: Gains, split: str) -> np.ndarray
     # v as a row over the state: -kpL (phi_L - (kpx x + kdx xdot)/(mL g)) - kdL phidot_L
     v = np.zeros(8)
     v[2] = -kpL
-    mx = _loop_mass(vehicle, split)
+    mx = position_loop_mass(vehicle, split)
     v[0] = kpL * kpx / (mx * g)
     v[4] = kpL * kdx / (mx * g)
     v[6] = -kdL

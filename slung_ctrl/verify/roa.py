@@ -142,7 +142,7 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
         for i, r in enumerate(rows):
             if isinstance(r, iv.IDual):
                 Jlo[i], Jhi[i] = r.g.lo, r.g.hi
-        out.append((0.5 * (Jlo + Jhi), iv._up(0.5 * (Jhi - Jlo))))
+        out.append((0.5 * (Jlo + Jhi), iv.round_up(0.5 * (Jhi - Jlo))))
     return out
 
 
@@ -206,14 +206,14 @@ class _IntervalOps:
             if vmax <= 1e-12:
                 return iv.Interval(1.0, 1.0 + 1e-12)
             if vmax <= 1.0:
-                return iv.Interval(1.0, float(iv._up(np.arcsin(vmax) / vmax, 4)))
-            return iv.Interval(float(iv._down(np.pi / 2 / vmax, 4)), np.pi / 2)
+                return iv.Interval(1.0, float(iv.round_up(np.arcsin(vmax) / vmax, 4)))
+            return iv.Interval(float(iv.round_down(np.pi / 2 / vmax, 4)), np.pi / 2)
         if u >= 1.0:
             raise ZeroDivisionError("the nominal asin argument of (29) reaches 1: no sector bound")
         g = (np.pi / 2 - np.arcsin(u)) / (1.0 - u)
         hi = min(g, 1.0 / np.sqrt(1.0 - vmax * vmax)) if vmax < 1.0 else g
         lo = 1.0 if vmax <= 1.0 else (np.pi / 2 - np.arcsin(u)) / (vmax + u)
-        return iv.Interval(float(iv._down(lo, 4)), float(iv._up(hi, 4)))
+        return iv.Interval(float(iv.round_down(lo, 4)), float(iv.round_up(hi, 4)))
 
     @classmethod
     def asin_sat(cls, v, v0=0.0):

@@ -136,7 +136,7 @@ def mismatched_loops(plant: Vehicle, controller: Vehicle, gains: Gains, *, split
     z = float(eq.state[planar.ZL])
     A, _ = cascade.thrust_split(np.array([0.0, z]), np.zeros(2), np.zeros(2), np.zeros(2), gains.load_position,
                                 controller, split)
-    mx = linear._loop_mass(controller, split)
+    mx = linear.position_loop_mass(controller, split)
     loop_mass = float(A[..., 1]) * mx / (float(controller.load_mass) * float(controller.gravity))
     kap = plant.hover_thrust / (plant.quad_mass * plant.cable_length) if kappa is None else float(kappa)
     loops = linear.tier_loops(controller, gains, kappa=kap, split=split, backend=backend,

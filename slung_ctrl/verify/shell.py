@@ -81,9 +81,9 @@ class CDual:
     __array_priority__ = 1002
 
     def __init__(self, v, g, c, r):
-        spread = iv._up(np.sum(np.maximum(np.abs(g.lo), np.abs(g.hi)) * r, axis=-1) * (1 + 16 * EPS))
-        lo = np.maximum(v.lo, iv._down(c.lo - spread))
-        hi = np.minimum(v.hi, iv._up(c.hi + spread))
+        spread = iv.round_up(np.sum(np.maximum(np.abs(g.lo), np.abs(g.hi)) * r, axis=-1) * (1 + 16 * EPS))
+        lo = np.maximum(v.lo, iv.round_down(c.lo - spread))
+        hi = np.minimum(v.hi, iv.round_up(c.hi + spread))
         self.v, self.g, self.c, self.r = iv.Interval(lo, np.maximum(lo, hi)), g, c, r
 
     def _lift(self, o) -> "CDual":
@@ -381,7 +381,7 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     JGabs = np.maximum(np.abs(JG.lo), np.abs(JG.hi))               # |dG_i/dz_j|
     # G over the cell, mean-value form: Gc + J_G (z - z0), |z - z0| <= r
     spread = np.einsum("nji,nj->ni", JGabs, r) * (1 + 16 * EPS)
-    G_mv = iv.Interval(iv._down(Gc.lo - spread), iv._up(Gc.hi + spread))
+    G_mv = iv.Interval(iv.round_down(Gc.lo - spread), iv.round_up(Gc.hi + spread))
     G = iv.Interval(np.maximum(G_mv.lo, G_direct.lo), np.minimum(G_mv.hi, G_direct.hi))
     zc = iv.Interval(z0 - r, z0 + r)
     hsum = (zc * G)
