@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from types import ModuleType
-from typing import Any, Callable, ClassVar, Protocol
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 
@@ -32,7 +32,7 @@ from . import jets as hjets
 from .phases import SLACK, TAUT
 from .simulate import Event, HybridModel
 
-__all__ = ["PlanEvent", "PlanCheck", "FeasibilityReport", "PlanSample", "PlanSample3D", "SolvedPhase", "SlackSample",
+__all__ = ["PlanEvent", "PlanCheck", "FeasibilityReport", "SampleBase", "PlanSample", "PlanSample3D", "SolvedPhase", "SlackSample",
            "Geometry", "PlanBase", "release_jets", "phase_flag", "stitch_flags"]
 
 
@@ -130,32 +130,28 @@ class FeasibilityReport:
                 "grid_dt_s": float(self.grid_dt)}
 
 
-@dataclass(frozen=True, slots=True)
-class PlanSample:
-    """A plan evaluated at times t (leading shape (M,)).
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SampleBase:
+    """A plan evaluated at times t (leading shape (M,)): what both dimensions record.
 
     Attributes
     ----------
     t : (M,) array
     mode : (M,) array of str
         "taut" / "slack" (right-continuous at the switches).
-    xs : (M, 10) array
-        State in slack coordinates, :mod:`slung_ctrl.models.planar` order.
-    state : (M, 8) array
+    xs : (M, n_xs) array
+        State in slack coordinates, in the model's order.
+    state : (M, n_x) array
         Taut-chart state (NaN in slack phases).
-    x_L, v_L, a_L : (M, 2) arrays
-        Load position, velocity, acceleration.
-    x_Q, v_Q, a_Q : (M, 2) arrays
-        Quadrotor position, velocity, acceleration.
-    phi_L : (M, 3) array
-        phi_L and derivatives 0..2 (NaN in slack phases).
-    phi_Q : (M, 3) array
-        phi_Q and derivatives 0..2.
-    tension, thrust, moment : (M,) arrays
-        T [N] (0 in slack), f [N], M [N m].
-    input : (M, 2) array
+    x_L, v_L, a_L, x_Q, v_Q, a_Q : (M, d) arrays
+        Load and quadrotor position [m], velocity [m/s], acceleration [m/s^2].
+    tension, thrust : (M,) arrays
+        T [N] (0 in slack), f [N].
+    moment : (M,) or (M, 3) array
+        M [N m].
+    input : (M, n_u) array
         [f, M].
-    flags : tuple of (index array, PlanarFlag)
+    flags : tuple of (index array, flag)
         The taut-phase flags (for feedforward), with the sample indices they cover.
     """
 
@@ -169,13 +165,27 @@ class PlanSample:
     x_Q: np.ndarray
     v_Q: np.ndarray
     a_Q: np.ndarray
-    phi_L: np.ndarray
-    phi_Q: np.ndarray
     tension: np.ndarray
     thrust: np.ndarray
     moment: np.ndarray
     input: np.ndarray
     flags: tuple = ()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlanSample(SampleBase):
+    """A planar plan on a time grid (:class:`SampleBase`, d = 2, xs (M, 10), state (M, 8), M (M,)).
+
+    Attributes
+    ----------
+    phi_L : (M, 3) array
+        phi_L and derivatives 0..2 (NaN in slack phases).
+    phi_Q : (M, 3) array
+        phi_Q and derivatives 0..2.
+    """
+
+    phi_L: np.ndarray
+    phi_Q: np.ndarray
 
     @property
     def tilt(self) -> np.ndarray:
@@ -188,21 +198,12 @@ class PlanSample:
         return self.moment
 
 
-@dataclass(frozen=True, slots=True)
-class PlanSample3D:
-    """A 3D plan evaluated at times t (leading shape (M,)).
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlanSample3D(SampleBase):
+    """A 3D plan on a time grid (:class:`SampleBase`, d = 3, xs and state (M, 24), M (M, 3)).
 
     Attributes
     ----------
-    t : (M,) array
-    mode : (M,) array of str
-        "taut" / "slack" (right-continuous at the switches).
-    xs : (M, 24) array
-        Slack-coordinate state, :mod:`slung_ctrl.models.spatial` order.
-    state : (M, 24) array
-        Taut-chart state (NaN in slack phases).
-    x_L, v_L, a_L, x_Q, v_Q, a_Q : (M, 3) arrays
-        [m], [m/s], [m/s^2].
     p : (M, 3) array
         Cable direction (NaN in slack phases).
     R : (M, 3, 3) array
@@ -210,35 +211,12 @@ class PlanSample3D:
         [rad/s].
     yaw : (M, 3) array
         psi and derivatives 0..2.
-    tension, thrust : (M,) arrays
-        T [N] (0 in slack), f [N].
-    moment : (M, 3) array
-        M [N m].
-    input : (M, 4) array
-        [f, M].
-    flags : tuple of (index array, SpatialFlag)
-        The taut-phase flags with the sample indices they cover.
     """
 
-    t: np.ndarray
-    mode: np.ndarray
-    xs: np.ndarray
-    state: np.ndarray
-    x_L: np.ndarray
-    v_L: np.ndarray
-    a_L: np.ndarray
-    x_Q: np.ndarray
-    v_Q: np.ndarray
-    a_Q: np.ndarray
     p: np.ndarray
     R: np.ndarray
     Omega: np.ndarray
     yaw: np.ndarray
-    tension: np.ndarray
-    thrust: np.ndarray
-    moment: np.ndarray
-    input: np.ndarray
-    flags: tuple = ()
 
     @property
     def tilt(self) -> np.ndarray:
@@ -249,8 +227,6 @@ class PlanSample3D:
     def moment_size(self) -> np.ndarray:
         """(M,) |M| = ||M||_2 [N m], what the moment limit bounds in 3D."""
         return np.linalg.norm(self.moment, axis=-1)
-
-
 
 
 @dataclass(frozen=True, slots=True)
@@ -308,8 +284,12 @@ class SlackSample:
 
 # ------------------------------------------------------------------------------- the geometry protocol
 
-class Geometry(Protocol):
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Geometry:
     """What the planner, the plan and the checks need of one dimension (planar or 3D).
+
+    The descriptors are fields; the maps are methods the two adapters (:class:`.planar.PlanarGeometry`,
+    :class:`.spatial.SpatialGeometry`) implement.
 
     Attributes
     ----------
@@ -323,12 +303,14 @@ class Geometry(Protocol):
     taut_phase, slack_phase : type
         The phase specs the planner accepts.
     obstacle_types : tuple of type
-    flag_type : type
-        The taut flag record (``PlanarFlag`` / ``SpatialFlag``).
+    flag_type, sample_type : type
+        The taut flag record (``PlanarFlag`` / ``SpatialFlag``) and the sample record.
     velocity_index : (index, index)
         Where v_L and v_Q sit in a slack state.
     sample_fields : dict
-        Per-sample fields beyond the kinematics, name -> trailing shape.
+        Per-sample fields beyond the kinematics and the tension, name -> trailing shape.
+    certify_clearances : bool
+        :func:`.simulate.compare_simulation` adds the grid-certified clearances.
     """
 
     dim: int
@@ -338,19 +320,55 @@ class Geometry(Protocol):
     slack_phase: type
     obstacle_types: tuple
     flag_type: type
+    sample_type: type
     velocity_index: tuple
     sample_fields: dict
+    certify_clearances: bool
 
-    def inertia_ok(self, vehicle: Vehicle) -> bool: ...
-    def check_yaw(self, yaw: object) -> Callable | None: ...
-    def check_window(self, obstacle: object, load_radius: float) -> None: ...
-    def flag(self, x_l, vehicle: Vehicle, t: np.ndarray, psi): ...
-    def assemble(self, x_l, x_q, p, tension, force, f, vehicle: Vehicle, t: np.ndarray, psi): ...
-    def slack_eval(self, phase: SolvedPhase, s: np.ndarray, vehicle: Vehicle, t: np.ndarray, psi) -> SlackSample: ...
-    def pre_impact(self, x_l, v_l, x_q, force, vehicle: Vehicle, t: float, psi) -> np.ndarray: ...
-    def taut_fields(self, flag) -> dict: ...
-    def slack_fields(self, sample: SlackSample) -> dict: ...
-    def pack_sample(self, t, mode, state, kin, tension, fields, flags, psi): ...
+    @property
+    def plan_type(self) -> type:
+        """The plan record :func:`.planner.plan` returns."""
+        raise NotImplementedError
+
+    def inertia_ok(self, vehicle: Vehicle) -> bool:
+        """Whether J_Q has a shape this model plans with (no Monte Carlo batch)."""
+        raise NotImplementedError
+
+    def check_yaw(self, yaw: object) -> Callable | None:
+        """The yaw as a checked jet function t (M,) -> (M, 3), or None in the plane."""
+        raise NotImplementedError
+
+    def check_window(self, obstacle: object, load_radius: float) -> None:
+        """TrajectoryError when a window opening is not wider than the load."""
+        raise NotImplementedError
+
+    def flag(self, x_l: np.ndarray, vehicle: Vehicle, t: np.ndarray, psi: np.ndarray | None):
+        """The model's flatness flag from the load jet (and the yaw jet in 3D)."""
+        raise NotImplementedError
+
+    def assemble(self, x_l, x_q, p, tension, force, f, vehicle: Vehicle, t: np.ndarray, psi):
+        """The flag from the release segment's jets (p = b/|b|, no 0/0 at t_1)."""
+        raise NotImplementedError
+
+    def slack_eval(self, phase: SolvedPhase, s: np.ndarray, vehicle: Vehicle, t: np.ndarray, psi) -> SlackSample:
+        """A slack phase at local times s: ballistic load, free quadrotor."""
+        raise NotImplementedError
+
+    def pre_impact(self, x_l, v_l, x_q, force, vehicle: Vehicle, t: np.ndarray, psi) -> np.ndarray:
+        """The slack state just before a catch, the attitude from the thrust-vector jet ``force``."""
+        raise NotImplementedError
+
+    def taut_fields(self, flag) -> dict:
+        """``sample_fields`` of a taut flag."""
+        raise NotImplementedError
+
+    def slack_fields(self, sample: SlackSample) -> dict:
+        """``sample_fields`` of a slack sample."""
+        raise NotImplementedError
+
+    def pack(self, kin: list, fields: dict, psi) -> tuple:
+        """(xs, input, extra sample fields) from the kinematics [x_L, v_L, a_L, x_Q, v_Q, a_Q]."""
+        raise NotImplementedError
 
 
 # ------------------------------------------------------------------------------- evaluation
@@ -523,7 +541,10 @@ class PlanBase:
                 kin[j][sel], kin[3 + j][sel] = x_l[:, j], x_q[:, j]
             for name, val in part.items():
                 fields[name][sel] = val
-        return geo.pack_sample(t, mode.astype(str), state, kin, tension, fields, tuple(flags), psi)
+        xs, u, extra = geo.pack(kin, fields, psi)
+        return geo.sample_type(t=t, mode=mode.astype(str), xs=xs, state=state, x_L=kin[0], v_L=kin[1], a_L=kin[2],
+                               x_Q=kin[3], v_Q=kin[4], a_Q=kin[5], tension=tension, thrust=fields["thrust"],
+                               moment=fields["moment"], input=u, flags=tuple(flags), **extra)
 
     def taut_flag(self, t: object):
         """Flatness flag (M,) of the nearest taut phase at each time, clamped into that phase.

@@ -35,18 +35,8 @@ _XL, _XQ = [model.S_XL, model.S_ZL], [model.S_XQ, model.S_ZQ]
 _VL, _VQ = [model.S_VXL, model.S_VZL], [model.S_VXQ, model.S_VZQ]
 
 
-class PlanarGeometry:
-    """The planar system for :func:`.planner.plan` (a :class:`.plan.Geometry`)."""
-
-    dim = 2
-    model = model
-    hybrid_model = planar_model()
-    taut_phase, slack_phase = TautPhase, SlackPhase
-    obstacle_types = OBSTACLE_TYPES
-    flag_type = PlanarFlag
-    velocity_index = (_VL, _VQ)
-    sample_fields = {"phi_L": (3,), "phi_Q": (3,), "thrust": (), "moment": ()}
-    certify_clearances = False
+class PlanarGeometry(Geometry):
+    """The planar system for :func:`.planner.plan`: the maps of :class:`.plan.Geometry`."""
 
     @property
     def plan_type(self) -> type:
@@ -103,14 +93,13 @@ class PlanarGeometry:
     def slack_fields(self, e: SlackSample) -> dict:
         return {"phi_Q": e.attitude[:, :3], "thrust": e.thrust[:, 0], "moment": e.moment}
 
-    def pack_sample(self, t, mode, state, kin, tension, fields, flags, psi) -> PlanSample:
-        x_L, v_L, a_L, x_Q, v_Q, a_Q = kin
-        xs = np.empty((t.size, model.N_XS))
-        xs[:, _XL], xs[:, _XQ], xs[:, model.S_PHI_Q] = x_L, x_Q, fields["phi_Q"][:, 0]
-        xs[:, _VL], xs[:, _VQ], xs[:, model.S_DPHI_Q] = v_L, v_Q, fields["phi_Q"][:, 1]
-        thrust, moment = fields["thrust"], fields["moment"]
-        return PlanSample(t, mode, xs, state, x_L, v_L, a_L, x_Q, v_Q, a_Q, fields["phi_L"], fields["phi_Q"],
-                          tension, thrust, moment, np.stack([thrust, moment], axis=-1), flags)
+    def pack(self, kin, fields, psi) -> tuple:
+        x_L, v_L, _, x_Q, v_Q, _ = kin
+        phi_Q = fields["phi_Q"]
+        xs = np.empty((x_L.shape[0], model.N_XS))
+        xs[:, _XL], xs[:, _XQ], xs[:, model.S_PHI_Q] = x_L, x_Q, phi_Q[:, 0]
+        xs[:, _VL], xs[:, _VQ], xs[:, model.S_DPHI_Q] = v_L, v_Q, phi_Q[:, 1]
+        return xs, np.stack([fields["thrust"], fields["moment"]], axis=-1), {"phi_L": fields["phi_L"], "phi_Q": phi_Q}
 
     def positions(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(x_L, x_Q) of slack states (..., 10)."""
@@ -118,7 +107,10 @@ class PlanarGeometry:
 
 
 #: The planar geometry.
-PLANAR: Geometry = PlanarGeometry()
+PLANAR = PlanarGeometry(dim=2, model=model, hybrid_model=planar_model(), taut_phase=TautPhase, slack_phase=SlackPhase,
+                        obstacle_types=OBSTACLE_TYPES, flag_type=PlanarFlag, sample_type=PlanSample,
+                        velocity_index=(_VL, _VQ), certify_clearances=False,
+                        sample_fields={"phi_L": (3,), "phi_Q": (3,), "thrust": (), "moment": ()})
 
 
 @dataclass(frozen=True, slots=True)

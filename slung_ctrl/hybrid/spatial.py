@@ -184,18 +184,8 @@ def _check_yaw(yaw: object) -> Callable:
 
 
 
-class SpatialGeometry:
-    """The 3D system for :func:`.planner.plan` (a :class:`.plan.Geometry`)."""
-
-    dim = 3
-    model = model
-    hybrid_model = spatial_model()
-    taut_phase, slack_phase = TautPhase3D, SlackPhase3D
-    obstacle_types = OBSTACLE_TYPES_3D
-    flag_type = SpatialFlag
-    velocity_index = (model.IS_V_L, model.IS_V_Q)
-    sample_fields = {"p": (3,), "R": (3, 3), "Omega": (3,), "thrust": (), "moment": (3,)}
-    certify_clearances = True
+class SpatialGeometry(Geometry):
+    """The 3D system for :func:`.planner.plan`: the maps of :class:`.plan.Geometry`."""
 
     @property
     def plan_type(self) -> type:
@@ -244,17 +234,15 @@ class SpatialGeometry:
         q = e.attitude
         return {"R": q.R, "Omega": q.Omega, "thrust": q.thrust[:, 0], "moment": q.moment}
 
-    def pack_sample(self, t, mode, state, kin, tension, fields, flags, psi) -> PlanSample3D:
-        x_L, v_L, a_L, x_Q, v_Q, a_Q = kin
-        M = t.size
-        R, Om, thrust, mom = fields["R"], fields["Omega"], fields["thrust"], fields["moment"]
+    def pack(self, kin, fields, psi) -> tuple:
+        x_L, v_L, _, x_Q, v_Q, _ = kin
+        M = x_L.shape[0]
         xs = np.empty((M, model.N_XS))
         xs[:, model.IS_X_L], xs[:, model.IS_V_L] = x_L, v_L
         xs[:, model.IS_X_Q], xs[:, model.IS_V_Q] = x_Q, v_Q
-        xs[:, model.IS_R], xs[:, model.IS_OMEGA_Q] = R.reshape(M, 9), Om
-        u = np.concatenate([thrust[:, None], mom], axis=-1)
-        return PlanSample3D(t, mode, xs, state, x_L, v_L, a_L, x_Q, v_Q, a_Q, fields["p"], R, Om, psi,
-                            tension, thrust, mom, u, flags)
+        xs[:, model.IS_R], xs[:, model.IS_OMEGA_Q] = fields["R"].reshape(M, 9), fields["Omega"]
+        u = np.concatenate([fields["thrust"][:, None], fields["moment"]], axis=-1)
+        return xs, u, {"p": fields["p"], "R": fields["R"], "Omega": fields["Omega"], "yaw": psi}
 
     def positions(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(x_L, x_Q) of slack states (..., 24)."""
@@ -262,7 +250,10 @@ class SpatialGeometry:
 
 
 #: The 3D geometry.
-SPATIAL: Geometry = SpatialGeometry()
+SPATIAL = SpatialGeometry(dim=3, model=model, hybrid_model=spatial_model(), obstacle_types=OBSTACLE_TYPES_3D,
+                          taut_phase=TautPhase3D, slack_phase=SlackPhase3D, flag_type=SpatialFlag,
+                          sample_type=PlanSample3D, velocity_index=(model.IS_V_L, model.IS_V_Q), certify_clearances=True,
+                          sample_fields={"p": (3,), "R": (3, 3), "Omega": (3,), "thrust": (), "moment": (3,)})
 
 
 @dataclass(frozen=True, slots=True)

@@ -109,19 +109,13 @@ def fly_plan_3d(plan, gains: Gains, dt: float = 1e-3, *, slack_pd: tuple = SLACK
     plan : HybridPlan3D
         Its ``sample`` gives the cascade's flat feedforward (taut phases), the quadrotor
         reference and the planned tension.
-    gains : Gains
-        Cascade gains; tier 1 (k_p^Q, k_d^Q) also tracks the attitude command of the x_Q law.
+    gains, slack_pd, switch_tension, split
+        As :func:`.tracking.fly_plan`.
     dt : float
         RK4 step [s] (uniform grid of step <= dt); events located inside steps by Brent's method
         (:func:`.simulate.simulate_hybrid` with ``model=spatial_model()``).
-    slack_pd : (float, float)
-        (k_p, k_d) of the x_Q law [1/s^2, 1/s].
-    switch_tension : float
-        Planned tension [N] below which the x_Q law flies.
     x0 : (24,) array, optional
         Initial taut state (default: the plan's).
-    split : "paper" or "mass_weighted"
-        Tier-3 feedback split of the cascade (erratum P3-5).
     errors : "geodesic" or "chordal"
         Attitude errors (:mod:`slung_ctrl.control.spatial`).
     t_end : float, optional
