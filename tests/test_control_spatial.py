@@ -1,5 +1,5 @@
 """The 3D geometric cascade (slung_ctrl.control.spatial) and the closed-loop 3D flight of a
-hybrid plan (slung_ctrl.sim.hybrid_tracking_3d).
+hybrid plan (slung_ctrl.hybrid.tracking_3d).
 
 Oracles: the 3D flatness (zero error returns the flat input), the planar cascade of the paper
 (in the vertical plane of models.spatial.from_planar the 3D law must equal it), closed forms
@@ -332,7 +332,7 @@ def test_bad_input_raises_config_error(vehicle):
 
 def test_quad_position_law_in_plane_equals_the_planar_law(rng, vehicle):
     """hybrid.tracking_3d.quad_position_law in the (y, z) plane: the planar x_Q law of
-    sim.hybrid_tracking.fly_plan, f = F_d . R e3, phi_c = atan2(-F_d,x, F_d,z), (25) on phi_c."""
+    hybrid.tracking.fly_plan, f = F_d . R e3, phi_c = atan2(-F_d,x, F_d,z), (25) on phi_c."""
     from slung_ctrl.hybrid.tracking import SLACK_PD
     from slung_ctrl.hybrid.tracking_3d import quad_position_law
 

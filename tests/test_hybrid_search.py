@@ -1,4 +1,4 @@
-"""Outer search over hybrid-plan durations (slung_ctrl.trajectory.hybrid_search).
+"""Outer search over hybrid-plan durations (slung_ctrl.hybrid.search).
 
 The fast tests use the small taut-slack-taut spec of test_hybrid_trajectory.py: at its
 hand-picked durations (2.5, 0.5, 2.5) s it violates the thrust limit in the slack phase (too short

@@ -3,7 +3,7 @@ open-loop reproduction through the hybrid model, obstacle constraints and bad in
 
 Oracles: sympy (exact limits at the release, Lie derivatives of the taut dynamics at the
 catch), closed forms (tension slope, cable-gap cubic, impulse and energy of an inelastic jerk),
-momentum conservation, and the located-event hybrid integrator of models.hybrid.
+momentum conservation, and the located-event hybrid integrator of hybrid.simulate.
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ IVP_RTOL, IVP_ATOL = 1e-10, 1e-12
 FINAL_ATOL = 1e-6          # RK4 at DEFAULT_DT vs solve_ivp, final state after 10 s
 SATURATED_ATOL = 1e-4      # same, for runs that enter asin saturation (sqrt cusp of asin at |v| = 1)
 KERNEL_RTOL = 1e-12        # fused in-place kernel vs cascade.control + planar.rhs
-HYBRID_ATOL = 1e-9         # batched event location vs models.hybrid (Brent), same RK4 grid
+HYBRID_ATOL = 1e-9         # batched event location vs hybrid.simulate (Brent), same RK4 grid
 LOOP_ATOL = 1e-12          # batch vs loop of single runs
 
 GAINS = Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))
@@ -137,7 +137,7 @@ def test_inner_loop_slower_than_middle_loop_fails(vehicle):
 
 
 def test_events_match_the_single_run_hybrid_integrator(vehicle):
-    """Tension lost by over-rotating the quadrotor, then a cable jerk: times and states as models.hybrid."""
+    """Tension lost by over-rotating the quadrotor, then a cable jerk: times and states as hybrid.simulate."""
     x0 = np.zeros(8)
     x0[[P.PHI_Q, P.DPHI_Q, P.VXL]] = [1.5, 20.0, 3.0]
     horizon, dt = 0.6, 1e-3
