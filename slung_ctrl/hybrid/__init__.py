@@ -9,7 +9,7 @@ The package sits above :mod:`slung_ctrl.control` and :mod:`slung_ctrl.sim`, besi
 * :mod:`.jets`: the exact phase maths (release quotient, ballistic arc, catch jet, pivot swing);
 * :mod:`.simulate`: the hybrid integrator with located mode switches (guards S_1, S_2, resets),
   open-loop flight of a plan and its comparison with the plan;
-* :mod:`.plan`: plan records, the :class:`~.plan.Geometry` protocol and the shared plan record;
+* :mod:`.records`: plan records, the :class:`~.records.Geometry` protocol and the shared plan record;
 * :mod:`.feasibility`: the dense-grid checks of a plan;
 * :mod:`.planner`: the one planner loop over a geometry;
 * :mod:`.planar`, :mod:`.spatial`: the two geometries (model module, state packing, attitude from
@@ -25,7 +25,7 @@ from .feasibility import feasibility
 from .obstacles import Box, Ceiling, Ceiling3D, Ground, Ground3D, Window, Window3D
 from .phases import (Catch, Catch3D, InputLimits, Release, Release3D, SlackPhase, SlackPhase3D, TautPhase,
                      TautPhase3D)
-from .plan import FeasibilityReport, PlanCheck, PlanEvent, PlanSample, PlanSample3D
+from .records import FeasibilityReport, PlanCheck, PlanEvent, PlanSample, PlanSample3D
 from .planar import HybridPlan, plan_hybrid
 from .search import DurationSearch, optimise_durations, plan_cost
 from .simulate import HybridTrajectory, compare_simulation, simulate_hybrid, simulate_plan

@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import ConfigError
 from .obstacles import clearances
 from .phases import SLACK, TAUT, InputLimits, positive
-from .plan import FeasibilityReport, PlanBase, PlanCheck
+from .records import FeasibilityReport, PlanBase, PlanCheck
 
 __all__ = ["feasibility", "check_grid", "CHECK_DT", "SWITCH_WINDOW", "TENSION_MARGIN_FRACTION", "SLACK_MARGIN",
            "GAP_TOL", "THRUST_TO_WEIGHT", "MAX_TILT"]

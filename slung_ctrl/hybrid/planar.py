@@ -25,7 +25,7 @@ from ..params import Vehicle
 from . import jets as hjets
 from .obstacles import OBSTACLE_TYPES, Window
 from .phases import SlackPhase, TautPhase
-from .plan import Geometry, PlanBase, PlanSample, SlackSample
+from .records import Geometry, PlanBase, PlanSample, SlackSample
 from .planner import plan
 from .simulate import planar_model
 
@@ -36,7 +36,7 @@ _VL, _VQ = [model.S_VXL, model.S_VZL], [model.S_VXQ, model.S_VZQ]
 
 
 class PlanarGeometry(Geometry):
-    """The planar system for :func:`.planner.plan`: the maps of :class:`.plan.Geometry`."""
+    """The planar system for :func:`.planner.plan`: the maps of :class:`.records.Geometry`."""
 
     @property
     def plan_type(self) -> type:
@@ -115,9 +115,9 @@ PLANAR = PlanarGeometry(dim=2, model=model, hybrid_model=planar_model(), taut_ph
 
 @dataclass(frozen=True, slots=True)
 class HybridPlan(PlanBase):
-    """A planned hybrid trajectory of the planar system (see :class:`.plan.PlanBase`).
+    """A planned hybrid trajectory of the planar system (see :class:`.records.PlanBase`).
 
-    ``sample(t)`` returns a :class:`.plan.PlanSample`; ``taut_flag(t)`` the
+    ``sample(t)`` returns a :class:`.records.PlanSample`; ``taut_flag(t)`` the
     :class:`slung_ctrl.flatness.planar.PlanarFlag` of the nearest taut phase (the feedforward of
     :func:`.tracking.fly_plan`).
     """

@@ -1,7 +1,7 @@
 """The hybrid planner (paper Sec. III, Definition 1): one loop for the planar and the 3D system.
 
 A plan is a sequence of phases taut, slack, taut, ...; :func:`plan` chains them, for a
-:class:`.plan.Geometry` (:data:`.planar.PLANAR` or :data:`.spatial.SPATIAL`):
+:class:`.records.Geometry` (:data:`.planar.PLANAR` or :data:`.spatial.SPATIAL`):
 
 * **taut** phases: the flat output is the load position x_L, a minimum-derivative piecewise
   polynomial (44) (:func:`slung_ctrl.trajectory.minimum_derivative`, exact direct solve);
@@ -42,7 +42,7 @@ from . import jets as hjets
 from .feasibility import CHECK_DT, MAX_TILT, SLACK_MARGIN, SWITCH_WINDOW, TENSION_MARGIN_FRACTION, feasibility
 from .obstacles import check_obstacles
 from .phases import SLACK, TAUT, InputLimits, as_vector, positive
-from .plan import Geometry, PlanEvent, SolvedPhase, phase_flag
+from .records import Geometry, PlanEvent, SolvedPhase, phase_flag
 
 __all__ = ["plan", "check_vehicle", "check_phases", "check_orders", "solve", "solve_taut", "solve_slack",
            "apply_catch", "MOMENTUM_TOL", "ORDERS"]

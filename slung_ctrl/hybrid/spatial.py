@@ -28,7 +28,7 @@ from . import jets as hjets
 from .feasibility import MAX_TILT, feasibility
 from .obstacles import OBSTACLE_TYPES_3D, Window3D
 from .phases import SlackPhase3D, TautPhase3D
-from .plan import FeasibilityReport, Geometry, PlanBase, PlanSample3D, SlackSample
+from .records import FeasibilityReport, Geometry, PlanBase, PlanSample3D, SlackSample
 from .planner import plan
 from .simulate import compare_simulation, simulate_plan, spatial_model
 
@@ -185,7 +185,7 @@ def _check_yaw(yaw: object) -> Callable:
 
 
 class SpatialGeometry(Geometry):
-    """The 3D system for :func:`.planner.plan`: the maps of :class:`.plan.Geometry`."""
+    """The 3D system for :func:`.planner.plan`: the maps of :class:`.records.Geometry`."""
 
     @property
     def plan_type(self) -> type:
@@ -258,10 +258,10 @@ SPATIAL = SpatialGeometry(dim=3, model=model, hybrid_model=spatial_model(), obst
 
 @dataclass(frozen=True, slots=True)
 class HybridPlan3D(PlanBase):
-    """A planned 3D hybrid trajectory: the record of :class:`.plan.PlanBase` plus the yaw.
+    """A planned 3D hybrid trajectory: the record of :class:`.records.PlanBase` plus the yaw.
 
     States of ``events`` are in the 3D slack coordinates (24,); ``sample(t)`` returns a
-    :class:`.plan.PlanSample3D`.
+    :class:`.records.PlanSample3D`.
 
     Attributes
     ----------
