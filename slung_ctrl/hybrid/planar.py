@@ -128,6 +128,8 @@ class HybridPlan(PlanBase):
 def plan_hybrid(vehicle: Vehicle, start: object, phases: object, **options) -> HybridPlan:
     """Plan a taut/slack/taut... hybrid trajectory of the planar system (Definition 1).
 
+    :func:`.planner.plan` for this geometry; every argument after ``phases`` is keyword-only.
+
     Parameters
     ----------
     vehicle : Vehicle

@@ -281,6 +281,8 @@ class HybridPlan3D(PlanBase):
 def plan_hybrid_3d(vehicle: Vehicle, start: object, phases: object, **options) -> HybridPlan3D:
     """Plan a taut/slack/taut... hybrid trajectory of the 3D system (Definition 1).
 
+    :func:`.planner.plan` for this geometry; every argument after ``phases`` is keyword-only.
+
     Parameters
     ----------
     vehicle : Vehicle
