@@ -151,7 +151,19 @@ class PlantRange:
 
     @classmethod
     def exact(cls, vehicle: Vehicle) -> "PlantRange":
-        """The single plant equal to ``vehicle`` (scalar planar fields), k_f = 1."""
+        """The single plant equal to ``vehicle`` (scalar planar fields), k_f = 1.
+
+        Parameters
+        ----------
+        vehicle : Vehicle
+            The nominal plant; its scalar m_Q [kg], m_L [kg], l [m] and planar J_Q [kg m^2] become
+            one-point ranges.
+
+        Returns
+        -------
+        PlantRange
+            Every range a single point, thrust gain k_f = (1, 1).
+        """
         return cls(**{k: (float(getattr(vehicle, a)),) * 2 for k, a in
                       (("quad_mass", "quad_mass"), ("load_mass", "load_mass"),
                        ("cable_length", "cable_length"), ("quad_inertia", "planar_inertia"))})
@@ -173,7 +185,23 @@ class PlantRange:
 
     def vehicle(self, point, nominal: Vehicle) -> tuple[Vehicle, float | np.ndarray]:
         """The plant at ``point`` ((5,) or (B, 5), order PLANT_PARAMETERS): its Vehicle (gravity
-        of ``nominal``; (B,) fields for a batch) and its thrust gain k_f."""
+        of ``nominal``; (B,) fields for a batch) and its thrust gain k_f.
+
+        Parameters
+        ----------
+        point : array_like, shape (5,) or (B, 5)
+            Values of (m_Q [kg], m_L [kg], l [m], J_Q [kg m^2], k_f [-]) in the order of
+            ``PLANT_PARAMETERS``; a 2-D array is a batch of B plants.
+        nominal : Vehicle
+            Supplies the gravity g [m/s^2] of the returned plant.
+
+        Returns
+        -------
+        vehicle : Vehicle
+            The plant at ``point``; its mass, length and inertia fields are (B,) arrays for a batch.
+        thrust_gain : float or ndarray, shape (B,)
+            k_f, the factor the plant applies to the commanded thrust.
+        """
         p = np.asarray(point, dtype=float)
         cols = [p[..., i] if p.ndim > 1 else float(p[i]) for i in range(5)]
         veh = Vehicle(quad_mass=cols[0], load_mass=cols[1], cable_length=cols[2], quad_inertia=cols[3],
@@ -181,6 +209,13 @@ class PlantRange:
         return veh, cols[4]
 
     def as_dict(self) -> dict:
+        """The ranges as ``{parameter: [lo, hi]}`` in the order of ``PLANT_PARAMETERS`` (for JSON).
+
+        Returns
+        -------
+        dict of str to list of float
+            Parameter name to its ``[lo, hi]``.
+        """
         return {k: list(getattr(self, k)) for k in PLANT_PARAMETERS}
 
 
@@ -236,7 +271,14 @@ class Gains:
             object.__setattr__(self, name, _check_pair(name, getattr(self, name)))
 
     def as_dict(self) -> dict:
-        """{'quad_attitude': {'kp':..., 'kd':...}, ...} with plain floats."""
+        """{'quad_attitude': {'kp':..., 'kd':...}, ...} with plain floats.
+
+        Returns
+        -------
+        dict of str to dict
+            Tier name (``quad_attitude``, ``load_attitude``, ``load_position``) to
+            ``{"kp": ..., "kd": ...}``; scalars become floats, batched gains lists.
+        """
         return {n: {"kp": float(np.asarray(k[0]).squeeze()) if np.ndim(k[0]) == 0 else np.asarray(k[0]).tolist(),
                     "kd": float(np.asarray(k[1]).squeeze()) if np.ndim(k[1]) == 0 else np.asarray(k[1]).tolist()}
                 for n, k in (("quad_attitude", self.quad_attitude), ("load_attitude", self.load_attitude),
@@ -272,6 +314,13 @@ class Region:
             object.__setattr__(self, name, v)
 
     def as_dict(self) -> dict:
+        """The region's half-widths by name (for JSON).
+
+        Returns
+        -------
+        dict of str to float
+            ``load_position`` [m], ``load_velocity`` [m/s], ``load_angle`` [rad], ``quad_angle`` [rad].
+        """
         return {"load_position": self.load_position, "load_velocity": self.load_velocity,
                 "load_angle": self.load_angle, "quad_angle": self.quad_angle}
 
@@ -304,6 +353,13 @@ class MassError:
             object.__setattr__(self, name, v)
 
     def as_dict(self) -> dict:
+        """The requirement's fields by name (for JSON).
+
+        Returns
+        -------
+        dict of str to float
+            ``load_fraction`` [-] and ``max_offset`` [m].
+        """
         return {"load_fraction": self.load_fraction, "max_offset": self.max_offset}
 
 
@@ -343,6 +399,13 @@ class DiskMarginRequirement:
             object.__setattr__(self, name, v)
 
     def as_dict(self) -> dict:
+        """The requirement's fields by name (for JSON).
+
+        Returns
+        -------
+        dict of str to float
+            ``gain_db`` [dB] and ``phase_deg`` [deg].
+        """
         return {"gain_db": self.gain_db, "phase_deg": self.phase_deg}
 
 
@@ -458,5 +521,13 @@ class ControllerTiming:
         return self.delay_s + 0.5 * self.period
 
     def to_dict(self) -> dict:
+        """The timing by name (for JSON), including the derived effective delay.
+
+        Returns
+        -------
+        dict
+            ``rate_hz`` [Hz], ``delay_s`` [s], ``pade_order`` and ``effective_delay_s`` [s]
+            (``effective_delay``).
+        """
         return {"rate_hz": self.rate_hz, "delay_s": self.delay_s, "pade_order": self.pade_order,
                 "effective_delay_s": self.effective_delay}
