@@ -92,13 +92,31 @@ _REFERENCE_KEYS = {
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ReferenceSpec:
-    """The reference motion the certificate must cover: ``kind`` and its parameters."""
+    """The reference motion the certificate must cover: ``kind`` and its parameters.
+
+    Attributes
+    ----------
+    kind : str
+        ``"hover"``, ``"sinusoid"`` or ``"chirp"`` (the ``reference.kind`` key).
+    params : dict
+        The section's other keys, as loaded: hover ``position`` [m]; sinusoid ``amplitude`` [m],
+        ``frequency_hz`` [Hz], ``center`` [m], ``phase`` [rad]; chirp ``amplitude`` [m],
+        ``f0_hz``, ``f1_hz`` [Hz], ``duration`` [s], ``center`` [m], ``sweep``.
+    """
 
     kind: str = "hover"
     params: dict = field(default_factory=dict)
 
     def build(self):
-        """The :mod:`slung_ctrl.references` object of this section (``verify.checks.build_reference`` calls it)."""
+        """The :mod:`slung_ctrl.references` object of this section (``verify.checks.build_reference`` calls it).
+
+        Returns
+        -------
+        Reference
+            :func:`slung_ctrl.references.hover`, :func:`~slung_ctrl.references.sinusoid` or
+            :func:`~slung_ctrl.references.chirp` built from ``params`` (defaults: centre (0, 0) m,
+            phase 0 rad, linear sweep).
+        """
         from . import references
 
         p = dict(self.params)
@@ -113,7 +131,19 @@ class ReferenceSpec:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SimulationSettings:
-    """Monte-Carlo settings: sample count, horizon [s], seed and RK4 step [s]."""
+    """Monte-Carlo settings: sample count, horizon [s], seed and RK4 step [s].
+
+    Attributes
+    ----------
+    samples : int
+        Number of Monte-Carlo initial conditions (<= ``MAX_SAMPLES``).
+    horizon : float
+        Simulated time per sample [s].
+    seed : int
+        Seed of ``numpy.random.default_rng`` for the samples.
+    dt : float
+        Fixed RK4 step [s]; ``horizon / dt`` <= ``MAX_STEPS``.
+    """
 
     samples: int = 2000
     horizon: float = 20.0
@@ -123,7 +153,40 @@ class SimulationSettings:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class VerifyConfig:
-    """A validated gains file."""
+    """A validated gains file.
+
+    Attributes
+    ----------
+    name : str
+        The gain set's name (``name`` key; default the file's stem).
+    source : str
+        Where it was read from (the path, or ``"<string>"``), used in messages.
+    sha256 : str
+        Hex SHA-256 of the document's text, recorded in reports.
+    vehicle : Vehicle
+        The nominal plant (m_Q, m_L, l, J_Q, g).
+    gains : Gains
+        The three tiers' (k_p, k_d) of eqs. (25), (29), (37).
+    thrust_max, thrust_min : float or None
+        f_max, f_min [N]; they set alpha = f_max / (m_Q l) and alpha_min = f_min / (m_Q l).
+        None: unbounded.
+    moment_max : float or None
+        Bound M_max on |M| [N m]; None: unbounded.
+    reference : ReferenceSpec
+        The reference motion to certify.
+    certificate : dict
+        The optional ``certificate`` constants (alpha, alpha_min, beta, C, d1, d2, d3, c1, c2, c_Q).
+    requirements : Requirements
+        The thresholds the gate applies.
+    simulation : SimulationSettings
+        Monte-Carlo settings.
+    split : str
+        Tier-3 law of eqs. (37)-(38): ``"paper"`` or ``"mass_weighted"`` (erratum P3-5).
+    timing : ControllerTiming or None
+        The sampled controller's rate and delay; None for a continuous controller.
+    plant : PlantRange or None
+        The true plant's parameter box; None: exactly ``vehicle``.
+    """
 
     name: str
     source: str
@@ -492,7 +555,18 @@ def _int(doc: _Doc, value: object, path: str, minimum: int) -> int:
 
 
 def max_bytes_default() -> int:
-    """The input size limit [bytes]: ``$SLUNG_MAX_BYTES`` when set (an integer > 0), else ``MAX_BYTES``."""
+    """The input size limit [bytes]: ``$SLUNG_MAX_BYTES`` when set (an integer > 0), else ``MAX_BYTES``.
+
+    Returns
+    -------
+    int
+        The limit [bytes].
+
+    Raises
+    ------
+    ConfigError
+        ``$SLUNG_MAX_BYTES`` is set but is not an integer > 0.
+    """
     env = os.environ.get(MAX_BYTES_ENV, "").strip()
     if not env:
         return MAX_BYTES
@@ -522,6 +596,11 @@ def loads(text: str, source: str = "<string>", *, max_bytes: int | None = None) 
         Its name in error messages (the file path).
     max_bytes : int, optional
         Size limit of ``text`` in UTF-8 bytes (default :func:`max_bytes_default`).
+
+    Returns
+    -------
+    VerifyConfig
+        The validated configuration.
 
     Raises
     ------
@@ -828,15 +907,44 @@ def load(path: str | Path, *, max_bytes: int | None = None) -> VerifyConfig:
     Parameters
     ----------
     path : str or Path
+        The gains file (YAML, UTF-8).
     max_bytes : int, optional
         Size limit [bytes] (default :func:`max_bytes_default`: 1 MiB or ``$SLUNG_MAX_BYTES``).
+
+    Returns
+    -------
+    VerifyConfig
+        The validated configuration.
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read, is too big, is not UTF-8, or fails validation (see :func:`loads`).
     """
     limit = max_bytes_default() if max_bytes is None else int(max_bytes)
     return loads(read_text(path, max_bytes=limit), source=str(path), max_bytes=limit)
 
 
 def read_text(path: str | Path, *, max_bytes: int | None = None) -> str:
-    """The UTF-8 text of a gains file, size-checked before it is read (see :func:`load`)."""
+    """The UTF-8 text of a gains file, size-checked before it is read (see :func:`load`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The gains file.
+    max_bytes : int, optional
+        Size limit [bytes] (default :func:`max_bytes_default`).
+
+    Returns
+    -------
+    str
+        The file's text.
+
+    Raises
+    ------
+    ConfigError
+        The path is a pipe or socket, cannot be read, exceeds ``max_bytes``, or is not UTF-8.
+    """
     p = Path(path)
     source = str(path)
     limit = max_bytes_default() if max_bytes is None else int(max_bytes)
