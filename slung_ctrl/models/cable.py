@@ -17,7 +17,23 @@ __all__ = ["check_restitution", "impulse"]
 
 
 def check_restitution(restitution: object) -> float:
-    """The coefficient of restitution e as a float in [0, 1], or ConfigError."""
+    """The coefficient of restitution e as a float in [0, 1], or ConfigError.
+
+    Parameters
+    ----------
+    restitution : object
+        The coefficient of restitution e, anything ``float`` accepts.
+
+    Returns
+    -------
+    float
+        e in [0, 1].
+
+    Raises
+    ------
+    ConfigError
+        ``restitution`` is not a number or lies outside [0, 1].
+    """
     try:
         e = float(restitution)
     except (TypeError, ValueError):

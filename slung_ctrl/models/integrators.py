@@ -16,6 +16,24 @@ def rk4_step(f: Callable, x: np.ndarray, t, h, hx=None) -> np.ndarray:
     ``t`` and ``h`` are the times passed to ``f`` (scalars, or per-run arrays of the batch
     shape); ``hx`` is h shaped to multiply the state (default ``h``; per-run steps need
     ``h[..., None]``).
+
+    Parameters
+    ----------
+    f : callable
+        ``f(t, x) -> xdot``, same shape as ``x``.
+    x : ndarray, shape (*batch, n)
+        State at time ``t``.
+    t : float or ndarray, shape (*batch,)
+        Time [s] at the start of the step.
+    h : float or ndarray, shape (*batch,)
+        Step [s].
+    hx : float or ndarray, optional
+        ``h`` broadcastable against ``x`` (e.g. ``h[..., None]``); default ``h``.
+
+    Returns
+    -------
+    ndarray, shape (*batch, n)
+        The state at ``t + h``.
     """
     hx = h if hx is None else hx
     k1 = f(t, x)

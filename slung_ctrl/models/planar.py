@@ -96,6 +96,21 @@ def tension(x: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """Cable tension T [N] of the taut model (not printed in the paper; erratum M3).
 
     T = m_L / (m_Q + m_L) * (f cos(phi_Q - phi_L) + m_Q l phidot_L^2), from (22)-(24).
+
+    Parameters
+    ----------
+    x : (..., 8) array
+        Taut state.
+    u : (..., 2) array
+        Input [f, M] ([N], [N m]).
+    vehicle : Vehicle
+        m_Q, m_L [kg], l [m]; fields may broadcast against the batch.
+
+    Returns
+    -------
+    (...) array
+        T [N]; negative values mean the taut model's tension would be compressive (the cable
+        goes slack).
     """
     x = _check_last("x", x, N_X)
     u = _check_last("u", u, N_U)
@@ -105,20 +120,57 @@ def tension(x: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
 
 def cable_direction(phi_l: np.ndarray) -> np.ndarray:
-    """p = [sin phi_L, -cos phi_L], shape (..., 2) (paper (17))."""
+    """p = [sin phi_L, -cos phi_L], shape (..., 2) (paper (17)).
+
+    Parameters
+    ----------
+    phi_l : (...) array
+        Load angle phi_L [rad].
+
+    Returns
+    -------
+    (..., 2) array
+        The unit vector p from the quadrotor to the load.
+    """
     phi_l = np.asarray(phi_l, dtype=float)
     return np.stack([np.sin(phi_l), -np.cos(phi_l)], axis=-1)
 
 
 def quad_position(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """x_Q = x_L - l p (paper (1)), shape (..., 2)."""
+    """x_Q = x_L - l p (paper (1)), shape (..., 2).
+
+    Parameters
+    ----------
+    x : (..., 8) array
+        Taut state.
+    vehicle : Vehicle
+        Supplies l [m].
+
+    Returns
+    -------
+    (..., 2) array
+        x_Q [m].
+    """
     x = _check_last("x", x, N_X)
     l = np.asarray(vehicle.cable_length)[..., None]
     return x[..., XL:ZL + 1] - l * cable_direction(x[..., PHI_L])
 
 
 def quad_velocity(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """v_Q = v_L - l pdot with pdot = phidot_L [cos phi_L, sin phi_L], shape (..., 2)."""
+    """v_Q = v_L - l pdot with pdot = phidot_L [cos phi_L, sin phi_L], shape (..., 2).
+
+    Parameters
+    ----------
+    x : (..., 8) array
+        Taut state.
+    vehicle : Vehicle
+        Supplies l [m].
+
+    Returns
+    -------
+    (..., 2) array
+        v_Q [m/s].
+    """
     x = _check_last("x", x, N_X)
     l = np.asarray(vehicle.cable_length)
     w = l * x[..., DPHI_L]
@@ -127,7 +179,20 @@ def quad_velocity(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
 
 def energy(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Total mechanical energy T + U of the taut system, paper (2)-(3) [J]."""
+    """Total mechanical energy T + U of the taut system, paper (2)-(3) [J].
+
+    Parameters
+    ----------
+    x : (..., 8) array
+        Taut state.
+    vehicle : Vehicle
+        m_Q, m_L [kg], l [m], planar J_Q [kg m^2], g [m/s^2].
+
+    Returns
+    -------
+    (...) array
+        Kinetic plus potential energy [J] (zero potential at z = 0).
+    """
     x = _check_last("x", x, N_X)
     mq, ml, g = vehicle.quad_mass, vehicle.load_mass, vehicle.gravity
     vq = quad_velocity(x, vehicle)
@@ -138,7 +203,22 @@ def energy(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
 
 def input_power(x: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Power of the inputs, f (R e3 . v_Q) + M phidot_Q [W]; equals d(energy)/dt."""
+    """Power of the inputs, f (R e3 . v_Q) + M phidot_Q [W]; equals d(energy)/dt.
+
+    Parameters
+    ----------
+    x : (..., 8) array
+        Taut state.
+    u : (..., 2) array
+        Input [f, M] ([N], [N m]).
+    vehicle : Vehicle
+        Supplies l [m].
+
+    Returns
+    -------
+    (...) array
+        Power [W].
+    """
     x = _check_last("x", x, N_X)
     u = _check_last("u", u, N_U)
     vq = quad_velocity(x, vehicle)
@@ -149,7 +229,22 @@ def input_power(x: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 # --------------------------------------------------------------------------- slack mode
 
 def rhs_slack(xs: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Zero-tension dynamics, paper (11)-(16) in the plane: load in free fall, free quadrotor."""
+    """Zero-tension dynamics, paper (11)-(16) in the plane: load in free fall, free quadrotor.
+
+    Parameters
+    ----------
+    xs : (..., 10) array
+        Slack state.
+    u : (..., 2) array
+        Input [f, M] ([N], [N m]).
+    vehicle : Vehicle
+        m_Q [kg], planar J_Q [kg m^2], g [m/s^2].
+
+    Returns
+    -------
+    (..., 10) array
+        Time derivative of the slack state.
+    """
     xs = _check_last("xs", xs, N_XS)
     u = _check_last("u", u, N_U)
     mq, g, J = vehicle.quad_mass, vehicle.gravity, vehicle.planar_inertia
@@ -166,7 +261,20 @@ def rhs_slack(xs: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
 
 def energy_slack(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Total mechanical energy in the slack mode [J]."""
+    """Total mechanical energy in the slack mode [J].
+
+    Parameters
+    ----------
+    xs : (..., 10) array
+        Slack state.
+    vehicle : Vehicle
+        m_Q, m_L [kg], planar J_Q [kg m^2], g [m/s^2].
+
+    Returns
+    -------
+    (...) array
+        Kinetic plus potential energy [J].
+    """
     xs = _check_last("xs", xs, N_XS)
     mq, ml, g = vehicle.quad_mass, vehicle.load_mass, vehicle.gravity
     kin = 0.5 * ml * (xs[..., S_VXL] ** 2 + xs[..., S_VZL] ** 2)
@@ -176,7 +284,22 @@ def energy_slack(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
 
 def input_power_slack(xs: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Input power in the slack mode, f (R e3 . v_Q) + M phidot_Q [W]."""
+    """Input power in the slack mode, f (R e3 . v_Q) + M phidot_Q [W].
+
+    Parameters
+    ----------
+    xs : (..., 10) array
+        Slack state.
+    u : (..., 2) array
+        Input [f, M] ([N], [N m]).
+    vehicle : Vehicle
+        Unused (kept for the signature shared with :func:`input_power`).
+
+    Returns
+    -------
+    (...) array
+        Power [W].
+    """
     xs = _check_last("xs", xs, N_XS)
     u = _check_last("u", u, N_U)
     phi_q = xs[..., S_PHI_Q]
@@ -184,7 +307,20 @@ def input_power_slack(xs: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.nda
 
 
 def taut_to_slack(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Transition map Delta_1 (taut -> slack): a change of coordinates, no jump in velocity."""
+    """Transition map Delta_1 (taut -> slack): a change of coordinates, no jump in velocity.
+
+    Parameters
+    ----------
+    x : (..., 8) array
+        Taut state.
+    vehicle : Vehicle
+        Supplies l [m].
+
+    Returns
+    -------
+    (..., 10) array
+        The same configuration and velocities in slack coordinates.
+    """
     x = _check_last("x", x, N_X)
     xq, vq = quad_position(x, vehicle), quad_velocity(x, vehicle)
     xs = np.empty(x.shape[:-1] + (N_XS,))
@@ -204,14 +340,40 @@ def _relative(xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def cable_gap(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """|x_L - x_Q| - l [m]: the slack -> taut guard (zero at re-tension)."""
+    """|x_L - x_Q| - l [m]: the slack -> taut guard (zero at re-tension).
+
+    Parameters
+    ----------
+    xs : (..., 10) array
+        Slack state.
+    vehicle : Vehicle
+        Supplies l [m].
+
+    Returns
+    -------
+    (...) array
+        The gap [m]; negative while slack.
+    """
     xs = _check_last("xs", xs, N_XS)
     r, _ = _relative(xs)
     return np.sqrt(np.sum(r * r, axis=-1)) - vehicle.cable_length
 
 
 def separation_rate(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """d/dt |x_L - x_Q| [m/s]: positive while the load moves away from the quadrotor."""
+    """d/dt |x_L - x_Q| [m/s]: positive while the load moves away from the quadrotor.
+
+    Parameters
+    ----------
+    xs : (..., 10) array
+        Slack state (x_L != x_Q).
+    vehicle : Vehicle
+        Unused (kept for the guard signature).
+
+    Returns
+    -------
+    (...) array
+        The rate [m/s].
+    """
     xs = _check_last("xs", xs, N_XS)
     r, v = _relative(xs)
     return np.sum(r * v, axis=-1) / np.sqrt(np.sum(r * r, axis=-1))
@@ -225,9 +387,23 @@ def impact(xs: np.ndarray, vehicle: Vehicle, restitution: float = 0.0) -> np.nda
 
     Parameters
     ----------
+    xs : (..., 10) array
+        Slack state at the guard |x_L - x_Q| = l.
+    vehicle : Vehicle
+        m_Q, m_L [kg].
     restitution : float
         Coefficient of restitution e in [0, 1]; 0 (default) is a perfectly inelastic jerk
         after which the cable stays taut.
+
+    Returns
+    -------
+    (..., 10) array
+        The slack state with the velocities after the impulse.
+
+    Raises
+    ------
+    ConfigError
+        ``restitution`` outside [0, 1] or ``xs`` of the wrong shape.
     """
     xs = _check_last("xs", xs, N_XS)
     e = check_restitution(restitution)
@@ -245,6 +421,18 @@ def slack_to_taut(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     phi_L = atan2(n_x, -n_z) and phidot_L = (n x (v_L - v_Q)) / l use only the velocity
     component normal to the cable (so v_Q = v_L - l pdot is reproduced exactly when that is
     all there is); apply :func:`impact` first so the radial one is zero.
+
+    Parameters
+    ----------
+    xs : (..., 10) array
+        Slack state on (or near) the sphere |x_L - x_Q| = l.
+    vehicle : Vehicle
+        Supplies l [m].
+
+    Returns
+    -------
+    (..., 8) array
+        Taut state.
     """
     xs = _check_last("xs", xs, N_XS)
     r, v = _relative(xs)

@@ -125,7 +125,18 @@ def _broadcast(vehicle_parts: tuple, *named: tuple) -> tuple:
 # --------------------------------------------------------------------------- SO(3) helpers
 
 def hat(v: np.ndarray) -> np.ndarray:
-    """Hat map R^3 -> so(3), hat(a) b = a x b; shape (..., 3) -> (..., 3, 3)."""
+    """Hat map R^3 -> so(3), hat(a) b = a x b; shape (..., 3) -> (..., 3, 3).
+
+    Parameters
+    ----------
+    v : (..., 3) array
+        The vector a.
+
+    Returns
+    -------
+    (..., 3, 3) array
+        The skew-symmetric matrix hat(a).
+    """
     v = _check_last("v", v, 3)
     z = np.zeros_like(v[..., 0])
     a, b, c = v[..., 0], v[..., 1], v[..., 2]
@@ -139,6 +150,21 @@ def project_rotation(R: np.ndarray) -> np.ndarray:
     sits on the smallest singular value, so a reflection maps to the closest rotation. Inputs
     already within 1e-3 of SO(3) (every integrator step) take a Newton-Schulz fast path with
     the same limit.
+
+    Parameters
+    ----------
+    R : (..., 3, 3) array
+        Matrices to project.
+
+    Returns
+    -------
+    (..., 3, 3) array
+        The nearest rotations.
+
+    Raises
+    ------
+    ConfigError
+        ``R`` is not of shape (..., 3, 3).
     """
     R = np.asarray(R, dtype=float)
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
@@ -240,6 +266,20 @@ def tension(x: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
     T = m_L / (m_Q + m_L) * (-p . f R e3 + m_Q L |pdot|^2), from (22)-(24): (24) gives
     m_L(vdot_L + g e3) = -T p, and (6) gives the p-component of vdot_L + g e3.
+
+    Parameters
+    ----------
+    x : (..., 24) array
+        Taut state.
+    u : (..., 4) array
+        Input [f, M_1, M_2, M_3] ([N], [N m]).
+    vehicle : Vehicle
+        m_Q, m_L [kg], L [m]; fields may be (B,) arrays.
+
+    Returns
+    -------
+    (...) array
+        T [N]; negative values mean the taut model would need a compressive cable force.
     """
     x = _check_last("x", x, N_X)
     u = _check_last("u", u, N_U)
@@ -252,7 +292,20 @@ def tension(x: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
 
 def quad_position(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """x_Q = x_L - L p (paper (1)) [m], shape (..., 3)."""
+    """x_Q = x_L - L p (paper (1)) [m], shape (..., 3).
+
+    Parameters
+    ----------
+    x : (..., 24) array
+        Taut state.
+    vehicle : Vehicle
+        Supplies L [m].
+
+    Returns
+    -------
+    (..., 3) array
+        x_Q [m].
+    """
     x = _check_last("x", x, N_X)
     parts = _vehicle(vehicle)
     _, (x,) = _broadcast(parts, ("x", x))
@@ -260,7 +313,20 @@ def quad_position(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
 
 def quad_velocity(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """v_Q = v_L - L pdot with pdot = omega x p (derivative of (1), (7)) [m/s], shape (..., 3)."""
+    """v_Q = v_L - L pdot with pdot = omega x p (derivative of (1), (7)) [m/s], shape (..., 3).
+
+    Parameters
+    ----------
+    x : (..., 24) array
+        Taut state.
+    vehicle : Vehicle
+        Supplies L [m].
+
+    Returns
+    -------
+    (..., 3) array
+        v_Q [m/s].
+    """
     x = _check_last("x", x, N_X)
     parts = _vehicle(vehicle)
     _, (x,) = _broadcast(parts, ("x", x))
@@ -272,7 +338,20 @@ def _rot_energy(Om: np.ndarray, J: np.ndarray) -> np.ndarray:
 
 
 def energy(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Total mechanical energy T + U of the taut system, paper (2)-(3) [J], shape (...,)."""
+    """Total mechanical energy T + U of the taut system, paper (2)-(3) [J], shape (...,).
+
+    Parameters
+    ----------
+    x : (..., 24) array
+        Taut state.
+    vehicle : Vehicle
+        m_Q, m_L [kg], L [m], g [m/s^2], J [kg m^2].
+
+    Returns
+    -------
+    (...) array
+        Kinetic plus potential energy [J] (zero potential at z = 0).
+    """
     x = _check_last("x", x, N_X)
     mq, ml, l, g, J = _vehicle(vehicle)
     vq = quad_velocity(x, vehicle)
@@ -286,6 +365,20 @@ def input_power(x: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """Power of the inputs, f (R e3 . v_Q) + M . Omega [W]; equals d(energy)/dt along (5)-(10).
 
     The cable force does no net work: T p . (v_Q - v_L) = -T L p . pdot = 0.
+
+    Parameters
+    ----------
+    x : (..., 24) array
+        Taut state.
+    u : (..., 4) array
+        Input [f, M_1, M_2, M_3] ([N], [N m]).
+    vehicle : Vehicle
+        Supplies L [m].
+
+    Returns
+    -------
+    (...) array
+        Power [W].
     """
     x = _check_last("x", x, N_X)
     u = _check_last("u", u, N_U)
@@ -327,7 +420,20 @@ def rhs_slack(xs: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
 
 def energy_slack(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Total mechanical energy in the slack mode [J], shape (...,)."""
+    """Total mechanical energy in the slack mode [J], shape (...,).
+
+    Parameters
+    ----------
+    xs : (..., 24) array
+        Slack state.
+    vehicle : Vehicle
+        m_Q, m_L [kg], g [m/s^2], J [kg m^2].
+
+    Returns
+    -------
+    (...) array
+        Kinetic plus potential energy [J].
+    """
     xs = _check_last("xs", xs, N_XS)
     mq, ml, l, g, J = _vehicle(vehicle)
     vl, vq = xs[..., IS_V_L], xs[..., IS_V_Q]
@@ -336,7 +442,22 @@ def energy_slack(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
 
 def input_power_slack(xs: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Input power in the slack mode, f (R e3 . v_Q) + M . Omega [W]."""
+    """Input power in the slack mode, f (R e3 . v_Q) + M . Omega [W].
+
+    Parameters
+    ----------
+    xs : (..., 24) array
+        Slack state.
+    u : (..., 4) array
+        Input [f, M_1, M_2, M_3] ([N], [N m]).
+    vehicle : Vehicle
+        Unused (kept for the signature shared with :func:`input_power`).
+
+    Returns
+    -------
+    (...) array
+        Power [W].
+    """
     xs = _check_last("xs", xs, N_XS)
     u = _check_last("u", u, N_U)
     return (u[..., 0] * _dot(_rot(xs, IS_R)[..., :, 2], xs[..., IS_V_Q])
@@ -346,7 +467,20 @@ def input_power_slack(xs: np.ndarray, u: np.ndarray, vehicle: Vehicle) -> np.nda
 # --------------------------------------------------------------------------- mode transitions
 
 def taut_to_slack(x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Transition map Delta_1 (taut -> slack): a change of coordinates, no jump in velocity."""
+    """Transition map Delta_1 (taut -> slack): a change of coordinates, no jump in velocity.
+
+    Parameters
+    ----------
+    x : (..., 24) array
+        Taut state.
+    vehicle : Vehicle
+        Supplies L [m].
+
+    Returns
+    -------
+    (..., 24) array
+        The slack state with the same positions, velocities and attitude.
+    """
     x = _check_last("x", x, N_X)
     xq, vq = quad_position(x, vehicle), quad_velocity(x, vehicle)
     batch = np.broadcast_shapes(x.shape[:-1], xq.shape[:-1])
@@ -369,6 +503,18 @@ def slack_to_taut(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     slack v_Q up to its radial component, which :func:`impact` with e = 0 has removed.
     x_L, v_L, R and Omega are copied; the taut x_Q = x_L - L p equals the slack one on the
     guard |r| = L. Undefined (NaN) at r = 0.
+
+    Parameters
+    ----------
+    xs : (..., 24) array
+        Slack state, on the guard |x_L - x_Q| = L after :func:`impact`.
+    vehicle : Vehicle
+        Supplies L [m].
+
+    Returns
+    -------
+    (..., 24) array
+        Taut state.
     """
     xs = _check_last("xs", xs, N_XS)
     parts = _vehicle(vehicle)
@@ -386,7 +532,20 @@ def slack_to_taut(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
 
 
 def cable_gap(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """|x_L - x_Q| - L [m]: the slack -> taut guard (zero at re-tension), shape (...,)."""
+    """|x_L - x_Q| - L [m]: the slack -> taut guard (zero at re-tension), shape (...,).
+
+    Parameters
+    ----------
+    xs : (..., 24) array
+        Slack state.
+    vehicle : Vehicle
+        Supplies L [m].
+
+    Returns
+    -------
+    (...) array
+        The gap [m]; negative while slack.
+    """
     xs = _check_last("xs", xs, N_XS)
     parts = _vehicle(vehicle)
     _, (xs,) = _broadcast(parts, ("xs", xs))
@@ -398,6 +557,18 @@ def separation_rate(xs: np.ndarray, vehicle: Vehicle) -> np.ndarray:
     """s = d/dt |x_L - x_Q| [m/s]: positive while the load moves away from the quadrotor.
 
     ``vehicle`` is only type-checked (kept for the same signature as the other guards).
+
+    Parameters
+    ----------
+    xs : (..., 24) array
+        Slack state (x_L != x_Q).
+    vehicle : Vehicle
+        Only type-checked.
+
+    Returns
+    -------
+    (...) array
+        s [m/s].
     """
     xs = _check_last("xs", xs, N_XS)
     _vehicle(vehicle)
@@ -447,6 +618,16 @@ def project(x: np.ndarray) -> np.ndarray:
 
     omega loses its component along p, which leaves pdot = omega x p unchanged; R goes to its
     nearest rotation (:func:`project_rotation`). Other entries are copied.
+
+    Parameters
+    ----------
+    x : (..., 24) array
+        Taut state, possibly off the constraint set after an integrator step.
+
+    Returns
+    -------
+    (..., 24) array
+        The projected state.
     """
     x = _check_last("x", x, N_X)
     out = np.array(x, dtype=float)
@@ -459,7 +640,18 @@ def project(x: np.ndarray) -> np.ndarray:
 
 
 def project_slack(xs: np.ndarray) -> np.ndarray:
-    """Project the attitude of a slack state onto SO(3); other entries are copied."""
+    """Project the attitude of a slack state onto SO(3); other entries are copied.
+
+    Parameters
+    ----------
+    xs : (..., 24) array
+        Slack state.
+
+    Returns
+    -------
+    (..., 24) array
+        The state with R replaced by its nearest rotation.
+    """
     xs = _check_last("xs", xs, N_XS)
     out = np.array(xs, dtype=float)
     out[..., IS_R] = project_rotation(_rot(xs, IS_R)).reshape(xs.shape[:-1] + (9,))
@@ -497,7 +689,24 @@ def step(x: np.ndarray, u_fn: UFn, t: float, h: float, vehicle: Vehicle) -> np.n
 
 
 def step_slack(xs: np.ndarray, u_fn: UFn, t: float, h: float, vehicle: Vehicle) -> np.ndarray:
-    """One RK4 step of the slack model (11)-(16), followed by :func:`project_slack`."""
+    """One RK4 step of the slack model (11)-(16), followed by :func:`project_slack`.
+
+    Parameters
+    ----------
+    xs : (..., 24) array
+        Slack state at time t.
+    u_fn : callable
+        ``u_fn(t, xs) -> (..., 4)`` input, called at the four RK4 stage times and states.
+    t, h : float or array broadcasting against the batch
+        Time and step size [s].
+    vehicle : Vehicle
+        The plant.
+
+    Returns
+    -------
+    (..., 24) array
+        Projected slack state at t + h.
+    """
     xs = _check_last("xs", xs, N_XS)
     return _rk4(rhs_slack, project_slack, xs, u_fn, t, h, vehicle)
 
@@ -535,7 +744,24 @@ def integrate(x0: np.ndarray, u_fn: UFn, t_grid: np.ndarray, vehicle: Vehicle) -
 
 
 def integrate_slack(xs0: np.ndarray, u_fn: UFn, t_grid: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Slack states at every time of ``t_grid`` by :func:`step_slack`; shape (..., T, 24)."""
+    """Slack states at every time of ``t_grid`` by :func:`step_slack`; shape (..., T, 24).
+
+    Parameters
+    ----------
+    xs0 : (..., 24) array
+        Initial slack state at ``t_grid[0]``.
+    u_fn : callable
+        ``u_fn(t, xs) -> (..., 4)``.
+    t_grid : (T,) array
+        Strictly increasing times [s].
+    vehicle : Vehicle
+        The plant.
+
+    Returns
+    -------
+    (..., T, 24) array
+        The slack trajectory.
+    """
     return _integrate(step_slack, "xs0", N_XS, xs0, u_fn, t_grid, vehicle)
 
 
@@ -562,6 +788,18 @@ def from_planar(x_planar: np.ndarray, vehicle: Vehicle | None = None) -> np.ndar
 
     Plane (x, z) -> 3D (y, z); p = (0, sin phi_L, -cos phi_L); omega = phidot_L e1;
     R = Rx(phi_Q); Omega = phidot_Q e1. ``vehicle`` is unused (accepted for symmetry).
+
+    Parameters
+    ----------
+    x_planar : (..., 8) array
+        Planar taut state.
+    vehicle : Vehicle, optional
+        Unused.
+
+    Returns
+    -------
+    (..., 24) array
+        The 3D taut state.
     """
     xp = _check_last("x_planar", x_planar, planar.N_X)
     x = np.empty(xp.shape[:-1] + (N_X,))
@@ -580,6 +818,16 @@ def to_planar(x3d: np.ndarray) -> np.ndarray:
 
     phi_L = atan2(p_y, -p_z), phi_Q = atan2(R_32, R_22) (angles in (-pi, pi]);
     phidot_L = omega_x, phidot_Q = Omega_x. Inverse of :func:`from_planar` on planar states.
+
+    Parameters
+    ----------
+    x3d : (..., 24) array
+        3D taut state.
+
+    Returns
+    -------
+    (..., 8) array
+        Planar taut state.
     """
     x = _check_last("x3d", x3d, N_X)
     xp = np.empty(x.shape[:-1] + (planar.N_X,))
@@ -593,7 +841,20 @@ def to_planar(x3d: np.ndarray) -> np.ndarray:
 
 
 def from_planar_slack(xs_planar: np.ndarray, vehicle: Vehicle | None = None) -> np.ndarray:
-    """Embed a planar slack state in the 3D slack chart; shape (..., 10) -> (..., 24)."""
+    """Embed a planar slack state in the 3D slack chart; shape (..., 10) -> (..., 24).
+
+    Parameters
+    ----------
+    xs_planar : (..., 10) array
+        Planar slack state.
+    vehicle : Vehicle, optional
+        Unused (accepted for symmetry with :func:`from_planar`).
+
+    Returns
+    -------
+    (..., 24) array
+        The 3D slack state.
+    """
     xp = _check_last("xs_planar", xs_planar, planar.N_XS)
     xs = np.empty(xp.shape[:-1] + (N_XS,))
     xs[..., IS_X_L] = _yz(xp[..., planar.S_XL], xp[..., planar.S_ZL])
@@ -606,7 +867,18 @@ def from_planar_slack(xs_planar: np.ndarray, vehicle: Vehicle | None = None) -> 
 
 
 def to_planar_slack(xs3d: np.ndarray) -> np.ndarray:
-    """Planar slack state of a 3D slack state in the (y, z) plane; shape (..., 24) -> (..., 10)."""
+    """Planar slack state of a 3D slack state in the (y, z) plane; shape (..., 24) -> (..., 10).
+
+    Parameters
+    ----------
+    xs3d : (..., 24) array
+        3D slack state.
+
+    Returns
+    -------
+    (..., 10) array
+        Planar slack state; out-of-plane parts are dropped.
+    """
     xs = _check_last("xs3d", xs3d, N_XS)
     xp = np.empty(xs.shape[:-1] + (planar.N_XS,))
     for (iy, iz), sl in (((planar.S_XL, planar.S_ZL), IS_X_L), ((planar.S_VXL, planar.S_VZL), IS_V_L),
@@ -618,7 +890,18 @@ def to_planar_slack(xs3d: np.ndarray) -> np.ndarray:
 
 
 def from_planar_input(u_planar: np.ndarray) -> np.ndarray:
-    """Planar input [f, M] -> 3D input [f, M, 0, 0] (roll moment about the 3D x axis)."""
+    """Planar input [f, M] -> 3D input [f, M, 0, 0] (roll moment about the 3D x axis).
+
+    Parameters
+    ----------
+    u_planar : (..., 2) array
+        Planar input [f, M] ([N], [N m]).
+
+    Returns
+    -------
+    (..., 4) array
+        3D input.
+    """
     up = _check_last("u_planar", u_planar, planar.N_U)
     u = np.zeros(up.shape[:-1] + (N_U,))
     u[..., :2] = up
@@ -626,6 +909,17 @@ def from_planar_input(u_planar: np.ndarray) -> np.ndarray:
 
 
 def to_planar_input(u3d: np.ndarray) -> np.ndarray:
-    """3D input [f, M1, M2, M3] -> planar input [f, M1]."""
+    """3D input [f, M1, M2, M3] -> planar input [f, M1].
+
+    Parameters
+    ----------
+    u3d : (..., 4) array
+        3D input [f, M_1, M_2, M_3].
+
+    Returns
+    -------
+    (..., 2) array
+        Planar input [f, M_1].
+    """
     u = _check_last("u3d", u3d, N_U)
     return np.array(u[..., :2], dtype=float)
