@@ -52,6 +52,11 @@ def as_jet(name: str, a: object, *, rank: int, min_order: int, dim: int | tuple 
     dim : int or tuple, optional
         Required core shape (``d`` for a vector jet).
 
+    Returns
+    -------
+    ndarray
+        ``a`` as a float64 array (same shape).
+
     Raises
     ------
     ConfigError
@@ -75,7 +80,20 @@ def as_jet(name: str, a: object, *, rank: int, min_order: int, dim: int | tuple 
 
 
 def order(a: np.ndarray, rank: int = 0) -> int:
-    """K, the highest derivative held by a jet of the given rank."""
+    """K, the highest derivative held by a jet of the given rank.
+
+    Parameters
+    ----------
+    a : ndarray
+        A jet.
+    rank : int
+        0 scalar, 1 vector, 2 matrix jet (default 0).
+
+    Returns
+    -------
+    int
+        K.
+    """
     return a.shape[a.ndim - rank - 1] - 1
 
 
@@ -83,6 +101,18 @@ def constant(value: object, K: int) -> np.ndarray:
     """Jet of a time-constant quantity: ``value`` at order 0, zeros above.
 
     ``value`` of shape ``core`` gives a jet of shape ``(K+1, *core)``.
+
+    Parameters
+    ----------
+    value : array_like, shape core
+        The quantity.
+    K : int
+        Highest derivative order.
+
+    Returns
+    -------
+    (K+1, *core) array
+        The jet.
     """
     v = np.asarray(value, dtype=float)
     out = np.zeros((K + 1,) + v.shape)
@@ -91,7 +121,20 @@ def constant(value: object, K: int) -> np.ndarray:
 
 
 def variable(t: object, K: int) -> np.ndarray:
-    """Scalar jet of the identity map: ``[t, 1, 0, ..., 0]``, shape ``(..., K+1)``."""
+    """Scalar jet of the identity map: ``[t, 1, 0, ..., 0]``, shape ``(..., K+1)``.
+
+    Parameters
+    ----------
+    t : array_like
+        Times [s], any shape.
+    K : int
+        Highest derivative order.
+
+    Returns
+    -------
+    (..., K+1) array
+        The scalar jet of t.
+    """
     t = np.asarray(t, dtype=float)
     out = np.zeros(t.shape + (K + 1,))
     out[..., 0] = t
@@ -101,7 +144,22 @@ def variable(t: object, K: int) -> np.ndarray:
 
 
 def diff(a: np.ndarray, n: int = 1, *, rank: int = 0) -> np.ndarray:
-    """Jet of the n-th time derivative: drops the first n orders (order K - n)."""
+    """Jet of the n-th time derivative: drops the first n orders (order K - n).
+
+    Parameters
+    ----------
+    a : ndarray
+        A jet of order K.
+    n : int
+        Number of derivatives to take (default 1).
+    rank : int
+        0 scalar, 1 vector, 2 matrix jet (default 0).
+
+    Returns
+    -------
+    ndarray
+        The jet of the n-th derivative, order K - n (a view).
+    """
     idx = (Ellipsis, slice(n, None)) + (slice(None),) * rank
     return a[idx]
 
@@ -121,17 +179,52 @@ def _leibniz(a: np.ndarray, b: np.ndarray, op: Callable, ra: int, rb: int, rout:
 
 
 def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Product of two scalar jets (Leibniz rule)."""
+    """Product of two scalar jets (Leibniz rule).
+
+    Parameters
+    ----------
+    a, b : (..., K+1) array
+        Scalar jets (batch shapes broadcast).
+
+    Returns
+    -------
+    (..., K+1) array
+        The product, of the smaller order.
+    """
     return _leibniz(a, b, np.multiply, 0, 0, 0)
 
 
 def scale(s: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Scalar jet ``s`` (..., K+1) times vector jet ``v`` (..., K+1, d)."""
+    """Scalar jet ``s`` (..., K+1) times vector jet ``v`` (..., K+1, d).
+
+    Parameters
+    ----------
+    s : (..., K+1) array
+        Scalar jet.
+    v : (..., K+1, d) array
+        Vector jet.
+
+    Returns
+    -------
+    (..., K+1, d) array
+        The product s v.
+    """
     return _leibniz(s, v, lambda x, y: x[..., None] * y, 0, 1, 1)
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Inner product of two vector jets, a scalar jet."""
+    """Inner product of two vector jets, a scalar jet.
+
+    Parameters
+    ----------
+    a, b : (..., K+1, d) array
+        Vector jets.
+
+    Returns
+    -------
+    (..., K+1) array
+        a . b.
+    """
     return _leibniz(a, b, lambda x, y: np.sum(x * y, axis=-1), 1, 1, 0)
 
 
@@ -142,32 +235,102 @@ def _cross3(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of two 3-vector jets."""
+    """Cross product of two 3-vector jets.
+
+    Parameters
+    ----------
+    a, b : (..., K+1, 3) array
+        3-vector jets.
+
+    Returns
+    -------
+    (..., K+1, 3) array
+        a x b.
+    """
     return _leibniz(a, b, _cross3, 1, 1, 1)
 
 
 def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Planar cross product ``a_x b_y - a_y b_x`` of two 2-vector jets, a scalar jet."""
+    """Planar cross product ``a_x b_y - a_y b_x`` of two 2-vector jets, a scalar jet.
+
+    Parameters
+    ----------
+    a, b : (..., K+1, 2) array
+        2-vector jets.
+
+    Returns
+    -------
+    (..., K+1) array
+        a_x b_y - a_y b_x.
+    """
     return _leibniz(a, b, lambda x, y: x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0], 1, 1, 0)
 
 
 def matmul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Product of two matrix jets (..., K+1, n, m) @ (..., K+1, m, k)."""
+    """Product of two matrix jets (..., K+1, n, m) @ (..., K+1, m, k).
+
+    Parameters
+    ----------
+    A : (..., K+1, n, m) array
+        Matrix jet.
+    B : (..., K+1, m, k) array
+        Matrix jet.
+
+    Returns
+    -------
+    (..., K+1, n, k) array
+        A B.
+    """
     return _leibniz(A, B, np.matmul, 2, 2, 2)
 
 
 def matvec(A: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Matrix jet (..., K+1, n, m) times vector jet (..., K+1, m)."""
+    """Matrix jet (..., K+1, n, m) times vector jet (..., K+1, m).
+
+    Parameters
+    ----------
+    A : (..., K+1, n, m) array
+        Matrix jet.
+    v : (..., K+1, m) array
+        Vector jet.
+
+    Returns
+    -------
+    (..., K+1, n) array
+        A v.
+    """
     return _leibniz(A, v, lambda x, y: np.einsum("...ij,...j->...i", x, y), 2, 1, 1)
 
 
 def transpose(A: np.ndarray) -> np.ndarray:
-    """Transpose of a matrix jet."""
+    """Transpose of a matrix jet.
+
+    Parameters
+    ----------
+    A : (..., K+1, n, m) array
+        Matrix jet.
+
+    Returns
+    -------
+    (..., K+1, m, n) array
+        A^T (a view).
+    """
     return np.swapaxes(A, -1, -2)
 
 
 def reciprocal(a: np.ndarray) -> np.ndarray:
-    """1 / a for a scalar jet, from a * b = 1: b_n = -(1/a_0) sum_{k>=1} C(n,k) a_k b_{n-k}."""
+    """1 / a for a scalar jet, from a * b = 1: b_n = -(1/a_0) sum_{k>=1} C(n,k) a_k b_{n-k}.
+
+    Parameters
+    ----------
+    a : (..., K+1) array
+        Scalar jet with a_0 != 0 (not checked).
+
+    Returns
+    -------
+    (..., K+1) array
+        1 / a.
+    """
     K = a.shape[-1] - 1
     b = np.empty_like(a)
     b[..., 0] = 1.0 / a[..., 0]
@@ -180,12 +343,34 @@ def reciprocal(a: np.ndarray) -> np.ndarray:
 
 
 def div(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a / b for scalar jets."""
+    """a / b for scalar jets.
+
+    Parameters
+    ----------
+    a, b : (..., K+1) array
+        Scalar jets, b_0 != 0 (not checked).
+
+    Returns
+    -------
+    (..., K+1) array
+        a / b.
+    """
     return mul(a, reciprocal(b))
 
 
 def sqrt(a: np.ndarray) -> np.ndarray:
-    """sqrt(a) for a scalar jet, from b^2 = a: 2 b_0 b_n = a_n - sum_{0<k<n} C(n,k) b_k b_{n-k}."""
+    """sqrt(a) for a scalar jet, from b^2 = a: 2 b_0 b_n = a_n - sum_{0<k<n} C(n,k) b_k b_{n-k}.
+
+    Parameters
+    ----------
+    a : (..., K+1) array
+        Scalar jet with a_0 > 0 (not checked).
+
+    Returns
+    -------
+    (..., K+1) array
+        sqrt(a).
+    """
     K = a.shape[-1] - 1
     b = np.empty_like(a)
     b[..., 0] = np.sqrt(a[..., 0])
@@ -199,17 +384,50 @@ def sqrt(a: np.ndarray) -> np.ndarray:
 
 
 def norm(v: np.ndarray) -> np.ndarray:
-    """Euclidean norm |v| of a vector jet, a scalar jet."""
+    """Euclidean norm |v| of a vector jet, a scalar jet.
+
+    Parameters
+    ----------
+    v : (..., K+1, d) array
+        Vector jet, v_0 != 0 (not checked).
+
+    Returns
+    -------
+    (..., K+1) array
+        |v|.
+    """
     return sqrt(dot(v, v))
 
 
 def normalise(v: np.ndarray) -> np.ndarray:
-    """v / |v| for a vector jet."""
+    """v / |v| for a vector jet.
+
+    Parameters
+    ----------
+    v : (..., K+1, d) array
+        Vector jet, v_0 != 0 (not checked).
+
+    Returns
+    -------
+    (..., K+1, d) array
+        The unit-vector jet.
+    """
     return scale(reciprocal(norm(v)), v)
 
 
 def sin_cos(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(sin u, cos u) for a scalar jet, from s' = c u' and c' = -s u' (Leibniz on the products)."""
+    """(sin u, cos u) for a scalar jet, from s' = c u' and c' = -s u' (Leibniz on the products).
+
+    Parameters
+    ----------
+    u : (..., K+1) array
+        Scalar jet (an angle [rad]).
+
+    Returns
+    -------
+    sin, cos : (..., K+1) arrays
+        The jets of sin u and cos u.
+    """
     K = u.shape[-1] - 1
     s = np.empty_like(u)
     c = np.empty_like(u)
@@ -229,12 +447,34 @@ def sin_cos(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sin(u: np.ndarray) -> np.ndarray:
-    """sin u for a scalar jet."""
+    """sin u for a scalar jet.
+
+    Parameters
+    ----------
+    u : (..., K+1) array
+        Scalar jet (an angle [rad]).
+
+    Returns
+    -------
+    (..., K+1) array
+        sin u.
+    """
     return sin_cos(u)[0]
 
 
 def cos(u: np.ndarray) -> np.ndarray:
-    """cos u for a scalar jet."""
+    """cos u for a scalar jet.
+
+    Parameters
+    ----------
+    u : (..., K+1) array
+        Scalar jet (an angle [rad]).
+
+    Returns
+    -------
+    (..., K+1) array
+        cos u.
+    """
     return sin_cos(u)[1]
 
 
@@ -248,6 +488,16 @@ def atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
 
     The rate is theta' = (x y' - y x') / (x^2 + y^2), a jet of order K - 1; the result has
     order K like its operands.
+
+    Parameters
+    ----------
+    y, x : (..., K+1) array
+        Scalar jets, not both zero at order 0 (not checked); the higher order is truncated to the lower.
+
+    Returns
+    -------
+    (..., K+1) array
+        The angle [rad] and its derivatives.
     """
     if x.shape[-1] != y.shape[-1]:
         K = min(x.shape[-1], y.shape[-1])
@@ -261,7 +511,18 @@ def atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 def arcsin(u: np.ndarray) -> np.ndarray:
-    """arcsin u for a scalar jet with |u_0| < 1: the rate is u' / sqrt(1 - u^2)."""
+    """arcsin u for a scalar jet with |u_0| < 1: the rate is u' / sqrt(1 - u^2).
+
+    Parameters
+    ----------
+    u : (..., K+1) array
+        Scalar jet with |u_0| < 1 (not checked).
+
+    Returns
+    -------
+    (..., K+1) array
+        arcsin u [rad] and its derivatives.
+    """
     theta0 = np.arcsin(u[..., 0])
     if u.shape[-1] == 1:
         return theta0[..., None]

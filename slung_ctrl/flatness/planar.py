@@ -248,6 +248,29 @@ def state_and_input(flat: np.ndarray, vehicle: Vehicle, t: np.ndarray | None = N
 
     See :func:`flag` for the arguments and errors; ``x`` is in the order of
     :mod:`slung_ctrl.models.planar`: [x_L, z_L, phi_L, phi_Q, xdot_L, zdot_L, phidot_L, phidot_Q].
+
+    Parameters
+    ----------
+    flat : (..., K+1, 2) array, K >= 6
+        Load position [x_L, z_L] [m] and its time derivatives 0..K.
+    vehicle : Vehicle
+        The plant (fields may be (B,) arrays).
+    t : (...) array, optional
+        Sample times [s], used only in error messages.
+    min_tension : float
+        Smallest accepted tension T [N] (default 0).
+
+    Returns
+    -------
+    x : (..., 8) array
+        Taut state.
+    u : (..., 2) array
+        Input [f, M] ([N], [N m]).
+
+    Raises
+    ------
+    ConfigError, FlatnessError
+        As :func:`flag`.
     """
     fl = flag(flat, vehicle, t=t, min_tension=min_tension)
     return fl.state, fl.input

@@ -228,6 +228,32 @@ def flag(flat: np.ndarray, yaw: np.ndarray, vehicle: Vehicle, *, t: np.ndarray |
 
 def state_and_input(flat: np.ndarray, yaw: np.ndarray, vehicle: Vehicle, t: np.ndarray | None = None, *,
                     min_tension: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Flat outputs -> (state x (..., 24), input u = [f, M] (..., 4)); see :func:`flag`."""
+    """Flat outputs -> (state x (..., 24), input u = [f, M] (..., 4)); see :func:`flag`.
+
+    Parameters
+    ----------
+    flat : (..., K+1, 3) array, K >= 6
+        Load position x_L [m] and its time derivatives 0..K.
+    yaw : (..., J+1) array, J >= 2
+        Yaw psi [rad] and its derivatives.
+    vehicle : Vehicle
+        The plant.
+    t : (...) array, optional
+        Sample times [s], used only in error messages.
+    min_tension : float
+        Smallest accepted tension T [N] (default 0).
+
+    Returns
+    -------
+    x : (..., 24) array
+        Taut state in the order of :mod:`slung_ctrl.models.spatial`.
+    u : (..., 4) array
+        Input [f, M_1, M_2, M_3] ([N], [N m]).
+
+    Raises
+    ------
+    ConfigError, FlatnessError
+        As :func:`flag`.
+    """
     fl = flag(flat, yaw, vehicle, t=t, min_tension=min_tension)
     return fl.state, fl.input
