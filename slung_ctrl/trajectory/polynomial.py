@@ -83,9 +83,17 @@ def monomial_cost_factor(degree: int, order: int) -> np.ndarray:
     exactly. Used by the cvxpy formulation (a sum of squares is better posed than a PSD
     quadratic form) and, in the tests, as an independent check of the Hessian.
 
+    Parameters
+    ----------
+    degree : int
+        n, the polynomial degree.
+    order : int
+        k, the derivative whose squared integral is the cost (44).
+
     Returns
     -------
     (max(n - k + 1, 1), n + 1) array
+        L, with L^T L equal to the monomial Hessian on tau in [0, 1].
     """
     n, k = degree, order
     q = max(n - k + 1, 1)
@@ -105,6 +113,13 @@ def integrated_legendre_basis(degree: int, order: int) -> tuple[np.ndarray, np.n
     Since d^k phi_j / dtau^k = P~_j and integral_0^1 P~_i P~_j = delta_ij / (2j + 1), the
     Hessian in this basis is Q^T H Q = diag(h) with h = (0, ..., 0, 1, 1/3, 1/5, ...). The cvxpy
     formulation uses it: the monomial Hessian's condition number grows like a Hilbert matrix's.
+
+    Parameters
+    ----------
+    degree : int
+        n, the polynomial degree.
+    order : int
+        k, the derivative whose squared integral is the cost (44).
 
     Returns
     -------
@@ -287,6 +302,23 @@ class Problem:
 
     ``cont[q, r]`` marks continuity of derivative r at interior knot q + 1; ``start`` and
     ``end`` are (k - 1, d) with NaN rows free; ``interior`` maps (waypoint, order) -> (d,).
+
+    Attributes
+    ----------
+    W : (N + 1, d) array
+        Waypoints [m].
+    T : (N,) array
+        Segment durations [s].
+    k : int
+        Order of the cost (44).
+    degree : int
+        n, the polynomial degree per segment.
+    cont : (N - 1, n + 1) bool array
+        Continuity mask at the interior knots.
+    start, end : (k - 1, d) arrays
+        Derivatives 1..k-1 at the first and last waypoint; NaN rows are free.
+    interior : dict
+        ``(waypoint index, derivative order) -> (d,) array`` of fixed interior derivatives.
     """
 
     W: np.ndarray
@@ -300,10 +332,25 @@ class Problem:
 
     @property
     def n_unknowns(self) -> int:
+        """Number of polynomial coefficients per axis, N (n + 1).
+        """
         return self.T.size * (self.degree + 1)
 
     def scaled(self, x0: np.ndarray, scale: float) -> "Problem":
-        """The same problem for y = (x - x0) / scale."""
+        """The same problem for y = (x - x0) / scale.
+
+        Parameters
+        ----------
+        x0 : (d,) array
+            Offset [m].
+        scale : float
+            Length scale [m] (> 0).
+
+        Returns
+        -------
+        Problem
+            The problem in the scaled coordinates y.
+        """
         return Problem((self.W - x0) / scale, self.T, self.k, self.degree, self.cont, self.start / scale,
                        self.end / scale, {key: v / scale for key, v in self.interior.items()})
 
@@ -313,6 +360,13 @@ class Problem:
         Rows are scaled for conditioning: derivative r conditions are written for
         d^r/dtau^r / r! (binomial coefficients, not factorials) and continuity rows use the
         geometric-mean duration of the two segments as the time unit.
+
+        Returns
+        -------
+        A : scipy.sparse.csr_matrix, shape (m, N (n + 1))
+            The scaled equality-constraint matrix.
+        B : (m, d) array
+            Right-hand sides, one column per axis.
         """
         W, T, k, n = self.W, self.T, self.k, self.degree
         N, d = T.size, W.shape[1]
@@ -368,7 +422,13 @@ class Problem:
         return A, np.concatenate(rhs, axis=0)
 
     def hessian(self) -> sp.csr_matrix:
-        """Block-diagonal Hessian of (44) on the stacked coefficients, scaled to max entry 1."""
+        """Block-diagonal Hessian of (44) on the stacked coefficients, scaled to max entry 1.
+
+        Returns
+        -------
+        scipy.sparse.csr_matrix, shape (N (n + 1), N (n + 1))
+            The Hessian, blocks weighted by T_s^(1 - 2k) relative to the largest.
+        """
         N, n1 = self.T.size, self.degree + 1
         H0 = monomial_hessian(self.degree, self.k)
         H0 = H0 / np.abs(H0).max()
@@ -385,7 +445,38 @@ class Problem:
 
 def build_problem(W: np.ndarray, T: np.ndarray, k: int, *, degree: int | None, continuity: int | None,
                   start: np.ndarray, end: np.ndarray, interior: dict) -> Problem:
-    """Validate degree / continuity and build the continuity mask (see module docstring)."""
+    """Validate degree / continuity and build the continuity mask (see module docstring).
+
+    Parameters
+    ----------
+    W : (N + 1, d) array
+        Waypoints [m], already validated.
+    T : (N,) array
+        Segment durations [s], already validated.
+    k : int
+        Order of the cost (44).
+    degree : int or None
+        Polynomial degree n >= 2k - 1; None: 2k - 1.
+    continuity : int or None
+        Highest derivative kept continuous at interior knots (k - 1 <= c <= n - 1); None: 1..2k-2
+        except those implied by fixed interior derivatives.
+    start, end : (k - 1, d) arrays
+        Boundary derivatives 1..k-1; NaN rows free.
+    interior : dict
+        ``(waypoint index, derivative order) -> (d,) array`` of fixed interior derivatives.
+
+    Returns
+    -------
+    Problem
+        The validated problem.
+
+    Raises
+    ------
+    ConfigError
+        ``degree`` or ``continuity`` out of range.
+    TrajectoryError
+        More equality conditions than unknowns.
+    """
     n = 2 * k - 1 if degree is None else check_int("degree", degree, 2 * k - 1)
     N = T.size
     cont = np.zeros((max(N - 1, 0), n + 1), dtype=bool)
@@ -415,6 +506,21 @@ def solve_direct(prob: Problem) -> np.ndarray:
     Square case (the default): A c = B alone. Otherwise the KKT system
     [[H, A^T], [A, 0]] [c; lambda] = [0; B]. All axes are right-hand sides of one
     factorisation; one step of iterative refinement reuses it.
+
+    Parameters
+    ----------
+    prob : Problem
+        The equality data (from :func:`build_problem`).
+
+    Returns
+    -------
+    (N, n + 1, d) array
+        Monomial coefficients per segment in normalised time tau.
+
+    Raises
+    ------
+    TrajectoryError
+        The system is singular or the solution fails the backward-error check.
     """
     A, B = prob.constraints()
     nu, d = prob.n_unknowns, B.shape[1]

@@ -55,6 +55,28 @@ def check_box(box: object, n_seg: int, d: int, W: np.ndarray) -> tuple[np.ndarra
 
     A (d,) bound is a global box, an (N, d) bound a corridor per segment. Waypoint j must lie in
     the boxes of both segments that meet there.
+
+    Parameters
+    ----------
+    box : pair of array_like
+        ``(lower, upper)`` position bounds [m], each (d,) or (N, d); -inf/inf for an open side.
+    n_seg : int
+        N, the number of segments.
+    d : int
+        Number of axes.
+    W : (N + 1, d) array
+        Waypoints [m].
+
+    Returns
+    -------
+    lower, upper : (N, d) arrays
+        The bounds per segment [m].
+
+    Raises
+    ------
+    ConfigError
+        Malformed or NaN bounds, lower > upper, or a waypoint outside a box of a segment it
+        belongs to.
     """
     try:
         lo, hi = box  # type: ignore[misc]
@@ -83,7 +105,25 @@ def check_box(box: object, n_seg: int, d: int, W: np.ndarray) -> tuple[np.ndarra
 
 
 def tension_floor(min_tension: object, vehicle: object) -> float:
-    """a_min = -g + T_min / m_L [m/s^2], the floor on zddot_L that guarantees T >= T_min."""
+    """a_min = -g + T_min / m_L [m/s^2], the floor on zddot_L that guarantees T >= T_min.
+
+    Parameters
+    ----------
+    min_tension : float
+        T_min [N] (finite, >= 0).
+    vehicle : Vehicle
+        Scalar m_L [kg] and g [m/s^2].
+
+    Returns
+    -------
+    float
+        a_min [m/s^2].
+
+    Raises
+    ------
+    ConfigError
+        ``vehicle`` is not a scalar Vehicle, or ``min_tension`` is not a finite number >= 0.
+    """
     if not isinstance(vehicle, Vehicle):
         raise ConfigError(f"`vehicle` must be a slung_ctrl.Vehicle when `min_tension` is given, got {vehicle!r}.")
     if np.ndim(vehicle.load_mass) or np.ndim(vehicle.gravity):

@@ -109,6 +109,8 @@ class SinusoidalTrajectory(Evaluable):
         Durations between the waypoints [s]; s = t / sum(durations).
     order : int
         k of (44).
+    method : str
+        How it was computed (default ``"direct"``); informational.
 
     Attributes
     ----------
