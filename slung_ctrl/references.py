@@ -51,7 +51,25 @@ ANGLE_DERIVATIVES = 4
 # --------------------------------------------------------------------------- input checks
 
 def as_times(t: object, name: str = "t") -> np.ndarray:
-    """Times as a finite float64 1-D array ``(T,)`` (a scalar becomes ``(1,)``)."""
+    """Times as a finite float64 1-D array ``(T,)`` (a scalar becomes ``(1,)``).
+
+    Parameters
+    ----------
+    t : array_like
+        Times [s], a scalar or a 1-D array.
+    name : str
+        Argument name for the error message (default ``"t"``).
+
+    Returns
+    -------
+    (T,) array
+        The times.
+
+    Raises
+    ------
+    ConfigError
+        Non-numeric, more than 1-D, or non-finite times.
+    """
     try:
         tt = np.atleast_1d(np.asarray(t, dtype=float))
     except (TypeError, ValueError):
@@ -118,6 +136,13 @@ class FlatReference:
     def feedforward(self, t: object, vehicle: Vehicle):
         """The flat nominal at times t: :func:`slung_ctrl.flatness.planar.flag` of ``flat(t)``.
 
+        Parameters
+        ----------
+        t : array_like
+            Times [s] (scalar or (T,)).
+        vehicle : Vehicle
+            The controller's nominal plant.
+
         Returns
         -------
         PlanarFlag
@@ -134,7 +159,15 @@ class FlatReference:
 
 @dataclass(frozen=True, slots=True)
 class Hover(FlatReference):
-    """Constant load position (all derivatives zero)."""
+    """Constant load position (all derivatives zero).
+
+    Attributes
+    ----------
+    position : (x, z)
+        Load position x_L [m].
+    max_order : int
+        Exact derivatives supplied (6).
+    """
 
     position: tuple[float, float]
     max_order: int = FLAT_DERIVATIVES
@@ -150,6 +183,19 @@ class Sinusoid(FlatReference):
     """x_L,i(t) = center_i + amplitude_i sin(2 pi f t + phase_i), i in {x, z}.
 
     Derivatives in closed form: d^k/dt^k sin(w t + p) = w^k sin(w t + p + k pi / 2).
+
+    Attributes
+    ----------
+    amplitude : (a_x, a_z)
+        Amplitudes [m].
+    frequency_hz : float
+        f [Hz].
+    center : (x, z)
+        Mean position [m].
+    phase : (p_x, p_z)
+        Phases [rad].
+    max_order : int
+        Exact derivatives supplied (6).
     """
 
     amplitude: tuple[float, float]
@@ -174,6 +220,23 @@ class Chirp(FlatReference):
     theta(t) is given in the module docstring (linear or exponential sweep from f0 at t = 0
     to f1 at t = D); the derivatives of sin(theta) come from the exact jet recursion
     s' = c theta', c' = -s theta' (:func:`slung_ctrl.flatness.jets.sin_cos`).
+
+    Attributes
+    ----------
+    amplitude : (a_x, a_z)
+        Amplitudes [m].
+    f0_hz, f1_hz : float
+        Frequency at t = 0 and at t = duration [Hz].
+    duration : float
+        D, the sweep time [s].
+    center : (x, z)
+        Mean position [m].
+    phase : (p_x, p_z)
+        Phases [rad].
+    sweep : str
+        ``"linear"`` or ``"exponential"`` phase law theta(t).
+    max_order : int
+        Exact derivatives supplied (6).
     """
 
     amplitude: tuple[float, float]
@@ -186,7 +249,18 @@ class Chirp(FlatReference):
     max_order: int = FLAT_DERIVATIVES
 
     def phase_jet(self, t: object) -> np.ndarray:
-        """theta(t) and its derivatives 0..6, ``(T, 7)`` [rad / s^k]."""
+        """theta(t) and its derivatives 0..6, ``(T, 7)`` [rad / s^k].
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+
+        Returns
+        -------
+        (T, 7) array
+            theta and its time derivatives 0..6.
+        """
         t = as_times(t)
         K = FLAT_DERIVATIVES
         th = np.zeros((t.size, K + 1))
@@ -205,7 +279,18 @@ class Chirp(FlatReference):
         return th
 
     def frequency(self, t: object) -> np.ndarray:
-        """Instantaneous frequency theta'(t) / (2 pi) [Hz], ``(T,)``."""
+        """Instantaneous frequency theta'(t) / (2 pi) [Hz], ``(T,)``.
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+
+        Returns
+        -------
+        (T,) array
+            The frequency [Hz].
+        """
         return self.phase_jet(t)[:, 1] / (2.0 * pi)
 
     def _flat(self, t: np.ndarray) -> np.ndarray:
@@ -229,6 +314,17 @@ class FromTrajectory(FlatReference):
     Inside [0, duration] the flat flag is ``traj.flat(t)``; outside it the end point is held
     with zero derivatives (continuous for rest-to-rest plans; the derivatives above the
     plan's boundary conditions jump there).
+
+    Attributes
+    ----------
+    traj : trajectory object
+        The plan, with ``flat(t)`` and ``duration``.
+    max_order : int
+        Exact derivatives the plan supplies.
+    duration : float
+        End of the plan [s].
+    start, end : (2,) arrays
+        Load positions [m] held before t = 0 and after ``duration``.
     """
 
     traj: Any
@@ -248,7 +344,18 @@ class FromTrajectory(FlatReference):
 
 
 def hover(position: object = (0.0, 0.0)) -> Hover:
-    """Hold the load at ``position`` = (x, z) [m]."""
+    """Hold the load at ``position`` = (x, z) [m].
+
+    Parameters
+    ----------
+    position : (x, z)
+        Load position [m] (default the origin).
+
+    Returns
+    -------
+    Hover
+        The reference.
+    """
     return Hover(_pair("position", position))
 
 
@@ -266,6 +373,11 @@ def sinusoid(amplitude: object = (0.5, 0.0), frequency_hz: object = 0.45, center
         Mean position [m].
     phase : float or (p_x, p_z)
         Phase [rad] of each axis.
+
+    Returns
+    -------
+    Sinusoid
+        The reference.
     """
     return Sinusoid(_pair("amplitude", amplitude), _scalar("frequency_hz", frequency_hz, positive=True),
                     _pair("center", center), _pair("phase", phase))
@@ -289,6 +401,11 @@ def chirp(amplitude: object = (0.5, 0.25), f0_hz: object = 0.2, f1_hz: object = 
         The phase law theta(t) of the module docstring.
     phase : float or (p_x, p_z)
         Phase offset [rad] of each axis.
+
+    Returns
+    -------
+    Chirp
+        The reference.
     """
     if sweep not in ("linear", "exponential"):
         raise ConfigError(f"`sweep` must be 'linear' or 'exponential', got {sweep!r}.")
@@ -307,6 +424,16 @@ def from_trajectory(traj: Any, max_order: int | None = None) -> FromTrajectory:
     max_order : int, optional
         Derivatives the plan supplies; by default ``min(6, traj.degree)`` when the plan has a
         ``degree`` (a degree-n polynomial has n non-trivial derivatives), else 6.
+
+    Returns
+    -------
+    FromTrajectory
+        The reference.
+
+    Raises
+    ------
+    ConfigError
+        ``traj`` lacks ``flat``/``duration``, or ``max_order`` is not a non-negative integer.
     """
     if not callable(getattr(traj, "flat", None)) or not hasattr(traj, "duration"):
         raise ConfigError(f"`traj` must have a flat(t) method and a duration, got {type(traj).__name__}.")
@@ -337,6 +464,11 @@ def step(start: object, end: object, duration: object, *, order: int = 6) -> Fro
         Move time > 0 [s].
     order : int
         k of (44); k >= 4 gives the 6 derivatives the cascade needs.
+
+    Returns
+    -------
+    FromTrajectory
+        The move as a reference.
     """
     from .trajectory import minimum_derivative
 
@@ -359,8 +491,18 @@ class AttitudeReference:
     ----------
     mode : "quad_attitude" or "load_attitude"
         Which angle is tracked: phi_Q (Prop. 1) or phi_L (Prop. 2).
+    offset : float
+        Mean angle [rad].
+    amplitude : float
+        Amplitude [rad].
+    frequency_hz : float
+        f [Hz].
+    phase : float
+        Phase [rad].
     thrust : float or None
         f [N]; None means the vehicle's hover thrust (m_Q + m_L) g.
+    max_order : int
+        Exact derivatives supplied (4).
     """
 
     mode: str
@@ -372,7 +514,18 @@ class AttitudeReference:
     max_order: int = ANGLE_DERIVATIVES
 
     def angle(self, t: object) -> np.ndarray:
-        """phi^d and its derivatives 0..4 at times t, ``(T, 5)`` [rad / s^k]."""
+        """phi^d and its derivatives 0..4 at times t, ``(T, 5)`` [rad / s^k].
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+
+        Returns
+        -------
+        (T, 5) array
+            phi^d and its derivatives [rad / s^k].
+        """
         t = as_times(t)
         w = 2.0 * pi * self.frequency_hz
         k = np.arange(ANGLE_DERIVATIVES + 1)
@@ -381,7 +534,18 @@ class AttitudeReference:
         return out
 
     def thrust_value(self, vehicle: Vehicle) -> float | np.ndarray:
-        """The thrust command f [N]."""
+        """The thrust command f [N].
+
+        Parameters
+        ----------
+        vehicle : Vehicle
+            Supplies the hover thrust (m_Q + m_L) g when ``thrust`` is None.
+
+        Returns
+        -------
+        float or ndarray
+            f [N].
+        """
         return vehicle.hover_thrust if self.thrust is None else self.thrust
 
 
@@ -397,6 +561,24 @@ def quad_attitude(angle: object = 0.0, amplitude: object = 0.0, frequency_hz: ob
     """Quadrotor-attitude flight mode (Prop. 1): phi_Q^d(t) = angle + amplitude sin(2 pi f t + phase).
 
     ``thrust`` [N] is applied open loop (None: hover thrust).
+
+    Parameters
+    ----------
+    angle : float
+        Offset of phi_Q^d [rad].
+    amplitude : float
+        Amplitude [rad].
+    frequency_hz : float
+        f [Hz] (>= 0).
+    phase : float
+        Phase [rad].
+    thrust : float or None
+        Open-loop thrust f [N] (> 0); None: hover thrust.
+
+    Returns
+    -------
+    AttitudeReference
+        The reference (``mode == "quad_attitude"``).
     """
     return _attitude("quad_attitude", angle, amplitude, frequency_hz, phase, thrust)
 
@@ -406,6 +588,24 @@ def load_attitude(angle: object = 0.0, amplitude: object = 0.0, frequency_hz: ob
     """Load-attitude flight mode (Prop. 2): phi_L^d(t) = angle + amplitude sin(2 pi f t + phase).
 
     ``thrust`` [N] is applied open loop (None: hover thrust).
+
+    Parameters
+    ----------
+    angle : float
+        Offset of phi_L^d [rad].
+    amplitude : float
+        Amplitude [rad].
+    frequency_hz : float
+        f [Hz] (>= 0).
+    phase : float
+        Phase [rad].
+    thrust : float or None
+        Open-loop thrust f [N] (> 0); None: hover thrust.
+
+    Returns
+    -------
+    AttitudeReference
+        The reference (``mode == "load_attitude"``).
     """
     return _attitude("load_attitude", angle, amplitude, frequency_hz, phase, thrust)
 
