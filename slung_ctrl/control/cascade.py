@@ -87,7 +87,18 @@ REQUIRED_ORDER = {"load_position": 6, "load_attitude": 2, "quad_attitude": 2}
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Angle wrapped to [-pi, pi)."""
+    """Angle wrapped to [-pi, pi).
+
+    Parameters
+    ----------
+    a : array_like
+        Angles [rad].
+
+    Returns
+    -------
+    ndarray
+        The same angles in [-pi, pi) [rad].
+    """
     return np.remainder(np.asarray(a, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
 
 
@@ -101,7 +112,15 @@ def _col(v: Any) -> Any:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ActuatorLimits:
-    """Optional actuator limits: f in [0, thrust_max] [N], |M| <= moment_max [N m]."""
+    """Optional actuator limits: f in [0, thrust_max] [N], |M| <= moment_max [N m].
+
+    Attributes
+    ----------
+    thrust_max : float
+        f_max [N] (> 0; inf: no limit).
+    moment_max : float
+        M_max [N m] (> 0; inf: no limit).
+    """
 
     thrust_max: float = np.inf
     moment_max: float = np.inf
@@ -162,14 +181,38 @@ class Feedforward:
 
     @classmethod
     def from_flag(cls, flag: Any) -> "Feedforward":
-        """From a :class:`slung_ctrl.flatness.planar.PlanarFlag` (load-position mode)."""
+        """From a :class:`slung_ctrl.flatness.planar.PlanarFlag` (load-position mode).
+
+        Parameters
+        ----------
+        flag : PlanarFlag
+            The flat flag of the nominal load trajectory.
+
+        Returns
+        -------
+        Feedforward
+            ``mode == "load_position"``, with the flag's batch shape.
+        """
         return cls(mode="load_position", x_l=flag.x_L[..., 0, :], v_l=flag.x_L[..., 1, :],
                    a_l=flag.x_L[..., 2, :], a_q=flag.x_Q[..., 2, :], phi_l=flag.phi_L[..., :3],
                    phi_q=flag.phi_Q[..., :3], thrust=flag.thrust[..., 0], moment=flag.moment,
                    state=flag.state)
 
     def take(self, index: Any, axis: int = 0) -> "Feedforward":
-        """The record at ``index`` along a leading ``axis`` (e.g. one time sample)."""
+        """The record at ``index`` along a leading ``axis`` (e.g. one time sample).
+
+        Parameters
+        ----------
+        index : int, slice or array
+            Index into the leading axis ``axis``.
+        axis : int
+            Which leading axis (default 0).
+
+        Returns
+        -------
+        Feedforward
+            Every array field indexed; ``mode`` unchanged.
+        """
         key = (slice(None),) * axis + (index,)
         kw = {}
         for fl in fields(self):
@@ -222,7 +265,23 @@ class ControlDiagnostics:
 # ------------------------------------------------------------------------------- checks
 
 def check_gains(gains: object) -> Gains:
-    """A :class:`slung_ctrl.Gains` with finite entries, else ConfigError."""
+    """A :class:`slung_ctrl.Gains` with finite entries, else ConfigError.
+
+    Parameters
+    ----------
+    gains : object
+        Candidate gains.
+
+    Returns
+    -------
+    Gains
+        ``gains`` unchanged.
+
+    Raises
+    ------
+    ConfigError
+        Not a Gains, or a non-finite k_p / k_d.
+    """
     if not isinstance(gains, Gains):
         raise ConfigError(f"`gains` must be a slung_ctrl.Gains, got {type(gains).__name__}.")
     for name in ("quad_attitude", "load_attitude", "load_position"):
@@ -233,7 +292,24 @@ def check_gains(gains: object) -> Gains:
 
 
 def check_reference(reference: object) -> Any:
-    """A reference with a known ``mode`` and enough exact derivatives for it, else ConfigError."""
+    """A reference with a known ``mode`` and enough exact derivatives for it, else ConfigError.
+
+    Parameters
+    ----------
+    reference : object
+        Candidate reference (a :mod:`slung_ctrl.references` object).
+
+    Returns
+    -------
+    object
+        ``reference`` unchanged.
+
+    Raises
+    ------
+    ConfigError
+        ``mode`` not in :data:`MODES`, or ``max_order`` below what the mode needs
+        (``REQUIRED_ORDER``).
+    """
     mode = getattr(reference, "mode", None)
     if mode not in MODES:
         raise ConfigError(f"`reference` must be a slung_ctrl.references object with mode in {MODES}, "
@@ -247,12 +323,46 @@ def check_reference(reference: object) -> Any:
 
 
 def check_split(split: object) -> str:
+    """The tier-3 split, checked to be one of :data:`SPLITS`.
+
+    Parameters
+    ----------
+    split : object
+        ``"paper"`` or ``"mass_weighted"``.
+
+    Returns
+    -------
+    str
+        ``split`` unchanged.
+
+    Raises
+    ------
+    ConfigError
+        Any other value.
+    """
     if split not in SPLITS:
         raise ConfigError(f"`split` must be one of {SPLITS}, got {split!r}.")
     return split  # type: ignore[return-value]
 
 
 def check_limits(limits: object) -> ActuatorLimits | None:
+    """The actuator limits, checked to be None or an :class:`ActuatorLimits`.
+
+    Parameters
+    ----------
+    limits : object
+        Candidate limits.
+
+    Returns
+    -------
+    ActuatorLimits or None
+        ``limits`` unchanged.
+
+    Raises
+    ------
+    ConfigError
+        Any other type.
+    """
     if limits is None or isinstance(limits, ActuatorLimits):
         return limits
     raise ConfigError(f"`limits` must be None or an ActuatorLimits, got {type(limits).__name__}.")
@@ -320,6 +430,24 @@ def thrust_split(e_x, e_v, a_l_d, a_q_d, gains_x, vehicle: Vehicle, split: str):
     ``split="paper"``: A = -k_p^x e_x - k_d^x e_v + m_L (xddot_L^d + g e3) (37),
     B = m_Q (xddot_Q^d + g e3) (first line of (38), erratum P3-0); ``"mass_weighted"``: the
     feedback shared by mass, erratum P3-5. Returns (A, B), each (..., d).
+
+    Parameters
+    ----------
+    e_x, e_v : (..., d) arrays
+        Load position and velocity errors e_x [m], e_xdot [m/s].
+    a_l_d, a_q_d : (..., d) arrays
+        Nominal load and quadrotor accelerations xddot_L^d, xddot_Q^d [m/s^2].
+    gains_x : (kp, kd)
+        k_p^x [N/m], k_d^x [N s/m] (scalars or (B,) arrays).
+    vehicle : Vehicle
+        m_Q, m_L [kg], g [m/s^2].
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+
+    Returns
+    -------
+    A, B : (..., d) arrays
+        The two force terms [N]; f = (A + B) . R e3 (35).
     """
     kp, kd = (_col(k) for k in gains_x)
     mq, ml = _col(vehicle.quad_mass), _col(vehicle.load_mass)
@@ -588,6 +716,8 @@ class Cascade:
 
     @property
     def mode(self) -> str:
+        """The flight mode, ``reference.mode``.
+        """
         return self.reference.mode
 
     @property
@@ -600,20 +730,72 @@ class Cascade:
                               moment_max=np.inf if self.moment_max is None else self.moment_max)
 
     def with_gains(self, gains: Gains) -> "Cascade":
-        """The same loop with other gains (synthesis)."""
+        """The same loop with other gains (synthesis).
+
+        Parameters
+        ----------
+        gains : Gains
+            The new gains.
+
+        Returns
+        -------
+        Cascade
+            A copy with ``gains`` replaced.
+        """
         from dataclasses import replace
 
         return replace(self, gains=gains)
 
     def nominal(self, t: object) -> Feedforward:
-        """Feedforward at times t (T,)."""
+        """Feedforward at times t (T,).
+
+        Parameters
+        ----------
+        t : array_like, shape (T,)
+            Times [s].
+
+        Returns
+        -------
+        Feedforward
+            :func:`nominal` of this loop's reference on its vehicle.
+        """
         return nominal(self.reference, t, self.vehicle)
 
     def control(self, x: np.ndarray, ff: Feedforward) -> tuple[np.ndarray, ControlDiagnostics]:
-        """:func:`control` with this loop's gains, vehicle, limits and split."""
+        """:func:`control` with this loop's gains, vehicle, limits and split.
+
+        Parameters
+        ----------
+        x : (..., 8) array
+            Taut planar state.
+        ff : Feedforward
+            The nominal at the matching times.
+
+        Returns
+        -------
+        u : (..., 2) array
+            [f, M] ([N], [N m]).
+        diagnostics : ControlDiagnostics
+            Intermediate quantities.
+        """
         return control(x, ff, self.gains, self.vehicle, limits=self.limits, split=self.split)
 
     def update(self, t: float, x: np.ndarray) -> tuple[np.ndarray, ControlDiagnostics]:
-        """Command u = [f, M] (..., 2) for state(s) x (..., 8) at one time t [s]."""
+        """Command u = [f, M] (..., 2) for state(s) x (..., 8) at one time t [s].
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : (..., 8) array
+            Taut planar state.
+
+        Returns
+        -------
+        u : (..., 2) array
+            [f, M] ([N], [N m]).
+        diagnostics : ControlDiagnostics
+            Intermediate quantities.
+        """
         ff = self.nominal(np.array([float(t)])).take(0)
         return self.control(x, ff)

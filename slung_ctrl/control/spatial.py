@@ -76,6 +76,23 @@ _SMALL = 1e-12
 
 
 def check_errors(errors: object) -> str:
+    """The attitude-error form, checked to be one of :data:`ERRORS`.
+
+    Parameters
+    ----------
+    errors : object
+        ``"geodesic"`` (exactly the planar tiers in the plane) or ``"chordal"`` (Lee's form).
+
+    Returns
+    -------
+    str
+        ``errors`` unchanged.
+
+    Raises
+    ------
+    ConfigError
+        Any other value.
+    """
     if errors not in ERRORS:
         raise ConfigError(f"`errors` must be one of {ERRORS}, got {errors!r}.")
     return errors  # type: ignore[return-value]
@@ -147,7 +164,23 @@ class Feedforward3D:
 
     @classmethod
     def from_flag(cls, flag: SpatialFlag) -> "Feedforward3D":
-        """From a :class:`slung_ctrl.flatness.spatial.SpatialFlag`."""
+        """From a :class:`slung_ctrl.flatness.spatial.SpatialFlag`.
+
+        Parameters
+        ----------
+        flag : SpatialFlag
+            The flat flag of the nominal 3D load trajectory.
+
+        Returns
+        -------
+        Feedforward3D
+            With the flag's batch shape.
+
+        Raises
+        ------
+        ConfigError
+            ``flag`` is not a SpatialFlag.
+        """
         if not isinstance(flag, SpatialFlag):
             raise ConfigError(f"`flag` must be a slung_ctrl.flatness.spatial.SpatialFlag, got {type(flag).__name__}.")
         return cls(x_l=flag.x_L[..., 0, :], v_l=flag.x_L[..., 1, :], a_l=flag.x_L[..., 2, :], a_q=flag.x_Q[..., 2, :],
@@ -156,7 +189,20 @@ class Feedforward3D:
                    moment=flag.moment, state=flag.state)
 
     def take(self, index: Any, axis: int = 0) -> "Feedforward3D":
-        """The record at ``index`` along a leading ``axis`` (e.g. one time sample)."""
+        """The record at ``index`` along a leading ``axis`` (e.g. one time sample).
+
+        Parameters
+        ----------
+        index : int, slice or array
+            Index into the leading axis ``axis``.
+        axis : int
+            Which leading axis (default 0).
+
+        Returns
+        -------
+        Feedforward3D
+            Every field indexed.
+        """
         key = (slice(None),) * axis + (index,)
         return Feedforward3D(**{fl.name: np.asarray(getattr(self, fl.name))[key] for fl in fields(self)})
 
