@@ -115,7 +115,44 @@ class Status(enum.IntFlag):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SimResult:
-    """One run of :func:`simulate` (the fields of :class:`BatchResult` without the batch axis)."""
+    """One run of :func:`simulate` (the fields of :class:`BatchResult` without the batch axis).
+
+    Attributes
+    ----------
+    t : (T,) array
+        Recorded times [s].
+    x, slack_history, error, x_ref : arrays
+        The run's (T, 8) states, (T,) slack flags, (T,) tracking error and (T, 8) nominal, as in
+        :class:`BatchResult`.
+    x_final, xs_final : (8,), (10,) arrays
+        Final state in the taut chart and in slack coordinates.
+    slack_final : bool
+        The cable is slack at the end.
+    status : int
+        Bitwise OR of :class:`Status` flags.
+    converged, diverged, asin_saturated, slack, actuator_saturated : bool
+        The :class:`Status` flags of ``status`` as booleans.
+    asin_saturated_steps, actuator_saturated_steps : int
+        Steps with |v| >= 1 in (29), or with an actuator limit active.
+    slack_events, retaut_events : int
+        Located taut -> slack and slack -> taut switches.
+    first_slack_time, first_retaut_time : float
+        Times of the first switches [s] (NaN if none).
+    min_tension : float
+        Smallest tension T [N] over the run.
+    max_swing : float
+        Largest |phi_L| [rad].
+    time_to_converge : float
+        First time from which the error stays within the tolerance [s] (NaN if never).
+    decay_rate : float
+        Fitted exponential decay rate of the error [1/s] (NaN with too few samples).
+    diverged_time : float
+        Time the run was frozen [s] (NaN if it did not diverge).
+    mode : str
+        Flight mode.
+    dt : float
+        RK4 step [s] actually used.
+    """
 
     t: np.ndarray
     x: np.ndarray
@@ -191,6 +228,8 @@ class BatchResult:
         Flight mode.
     dt : float
         RK4 step [s] actually used (horizon / n_steps).
+    n_steps : int
+        Number of RK4 steps taken.
     converge_tol, settle_time : float
         Run i is CONVERGED if it did not diverge and error <= converge_tol from
         time_to_converge <= t_end - settle_time on.
@@ -256,10 +295,23 @@ class BatchResult:
 
     @property
     def batch_size(self) -> int:
+        """B, the number of runs.
+        """
         return int(self.status.shape[0])
 
     def run(self, i: int) -> SimResult:
-        """Run ``i`` as a :class:`SimResult`."""
+        """Run ``i`` as a :class:`SimResult`.
+
+        Parameters
+        ----------
+        i : int
+            Run index in [0, B).
+
+        Returns
+        -------
+        SimResult
+            The run's fields, without the batch axis.
+        """
         xr = self.x_ref if self.x_ref.ndim == 2 else self.x_ref[i]
         return SimResult(
             t=self.t, x=self.x[i], slack_history=self.slack_history[i], error=self.error[i], x_ref=xr,
@@ -1253,13 +1305,30 @@ def simulate(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarray, hor
 
     Parameters
     ----------
+    vehicle : Vehicle
+        The plant (unbatched).
+    gains : Gains
+        The cascade's gains (unbatched).
+    reference : a :mod:`slung_ctrl.references` object
+        The flight mode and nominal motion.
     x0 : (8,) array
         Initial taut state.
-    Other parameters as :func:`simulate_batch` (vehicle and gains unbatched).
+    horizon : float
+        Simulated time [s].
+    dt : float
+        RK4 step [s] (default ``DEFAULT_DT``).
+    **kw
+        The keyword options of :func:`simulate_batch` (``split`` is required).
 
     Returns
     -------
     SimResult
+        The run.
+
+    Raises
+    ------
+    ConfigError
+        ``x0`` is not a numeric (8,) array, or as :func:`simulate_batch`.
     """
     try:
         x = np.array(x0, dtype=float)
@@ -1276,6 +1345,30 @@ def simulate_loop(loop: _cascade.Cascade, x0: np.ndarray, horizon: float, dt: fl
     ``loop.vehicle``, with ``loop.gains``, ``loop.reference``, ``loop.split``, ``loop.limits``
     and ``loop.timing`` (a sampled controller); ``kw`` are the other options of
     :func:`simulate_batch` (not those).
+
+    Parameters
+    ----------
+    loop : Cascade
+        The closed-loop spec.
+    x0 : (B, 8) array
+        Initial taut states.
+    horizon : float
+        Simulated time [s].
+    dt : float
+        RK4 step [s] (default ``DEFAULT_DT``).
+    **kw
+        Other options of :func:`simulate_batch`; ``limits``, ``split``, ``controller_vehicle``
+        and ``timing`` are refused (they come from ``loop``).
+
+    Returns
+    -------
+    BatchResult
+        The B runs.
+
+    Raises
+    ------
+    ConfigError
+        ``loop`` is not a Cascade or ``kw`` repeats one of its fields.
     """
     if not isinstance(loop, _cascade.Cascade):
         raise ConfigError(f"`loop` must be a slung_ctrl.control.Cascade, got {type(loop).__name__}.")

@@ -48,6 +48,17 @@ def stage_constants(ff: "_cascade.Feedforward", gains: Any, ctrl: Any, split: st
     invariant to this positive scale), v = cv / f + cvd - k_p^L e_L - k_d^L phidot_L and
     phiddot_Q^cmd = cM - k_p^Q e_Q - k_d^Q phidot_Q.
 
+    Parameters
+    ----------
+    ff : Feedforward
+        Load-position feedforward at the stage times.
+    gains : Gains
+        The cascade's gains (floats or per-run arrays).
+    ctrl : Vehicle
+        The controller's model (m_Q, m_L [kg], l [m], g [m/s^2]).
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+
     Returns
     -------
     dict of arrays with the leading shape of ``ff`` (broadcast with per-run parameters):
@@ -80,6 +91,19 @@ def pack_constants(cd: dict, index: Any = None) -> tuple:
     """Kernel argument tuple (cS, cA, cv, cvd, cM) from :func:`stage_constants` output.
 
     With ``index`` the per-stage entry ``index`` of a leading stage axis is taken.
+
+    Parameters
+    ----------
+    cd : dict
+        Output of :func:`stage_constants`.
+    index : int, optional
+        Stage index into a leading stage axis (None: take the arrays as they are).
+
+    Returns
+    -------
+    tuple
+        (cS, cA, cv, cvd, cM): cS, cA (2, 1) or (2, n) contiguous arrays, the others floats or
+        (n,) arrays.
     """
     def pick(k):
         v = np.asarray(cd[k])
@@ -261,6 +285,19 @@ class Generic:
     """Readable-path kernel: :func:`cascade.control` then :func:`planar.rhs` (any mode).
 
     Parameters as :class:`FusedLoadPosition`, plus ``split``.
+
+    Parameters
+    ----------
+    n : int
+        Number of runs in the chunk.
+    plant, ctrl : Vehicle-like
+        Plant and controller parameters, sliced to the chunk.
+    gains : Gains
+        Sliced to the chunk.
+    limits : ActuatorLimits or None
+        Actuator limits of the controller.
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
     """
 
     def __init__(self, n: int, plant: Any, ctrl: Any, gains: Any, limits: Any, split: str) -> None:
@@ -268,7 +305,19 @@ class Generic:
         self.X = np.empty((n, _model.N_X))
 
     def accel(self, Q: np.ndarray, V: np.ndarray, ff: Any, out: np.ndarray, diag: Any = None) -> None:
-        """As :meth:`FusedLoadPosition.accel`, with ``ff`` a Feedforward at the stage time."""
+        """As :meth:`FusedLoadPosition.accel`, with ``ff`` a Feedforward at the stage time.
+
+        Parameters
+        ----------
+        Q, V : (4, n) arrays
+            [x_L, z_L, phi_L, phi_Q] and their rates.
+        ff : Feedforward
+            The nominal at the stage time.
+        out : (4, n) array
+            Filled with [xddot_L, zddot_L, phiddot_L, phiddot_Q].
+        diag : object with arrays ``tp``, ``sat_v``, ``sat_f``, optional
+            Filled as in :meth:`FusedLoadPosition.accel`.
+        """
         X = self.X
         X[:, :4] = Q.T
         X[:, 4:] = V.T

@@ -48,7 +48,20 @@ _NP = len(P_ROWS)
 
 
 def pack_params(fused, n: int) -> np.ndarray:
-    """(15, n) table of the per-run constants of a :class:`FusedLoadPosition` ``fused``."""
+    """(15, n) table of the per-run constants of a :class:`FusedLoadPosition` ``fused``.
+
+    Parameters
+    ----------
+    fused : FusedLoadPosition
+        The numpy kernel whose per-run constants are packed.
+    n : int
+        Number of runs.
+
+    Returns
+    -------
+    (15, n) array
+        One row per name of ``P_ROWS``.
+    """
     P = np.empty((_NP, n))
     for r, name in enumerate(P_ROWS):
         if name == "j_ratio":
