@@ -42,10 +42,14 @@ class Nominal:
     Each field is a float (one time), an array (times) or an interval enclosing the whole
     reference (:mod:`.interval`), so that one certificate covers every time. Hover: all zero.
 
+    Attributes
+    ----------
     a_l, a_q : pairs
         xddot_L^d and xddot_Q^d [m/s^2].
-    phl, phq : phi_L and phi_Q on the nominal [rad].
-    dphl, dphq, ddphl, ddphq : their first and second derivatives.
+    phl, phq : float, array or Interval
+        phi_L and phi_Q on the nominal [rad].
+    dphl, dphq, ddphl, ddphq : float, array or Interval
+        Their first [rad/s] and second [rad/s^2] derivatives.
     """
 
     a_l: tuple = (0.0, 0.0)
@@ -59,12 +63,27 @@ class Nominal:
 
     @property
     def is_hover(self) -> bool:
+        """True when every field is the float 0 (the hover nominal).
+        """
         vals = (*self.a_l, *self.a_q, self.phl, self.phq, self.dphl, self.dphq, self.ddphl, self.ddphq)
         return all(isinstance(v, (int, float)) and v == 0.0 for v in vals)
 
     @staticmethod
     def at(flag, k: int) -> "Nominal":
-        """The nominal of a sampled PlanarFlag at sample k (floats)."""
+        """The nominal of a sampled PlanarFlag at sample k (floats).
+
+        Parameters
+        ----------
+        flag : PlanarFlag
+            A nominal sampled at times (T,).
+        k : int
+            Sample index.
+
+        Returns
+        -------
+        Nominal
+            Float fields.
+        """
         return Nominal(a_l=tuple(map(float, flag.x_L[k, 2])), a_q=tuple(map(float, flag.x_Q[k, 2])),
                        phl=float(flag.phi_L[k, 0]), phq=float(flag.phi_Q[k, 0]),
                        dphl=float(flag.phi_L[k, 1]), dphq=float(flag.phi_Q[k, 1]),
@@ -77,6 +96,18 @@ class Nominal:
         Each hull of samples is widened by max|next derivative| dt / 2 (the most a quantity can
         move between samples), using the flag's exact higher derivatives; phiddot_Q^d has no
         higher derivative in the flag and is widened by twice its largest sample-to-sample step.
+
+        Parameters
+        ----------
+        flag : PlanarFlag
+            The nominal sampled every ``dt``, with derivatives up to at least 3.
+        dt : float
+            Sample spacing [s].
+
+        Returns
+        -------
+        Nominal
+            Interval fields (:class:`slung_ctrl.verify.interval.Interval`).
         """
         from . import interval as iv
 
@@ -102,6 +133,28 @@ def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops, split: str,
 
     Returns A_1, A_2, f, v (the asin argument), w = asin(sat(v)), d = phi_Q - phi_L, cos d and
     the tension T.
+
+    Parameters
+    ----------
+    e : sequence of 8
+        Error state [e_x, e_z, e_L, e_Q, edot_x, edot_z, edot_L, edot_Q] (floats, arrays or
+        intervals, whatever ``ops`` works on).
+    vehicle : Vehicle
+        The controller's model (= the plant here).
+    gains : Gains
+        The cascade's gains.
+    ops : namespace
+        ``sin``, ``cos``, ``atan``, ``asin_sat`` for the type of ``e`` (e.g. ``NUMPY_OPS``).
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+
+    Returns
+    -------
+    dict
+        ``A1``, ``A2`` [N] (A of (37)), ``f`` [N], ``v`` (29), ``w`` [rad], ``tension`` T [N],
+        ``cos_d``, ``d`` = phi_Q - phi_L [rad], ``phl``, ``phq`` [rad], ``dphl`` [rad/s].
     """
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     m = mq + ml
@@ -133,7 +186,28 @@ def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops, split: str,
 def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
                       ref: Nominal = HOVER) -> list:
     """Time derivative of the error state e = x - x^d(t), a list of 8 components (same type as
-    ``e``): the closed loop minus the nominal's own derivative (zero at e = 0)."""
+    ``e``): the closed loop minus the nominal's own derivative (zero at e = 0).
+
+    Parameters
+    ----------
+    e : sequence of 8
+        Error state (floats, arrays or intervals).
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    ops : namespace
+        Elementary functions for the type of ``e`` (see :func:`hover_quantities`).
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+
+    Returns
+    -------
+    list of 8
+        edot, same type as ``e``.
+    """
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     m = mq + ml
     kpQ, kdQ = gains.quad_attitude
@@ -153,7 +227,26 @@ def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
 
 def hover_closed_loop_array(E: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
                             ref: Nominal = HOVER) -> np.ndarray:
-    """Vectorised numpy form: E (..., 8) -> Edot (..., 8)."""
+    """Vectorised numpy form: E (..., 8) -> Edot (..., 8).
+
+    Parameters
+    ----------
+    E : (..., 8) array
+        Error states.
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+
+    Returns
+    -------
+    (..., 8) array
+        Edot.
+    """
     E = np.asarray(E, float)
     out = hover_closed_loop([E[..., i] for i in range(8)], vehicle, gains, NUMPY_OPS, split, ref)
     return np.stack(np.broadcast_arrays(*out), axis=-1)

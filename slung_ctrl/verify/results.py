@@ -44,6 +44,20 @@ def jsonable(x: Any, digits: int | None = None, *, strict: bool = False) -> Any:
     finite floats are rounded to that many significant digits and ``-0.0`` becomes ``0.0``
     (stable bytes for the CLI's JSON). Other objects become ``str(x)``, or are left as they
     are with ``strict`` (the JSON encoder then rejects them).
+
+    Parameters
+    ----------
+    x : object
+        The value to convert (recursively).
+    digits : int, optional
+        Significant digits of finite floats (None: full precision).
+    strict : bool
+        Leave unknown objects unconverted instead of ``str(x)`` (default False).
+
+    Returns
+    -------
+    object
+        None, bool, int, float, str, list or dict.
     """
     if x is None or isinstance(x, (bool, str)):
         return x
@@ -79,6 +93,20 @@ def headroom_of(value: float, threshold: float, margin: float) -> float:
     threshold - value where smaller is better. NaN when any input is NaN, when the direction is
     unknown (margin 0 with value != threshold), and for pass/fail flags (value and threshold in
     {0, 1}, margin +-1: ``*.stable``, ``roa.certificate``), which have no distance to show.
+
+    Parameters
+    ----------
+    value : float
+        The check's measured value.
+    threshold : float
+        Its threshold.
+    margin : float
+        Its signed margin (> 0 passes).
+
+    Returns
+    -------
+    float
+        The headroom in the check's unit, or NaN.
     """
     v, t, m = float(value), float(threshold), float(margin)
     if math.isnan(v) or math.isnan(t) or math.isnan(m):
@@ -155,7 +183,14 @@ class CheckResult:
         return self.status == "pass"
 
     def to_dict(self) -> dict:
-        """Plain-Python dict (non-finite floats encoded as in the module docstring)."""
+        """Plain-Python dict (non-finite floats encoded as in the module docstring).
+
+        Returns
+        -------
+        dict
+            Keys ``id``, ``status``, ``value``, ``threshold``, ``margin``, ``unit``, ``detail``,
+            ``required``, ``headroom``.
+        """
         return {
             "id": self.id, "status": self.status, "value": jsonable(self.value),
             "threshold": jsonable(self.threshold), "margin": jsonable(self.margin),
@@ -230,7 +265,14 @@ class Certificate:
         return "pass" if self.certified else "inconclusive"
 
     def to_dict(self) -> dict:
-        """Plain-Python dict (non-finite floats encoded as in the module docstring)."""
+        """Plain-Python dict (non-finite floats encoded as in the module docstring).
+
+        Returns
+        -------
+        dict
+            Keys ``kind``, ``P``, ``rate``, ``level``, ``solver``, ``solver_status``,
+            ``recheck_margin``, ``certified``, ``status``, ``detail``, ``extra``.
+        """
         return {
             "kind": self.kind, "P": jsonable(self.P), "rate": jsonable(self.rate),
             "level": jsonable(self.level), "solver": self.solver,
@@ -246,7 +288,18 @@ EXIT_CODES = {"pass": 0, "fail": 1, "inconclusive": 3}
 
 def verdict_of(checks) -> str:
     """The gate's verdict from the required checks: any "fail" -> "fail"; else any
-    "inconclusive" -> "inconclusive"; else "pass". Info and non-required checks never gate."""
+    "inconclusive" -> "inconclusive"; else "pass". Info and non-required checks never gate.
+
+    Parameters
+    ----------
+    checks : iterable of CheckResult
+        All checks of a report.
+
+    Returns
+    -------
+    str
+        ``"pass"``, ``"fail"`` or ``"inconclusive"`` (also when no check is required).
+    """
     req = [c for c in checks if c.required]
     if any(c.status == "fail" for c in req):
         return "fail"
@@ -306,12 +359,29 @@ class VerifyReport:
         return EXIT_CODES[self.verdict]
 
     def failing(self) -> list:
-        """Required checks that did not pass, failures first."""
+        """Required checks that did not pass, failures first.
+
+        Returns
+        -------
+        list of CheckResult
+            Status ``"fail"`` before ``"inconclusive"``, then by id.
+        """
         bad = [c for c in self.checks if c.required and c.status != "pass"]
         return sorted(bad, key=lambda c: (c.status != "fail", c.id))
 
     def to_dict(self, *, timings: bool = True) -> dict:
-        """The JSON document (schema ``SCHEMA_VERSION``, documented in the README)."""
+        """The JSON document (schema ``SCHEMA_VERSION``, documented in the README).
+
+        Parameters
+        ----------
+        timings : bool
+            Include the ``timings`` section (default True; False for byte-stable output).
+
+        Returns
+        -------
+        dict
+            The JSON-ready document.
+        """
         out = {
             "schema_version": SCHEMA_VERSION,
             "name": self.name, "source": self.source, "sha256": self.sha256,

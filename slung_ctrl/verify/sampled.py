@@ -39,7 +39,25 @@ def _scaled(p: np.ndarray, a: float) -> np.ndarray:
 
 
 def pade(theta: float, order: int = DEFAULT_PADE_ORDER) -> tuple[np.ndarray, np.ndarray]:
-    """[n/n] Pade approximant (num, den) of e^{-s theta}; theta = 0 gives (1, 1)."""
+    """[n/n] Pade approximant (num, den) of e^{-s theta}; theta = 0 gives (1, 1).
+
+    Parameters
+    ----------
+    theta : float
+        Delay [s] (>= 0).
+    order : int
+        n, the approximant's order (default ``DEFAULT_PADE_ORDER``).
+
+    Returns
+    -------
+    num, den : 1-D arrays
+        Polynomial coefficients in s, highest power first.
+
+    Raises
+    ------
+    ValueError
+        ``theta < 0``.
+    """
     if theta < 0.0:
         raise ValueError(f"`theta` must be >= 0 s, got {theta!r}.")
     if theta == 0.0:
@@ -49,7 +67,27 @@ def pade(theta: float, order: int = DEFAULT_PADE_ORDER) -> tuple[np.ndarray, np.
 
 
 def hold_and_delay(period: float, delay: float, order: int = DEFAULT_PADE_ORDER) -> tuple[np.ndarray, np.ndarray]:
-    """H(s) = ZOH(s) e^{-s delay} as (num, den), both exponentials by [n/n] Pade (module docstring)."""
+    """H(s) = ZOH(s) e^{-s delay} as (num, den), both exponentials by [n/n] Pade (module docstring).
+
+    Parameters
+    ----------
+    period : float
+        Sample period T [s] (> 0).
+    delay : float
+        Latency [s] (>= 0).
+    order : int
+        Pade order (default ``DEFAULT_PADE_ORDER``).
+
+    Returns
+    -------
+    num, den : 1-D arrays
+        Polynomial coefficients in s, highest power first.
+
+    Raises
+    ------
+    ValueError
+        ``period <= 0`` or ``delay < 0``.
+    """
     if not period > 0.0:
         raise ValueError(f"`period` must be > 0 s, got {period!r}.")
     N = _pade_poly(int(order))
@@ -63,5 +101,16 @@ def hold_and_delay(period: float, delay: float, order: int = DEFAULT_PADE_ORDER)
 
 def actuator(timing: ControllerTiming) -> tuple[np.ndarray, np.ndarray]:
     """H(s) of a :class:`slung_ctrl.params.ControllerTiming`'s hold and latency, for
-    ``tier_loops(actuator=...)``."""
+    ``tier_loops(actuator=...)``.
+
+    Parameters
+    ----------
+    timing : ControllerTiming
+        Rate [Hz], latency [s] and Pade order.
+
+    Returns
+    -------
+    num, den : 1-D arrays
+        H(s), as :func:`hold_and_delay`.
+    """
     return hold_and_delay(timing.period, timing.delay_s, timing.pade_order)
