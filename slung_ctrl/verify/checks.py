@@ -60,7 +60,18 @@ SHELL_WORKERS = 2          # processes evaluating the shell's cells (search and 
 
 def build_reference(spec):
     """The :mod:`slung_ctrl.references` object of a config's ``reference`` section
-    (:meth:`slung_ctrl.config.ReferenceSpec.build`, the one place that maps the section)."""
+    (:meth:`slung_ctrl.config.ReferenceSpec.build`, the one place that maps the section).
+
+    Parameters
+    ----------
+    spec : ReferenceSpec
+        The config's ``reference`` section.
+
+    Returns
+    -------
+    Reference
+        Hover, Sinusoid or Chirp.
+    """
     return spec.build()
 
 
@@ -70,6 +81,16 @@ def build_closed_loop(cfg: VerifyConfig):
 
     Built once per run; every stage of :func:`run` (and the report's figures, and the
     synthesis) evaluates this record, so they all describe the same controller.
+
+    Parameters
+    ----------
+    cfg : VerifyConfig
+        A loaded gains file.
+
+    Returns
+    -------
+    Cascade
+        The closed-loop spec.
     """
     from ..control import Cascade
 
@@ -83,6 +104,24 @@ def certify(loop, region, rate: float, *, ref=None, **settings):
 
     ``ref`` is the :class:`.closed_loop.Nominal` to cover (hover by default); ``settings`` are
     the search's keywords (:func:`roa_settings`).
+
+    Parameters
+    ----------
+    loop : Cascade
+        The closed-loop spec.
+    region : Region
+        Half-widths of the region the set should contain (``requirements.region``).
+    rate : float
+        Decay rate lambda the certificate must prove [1/s].
+    ref : Nominal, optional
+        The nominal to cover (default hover).
+    **settings
+        Search keywords of :func:`.roa.certify_hover` (e.g. from :func:`roa_settings`).
+
+    Returns
+    -------
+    RoaCertificate
+        Certified, not certified, or inconclusive, with its set.
     """
     from . import roa
     from .closed_loop import HOVER
@@ -346,7 +385,22 @@ def mass_error_offset(vehicle, gains, load_fraction: float) -> float:
     """Steady load offset [m] at hover when the load is m_L (1 + load_fraction) and the cascade
     assumes m_L: dm_L g / k_p^x, for both tier-3 splits (see :class:`slung_ctrl.params.MassError`);
     inf when k_p^x <= 0 (no restoring force). The closed form of :func:`.robust.hover_offset`
-    for a pure load-mass error (the gate computes the equilibrium; synthesis scores this)."""
+    for a pure load-mass error (the gate computes the equilibrium; synthesis scores this).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Supplies m_L [kg] and g [m/s^2].
+    gains : Gains
+        Supplies k_p^x [N/m].
+    load_fraction : float
+        Relative load-mass error dm_L / m_L.
+
+    Returns
+    -------
+    float
+        The offset [m] (inf when k_p^x <= 0).
+    """
     kp = float(gains.load_position[0])
     return load_fraction * float(vehicle.load_mass) * float(vehicle.gravity) / kp if kp > 0 else np.inf
 
@@ -474,7 +528,22 @@ def shell_applies(cfg: VerifyConfig, loop, ldi) -> bool:
     """Whether full mode runs the shell certificate (:mod:`.shell`) after the LDI one: only when
     the LDI certificate holds but its set misses ``requirements.region``. The shell proof is for
     the nominal vehicle and the continuous-time cascade, so cases it does not cover (parameter
-    ranges, a sampled controller) must return False here and keep the LDI's verdict."""
+    ranges, a sampled controller) must return False here and keep the LDI's verdict.
+
+    Parameters
+    ----------
+    cfg : VerifyConfig
+        The configuration (its requirements).
+    loop : Cascade
+        The closed-loop spec (its ``timing`` and ``plant``).
+    ldi : RoaCertificate
+        The LDI certificate.
+
+    Returns
+    -------
+    bool
+        True when the shell search should run.
+    """
     if loop.timing is not None or loop.plant is not None:
         return False
     return bool(ldi.certified and ldi.region_factor <= 1.0)
@@ -486,7 +555,25 @@ class ShellRegion(EllipsoidSet):
     interface of :class:`.roa.RoaCertificate`: ``P`` is the shell's P divided by its level, so the
     certified set is {e^T P e <= 1} as for the LDI (the Monte-Carlo inside check and probes and
     the report's figures sample exactly the proved set); ``shell`` keeps the proof itself
-    (P, level, cell tree) and ``ldi`` the inner LDI certificate it grew from."""
+    (P, level, cell tree) and ``ldi`` the inner LDI certificate it grew from.
+
+    Attributes
+    ----------
+    shell : ShellCertificate
+        The proof (P, level, cell tree).
+    ldi : RoaCertificate
+        The inner LDI certificate it grew from.
+    region_factor : float
+        t such that t x ``requirements.region`` lies in the certified set.
+    recheck : dict
+        Scalar results of the independent re-check (:func:`.shell.recheck`).
+    detail : str
+        One-line description for the report.
+    status : str
+        ``"certified"``.
+    method : str
+        ``"shell"``.
+    """
 
     shell: object
     ldi: object
@@ -498,22 +585,32 @@ class ShellRegion(EllipsoidSet):
 
     @property
     def certified(self) -> bool:
+        """True when ``status == "certified"``.
+        """
         return self.status == "certified"
 
     @property
     def P(self) -> np.ndarray:
+        """(8, 8) array: the shell's P divided by its level, so the set is {e^T P e <= 1}.
+        """
         return np.asarray(self.shell.P, float) / float(self.shell.level)
 
     @property
     def rate(self) -> float:
+        """The shell's certified decay rate [1/s].
+        """
         return float(self.shell.rate)
 
     @property
     def box_halfwidths(self) -> np.ndarray:
+        """The inner LDI certificate's box half-widths.
+        """
         return self.ldi.box_halfwidths
 
     @property
     def assumptions(self) -> dict:
+        """The shell proof's assumptions (a copy).
+        """
         return dict(self.shell.assumptions)
 
     solver = "branch and bound (no solver)"
@@ -533,7 +630,34 @@ def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = Non
     ``given``: a proof written by ``--certificate-out`` ({"gains_sha256", "proof"}); it is
     re-checked instead of searching when it is for this gains file (``sha256``), and counts
     when it passes and contains the region. Otherwise ``attempt["given"]`` says why not, and
-    the search runs (not with ``given_only``)."""
+    the search runs (not with ``given_only``).
+
+    Parameters
+    ----------
+    loop : Cascade
+        The closed-loop spec.
+    ldi : RoaCertificate
+        The certified LDI certificate.
+    req : Requirements
+        Supplies ``region``.
+    ref : Nominal
+        The nominal covered.
+    budget : float
+        Wall-clock budget of the search [s].
+    given : dict, optional
+        A proof written by ``--certificate-out``.
+    given_only : bool
+        Do not search when ``given`` does not count (default False).
+    sha256 : str
+        SHA-256 of the gains file, matched against ``given["gains_sha256"]``.
+
+    Returns
+    -------
+    certificate : ShellRegion or RoaCertificate
+        The grown certificate, or ``ldi`` unchanged.
+    attempt : dict or None
+        Status, region factor, level, budget, search time, cell counts and detail of the attempt.
+    """
     from . import roa, shell
 
     kw = dict(split=loop.split, thrust_max=loop.thrust_max, thrust_min=loop.thrust_min,
@@ -571,7 +695,18 @@ def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = Non
 
 
 def roa_settings(quick: bool) -> dict:
-    """Keyword arguments of :func:`.roa.certify_hover` for the full or the --quick search."""
+    """Keyword arguments of :func:`.roa.certify_hover` for the full or the --quick search.
+
+    Parameters
+    ----------
+    quick : bool
+        The ``--quick`` search.
+
+    Returns
+    -------
+    dict
+        Empty for the full search; ``n_grid``, ``golden_steps``, ``rate_steps`` from ``QUICK``.
+    """
     if not quick:
         return {}
     return {"n_grid": QUICK["roa_grid"], "golden_steps": QUICK["roa_golden_steps"],
@@ -627,7 +762,24 @@ def roa_checks_from(cert, req, shell_attempt: dict | None = None) -> tuple[list,
     ``cert`` is a :class:`.roa.RoaCertificate` (region ``method`` "ldi", level 1) or a
     :class:`ShellRegion` (method "shell": the record's P and level are the shell's own, the set
     {e^T P e <= level}, plus :func:`.shell.region_fields`). ``shell_attempt`` (from
-    :func:`shell_region`) says how far a shell proof that does not count got."""
+    :func:`shell_region`) says how far a shell proof that does not count got.
+
+    Parameters
+    ----------
+    cert : RoaCertificate or ShellRegion
+        The region certificate.
+    req : Requirements
+        Supplies ``decay_rate`` and ``region``.
+    shell_attempt : dict, optional
+        The attempt record of :func:`shell_region`.
+
+    Returns
+    -------
+    checks : list of CheckResult
+        ``roa.certificate``, and when certified ``roa.decay_rate`` and the region check.
+    region : dict
+        The report's ``region`` record.
+    """
     from . import roa
 
     status = {"certified": "pass", "not_certified": "fail", "inconclusive": "inconclusive"}[cert.status]
@@ -727,11 +879,30 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
         certificate: dict | None = None, certificate_only: bool = False) -> VerifyReport:
     """Verify one gain file; see the module docstring for what is checked.
 
-    ``roa_budget``: wall-clock seconds of the shell certificate's search (full mode, only when
-    the LDI's set misses ``requirements.region``; :data:`ROA_BUDGET` by default).
-    ``certificate``: a shell proof as written by ``--certificate-out`` (the report's
-    ``certificates.roa.proof``), re-checked instead of searching (:func:`shell_region`);
-    ``certificate_only``: never search, and the check ``roa.given_proof`` is required."""
+    Parameters
+    ----------
+    cfg : VerifyConfig
+        The loaded gains file.
+    quick : bool
+        Smaller Monte Carlo and region search (``QUICK``), no probes (default False).
+    seed : int, optional
+        Monte-Carlo seed (default ``cfg.simulation.seed``).
+    progress : callable, optional
+        ``progress(stage, fraction)``, called as each stage starts and ends.
+    roa_budget : float
+        Wall-clock seconds of the shell certificate's search (full mode, only when the LDI's set
+        misses ``requirements.region``; :data:`ROA_BUDGET` by default).
+    certificate : dict, optional
+        A shell proof as written by ``--certificate-out`` (the report's
+        ``certificates.roa.proof``), re-checked instead of searching (:func:`shell_region`).
+    certificate_only : bool
+        Never search, and the check ``roa.given_proof`` is required (default False).
+
+    Returns
+    -------
+    VerifyReport
+        Checks, verdict, region, Monte-Carlo and linear records, certificates and timings.
+    """
     # cvxpy takes ~1 s to import; start it now so it overlaps the reference and linear stages
     # (the import lock makes the certificate stage wait for it if it is not done)
     import threading

@@ -46,6 +46,28 @@ class LoopAnalysis:
     (inf / 0 when never); gm_db: the smaller of the two in dB (20 log10 of gm_up or of 1/gm_down).
     pm_deg: phase margin at the gain crossover wgc [rad/s]; delay_margin [s] = pm / wgc.
     bandwidth: -3 dB frequency of the command response [rad/s]; poles and damping of the closed loop.
+
+    Attributes
+    ----------
+    stable : bool
+        The closed loop is stable at gain 1.
+    gm_up, gm_down : float
+        Factors by which the loop gain may be raised / lowered before instability (inf / 0 when
+        never).
+    gm_db : float
+        The smaller of the two in dB.
+    pm_deg : float
+        Phase margin [deg].
+    wgc, wpc : float
+        Gain-crossover and phase-crossover frequencies [rad/s].
+    delay_margin : float
+        pm / wgc [s].
+    bandwidth : float
+        -3 dB frequency of the command response [rad/s].
+    poles : (n,) complex array
+        Closed-loop poles, sorted.
+    damping : (n,) array
+        Their damping ratios.
     """
 
     stable: bool
@@ -61,6 +83,13 @@ class LoopAnalysis:
     damping: np.ndarray
 
     def to_dict(self) -> dict:
+        """The analysis as JSON-ready values (NaN -> None, inf -> ``"inf"``).
+
+        Returns
+        -------
+        dict
+            One key per field; poles as ``[re, im]`` pairs.
+        """
         f = lambda v: None if v is None or np.isnan(v) else (str(v) if np.isinf(v) else float(v))  # noqa: E731
         return {"stable": bool(self.stable), "gm_up": f(self.gm_up), "gm_down": f(self.gm_down),
                 "gm_db": f(self.gm_db), "pm_deg": f(self.pm_deg), "wgc": f(self.wgc), "wpc": f(self.wpc),
@@ -76,6 +105,17 @@ class TierLoop:
     Held as numerator/denominator coefficient arrays (highest power first); ``L`` and ``T`` give
     python-control TransferFunction objects, built on first use (importing python-control costs
     about 1 s, which ``--quick`` avoids).
+
+    Attributes
+    ----------
+    name : str
+        ``quad_attitude``, ``load_attitude``, ``load_position`` or ``load_position_vertical``.
+    L_num, L_den : 1-D arrays
+        Loop transfer function L(s).
+    T_num, T_den : 1-D arrays
+        Command response T(s).
+    analysis : LoopAnalysis
+        Margins and closed-loop figures.
     """
 
     name: str
@@ -87,10 +127,14 @@ class TierLoop:
 
     @property
     def L(self):
+        """L(s) as a python-control TransferFunction.
+        """
         return _tf(self.L_num, self.L_den)
 
     @property
     def T(self):
+        """T(s) as a python-control TransferFunction.
+        """
         return _tf(self.T_num, self.T_den)
 
 
@@ -107,7 +151,18 @@ def _at_jw(p: np.ndarray) -> np.ndarray:
 
 
 def abs_sq_coeffs(p: np.ndarray) -> np.ndarray:
-    """Coefficients, in w, of |p(jw)|^2 (real for real w)."""
+    """Coefficients, in w, of |p(jw)|^2 (real for real w).
+
+    Parameters
+    ----------
+    p : 1-D array
+        Polynomial coefficients in s, highest power first.
+
+    Returns
+    -------
+    1-D array
+        Real coefficients of |p(jw)|^2 in w, highest power first.
+    """
     q = _at_jw(np.asarray(p, float))
     return np.real(np.polymul(q, np.conj(q)))
 
@@ -126,6 +181,18 @@ def phase_margin(num: np.ndarray, den: np.ndarray) -> tuple[float, float]:
 
     (inf, nan) when |L| never crosses 1. Crossovers are the positive real roots of
     |N(jw)|^2 - |D(jw)|^2, refined by one Newton-free re-evaluation of the phase.
+
+    Parameters
+    ----------
+    num, den : 1-D arrays
+        L(s) = num / den, highest power first.
+
+    Returns
+    -------
+    pm_deg : float
+        The phase margin [deg] (inf when no crossover).
+    wgc : float
+        Its crossover frequency [rad/s] (NaN when none).
     """
     c = np.polysub(abs_sq_coeffs(num), abs_sq_coeffs(den))
     ws = _positive_real_roots(c)
@@ -141,6 +208,16 @@ def bandwidth(num: np.ndarray, den: np.ndarray) -> float:
     """First frequency where |T(jw)| falls 3 dB below |T(0)| [rad/s].
 
     python-control's definition: exactly -3 dB (a factor 10^(-3/20) = 0.7079, not 1/sqrt(2)).
+
+    Parameters
+    ----------
+    num, den : 1-D arrays
+        T(s) = num / den, highest power first.
+
+    Returns
+    -------
+    float
+        The bandwidth [rad/s] (inf when |T| never falls 3 dB).
     """
     t0 = abs(np.polyval(num, 0.0) / np.polyval(den, 0.0))
     level = t0 * 10.0 ** (-3.0 / 20.0)
@@ -158,6 +235,20 @@ def gain_margin_interval(num: np.ndarray, den: np.ndarray) -> tuple[bool, float,
     Returns ``(stable_at_1, k_low, k_high, w_crossing)``: the closed loop D + k N is stable for
     k in (k_low, k_high) containing 1; k_low = 0 and k_high = inf when no boundary exists;
     w_crossing is the imaginary-axis crossing frequency at the binding boundary.
+
+    Parameters
+    ----------
+    num, den : 1-D arrays
+        L(s) = num / den, highest power first.
+
+    Returns
+    -------
+    stable_at_1 : bool
+        D + N is stable.
+    k_low, k_high : float
+        The stability interval of the loop gain k.
+    w_crossing : float
+        Crossing frequency [rad/s] at the binding boundary.
     """
     num = np.trim_zeros(np.asarray(num, float), "f")
     den = np.trim_zeros(np.asarray(den, float), "f")
@@ -211,6 +302,20 @@ def analyse_loop(L_num, L_den, T_num, T_den, *, backend: str = "control") -> Loo
     two agree to 1e-9, ``tests/test_verify.py``). Gain margins are always the exact root-locus
     interval of :func:`gain_margin_interval` (python-control's GM is the factor to the first
     phase crossover, which misses the lower margin of a conditionally stable loop).
+
+    Parameters
+    ----------
+    L_num, L_den : 1-D arrays
+        Loop transfer function L(s), highest power first.
+    T_num, T_den : 1-D arrays
+        Command response T(s).
+    backend : str
+        ``"control"`` (default) or ``"numpy"``.
+
+    Returns
+    -------
+    LoopAnalysis
+        All NaN except ``stable = False``, poles and damping when the loop is unstable.
     """
     num, den = np.asarray(L_num, float), np.asarray(L_den, float)
     stable, lo, hi, wpc = gain_margin_interval(num, den)
@@ -266,6 +371,32 @@ def tier_loops(vehicle: Vehicle, gains: Gains, *, kappa: float | None = None, sp
     M = J_Q u is applied to the plant's J_Q), ``loop_mass`` (A_z / (c g) of the horizontal loop at
     the equilibrium, c the feedback share of A; default the split's mass) and ``vertical_mass``
     (the plant's m_Q + m_L over its thrust gain; default m_Q + m_L).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The controller's model (m_Q, m_L [kg], l [m], J_Q, g).
+    gains : Gains
+        The cascade's gains.
+    kappa : float, optional
+        f / (m_Q l) [1/s^2] at the operating point (default hover).
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    backend : str
+        ``"control"`` (default) or ``"numpy"``, as :func:`analyse_loop`.
+    actuator : (H_num, H_den), optional
+        H(s) between the commands and the plant (None: H = 1).
+    inertia_ratio : float
+        J_Q of the controller over the plant's (default 1).
+    loop_mass : float, optional
+        A_z / (c g) of the horizontal loop [kg] (default the split's mass).
+    vertical_mass : float, optional
+        The plant's m_Q + m_L over its thrust gain [kg] (default m_Q + m_L).
+
+    Returns
+    -------
+    dict of str to TierLoop
+        ``quad_attitude``, ``load_attitude``, ``load_position``, ``load_position_vertical``.
     """
     mq, ml, l = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length
     m = mq + ml if vertical_mass is None else float(vertical_mass)
@@ -312,6 +443,20 @@ def hover_state_matrix(vehicle: Vehicle, gains: Gains, split: str) -> np.ndarray
     phiddot_L = kappa (phi_Q - phi_L), phiddot_Q = -k_p^Q (phi_Q - phi_L - v) - k_d^Q phidot_Q with
     v = -k_p^L (phi_L - phi_L^d) - k_d^L phidot_L and phi_L^d = (k_p^x x_L + k_d^x xdot_L)/(m_L g).
     Used as an independent check of the numeric Jacobian of the nonlinear closed loop.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+
+    Returns
+    -------
+    (8, 8) array
+        A with edot = A e.
     """
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     m = mq + ml
@@ -344,6 +489,18 @@ def closed_loop_jacobian(loop, t: float = 0.0) -> np.ndarray:
     coordinates: :func:`numeric_jacobian` of :func:`slung_ctrl.models.planar.rhs` under
     :meth:`Cascade.control` (its split and actuator limits). The verification's eigenvalue
     check and the report's figures both use this one function.
+
+    Parameters
+    ----------
+    loop : Cascade
+        The closed-loop spec.
+    t : float
+        Time of the operating point [s] (default 0).
+
+    Returns
+    -------
+    (8, 8) array
+        d(edot)/de at e = 0.
     """
     from ..models import planar
 
@@ -363,6 +520,20 @@ def numeric_jacobian(f, x0: np.ndarray, step: float = 1e-4) -> np.ndarray:
     """Jacobian of f at x0 by central differences with one Richardson extrapolation (O(h^4)).
 
     ``f`` maps a batch (B, n) to (B, n); all 4n perturbed states go in one call.
+
+    Parameters
+    ----------
+    f : callable
+        Batched map (B, n) -> (B, n).
+    x0 : (n,) array
+        The point.
+    step : float
+        Difference step h (default 1e-4).
+
+    Returns
+    -------
+    (n, n) array
+        df/dx at x0.
     """
     x0 = np.asarray(x0, float)
     n = x0.size
@@ -376,7 +547,16 @@ def numeric_jacobian(f, x0: np.ndarray, step: float = 1e-4) -> np.ndarray:
 
 @dataclass(frozen=True, slots=True)
 class LinearReport:
-    """Tier analyses at each operating point plus the bandwidth ratios between tiers."""
+    """Tier analyses at each operating point plus the bandwidth ratios between tiers.
+
+    Attributes
+    ----------
+    points : dict
+        Label -> (kappa [1/s^2], {tier name: TierLoop}).
+    separation : dict
+        Label -> {"quad_attitude/load_attitude": r, "load_attitude/load_position": r}, bandwidth
+        ratios.
+    """
 
     points: dict = field(default_factory=dict)          # label -> (kappa, {tier: TierLoop})
     separation: dict = field(default_factory=dict)      # label -> {"attitude/load": r, "load/position": r}
@@ -385,7 +565,28 @@ class LinearReport:
 def analyse(vehicle: Vehicle, gains: Gains, kappas: dict[str, float] | None = None, *,
             split: str, backend: str = "control", actuator: tuple | None = None) -> LinearReport:
     """Tier loops at hover (and at extra operating points ``kappas``: label -> kappa);
-    ``actuator`` as in :func:`tier_loops` (every point, every tier)."""
+    ``actuator`` as in :func:`tier_loops` (every point, every tier).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The controller's model.
+    gains : Gains
+        The cascade's gains.
+    kappas : dict of str to float, optional
+        Extra operating points, label -> kappa [1/s^2].
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    backend : str
+        ``"control"`` (default) or ``"numpy"``.
+    actuator : (H_num, H_den), optional
+        As in :func:`tier_loops`.
+
+    Returns
+    -------
+    LinearReport
+        Loops at ``"hover"`` and each extra point, and the separation ratios.
+    """
     pts = {"hover": vehicle.hover_thrust / (vehicle.quad_mass * vehicle.cable_length)}
     pts.update(kappas or {})
     points, sep = {}, {}
