@@ -61,19 +61,64 @@ def _mat(a, b, c, d) -> np.ndarray:
 
 
 def W_Q(kp, kd, c_q) -> np.ndarray:
-    """W_Q of (28) for the fixed V_Q: [[c_Q kp, c_Q kd/2], [c_Q kd/2, kd - c_Q]], (..., 2, 2)."""
+    """W_Q of (28) for the fixed V_Q: [[c_Q kp, c_Q kd/2], [c_Q kd/2, kd - c_Q]], (..., 2, 2).
+
+    Parameters
+    ----------
+    kp : float or array
+        k_p^Q of (25) [1/s^2].
+    kd : float or array
+        k_d^Q of (25) [1/s].
+    c_q : float or array
+        c_Q, cross-term weight of the fixed V_Q [1/s].
+
+    Returns
+    -------
+    (..., 2, 2) array
+        The matrix, batched over the broadcast shape of the arguments.
+    """
     kp, kd, c_q = (np.asarray(v, dtype=float) for v in (kp, kd, c_q))
     return _mat(c_q * kp, c_q * kd / 2, c_q * kd / 2, kd - c_q)
 
 
 def M_Q(kp, c_q) -> np.ndarray:
-    """V_Q = z_Q^T M_Q z_Q with M_Q = [[kp/2, c_Q/2], [c_Q/2, 1/2]] (27), (..., 2, 2)."""
+    """V_Q = z_Q^T M_Q z_Q with M_Q = [[kp/2, c_Q/2], [c_Q/2, 1/2]] (27), (..., 2, 2).
+
+    Parameters
+    ----------
+    kp : float or array
+        k_p^Q of (25) [1/s^2].
+    c_q : float or array
+        c_Q, cross-term weight of the fixed V_Q [1/s].
+
+    Returns
+    -------
+    (..., 2, 2) array
+        The matrix, batched over the broadcast shape of the arguments.
+    """
     kp, c_q = np.asarray(kp, dtype=float), np.asarray(c_q, dtype=float)
     return _mat(kp / 2, c_q / 2, c_q / 2, 0.5 + 0 * kp)
 
 
 def W_L_printed(alpha, kp, kd, c1) -> np.ndarray:
-    """W_L as printed in (31): [[alpha kp c1, alpha kd c1/2], [., alpha kd - c1]]."""
+    """W_L as printed in (31): [[alpha kp c1, alpha kd c1/2], [., alpha kd - c1]].
+
+    Parameters
+    ----------
+    alpha : float or array
+        alpha, the upper bound on kappa = f/(m_Q l) [1/s^2].
+    kp : float or array
+        k_p^L of (29) [-].
+    kd : float or array
+        k_d^L of (29) [s].
+    c1 : float or array
+        c_1, cross-term weight of V_L (48) [1/s].
+
+    Returns
+    -------
+    (..., 2, 2) array
+        The matrix, batched over the broadcast shape of the arguments.
+    """
     alpha, kp, kd, c1 = (np.asarray(v, dtype=float) for v in (alpha, kp, kd, c1))
     return _mat(alpha * kp * c1, alpha * kd * c1 / 2, alpha * kd * c1 / 2, alpha * kd - c1)
 
@@ -83,6 +128,24 @@ def W_L_kappa(kappa, alpha, kp, kd, c1) -> np.ndarray:
 
     W(kappa) = [[c1 kappa kp, (c1 kappa kd - (alpha - kappa) kp)/2], [., kappa kd - c1]];
     W(alpha) equals the printed (31). W is affine in kappa.
+
+    Parameters
+    ----------
+    kappa : float or array
+        kappa = f/(m_Q l) [1/s^2].
+    alpha : float or array
+        alpha, the upper bound on kappa = f/(m_Q l) [1/s^2].
+    kp : float or array
+        k_p^L of (29) [-].
+    kd : float or array
+        k_d^L of (29) [s].
+    c1 : float or array
+        c_1, cross-term weight of V_L (48) [1/s].
+
+    Returns
+    -------
+    (..., 2, 2) array
+        The matrix, batched over the broadcast shape of the arguments.
     """
     kappa, alpha, kp, kd, c1 = (np.asarray(v, dtype=float) for v in (kappa, alpha, kp, kd, c1))
     off = (c1 * kappa * kd - (alpha - kappa) * kp) / 2
@@ -90,7 +153,20 @@ def W_L_kappa(kappa, alpha, kp, kd, c1) -> np.ndarray:
 
 
 def W_LQ_printed(alpha, c1) -> np.ndarray:
-    """W_LQ as printed in (32): alpha^2 [[c1, 1], [0, 0]]."""
+    """W_LQ as printed in (32): alpha^2 [[c1, 1], [0, 0]].
+
+    Parameters
+    ----------
+    alpha : float or array
+        alpha, the upper bound on kappa = f/(m_Q l) [1/s^2].
+    c1 : float or array
+        c_1, cross-term weight of V_L (48) [1/s].
+
+    Returns
+    -------
+    (..., 2, 2) array
+        The matrix, batched over the broadcast shape of the arguments.
+    """
     alpha, c1 = np.asarray(alpha, dtype=float), np.asarray(c1, dtype=float)
     z = 0 * c1
     return _mat(c1 * alpha**2, alpha**2 + z, z, z)
@@ -98,26 +174,86 @@ def W_LQ_printed(alpha, c1) -> np.ndarray:
 
 def W_LQ_corrected(alpha, c1) -> np.ndarray:
     """Corrected W_LQ (errata P2-3, P2-4): alpha [[c1, 0], [1, 0]], rows (e_L, edot_L),
-    columns (e_Q, edot_Q); the cross term of Vdot_LQ is <= |z_L|^T W_LQ |z_Q|."""
+    columns (e_Q, edot_Q); the cross term of Vdot_LQ is <= |z_L|^T W_LQ |z_Q|.
+
+    Parameters
+    ----------
+    alpha : float or array
+        alpha, the upper bound on kappa = f/(m_Q l) [1/s^2].
+    c1 : float or array
+        c_1, cross-term weight of V_L (48) [1/s].
+
+    Returns
+    -------
+    (..., 2, 2) array
+        The matrix, batched over the broadcast shape of the arguments.
+    """
     alpha, c1 = np.asarray(alpha, dtype=float), np.asarray(c1, dtype=float)
     z = 0 * c1
     return _mat(alpha * c1, z, alpha + z, z)
 
 
 def M_l_printed(alpha, kp, c1) -> np.ndarray:
-    """M_l of (51): [[alpha kp, -c1], [-c1, 1]] / 2."""
+    """M_l of (51): [[alpha kp, -c1], [-c1, 1]] / 2.
+
+    Parameters
+    ----------
+    alpha : float or array
+        alpha, the upper bound on kappa = f/(m_Q l) [1/s^2].
+    kp : float or array
+        k_p^L of (29) [-].
+    c1 : float or array
+        c_1, cross-term weight of V_L (48) [1/s].
+
+    Returns
+    -------
+    (..., 2, 2) array
+        The matrix, batched over the broadcast shape of the arguments.
+    """
     alpha, kp, c1 = (np.asarray(v, dtype=float) for v in (alpha, kp, c1))
     return _mat(alpha * kp / 2, -c1 / 2, -c1 / 2, 0.5 + 0 * c1)
 
 
 def M_L_printed(alpha, kp, c1) -> np.ndarray:
-    """M_L of (51): [[alpha kp, c1], [c1, 1]] / 2; V_L = z_L^T M_L z_L exactly (P2-6)."""
+    """M_L of (51): [[alpha kp, c1], [c1, 1]] / 2; V_L = z_L^T M_L z_L exactly (P2-6).
+
+    Parameters
+    ----------
+    alpha : float or array
+        alpha, the upper bound on kappa = f/(m_Q l) [1/s^2].
+    kp : float or array
+        k_p^L of (29) [-].
+    c1 : float or array
+        c_1, cross-term weight of V_L (48) [1/s].
+
+    Returns
+    -------
+    (..., 2, 2) array
+        The matrix, batched over the broadcast shape of the arguments.
+    """
     alpha, kp, c1 = (np.asarray(v, dtype=float) for v in (alpha, kp, c1))
     return _mat(alpha * kp / 2, c1 / 2, c1 / 2, 0.5 + 0 * c1)
 
 
 def W_x_printed(kp, kd, c2, beta) -> np.ndarray:
-    """W_x as printed in (41)."""
+    """W_x as printed in (41).
+
+    Parameters
+    ----------
+    kp : float or array
+        k_p^x of (37) [N/m].
+    kd : float or array
+        k_d^x of (37) [N s/m].
+    c2 : float or array
+        c_2, cross-term weight of V_x (58) [1/s].
+    beta : float or array
+        beta, the bound |e_L + e_Q| <= beta of Prop. 3 [-].
+
+    Returns
+    -------
+    (..., 2, 2) array
+        The matrix, batched over the broadcast shape of the arguments.
+    """
     kp, kd, c2, beta = (np.asarray(v, dtype=float) for v in (kp, kd, c2, beta))
     a = 1 + beta
     off = (c2 * kd * a + kp * beta) / 2
@@ -130,6 +266,24 @@ def W_x_corrected(kp, kd, c2, beta, mass) -> np.ndarray:
     With V_x = kp|e_x|^2/2 + m|e_v|^2/2 + c2 m e_x.e_v and the paper's own bound on Y,
     Vdot_x <= -[|e_x|, |e_v|] W_x [|e_x|, |e_v|]^T + (terms in z_L, z_Q), where
     W_x = [[c2 kp (1 - beta), -(c2 kd (1 + beta) + beta kp)/2], [., kd (1 - beta) - c2 m]].
+
+    Parameters
+    ----------
+    kp : float or array
+        k_p^x of (37) [N/m].
+    kd : float or array
+        k_d^x of (37) [N s/m].
+    c2 : float or array
+        c_2, cross-term weight of V_x (58) [1/s].
+    beta : float or array
+        beta, the bound |e_L + e_Q| <= beta of Prop. 3 [-].
+    mass : float or array
+        m = m_Q + m_L [kg].
+
+    Returns
+    -------
+    (..., 2, 2) array
+        The matrix, batched over the broadcast shape of the arguments.
     """
     kp, kd, c2, beta, mass = (np.asarray(v, dtype=float) for v in (kp, kd, c2, beta, mass))
     off = -(c2 * kd * (1 + beta) + beta * kp) / 2
@@ -137,7 +291,22 @@ def W_x_corrected(kp, kd, c2, beta, mass) -> np.ndarray:
 
 
 def M_x_corrected(kp, c2, mass) -> np.ndarray:
-    """V_x = z_x^T M_x z_x with M_x = [[kp/2, c2 m/2], [c2 m/2, m/2]] (P3-1)."""
+    """V_x = z_x^T M_x z_x with M_x = [[kp/2, c2 m/2], [c2 m/2, m/2]] (P3-1).
+
+    Parameters
+    ----------
+    kp : float or array
+        k_p^x of (37) [N/m].
+    c2 : float or array
+        c_2, cross-term weight of V_x (58) [1/s].
+    mass : float or array
+        m = m_Q + m_L [kg].
+
+    Returns
+    -------
+    (..., 2, 2) array
+        The matrix, batched over the broadcast shape of the arguments.
+    """
     kp, c2, mass = (np.asarray(v, dtype=float) for v in (kp, c2, mass))
     return _mat(kp / 2, c2 * mass / 2, c2 * mass / 2, mass / 2 + 0 * kp)
 
@@ -201,7 +370,13 @@ class ProofConstants:
         object.__setattr__(self, "sources", MappingProxyType(dict(self.sources)))
 
     def to_dict(self) -> dict:
-        """Plain-Python dict: every constant and ``sources``."""
+        """Plain-Python dict: every constant and ``sources``.
+
+        Returns
+        -------
+        dict
+            ``GIVEN_KEYS`` -> JSON-ready value, and ``sources`` -> {constant: how it was obtained}.
+        """
         out = {k: jsonable(getattr(self, k)) for k in GIVEN_KEYS}
         out["sources"] = dict(self.sources)
         return out

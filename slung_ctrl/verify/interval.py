@@ -33,7 +33,20 @@ def _up(x, n=1):
 
 
 class Interval:
-    """Closed interval [lo, hi] (arrays broadcast elementwise)."""
+    """Closed interval [lo, hi] (arrays broadcast elementwise).
+
+    Parameters
+    ----------
+    lo : array_like
+        Lower ends.
+    hi : array_like, optional
+        Upper ends (default ``lo``: a point interval); must satisfy lo <= hi.
+
+    Raises
+    ------
+    ValueError
+        ``lo > hi`` anywhere.
+    """
 
     __slots__ = ("lo", "hi")
     __array_priority__ = 1000
@@ -48,17 +61,45 @@ class Interval:
     # -- helpers
     @staticmethod
     def of(x) -> "Interval":
+        """An interval as it is, anything else as the point interval [x, x].
+
+        Parameters
+        ----------
+        x : Interval or array_like
+            The value.
+
+        Returns
+        -------
+        Interval
+            ``x`` as an interval.
+        """
         return x if isinstance(x, Interval) else Interval(x, x)
 
     @property
     def mid(self):
+        """Midpoint (lo + hi) / 2.
+        """
         return 0.5 * (self.lo + self.hi)
 
     @property
     def rad(self):
+        """Radius (hi - lo) / 2, rounded up.
+        """
         return _up(0.5 * (self.hi - self.lo))
 
     def contains(self, x) -> np.ndarray:
+        """Whether x lies in the interval, elementwise.
+
+        Parameters
+        ----------
+        x : array_like
+            Points.
+
+        Returns
+        -------
+        bool ndarray
+            lo <= x <= hi.
+        """
         return (self.lo <= x) & (x <= self.hi)
 
     def __getitem__(self, k) -> "Interval":
@@ -101,6 +142,18 @@ class Interval:
     __rmul__ = __mul__
 
     def reciprocal(self):
+        """The enclosure of 1 / x over the interval.
+
+        Returns
+        -------
+        Interval
+            [1/hi, 1/lo], rounded outward.
+
+        Raises
+        ------
+        ZeroDivisionError
+            The interval contains 0.
+        """
         if np.any((self.lo <= 0.0) & (self.hi >= 0.0)):
             raise ZeroDivisionError("interval division by an interval containing 0")
         return Interval(_down(1.0 / self.hi), _up(1.0 / self.lo))
@@ -116,6 +169,13 @@ class Interval:
         return Interval.of(o) * self.reciprocal()
 
     def square(self):
+        """The enclosure of x^2 over the interval (0 at the bottom when it contains 0).
+
+        Returns
+        -------
+        Interval
+            The range of x^2, rounded outward.
+        """
         a, b = np.abs(self.lo), np.abs(self.hi)
         lo = np.where((self.lo <= 0) & (self.hi >= 0), 0.0, _down(np.minimum(a, b) ** 2))
         return Interval(lo, _up(np.maximum(a, b) ** 2))
@@ -126,6 +186,18 @@ class Interval:
         return self.square()
 
     def hull(self, o) -> "Interval":
+        """The smallest interval containing both intervals.
+
+        Parameters
+        ----------
+        o : Interval or array_like
+            The other interval (or points).
+
+        Returns
+        -------
+        Interval
+            [min(lo, o.lo), max(hi, o.hi)].
+        """
         o = Interval.of(o)
         return Interval(np.minimum(self.lo, o.lo), np.maximum(self.hi, o.hi))
 
@@ -135,7 +207,18 @@ def _isin(x, lo, hi):
 
 
 def sin(a):
-    """Range of sin over a: the end values, or +-1 where a contains pi/2 + k pi."""
+    """Range of sin over a: the end values, or +-1 where a contains pi/2 + k pi.
+
+    Parameters
+    ----------
+    a : Interval, IDual or array_like
+        The argument [rad].
+
+    Returns
+    -------
+    Interval or IDual
+        An enclosure of sin over ``a`` (with the chain rule for an IDual).
+    """
     if isinstance(a, IDual):
         return a._chain(sin(a.v), cos(a.v))
     a = Interval.of(a)
@@ -151,6 +234,18 @@ def sin(a):
 
 
 def cos(a):
+    """Range of cos over a, as ``sin(a + pi/2)`` widened by a few ulps.
+
+    Parameters
+    ----------
+    a : Interval, IDual or array_like
+        The argument [rad].
+
+    Returns
+    -------
+    Interval or IDual
+        An enclosure of cos over ``a``.
+    """
     if isinstance(a, IDual):
         return a._chain(cos(a.v), -sin(a.v))
     a = Interval.of(a)
@@ -162,6 +257,23 @@ def cos(a):
 
 
 def asin(a):
+    """Range of arcsin over a (monotone: the end values, rounded outward).
+
+    Parameters
+    ----------
+    a : Interval, IDual or array_like
+        The argument, inside [-1, 1].
+
+    Returns
+    -------
+    Interval or IDual
+        An enclosure of arcsin over ``a`` [rad].
+
+    Raises
+    ------
+    ValueError
+        ``a`` reaches outside [-1, 1].
+    """
     if isinstance(a, IDual):
         return a._chain(asin(a.v), 1.0 / sqrt(1.0 - a.v.square()))
     a = Interval.of(a)
@@ -171,6 +283,18 @@ def asin(a):
 
 
 def atan(a):
+    """Range of arctan over a (monotone: the end values, rounded outward).
+
+    Parameters
+    ----------
+    a : Interval, IDual or array_like
+        The argument.
+
+    Returns
+    -------
+    Interval or IDual
+        An enclosure of arctan over ``a`` [rad].
+    """
     if isinstance(a, IDual):
         return a._chain(atan(a.v), 1.0 / (1.0 + a.v.square()))
     a = Interval.of(a)
@@ -178,6 +302,23 @@ def atan(a):
 
 
 def sqrt(a):
+    """Range of the square root over a (monotone: the end values, rounded outward).
+
+    Parameters
+    ----------
+    a : Interval, IDual or array_like
+        The argument, >= 0.
+
+    Returns
+    -------
+    Interval or IDual
+        An enclosure of sqrt over ``a``.
+
+    Raises
+    ------
+    ValueError
+        ``a`` has negative values.
+    """
     if isinstance(a, IDual):
         v = sqrt(a.v)
         return a._chain(v, 0.5 / v)
@@ -188,7 +329,20 @@ def sqrt(a):
 
 
 def sat(a, limit: float = 1.0):
-    """Saturation to [-limit, limit]; its (Clarke) derivative lies in [0, 1]."""
+    """Saturation to [-limit, limit]; its (Clarke) derivative lies in [0, 1].
+
+    Parameters
+    ----------
+    a : Interval, IDual or array_like
+        The argument.
+    limit : float
+        The saturation level (default 1).
+
+    Returns
+    -------
+    Interval or IDual
+        The clipped enclosure (derivative enclosure in [0, 1] for an IDual).
+    """
     if isinstance(a, IDual):
         v = a.v
         inside = (v.lo > -limit) & (v.hi < limit)
@@ -200,7 +354,15 @@ def sat(a, limit: float = 1.0):
 
 
 class IDual:
-    """A value enclosure ``v`` and gradient enclosure ``g`` (shape (..., n)) over a box."""
+    """A value enclosure ``v`` and gradient enclosure ``g`` (shape (..., n)) over a box.
+
+    Parameters
+    ----------
+    v : Interval
+        Value enclosure, shape (...).
+    g : Interval
+        Gradient enclosure, shape (..., n).
+    """
 
     __slots__ = ("v", "g")
     __array_priority__ = 1001
@@ -252,6 +414,13 @@ class IDual:
         return IDual._lift(o, self) / self
 
     def square(self):
+        """The IDual of x^2: value ``v.square()``, gradient 2 v g.
+
+        Returns
+        -------
+        IDual
+            The square.
+        """
         ex = Interval(self.v.lo[..., None], self.v.hi[..., None])
         return IDual(self.v.square(), 2.0 * ex * self.g)
 
@@ -262,7 +431,18 @@ class IDual:
 
 
 def variables(lo, hi) -> list[IDual]:
-    """Independent variables x_i in [lo_i, hi_i] with unit gradients, for a box (n,)."""
+    """Independent variables x_i in [lo_i, hi_i] with unit gradients, for a box (n,).
+
+    Parameters
+    ----------
+    lo, hi : (n,) arrays
+        The box.
+
+    Returns
+    -------
+    list of IDual
+        n variables; variable i has value [lo_i, hi_i] and gradient e_i.
+    """
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     n = lo.size
     out = []
