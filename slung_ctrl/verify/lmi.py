@@ -110,6 +110,11 @@ def exact_pd(M: Sequence[Sequence[Fraction]]) -> bool:
     Parameters
     ----------
     M : (n, n) nested sequence of Fraction (or int/float, converted exactly)
+
+    Returns
+    -------
+    bool
+        True when M is symmetric and every LDL^T pivot is > 0, exactly.
     """
     A = [[Fraction(x) for x in row] for row in M]
     n = len(A)
@@ -158,7 +163,14 @@ def lyapunov_rate_of(A_list: np.ndarray, P: np.ndarray) -> float:
     Parameters
     ----------
     A_list : (k, n, n) array
+        Vertex matrices.
     P : (n, n) array
+        Candidate Lyapunov matrix (symmetrised).
+
+    Returns
+    -------
+    float
+        The rate lambda [1/s], or -inf.
     """
     import scipy.linalg as sla
 
@@ -183,6 +195,17 @@ def recheck_common_lyapunov(A_list: np.ndarray, P: np.ndarray, rate: float,
       coordinates where V = |y|^2), lambda_max(S_i + 2 rate I) <= -margin * max_i |S_i|_2;
     * exact: P > 0 and -(A_i^T P + P A_i + 2 rate P) > 0 in rational arithmetic on the float
       data (:func:`exact_pd`).
+
+    Parameters
+    ----------
+    A_list : (k, n, n) array
+        Vertex matrices.
+    P : (n, n) array
+        The Lyapunov matrix to check.
+    rate : float
+        The claimed decay rate [1/s].
+    margin : float
+        Required relative eigenvalue margin (default ``RECHECK_MARGIN``).
 
     Returns
     -------
@@ -227,6 +250,10 @@ def common_lyapunov_rate(A_list: np.ndarray, *, kind: str, rate_rtol: float = 1e
         Certificate kind.
     rate_rtol : float
         Bisection stops when the bracket is below rate_rtol times the upper bound.
+    max_iter : int
+        Largest number of bisection steps (default 40).
+    detail : str
+        Text stored in the certificate's ``detail``.
 
     Returns
     -------
@@ -308,7 +335,18 @@ def _gain_pair(pair) -> tuple[float, float]:
 
 
 def prop1_matrix(gains: Gains) -> np.ndarray:
-    """A of (26) in z_Q = [e_Q, edot_Q]: [[0, 1], [-k_p^Q, -k_d^Q]], shape (2, 2)."""
+    """A of (26) in z_Q = [e_Q, edot_Q]: [[0, 1], [-k_p^Q, -k_d^Q]], shape (2, 2).
+
+    Parameters
+    ----------
+    gains : Gains
+        Supplies k_p^Q [1/s^2], k_d^Q [1/s].
+
+    Returns
+    -------
+    (2, 2) array
+        The tier-1 error matrix.
+    """
     kp, kd = _gain_pair(gains.quad_attitude)
     return np.array([[0.0, 1.0], [-kp, -kd]])
 
@@ -318,6 +356,18 @@ def prop1_rate_certificate(gains: Gains, *, rate_rtol: float = 1e-4) -> Certific
 
     The supremum of certifiable rates is -max Re eig(A) (not attained when A is defective,
     e.g. critically damped gains); the certified rate approaches it from below.
+
+    Parameters
+    ----------
+    gains : Gains
+        Supplies k_p^Q, k_d^Q.
+    rate_rtol : float
+        Relative tolerance of the rate bisection (default 1e-4).
+
+    Returns
+    -------
+    Certificate
+        Kind ``"prop1.rate"``; certified only if its numpy and exact re-checks pass.
     """
     return common_lyapunov_rate(prop1_matrix(gains)[None], kind="prop1.rate", rate_rtol=rate_rtol,
                                 detail="Prop. 1, (26): eddot_Q = -k_p^Q e_Q - k_d^Q edot_Q.")
@@ -329,6 +379,23 @@ def prop2_vertex_matrices(gains: Gains, *, alpha_min: float, alpha: float) -> np
     z = [e_L, edot_L, e_Q, edot_Q]; vertex (kappa, mu) in {(alpha_min, +-alpha_min),
     (alpha, +-alpha)}:  eddot_L = kappa(-k_p^L e_L - k_d^L edot_L) + mu e_Q (mu = kappa delta,
     |X| <= kappa|2 sin(e_Q/2)| <= kappa|e_Q|, P2-3), eddot_Q = -k_p^Q e_Q - k_d^Q edot_Q (26).
+
+    Parameters
+    ----------
+    gains : Gains
+        Supplies k_p^Q, k_d^Q, k_p^L, k_d^L.
+    alpha_min, alpha : float
+        Bounds on kappa = f/(m_Q l) [1/s^2], 0 < alpha_min <= alpha.
+
+    Returns
+    -------
+    (4, 4, 4) array
+        The vertex matrices.
+
+    Raises
+    ------
+    ConfigError
+        The bounds are not finite with 0 < alpha_min <= alpha.
     """
     if not (math.isfinite(alpha_min) and math.isfinite(alpha) and 0 < alpha_min <= alpha):
         raise ConfigError(f"need 0 < alpha_min <= alpha, got alpha_min={alpha_min!r}, alpha={alpha!r}.")
@@ -350,6 +417,20 @@ def prop2_rate_certificate(gains: Gains, *, alpha_min: float, alpha: float,
 
     Valid while f/(m_Q l) stays in [alpha_min, alpha] and (30) holds along the solution
     (so that (29) is defined; P2-8); no small-angle assumption is needed (P2-3).
+
+    Parameters
+    ----------
+    gains : Gains
+        Supplies the tier-1 and tier-2 gains.
+    alpha_min, alpha : float
+        Bounds on kappa = f/(m_Q l) [1/s^2].
+    rate_rtol : float
+        Relative tolerance of the rate bisection (default 1e-4).
+
+    Returns
+    -------
+    Certificate
+        Kind ``"prop2.rate.corrected"``.
     """
     return common_lyapunov_rate(
         prop2_vertex_matrices(gains, alpha_min=alpha_min, alpha=alpha), kind="prop2.rate.corrected",
