@@ -73,7 +73,23 @@ def peak_gain(num, den) -> tuple[float, float]:
 @dataclass(frozen=True, slots=True)
 class DiskMargin:
     """Disk margin alpha, its gain interval [gamma_min, gamma_max], the disk-based gain margin
-    [dB] and phase margin [deg], and the frequency of the worst case [rad/s]."""
+    [dB] and phase margin [deg], and the frequency of the worst case [rad/s].
+
+    Attributes
+    ----------
+    skew : float
+        sigma (0: balanced).
+    alpha : float
+        The disk margin.
+    gamma_min, gamma_max : float
+        The gain interval's real-axis intercepts.
+    gain_db : float
+        Disk-based gain margin [dB].
+    phase_deg : float
+        Disk-based phase margin [deg].
+    w : float
+        Frequency of the worst case [rad/s].
+    """
 
     skew: float
     alpha: float
@@ -84,6 +100,13 @@ class DiskMargin:
     w: float
 
     def to_dict(self) -> dict:
+        """The fields as JSON-ready numbers.
+
+        Returns
+        -------
+        dict
+            One key per field.
+        """
         return {"skew": _num(self.skew), "alpha": _num(self.alpha), "gamma_min": _num(self.gamma_min),
                 "gamma_max": _num(self.gamma_max), "gain_db": _num(self.gain_db), "phase_deg": _num(self.phase_deg),
                 "w": _num(self.w)}
@@ -145,7 +168,17 @@ def disk_margin(L_num, L_den, *, skew: float = 0.0, backend: str = "exact") -> D
 @dataclass(frozen=True, slots=True)
 class LoopShape:
     """Balanced disk margin and the sensitivity peaks Ms = ||S||_inf, Mt = ||T||_inf of one loop,
-    with the frequencies [rad/s] where the peaks sit."""
+    with the frequencies [rad/s] where the peaks sit.
+
+    Attributes
+    ----------
+    disk : DiskMargin
+        Balanced disk margin.
+    ms, ms_w : float
+        ||S||_inf and its frequency [rad/s].
+    mt, mt_w : float
+        ||T||_inf and its frequency [rad/s].
+    """
 
     disk: DiskMargin
     ms: float
@@ -154,12 +187,32 @@ class LoopShape:
     mt_w: float
 
     def to_dict(self) -> dict:
+        """The fields as JSON-ready numbers.
+
+        Returns
+        -------
+        dict
+            ``disk`` (a dict), ``ms``, ``ms_w``, ``mt``, ``mt_w``.
+        """
         return {"disk": self.disk.to_dict(), "ms": _num(self.ms), "ms_w": _num(self.ms_w), "mt": _num(self.mt),
                 "mt_w": _num(self.mt_w)}
 
 
 def loop_shape(L_num, L_den, *, backend: str = "exact") -> LoopShape:
-    """Disk margin (balanced) and sensitivity peaks of L = L_num / L_den; see the module docstring."""
+    """Disk margin (balanced) and sensitivity peaks of L = L_num / L_den; see the module docstring.
+
+    Parameters
+    ----------
+    L_num, L_den : 1-D arrays
+        L(s), highest power first.
+    backend : str
+        ``"exact"`` (default) or ``"control"``, as :func:`disk_margin`.
+
+    Returns
+    -------
+    LoopShape
+        Disk margin and peaks.
+    """
     N = np.atleast_1d(np.asarray(L_num, float))
     D = np.atleast_1d(np.asarray(L_den, float))
     n = max(N.size, D.size)

@@ -31,7 +31,24 @@ V_ABS_TOL = 1e-12   # and absolute, for runs that have converged to rounding lev
 
 
 def sample_ellipsoid(P: np.ndarray, n: int, rng: np.random.Generator, *, boundary: bool = False) -> np.ndarray:
-    """n points uniform in {e^T P e <= 1} (or on its boundary, V = 1 - 1e-9), shape (n, 8)."""
+    """n points uniform in {e^T P e <= 1} (or on its boundary, V = 1 - 1e-9), shape (n, 8).
+
+    Parameters
+    ----------
+    P : (d, d) array
+        Positive definite.
+    n : int
+        Number of points.
+    rng : numpy.random.Generator
+        Random source.
+    boundary : bool
+        Sample the boundary instead of the interior (default False).
+
+    Returns
+    -------
+    (n, d) array
+        The points.
+    """
     d = P.shape[0]
     y = rng.standard_normal((n, d))
     y /= np.linalg.norm(y, axis=1, keepdims=True)
@@ -51,7 +68,33 @@ def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, se
                  record_dt: float = 0.05) -> dict:
     """Simulate ``samples`` initial errors in the certified set (half interior, half boundary)
     under the closed-loop spec ``loop`` (a :class:`slung_ctrl.control.Cascade`: its vehicle,
-    gains, reference, split and actuator limits)."""
+    gains, reference, split and actuator limits).
+
+    Parameters
+    ----------
+    cert : RoaCertificate
+        The certified set and rate.
+    loop : Cascade
+        The closed-loop spec.
+    samples : int
+        Number of runs.
+    horizon : float
+        Simulated time [s].
+    seed : int
+        Random seed.
+    dt : float
+        RK4 step [s] (default 2e-3).
+    record_dt : float
+        Recording interval [s] (default 0.05).
+
+    Returns
+    -------
+    dict
+        ``samples``, ``interior``, ``boundary``, ``failures`` (runs that left the V-decay
+        envelope, went slack or diverged), ``rate``, ``horizon``, ``dt``, ``seed``, ``kernel``,
+        ``worst_log_ratio``, ``max_final_V``, ``failed_initial_errors`` (up to 5) and
+        ``failure_kinds``.
+    """
     rng = np.random.default_rng(seed)
     n_b = samples // 2
     E0 = np.concatenate([sample_ellipsoid(cert.P, samples - n_b, rng),
@@ -82,7 +125,22 @@ def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, se
 def plant_batch(plant_range, points: np.ndarray, nominal):
     """The (B,)-field Vehicle of the box points (B, 5) with each thrust gain k_f folded into the
     masses: k_f f on (m_Q, m_L) is the same motion as f on (m_Q / k_f, m_L / k_f) (every term of
-    the planar model but J_Q phiddot_Q = M is homogeneous in the masses and f)."""
+    the planar model but J_Q phiddot_Q = M is homogeneous in the masses and f).
+
+    Parameters
+    ----------
+    plant_range : PlantRange
+        The box of plants.
+    points : (B, 5) array
+        Points of the box.
+    nominal : Vehicle
+        Supplies gravity.
+
+    Returns
+    -------
+    Vehicle
+        (B,) fields.
+    """
     from dataclasses import replace
 
     veh, kf = plant_range.vehicle(points, nominal)
@@ -97,7 +155,33 @@ def inside_range_check(cert: RoaCertificate, loop, *, samples: int, horizon: flo
     at a hover reference, ends closer (max-norm of the state) to its own plant's equilibrium
     than it started: the error settles on the mismatched plant's offset, the closed form
     z_L* - z^d = -(m' / k_f - m) g / k_p^x with x_L, the angles and the rates zero (both splits,
-    :mod:`.robust`), so the nominal V-decay test does not apply."""
+    :mod:`.robust`), so the nominal V-decay test does not apply.
+
+    Parameters
+    ----------
+    cert : RoaCertificate
+        The nominal certified set.
+    loop : Cascade
+        The closed-loop spec with a ``plant`` range.
+    samples : int
+        Number of runs.
+    horizon : float
+        Simulated time [s].
+    seed : int
+        Random seed.
+    hover : bool
+        The reference is hover (enables the settling test).
+    dt : float
+        RK4 step [s] (default 2e-3).
+    record_dt : float
+        Recording interval [s] (default 0.05).
+
+    Returns
+    -------
+    dict
+        ``samples``, ``failures``, ``horizon``, ``dt``, ``seed``, ``failure_kinds`` and ``failed``
+        (up to 5 initial errors with their plant parameters).
+    """
     from ..sim import simulate_batch
 
     rng = np.random.default_rng(seed + 7)
@@ -136,7 +220,32 @@ def inside_range_check(cert: RoaCertificate, loop, *, samples: int, horizon: flo
 def probe_beyond(cert: RoaCertificate, loop, *, horizon: float, seed: int, shell_samples: int = 200,
                  dt: float = 2e-3, shells: tuple = SHELLS) -> dict:
     """Shells of the scaled certified set and rays along each axis; conservatism per axis
-    (closed-loop spec ``loop`` as in :func:`inside_check`)."""
+    (closed-loop spec ``loop`` as in :func:`inside_check`).
+
+    Parameters
+    ----------
+    cert : RoaCertificate
+        The certified set.
+    loop : Cascade
+        The closed-loop spec.
+    horizon : float
+        Simulated time [s].
+    seed : int
+        Random seed.
+    shell_samples : int
+        Samples per shell (default 200).
+    dt : float
+        RK4 step [s] (default 2e-3).
+    shells : tuple of float
+        Scales of the certified set to probe (default ``SHELLS``).
+
+    Returns
+    -------
+    dict
+        ``shells`` (converged fraction per scale), ``empirical_axis_extent``,
+        ``empirical_extent_capped``, ``certified_axis_extent``, ``conservatism`` (empirical over
+        certified extent per axis) and ``samples``.
+    """
     rng = np.random.default_rng(seed + 1)
     blocks, labels = [], []
     for s in shells:

@@ -68,15 +68,38 @@ class EllipsoidSet:
     __slots__ = ()
 
     def axis_extent(self) -> np.ndarray:
-        """Largest |e_k| on each axis alone inside the set (others zero): 1/sqrt(P_kk)."""
+        """Largest |e_k| on each axis alone inside the set (others zero): 1/sqrt(P_kk).
+
+        Returns
+        -------
+        (8,) array
+            Half-widths of the set along each error axis (state order of ``STATE_NAMES``).
+        """
         return 1.0 / np.sqrt(np.diag(self.P))
 
     def projection_extent(self) -> np.ndarray:
-        """Largest |e_k| anywhere in the set: sqrt((P^-1)_kk)."""
+        """Largest |e_k| anywhere in the set: sqrt((P^-1)_kk).
+
+        Returns
+        -------
+        (8,) array
+            Half-widths of the set's projection on each error axis.
+        """
         return np.sqrt(np.diag(np.linalg.inv(self.P)))
 
     def contains(self, E: np.ndarray) -> np.ndarray:
-        """Whether error states E (..., 8) lie in the certified set."""
+        """Whether error states E (..., 8) lie in the certified set.
+
+        Parameters
+        ----------
+        E : (..., 8) array
+            Error states e = x - x^d.
+
+        Returns
+        -------
+        (...) bool array
+            e^T P e <= 1.
+        """
         E = np.asarray(E, float)
         return np.einsum("...i,ij,...j->...", E, self.P, E) <= 1.0
 
@@ -90,6 +113,31 @@ class RoaCertificate(EllipsoidSet):
     rate: the certified exponential decay rate lambda of V (e decays like exp(-lambda t)).
     region_factor: t such that t x requirements.region lies inside the level set (>= 1 passes).
     box_halfwidths: the interval-arithmetic box b (state order of STATE_NAMES).
+
+    Attributes
+    ----------
+    status : str
+        ``"certified"``, ``"not_certified"`` or ``"inconclusive"``.
+    P : (8, 8) array or None
+        The set {e^T P e <= 1}.
+    tau : array or None
+        S-procedure multipliers of the LMIs, one array per sector vertex.
+    rate : float
+        Certified decay rate lambda [1/s].
+    region_factor : float
+        t with t x requirements.region inside the set (>= 1 passes).
+    box_halfwidths : (8,) array or None
+        The interval-arithmetic box b.
+    assumptions : dict
+        :func:`box_assumptions` over the box (tension, A_2, asin argument, thrust and moment).
+    recheck : dict
+        :func:`recheck` margins.
+    solver, solver_status : str
+        The LMI solver and its last status.
+    solve_time : float
+        Wall-clock time of the search [s].
+    detail : str
+        Why it is (not) certified.
     """
 
     status: str
@@ -107,12 +155,25 @@ class RoaCertificate(EllipsoidSet):
 
     @property
     def certified(self) -> bool:
+        """True when ``status == "certified"``.
+        """
         return self.status == "certified"
 
 
 def region_vertices(region: Region) -> np.ndarray:
     """Vertices (64, 8) of the required region: per-axis position and velocity errors and the
-    two angles, angle rates zero."""
+    two angles, angle rates zero.
+
+    Parameters
+    ----------
+    region : Region
+        Half-widths: load position [m], load velocity [m/s], load and quad angles [rad].
+
+    Returns
+    -------
+    (64, 8) array
+        The 2^6 corners, in the error-state order.
+    """
     r = region
     vals = [(-r.load_position, r.load_position), (-r.load_position, r.load_position),
             (-r.load_angle, r.load_angle), (-r.quad_angle, r.quad_angle),
@@ -127,7 +188,26 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
                       ref: Nominal = HOVER) -> list:
     """Interval LDI over the box |e| <= b (and every nominal in ``ref``'s intervals): a list of
     (Ac, R) interval matrices, one per vertex of the asin sector theta (the Jacobian is affine
-    in theta, so the two vertices span it)."""
+    in theta, so the two vertices span it).
+
+    Parameters
+    ----------
+    b : (8,) array
+        Half-widths of the box of error states.
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+
+    Returns
+    -------
+    list of (Ac, R)
+        Per sector vertex: the (8, 8) centre and (8, 8) radius of the interval Jacobian.
+    """
     b = np.asarray(b, float)
     xs = iv.variables(-b, b)
     q = hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref)
@@ -149,7 +229,32 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
 def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max: float | None = None,
                     thrust_min: float | None = None, moment_max: float | None = None,
                     split: str, ref: Nominal = HOVER) -> dict:
-    """Interval bounds over the box of what the model and controller assume; ``ok`` if all hold."""
+    """Interval bounds over the box of what the model and controller assume; ``ok`` if all hold.
+
+    Parameters
+    ----------
+    b : (8,) array
+        Half-widths of the box of error states.
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    thrust_max, thrust_min : float, optional
+        Thrust limits f_max, f_min [N]; f must stay strictly inside them (f > 0 without f_min).
+    moment_max : float, optional
+        Bound on |M| [N m].
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+
+    Returns
+    -------
+    dict
+        ``tension_min`` [N], ``A2_min`` [N], ``v_max``, ``thrust_min``, ``thrust_max`` [N],
+        ``moment_abs_max`` [N m], ``ok`` and ``why``; or only ``ok = False`` and ``why`` when
+        the interval evaluation fails.
+    """
     b = np.asarray(b, float)
     xs = [iv.Interval(-bk, bk) for bk in b]
     try:
@@ -241,7 +346,20 @@ def _lmi_matrix(P, tau, Ac, R, lam):
 
 
 def scale_ldi(ldi: list, b: np.ndarray) -> list:
-    """The interval LDI in box-normalised coordinates z = e / b: (D^-1 Ac D, D^-1 R D)."""
+    """The interval LDI in box-normalised coordinates z = e / b: (D^-1 Ac D, D^-1 R D).
+
+    Parameters
+    ----------
+    ldi : list of (Ac, R)
+        The interval LDI in error coordinates.
+    b : (8,) array
+        Box half-widths.
+
+    Returns
+    -------
+    list of (Ac, R)
+        The LDI in z coordinates.
+    """
     return [((Ac * b[None, :]) / b[:, None], (R * b[None, :]) / b[:, None]) for Ac, R in ldi]
 
 
@@ -251,6 +369,29 @@ def recheck(P, taus, ldi, lam, b, vertices, t) -> dict:
     All arguments in the coordinates the LMI was posed in (box-normalised z = e / b, so b = 1):
     ``ldi`` a list of interval matrices (Ac, R) (one per sector vertex), ``taus`` their
     multipliers, ``vertices`` the region vertices, ``t`` the claimed region factor.
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        Candidate Lyapunov matrix (symmetrised).
+    taus : list of arrays
+        S-procedure multipliers, one per LDI vertex.
+    ldi : list of (Ac, R)
+        Interval matrices, one per sector vertex.
+    lam : float
+        The claimed decay rate [1/s].
+    b : (8,) array
+        Box half-widths (ones in normalised coordinates).
+    vertices : (k, 8) array
+        Region vertices.
+    t : float
+        The claimed region factor.
+
+    Returns
+    -------
+    dict
+        ``lmi_margin``, ``P_min_eig``, ``P_cond``, ``tau_min``, ``box_margin``, ``region_level``
+        and ``ok``.
     """
     P = 0.5 * (P + P.T)
     out = {"lmi_margin": np.inf}
@@ -362,8 +503,22 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
 
     Parameters
     ----------
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    region : Region
+        The required region.
     rate : float
         Exponential decay rate lambda [1/s] to certify (V decays like exp(-2 lambda t)).
+    thrust_max, thrust_min : float, optional
+        Thrust limits [N] the box must respect.
+    moment_max : float, optional
+        Moment limit [N m].
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    ref : Nominal
+        The nominal to cover (default ``HOVER``).
     n_grid : int
         Box scales tried (log-spaced) per round before a golden-section refinement.
     rounds : int
@@ -373,6 +528,12 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
     rate_steps : int
         When the region fits at ``rate``, bisection steps that raise the certified rate as far
         as the region still fits (same box).
+
+    Returns
+    -------
+    RoaCertificate
+        The best certificate found, or why there is none (a solver or re-check failure is
+        ``"inconclusive"``).
     """
     t0 = time.perf_counter()
     vertices = region_vertices(region)

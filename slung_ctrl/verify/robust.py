@@ -38,6 +38,17 @@ class HoverOffset:
 
     ``state`` (8,) in the order of :mod:`slung_ctrl.models.planar` (rates zero); ``offset`` the
     load position error |x_L - x_L^d| [m]; ``stable`` whether the loop is stable about it.
+
+    Attributes
+    ----------
+    state : (8,) array
+        The equilibrium state (rates zero).
+    offset : float
+        |x_L - x_L^d| [m].
+    stable : bool
+        The loop is stable about the equilibrium.
+    max_real_eig : float
+        Largest real part of the Jacobian's eigenvalues there [1/s].
     """
 
     state: np.ndarray
@@ -127,6 +138,28 @@ def mismatched_loops(plant: Vehicle, controller: Vehicle, gains: Gains, *, split
 
     ``kappa`` overrides kappa' (the extreme-thrust points of a moving reference). Returns
     ``(loops, equilibrium)``; loops is None when there is no stable equilibrium.
+
+    Parameters
+    ----------
+    plant, controller : Vehicle
+        The true vehicle and the controller's model of it (scalar fields).
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    thrust_gain : float
+        k_f > 0: the plant receives k_f f (default 1).
+    kappa : float, optional
+        The plant's f/(m_Q l) [1/s^2] (default at its hover thrust).
+    backend : str
+        As :func:`slung_ctrl.verify.linear.tier_loops`.
+
+    Returns
+    -------
+    loops : dict of str to TierLoop or None
+        The four loops; None when there is no finite equilibrium.
+    equilibrium : HoverOffset
+        The mismatched hover equilibrium.
     """
     from . import linear
 
@@ -148,7 +181,26 @@ def mismatched_loops(plant: Vehicle, controller: Vehicle, gains: Gains, *, split
 def mismatched_jacobian(plant: Vehicle, controller: Vehicle, gains: Gains, *, split: str,
                         thrust_gain: float = 1.0) -> tuple[np.ndarray, HoverOffset]:
     """8x8 numeric Jacobian of planar.rhs(plant) under cascade.control(controller) at the
-    mismatched hover equilibrium (the oracle of :func:`mismatched_loops`)."""
+    mismatched hover equilibrium (the oracle of :func:`mismatched_loops`).
+
+    Parameters
+    ----------
+    plant, controller : Vehicle
+        The true vehicle and the controller's model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    thrust_gain : float
+        k_f > 0 (default 1).
+
+    Returns
+    -------
+    jacobian : (8, 8) array
+        At the equilibrium.
+    equilibrium : HoverOffset
+        :func:`hover_offset`.
+    """
     eq = hover_offset(plant, controller, gains, split=split, thrust_gain=thrust_gain)
     f = _closed_loop(plant, controller, gains, split, float(thrust_gain))
     return numeric_jacobian(f, eq.state), eq
@@ -162,7 +214,20 @@ GRID_POINTS = 3
 
 def range_grid(plant_range, n: int = GRID_POINTS) -> np.ndarray:
     """(N, 5) points of the box, order :data:`slung_ctrl.params.PLANT_PARAMETERS`: a grid of n
-    per uncertain parameter (n >= 2 holds every vertex); fixed parameters at their point."""
+    per uncertain parameter (n >= 2 holds every vertex); fixed parameters at their point.
+
+    Parameters
+    ----------
+    plant_range : PlantRange
+        The box of plants.
+    n : int
+        Points per uncertain parameter (default ``GRID_POINTS``).
+
+    Returns
+    -------
+    (N, 5) array
+        The grid points.
+    """
     from ..params import PLANT_PARAMETERS
 
     axes = [np.linspace(*getattr(plant_range, k), n) if k in plant_range.uncertain else
@@ -172,7 +237,22 @@ def range_grid(plant_range, n: int = GRID_POINTS) -> np.ndarray:
 
 def refine_grid(plant_range, center: np.ndarray, n: int = GRID_POINTS) -> np.ndarray:
     """Points of a finer grid (half the spacing of :func:`range_grid`) around ``center``,
-    clipped to the box: the finer search near the worst grid point."""
+    clipped to the box: the finer search near the worst grid point.
+
+    Parameters
+    ----------
+    plant_range : PlantRange
+        The box of plants.
+    center : (5,) array
+        The point to refine around.
+    n : int
+        Points per uncertain parameter of the coarse grid (default ``GRID_POINTS``).
+
+    Returns
+    -------
+    (N, 5) array
+        Up to 3 points per uncertain parameter.
+    """
     from ..params import PLANT_PARAMETERS
 
     lo, hi = plant_range.lo, plant_range.hi
@@ -183,7 +263,20 @@ def refine_grid(plant_range, center: np.ndarray, n: int = GRID_POINTS) -> np.nda
 
 
 def describe_point(plant_range, point: np.ndarray) -> str:
-    """The uncertain parameters of ``point``, e.g. ``load_mass=0.15``."""
+    """The uncertain parameters of ``point``, e.g. ``load_mass=0.15``.
+
+    Parameters
+    ----------
+    plant_range : PlantRange
+        Names which parameters are uncertain.
+    point : (5,) array
+        A point of the box.
+
+    Returns
+    -------
+    str
+        ``"name=value, ..."``, or ``"the single plant"`` when nothing is uncertain.
+    """
     from ..params import PLANT_PARAMETERS
 
     return ", ".join(f"{k}={point[i]:.4g}" for i, k in enumerate(PLANT_PARAMETERS) if k in plant_range.uncertain) \
