@@ -75,15 +75,35 @@ class InputError:
 
     @property
     def kind(self) -> str:
+        """``"invalid"`` (exit code 2) or ``"internal"`` (exit code 3).
+        """
         return "invalid" if self.exit_code == 2 else "internal"
 
     def to_dict(self) -> dict:
+        """The error as JSON-ready values.
+
+        Returns
+        -------
+        dict
+            ``source``, ``message``, ``exit_code``, ``kind``.
+        """
         return {"source": self.source, "message": self.message, "exit_code": self.exit_code, "kind": self.kind}
 
 
 def unique_names(names: Iterable[str]) -> list[str]:
     """``names`` made distinct in order: a repeat of ``x`` becomes ``x-2``, ``x-3``, ... (compared
-    case-insensitively, for case-insensitive file systems); deterministic by input order."""
+    case-insensitively, for case-insensitive file systems); deterministic by input order.
+
+    Parameters
+    ----------
+    names : iterable of str
+        Names in input order.
+
+    Returns
+    -------
+    list of str
+        The distinct names, same order.
+    """
     used: set[str] = set()
     out = []
     for name in names:
@@ -96,7 +116,18 @@ def unique_names(names: Iterable[str]) -> list[str]:
 
 
 def worst_exit(codes: Iterable[int]) -> int:
-    """The worst exit code by the severity 2 > 3 > 1 > 0 (0 when there is none)."""
+    """The worst exit code by the severity 2 > 3 > 1 > 0 (0 when there is none).
+
+    Parameters
+    ----------
+    codes : iterable of int
+        Exit codes in {0, 1, 2, 3}.
+
+    Returns
+    -------
+    int
+        The most severe one.
+    """
     return max(codes, key=EXIT_SEVERITY.__getitem__, default=0)
 
 
@@ -106,6 +137,18 @@ def fmt_num(x: Any, sig: int = SIG) -> str:
     """A number with ``sig`` significant digits; ``"inf"``, ``"-inf"``, ``"nan"`` shown as such.
 
     ``None`` (NaN in a JSON-friendly mapping) prints ``"nan"``; ``-0.0`` prints ``"0"``.
+
+    Parameters
+    ----------
+    x : number, str, bool or None
+        The value (a str is shown as it is, a bool as ``yes``/``no``).
+    sig : int
+        Significant digits (default ``SIG``).
+
+    Returns
+    -------
+    str
+        The formatted number.
     """
     if x is None:
         return "nan"
@@ -141,7 +184,18 @@ OTHER_LABEL = "not gating: corrected conditions, rate certificates and info"
 
 def is_printed_condition(c) -> bool:
     """True for a non-gating check of a Prop. 1-3 condition exactly as printed (``prop*.X``, not
-    ``.corrected``/``.exact``)."""
+    ``.corrected``/``.exact``).
+
+    Parameters
+    ----------
+    c : CheckResult
+        A check.
+
+    Returns
+    -------
+    bool
+        Whether it is a printed condition.
+    """
     return (not c.required and c.id.startswith("prop")
             and not any(c.id.endswith(suf) for suf in CORRECTED_SUFFIXES))
 
@@ -149,7 +203,18 @@ def is_printed_condition(c) -> bool:
 def check_sections(report: VerifyReport) -> tuple[list, list, list]:
     """(gating, other, printed): the required checks, failures first (fail, then inconclusive,
     then the rest in report order); the other non-gating checks; the paper's printed conditions
-    (:func:`is_printed_condition`), both in report order."""
+    (:func:`is_printed_condition`), both in report order.
+
+    Parameters
+    ----------
+    report : VerifyReport
+        The report.
+
+    Returns
+    -------
+    gating, other, printed : lists of CheckResult
+        The three sections of the terminal table.
+    """
     failing = report.failing()
     seen = {id(c) for c in failing}
     gating = failing + [c for c in report.checks if c.required and id(c) not in seen]
@@ -160,7 +225,18 @@ def check_sections(report: VerifyReport) -> tuple[list, list, list]:
 
 def fmt_headroom(c) -> str:
     """The absolute headroom of a check for a table: ``-`` where it has none to show (a pass/fail
-    flag), ``nan`` where its value could not be computed."""
+    flag), ``nan`` where its value could not be computed.
+
+    Parameters
+    ----------
+    c : CheckResult
+        A check.
+
+    Returns
+    -------
+    str
+        The headroom in the check's unit, ``-`` or ``nan``.
+    """
     h = c.headroom
     if h is None or (isinstance(h, float) and math.isnan(h)):
         return "nan" if math.isnan(c.value) else "-"
@@ -179,6 +255,18 @@ def format_report(report: VerifyReport, *, width: int = WIDTH) -> str:
     headroom is absolute, in the check's unit (value - threshold, signed so that > 0 is room
     to spare); the relative margin is in the JSON. Then :func:`format_summary`. Lines stay
     within ``width`` columns (an id longer than its column gets a line of its own).
+
+    Parameters
+    ----------
+    report : VerifyReport
+        The report.
+    width : int
+        Line width [columns] (default ``WIDTH``).
+
+    Returns
+    -------
+    str
+        The table and its summary, newline-separated.
     """
     checks = list(report.checks)
     gating, other, printed = check_sections(report)
@@ -226,7 +314,20 @@ def format_report(report: VerifyReport, *, width: int = WIDTH) -> str:
 
 
 def format_summary(report: VerifyReport, *, width: int = WIDTH) -> list[str]:
-    """Summary lines: the verdict and counts, the certified region box, Monte-Carlo failures."""
+    """Summary lines: the verdict and counts, the certified region box, Monte-Carlo failures.
+
+    Parameters
+    ----------
+    report : VerifyReport
+        The report.
+    width : int
+        Line width [columns] (default ``WIDTH``).
+
+    Returns
+    -------
+    list of str
+        The wrapped summary lines.
+    """
     req = [c for c in report.checks if c.required]
     n = {s: sum(c.status == s for c in req) for s in ("pass", "fail", "inconclusive")}
     out = [f"verdict: {report.verdict.upper()} (exit {report.exit_code}): {n['fail']} required fail, "
@@ -268,7 +369,20 @@ def format_summary(report: VerifyReport, *, width: int = WIDTH) -> list[str]:
 
 
 def format_timings(report: VerifyReport, *, extra: Mapping[str, float] | None = None) -> str:
-    """The time of each stage [s], then ``extra`` (e.g. the CLI's wall-clock total)."""
+    """The time of each stage [s], then ``extra`` (e.g. the CLI's wall-clock total).
+
+    Parameters
+    ----------
+    report : VerifyReport
+        Supplies ``timings``.
+    extra : mapping of str to float, optional
+        More named times [s].
+
+    Returns
+    -------
+    str
+        ``timings [s]:`` and one line per stage.
+    """
     items = list(dict(report.timings).items()) + list(dict(extra or {}).items())
     w = max([5] + [len(k) for k, _ in items])
     lines = ["timings [s]:"] + [f"  {k:<{w}} {fmt_num(v)}" for k, v in items]
@@ -276,7 +390,18 @@ def format_timings(report: VerifyReport, *, extra: Mapping[str, float] | None = 
 
 
 def format_overall(outcomes: Sequence[VerifyReport | InputError]) -> str:
-    """One line for several inputs: the worst verdict and the count of each outcome."""
+    """One line for several inputs: the worst verdict and the count of each outcome.
+
+    Parameters
+    ----------
+    outcomes : sequence of VerifyReport or InputError
+        One per input.
+
+    Returns
+    -------
+    str
+        The line.
+    """
     codes = [o.exit_code for o in outcomes]
     worst = worst_exit(codes)
     counts = {w: 0 for w in ("pass", "fail", "inconclusive", "invalid", "internal error")}
@@ -293,7 +418,20 @@ def format_overall(outcomes: Sequence[VerifyReport | InputError]) -> str:
 
 def stable(x: Any, digits: int = JSON_DIGITS) -> Any:
     """Plain-Python copy of ``x`` with every float rounded to ``digits`` significant digits
-    (:func:`slung_ctrl.verify.results.jsonable` with rounding; unknown objects left as they are)."""
+    (:func:`slung_ctrl.verify.results.jsonable` with rounding; unknown objects left as they are).
+
+    Parameters
+    ----------
+    x : object
+        The document.
+    digits : int
+        Significant digits (default ``JSON_DIGITS``).
+
+    Returns
+    -------
+    object
+        The rounded copy.
+    """
     return jsonable(x, digits, strict=True)
 
 
@@ -310,6 +448,11 @@ def json_document(outcomes: Sequence[VerifyReport | InputError], *, multi: bool,
         where ``verdict`` is the worst outcome (``"invalid"`` for exit code 2).
     timings : bool
         Include each report's ``timings`` (the only field that varies between runs).
+
+    Returns
+    -------
+    dict
+        The document.
     """
     reports = [o for o in outcomes if isinstance(o, VerifyReport)]
     if not multi:
@@ -335,13 +478,32 @@ def _dump(doc: Any, f: IO[str]) -> None:
 
 
 def dumps_json(doc: Any) -> str:
-    """The exact text :func:`write_json` writes."""
+    """The exact text :func:`write_json` writes.
+
+    Parameters
+    ----------
+    doc : object
+        A JSON document (e.g. from :func:`json_document`).
+
+    Returns
+    -------
+    str
+        Sorted, indented, rounded JSON ending in a newline.
+    """
     return json.dumps(stable(doc), sort_keys=True, indent=2, allow_nan=False, ensure_ascii=True,
                       default=_reject) + "\n"
 
 
 def write_json(path: str | os.PathLike, doc: Any) -> None:
-    """Write ``doc`` atomically as stable JSON (see the module docstring)."""
+    """Write ``doc`` atomically as stable JSON (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Destination file.
+    doc : object
+        A JSON document.
+    """
     atomic_write(path, lambda f: _dump(doc, f))
 
 
@@ -372,6 +534,18 @@ def junit_tree(outcomes: Sequence[VerifyReport | InputError], *, timings: bool =
     An input without a report is a suite of one testcase ``input.load`` (bad input) or
     ``input.verify`` (internal error) with an ``<error>``. Suite names are unique
     (:func:`unique_names`: a repeated name gets ``-2``, ``-3``, ... in input order).
+
+    Parameters
+    ----------
+    outcomes : sequence of VerifyReport or InputError
+        One per input.
+    timings : bool
+        Include each suite's time (default False).
+
+    Returns
+    -------
+    xml.etree.ElementTree.ElementTree
+        The ``<testsuites>`` tree.
     """
     root = ET.Element("testsuites", name="slung-verify")
     totals = {"tests": 0, "failures": 0, "errors": 0}
@@ -418,7 +592,17 @@ def junit_tree(outcomes: Sequence[VerifyReport | InputError], *, timings: bool =
 
 def write_junit(path: str | os.PathLike, outcomes: Sequence[VerifyReport | InputError], *,
                 timings: bool = False) -> None:
-    """Write :func:`junit_tree` atomically (UTF-8, with an XML declaration)."""
+    """Write :func:`junit_tree` atomically (UTF-8, with an XML declaration).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Destination file.
+    outcomes : sequence of VerifyReport or InputError
+        One per input.
+    timings : bool
+        Include each suite's time (default False).
+    """
     tree = junit_tree(outcomes, timings=timings)
 
     def write(f):
@@ -431,14 +615,31 @@ def write_junit(path: str | os.PathLike, outcomes: Sequence[VerifyReport | Input
 # --------------------------------------------------------------------------- files
 
 def umask_mode(base: int) -> int:
-    """``base`` (e.g. 0o666 for a file, 0o777 for a folder) less the process umask, as ``open`` gives."""
+    """``base`` (e.g. 0o666 for a file, 0o777 for a folder) less the process umask, as ``open`` gives.
+
+    Parameters
+    ----------
+    base : int
+        Permission bits before the umask.
+
+    Returns
+    -------
+    int
+        The permission bits.
+    """
     umask = os.umask(0)
     os.umask(umask)
     return base & ~umask
 
 
 def fsync_dir(folder: Path) -> None:
-    """Make a rename or creation in ``folder`` durable (POSIX; a no-op where not possible)."""
+    """Make a rename or creation in ``folder`` durable (POSIX; a no-op where not possible).
+
+    Parameters
+    ----------
+    folder : Path
+        The folder.
+    """
     with contextlib.suppress(OSError, AttributeError):
         fd = os.open(folder, os.O_RDONLY)
         try:
@@ -460,6 +661,15 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], *, binary
     ``write(f)`` fills a temporary file in the same folder; it is flushed, fsynced and moved
     over ``path`` with :func:`os.replace`. If ``write`` (or anything else) raises, the
     temporary file is removed and ``path`` is left as it was.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Destination file.
+    write : callable
+        ``write(f)`` writes the content to the open temporary file ``f``.
+    binary : bool
+        Open the temporary file in binary mode (default: UTF-8 text with LF newlines).
     """
     path = Path(path)
     folder = path.parent
@@ -481,7 +691,22 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], *, binary
 # --------------------------------------------------------------------------- progress
 
 def progress_wanted(stream: IO, *, disabled: bool = False, environ: Mapping[str, str] | None = None) -> bool:
-    """True when a progress bar belongs on ``stream``: a TTY, not disabled, not CI, not a dumb terminal."""
+    """True when a progress bar belongs on ``stream``: a TTY, not disabled, not CI, not a dumb terminal.
+
+    Parameters
+    ----------
+    stream : file-like
+        Where the bar would go (usually stderr).
+    disabled : bool
+        The user turned progress off (default False).
+    environ : mapping, optional
+        The environment (default ``os.environ``).
+
+    Returns
+    -------
+    bool
+        Whether to show the bar.
+    """
     env = os.environ if environ is None else environ
     if disabled or env.get("CI", "").lower() not in ("", "0", "false") or env.get("TERM") == "dumb":
         return False
