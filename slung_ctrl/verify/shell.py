@@ -75,7 +75,19 @@ class CDual:
     enclosure ``g`` (..., n) with respect to z over the cell, and a point enclosure ``c`` of the
     value at z0. After every operation ``v`` is intersected with its mean-value form
     c + g [-r, r], so the correlations between the coordinates of e = T z (which the interval
-    hull of e loses) are kept at every node; ``g`` then uses the tighter ranges."""
+    hull of e loses) are kept at every node; ``g`` then uses the tighter ranges.
+
+    Parameters
+    ----------
+    v : Interval
+        Value enclosure over the cell, shape (...).
+    g : Interval
+        Gradient enclosure with respect to z, shape (..., n).
+    c : Interval
+        Enclosure of the value at the centre z0.
+    r : (..., n) array
+        The cell's half-widths.
+    """
 
     __slots__ = ("v", "g", "c", "r")
     __array_priority__ = 1002
@@ -127,6 +139,13 @@ class CDual:
         return self._lift(o) / self
 
     def square(self):
+        """The CDual of x^2.
+
+        Returns
+        -------
+        CDual
+            Value, gradient 2 v g and centre value squared.
+        """
         return CDual(self.v.square(), 2.0 * _ex(self.v) * self.g, self.c.square(), self.r)
 
     def __pow__(self, k):
@@ -173,6 +192,25 @@ class _DerivOps:
 
     @staticmethod
     def asin_sat(v, v0=0.0):
+        """asin(v) where |v| < 1 over the whole enclosure.
+
+        Parameters
+        ----------
+        v : Interval or IDual
+            The asin argument of (29).
+        v0 : float
+            Unused (the signature of the other namespaces).
+
+        Returns
+        -------
+        Interval or IDual
+            asin(v).
+
+        Raises
+        ------
+        _Undecided
+            The enclosure of v reaches +-1 (the cell cannot be decided).
+        """
         vr = v.v if isinstance(v, iv.IDual) else v
         if np.any((vr.lo <= -1.0) | (vr.hi >= 1.0)):
             raise _Undecided("the asin argument of (29) may reach +-1")
@@ -194,6 +232,39 @@ class ShellCertificate:
     (nothing proved beyond the inner set) or "inconclusive".
     cells: counts {proved, split, undecided, dropped}; cell_data: the proved cells as
     (z-centre, half-widths) arrays, in the coordinates ``T`` (e = T z), for the re-check.
+
+    Attributes
+    ----------
+    status : str
+        ``"certified"``, ``"not_certified"`` or ``"inconclusive"``.
+    method : str
+        ``"shell"``.
+    P : (8, 8) array or None
+        V = e^T P e.
+    level : float
+        The certified outer level.
+    inner_level : float
+        The level of the inner set, proved by an LDI.
+    rate : float
+        Decay rate lambda [1/s].
+    T : (8, 8) array or None
+        The shell coordinates e = T z.
+    cells : dict
+        Counts {proved, split, undecided, dropped}.
+    rounds : tuple
+        Per round of the branch and bound: (proved mask, split axes), the cell tree.
+    root : float
+        Half-width of the root box of the tree (z coordinates).
+    inner_tau, inner_box : tuple of arrays, array or None
+        Multipliers and box of the inner LDI certificate (None: proved by :func:`inner_check`).
+    margins : dict
+        The coordinate margins (delta, eta) and related numbers.
+    assumptions : dict
+        The model's assumptions over the set.
+    proof_time : float
+        Wall-clock time of the search [s].
+    detail : str
+        Why it is (not) certified.
     """
 
     status: str
@@ -215,21 +286,46 @@ class ShellCertificate:
 
     @property
     def certified(self) -> bool:
+        """True when ``status == "certified"``.
+        """
         return self.status == "certified"
 
     def region_factor(self, vertices: np.ndarray) -> float:
-        """Largest t with t x every vertex inside {e^T P e <= level}."""
+        """Largest t with t x every vertex inside {e^T P e <= level}.
+
+        Parameters
+        ----------
+        vertices : (k, 8) array
+            Region vertices (:func:`.roa.region_vertices`).
+
+        Returns
+        -------
+        float
+            t (inf when every vertex is 0).
+        """
         vmax = float(np.max(np.einsum("ki,ij,kj->k", vertices, self.P, vertices)))
         return float(np.sqrt(self.level / vmax)) if vmax > 0 else np.inf
 
     def axis_extent(self) -> np.ndarray:
-        """Largest |e_k| on each axis alone inside the set (others zero)."""
+        """Largest |e_k| on each axis alone inside the set (others zero).
+
+        Returns
+        -------
+        (8,) array
+            sqrt(level / P_kk).
+        """
         return np.sqrt(self.level / np.diag(self.P))
 
     def to_dict(self) -> dict:
         """JSON-able record holding everything :func:`recheck` needs (the proof): P, the levels,
         the rate, T, the inner LDI multipliers and box, and the cell tree (per round: the proved
-        mask as packed bits in hex and the split axes as hex bytes)."""
+        mask as packed bits in hex and the split axes as hex bytes).
+
+        Returns
+        -------
+        dict
+            The proof, JSON-ready (``from_dict`` reads it back).
+        """
         rounds = [{"n": int(len(m)), "proved": np.packbits(m.astype(np.uint8)).tobytes().hex(),
                    "axes": np.asarray(a, np.uint8).tobytes().hex()} for m, a in self.rounds]
         return {"method": self.method, "status": self.status, "P": np.asarray(self.P).tolist(),
@@ -242,7 +338,18 @@ class ShellCertificate:
 
     @staticmethod
     def from_dict(d: dict) -> "ShellCertificate":
-        """Inverse of :meth:`to_dict` (a proof read back, to be re-checked before it counts)."""
+        """Inverse of :meth:`to_dict` (a proof read back, to be re-checked before it counts).
+
+        Parameters
+        ----------
+        d : dict
+            A record of :meth:`to_dict`.
+
+        Returns
+        -------
+        ShellCertificate
+            The certificate (not yet re-checked).
+        """
         rounds = []
         for rd in d.get("rounds", []):
             n = int(rd["n"])
@@ -259,6 +366,13 @@ class ShellCertificate:
                                 detail=d.get("detail", ""))
 
     def projection_extent(self) -> np.ndarray:
+        """Largest |e_k| anywhere in the set: sqrt(level (P^-1)_kk).
+
+        Returns
+        -------
+        (8,) array
+            Half-widths of the set's projection on each axis.
+        """
         return np.sqrt(self.level * np.diag(np.linalg.inv(self.P)))
 
 
@@ -282,7 +396,24 @@ def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray |
     (z^T T^T Q T z >= sum q_i z_i^2 - eta |z|^2), and M = T^T P with its error radius.
 
     T: the generalised eigenvectors of (Q, P) when None; a given T (a re-check) is used as it
-    is, with q the diagonal of T^T Q T and every deviation in delta and eta."""
+    is, with q the diagonal of T^T Q T and every deviation in delta and eta.
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        V = e^T P e.
+    A : (8, 8) array
+        The linearisation (:func:`.linear.hover_state_matrix`).
+    rate : float
+        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
+    T : (8, 8) array, optional
+        Given coordinates (a re-check); None: computed.
+
+    Returns
+    -------
+    dict
+        ``T``, ``q``, ``delta``, ``eta``, ``M`` and its radius ``Mr``, ``AT`` and ``ATr``, ``A``.
+    """
     from scipy.linalg import eigh
 
     P = 0.5 * (P + P.T)
@@ -329,7 +460,33 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
                 ref: Nominal = HOVER, thrust_max=None, thrust_min=None, moment_max=None) -> dict:
     """Upper bound of W = V-dot + 2 lambda V on each cell z0 +- r (arrays (N, 8)), with the
     per-coordinate contributions of its first-order terms (for choosing split directions)
-    and whether the model's assumptions hold on the cell. NaN bound: undecided (e.g. |v| >= 1)."""
+    and whether the model's assumptions hold on the cell. NaN bound: undecided (e.g. |v| >= 1).
+
+    Parameters
+    ----------
+    z0, r : (N, 8) arrays
+        Cell centres and half-widths in z coordinates.
+    coords : dict
+        :func:`shell_coordinates`.
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    thrust_max, thrust_min : float, optional
+        Thrust limits [N] the model's assumptions must respect.
+    moment_max : float, optional
+        Moment limit [N m].
+
+    Returns
+    -------
+    dict
+        ``W`` (N,) upper bounds (NaN: undecided), ``contrib`` (N, 8) first-order contributions,
+        ``assume`` (N,) whether the assumptions hold.
+    """
     N = z0.shape[0]
     T, q, eta = coords["T"], coords["q"], coords["eta"]
     # e = T z: the centre e0 (rounding padded) and the cell's hull
@@ -570,7 +727,37 @@ def inner_check(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gain
     """V-dot <= -2 rate V on {e^T P e <= level} for a given P, by the interval LDI of :mod:`.roa`
     on the set's bounding box b (no SDP): for every sector vertex (Ac, R),
     lambda_max(Ac^T P + P Ac + 2 rate P) + lambda_max(|P| R + R^T |P|) < 0, since
-    2 e^T P dA e <= 2 |e|^T |P| R |e| for |dA| <= R. Plus the model's assumptions on b."""
+    2 e^T P dA e <= 2 |e|^T |P| R |e| for |dA| <= R. Plus the model's assumptions on b.
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        V = e^T P e.
+    level : float
+        The level of the set {e^T P e <= level}.
+    rate : float
+        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    thrust_max, thrust_min : float, optional
+        Thrust limits [N] the model's assumptions must respect.
+    moment_max : float, optional
+        Moment limit [N m].
+    T : (8, 8) array, optional
+        Shell coordinates (default from :func:`shell_coordinates`).
+
+    Returns
+    -------
+    dict
+        ``level``, ``box``, ``assumptions_ok``, ``margin`` and ``ok`` (``why`` when the LDI
+        cannot be formed).
+    """
     from . import roa
 
     P = 0.5 * (P + P.T)
@@ -608,7 +795,38 @@ def inner_check_ldi(P: np.ndarray, level: float, rate: float, tau, box, vehicle:
                     moment_max=None) -> dict:
     """The inner set proved by an LDI certificate of :mod:`.roa` (its multipliers ``tau`` and
     box ``box``): its numpy re-check (:func:`.roa.recheck`) on the fresh interval LDI of the box,
-    with {e^T (P / level) e <= 1} inside the box, plus the model's assumptions on the box."""
+    with {e^T (P / level) e <= 1} inside the box, plus the model's assumptions on the box.
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        V = e^T P e.
+    level : float
+        The inner level.
+    rate : float
+        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
+    tau : sequence of arrays
+        The LDI certificate's multipliers.
+    box : (8,) array
+        Its box half-widths.
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    thrust_max, thrust_min : float, optional
+        Thrust limits [N] the model's assumptions must respect.
+    moment_max : float, optional
+        Moment limit [N m].
+
+    Returns
+    -------
+    dict
+        ``ok``, ``margin`` (and ``kind``, ``level``, ``box``; ``why`` on failure).
+    """
     from . import roa
 
     b = np.asarray(box, float)
@@ -625,7 +843,26 @@ def inner_check_ldi(P: np.ndarray, level: float, rate: float, tau, box, vehicle:
 
 
 def inner_level(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, **kw) -> float:
-    """Largest level (bisection on a log scale) that :func:`inner_check` proves; 0 if none."""
+    """Largest level (bisection on a log scale) that :func:`inner_check` proves; 0 if none.
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        V = e^T P e.
+    rate : float
+        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    **kw
+        ``split``, ``ref`` and the limits, as :func:`inner_check`.
+
+    Returns
+    -------
+    float
+        The level (0 when not even a tiny set is proved).
+    """
     scale = 1.0 / float(np.max(np.diag(np.linalg.inv(P))))   # level whose set has a unit box
     lo, hi = 1e-16 * scale, 1e-16 * scale
     if not inner_check(P, lo, rate, vehicle, gains, **kw)["ok"]:
@@ -651,16 +888,39 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
         V = e^T P e (state order of :data:`.roa.STATE_NAMES`).
     level : float
         The largest outer level to try; the certified level is at most this.
+    rate : float
+        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    thrust_max, thrust_min : float, optional
+        Thrust limits [N] the model's assumptions must respect.
+    moment_max : float, optional
+        Moment limit [N m].
+    ref : Nominal
+        The nominal (default ``HOVER``).
     inner : float, optional
         The inner level, proved by :func:`inner_check`; by default the largest one it proves.
         With ``inner_tau`` and ``inner_box`` (an LDI certificate of :mod:`.roa` for this P, whose
         set is {e^T P e <= inner}) it is proved by that certificate's re-check instead.
+    inner_tau, inner_box : optional
+        The LDI certificate's multipliers and box.
     budget : float
         Wall-clock budget [s] of the search; what is undecided when it runs out lowers the level.
     max_cells : int
         Largest number of active cells per round (memory); beyond it the level is lowered.
     workers : int
         Processes evaluating the cells (1: in this process).
+    progress : callable, optional
+        Accepted but not used.
+
+    Returns
+    -------
+    ShellCertificate
+        Certified at the largest level proved, or why not.
     """
     t0 = time.perf_counter()
     P = 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
@@ -716,6 +976,34 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
     proof claims), and every claimed cell is re-evaluated with fresh enclosures. ``P`` and
     ``level`` override the certificate's (to test that a wrong claim is rejected); ``workers``
     processes evaluate the cells. ``ok`` only if everything holds.
+
+    Parameters
+    ----------
+    cert : ShellCertificate
+        The proof.
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    thrust_max, thrust_min : float, optional
+        Thrust limits [N] the model's assumptions must respect.
+    moment_max : float, optional
+        Moment limit [N m].
+    P : (8, 8) array, optional
+        Overrides ``cert.P``.
+    level : float, optional
+        Overrides ``cert.level``.
+    workers : int
+        Processes evaluating the cells (default 1).
+
+    Returns
+    -------
+    dict
+        ``ok``, ``why`` (when not ok) and the counts and times of the re-check.
     """
     pool = _pool(workers)
     try:
@@ -786,7 +1074,28 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
 def ldi_inner(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, *, steps: int = 14, **kw) -> dict | None:
     """The largest inner level (bisection on a log scale) on which the interval LDI of
     :mod:`.roa` proves V-dot <= -2 rate V for this fixed P: an SDP in the multipliers tau only,
-    re-checked by :func:`inner_check_ldi`. Returns {level, tau, box} or None."""
+    re-checked by :func:`inner_check_ldi`. Returns {level, tau, box} or None.
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        V = e^T P e.
+    rate : float
+        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    steps : int
+        Bisection steps (default 14).
+    **kw
+        ``split``, ``ref`` and the limits.
+
+    Returns
+    -------
+    dict or None
+        ``level``, ``tau``, ``box`` of the largest proved level; None when none is.
+    """
     import cvxpy as cp
     from . import roa
 
@@ -851,7 +1160,30 @@ def ldi_inner(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, *, ste
 def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: Gains, *, budget: float = 180.0,
                   **kw) -> ShellCertificate:
     """Shell proofs for increasing target ``levels`` while the budget lasts: the best certified
-    one (the largest level), else the last attempt. Each attempt gets the budget that is left."""
+    one (the largest level), else the last attempt. Each attempt gets the budget that is left.
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        V = e^T P e.
+    levels : iterable of float
+        Target outer levels.
+    rate : float
+        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    budget : float
+        Total wall-clock budget [s] (default 180).
+    **kw
+        Options of :func:`certify_shell`.
+
+    Returns
+    -------
+    ShellCertificate
+        The best certified attempt, else the last one.
+    """
     t0 = time.perf_counter()
     best, last = None, None
     for c in sorted(levels):
@@ -883,7 +1215,40 @@ def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, 
     """The shell certificate grown from an LDI certificate of :mod:`.roa` (``ldi``, certified):
     its P, its set {e^T P e <= 1} as the inner set (re-checked with its multipliers), and target
     levels at which ``factors`` x ``region`` (a :class:`slung_ctrl.params.Region`) fits, tried in
-    increasing order within ``budget`` seconds. Only targets beyond the LDI's own are tried."""
+    increasing order within ``budget`` seconds. Only targets beyond the LDI's own are tried.
+
+    Parameters
+    ----------
+    ldi : RoaCertificate
+        A certified LDI certificate.
+    region : Region
+        The required region.
+    rate : float
+        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    thrust_max, thrust_min : float, optional
+        Thrust limits [N] the model's assumptions must respect.
+    moment_max : float, optional
+        Moment limit [N m].
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    budget : float
+        Wall-clock budget [s] (default 180).
+    workers : int
+        Processes evaluating the cells (default 2).
+    factors : sequence of float
+        Region scale factors to target (default ``REGION_FACTORS``).
+
+    Returns
+    -------
+    ShellCertificate
+        From :func:`search_levels`, or not certified when the LDI already covers every target.
+    """
     from . import roa
 
     vert = roa.region_vertices(region)
@@ -899,7 +1264,21 @@ def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, 
 
 def region_fields(cert: ShellCertificate, region) -> dict:
     """The gate's ``region`` record fields of a shell certificate (P, level, rate, box and the
-    shell's own: method, inner_level, cells, proof_time), for :func:`.checks.roa_checks_from`."""
+    shell's own: method, inner_level, cells, proof_time), for :func:`.checks.roa_checks_from`.
+
+    Parameters
+    ----------
+    cert : ShellCertificate
+        The shell certificate.
+    region : Region
+        The required region.
+
+    Returns
+    -------
+    dict
+        ``method``, ``P``, ``level``, ``inner_level``, ``rate``, ``region_factor``, ``box``,
+        ``cells``, ``proof_time``, ``axis_extent``, ``projection_extent``, ``detail``.
+    """
     from . import roa
 
     t = cert.region_factor(roa.region_vertices(region)) if cert.certified else 0.0
