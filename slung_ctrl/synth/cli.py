@@ -37,7 +37,13 @@ def _count(s: str, minimum: int) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``slung-verify synth``."""
+    """The argument parser of ``slung-verify synth``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser.
+    """
     p = argparse.ArgumentParser(
         prog=PROG,
         description="Search the six cascade gains (log-gains within synthesis.bounds) for the largest smallest "
@@ -56,7 +62,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def unreachable_message(result) -> str:
-    """One sentence for a result that does not pass the gate."""
+    """One sentence for a result that does not pass the gate.
+
+    Parameters
+    ----------
+    result : SynthesisResult
+        The synthesis.
+
+    Returns
+    -------
+    str
+        The message, starting with the input's path.
+    """
     m, which = result.margin_after
     if result.after is not None:
         failing = [c.id for c in result.after.checks if c.required and c.status != "pass"]
@@ -74,6 +91,26 @@ def unreachable_message(result) -> str:
 def synth_file(input_path: str | Path, output_path: str | Path, *, quick: bool = False, seed: int | None = None,
                budget_linear: int | None = None, budget_roa: int | None = None, progress=None):
     """Synthesise from a gains file and write the tuned file; returns the :class:`SynthesisResult`.
+
+    Parameters
+    ----------
+    input_path : str or Path
+        The gains file (with an optional ``synthesis:`` section).
+    output_path : str or Path
+        Where to write the tuned file.
+    quick : bool
+        Certificates and final verification as ``slung-verify --quick`` (default False).
+    seed : int, optional
+        Overrides ``synthesis.seed``.
+    budget_linear, budget_roa : int, optional
+        Override ``synthesis.budget``.
+    progress : callable, optional
+        ``progress(stage, fraction)``.
+
+    Returns
+    -------
+    SynthesisResult
+        The result (written).
 
     Raises
     ------
@@ -111,7 +148,18 @@ def _err(line: str) -> None:
 
 
 def format_result(result) -> str:
-    """A short stdout summary: gains and smallest margins before and after."""
+    """A short stdout summary: gains and smallest margins before and after.
+
+    Parameters
+    ----------
+    result : SynthesisResult
+        A verified synthesis (``before`` and ``after`` set).
+
+    Returns
+    -------
+    str
+        The summary lines.
+    """
     from .search import gains_to_vector
     from .settings import GAIN_NAMES
 
@@ -127,7 +175,18 @@ def format_result(result) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``slung-verify synth``; returns the exit code (0, 2, 3 or 130)."""
+    """Run ``slung-verify synth``; returns the exit code (0, 2, 3 or 130).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``synth`` (None: argparse reads ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code.
+    """
     import os
     import warnings
 

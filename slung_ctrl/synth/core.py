@@ -37,6 +37,16 @@ def report_margins(report) -> dict:
     0.01 1/s) to make it dimensionless; pass/fail gates (``*.stable``, ``roa.certificate``,
     ``mc.inside``) count only when they do not pass, as -1. A required check that is not
     decided (inconclusive, or a NaN margin) counts as -1.
+
+    Parameters
+    ----------
+    report : VerifyReport
+        A gate report.
+
+    Returns
+    -------
+    dict of str to float
+        Check id -> normalised margin.
     """
     req = report.settings.get("requirements", {}) if isinstance(report.settings, dict) else {}
     rate = max(float(req.get("decay_rate", 0.05)), FLOORS["rate"])
@@ -59,7 +69,20 @@ def report_margins(report) -> dict:
 
 
 def smallest_margin(report) -> tuple[float, str]:
-    """(smallest normalised margin, its check id) of a VerifyReport (see :func:`report_margins`)."""
+    """(smallest normalised margin, its check id) of a VerifyReport (see :func:`report_margins`).
+
+    Parameters
+    ----------
+    report : VerifyReport
+        A gate report.
+
+    Returns
+    -------
+    margin : float
+        The smallest normalised margin (inf when no required check has one).
+    binding : str
+        Its check id ('' when none).
+    """
     m = report_margins(report)
     if not m:
         return math.inf, ""
@@ -69,7 +92,20 @@ def smallest_margin(report) -> tuple[float, str]:
 
 def keep_start(before, after) -> bool:
     """Whether a candidate's report ``after`` is worse than the start's ``before`` (smallest
-    normalised margin), so that the start must be kept."""
+    normalised margin), so that the start must be kept.
+
+    Parameters
+    ----------
+    before : VerifyReport
+        The gate's report of the starting gains.
+    after : VerifyReport
+        The gate's report of the candidate.
+
+    Returns
+    -------
+    bool
+        True when the candidate's smallest margin is below the start's.
+    """
     return smallest_margin(after)[0] < smallest_margin(before)[0]
 
 
@@ -118,11 +154,15 @@ class SynthesisResult:
 
     @property
     def margin_before(self) -> tuple[float, str]:
+        """(smallest normalised margin, binding id) of the start: from the ``before`` report, else the search's score.
+        """
         return smallest_margin(self.before) if self.before is not None else (self.search.start.score,
                                                                               self.search.start.binding)
 
     @property
     def margin_after(self) -> tuple[float, str]:
+        """(smallest normalised margin, binding id) of ``gains``: from the ``after`` report, else the search's score.
+        """
         return smallest_margin(self.after) if self.after is not None else (self.search.best.score,
                                                                             self.search.best.binding)
 

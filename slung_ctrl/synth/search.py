@@ -91,7 +91,20 @@ STEP0, STEP_MIN = 0.125, 1.0 / 256
 # ------------------------------------------------------------------------------ gains <-> vectors
 
 def gains_to_vector(gains: Gains, *, log: bool = True) -> np.ndarray:
-    """(6,) gains in the order of :data:`GAIN_NAMES` (natural logarithms when ``log``)."""
+    """(6,) gains in the order of :data:`GAIN_NAMES` (natural logarithms when ``log``).
+
+    Parameters
+    ----------
+    gains : Gains
+        Scalar gains.
+    log : bool
+        Return natural logarithms (default True).
+
+    Returns
+    -------
+    (6,) array
+        (k_p^Q, k_d^Q, k_p^L, k_d^L, k_p^x, k_d^x) or their logs.
+    """
     k = np.array([float(np.asarray(v)) for pair in (gains.quad_attitude, gains.load_attitude, gains.load_position)
                   for v in pair])
     if log:
@@ -101,12 +114,38 @@ def gains_to_vector(gains: Gains, *, log: bool = True) -> np.ndarray:
 
 
 def round_sig(k: np.ndarray, digits: int = SIG_DIGITS) -> np.ndarray:
-    """Round each entry to ``digits`` significant digits (exactly as it is written to YAML)."""
+    """Round each entry to ``digits`` significant digits (exactly as it is written to YAML).
+
+    Parameters
+    ----------
+    k : array_like
+        Values.
+    digits : int
+        Significant digits (default ``SIG_DIGITS``).
+
+    Returns
+    -------
+    1-D array
+        The rounded values.
+    """
     return np.array([float(f"{v:.{digits}g}") for v in np.asarray(k, float)])
 
 
 def vector_to_gains(k: np.ndarray, *, log: bool = True) -> Gains:
-    """A (6,) vector (log-gains when ``log``) as :class:`Gains`."""
+    """A (6,) vector (log-gains when ``log``) as :class:`Gains`.
+
+    Parameters
+    ----------
+    k : (6,) array
+        Gains in the order of :data:`GAIN_NAMES`, or their logs.
+    log : bool
+        ``k`` holds natural logarithms (default True).
+
+    Returns
+    -------
+    Gains
+        The gains.
+    """
     k = np.exp(np.asarray(k, float)) if log else np.asarray(k, float)
     return Gains(quad_attitude=(k[0], k[1]), load_attitude=(k[2], k[3]), load_position=(k[4], k[5]))
 
@@ -120,7 +159,18 @@ GROUP_OF = {"phase_margin": "phase_margin", "gain_margin": "gain_margin", "separ
 
 
 def group_of(margin_id: str) -> str:
-    """The weight group (``synthesis.weights`` key) of a margin id, '' if none."""
+    """The weight group (``synthesis.weights`` key) of a margin id, '' if none.
+
+    Parameters
+    ----------
+    margin_id : str
+        A margin id, e.g. ``linear.hover.quad_attitude.phase_margin``.
+
+    Returns
+    -------
+    str
+        The group (e.g. ``"separation"``), or ''.
+    """
     if ".separation." in margin_id:
         return "separation"
     return GROUP_OF.get(margin_id.rsplit(".", 1)[-1], "")
@@ -212,6 +262,20 @@ def region_margins(cert, requirements: Requirements, linear_score: float = -math
     margin is graded, ``-1.5 + 0.49 tanh(linear_score / 4)`` in (-2, -1): below every certified
     point, but ordered by the linear score, so that the compass search has a slope to climb
     out of an uncertifiable basin (a flat -1 would stop it at the first uncertified start).
+
+    Parameters
+    ----------
+    cert : RoaCertificate or None
+        The certificate at the required rate (None: not computed).
+    requirements : Requirements
+        The gate's requirements.
+    linear_score : float
+        The candidate's linear score, which grades an uncertified one (default -inf).
+
+    Returns
+    -------
+    dict of str to float
+        ``roa.contains_region`` (and ``roa.certificate`` when not certified); empty for None.
     """
     if cert is None:
         return {}
@@ -226,6 +290,21 @@ def score_of(margins: Mapping, weights: Mapping) -> tuple[float, str]:
 
     A NaN margin (an unstable loop) scores -1 - max(0, max Re(eig)) / rate-floor, so that the
     search is still led out of instability. Returns ``(score, binding id)``.
+
+    Parameters
+    ----------
+    margins : mapping of str to float
+        Margin id -> normalised margin; ids starting with '_' are ignored (``_max_real_eig``
+        grades NaN margins).
+    weights : mapping of str to float
+        Group -> weight w_k (default 1).
+
+    Returns
+    -------
+    score : float
+        The weighted smallest margin (each capped at ``MARGIN_CAP``).
+    binding : str
+        The id that attains it.
     """
     max_re = margins.get("_max_real_eig", 0.0)
     nan_value = -1.0 - max(0.0, max_re if np.isfinite(max_re) else 1e3) / FLOORS["rate"]
@@ -255,6 +334,8 @@ class Evaluation:
         id -> normalised margin (see the module docstring).
     score : float
         ``min_k w_k m_k``; the binding margin is ``binding``.
+    binding : str
+        Id of the margin that attains ``score``.
     stage : "linear" or "roa"
         Whether the certificate was computed (``roa``) or only the linear part (``linear``).
     certificate : RoaCertificate or None
@@ -269,12 +350,26 @@ class Evaluation:
 
     @property
     def vector(self) -> np.ndarray:
+        """The (6,) gains (not logs), order :data:`GAIN_NAMES`.
+        """
         return gains_to_vector(self.gains, log=False)
 
 
 @dataclass(frozen=True, slots=True)
 class SearchResult:
-    """Outcome of :func:`optimise`: the best evaluation, the start's, and the work done."""
+    """Outcome of :func:`optimise`: the best evaluation, the start's, and the work done.
+
+    Attributes
+    ----------
+    best : Evaluation
+        The best evaluation.
+    start : Evaluation
+        The starting gains'.
+    n_linear, n_roa : int
+        Linear evaluations and certificate searches spent.
+    history : tuple
+        (stage, score) of each improvement, in order.
+    """
 
     best: Evaluation
     start: Evaluation
@@ -286,7 +381,18 @@ class SearchResult:
 def roa_settings(quick: bool) -> dict:
     """Keyword arguments of :func:`slung_ctrl.verify.roa.certify_hover` as the gate uses them
     (:func:`slung_ctrl.verify.checks.roa_settings`), with ``rate_steps=0`` (the region factor at
-    the required rate, see the module docstring)."""
+    the required rate, see the module docstring).
+
+    Parameters
+    ----------
+    quick : bool
+        The ``--quick`` search.
+
+    Returns
+    -------
+    dict
+        Keyword arguments of ``certify_hover``.
+    """
     from ..verify import checks
 
     return {**checks.roa_settings(quick), "rate_steps": 0}
@@ -332,12 +438,34 @@ class Problem:
 
     # -- coordinates
     def to_unit(self, logk: np.ndarray) -> np.ndarray:
-        """Free coordinates of log-gains in the unit cube of the bounds (clipped)."""
+        """Free coordinates of log-gains in the unit cube of the bounds (clipped).
+
+        Parameters
+        ----------
+        logk : (6,) array
+            Log-gains.
+
+        Returns
+        -------
+        1-D array
+            Coordinates in [0, 1] of the free gains.
+        """
         f = self.free
         return np.clip((logk[f] - self.lo[f]) / (self.hi[f] - self.lo[f]), 0.0, 1.0)
 
     def from_unit(self, u: np.ndarray) -> np.ndarray:
-        """Rounded gains (not logs) of unit-cube coordinates (fixed gains at their bound)."""
+        """Rounded gains (not logs) of unit-cube coordinates (fixed gains at their bound).
+
+        Parameters
+        ----------
+        u : 1-D array
+            Unit-cube coordinates of the free gains (clipped to [0, 1]).
+
+        Returns
+        -------
+        (6,) array
+            Gains, rounded to ``SIG_DIGITS`` and inside the bounds.
+        """
         logk = self.lo.copy()
         f = self.free
         logk[f] = self.lo[f] + np.clip(u, 0.0, 1.0) * (self.hi[f] - self.lo[f])
@@ -349,7 +477,18 @@ class Problem:
 
     # -- evaluations
     def linear(self, k: np.ndarray) -> Evaluation:
-        """The linear part of the score of gains ``k`` (not logs), cached; counts against budget.linear."""
+        """The linear part of the score of gains ``k`` (not logs), cached; counts against budget.linear.
+
+        Parameters
+        ----------
+        k : (6,) array
+            Gains (not logs).
+
+        Returns
+        -------
+        Evaluation
+            Stage ``"linear"`` (or the cached one).
+        """
         key = tuple(float(v) for v in k)
         hit = self._cache.get(key)
         if hit is not None:
@@ -367,7 +506,18 @@ class Problem:
         return ev
 
     def full(self, k: np.ndarray) -> Evaluation:
-        """Linear part plus the certificate at the required rate; counts against budget.roa."""
+        """Linear part plus the certificate at the required rate; counts against budget.roa.
+
+        Parameters
+        ----------
+        k : (6,) array
+            Gains (not logs).
+
+        Returns
+        -------
+        Evaluation
+            Stage ``"roa"``: linear margins plus the region margins.
+        """
         from ..verify import roa
         from ..verify.checks import certify
 

@@ -116,7 +116,23 @@ def _check_bound(name: str, lo: float, hi: float) -> tuple[float, float]:
 
 
 def default_bounds(gains: Gains) -> tuple:
-    """Bounds around ``gains`` (factors :data:`DEFAULT_SPREAD` of |gain|); ConfigError for a zero gain."""
+    """Bounds around ``gains`` (factors :data:`DEFAULT_SPREAD` of |gain|); ConfigError for a zero gain.
+
+    Parameters
+    ----------
+    gains : Gains
+        The starting gains (nonzero).
+
+    Returns
+    -------
+    tuple of (lo, hi)
+        One pair per name of :data:`GAIN_NAMES`, around |gain|.
+
+    Raises
+    ------
+    ConfigError
+        A starting gain is zero or not finite.
+    """
     out = []
     for name in GAIN_NAMES:
         tier, k = name.split(".")
@@ -207,7 +223,18 @@ class SynthesisSettings:
         return b[:, 0], b[:, 1]
 
     def contains(self, gains: Gains) -> bool:
-        """Whether every gain lies in its bounds (the start must, for 'never worse than the start')."""
+        """Whether every gain lies in its bounds (the start must, for 'never worse than the start').
+
+        Parameters
+        ----------
+        gains : Gains
+            Scalar gains.
+
+        Returns
+        -------
+        bool
+            Every gain within its bounds (relative slack 1e-12).
+        """
         from .search import gains_to_vector
 
         k = gains_to_vector(gains, log=False)
@@ -215,7 +242,14 @@ class SynthesisSettings:
         return bool(np.all(k >= lo * (1 - 1e-12)) and np.all(k <= hi * (1 + 1e-12)))
 
     def to_dict(self) -> dict:
-        """Plain-Python form (the tuned file's header records it)."""
+        """Plain-Python form (the tuned file's header records it).
+
+        Returns
+        -------
+        dict
+            ``objective``, ``seed``, ``budget``, ``bounds`` (a fixed gain as one number),
+            ``inner_bandwidth_max``, ``weights``.
+        """
         b = {}
         for (lo, hi), name in zip(self.bounds, GAIN_NAMES):
             tier, k = name.split(".")
@@ -233,6 +267,20 @@ def strip_section(text: str, key: str = "synthesis") -> tuple[str, tuple[int, in
     Returns ``(text, (first, last))`` with 0-based inclusive line numbers, or ``(text, None)``
     when there is no such top-level key (or the document is not a block mapping, in which case
     the strict loader reports the problem). Blanking keeps the line of every other key.
+
+    Parameters
+    ----------
+    text : str
+        A YAML document.
+    key : str
+        The top-level key to blank (default ``"synthesis"``).
+
+    Returns
+    -------
+    text : str
+        The document with the block blanked.
+    lines : (int, int) or None
+        Its 0-based inclusive line range, or None.
     """
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
@@ -272,6 +320,13 @@ def _pair_or_fixed(doc, value, path: str) -> tuple[float, float]:
 
 def loads(text: str, source: str = "<string>") -> tuple:
     """Parse a gains document with an optional ``synthesis:`` section.
+
+    Parameters
+    ----------
+    text : str
+        The gains document.
+    source : str
+        Its name in error messages (the file path).
 
     Returns
     -------
@@ -343,7 +398,23 @@ def loads(text: str, source: str = "<string>") -> tuple:
 
 
 def load(path: str | Path) -> tuple:
-    """Read a gains file with an optional ``synthesis:`` section; see :func:`loads`."""
+    """Read a gains file with an optional ``synthesis:`` section; see :func:`loads`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The gains file.
+
+    Returns
+    -------
+    (VerifyConfig, SynthesisSettings)
+        As :func:`loads`.
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read, or as :func:`loads`.
+    """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")

@@ -58,13 +58,44 @@ def asin_argument(vehicle: Vehicle, amplitude, frequency_hz: float, t: np.ndarra
     """sin(phi_Q - phi_L) of the flat nominal of x_L = amplitude sin(2 pi f t), shape (T,).
 
     Equal to the asin argument of (29) on the nominal, phiddot_L m_Q l / f (erratum M2).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The plant (scalar fields).
+    amplitude : float or (a_x, a_z)
+        Load amplitude [m].
+    frequency_hz : float
+        f [Hz].
+    t : (T,) array
+        Times [s].
+
+    Returns
+    -------
+    (T,) array
+        sin(phi_Q - phi_L).
     """
     fl = _flag(vehicle, amplitude, frequency_hz, np.asarray(t, float))
     return np.sin(fl.phi_Q[:, 0] - fl.phi_L[:, 0])
 
 
 def max_relative_angle(vehicle: Vehicle, amplitude, frequency_hz: float) -> float:
-    """max over one period of |phi_Q - phi_L| [rad] of the flat nominal (wrapped to (-pi, pi])."""
+    """max over one period of |phi_Q - phi_L| [rad] of the flat nominal (wrapped to (-pi, pi]).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The plant.
+    amplitude : float or (a_x, a_z)
+        Load amplitude [m].
+    frequency_hz : float
+        f [Hz] (> 0).
+
+    Returns
+    -------
+    float
+        The angle [rad].
+    """
     t = np.linspace(0.0, 1.0 / frequency_hz, PERIOD_SAMPLES)
     fl = _flag(vehicle, amplitude, frequency_hz, t)
     d = np.remainder(fl.phi_Q[:, 0] - fl.phi_L[:, 0] + np.pi, 2 * np.pi) - np.pi
@@ -77,6 +108,20 @@ def structural_limit(vehicle: Vehicle, amplitude, f_lo: float = 0.05, f_hi: floa
     Bisection on [f_lo, f_hi]; returns inf when even f_hi stays below 90 deg. The nominal
     angle grows with frequency over this range for the amplitudes of Fig. 7 (checked at the
     ends of the bracket, not assumed elsewhere).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The plant.
+    amplitude : float or (a_x, a_z)
+        Load amplitude [m].
+    f_lo, f_hi : float
+        The bracket [Hz] (default 0.05, 2.0).
+
+    Returns
+    -------
+    float
+        The frequency [Hz], or inf.
     """
     def over(f):
         try:
@@ -106,6 +151,8 @@ class ChirpMetrics:
     rms_error : RMS of |x_L - x_L^d| [m] over the sweep up to ``rms_until_hz``.
     max_error : largest error [m] over the same window (after the first time below tolerance).
     rms_until_hz : the common window's end [Hz].
+    spec : TrackingSpec
+        The chirp and tolerance measured against.
     """
 
     f_tracked: np.ndarray
@@ -117,7 +164,18 @@ class ChirpMetrics:
 
 
 def stack_gains(gains_list) -> Gains:
-    """B gain sets as one Gains with (B,) entries (for a batched simulation)."""
+    """B gain sets as one Gains with (B,) entries (for a batched simulation).
+
+    Parameters
+    ----------
+    gains_list : sequence of Gains
+        B scalar gain sets.
+
+    Returns
+    -------
+    Gains
+        Every entry a (B,) array.
+    """
     k = np.array([[float(np.asarray(v)) for pair in (g.quad_attitude, g.load_attitude, g.load_position) for v in pair]
                   for g in gains_list])
     return Gains(quad_attitude=(k[:, 0], k[:, 1]), load_attitude=(k[:, 2], k[:, 3]), load_position=(k[:, 4], k[:, 5]))
@@ -141,6 +199,11 @@ def chirp_metrics(vehicle: Vehicle, gains_list, spec: TrackingSpec, *, split: st
         A different plant (mass errors).
     rms_until_hz : float, optional
         End of the RMS window [Hz] (default f1).
+
+    Returns
+    -------
+    ChirpMetrics
+        (B,) arrays, one entry per gain set.
     """
     from ..models import planar
     from ..sim import simulate_batch
@@ -172,7 +235,25 @@ def chirp_metrics(vehicle: Vehicle, gains_list, spec: TrackingSpec, *, split: st
 
 @dataclass(frozen=True, slots=True)
 class TrackingResult:
-    """Outcome of :func:`optimise_tracking`: the gains, their measures and the work done."""
+    """Outcome of :func:`optimise_tracking`: the gains, their measures and the work done.
+
+    Attributes
+    ----------
+    gains : Gains
+        The tracking-oriented gains.
+    start : Gains
+        The starting gains.
+    f_tracked, rms : float
+        Their tracked frequency [Hz] (capped) and RMS error [m], averaged over the plants.
+    start_f_tracked, start_rms : float
+        The same for the start.
+    linear_score : float
+        The gate's linear score of ``gains`` (>= 0: the linear checks pass).
+    simulations : int
+        Chirp simulations run.
+    history : tuple
+        (f_tracked, rms) of the start and of each improvement.
+    """
 
     gains: Gains
     start: Gains
@@ -201,6 +282,13 @@ def optimise_tracking(config, settings, *, plants=None, iterations: int = 6, ste
         Compass iterations (one batched simulation per plant each).
     step : float
         First compass step, a fraction of each log-bound range (halved when no poll improves).
+    progress : callable, optional
+        ``progress("synth: tracking", fraction)`` at each iteration and at the end.
+
+    Returns
+    -------
+    TrackingResult
+        The best gains found and the measures.
     """
     import dataclasses
 

@@ -31,6 +31,16 @@ def format_gain(v: float) -> str:
 
     The shortest of 4..17 significant digits that round-trips (searched gains have 4); a
     mantissa without a dot gets ``.0``, because PyYAML reads ``1e-05`` as a string.
+
+    Parameters
+    ----------
+    v : float
+        The gain.
+
+    Returns
+    -------
+    str
+        Its YAML text.
     """
     v = float(v)
     for digits in range(SIG_DIGITS, 18):
@@ -45,7 +55,25 @@ def format_gain(v: float) -> str:
 
 
 def check_output_path(path: str | os.PathLike, *, source: str | None = None) -> Path:
-    """The output path, or ConfigError (one sentence) if it cannot be written; checked before any work."""
+    """The output path, or ConfigError (one sentence) if it cannot be written; checked before any work.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The output file.
+    source : str, optional
+        The input file, which the output must differ from.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ConfigError
+        A folder, a missing or unwritable folder, an unwritable file, or the input itself.
+    """
     p = Path(path)
     if p.is_dir():
         raise ConfigError(f"{p}: the output must name a file, got a folder.")
@@ -87,7 +115,18 @@ def _fmt(x: float) -> str:
 
 
 def header(result: SynthesisResult) -> list[str]:
-    """The comment lines that open the tuned file."""
+    """The comment lines that open the tuned file.
+
+    Parameters
+    ----------
+    result : SynthesisResult
+        The synthesis.
+
+    Returns
+    -------
+    list of str
+        ``#`` comment lines.
+    """
     cfg, st, sr = result.config, result.settings, result.search
     b0, b1 = gains_to_vector(cfg.gains, log=False), gains_to_vector(result.gains, log=False)
     lines = [
@@ -132,6 +171,18 @@ def header(result: SynthesisResult) -> list[str]:
 def render_tuned(text: str, result: SynthesisResult) -> str:
     """The tuned document: ``text`` (the input) with the result's gains and a header.
 
+    Parameters
+    ----------
+    text : str
+        The input gains document.
+    result : SynthesisResult
+        The synthesis.
+
+    Returns
+    -------
+    str
+        The tuned document.
+
     Raises
     ------
     ConfigError
@@ -170,7 +221,22 @@ def render_tuned(text: str, result: SynthesisResult) -> str:
 
 
 def write_tuned(path: str | os.PathLike, text: str, result: SynthesisResult) -> Path:
-    """Render and write the tuned file atomically; ConfigError if it cannot be written (nothing is left)."""
+    """Render and write the tuned file atomically; ConfigError if it cannot be written (nothing is left).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The output file.
+    text : str
+        The input gains document.
+    result : SynthesisResult
+        The synthesis.
+
+    Returns
+    -------
+    Path
+        The written file.
+    """
     from ..verify.output import atomic_write
 
     p = check_output_path(path, source=result.config.source)
