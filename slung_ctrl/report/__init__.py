@@ -36,7 +36,15 @@ PDF_NAME = "report.pdf"
 
 @dataclass(frozen=True, slots=True)
 class ReportFiles:
-    """Paths of a written report."""
+    """Paths of a written report.
+
+    Attributes
+    ----------
+    folder : Path
+        The report folder.
+    html, pdf : Path
+        ``folder / "report.html"`` and ``folder / "report.pdf"``.
+    """
 
     folder: Path
     html: Path
@@ -76,6 +84,11 @@ def render(report, *, config, command: str | None = None) -> dict[str, bytes]:
         figures' data come from its closed-loop spec.
     command : str, optional
         The command line shown in the footer (default: ``sys.argv``, shell-quoted).
+
+    Returns
+    -------
+    dict of str to bytes
+        ``"report.html"`` and ``"report.pdf"`` to their content.
 
     Raises
     ------
@@ -170,9 +183,21 @@ def write_report(report, out_dir, *, config, command: str | None = None) -> Repo
     behind (an existing folder keeps its previous report). See :func:`render` for the
     parameters.
 
+    Parameters
+    ----------
+    report : VerifyReport
+        The gate's report.
+    out_dir : str or Path
+        The report folder (created with its parents when missing).
+    config : VerifyConfig
+        The configuration ``report`` verified.
+    command : str, optional
+        The command line shown in the footer (default: ``sys.argv``, shell-quoted).
+
     Returns
     -------
     ReportFiles
+        The written paths.
     """
     out = Path(out_dir)
     files = render(report, config=config, command=command)

@@ -29,7 +29,17 @@ MATRIX_ZERO = 1e-9   # entries below MATRIX_ZERO x the matrix's largest |entry| 
 
 @dataclass(frozen=True, slots=True)
 class Heading:
-    """Section heading; ``anchor`` is its HTML id."""
+    """Section heading; ``anchor`` is its HTML id.
+
+    Attributes
+    ----------
+    level : int
+        1 for a section, 2 for a subsection.
+    text : str
+        The heading.
+    anchor : str
+        HTML id ('' : derived from ``text``).
+    """
 
     level: int
     text: str
@@ -38,7 +48,15 @@ class Heading:
 
 @dataclass(frozen=True, slots=True)
 class Para:
-    """A paragraph. ``style``: "" (plain), "verdict-pass|fail|inconclusive", "why", "note" or "mono"."""
+    """A paragraph. ``style``: "" (plain), "verdict-pass|fail|inconclusive", "why", "note" or "mono".
+
+    Attributes
+    ----------
+    text : str
+        The paragraph.
+    style : str
+        "" (plain), "verdict-pass|fail|inconclusive", "why", "note" or "mono".
+    """
 
     text: str
     style: str = ""
@@ -47,7 +65,23 @@ class Para:
 @dataclass(frozen=True, slots=True)
 class Table:
     """A table of strings. ``status_col`` (index) colours rows by their status cell;
-    ``wide_col`` (index) is the column that wraps first in the PDF (a detail text)."""
+    ``wide_col`` (index) is the column that wraps first in the PDF (a detail text).
+
+    Attributes
+    ----------
+    columns : tuple of str
+        Column headers.
+    rows : tuple of tuples of str
+        The cells.
+    caption : str
+        Caption ('' for none).
+    status_col : int or None
+        Index of the status column that colours rows.
+    wide_col : int or None
+        Index of the column that wraps first in the PDF.
+    numeric : tuple of int
+        Indices of right-aligned columns.
+    """
 
     columns: tuple
     rows: tuple
@@ -64,6 +98,19 @@ class FigureBlock:
     ``inline``, when given, is ``(height_in, draw)`` with ``draw(fig, rect)`` drawing the same
     figure into a text page (rect in figure fractions): the PDF then shows it in the text flow
     (the first page) instead of on a page of its own.
+
+    Attributes
+    ----------
+    key : str
+        Unique key (the SVG and figure maps use it).
+    title : str
+        Figure title.
+    caption : str
+        Caption text.
+    build : callable
+        ``build() -> matplotlib.figure.Figure``.
+    inline : (float, callable) or None
+        ``(height_in, draw)`` for a figure drawn into the text flow of the PDF.
     """
 
     key: str
@@ -75,11 +122,27 @@ class FigureBlock:
 
 @dataclass(frozen=True, slots=True)
 class Document:
+    """The report as a renderer-neutral list of blocks (HTML and PDF render the same document).
+
+    Attributes
+    ----------
+    title, subtitle : str
+        Title and subtitle lines.
+    blocks : tuple
+        Heading, Para, Table and FigureBlock records, in order.
+    """
     title: str
     subtitle: str
     blocks: tuple
 
     def figures(self) -> list[FigureBlock]:
+        """The figure blocks, in document order.
+
+        Returns
+        -------
+        list of FigureBlock
+            Every :class:`FigureBlock` of ``blocks``.
+        """
         return [b for b in self.blocks if isinstance(b, FigureBlock)]
 
 
@@ -91,7 +154,18 @@ def _f(x, sig: int = 4) -> str:
 
 def fmt_matrix(M) -> list[list[str]]:
     """Entries of ``M`` at ``MATRIX_SIG`` significant digits, with those below ``MATRIX_ZERO``
-    times the largest |entry| shown as ``0`` (1e-16 next to 1e3 is rounding noise, not data)."""
+    times the largest |entry| shown as ``0`` (1e-16 next to 1e3 is rounding noise, not data).
+
+    Parameters
+    ----------
+    M : array_like, 2-D
+        The matrix.
+
+    Returns
+    -------
+    list of list of str
+        Formatted entries, row by row.
+    """
     M = np.asarray(M, float)
     finite = np.abs(M[np.isfinite(M)])
     scale = float(finite.max()) if finite.size else 0.0
@@ -121,7 +195,18 @@ def _kv(mapping, skip=()) -> tuple:
 
 
 def check_group(c) -> int:
-    """0 required and not passing, 1 not required and not passing, 2 pass, 3 info."""
+    """0 required and not passing, 1 not required and not passing, 2 pass, 3 info.
+
+    Parameters
+    ----------
+    c : CheckResult
+        A check.
+
+    Returns
+    -------
+    int
+        The group, 0 to 3.
+    """
     bad = c.status in ("fail", "inconclusive")
     return 0 if (bad and c.required) else 1 if bad else 2 if c.status == "pass" else 3
 
@@ -129,7 +214,18 @@ def check_group(c) -> int:
 def sorted_checks(report: VerifyReport) -> list:
     """Every check, failing ones first: required checks that did not pass (fail before
     inconclusive), then the other non-passing checks, then passes, then info; report order
-    within each."""
+    within each.
+
+    Parameters
+    ----------
+    report : VerifyReport
+        The report.
+
+    Returns
+    -------
+    list of CheckResult
+        All checks, sorted.
+    """
     idx = {id(c): n for n, c in enumerate(report.checks)}
     return sorted(report.checks, key=lambda c: (check_group(c), STATUS_ORDER.get(c.status, 9), idx[id(c)]))
 
@@ -142,6 +238,16 @@ def proposition_rows(report: VerifyReport) -> list[tuple]:
 
     A condition id ``prop*.X`` is the printed form; ``prop*.X.corrected`` / ``.exact`` are its
     corrected forms. One row per printed form without a correction, one per correction.
+
+    Parameters
+    ----------
+    report : VerifyReport
+        The report.
+
+    Returns
+    -------
+    list of tuple
+        (base id, printed CheckResult or None, suffix, corrected CheckResult or None).
     """
     props = [c for c in report.checks if c.id.startswith("prop")]
     by_id = {c.id: c for c in props}
@@ -579,6 +685,11 @@ def build_document(report: VerifyReport, config, *, command: str = "", file_hash
         The command line shown in the reproducibility footer.
     file_hash : str
         SHA-256 of the input file as it is now (shown next to the verified one).
+
+    Returns
+    -------
+    Document
+        The report's blocks.
     """
     from ..verify import linear
     from ..verify.checks import build_closed_loop

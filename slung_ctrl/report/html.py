@@ -83,7 +83,20 @@ def _table(t: Table) -> str:
 
 
 def render_html(doc: Document, svgs: dict[str, str]) -> str:
-    """The HTML text of ``doc``; ``svgs`` maps each figure key to its SVG fragment."""
+    """The HTML text of ``doc``; ``svgs`` maps each figure key to its SVG fragment.
+
+    Parameters
+    ----------
+    doc : Document
+        The document.
+    svgs : dict of str to str
+        Figure key to its inline SVG.
+
+    Returns
+    -------
+    str
+        A self-contained HTML page.
+    """
     toc = [(b.anchor or _anchor(b.text), b.text) for b in doc.blocks if isinstance(b, Heading) and b.level == 1]
     parts = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
              '<meta name="viewport" content="width=device-width, initial-scale=1">',

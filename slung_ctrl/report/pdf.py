@@ -62,7 +62,18 @@ def _quiet_font_manager():
 
 
 def pdf_metadata(doc: Document) -> dict:
-    """PDF info dictionary without dates (the reproducibility contract)."""
+    """PDF info dictionary without dates (the reproducibility contract).
+
+    Parameters
+    ----------
+    doc : Document
+        The document.
+
+    Returns
+    -------
+    dict
+        ``Title``, ``Subject``, ``Creator``, ``Producer``; ``CreationDate`` and ``ModDate`` None.
+    """
     from .. import __version__
 
     return {"Title": doc.title, "Subject": doc.subtitle, "Creator": f"slung-ctrl {__version__}",
@@ -267,6 +278,18 @@ def render_pdf(doc: Document, figures: dict) -> bytes:
 
     The figures are re-laid-out for their page (a caption strip is added), so render the
     HTML from them first.
+
+    Parameters
+    ----------
+    doc : Document
+        The document.
+    figures : dict of str to Figure
+        Figure key to its built matplotlib Figure.
+
+    Returns
+    -------
+    bytes
+        The PDF.
     """
     from matplotlib.backends.backend_pdf import PdfPages
 

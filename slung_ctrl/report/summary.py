@@ -26,7 +26,18 @@ ROW_IN = 0.165       # [in] per check
 
 
 def gating_figure(report: VerifyReport) -> Figure:
-    """Horizontal bars of the required checks' margins, labelled with status and headroom."""
+    """Horizontal bars of the required checks' margins, labelled with status and headroom.
+
+    Parameters
+    ----------
+    report : VerifyReport
+        The report.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The bar chart.
+    """
     gating, _, _ = check_sections(report)
     fig, axs = _figure(figure_height(report), 1, 1, _title(report), left=LEFT_IN, right=RIGHT_IN, top=0.42,
                        bottom=0.42)
@@ -35,13 +46,34 @@ def gating_figure(report: VerifyReport) -> Figure:
 
 
 def figure_height(report: VerifyReport) -> float:
-    """Height [in] of the figure (it grows with the number of gating checks)."""
+    """Height [in] of the figure (it grows with the number of gating checks).
+
+    Parameters
+    ----------
+    report : VerifyReport
+        The report.
+
+    Returns
+    -------
+    float
+        Height [in].
+    """
     return 0.95 + ROW_IN * max(1, sum(c.required for c in report.checks))
 
 
 def draw_gating(fig: Figure, rect: tuple, report: VerifyReport) -> None:
     """The same bars drawn into ``fig`` (a PDF text page) inside ``rect`` = (left, bottom, width,
-    height) in figure fractions, the title above them."""
+    height) in figure fractions, the title above them.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The page.
+    rect : (float, float, float, float)
+        (left, bottom, width, height) in figure fractions.
+    report : VerifyReport
+        The report.
+    """
     gating, _, _ = check_sections(report)
     W, H = fig.get_size_inches()
     x0, y0, w, h = rect
