@@ -150,17 +150,36 @@ class SliceStudy:
 
     @property
     def runs_per_slice(self) -> int:
+        """Number of runs on each slice, n^2.
+        """
         return int(self.outcome[0].size)
 
     def counts(self) -> list[dict]:
-        """Per slice: outcome label -> number of runs."""
+        """Per slice: outcome label -> number of runs.
+
+        Returns
+        -------
+        list of dict
+            One ``{label: count}`` per slice.
+        """
         return [{OUTCOMES[k][0]: int((o == k).sum()) for k in OUTCOMES} for o in self.outcome]
 
 
 def closed_loop_jacobian(loop) -> np.ndarray:
     """8x8 Jacobian of the nonlinear closed loop ``loop`` at its reference's start (error
     coordinates): :func:`slung_ctrl.verify.linear.closed_loop_jacobian`, as the verification's
-    eigenvalue check."""
+    eigenvalue check.
+
+    Parameters
+    ----------
+    loop : Cascade
+        The closed-loop spec.
+
+    Returns
+    -------
+    (8, 8) array
+        The Jacobian at t = 0.
+    """
     from ..verify import linear
 
     return linear.closed_loop_jacobian(loop)
@@ -174,6 +193,25 @@ def decay_test_form(report, loop, required: dict) -> tuple[np.ndarray, float, st
        A^T P + P A = -I, with the rate it guarantees the linearisation, 1 / (2 lambda_max(P))
        (Vdot = -|e|^2 <= -V / lambda_max(P));
     3. else (A not Hurwitz) a diagonal form scaled by the required region and the required rate.
+
+    Parameters
+    ----------
+    report : VerifyReport
+        Supplies the certified region (``report.region``).
+    loop : Cascade
+        The closed-loop spec.
+    required : dict
+        ``requirements.region`` as a dict.
+
+    Returns
+    -------
+    P : (8, 8) array
+        The certified P over its level, the Lyapunov P of the Jacobian, or a diagonal form
+        1 / (required half-width)^2.
+    rate : float
+        The decay rate of the test [1/s].
+    form : str
+        ``"certificate"``, ``"linearisation"`` or ``"region box"``.
     """
     from scipy.linalg import solve_continuous_lyapunov
 
@@ -199,7 +237,22 @@ def decay_test_form(report, loop, required: dict) -> tuple[np.ndarray, float, st
 
 def symlog_grid(lin: float, cap: float, n: int) -> np.ndarray:
     """n cell centres evenly spaced in the coordinate s(x) = x/lin (|x| <= lin),
-    sign(x) (1 + log10(|x|/lin)) beyond, over [-cap, cap] (matplotlib symlog, linscale 0.9)."""
+    sign(x) (1 + log10(|x|/lin)) beyond, over [-cap, cap] (matplotlib symlog, linscale 0.9).
+
+    Parameters
+    ----------
+    lin : float
+        The linear range (> 0).
+    cap : float
+        Half-width of the grid.
+    n : int
+        Number of cells.
+
+    Returns
+    -------
+    (n,) array
+        The cell centres.
+    """
     S = 1.0 + np.log10(cap / lin) if cap > lin else cap / lin
     s = S * (-1.0 + (2.0 * np.arange(n) + 1.0) / n)
     a = np.abs(s)
@@ -208,7 +261,28 @@ def symlog_grid(lin: float, cap: float, n: int) -> np.ndarray:
 
 def slice_initial_errors(report, loop, required: dict, *, n: int = SLICE_GRID) -> tuple[np.ndarray, list, tuple]:
     """The slices' initial errors E0 (3 n^2, 8) in ``SLICES`` order, each slice's grid and
-    bounds, and the decay test (P, rate, form) of :func:`decay_test_form`."""
+    bounds, and the decay test (P, rate, form) of :func:`decay_test_form`.
+
+    Parameters
+    ----------
+    report : VerifyReport
+        The report.
+    loop : Cascade
+        The closed-loop spec.
+    required : dict
+        ``requirements.region`` as a dict.
+    n : int
+        Grid points per axis (default ``SLICE_GRID``).
+
+    Returns
+    -------
+    E0 : (3 n^2, 8) array
+        Initial errors.
+    meta : list
+        Per slice: its grid and bounds, as :func:`slice_study` uses them.
+    test : (P, rate, form)
+        As :func:`decay_test_form`.
+    """
     P, rate, form = decay_test_form(report, loop, required)
     certified = form == "certificate"
     Pinv = np.linalg.inv(P)
@@ -244,6 +318,27 @@ def slice_study(report, loop, required: dict | None = None, *, n: int = SLICE_GR
     A run "decays" when it did not diverge and V(e(T)) <= V(e(0)) exp(-2 rate T) at the horizon
     T, with V and the rate from :func:`decay_test_form` (angle error modulo 2 pi, as in
     :mod:`slung_ctrl.verify.montecarlo`). The grid is deterministic: no random draw.
+
+    Parameters
+    ----------
+    report : VerifyReport
+        The report.
+    loop : Cascade
+        The closed-loop spec.
+    required : dict, optional
+        The required region (``requirements.region`` as a dict); default: the one the report
+        records.
+    n : int
+        Grid points per axis (default ``SLICE_GRID``).
+    horizon : float
+        Simulated time [s] (default ``SLICE_HORIZON``).
+    dt : float
+        RK4 step [s] (default ``SLICE_DT``).
+
+    Returns
+    -------
+    SliceStudy
+        Grids and outcomes.
     """
     from ..sim import simulate_loop
 
@@ -308,7 +403,18 @@ class TrackingRun:
 
 
 def tracking_initial_error(region) -> np.ndarray:
-    """e0 (8,) of the tracking run: the all-positive corner of ``region`` (a Region), rates zero."""
+    """e0 (8,) of the tracking run: the all-positive corner of ``region`` (a Region), rates zero.
+
+    Parameters
+    ----------
+    region : Region
+        The required region.
+
+    Returns
+    -------
+    (8,) array
+        e0.
+    """
     return np.array([region.load_position, region.load_position, region.load_angle, region.quad_angle,
                      region.load_velocity, region.load_velocity, 0.0, 0.0], float)
 
@@ -319,6 +425,22 @@ def tracking_run(loop, region, horizon: float, *, dt: float = TRACK_DT) -> Track
 
     The tension is recomputed at the recorded states with the same controller and model
     (:meth:`Cascade.control`, :func:`planar.tension`); the nominal from the flat flag.
+
+    Parameters
+    ----------
+    loop : Cascade
+        The closed-loop spec.
+    region : Region
+        The required region (its corner is the initial error).
+    horizon : float
+        Simulated time [s].
+    dt : float
+        RK4 step [s] (default ``TRACK_DT``).
+
+    Returns
+    -------
+    TrackingRun
+        The recorded run.
     """
     from ..sim import simulate_loop
 
@@ -372,7 +494,15 @@ def _plain_ticks(ax, which: str = "x") -> None:
 
 def relayout(fig: Figure, strip: float) -> None:
     """Re-apply the fixed margins of :func:`_figure` with ``strip`` inches added at the bottom
-    (the figure grows by ``strip``; axes keep their size in inches)."""
+    (the figure grows by ``strip``; axes keep their size in inches).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        A figure made by this module.
+    strip : float
+        Height added at the bottom [in].
+    """
     g = getattr(fig, "_slung_grid", None)
     W, H0 = fig.get_size_inches()
     if g is None:
@@ -398,7 +528,20 @@ def _numden(sys) -> tuple[np.ndarray, np.ndarray]:
 
 
 def frequency_response(sys, w: np.ndarray) -> np.ndarray:
-    """G(jw) of a SISO python-control TransferFunction, shape (len(w),) complex."""
+    """G(jw) of a SISO python-control TransferFunction, shape (len(w),) complex.
+
+    Parameters
+    ----------
+    sys : control.TransferFunction
+        A SISO transfer function.
+    w : array_like
+        Frequencies [rad/s].
+
+    Returns
+    -------
+    (len(w),) complex array
+        G(jw).
+    """
     num, den = _numden(sys)
     s = 1j * np.asarray(w, float)
     return np.polyval(num, s) / np.polyval(den, s)
@@ -437,6 +580,20 @@ def bode_figure(loops: dict, tiers: dict, *, title: str) -> Figure:
     ``loops``: tier -> TierLoop (recomputed with :func:`slung_ctrl.verify.linear.tier_loops`);
     ``tiers``: tier -> the report's analysis mapping (``linear.points[...].tiers``), whose
     margins are the ones drawn and printed.
+
+    Parameters
+    ----------
+    loops : dict of str to TierLoop
+        Tier -> loop.
+    tiers : dict
+        Tier -> the report's analysis mapping.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     names = [k for k in TIER_LABELS if k in loops]
     fig, axs = _figure(2.3 * len(names) + 0.7, len(names), 2, title, hgap=0.62)
@@ -495,7 +652,20 @@ def disk_exclusion(gamma_min: float, gamma_max: float) -> tuple[float, float]:
     """Centre (on the real axis) and radius of the region of the Nyquist plane that L(jw) must
     avoid for a disk margin with gain interval [gamma_min, gamma_max]: the image of that gain disk
     under f -> -1/f, whose real-axis intercepts are -1/gamma_min and -1/gamma_max (gamma_max = inf:
-    a half plane, returned as radius inf)."""
+    a half plane, returned as radius inf).
+
+    Parameters
+    ----------
+    gamma_min, gamma_max : float
+        The disk margin's gain interval.
+
+    Returns
+    -------
+    centre : float
+        Real-axis centre.
+    radius : float
+        Radius (inf for a half plane).
+    """
     if not np.isfinite(gamma_max) or gamma_min <= 0.0:
         return -0.5 / gamma_min if gamma_min > 0 else -np.inf, np.inf
     a, b = -1.0 / gamma_min, -1.0 / gamma_max
@@ -505,7 +675,22 @@ def disk_exclusion(gamma_min: float, gamma_max: float) -> tuple[float, float]:
 def nyquist_figure(loops: dict, tiers: dict, *, title: str) -> Figure:
     """Nyquist plot of each tier's loop L(jw) (w > 0 solid, w < 0 dashed) with the -1 point and
     the balanced disk margin's exclusion disk (:func:`disk_exclusion`) from the report's values
-    (``tiers[name]["loop_shape"]``); the worst frequency is where the curve touches the disk."""
+    (``tiers[name]["loop_shape"]``); the worst frequency is where the curve touches the disk.
+
+    Parameters
+    ----------
+    loops : dict of str to TierLoop
+        Tier -> loop.
+    tiers : dict
+        Tier -> the report's analysis mapping (with ``loop_shape``).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     names = [k for k in TIER_LABELS if k in loops]
     ncols = 2
     nrows = -(-len(names) // ncols)
@@ -561,7 +746,20 @@ def _step_horizon(T) -> float:
 
 
 def step_figure(loops: dict, *, title: str) -> Figure:
-    """Unit-step responses of each tier's command response T with the 2 % settling band."""
+    """Unit-step responses of each tier's command response T with the 2 % settling band.
+
+    Parameters
+    ----------
+    loops : dict of str to TierLoop
+        Tier -> loop.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     import control as ct
 
     names = [k for k in TIER_LABELS if k in loops]
@@ -589,7 +787,22 @@ def step_figure(loops: dict, *, title: str) -> Figure:
 
 
 def pole_figure(loops: dict, closed_loop_eigenvalues, *, title: str) -> Figure:
-    """Closed-loop poles of every tier and of the full 8-state closed loop (with a zoom)."""
+    """Closed-loop poles of every tier and of the full 8-state closed loop (with a zoom).
+
+    Parameters
+    ----------
+    loops : dict of str to TierLoop
+        Tier -> loop.
+    closed_loop_eigenvalues : sequence of (re, im) or None
+        Eigenvalues of the 8-state closed loop [1/s].
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     import control as ct
 
     fig, axs = _figure(4.3, 1, 2, title, bottom=0.95)
@@ -631,7 +844,22 @@ def pole_figure(loops: dict, closed_loop_eigenvalues, *, title: str) -> Figure:
 def range_margins_figure(rng: dict, required: dict, *, title: str) -> Figure:
     """Phase margin, gain margin and steady load offset of every analysed plant of a vehicle
     range (``report.linear["range"]``, from the verification), plants ordered by their smallest
-    normalised margin (worst first), with the required values dashed."""
+    normalised margin (worst first), with the required values dashed.
+
+    Parameters
+    ----------
+    rng : dict
+        ``report.linear["range"]`` (with ``points``).
+    required : dict
+        The requirements (``phase_margin_deg``, ``gain_margin_db``, ...).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     pts = sorted(rng["points"], key=lambda r: r["min_margin"])
     x = np.arange(len(pts))
     fig, axs = _figure(4.6, 1, 3, title, bottom=1.1, wgap=0.7)
@@ -687,6 +915,16 @@ def region_slices_figure(study: SliceStudy) -> Figure:
     Axes are symlog with the linear range set to the certified set's extent, so the ellipse
     is drawn undistorted and the far grid (out to the physical caps) stays visible; the
     empirical boundary is the 0.5 contour of "decays" on the grid.
+
+    Parameters
+    ----------
+    study : SliceStudy
+        The simulated slices.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
 
@@ -743,7 +981,20 @@ def region_slices_figure(study: SliceStudy) -> Figure:
 # ----------------------------------------------------------------------------- tracking
 
 def tracking_figure(run: TrackingRun, *, title: str) -> Figure:
-    """Load path, quadrotor path, swing angle and cable tension of one closed-loop run."""
+    """Load path, quadrotor path, swing angle and cable tension of one closed-loop run.
+
+    Parameters
+    ----------
+    run : TrackingRun
+        The run.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     fig, axs = _figure(6.4, 2, 2, title, hgap=0.7)
     (a, b), (c, d) = axs
     x, xr = run.x, run.x_ref
@@ -795,6 +1046,18 @@ def to_svg(fig: Figure, salt: str) -> str:
     runs) and prefixes every id, so ids stay unique across the figures of one page. HTML5
     parsers put ``<svg>`` and ``xlink:href`` in their namespaces without the declarations,
     which name http URLs.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    salt : str
+        Seed and prefix of the element ids.
+
+    Returns
+    -------
+    str
+        The ``<svg>`` element.
     """
     buf = io.StringIO()
     with matplotlib.rc_context({"svg.hashsalt": f"slung-ctrl-{salt}"}):
