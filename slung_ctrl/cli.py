@@ -62,7 +62,13 @@ def _seconds(s: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``slung-verify``."""
+    """The argument parser of ``slung-verify``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser.
+    """
     p = argparse.ArgumentParser(
         prog=PROG,
         description="Verify the cascade gains of a quadrotor with a cable-suspended load (Sreenath, Michael "
@@ -114,6 +120,16 @@ def expand_inputs(items: list[str]) -> list[tuple[str, str | None]]:
     Files are returned as given (a missing file is reported by the loader); folder entries
     are sorted by name and dot-files are skipped. An unreadable or empty folder yields
     ``(folder, message)``.
+
+    Parameters
+    ----------
+    items : list of str
+        The positional arguments (files or folders).
+
+    Returns
+    -------
+    list of (str, str or None)
+        The path of each input and an error message (None when there is none yet).
     """
     out: list[tuple[str, str | None]] = []
     for item in items:
@@ -199,7 +215,18 @@ def _slug(name: str) -> str:
 
 def report_folders(reports) -> list[str]:
     """The ``--report DIR/<folder>`` of each report with several inputs: the slug of its name,
-    made unique in input order (``<name>``, ``<name>-2``, ...; :func:`.verify.output.unique_names`)."""
+    made unique in input order (``<name>``, ``<name>-2``, ...; :func:`.verify.output.unique_names`).
+
+    Parameters
+    ----------
+    reports : sequence of VerifyReport
+        The reports, in input order.
+
+    Returns
+    -------
+    list of str
+        One folder name per report.
+    """
     from .verify.output import unique_names
 
     return unique_names(_slug(r.name) for r in reports)
@@ -216,7 +243,18 @@ def _internal(output, path: str, exc: BaseException, during: str = ""):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``slung-verify``; returns the exit code (0 pass, 1 fail, 2 bad input, 3 inconclusive)."""
+    """Run ``slung-verify``; returns the exit code (0 pass, 1 fail, 2 bad input, 3 inconclusive).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default ``sys.argv[1:]``); ``synth ...`` runs :func:`slung_ctrl.synth.cli.main`.
+
+    Returns
+    -------
+    int
+        The exit code (130 on an interrupt).
+    """
     args_list = sys.argv[1:] if argv is None else list(argv)
     if args_list[:1] == ["synth"]:  # `slung-verify synth GAINS.yaml -o TUNED.yaml`; a file named synth: ./synth
         from .synth.cli import main as synth_main
