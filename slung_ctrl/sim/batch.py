@@ -139,13 +139,15 @@ class SimResult:
     first_slack_time, first_retaut_time : float
         Times of the first switches [s] (NaN if none).
     min_tension : float
-        Smallest tension T [N] over the run.
+        Smallest cable tension at the step starts while taut [N] (0 once the run went slack).
     max_swing : float
-        Largest |phi_L| [rad].
+        Largest |phi_L| at the step starts [rad].
     time_to_converge : float
-        First time from which the error stays within the tolerance [s] (NaN if never).
+        First recorded time after which ``error`` stays <= the convergence tolerance [s]
+        (NaN: never).
     decay_rate : float
-        Fitted exponential decay rate of the error [1/s] (NaN with too few samples).
+        -slope of a least-squares fit of log ||[e, edot]|| over time [1/s] (NaN with < 3
+        samples above 1e-10).
     diverged_time : float
         Time the run was frozen [s] (NaN if it did not diverge).
     mode : str
