@@ -16,8 +16,7 @@ where they are defined). For each public callable (name without a leading unders
 - a class documents its constructor: a dataclass names every init field in an ``Attributes``
   or ``Parameters`` section of the class docstring; another class names the arguments of its
   own ``__init__`` in the class docstring's or ``__init__``'s ``Parameters`` section.
-  Enums, exceptions, Protocols and NamedTuple-free classes without their own ``__init__`` need
-  only a docstring.
+  Enums, exceptions and other classes without their own ``__init__`` need only a docstring.
 
 Public methods (defined in the class body, not inherited, not dunder) obey the function rules.
 Properties need a docstring but no sections (numpydoc documents them as attributes).
@@ -118,7 +117,7 @@ def _returns_value(func) -> bool:
     try:
         hints = typing.get_type_hints(func)
         ann = hints.get("return", inspect.Signature.empty)
-    except Exception:  # unresolvable forward references: fall back to the raw annotation
+    except (NameError, TypeError, AttributeError, SyntaxError):  # unresolvable: the raw annotation
         ann = inspect.signature(func).return_annotation
     if ann is None or ann is type(None) or ann == "None":
         return False
@@ -300,6 +299,10 @@ def test_every_public_callable_documents_its_arguments_and_return():
         n, p = module_problems(module)
         total += n
         problems.extend(p)
+    names = {m.__name__ for m in modules}
+    for expected in ("slung_ctrl.params", "slung_ctrl.control.cascade", "slung_ctrl.verify.checks",
+                     "slung_ctrl.synth.search", "slung_ctrl.report.figures", "slung_ctrl.cli"):
+        assert expected in names, f"the walk missed {expected}"
     assert total > 200, f"only {total} public callables found: is the walk broken? {skipped}"
     assert not problems, f"{len(problems)} documentation problems:\n" + "\n".join(problems)
 
