@@ -1,4 +1,4 @@
-"""LMI certificates (slung_ctrl.verify.lmi): Props. 1-2 decay rates and the hover ROA level.
+"""LMI certificates (slung_ctrl.verify.lmi and .attitude_lmi): Props. 1-2 decay rates and the hover ROA level.
 
 Oracles: closed-form spectral abscissae, matrix exponentials and solve_ivp of the error
 dynamics (independent of the LMIs), the planar model for the true vector field, and states
@@ -18,7 +18,7 @@ import scipy.linalg as sla
 from scipy.integrate import solve_ivp
 
 from slung_ctrl import HUMMINGBIRD, Gains, Vehicle
-from slung_ctrl.verify import lmi
+from slung_ctrl.verify import attitude_lmi, lmi
 
 RATE_RTOL_DISTINCT = 1e-3   # certified rate vs closed form, distinct eigenvalues
 RATE_RTOL_DEFECTIVE = 2e-2  # critically damped: the supremum is not attained
@@ -149,30 +149,30 @@ def test_recheck_catches_perturbed_P(prop2_cert):
 
 @pytest.fixture(scope="module")
 def roa():
-    P = lmi.hover_lyapunov_P(BENCH_VEHICLE, BENCH_GAINS)
+    P = attitude_lmi.hover_lyapunov_P(BENCH_VEHICLE, BENCH_GAINS)
     # A generous budget: the test is about the level and its soundness, not the timing
     # (analysis/bench/bench_roa_drake.py times it); refinement stops at the cap anyway.
-    cert = lmi.hover_roa_certificate(BENCH_VEHICLE, BENCH_GAINS, P=P, time_budget=10.0)
+    cert = attitude_lmi.hover_roa_certificate(BENCH_VEHICLE, BENCH_GAINS, P=P, time_budget=10.0)
     return P, cert
 
 
 def test_lure_form_equals_planar_model():
-    L = lmi.hover_lure(BENCH_VEHICLE, BENCH_GAINS)
+    L = attitude_lmi.hover_lure(BENCH_VEHICLE, BENCH_GAINS)
     X = np.random.default_rng(2).normal(scale=2.0, size=(500, 4))  # includes |v| > 1 (saturation)
     assert np.any(np.abs(X @ L.c_v) > 1)
-    np.testing.assert_allclose(L.rhs(X), lmi.hover_attitude_rhs(X, BENCH_VEHICLE, BENCH_GAINS), rtol=0, atol=1e-10)
-    P = lmi.hover_lyapunov_P(BENCH_VEHICLE, BENCH_GAINS)
+    np.testing.assert_allclose(L.rhs(X), attitude_lmi.hover_attitude_rhs(X, BENCH_VEHICLE, BENCH_GAINS), rtol=0, atol=1e-10)
+    P = attitude_lmi.hover_lyapunov_P(BENCH_VEHICLE, BENCH_GAINS)
     np.testing.assert_allclose(L.A.T @ P + P @ L.A, -np.eye(4), atol=1e-9)
     # Vdot is even (odd vector field, even V): the certificate covers only v >= 0.
-    np.testing.assert_allclose(lmi.hover_vdot(X, P, BENCH_VEHICLE, BENCH_GAINS),
-                               lmi.hover_vdot(-X, P, BENCH_VEHICLE, BENCH_GAINS), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(attitude_lmi.hover_vdot(X, P, BENCH_VEHICLE, BENCH_GAINS),
+                               attitude_lmi.hover_vdot(-X, P, BENCH_VEHICLE, BENCH_GAINS), rtol=1e-12, atol=1e-9)
 
 
 def test_roa_level_beats_drake_and_is_sound(roa):
     P, cert = roa
     assert cert.certified and cert.status == "pass"
     assert cert.level > DRAKE_SOS_LEVEL
-    chk = lmi.sampled_vdot_check(BENCH_VEHICLE, BENCH_GAINS, P, cert.level, n=N_SAMPLES)
+    chk = attitude_lmi.sampled_vdot_check(BENCH_VEHICLE, BENCH_GAINS, P, cert.level, n=N_SAMPLES)
     assert chk["passed"] and chk["n_nonneg"] == 0 and chk["max_ratio"] < 0
     d = json.loads(json.dumps(cert.to_dict()))
     assert d["certified"] and d["status"] == "pass" and d["level"] == pytest.approx(cert.level)
@@ -184,21 +184,21 @@ def test_roa_level_below_hard_cap(roa):
     P, cert = roa
     up, wit = cert.extra["upper_bound"], np.asarray(cert.extra["witness"])
     assert wit @ P @ wit == pytest.approx(up, rel=1e-9)
-    assert lmi.hover_vdot(wit, P, BENCH_VEHICLE, BENCH_GAINS) > 0
+    assert attitude_lmi.hover_vdot(wit, P, BENCH_VEHICLE, BENCH_GAINS) > 0
     assert cert.level <= up < 0.98
     # The sampled check is able to fail: above the cap it finds Vdot >= 0.
-    assert not lmi.sampled_vdot_check(BENCH_VEHICLE, BENCH_GAINS, P, 1.05 * up, n=N_SAMPLES)["passed"]
+    assert not attitude_lmi.sampled_vdot_check(BENCH_VEHICLE, BENCH_GAINS, P, 1.05 * up, n=N_SAMPLES)["passed"]
 
 
 def test_taylor3_level_refuted():
-    P = lmi.hover_lyapunov_P(BENCH_VEHICLE, BENCH_GAINS)
-    x, vd = lmi.vdot_witness(BENCH_VEHICLE, BENCH_GAINS, P, 3.07)
+    P = attitude_lmi.hover_lyapunov_P(BENCH_VEHICLE, BENCH_GAINS)
+    x, vd = attitude_lmi.vdot_witness(BENCH_VEHICLE, BENCH_GAINS, P, 3.07)
     assert x @ P @ x == pytest.approx(3.07, rel=1e-9) and vd > 0  # so {V <= 3.87} is not certified
 
 
 def test_roa_not_certified_when_unstable():
     bad = Gains(quad_attitude=(400.0, 40.0), load_attitude=(-0.6, 0.35), load_position=(1.0, 1.0))
-    c = lmi.hover_roa_certificate(BENCH_VEHICLE, bad)
+    c = attitude_lmi.hover_roa_certificate(BENCH_VEHICLE, bad)
     assert not c.certified and c.status == "inconclusive" and c.level is None
 
 

@@ -7,7 +7,7 @@ linearisation (fixed V). Drake's numbers on this machine are yardsticks only, ne
 dependency: its Taylor-3 SOS claims V <= 3.87 (unsound), its lifted degree-4 SOS certifies
 V <= 0.969 in 0.94 s, and simulation converges from every sampled state up to V ~ 200.
 
-The work is done by :func:`slung_ctrl.verify.lmi.hover_roa_certificate`; this script times it,
+The work is done by :func:`slung_ctrl.verify.attitude_lmi.hover_roa_certificate`; this script times it,
 runs the sampled soundness check with the TRUE dynamics (planar model, sin, asin, sat), finds
 the smallest V at which Vdot >= 0 (a hard cap for any sound certificate of this V), and
 refutes the Taylor-3 level with a state of V ~ 3.07 whose true Vdot is > 0.
@@ -50,28 +50,28 @@ def main(argv: list[str] | None = None) -> int:
     import scipy.optimize  # noqa: F401
 
     t_import = time.perf_counter() - t
-    from slung_ctrl.verify import lmi
+    from slung_ctrl.verify import attitude_lmi
 
-    P = lmi.hover_lyapunov_P(VEHICLE, GAINS)
+    P = attitude_lmi.hover_lyapunov_P(VEHICLE, GAINS)
     t = time.perf_counter()
-    cert = lmi.hover_roa_certificate(VEHICLE, GAINS, P=P, time_budget=args.budget)
+    cert = attitude_lmi.hover_roa_certificate(VEHICLE, GAINS, P=P, time_budget=args.budget)
     t_cold = time.perf_counter() - t
     t = time.perf_counter()
-    cert2 = lmi.hover_roa_certificate(VEHICLE, GAINS, P=P, time_budget=args.budget)
+    cert2 = attitude_lmi.hover_roa_certificate(VEHICLE, GAINS, P=P, time_budget=args.budget)
     t_warm = time.perf_counter() - t
     level = cert.level if cert.certified else float("nan")
-    chk = lmi.sampled_vdot_check(VEHICLE, GAINS, P, level, n=args.samples) if cert.certified else None
+    chk = attitude_lmi.sampled_vdot_check(VEHICLE, GAINS, P, level, n=args.samples) if cert.certified else None
     up = cert.extra["upper_bound"]
     wit = np.asarray(cert.extra["witness"]) if cert.extra["witness"] is not None else None
-    x3, vd3 = lmi.vdot_witness(VEHICLE, GAINS, P, TAYLOR3_PROBE_LEVEL)
-    vd3_taylor = float(lmi.hover_vdot(x3, P, VEHICLE, GAINS, model="taylor3"))
+    x3, vd3 = attitude_lmi.vdot_witness(VEHICLE, GAINS, P, TAYLOR3_PROBE_LEVEL)
+    vd3_taylor = float(attitude_lmi.hover_vdot(x3, P, VEHICLE, GAINS, model="taylor3"))
     # First sampled level at which even the Taylor-3 polynomial model has Vdot > 0.
     rng = np.random.default_rng(3)
     U = rng.normal(size=(4000, 4))
     U /= np.linalg.norm(U, axis=1, keepdims=True)
     X1 = U @ np.linalg.inv(np.linalg.cholesky(P).T).T  # V = 1
     lv_taylor = next((lv for lv in np.arange(0.5, 4.0, 0.01)
-                      if np.any(lmi.hover_vdot(np.sqrt(lv) * X1, P, VEHICLE, GAINS, model="taylor3") > 0)), np.inf)
+                      if np.any(attitude_lmi.hover_vdot(np.sqrt(lv) * X1, P, VEHICLE, GAINS, model="taylor3") > 0)), np.inf)
 
     print("Hover attitude loop ROA, fixed V = x^T P x (A^T P + P A = -I)")
     print(f"  ours: certified level          {level:.5f}   ({'sound, re-checked' if cert.certified else 'NOT certified'})")
@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  hard cap: V = {up:.6f} has a state with true Vdot > 0: no sound certificate of THIS V can exceed it")
     if wit is not None:
         print(f"        witness x = {np.array2string(wit, precision=6)}, "
-              f"Vdot = {float(lmi.hover_vdot(wit, P, VEHICLE, GAINS)):.3e}")
+              f"Vdot = {float(attitude_lmi.hover_vdot(wit, P, VEHICLE, GAINS)):.3e}")
     print("  Drake (yardstick, same machine):")
     print(f"        lifted deg-4 SOS {DRAKE_SOS_LEVEL} in {DRAKE_SOS_TIME} s  -> ours/Drake = {level / DRAKE_SOS_LEVEL:.4f}, "
           f"Drake/cap = {DRAKE_SOS_LEVEL / up:.4f}, ours/cap = {level / up:.4f}")
@@ -102,14 +102,14 @@ def main(argv: list[str] | None = None) -> int:
         import scipy.linalg as sla
 
         t = time.perf_counter()
-        P2, q, c_up = lmi.hover_search_P(VEHICLE, GAINS, P, n_iter=60)
+        P2, q, c_up = attitude_lmi.hover_search_P(VEHICLE, GAINS, P, n_iter=60)
         t_search = time.perf_counter() - t
         t = time.perf_counter()
-        cert_s = lmi.hover_roa_certificate(VEHICLE, GAINS, P=P2, time_budget=2.0)
+        cert_s = attitude_lmi.hover_roa_certificate(VEHICLE, GAINS, P=P2, time_budget=2.0)
         t_cert = time.perf_counter() - t
         if cert_s.certified:
             lam = float(np.max(sla.eigh(P2, P, eigvals_only=True)))
-            chk2 = lmi.sampled_vdot_check(VEHICLE, GAINS, P2, cert_s.level, n=args.samples)
+            chk2 = attitude_lmi.sampled_vdot_check(VEHICLE, GAINS, P2, cert_s.level, n=args.samples)
             print("  extra, another V' = x^T P' x (A^T P' + P' A = -diag(q), q = "
                   f"{np.array2string(q, precision=3)} from a {t_search:.1f} s search):")
             print(f"        certified {{V' <= {cert_s.level:.4f}}} in {t_cert:.3f} s (upper bound {cert_s.extra['upper_bound']:.4g}); "
