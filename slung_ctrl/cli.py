@@ -346,8 +346,10 @@ def _write_proof(path: Path, report) -> None:
         _err(f"{path}: --certificate-out: not written: the region evidence is the LDI certificate "
              "(no shell proof was needed or counted).")
         return
+    from .io import atomic_write
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(proof), encoding="utf-8")
+    atomic_write(path, lambda f: f.write(json.dumps(proof)))
 
 
 def _write_outputs(args, outcomes, reports, multi: bool, output, configs: dict) -> int:

@@ -25,6 +25,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from slung_ctrl import __version__, cli
+from slung_ctrl import io as slung_io
 from slung_ctrl.verify import output
 from slung_ctrl.verify.results import EXIT_CODES, CheckResult, VerifyReport, verdict_of
 
@@ -551,14 +552,14 @@ def test_atomic_write_leaves_nothing_when_writer_raises(tmp_path):
         raise RuntimeError("half-way")
 
     with pytest.raises(RuntimeError):
-        output.atomic_write(target, writer)
+        slung_io.atomic_write(target, writer)
     assert len(seen) == 1 and seen[0] != "out.json"
     assert os.listdir(tmp_path) == []
     target.write_text("OLD")
     with pytest.raises(RuntimeError):
-        output.atomic_write(target, writer)
+        slung_io.atomic_write(target, writer)
     assert os.listdir(tmp_path) == ["out.json"] and target.read_text() == "OLD"
-    output.atomic_write(target, lambda f: f.write("NEW"))
+    slung_io.atomic_write(target, lambda f: f.write("NEW"))
     assert target.read_text() == "NEW" and os.listdir(tmp_path) == ["out.json"]
     umask = os.umask(0)
     os.umask(umask)

@@ -348,7 +348,7 @@ def test_write_failure_keeps_the_previous_report(tmp_path, monkeypatch):
     from slung_ctrl import report as rep
 
     files = {rep.HTML_NAME: b"<!DOCTYPE html>new", rep.PDF_NAME: b"%PDF-new"}
-    real = rep._write_file
+    real = rep.write_synced
     calls = []
 
     def fail_second(path, data):
@@ -357,7 +357,7 @@ def test_write_failure_keeps_the_previous_report(tmp_path, monkeypatch):
             raise OSError(28, "No space left on device")
         real(path, data)
 
-    monkeypatch.setattr(rep, "_write_file", fail_second)
+    monkeypatch.setattr(rep, "write_synced", fail_second)
     with pytest.raises(OSError):
         rep._install(files, tmp_path / "fresh")
     assert list(tmp_path.iterdir()) == []
@@ -373,7 +373,7 @@ def test_write_failure_keeps_the_previous_report(tmp_path, monkeypatch):
     assert sorted(p.name for p in old.iterdir()) == sorted([rep.HTML_NAME, rep.PDF_NAME, "notes.txt"])
     assert (old / rep.HTML_NAME).read_bytes() == b"old html" and (old / rep.PDF_NAME).read_bytes() == b"old pdf"
 
-    monkeypatch.setattr(rep, "_write_file", real)
+    monkeypatch.setattr(rep, "write_synced", real)
     rep._install(files, old)                          # and a successful write replaces both
     assert (old / rep.HTML_NAME).read_bytes() == files[rep.HTML_NAME]
     assert (old / "notes.txt").read_bytes() == b"keep me"

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..verify.output import fsync_dir, umask_mode
+from ..io import fsync_dir, umask_mode, write_synced
 
 __all__ = ["write_report", "render", "ReportFiles", "HTML_NAME", "PDF_NAME"]
 
@@ -100,14 +100,6 @@ def render(report, *, config, command: str | None = None) -> dict[str, bytes]:
     return {HTML_NAME: text.encode("utf-8"), PDF_NAME: pdf_bytes}
 
 
-def _write_file(path: Path, data: bytes) -> None:
-    with open(path, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.chmod(path, umask_mode(0o666))
-
-
 def _install(files: dict[str, bytes], out: Path) -> None:
     """Put ``files`` into the folder ``out`` atomically.
 
@@ -128,7 +120,7 @@ def _install(files: dict[str, bytes], out: Path) -> None:
             tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
             try:
                 for name, data in files.items():
-                    _write_file(tmp / name, data)
+                    write_synced(tmp / name, data)
                 os.chmod(tmp, umask_mode(0o777))
                 os.rename(tmp, out)
             except BaseException:
@@ -146,7 +138,7 @@ def _install(files: dict[str, bytes], out: Path) -> None:
                 fd, t = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=out)
                 os.close(fd)
                 temps[name] = Path(t)
-                _write_file(temps[name], data)
+                write_synced(temps[name], data)
             for name, t in temps.items():
                 os.replace(t, out / name)
         except BaseException:

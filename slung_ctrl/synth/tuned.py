@@ -6,7 +6,7 @@ gets a ``-synth`` suffix, the ``synthesis:`` section is commented out (``slung-v
 read it), and the leading comment block is replaced by a header recording the objective, the
 method, the bounds, the gains and the margins before and after. The result is parsed back with
 :func:`slung_ctrl.config.loads` and must give exactly the synthesised gains before it is
-written, atomically (:func:`slung_ctrl.verify.output.atomic_write`).
+written, atomically (:func:`slung_ctrl.io.atomic_write`).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from .. import __version__
+from ..io import atomic_write
 from ..errors import ConfigError
 from .core import SynthesisResult, report_margins, smallest_margin
 from .search import SIG_DIGITS, gains_to_vector
@@ -171,8 +172,6 @@ def render_tuned(text: str, result: SynthesisResult) -> str:
 
 def write_tuned(path: str | os.PathLike, text: str, result: SynthesisResult) -> Path:
     """Render and write the tuned file atomically; ConfigError if it cannot be written (nothing is left)."""
-    from ..verify.output import atomic_write
-
     p = check_output_path(path, source=result.config.source)
     doc = render_tuned(text, result)
     try:

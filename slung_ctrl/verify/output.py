@@ -1,4 +1,4 @@
-"""Writers of ``slung-verify``: terminal table, JSON, JUnit XML, atomic files, progress bar.
+"""Writers of ``slung-verify``: terminal table, JSON, JUnit XML, progress bar.
 
 Everything here reads :class:`~slung_ctrl.verify.results.VerifyReport` records (and the
 :class:`InputError` records of inputs that could not be verified) and nothing else, so the
@@ -26,22 +26,20 @@ import math
 import os
 import re
 import shutil
-import stat
-import tempfile
 import textwrap
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from pathlib import Path
-from typing import IO, Any, Callable, Iterable, Mapping, Sequence
+from typing import IO, Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from ..io import atomic_write
 from .results import SCHEMA_VERSION, VerifyReport, jsonable
 
 __all__ = [
     "JSON_DIGITS", "WIDTH", "EXIT_SEVERITY", "VERDICT_OF_EXIT", "InputError", "worst_exit", "unique_names", "fmt_num",
     "format_report", "format_timings", "format_overall", "check_sections", "is_printed_condition", "fmt_headroom", "stable", "json_document", "dumps_json",
-    "write_json", "junit_tree", "write_junit", "atomic_write", "ProgressBar", "progress_wanted",
+    "write_json", "junit_tree", "write_junit", "ProgressBar", "progress_wanted",
 ]
 
 JSON_DIGITS = 12   # significant digits of every float in the JSON output
@@ -426,56 +424,6 @@ def write_junit(path: str | os.PathLike, outcomes: Sequence[VerifyReport | Input
         f.write(b"\n")
 
     atomic_write(path, write, binary=True)
-
-
-# --------------------------------------------------------------------------- files
-
-def umask_mode(base: int) -> int:
-    """``base`` (e.g. 0o666 for a file, 0o777 for a folder) less the process umask, as ``open`` gives."""
-    umask = os.umask(0)
-    os.umask(umask)
-    return base & ~umask
-
-
-def fsync_dir(folder: Path) -> None:
-    """Make a rename or creation in ``folder`` durable (POSIX; a no-op where not possible)."""
-    with contextlib.suppress(OSError, AttributeError):
-        fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-def _new_file_mode(path: Path) -> int:
-    """The mode an ordinary ``open(path, "w")`` would give: keep an existing file's, else 0666 & ~umask."""
-    with contextlib.suppress(OSError):
-        return stat.S_IMODE(path.stat().st_mode)
-    return umask_mode(0o666)
-
-
-def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], *, binary: bool = False) -> None:
-    """Write a file so that readers see either the old file or the complete new one.
-
-    ``write(f)`` fills a temporary file in the same folder; it is flushed, fsynced and moved
-    over ``path`` with :func:`os.replace`. If ``write`` (or anything else) raises, the
-    temporary file is removed and ``path`` is left as it was.
-    """
-    path = Path(path)
-    folder = path.parent
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with (os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline="\n")) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, _new_file_mode(path))
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    fsync_dir(folder)                     # make the rename itself durable
 
 
 # --------------------------------------------------------------------------- progress
