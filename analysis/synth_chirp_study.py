@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from slung_ctrl import references
-from slung_ctrl.synth import core, search, settings, tracking
+from slung_ctrl.synth import core, search, settings, tracking, vector
 from slung_ctrl.verify import checks
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -91,7 +91,7 @@ def region_size(cfg, gains, quick: bool) -> dict:
     """Certified region factor at the required rate, and the gate's certified rate and factor."""
     from slung_ctrl.verify import checks
 
-    kw = search.roa_settings(quick)
+    kw = search.synthesis_roa_settings(quick)
     req = cfg.requirements
     loop = checks.build_closed_loop(cfg).with_gains(gains)
     with warnings.catch_warnings():
@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> dict:
                                                        rms_until_hz=RMS_UNTIL)
     for i, (name, g) in enumerate(sets.items()):
         verdict, m, which = gate_verdict(cfg, g, quick)
-        rec = {"gains": search.gains_to_vector(g, log=False).tolist(), "gate": verdict, "smallest_margin": m,
+        rec = {"gains": vector.gains_to_vector(g, log=False).tolist(), "gate": verdict, "smallest_margin": m,
                "binding": which, "region": region_size(cfg, g, quick)}
         for (ak, case), cm in runs.items():
             rec[f"{ak}.{case}"] = {"f_tracked_hz": float(cm.f_tracked[i]), "peak_swing_deg": float(cm.peak_swing_deg[i]),

@@ -79,7 +79,8 @@ from .params import ControllerTiming, DiskMarginRequirement, Gains, MassError, P
 
 __all__ = ["VerifyConfig", "ReferenceSpec", "SimulationSettings", "load", "loads", "read_text", "max_bytes_default",
            "CERTIFICATE_KEYS", "MAX_BYTES", "MAX_BYTES_ENV", "MAX_NODES", "MAX_DEPTH", "MAX_INT_DIGITS",
-           "MAX_SAMPLES", "MAX_STEPS"]
+           "MAX_SAMPLES", "MAX_STEPS", "Document", "fmt_value", "check_mapping", "parse_number", "parse_vector",
+           "parse_int"]
 
 CERTIFICATE_KEYS = ("alpha", "alpha_min", "beta", "C", "d1", "d2", "d3", "c1", "c2", "c_Q")
 _REFERENCE_KEYS = {
@@ -254,7 +255,7 @@ def _line_of_offset(text: str, offset: int) -> int:
     return text.count("\n", 0, max(0, offset)) + 1
 
 
-class _Doc:
+class Document:
     """Parsed YAML with the line of every key path, for error messages.
 
     The text is composed into a node graph first (cheap: an alias is a reference to its anchor's
@@ -339,7 +340,7 @@ class _Doc:
                         what = (f"no constructor for the tag {node.tag}" if isinstance(exc, yaml.constructor.ConstructorError)
                                 else getattr(exc, "problem", None) or str(exc))
                         raise ConfigError(f"{self._at(node)}: {path or 'the document'}: cannot read "
-                                          f"{_fmt(node.value)} as {node.tag.rsplit(':', 1)[-1]} "
+                                          f"{fmt_value(node.value)} as {node.tag.rsplit(':', 1)[-1]} "
                                           f"({' '.join(str(what).split())[:2 * _SHOW]}).") from None
             elif isinstance(node, yaml.SequenceNode):
                 for i, child in enumerate(node.value):
@@ -392,7 +393,7 @@ class _Doc:
         return ConfigError(f"{where}: {message}")
 
 
-def _fmt(v: object) -> str:
+def fmt_value(v: object) -> str:
     """A value for an error message: strings quoted, long ones cut (one short line)."""
     if isinstance(v, (list, tuple, dict)) and len(repr(v)) > _SHOW:
         return f"a {'mapping' if isinstance(v, dict) else 'list'} of {len(v)} items"
@@ -405,19 +406,36 @@ def _short(key: str) -> str:
     return key if len(key) <= _SHOW else key[: _SHOW - 3] + "..."
 
 
-def _mapping(doc: _Doc, value: object, path: str, allowed: dict[str, bool]) -> dict:
-    """Check a mapping: only ``allowed`` keys (name -> required)."""
+def check_mapping(doc: Document, value: object, path: str, allowed: dict[str, bool]) -> dict:
+    """Check a mapping: only ``allowed`` keys (name -> required).
+
+    Parameters
+    ----------
+    doc : Document
+        The parsed file (its lines name the key in the error).
+    value : object
+        The parsed value at ``path`` (None reads as an empty mapping).
+    path : str
+        Dotted key path, e.g. ``"synthesis.budget"`` ("" for the top level).
+    allowed : dict of str to bool
+        The allowed keys, each True when it is required.
+
+    Returns
+    -------
+    dict
+        ``value``; a ConfigError naming file, line and key otherwise.
+    """
     if value is None:
         value = {}
     if not isinstance(value, dict):
         if not path:
-            kind = "a list" if isinstance(value, list) else f"the scalar {_fmt(value)}"
+            kind = "a list" if isinstance(value, list) else f"the scalar {fmt_value(value)}"
             raise doc.error(path, f"the top level must be a mapping of sections (vehicle, gains, ...), got {kind}.")
-        raise doc.error(path, f"{path} must be a mapping, got {_fmt(value)}.")
+        raise doc.error(path, f"{path} must be a mapping, got {fmt_value(value)}.")
     for k in value:
         if not isinstance(k, str):
-            where = f"{path}.{_fmt(k)}" if path else _fmt(k)
-            raise doc.error(where, f"{where}: keys must be names, got {_fmt(k)} ({type(k).__name__}).")
+            where = f"{path}.{fmt_value(k)}" if path else fmt_value(k)
+            raise doc.error(where, f"{where}: keys must be names, got {fmt_value(k)} ({type(k).__name__}).")
         if k not in allowed:
             close = difflib.get_close_matches(str(k), list(allowed), n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else f" (expected one of {', '.join(allowed)})"
@@ -430,7 +448,9 @@ def _mapping(doc: _Doc, value: object, path: str, allowed: dict[str, bool]) -> d
     return value
 
 
-def _number(doc: _Doc, value: object, path: str, *, positive: bool = False, nonneg: bool = False) -> float:
+def parse_number(doc: Document, value: object, path: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    """A finite number at ``path`` (not a bool) as float, > 0 with ``positive``, >= 0 with ``nonneg``;
+    else a ConfigError naming file, line and key (``doc``, ``path`` as in :func:`check_mapping`)."""
     bad = isinstance(value, bool) or not isinstance(value, (int, float))
     if not bad:
         try:
@@ -440,54 +460,56 @@ def _number(doc: _Doc, value: object, path: str, *, positive: bool = False, nonn
                                   f"({len(str(abs(value)))} digits).") from None
         bad = not math.isfinite(value)
     if bad:
-        raise doc.error(path, f"{path} must be a finite number, got {_fmt(value)}.")
+        raise doc.error(path, f"{path} must be a finite number, got {fmt_value(value)}.")
     if positive and value <= 0.0:
-        raise doc.error(path, f"{path} must be > 0, got {_fmt(value)}.")
+        raise doc.error(path, f"{path} must be > 0, got {fmt_value(value)}.")
     if nonneg and value < 0.0:
-        raise doc.error(path, f"{path} must be >= 0, got {_fmt(value)}.")
+        raise doc.error(path, f"{path} must be >= 0, got {fmt_value(value)}.")
     return value
 
 
-def _vector(doc: _Doc, value: object, path: str, n: int) -> tuple:
+def parse_vector(doc: Document, value: object, path: str, n: int) -> tuple:
+    """A list of ``n`` finite numbers at ``path`` as a tuple of floats (see :func:`parse_number`)."""
     if not isinstance(value, (list, tuple)) or len(value) != n:
-        raise doc.error(path, f"{path} must be a list of {n} numbers, got {_fmt(value)}.")
-    return tuple(_number(doc, v, path) for v in value)
+        raise doc.error(path, f"{path} must be a list of {n} numbers, got {fmt_value(value)}.")
+    return tuple(parse_number(doc, v, path) for v in value)
 
 
-def _inertia(doc: _Doc, value: object, path: str):
+def _inertia(doc: Document, value: object, path: str):
     if isinstance(value, (list, tuple)):
         if len(value) != 3 or not all(isinstance(r, (list, tuple)) and len(r) == 3 for r in value):
-            raise doc.error(path, f"{path} must be a number or a 3x3 matrix, got {_fmt(value)}.")
-        J = np.array([[_number(doc, v, path) for v in r] for r in value])
+            raise doc.error(path, f"{path} must be a number or a 3x3 matrix, got {fmt_value(value)}.")
+        J = np.array([[parse_number(doc, v, path) for v in r] for r in value])
         if not np.allclose(J, J.T) or np.linalg.eigvalsh(J).min() <= 0.0:
-            raise doc.error(path, f"{path} must be symmetric positive definite, got {_fmt(value)}.")
+            raise doc.error(path, f"{path} must be symmetric positive definite, got {fmt_value(value)}.")
         return J
-    return _number(doc, value, path, positive=True)
+    return parse_number(doc, value, path, positive=True)
 
 
-def _uncertain(doc: _Doc, value: object, path: str):
+def _uncertain(doc: Document, value: object, path: str):
     """A vehicle number, or ``{nominal: x, range: [lo, hi]}``: (nominal, (lo, hi) or None).
     0 < lo <= hi, finite; the range need not contain the nominal. ``quad_inertia`` may also be
     a 3x3 matrix (no range)."""
     if not isinstance(value, dict):
         if path.endswith("quad_inertia"):
             return _inertia(doc, value, path), None
-        return _number(doc, value, path, positive=True), None
-    m = _mapping(doc, value, path, {"nominal": True, "range": True})
-    nominal = _number(doc, m["nominal"], f"{path}.nominal", positive=True)
+        return parse_number(doc, value, path, positive=True), None
+    m = check_mapping(doc, value, path, {"nominal": True, "range": True})
+    nominal = parse_number(doc, m["nominal"], f"{path}.nominal", positive=True)
     r = m["range"]
     rp = f"{path}.range"
     if not isinstance(r, (list, tuple)) or len(r) != 2:
-        raise doc.error(rp, f"{rp} must be a list [lo, hi] of two numbers, got {_fmt(r)}.")
-    lo, hi = (_number(doc, v, rp, positive=True) for v in r)
+        raise doc.error(rp, f"{rp} must be a list [lo, hi] of two numbers, got {fmt_value(r)}.")
+    lo, hi = (parse_number(doc, v, rp, positive=True) for v in r)
     if lo > hi:
-        raise doc.error(rp, f"{rp} must have lo <= hi, got [{_fmt(lo)}, {_fmt(hi)}].")
+        raise doc.error(rp, f"{rp} must have lo <= hi, got [{fmt_value(lo)}, {fmt_value(hi)}].")
     return nominal, (lo, hi)
 
 
-def _int(doc: _Doc, value: object, path: str, minimum: int) -> int:
+def parse_int(doc: Document, value: object, path: str, minimum: int) -> int:
+    """An integer >= ``minimum`` at ``path`` (not a bool); else a ConfigError naming file, line and key."""
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise doc.error(path, f"{path} must be an integer >= {minimum}, got {_fmt(value)}.")
+        raise doc.error(path, f"{path} must be an integer >= {minimum}, got {fmt_value(value)}.")
     return value
 
 
@@ -532,7 +554,7 @@ def loads(text: str, source: str = "<string>", *, max_bytes: int | None = None) 
     if len(text) > limit or len(text.encode("utf-8", "surrogatepass")) > limit:
         raise _too_big(source, len(text.encode("utf-8", "surrogatepass")), limit)
     try:
-        doc = _Doc(text, source)
+        doc = Document(text, source)
         if doc.data is None:
             raise ConfigError(f"{source}: the file holds no YAML document (expected a mapping with vehicle and "
                               "gains sections).")
@@ -550,12 +572,12 @@ def loads(text: str, source: str = "<string>", *, max_bytes: int | None = None) 
     return cfg
 
 
-def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
+def _build(doc: Document, text: str, source: str) -> VerifyConfig:
     """The config of a parsed document (every field checked)."""
-    top = _mapping(doc, doc.data, "", {"name": False, "vehicle": True, "gains": True, "reference": False,
+    top = check_mapping(doc, doc.data, "", {"name": False, "vehicle": True, "gains": True, "reference": False,
                                        "certificate": False, "requirements": False, "simulation": False,
                                        "controller": False, "synthesis": False})
-    veh = _mapping(doc, top["vehicle"], "vehicle", {
+    veh = check_mapping(doc, top["vehicle"], "vehicle", {
         "quad_mass": True, "load_mass": True, "cable_length": True, "quad_inertia": True,
         "gravity": False, "thrust_max": False, "thrust_min": False, "moment_max": False, "thrust_gain": False})
     ranges = {}
@@ -565,24 +587,24 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
         if r is not None:
             ranges[k] = r
     if "gravity" in veh:
-        vals["gravity"] = _number(doc, veh["gravity"], "vehicle.gravity", positive=True)
+        vals["gravity"] = parse_number(doc, veh["gravity"], "vehicle.gravity", positive=True)
     if "thrust_gain" in veh:
         kf, r = _uncertain(doc, veh["thrust_gain"], "vehicle.thrust_gain")
         if r is None:
             r = (kf, kf)
         elif kf != 1.0:
             raise doc.error("vehicle.thrust_gain.nominal", "vehicle.thrust_gain.nominal must be 1 (the controller "
-                                                           f"does not rescale its thrust), got {_fmt(kf)}.")
+                                                           f"does not rescale its thrust), got {fmt_value(kf)}.")
         ranges["thrust_gain"] = r
     vehicle = Vehicle(**vals)
     plant = None
     if ranges:
         plant = PlantRange(**{**PlantRange.exact(vehicle).as_dict(), **ranges})
     # thrust_min > 0: it is the lower bound alpha_min = thrust_min/(m_Q l) of the Prop. 2 certificate
-    limits = {k: (None if veh.get(k) is None else _number(doc, veh[k], f"vehicle.{k}", positive=True))
+    limits = {k: (None if veh.get(k) is None else parse_number(doc, veh[k], f"vehicle.{k}", positive=True))
               for k in ("thrust_max", "moment_max")}
     if veh.get("thrust_min") is not None:
-        limits["thrust_min"] = _number(doc, veh["thrust_min"], "vehicle.thrust_min")
+        limits["thrust_min"] = parse_number(doc, veh["thrust_min"], "vehicle.thrust_min")
         if not limits["thrust_min"] > 0:
             raise doc.error("vehicle.thrust_min", f"vehicle.thrust_min must be > 0 (alpha_min = thrust_min/(m_Q l) "
                                                   "bounds f/(m_Q l) from below; omit it to use the reference's lowest "
@@ -594,94 +616,94 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
         raise doc.error("vehicle.thrust_min", f"vehicle.thrust_min must be < vehicle.thrust_max, "
                                               f"got {limits['thrust_min']} >= {limits['thrust_max']}.")
 
-    g = _mapping(doc, top["gains"], "gains", {"quad_attitude": True, "load_attitude": True, "load_position": True})
+    g = check_mapping(doc, top["gains"], "gains", {"quad_attitude": True, "load_attitude": True, "load_position": True})
     pairs = {}
     for tier in ("quad_attitude", "load_attitude", "load_position"):
-        m = _mapping(doc, g[tier], f"gains.{tier}", {"kp": True, "kd": True})
-        pairs[tier] = (_number(doc, m["kp"], f"gains.{tier}.kp"), _number(doc, m["kd"], f"gains.{tier}.kd"))
+        m = check_mapping(doc, g[tier], f"gains.{tier}", {"kp": True, "kd": True})
+        pairs[tier] = (parse_number(doc, m["kp"], f"gains.{tier}.kp"), parse_number(doc, m["kd"], f"gains.{tier}.kd"))
     gains = Gains(**pairs)
 
     ref = top.get("reference") or {"kind": "hover"}
     if not isinstance(ref, dict):
-        raise doc.error("reference", f"reference must be a mapping, got {_fmt(ref)}.")
+        raise doc.error("reference", f"reference must be a mapping, got {fmt_value(ref)}.")
     kind = ref.get("kind", "hover")
     if not isinstance(kind, str) or kind not in _REFERENCE_KEYS:
-        raise doc.error("reference.kind", f"reference.kind must be one of {', '.join(_REFERENCE_KEYS)}, got {_fmt(kind)}.")
-    _mapping(doc, ref, "reference", _REFERENCE_KEYS[kind])
+        raise doc.error("reference.kind", f"reference.kind must be one of {', '.join(_REFERENCE_KEYS)}, got {fmt_value(kind)}.")
+    check_mapping(doc, ref, "reference", _REFERENCE_KEYS[kind])
     params: dict = {}
     for k, v in ref.items():
         p = f"reference.{k}"
         if k == "kind":
             continue
         if k in ("position", "center", "amplitude"):
-            params[k] = _vector(doc, v, p, 2)
+            params[k] = parse_vector(doc, v, p, 2)
         elif k == "sweep":
             if v not in ("linear", "exponential"):
-                raise doc.error(p, f"{p} must be 'linear' or 'exponential', got {_fmt(v)}.")
+                raise doc.error(p, f"{p} must be 'linear' or 'exponential', got {fmt_value(v)}.")
             params[k] = v
         elif k == "phase":
-            params[k] = _number(doc, v, p)
+            params[k] = parse_number(doc, v, p)
         else:
-            params[k] = _number(doc, v, p, positive=True)
+            params[k] = parse_number(doc, v, p, positive=True)
     reference = ReferenceSpec(kind=kind, params=params)
 
-    cert = _mapping(doc, top.get("certificate"), "certificate", {k: False for k in CERTIFICATE_KEYS})
-    certificate = {k: _number(doc, v, f"certificate.{k}", nonneg=True) for k, v in cert.items()}
+    cert = check_mapping(doc, top.get("certificate"), "certificate", {k: False for k in CERTIFICATE_KEYS})
+    certificate = {k: parse_number(doc, v, f"certificate.{k}", nonneg=True) for k, v in cert.items()}
 
-    req = _mapping(doc, top.get("requirements"), "requirements", {
+    req = check_mapping(doc, top.get("requirements"), "requirements", {
         "phase_margin_deg": False, "gain_margin_db": False, "tier_separation": False, "decay_rate": False,
         "region": False, "mass_error": False, "disk_margin": False, "sensitivity_peak": False,
         "delay_margin": False})
     rkw = {}
     for k in ("phase_margin_deg", "gain_margin_db"):
         if k in req:
-            rkw[k] = _number(doc, req[k], f"requirements.{k}")
+            rkw[k] = parse_number(doc, req[k], f"requirements.{k}")
     if "tier_separation" in req:
-        rkw["tier_separation"] = _number(doc, req["tier_separation"], "requirements.tier_separation", positive=True)
+        rkw["tier_separation"] = parse_number(doc, req["tier_separation"], "requirements.tier_separation", positive=True)
         if rkw["tier_separation"] < 1.0:
             raise doc.error("requirements.tier_separation",
                             f"requirements.tier_separation must be >= 1, got {rkw['tier_separation']}.")
     if "decay_rate" in req:
-        rkw["decay_rate"] = _number(doc, req["decay_rate"], "requirements.decay_rate", nonneg=True)
-    reg = _mapping(doc, req.get("region"), "requirements.region",
+        rkw["decay_rate"] = parse_number(doc, req["decay_rate"], "requirements.decay_rate", nonneg=True)
+    reg = check_mapping(doc, req.get("region"), "requirements.region",
                    {"load_position": False, "load_velocity": False, "load_angle": False, "quad_angle": False})
-    rkw["region"] = Region(**{k: _number(doc, v, f"requirements.region.{k}", nonneg=True) for k, v in reg.items()})
+    rkw["region"] = Region(**{k: parse_number(doc, v, f"requirements.region.{k}", nonneg=True) for k, v in reg.items()})
     if "mass_error" in req:
-        me = _mapping(doc, req["mass_error"], "requirements.mass_error", {"load_fraction": False, "max_offset": False})
-        rkw["mass_error"] = MassError(**{k: _number(doc, v, f"requirements.mass_error.{k}", positive=True)
+        me = check_mapping(doc, req["mass_error"], "requirements.mass_error", {"load_fraction": False, "max_offset": False})
+        rkw["mass_error"] = MassError(**{k: parse_number(doc, v, f"requirements.mass_error.{k}", positive=True)
                                          for k, v in me.items()})
     if "disk_margin" in req:
-        dm = _mapping(doc, req["disk_margin"], "requirements.disk_margin", {"gain_db": False, "phase_deg": False})
+        dm = check_mapping(doc, req["disk_margin"], "requirements.disk_margin", {"gain_db": False, "phase_deg": False})
         if not dm:
             raise doc.error("requirements.disk_margin", "requirements.disk_margin needs gain_db or phase_deg (or both).")
-        dkw = {k: _number(doc, v, f"requirements.disk_margin.{k}", positive=True) for k, v in dm.items()}
+        dkw = {k: parse_number(doc, v, f"requirements.disk_margin.{k}", positive=True) for k, v in dm.items()}
         if dkw.get("phase_deg", 0.0) > 90.0:
             raise doc.error("requirements.disk_margin.phase_deg",
                             f"requirements.disk_margin.phase_deg must be <= 90 (a disk's phase figure is below 90 deg), "
-                            f"got {_fmt(dkw['phase_deg'])}.")
+                            f"got {fmt_value(dkw['phase_deg'])}.")
         rkw["disk_margin"] = DiskMarginRequirement(**dkw)
     if "sensitivity_peak" in req:
-        rkw["sensitivity_peak"] = _number(doc, req["sensitivity_peak"], "requirements.sensitivity_peak")
+        rkw["sensitivity_peak"] = parse_number(doc, req["sensitivity_peak"], "requirements.sensitivity_peak")
         if not rkw["sensitivity_peak"] > 1.0:
             raise doc.error("requirements.sensitivity_peak", "requirements.sensitivity_peak must be > 1 (Ms >= 1 for "
-                                                             f"every loop with L -> 0), got {_fmt(rkw['sensitivity_peak'])}.")
+                                                             f"every loop with L -> 0), got {fmt_value(rkw['sensitivity_peak'])}.")
     if "delay_margin" in req:
-        rkw["delay_margin"] = _number(doc, req["delay_margin"], "requirements.delay_margin", positive=True)
+        rkw["delay_margin"] = parse_number(doc, req["delay_margin"], "requirements.delay_margin", positive=True)
     requirements = Requirements(**rkw)
 
-    sim = _mapping(doc, top.get("simulation"), "simulation",
+    sim = check_mapping(doc, top.get("simulation"), "simulation",
                    {"samples": False, "horizon": False, "seed": False, "dt": False})
     skw = {}
     if "samples" in sim:
-        skw["samples"] = _int(doc, sim["samples"], "simulation.samples", 1)
+        skw["samples"] = parse_int(doc, sim["samples"], "simulation.samples", 1)
         if skw["samples"] > MAX_SAMPLES:
             raise doc.error("simulation.samples", f"simulation.samples must be at most {MAX_SAMPLES} (one "
                                                   f"Monte-Carlo batch holds every run), got {skw['samples']}.")
     if "seed" in sim:
-        skw["seed"] = _int(doc, sim["seed"], "simulation.seed", 0)
+        skw["seed"] = parse_int(doc, sim["seed"], "simulation.seed", 0)
     for k in ("horizon", "dt"):
         if k in sim:
-            skw[k] = _number(doc, sim[k], f"simulation.{k}", positive=True)
+            skw[k] = parse_number(doc, sim[k], f"simulation.{k}", positive=True)
     simulation = SimulationSettings(**skw)
     steps = simulation.horizon / simulation.dt
     if steps < 1.0:
@@ -693,18 +715,18 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
                         f"simulation.horizon / simulation.dt must be at most {MAX_STEPS} RK4 steps, got "
                         f"{simulation.horizon:g} / {simulation.dt:g} = {steps:.4g}.")
 
-    ctl = _mapping(doc, top.get("controller"), "controller",
+    ctl = check_mapping(doc, top.get("controller"), "controller",
                    {"split": False, "rate_hz": False, "delay_s": False, "pade_order": False})
     split = ctl.get("split", "paper")
     if split not in ("paper", "mass_weighted"):
-        raise doc.error("controller.split", f"controller.split must be 'paper' or 'mass_weighted', got {_fmt(split)}.")
+        raise doc.error("controller.split", f"controller.split must be 'paper' or 'mass_weighted', got {fmt_value(split)}.")
     timing = None
     if "rate_hz" in ctl:
-        tkw = {"rate_hz": _number(doc, ctl["rate_hz"], "controller.rate_hz", positive=True)}
+        tkw = {"rate_hz": parse_number(doc, ctl["rate_hz"], "controller.rate_hz", positive=True)}
         if "delay_s" in ctl:
-            tkw["delay_s"] = _number(doc, ctl["delay_s"], "controller.delay_s", nonneg=True)
+            tkw["delay_s"] = parse_number(doc, ctl["delay_s"], "controller.delay_s", nonneg=True)
         if "pade_order" in ctl:
-            tkw["pade_order"] = _int(doc, ctl["pade_order"], "controller.pade_order", 1)
+            tkw["pade_order"] = parse_int(doc, ctl["pade_order"], "controller.pade_order", 1)
             if tkw["pade_order"] > 8:
                 raise doc.error("controller.pade_order", f"controller.pade_order must be an integer in 1..8, "
                                                          f"got {tkw['pade_order']}.")
@@ -716,10 +738,10 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
 
     name = top.get("name", Path(source).stem)
     if not isinstance(name, str) or not name.strip():
-        raise doc.error("name", f"name must be a non-empty string, got {_fmt(name)}.")
+        raise doc.error("name", f"name must be a non-empty string, got {fmt_value(name)}.")
     if len(name) > MAX_NAME or not name.isprintable():
         raise doc.error("name", f"name must be one printable line of at most {MAX_NAME} characters (it names "
-                                f"report folders and JUnit suites), got {_fmt(name)}.")
+                                f"report folders and JUnit suites), got {fmt_value(name)}.")
     return VerifyConfig(name=name, source=source, sha256=hashlib.sha256(text.encode()).hexdigest(),
                         vehicle=vehicle, gains=gains, reference=reference, certificate=certificate,
                         requirements=requirements, simulation=simulation, split=split, timing=timing, plant=plant,
@@ -730,7 +752,7 @@ def _build(doc: _Doc, text: str, source: str) -> VerifyConfig:
 _REFERENCE_DT = 0.01
 
 
-def _reference_thrust(doc: _Doc, cfg: VerifyConfig) -> tuple[float, float]:
+def _reference_thrust(doc: Document, cfg: VerifyConfig) -> tuple[float, float]:
     """(min, max) nominal thrust [N] of the reference over the horizon (hover: (m_Q + m_L) g)."""
     v = cfg.vehicle
     hover = float(v.quad_mass + v.load_mass) * float(v.gravity)
@@ -753,7 +775,7 @@ def _reference_thrust(doc: _Doc, cfg: VerifyConfig) -> tuple[float, float]:
     return float(f.min()), float(f.max())
 
 
-def _check_feasible(doc: _Doc, cfg: VerifyConfig) -> None:
+def _check_feasible(doc: Document, cfg: VerifyConfig) -> None:
     """The vehicle can hover and fly the reference within its limits, and the certificate's
     bounds on kappa = f/(m_Q l) are consistent: 0 < alpha_min <= (every nominal kappa) <= alpha,
     with alpha and alpha_min as :func:`slung_ctrl.verify.conditions.derive_constants` takes them

@@ -18,7 +18,7 @@ import sympy as sp
 from slung_ctrl import HUMMINGBIRD, ConfigError, Gains, config
 from slung_ctrl.params import Requirements
 from slung_ctrl.synth import cli as synth_cli
-from slung_ctrl.synth import core, search, settings, tracking, tuned
+from slung_ctrl.synth import core, search, settings, tracking, tuned, vector
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "hummingbird.yaml"
@@ -97,7 +97,7 @@ def test_search_never_worse_than_start_from_a_passing_start():
 def test_deterministic_same_seed_same_gains():
     cfg, st = settings.loads(failing_text(DET_BUDGET), source="h.yaml")
     runs = [search.optimise(search.Problem(cfg, st, quick=True)) for _ in range(2)]
-    a, b = (search.gains_to_vector(r.best.gains, log=False) for r in runs)
+    a, b = (vector.gains_to_vector(r.best.gains, log=False) for r in runs)
     np.testing.assert_array_equal(a, b)
     assert runs[0].history == runs[1].history
     assert (runs[0].n_linear, runs[0].n_roa) == (runs[1].n_linear, runs[1].n_roa)
@@ -243,7 +243,7 @@ def test_unreachable_target_one_line_exit_2_nothing_written(tmp_path, capsys):
 def test_format_gain_round_trips_through_yaml():
     import yaml
     for v in (900.0, 5208.0, 0.01024, 1e-5, 2.5e-7, 123400.0, 7.0, 900.123456789, 1.0 / 3.0, 1.234567e-9):
-        for x in (v, search.round_sig(np.array([v]))[0]):
+        for x in (v, vector.round_sig(np.array([v]))[0]):
             assert yaml.safe_load(tuned.format_gain(x)) == x
 
 

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from .core import SynthesisResult, report_margins, smallest_margin, synthesise
 from .search import Evaluation, Problem, SearchResult, optimise
-from .settings import GAIN_NAMES, SynthesisSettings, TrackingSpec, default_bounds, load, loads
+from .settings import SynthesisSettings, TrackingSpec, default_bounds, load, loads
 from .tuned import render_tuned, write_tuned
+from .vector import GAIN_NAMES
 
 __all__ = ["GAIN_NAMES", "Evaluation", "Problem", "SearchResult", "SynthesisResult", "SynthesisSettings",
            "TrackingSpec", "default_bounds", "load", "loads", "optimise", "render_tuned", "report_margins",

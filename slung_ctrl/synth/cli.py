@@ -112,8 +112,7 @@ def _err(line: str) -> None:
 
 def format_result(result) -> str:
     """A short stdout summary: gains and smallest margins before and after."""
-    from .search import gains_to_vector
-    from .settings import GAIN_NAMES
+    from .vector import GAIN_NAMES, gains_to_vector
 
     b0, b1 = gains_to_vector(result.config.gains, log=False), gains_to_vector(result.gains, log=False)
     out = [f"synthesised {result.config.name}: verdict {result.before.verdict} -> {result.after.verdict}"]

@@ -20,7 +20,8 @@ from typing import Callable
 import numpy as np
 
 from ..params import Gains
-from .search import FLOORS, Problem, SearchResult, gains_to_vector, optimise
+from .search import FLOORS, Problem, SearchResult, optimise
+from .vector import gains_to_vector
 from .settings import SynthesisSettings
 
 __all__ = ["SynthesisResult", "synthesise", "report_margins", "smallest_margin", "keep_start", "GATES"]

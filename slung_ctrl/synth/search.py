@@ -69,13 +69,12 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..params import Gains, Region, Requirements
-from .settings import GAIN_NAMES, SynthesisSettings
+from .settings import SynthesisSettings
+from .vector import gains_to_vector, round_sig, vector_to_gains
 
-__all__ = ["Evaluation", "SearchResult", "Problem", "gains_to_vector", "vector_to_gains", "round_sig",
-           "linear_margins", "region_margins", "score_of", "optimise", "roa_settings", "group_of", "GROUP_OF", "SIG_DIGITS"]
+__all__ = ["Evaluation", "SearchResult", "Problem", "linear_margins", "region_margins", "score_of", "optimise",
+           "synthesis_roa_settings", "group_of", "GROUP_OF"]
 
-#: Significant digits of every evaluated (and written) gain.
-SIG_DIGITS = 4
 #: Floors of the normalising denominators: a requirement of 0 deg / 0 dB / 0 1/s still normalises.
 FLOORS = {"phase_margin": 1.0, "gain_margin": 1.0, "separation": 1.0, "rate": 1e-2}
 #: Largest margin that enters the score (an infinite gain margin must not dominate anything).
@@ -86,29 +85,6 @@ SHORTLIST = 3
 DISTINCT = 0.08
 #: Compass search: first step (fraction of each log-bound range) and the step it stops at.
 STEP0, STEP_MIN = 0.125, 1.0 / 256
-
-
-# ------------------------------------------------------------------------------ gains <-> vectors
-
-def gains_to_vector(gains: Gains, *, log: bool = True) -> np.ndarray:
-    """(6,) gains in the order of :data:`GAIN_NAMES` (natural logarithms when ``log``)."""
-    k = np.array([float(np.asarray(v)) for pair in (gains.quad_attitude, gains.load_attitude, gains.load_position)
-                  for v in pair])
-    if log:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.log(k)
-    return k
-
-
-def round_sig(k: np.ndarray, digits: int = SIG_DIGITS) -> np.ndarray:
-    """Round each entry to ``digits`` significant digits (exactly as it is written to YAML)."""
-    return np.array([float(f"{v:.{digits}g}") for v in np.asarray(k, float)])
-
-
-def vector_to_gains(k: np.ndarray, *, log: bool = True) -> Gains:
-    """A (6,) vector (log-gains when ``log``) as :class:`Gains`."""
-    k = np.exp(np.asarray(k, float)) if log else np.asarray(k, float)
-    return Gains(quad_attitude=(k[0], k[1]), load_attitude=(k[2], k[3]), load_position=(k[4], k[5]))
 
 
 # ------------------------------------------------------------------------------ margins
@@ -250,7 +226,7 @@ class Evaluation:
     Attributes
     ----------
     gains : Gains
-        Rounded to :data:`SIG_DIGITS` significant digits.
+        Rounded to :data:`.vector.SIG_DIGITS` significant digits.
     margins : mapping
         id -> normalised margin (see the module docstring).
     score : float
@@ -283,7 +259,7 @@ class SearchResult:
     history: tuple = field(default_factory=tuple)   # (stage, score) of each improvement, in order
 
 
-def roa_settings(quick: bool) -> dict:
+def synthesis_roa_settings(quick: bool) -> dict:
     """Keyword arguments of :func:`slung_ctrl.verify.roa.certify_hover` as the gate uses them
     (:func:`slung_ctrl.verify.checks.roa_settings`), with ``rate_steps=0`` (the region factor at
     the required rate, see the module docstring)."""
@@ -321,7 +297,7 @@ class Problem:
         self.loop = build_closed_loop(config)   # the spec every candidate is evaluated in (its gains replaced)
         self.settings = settings
         self.quick = quick
-        self.roa_kw = roa_settings(quick)
+        self.roa_kw = synthesis_roa_settings(quick)
         lo, hi = settings.log_bounds
         self.free = settings.free
         self.lo, self.hi = lo, hi

@@ -42,13 +42,11 @@ import yaml
 from .. import config as _config
 from ..errors import ConfigError
 from ..params import Gains
+from .vector import GAIN_NAMES, gains_to_vector
 
-__all__ = ["GAIN_NAMES", "WEIGHT_KEYS", "OBJECTIVES", "TrackingSpec", "SynthesisSettings", "default_bounds",
+__all__ = ["WEIGHT_KEYS", "OBJECTIVES", "TrackingSpec", "SynthesisSettings", "default_bounds",
            "load", "loads", "strip_section"]
 
-#: The six searched gains, in the order of every gain vector of this package.
-GAIN_NAMES = ("quad_attitude.kp", "quad_attitude.kd", "load_attitude.kp", "load_attitude.kd",
-              "load_position.kp", "load_position.kd")
 #: Groups of normalised margins that a weight can scale (see slung_ctrl.synth.search).
 WEIGHT_KEYS = ("phase_margin", "gain_margin", "separation", "stability", "region", "bandwidth", "actuator")
 OBJECTIVES = ("margins", "tracking")
@@ -208,8 +206,6 @@ class SynthesisSettings:
 
     def contains(self, gains: Gains) -> bool:
         """Whether every gain lies in its bounds (the start must, for 'never worse than the start')."""
-        from .search import gains_to_vector
-
         k = gains_to_vector(gains, log=False)
         lo, hi = np.array(self.bounds).T
         return bool(np.all(k >= lo * (1 - 1e-12)) and np.all(k <= hi * (1 + 1e-12)))
@@ -256,9 +252,9 @@ def _pair_or_fixed(doc, value, path: str) -> tuple[float, float]:
     if isinstance(value, (list, tuple)):
         if len(value) != 2:
             raise doc.error(path, f"{path} must be [low, high] with 0 < low < high (or a number to hold the gain "
-                                  f"fixed), got {_config._fmt(value)}.")
-        lo = _config._number(doc, value[0], path)
-        hi = _config._number(doc, value[1], path)
+                                  f"fixed), got {_config.fmt_value(value)}.")
+        lo = _config.parse_number(doc, value[0], path)
+        hi = _config.parse_number(doc, value[1], path)
         if lo <= 0:
             raise doc.error(path, f"{path} must have a low end > 0 (gains are searched in log space), got {lo}.")
         if lo > hi:
@@ -266,7 +262,7 @@ def _pair_or_fixed(doc, value, path: str) -> tuple[float, float]:
         if lo == hi:
             raise doc.error(path, f"{path} is empty: low == high == {lo} (write a number to hold a gain fixed).")
         return lo, hi
-    v = _config._number(doc, value, path, positive=True)
+    v = _config.parse_number(doc, value, path, positive=True)
     return v, v
 
 
@@ -286,31 +282,31 @@ def loads(text: str, source: str = "<string>") -> tuple:
     """
     stripped, _ = strip_section(text)
     cfg = _config.loads(stripped, source=source)
-    doc = _config._Doc(text, source)
+    doc = _config.Document(text, source)
     raw = doc.data.get("synthesis") if isinstance(doc.data, dict) else None
-    syn = _config._mapping(doc, raw, "synthesis", {"objective": False, "seed": False, "budget": False, "bounds": False,
+    syn = _config.check_mapping(doc, raw, "synthesis", {"objective": False, "seed": False, "budget": False, "bounds": False,
                                                    "inner_bandwidth_max": False, "weights": False, "tracking": False})
     kw: dict = {}
     if "objective" in syn:
         if syn["objective"] not in OBJECTIVES:
             raise doc.error("synthesis.objective", f"synthesis.objective must be one of {', '.join(OBJECTIVES)}, "
-                                                   f"got {_config._fmt(syn['objective'])}.")
+                                                   f"got {_config.fmt_value(syn['objective'])}.")
         kw["objective"] = syn["objective"]
-    kw["seed"] = _config._int(doc, syn["seed"], "synthesis.seed", 0) if "seed" in syn else cfg.simulation.seed
-    bud = _config._mapping(doc, syn.get("budget"), "synthesis.budget", {"linear": False, "roa": False})
+    kw["seed"] = _config.parse_int(doc, syn["seed"], "synthesis.seed", 0) if "seed" in syn else cfg.simulation.seed
+    bud = _config.check_mapping(doc, syn.get("budget"), "synthesis.budget", {"linear": False, "roa": False})
     if "linear" in bud:
-        kw["budget_linear"] = _config._int(doc, bud["linear"], "synthesis.budget.linear", 1)
+        kw["budget_linear"] = _config.parse_int(doc, bud["linear"], "synthesis.budget.linear", 1)
     if "roa" in bud:
-        kw["budget_roa"] = _config._int(doc, bud["roa"], "synthesis.budget.roa", 0)
+        kw["budget_roa"] = _config.parse_int(doc, bud["roa"], "synthesis.budget.roa", 0)
     # bounds: defaults around the start, overridden per gain
     try:
         bounds = list(default_bounds(cfg.gains))
     except ConfigError:
         bounds = [None] * len(GAIN_NAMES)
-    braw = _config._mapping(doc, syn.get("bounds"), "synthesis.bounds",
+    braw = _config.check_mapping(doc, syn.get("bounds"), "synthesis.bounds",
                             {"quad_attitude": False, "load_attitude": False, "load_position": False})
     for tier in ("quad_attitude", "load_attitude", "load_position"):
-        t = _config._mapping(doc, braw.get(tier), f"synthesis.bounds.{tier}", {"kp": False, "kd": False})
+        t = _config.check_mapping(doc, braw.get(tier), f"synthesis.bounds.{tier}", {"kp": False, "kd": False})
         for k, v in t.items():
             bounds[GAIN_NAMES.index(f"{tier}.{k}")] = _pair_or_fixed(doc, v, f"synthesis.bounds.{tier}.{k}")
     for name, b in zip(GAIN_NAMES, bounds):
@@ -321,20 +317,20 @@ def loads(text: str, source: str = "<string>") -> tuple:
         raise doc.error("synthesis.bounds", "synthesis.bounds leave nothing to search: every gain is held fixed.")
     kw["bounds"] = tuple(bounds)
     if "inner_bandwidth_max" in syn:
-        kw["inner_bandwidth_max"] = _config._number(doc, syn["inner_bandwidth_max"], "synthesis.inner_bandwidth_max",
+        kw["inner_bandwidth_max"] = _config.parse_number(doc, syn["inner_bandwidth_max"], "synthesis.inner_bandwidth_max",
                                                     positive=True)
-    w = _config._mapping(doc, syn.get("weights"), "synthesis.weights", {k: False for k in WEIGHT_KEYS})
-    kw["weights"] = {k: _config._number(doc, v, f"synthesis.weights.{k}", positive=True) for k, v in w.items()}
-    tr = _config._mapping(doc, syn.get("tracking"), "synthesis.tracking",
+    w = _config.check_mapping(doc, syn.get("weights"), "synthesis.weights", {k: False for k in WEIGHT_KEYS})
+    kw["weights"] = {k: _config.parse_number(doc, v, f"synthesis.weights.{k}", positive=True) for k, v in w.items()}
+    tr = _config.check_mapping(doc, syn.get("tracking"), "synthesis.tracking",
                           {"amplitude": False, "f0_hz": False, "f1_hz": False, "duration": False, "tolerance": False,
                            "initial_error": False, "dt": False})
     tkw: dict = {}
     for k, v in tr.items():
         p = f"synthesis.tracking.{k}"
         if k == "amplitude":
-            tkw[k] = _config._vector(doc, v, p, 2)
+            tkw[k] = _config.parse_vector(doc, v, p, 2)
         else:
-            tkw[k] = _config._number(doc, v, p, positive=(k != "initial_error"), nonneg=(k == "initial_error"))
+            tkw[k] = _config.parse_number(doc, v, p, positive=(k != "initial_error"), nonneg=(k == "initial_error"))
     try:
         kw["tracking"] = TrackingSpec(**tkw)
     except ConfigError as exc:

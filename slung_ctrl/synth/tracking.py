@@ -204,7 +204,8 @@ def optimise_tracking(config, settings, *, plants=None, iterations: int = 6, ste
     """
     import dataclasses
 
-    from .search import Problem, gains_to_vector
+    from .search import Problem
+    from .vector import gains_to_vector
 
     veh = config.vehicle
     spec = settings.tracking

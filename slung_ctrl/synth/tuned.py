@@ -21,8 +21,8 @@ from .. import __version__
 from ..io import atomic_write
 from ..errors import ConfigError
 from .core import SynthesisResult, report_margins, smallest_margin
-from .search import SIG_DIGITS, gains_to_vector
-from .settings import GAIN_NAMES, strip_section
+from .settings import strip_section
+from .vector import GAIN_NAMES, SIG_DIGITS, gains_to_vector
 
 __all__ = ["render_tuned", "write_tuned", "check_output_path", "format_gain"]
 
