@@ -7,7 +7,7 @@ with the paper's errata corrected (see analysis/ERRATA.md).
 
 from __future__ import annotations
 
-from .errors import ConfigError, FlatnessError, SolverError, TrajectoryError
+from .errors import ConfigError, FlatnessError, ShapeError, TrajectoryError
 from .params import HUMMINGBIRD, Gains, Vehicle
 
 __version__ = "0.1.0"
@@ -17,7 +17,7 @@ __all__ = [
     "FlatnessError",
     "Gains",
     "HUMMINGBIRD",
-    "SolverError",
+    "ShapeError",
     "TrajectoryError",
     "Vehicle",
     "__version__",

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import ConfigError, ShapeError
 
 __all__ = ["Vehicle", "PlantRange", "Gains", "Region", "MassError", "DiskMarginRequirement", "Requirements",
            "ControllerTiming", "HUMMINGBIRD"]
@@ -59,7 +59,7 @@ class Vehicle:
         for name in ("quad_mass", "load_mass", "cable_length", "gravity"):
             arr = _check_positive(name, getattr(self, name))
             if arr.ndim > 1:
-                raise ConfigError(f"`{name}` must be a scalar or a 1-D batch, got shape {arr.shape}.")
+                raise ShapeError(f"`{name}` must be a scalar or a 1-D batch, got shape {arr.shape}.")
             object.__setattr__(self, name, float(arr) if arr.ndim == 0 else arr)
         J = np.asarray(self.quad_inertia, dtype=float)
         if J.ndim == 0 or J.ndim == 1:
@@ -76,7 +76,7 @@ class Vehicle:
             J.setflags(write=False)
             object.__setattr__(self, "quad_inertia", J)
         else:
-            raise ConfigError(
+            raise ShapeError(
                 f"`quad_inertia` must be a scalar, a 1-D batch or a 3x3 matrix, got shape {J.shape}."
             )
 

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError, TrajectoryError
+from .errors import ConfigError, ShapeError, TrajectoryError
 from .params import Vehicle
 
 __all__ = [
@@ -57,7 +57,7 @@ def as_times(t: object, name: str = "t") -> np.ndarray:
     except (TypeError, ValueError):
         raise ConfigError(f"`{name}` must be numeric times in s, got {t!r}.") from None
     if tt.ndim != 1:
-        raise ConfigError(f"`{name}` must be a 1-D array of times (T,), got shape {tt.shape}.")
+        raise ShapeError(f"`{name}` must be a 1-D array of times (T,), got shape {tt.shape}.")
     if not np.all(np.isfinite(tt)):
         raise ConfigError(f"`{name}` must be finite, got {tt[~np.isfinite(tt)][0]!r}.")
     return tt
@@ -318,7 +318,7 @@ def from_trajectory(traj: Any, max_order: int | None = None) -> FromTrajectory:
         raise ConfigError(f"`max_order` must be a non-negative integer, got {max_order!r}.")
     ends = np.asarray(traj.flat(np.array([0.0, duration])), dtype=float)
     if ends.ndim != 3 or ends.shape[1] < FLAT_DERIVATIVES + 1 or ends.shape[2] != 2:
-        raise ConfigError(f"`traj.flat(t)` must return (T, 7, 2) for a planar load path, got shape {ends.shape}.")
+        raise ShapeError(f"`traj.flat(t)` must return (T, 7, 2) for a planar load path, got shape {ends.shape}.")
     return FromTrajectory(traj, int(max_order), duration, ends[0, 0].copy(), ends[1, 0].copy())
 
 

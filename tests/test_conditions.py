@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from slung_ctrl import ConfigError, Gains, Vehicle
+from slung_ctrl import ConfigError, Gains, ShapeError, Vehicle
 from slung_ctrl.verify import CheckResult, check_conditions, derive_constants
 from slung_ctrl.verify import conditions as C
 
@@ -325,7 +325,7 @@ def test_bad_input_raises(vehicle):
     with pytest.raises(ConfigError):
         derive_constants(vehicle, gains(), reference_flag=object())
     batch = Vehicle(quad_mass=np.array([0.5, 0.6]), load_mass=0.09, cable_length=1.0, quad_inertia=0.0023)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ShapeError):
         derive_constants(batch, gains())
 
 

@@ -4,7 +4,7 @@ saturation, the tier-3 split (errata P3-0, P3-5) and input checks."""
 import numpy as np
 import pytest
 
-from slung_ctrl import ConfigError, Gains, Vehicle, references as R
+from slung_ctrl import ConfigError, Gains, ShapeError, Vehicle, references as R
 from slung_ctrl.control import cascade as C
 from slung_ctrl.models import planar as P
 
@@ -206,7 +206,7 @@ def test_bad_input_is_a_config_error(vehicle):
                   thrust_min=None, moment_max=-1.0, timing=None, plant=None)
     with pytest.raises(ConfigError, match="thrust_max"):
         C.ActuatorLimits(thrust_max=0.0)
-    with pytest.raises(ConfigError, match="`x`"):
+    with pytest.raises(ShapeError, match="`x`"):
         C.control(np.zeros(7), C.nominal(R.hover(), [0.0], vehicle).take(0), GAINS, vehicle, split="paper")
     with pytest.raises(ConfigError, match="`reference`"):
         C.nominal(R.load_attitude(amplitude=1.0, frequency_hz=3.0), [0.0, 0.1], vehicle)

@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from slung_ctrl import ConfigError, FlatnessError, Vehicle
+from slung_ctrl import ConfigError, FlatnessError, ShapeError, Vehicle
 from slung_ctrl.flatness import jets
 from slung_ctrl.flatness import planar as fp
 from slung_ctrl.flatness import spatial as fs
@@ -513,18 +513,18 @@ def test_yaw_singularity_raises(vehicle3d):
     fs.flag(flat, [0.5, 0.0, 0.0], vehicle3d)          # any other heading is fine
 
 
-def test_bad_input_raises_config_error(vehicle):
-    with pytest.raises(ConfigError, match="`flat`"):
+def test_bad_input_raises_config_or_shape_error(vehicle):
+    with pytest.raises(ShapeError, match="`flat`"):
         fp.flag(np.zeros((6, 2)), vehicle)
-    with pytest.raises(ConfigError, match="`flat`"):
+    with pytest.raises(ShapeError, match="`flat`"):
         fp.flag(np.zeros((7, 3)), vehicle)
     with pytest.raises(ConfigError, match="finite"):
         fp.flag(np.full((7, 2), np.nan), vehicle)
-    with pytest.raises(ConfigError, match="`t`"):
+    with pytest.raises(ShapeError, match="`t`"):
         fp.flag(np.zeros((4, 7, 2)), vehicle, t=np.zeros(3))
     with pytest.raises(ConfigError, match="`min_tension`"):
         fp.flag(np.zeros((7, 2)), vehicle, min_tension=-1.0)
-    with pytest.raises(ConfigError, match="`yaw`"):
+    with pytest.raises(ShapeError, match="`yaw`"):
         fs.flag(np.zeros((7, 3)), np.zeros(2), vehicle)
 
 

@@ -5,7 +5,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from slung_ctrl import ConfigError, Vehicle
+from slung_ctrl import ConfigError, ShapeError, Vehicle
 from slung_ctrl.models import planar
 
 ATOL_IDENTITY = 1e-10
@@ -195,9 +195,9 @@ def test_impact_conserves_momentum_and_dissipates(rng, vehicle):
 
 
 def test_bad_input(vehicle):
-    with pytest.raises(ConfigError, match="x"):
+    with pytest.raises(ShapeError, match="x"):
         planar.rhs(np.zeros(7), np.zeros(2), vehicle)
-    with pytest.raises(ConfigError, match="u"):
+    with pytest.raises(ShapeError, match="u"):
         planar.rhs(np.zeros(8), np.zeros(3), vehicle)
     with pytest.raises(ConfigError, match="restitution"):
         planar.impact(np.zeros(10) + 1.0, vehicle, restitution=1.5)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from slung_ctrl import ConfigError, references as R
+from slung_ctrl import ConfigError, ShapeError, references as R
 from slung_ctrl.control import cascade
 from slung_ctrl.flatness.planar import PlanarFlag
 
@@ -124,10 +124,14 @@ def test_attitude_reference_derivatives():
     (lambda: R.chirp(duration=0.0), "duration"),
     (lambda: R.chirp(f0_hz=np.inf), "f0_hz"),
     (lambda: R.hover().flat(np.array([0.0, np.nan])), "t"),
-    (lambda: R.hover().flat(np.zeros((2, 2))), "t"),
     (lambda: R.from_trajectory(object()), "traj"),
     (lambda: R.quad_attitude(thrust=-1.0), "thrust"),
 ])
 def test_bad_input_names_the_argument(make, arg):
     with pytest.raises(ConfigError, match=f"`{arg}`"):
         make()
+
+
+def test_times_of_the_wrong_shape_are_a_shape_error():
+    with pytest.raises(ShapeError, match="`t`"):
+        R.hover().flat(np.zeros((2, 2)))

@@ -14,7 +14,7 @@ import pytest
 from scipy.integrate import cumulative_simpson, solve_ivp
 from scipy.spatial.transform import Rotation
 
-from slung_ctrl import HUMMINGBIRD, ConfigError, Vehicle
+from slung_ctrl import HUMMINGBIRD, ConfigError, ShapeError, Vehicle
 from slung_ctrl.models import planar
 from slung_ctrl.models import spatial as S
 
@@ -473,7 +473,8 @@ def test_vehicle_parameter_arrays_broadcast(rng):
 
 # --------------------------------------------------------------------------- 7. bad input
 
-def test_bad_input_raises_config_error(veh3):
+def test_bad_input_raises_config_or_shape_error(veh3):
+    """A malformed value is a ConfigError, an array of the wrong shape a ShapeError (both ValueError)."""
     x = np.zeros(S.N_X)
     u = np.zeros(S.N_U)
     vb = Vehicle(quad_mass=np.ones(3), load_mass=0.1, cable_length=1.0, quad_inertia=J3)
@@ -498,5 +499,5 @@ def test_bad_input_raises_config_error(veh3):
         lambda: S.hat(np.zeros(2)),
     ]
     for case in cases:
-        with pytest.raises(ConfigError):
+        with pytest.raises((ConfigError, ShapeError)):
             case()

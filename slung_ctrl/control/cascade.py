@@ -66,7 +66,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, ShapeError
 from ..models import planar as _model
 from ..params import ControllerTiming, Gains, PlantRange, Vehicle
 
@@ -400,7 +400,7 @@ def control(x: np.ndarray, ff: Feedforward, gains: Gains, vehicle: Vehicle, *,
     """
     x = np.asarray(x, dtype=float)
     if x.ndim == 0 or x.shape[-1] != _model.N_X:
-        raise ConfigError(f"`x` must have shape (..., {_model.N_X}), got {x.shape}.")
+        raise ShapeError(f"`x` must have shape (..., {_model.N_X}), got {x.shape}.")
     mode = ff.mode
     phi_l, phi_q = x[..., _model.PHI_L], x[..., _model.PHI_Q]
     dphi_l, dphi_q = x[..., _model.DPHI_L], x[..., _model.DPHI_Q]

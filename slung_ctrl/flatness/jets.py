@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, ShapeError
 
 __all__ = [
     "as_jet", "constant", "variable", "order", "diff",
@@ -54,8 +54,10 @@ def as_jet(name: str, a: object, *, rank: int, min_order: int, dim: int | tuple 
 
     Raises
     ------
+    ShapeError
+        On a wrong shape.
     ConfigError
-        On wrong shape or non-finite entries.
+        On non-numeric or non-finite entries.
     """
     try:
         arr = np.asarray(a, dtype=float)
@@ -66,7 +68,7 @@ def as_jet(name: str, a: object, *, rank: int, min_order: int, dim: int | tuple 
     if arr.ndim < rank + 1 or arr.shape[arr.ndim - rank - 1] < min_order + 1 or (
         core and arr.shape[arr.ndim - rank:] != core
     ):
-        raise ConfigError(f"`{name}` must have shape {want} (derivatives 0..{min_order} on axis "
+        raise ShapeError(f"`{name}` must have shape {want} (derivatives 0..{min_order} on axis "
                           f"{-(rank + 1)}), got {arr.shape}.")
     if not np.all(np.isfinite(arr)):
         bad = int(np.count_nonzero(~np.isfinite(arr)))

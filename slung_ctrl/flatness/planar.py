@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError, FlatnessError
+from ..errors import ConfigError, FlatnessError, ShapeError
 from ..models import planar as _model
 from ..params import Vehicle
 from . import jets
@@ -91,7 +91,7 @@ class PlanarFlag:
         for name, core in want.items():
             shape = np.shape(getattr(self, name))
             if shape != batch + core:
-                raise ConfigError(f"PlanarFlag.{name} must have shape {batch + core}, got {shape}.")
+                raise ShapeError(f"PlanarFlag.{name} must have shape {batch + core}, got {shape}.")
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -110,7 +110,7 @@ def _batch_shape(flat_batch: tuple, vehicle: Vehicle) -> tuple:
         return np.broadcast_shapes(flat_batch, np.shape(vehicle.planar_inertia),
                                    *(np.shape(getattr(vehicle, n)) for n in fields))
     except ValueError:
-        raise ConfigError(f"the batch shape of `flat` {flat_batch} does not broadcast with the "
+        raise ShapeError(f"the batch shape of `flat` {flat_batch} does not broadcast with the "
                           "batched vehicle fields.") from None
 
 
@@ -120,7 +120,7 @@ def _check_times(t: object, batch: tuple) -> np.ndarray | None:
     try:
         return np.broadcast_to(np.asarray(t, dtype=float), batch)
     except ValueError:
-        raise ConfigError(f"`t` must broadcast to the batch shape {batch}, got shape {np.shape(t)}.") from None
+        raise ShapeError(f"`t` must broadcast to the batch shape {batch}, got shape {np.shape(t)}.") from None
 
 
 def _check_min_tension(min_tension: object) -> float:
@@ -211,8 +211,10 @@ def flag(flat: np.ndarray, vehicle: Vehicle, *, t: np.ndarray | None = None,
 
     Raises
     ------
+    ShapeError
+        ``flat`` or ``t`` of the wrong shape.
     ConfigError
-        Malformed ``flat``, ``t`` or ``min_tension``.
+        Malformed ``min_tension``.
     FlatnessError
         T <= max(1e-9 m_L g, min_tension) (load in free fall, xddot_L = -g e3: p undefined),
         or |F| ~ 0 (zero thrust); the message counts the samples and names the first ones.

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ShapeError
 from ..models.spatial import N_U, N_X
 from ..params import Vehicle
 from . import jets
@@ -100,7 +100,7 @@ class SpatialFlag:
         for name, core in want.items():
             shape = np.shape(getattr(self, name))
             if shape != batch + core:
-                raise ConfigError(f"SpatialFlag.{name} must have shape {batch + core}, got {shape}.")
+                raise ShapeError(f"SpatialFlag.{name} must have shape {batch + core}, got {shape}.")
 
 
 def _vee(W: np.ndarray) -> np.ndarray:
@@ -182,8 +182,10 @@ def flag(flat: np.ndarray, yaw: np.ndarray, vehicle: Vehicle, *, t: np.ndarray |
 
     Raises
     ------
+    ShapeError
+        ``flat``, ``yaw`` or ``t`` of the wrong shape.
     ConfigError
-        Malformed ``flat``, ``yaw``, ``t`` or ``min_tension``.
+        Malformed ``min_tension``.
     FlatnessError
         T <= max(1e-9 m_L g, min_tension) (load in free fall: p undefined), |F| ~ 0 (zero
         thrust), or |b3 x b1c| <= 1e-9 (thrust axis along the yaw heading: R undefined).
@@ -194,7 +196,7 @@ def flag(flat: np.ndarray, yaw: np.ndarray, vehicle: Vehicle, *, t: np.ndarray |
     try:
         outputs_batch = np.broadcast_shapes(x_l.shape[:-2], psi.shape[:-1])
     except ValueError:
-        raise ConfigError(f"the batch shapes of `flat` {x_l.shape[:-2]} and `yaw` {psi.shape[:-1]} "
+        raise ShapeError(f"the batch shapes of `flat` {x_l.shape[:-2]} and `yaw` {psi.shape[:-1]} "
                           "must broadcast.") from None
     batch = _batch_shape(outputs_batch, vehicle)
     t = _check_times(t, batch)

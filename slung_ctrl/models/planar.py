@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ShapeError
 from ..params import Vehicle
 from .cable import check_restitution, impulse
 
@@ -42,7 +42,7 @@ S_XL, S_ZL, S_XQ, S_ZQ, S_PHI_Q, S_VXL, S_VZL, S_VXQ, S_VZQ, S_DPHI_Q = range(N_
 def _check_last(name: str, a: np.ndarray, n: int) -> np.ndarray:
     a = np.asarray(a, dtype=float)
     if a.ndim == 0 or a.shape[-1] != n:
-        raise ConfigError(f"`{name}` must have shape (..., {n}), got {a.shape}.")
+        raise ShapeError(f"`{name}` must have shape (..., {n}), got {a.shape}.")
     return a
 
 

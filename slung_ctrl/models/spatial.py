@@ -39,7 +39,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, ShapeError
 from ..params import Vehicle
 from .cable import check_restitution, impulse
 from .integrators import rk4_step
@@ -87,9 +87,9 @@ def _check_last(name: str, a: object, n: int) -> np.ndarray:
     try:
         arr = np.asarray(a, dtype=float)
     except (TypeError, ValueError):
-        raise ConfigError(f"`{name}` must be a float array of shape (..., {n}), got {type(a).__name__}.") from None
+        raise ShapeError(f"`{name}` must be a float array of shape (..., {n}), got {type(a).__name__}.") from None
     if arr.ndim == 0 or arr.shape[-1] != n:
-        raise ConfigError(f"`{name}` must have shape (..., {n}), got {arr.shape}.")
+        raise ShapeError(f"`{name}` must have shape (..., {n}), got {arr.shape}.")
     return arr
 
 
@@ -108,14 +108,14 @@ def _vehicle(vehicle: object) -> tuple:
 
 
 def _broadcast(vehicle_parts: tuple, *named: tuple) -> tuple:
-    """Broadcast state/input arrays and vehicle fields to one batch shape (ConfigError if not)."""
+    """Broadcast state/input arrays and vehicle fields to one batch shape (ShapeError if not)."""
     shapes = [a.shape[:-1] for _, a in named] + [np.shape(v) for v in vehicle_parts[:4]]
     shapes.append(vehicle_parts[4].shape[:-2])
     try:
         batch = np.broadcast_shapes(*shapes)
     except ValueError:
         desc = ", ".join(f"`{n}` {a.shape}" for n, a in named)
-        raise ConfigError(
+        raise ShapeError(
             f"batch shapes must broadcast: got {desc} and vehicle parameter shapes "
             f"{[np.shape(v) for v in vehicle_parts[:4]]}."
         ) from None
@@ -142,7 +142,7 @@ def project_rotation(R: np.ndarray) -> np.ndarray:
     """
     R = np.asarray(R, dtype=float)
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
-        raise ConfigError(f"`R` must have shape (..., 3, 3), got {R.shape}.")
+        raise ShapeError(f"`R` must have shape (..., 3, 3), got {R.shape}.")
     err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(initial=0.0)
     if err < _NS_TOL and np.all(np.linalg.det(R) > 0.0):
         # Fast path after an integrator step: the Newton-Schulz iteration

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import references
+from ..errors import FlatnessError
 from ..params import Gains, Vehicle
 from .settings import TrackingSpec
 
@@ -81,7 +82,7 @@ def structural_limit(vehicle: Vehicle, amplitude, f_lo: float = 0.05, f_hi: floa
     def over(f):
         try:
             return max_relative_angle(vehicle, amplitude, f) >= np.pi / 2
-        except Exception:          # FlatnessError: the nominal would need a slack cable
+        except FlatnessError:      # the nominal would need a slack cable
             return True
     if over(f_lo):
         return f_lo

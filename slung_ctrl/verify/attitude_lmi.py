@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, ShapeError
 from ..params import Gains, Vehicle
 from .lmi import RECHECK_MARGIN, scalar_gain_pair, solve
 from .results import Certificate
@@ -120,7 +120,7 @@ def hover_attitude_rhs(x: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust:
     f, _, kpQ, kdQ, kpL, kdL = _hover_data(vehicle, gains, thrust)
     x = np.asarray(x, dtype=float)
     if x.ndim == 0 or x.shape[-1] != 4:
-        raise ConfigError(f"`x` must have shape (..., 4), got {x.shape}.")
+        raise ShapeError(f"`x` must have shape (..., 4), got {x.shape}.")
     X = np.zeros(x.shape[:-1] + (planar.N_X,))
     X[..., planar.PHI_L], X[..., planar.DPHI_L] = x[..., 0], x[..., 1]
     X[..., planar.PHI_Q], X[..., planar.DPHI_Q] = x[..., 2], x[..., 3]
@@ -168,7 +168,7 @@ def hover_lyapunov_P(vehicle: Vehicle, gains: Gains, *, thrust: float | None = N
 def _whiten(P: np.ndarray):
     P = np.asarray(P, dtype=float)
     if P.shape != (4, 4) or not np.all(np.isfinite(P)):
-        raise ConfigError(f"`P` must be a finite (4, 4) matrix, got shape {P.shape}.")
+        raise ShapeError(f"`P` must be a finite (4, 4) matrix, got shape {P.shape}.")
     P = 0.5 * (P + P.T)
     try:
         L = np.linalg.cholesky(P)

@@ -806,7 +806,7 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
 def _import_solvers() -> None:
     try:
         import cvxpy  # noqa: F401
-    except Exception:  # a failed import is reported where the solver is used
+    except ImportError:  # a failed import is reported where the solver is used
         pass
 
 

@@ -37,7 +37,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, ShapeError
 from ..params import Gains, Region, Vehicle
 from .results import CheckResult, jsonable
 
@@ -212,7 +212,7 @@ def _scalar_vehicle(vehicle: Vehicle) -> tuple[float, float, float, float]:
     for name in ("quad_mass", "load_mass", "cable_length", "gravity"):
         v = getattr(vehicle, name)
         if np.ndim(v) != 0:
-            raise ConfigError(f"`vehicle.{name}` must be a scalar for the proof constants, got shape {np.shape(v)}.")
+            raise ShapeError(f"`vehicle.{name}` must be a scalar for the proof constants, got shape {np.shape(v)}.")
         vals.append(float(v))
     return tuple(vals)  # type: ignore[return-value]
 
@@ -279,12 +279,12 @@ def reference_stats(vehicle: Vehicle, reference_flag: Any = None) -> dict:
             f"`reference_flag` must have fields thrust, phi_L, x_L, x_Q (a PlanarFlag), got {type(reference_flag).__name__}."
         ) from exc
     if thrust.ndim < 1 or thrust.shape[-1] < 1:
-        raise ConfigError(f"`reference_flag.thrust` must have shape (..., 3), got {thrust.shape}.")
+        raise ShapeError(f"`reference_flag.thrust` must have shape (..., 3), got {thrust.shape}.")
     if phi.ndim < 1 or phi.shape[-1] < 3:
-        raise ConfigError(f"`reference_flag.phi_L` must have shape (..., 5), got {phi.shape}.")
+        raise ShapeError(f"`reference_flag.phi_L` must have shape (..., 5), got {phi.shape}.")
     for name, a in (("x_L", xl), ("x_Q", xq)):
         if a.ndim < 2 or a.shape[-1] != 2 or a.shape[-2] < 3:
-            raise ConfigError(f"`reference_flag.{name}` must have shape (..., k>=3, 2), got {a.shape}.")
+            raise ShapeError(f"`reference_flag.{name}` must have shape (..., k>=3, 2), got {a.shape}.")
     f = thrust[..., 0]
     if not np.all(np.isfinite(f)) or np.min(f) <= 0:
         raise ConfigError(f"`reference_flag.thrust` must stay finite and > 0 N, got min {np.min(f)!r}.")

@@ -38,7 +38,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, ShapeError
 from ..params import Gains
 from .results import Certificate
 
@@ -217,7 +217,7 @@ def common_lyapunov_rate(A_list: np.ndarray, *, kind: str, rate_rtol: float = 1e
     """
     A_list = np.asarray(A_list, dtype=float)
     if A_list.ndim != 3 or A_list.shape[1] != A_list.shape[2]:
-        raise ConfigError(f"`A_list` must have shape (k, n, n), got {A_list.shape}.")
+        raise ShapeError(f"`A_list` must have shape (k, n, n), got {A_list.shape}.")
     n = A_list.shape[1]
     if not np.all(np.isfinite(A_list)):
         return Certificate(kind=kind, P=None, rate=None, level=None, solver="none", solver_status="not run",
@@ -286,7 +286,7 @@ def scalar_gain_pair(pair) -> tuple[float, float]:
     """``(k_p, k_d)`` of one tier as floats; the certificates need scalar gains (not a batch)."""
     kp, kd = pair
     if np.ndim(kp) or np.ndim(kd):
-        raise ConfigError(f"certificates need scalar gains, got {pair!r}.")
+        raise ShapeError(f"certificates need scalar gains, got {pair!r}.")
     return float(kp), float(kd)
 
 

@@ -28,7 +28,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, ShapeError
 
 __all__ = ["STATUSES", "CheckResult", "Certificate", "VerifyReport", "verdict_of", "jsonable", "headroom_of",
            "SCHEMA_VERSION", "EXIT_CODES"]
@@ -212,7 +212,7 @@ class Certificate:
         if self.P is not None:
             P = np.array(self.P, dtype=float)
             if P.ndim != 2 or P.shape[0] != P.shape[1]:
-                raise ConfigError(f"`P` must be a square matrix, got shape {P.shape}.")
+                raise ShapeError(f"`P` must be a square matrix, got shape {P.shape}.")
             P.setflags(write=False)
             object.__setattr__(self, "P", P)
         for name in ("rate", "level"):
