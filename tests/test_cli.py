@@ -27,7 +27,8 @@ from hypothesis import strategies as st
 from slung_ctrl import __version__, cli
 from slung_ctrl import io as slung_io
 from slung_ctrl.verify import output
-from slung_ctrl.verify.results import EXIT_CODES, CheckResult, VerifyReport, verdict_of
+from slung_ctrl.verify.results import (EXIT_CODES, CheckResult, LinearResult, MonteCarloResult, RegionResult, RunSettings,
+                                      VerifyReport, verdict_of)
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "examples").glob("*.yaml"))
@@ -70,14 +71,17 @@ def make_report(name="demo", checks=None, *, certified=True, mc_failures=0, timi
         check("mc.inside", "pass", 0.0, 0.0, -0.0, "runs", "200 runs"),
     ])
     reg = {"load_position": 0.1, "load_velocity": 0.1, "load_angle": 0.1, "quad_angle": 0.1}
-    region = {"status": "certified" if certified else "not_certified", "certified": certified, "required": reg,
-              "box": {k: (0.123456 if certified else 0.0) for k in reg}, "contains_required": certified,
-              "region_factor": 1.23456 if certified else 0.0, "rate": 0.05}
-    mc = {"inside": {"samples": 200, "failures": mc_failures,
-                     "failure_kinds": {"rate": mc_failures, "slack": 0, "diverged": 0}}}
+    region = RegionResult(status="certified" if certified else "not_certified", certified=certified, required=reg,
+                          box={k: (0.123456 if certified else 0.0) for k in reg}, contains_required=certified,
+                          region_factor=1.23456 if certified else 0.0, rate=0.05, detail="")
+    mc = MonteCarloResult(inside={"samples": 200, "failures": mc_failures,
+                                  "failure_kinds": {"rate": mc_failures, "slack": 0, "diverged": 0}})
+    linear = LinearResult(points={}, separation={"x": 0.1 + 0.2}, timing=None, closed_loop_eigenvalues=[])
+    settings = RunSettings(seed=0, quick=True, mc_samples=200, kernel=None, roa_budget=None,
+                           requirements={"neg_zero": -0.0}, reference={}, controller={}, constants={})
     return VerifyReport(name=name, source=source or f"{name}.yaml", sha256="ab" * 32, verdict=verdict_of(checks),
-                        checks=checks, region=region, monte_carlo=mc, linear={"separation": {"x": 0.1 + 0.2}},
-                        certificates={}, settings={"seed": 0, "quick": True, "neg_zero": -0.0},
+                        checks=checks, region=region, monte_carlo=mc, linear=linear,
+                        certificates={}, settings=settings,
                         timings=timings if timings is not None else {"linear": 1.25, "roa": 2.5},
                         versions={"slung-ctrl": __version__})
 
@@ -415,7 +419,7 @@ def test_json_fields_and_stable_bytes(tmp_path, monkeypatch):
     assert by_id["linear.hover.quad_attitude.gain_margin"]["value"] == "inf"
     assert math.copysign(1.0, by_id["mc.inside"]["margin"]) == 1.0       # -0.0 -> 0.0
     assert doc["linear"]["separation"]["x"] == 0.3                       # 12 significant digits
-    assert doc["settings"]["neg_zero"] == 0.0
+    assert doc["settings"]["requirements"]["neg_zero"] == 0.0
     text = a.read_text()
     assert text == json.dumps(json.loads(text), sort_keys=True, indent=2) + "\n"   # sorted, canonical
     full = json.loads(c.read_text())

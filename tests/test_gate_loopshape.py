@@ -172,8 +172,8 @@ def test_sampled_controller_never_passes_on_the_continuous_certificate():
     roa = [c for c in rep.checks if c.id.startswith("roa.")]
     assert roa and all(c.status == "inconclusive" and "continuous loop only" in c.detail for c in roa)
     assert rep.verdict == "inconclusive"
-    assert rep.settings["controller"]["timing"]["rate_hz"] == 1000.0
-    assert rep.linear["timing"]["delay_s"] == 0.0
+    assert rep.settings.controller["timing"]["rate_hz"] == 1000.0
+    assert rep.linear.timing["delay_s"] == 0.0
     mc = next(c for c in rep.checks if c.id == "mc.inside")
     assert "sampled controller (1000 Hz" in mc.detail
 

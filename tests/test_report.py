@@ -142,7 +142,7 @@ def test_html_is_balanced_and_self_contained(rendered):
 def n_figures(report) -> int:
     """The first-screen summary, Bode, Nyquist, step and pole figures per operating point, the
     slices and the tracking run."""
-    return 1 + 4 * len(report.linear["points"]) + 2
+    return 1 + 4 * len(report.linear.points) + 2
 
 
 def test_html_lists_every_check_and_embeds_every_figure(rendered, verified):
@@ -250,7 +250,7 @@ def test_bode_margins_match_the_loops(verified):
     from slung_ctrl.verify.linear import tier_loops
 
     config, report = verified
-    pt = report.linear["points"]["hover"]
+    pt = report.linear.points["hover"]
     loops = tier_loops(config.vehicle, config.gains, kappa=pt["kappa"], split=config.split)
     for name, a in pt["tiers"].items():
         L = loops[name].L
@@ -284,10 +284,10 @@ def test_slice_grid_inside_the_certified_set_decays(verified):
     from slung_ctrl.verify.checks import build_closed_loop
 
     config, report = verified
-    assert report.region["certified"]
+    assert report.region.certified
     study = figures.slice_study(report, build_closed_loop(config), n=8, horizon=4.0)
-    assert study.form == "certificate" and study.rate == report.region["rate"]
-    P = np.asarray(report.region["P"])
+    assert study.form == "certificate" and study.rate == report.region.rate
+    P = np.asarray(report.region.P)
     inside_any = 0
     for s, (i, j) in enumerate(study.axes):
         gx, gy = study.grid[s]
@@ -316,7 +316,7 @@ def test_tracking_run_hover_nominal(verified):
     # e0 (a corner of the required region) lies in the certified set, so V decays at the
     # certified rate along the whole run
     reg = verified[1].region
-    P, rate = np.asarray(reg["P"]), reg["rate"]
+    P, rate = np.asarray(reg.P), reg.rate
     E = run.x - run.x_ref
     V = np.einsum("ti,ij,tj->t", E, P, E)
     assert V[0] <= 1.0 and np.isclose(V[0], run.e0 @ P @ run.e0, rtol=IDENTITY_RTOL)
@@ -414,7 +414,7 @@ def test_figure_data_are_the_verified_loops(example):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         report = checks.run(config, quick=True)
-    assert report.settings["controller"]["split"] == config.split
+    assert report.settings.controller["split"] == config.split
     ref = checks.build_reference(config.reference)
     veh, gains, split = config.vehicle, config.gains, config.split
     limits = ActuatorLimits(thrust_max=config.thrust_max, moment_max=np.inf if config.moment_max is None
@@ -427,7 +427,7 @@ def test_figure_data_are_the_verified_loops(example):
     J_own = linear.numeric_jacobian(lambda E: planar.rhs(x_ref + E, cascade.control(
         x_ref + E, ff0, gains, veh, limits=limits, split=split)[0], veh), np.zeros(8))
     np.testing.assert_allclose(J, J_own, rtol=0, atol=FIGURE_DATA_ATOL)
-    eig = np.array([complex(*e) for e in report.linear["closed_loop_eigenvalues"]])
+    eig = np.array([complex(*e) for e in report.linear.closed_loop_eigenvalues])
     np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(J)), eig, rtol=0, atol=FIGURE_DATA_ATOL)
     other = "paper" if split == "mass_weighted" else "mass_weighted"
     J_other = figures.closed_loop_jacobian(dataclasses.replace(loop, split=other))
@@ -566,8 +566,7 @@ def test_gating_table_puts_failures_first():
     mk = lambda i, st, req: CheckResult(id=i, status=st, value=1, threshold=0, margin=1, required=req)  # noqa: E731
     checks = (mk("a", "pass", True), mk("prop2.eq33", "fail", False), mk("d", "inconclusive", True),
               mk("e", "fail", True), mk("prop2.eq33.exact", "pass", False), mk("cert.prop1.rate", "pass", False))
-    r = VerifyReport(name="m", source="m.yaml", sha256="0" * 64, verdict="fail", checks=checks, region={},
-                     monte_carlo={}, linear={}, certificates={}, settings={}, timings={}, versions={})
+    r = VerifyReport(name="m", source="m.yaml", sha256="0" * 64, verdict="fail", checks=checks)
     gating, other, printed = check_sections(r)
     assert [c.id for c in gating] == ["e", "d", "a"]
     assert [c.id for c in other] == ["prop2.eq33.exact", "cert.prop1.rate"]

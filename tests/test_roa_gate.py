@@ -133,8 +133,7 @@ def _pass(cfg):
 
     chk = CheckResult(id="roa.certificate", status="pass", value=1.0, threshold=1.0, margin=0.0, unit="", detail="",
                       required=True)
-    return VerifyReport(name=cfg.name, source=cfg.source, sha256=cfg.sha256, verdict="pass", checks=(chk,),
-                        region={}, monte_carlo={}, linear={}, certificates={}, settings={}, timings={}, versions={})
+    return VerifyReport(name=cfg.name, source=cfg.source, sha256=cfg.sha256, verdict="pass", checks=(chk,))
 
 
 def test_given_proof_is_rechecked_instead_of_searching(setup, grown):
@@ -196,12 +195,19 @@ def test_report_figures_use_the_certified_level():
 
     from slung_ctrl.report import figures
 
+    from slung_ctrl.verify.results import RegionResult
+
     P = np.diag(np.arange(1.0, 9.0))
-    rep = SimpleNamespace(region={"certified": True, "P": P.tolist(), "level": 4.0, "rate": 0.05}, settings={})
+
+    def region(level, method):
+        return RegionResult(status="certified", certified=True, required={}, box={}, contains_required=True,
+                            region_factor=1.0, rate=0.05, detail="", P=P.tolist(), level=level, method=method)
+
+    rep = SimpleNamespace(region=region(4.0, "shell"), settings=None)
     Pf, rate, form = figures.decay_test_form(rep, None, {})
     assert form == "certificate" and rate == 0.05
     np.testing.assert_allclose(Pf, P / 4.0)
-    rep = SimpleNamespace(region={"certified": True, "P": P.tolist(), "rate": 0.05}, settings={})
+    rep = SimpleNamespace(region=region(1.0, "ldi"), settings=None)
     np.testing.assert_allclose(figures.decay_test_form(rep, None, {})[0], P)     # LDI: level 1
 
 

@@ -61,7 +61,7 @@ def main(argv=None) -> int:
     print(f"single vehicle ({mode}): median {t1:.2f} s of {a.repeats}, verdict {r1.verdict}, stages "
           + ", ".join(f"{k} {v:.2f}" for k, v in r1.timings.items()))
     print(f"3-parameter box ({mode}): median {t3:.2f} s of {a.repeats}, verdict {r3.verdict}, "
-          f"{len(r3.linear['range']['points'])} plants, stages " + ", ".join(f"{k} {v:.2f}" for k, v in r3.timings.items()))
+          f"{len(r3.linear.range['points'])} plants, stages " + ", ".join(f"{k} {v:.2f}" for k, v in r3.timings.items()))
     print(f"ratio {ratio:.2f} (target <= {TARGET_RATIO:g}: {'met' if ratio <= TARGET_RATIO else 'NOT met'})")
     return 0
 

@@ -278,12 +278,14 @@ def _vehicle_section(report: VerifyReport, config) -> list:
 
 
 def _linear_section(report: VerifyReport, config, loops_at: dict, figs) -> list:
-    lin = dict(report.linear)
+    lin = report.linear
     out = [Heading(1, "Linear analysis of the tiers", "linear"),
            Para("Each tier's loop L is broken at its own command with the inner tiers closed (small-angle "
                 "linearisation, slung_ctrl.verify.linear); T is its command response. Gain margins are exact "
                 "root-locus margins; the figures are recomputed from the same transfer functions.")]
-    for label, pt in dict(lin.get("points") or {}).items():
+    if lin is None:
+        return out
+    for label, pt in lin.points.items():
         tiers = dict(pt.get("tiers") or {})
         rows = []
         for name, a in tiers.items():
@@ -303,7 +305,7 @@ def _linear_section(report: VerifyReport, config, loops_at: dict, figs) -> list:
             shape_rows.append((name, _f(d.get("alpha")), _f(d.get("gain_db")), _f(d.get("phase_deg")), _f(d.get("w")),
                                _f(ls.get("ms")), _f(ls.get("mt")), _f(a.get("delay_margin"))))
         if any(r[1] != _f(None) for r in shape_rows):
-            timing = lin.get("timing")
+            timing = lin.timing
             cap = "Loop shapes per tier: balanced disk margin (skew 0), sensitivity peaks, delay margin."
             if timing:
                 cap += (f" Sampled controller {_f(timing.get('rate_hz'))} Hz, latency {_f(timing.get('delay_s'))} s, "
@@ -311,7 +313,7 @@ def _linear_section(report: VerifyReport, config, loops_at: dict, figs) -> list:
                         "every tier where f and M reach the plant.")
             out.append(Table(("tier", "disk alpha", "disk GM [dB]", "disk PM [deg]", "w worst [rad/s]", "Ms", "Mt",
                               "delay margin [s]"), tuple(shape_rows), caption=cap, numeric=tuple(range(1, 8))))
-        sep = dict(dict(lin.get("separation") or {}).get(label) or {})
+        sep = dict(lin.separation.get(label) or {})
         if sep:
             out.append(Table(("bandwidth ratio", "value", "required"),
                              tuple((k, _f(v), _f(config.requirements.tier_separation)) for k, v in sep.items()),
@@ -336,22 +338,23 @@ def _linear_section(report: VerifyReport, config, loops_at: dict, figs) -> list:
                                   "Closed-loop poles of each tier (circles) and eigenvalues of the full 8-state "
                                   "closed-loop Jacobian at the reference's start (crosses); right: zoom on the slow "
                                   "poles with damping-ratio rays.",
-                                  "pole_figure", loops, lin.get("closed_loop_eigenvalues"),
+                                  "pole_figure", loops, lin.closed_loop_eigenvalues,
                                   title=f"Pole map, {label}"))
-    if lin.get("range"):
-        rng = dict(lin["range"])
+    if lin.range:
+        rng = dict(lin.range)
         out.append(figs.block("range-margins", "Margins across the vehicle range",
                               f"Hover margins of each tier and the steady load offset for the {len(rng['points'])} "
                               f"plants analysed over the box {rng['box']} (grid, vertices and the finer search near "
                               "the worst grid point), nominal controller; required values dashed.",
-                              "range_margins_figure", rng, dict(report.settings.get("requirements") or {}),
+                              "range_margins_figure", rng,
+                              dict(report.settings.requirements) if report.settings is not None else {},
                               title="Margins across the vehicle range"))
-    eig = lin.get("closed_loop_eigenvalues") or []
+    eig = lin.closed_loop_eigenvalues or []
     if eig:
         s = ", ".join(f"{_f(re)}{'+' if im >= 0 else '-'}{_f(abs(im))}j" for re, im in eig)
         txt = f"Eigenvalues of the 8-state closed-loop Jacobian (finite differences of the nonlinear model): {s}."
-        if "jacobian_vs_analytic" in lin:
-            txt += f" Largest difference from the analytic hover matrix: {_f(lin['jacobian_vs_analytic'])}."
+        if lin.jacobian_vs_analytic is not None:
+            txt += f" Largest difference from the analytic hover matrix: {_f(lin.jacobian_vs_analytic)}."
         out.append(Para(txt))
     return out
 
@@ -374,7 +377,7 @@ def _proposition_section(report: VerifyReport) -> list:
                  caption="Printed versus corrected conditions (status columns coloured: the corrected one). "
                          "Headroom: absolute, in the unit, > 0 is room to spare.",
                  status_col=6, wide_col=11, numeric=(2, 3, 4, 7, 8, 9))]
-    consts = dict(dict(report.settings).get("constants") or {})
+    consts = dict(report.settings.constants) if report.settings is not None else {}
     if consts:
         src = dict(consts.get("sources") or {})
         out.append(Table(("constant", "value", "source"),
@@ -423,23 +426,23 @@ def _certificate_section(report: VerifyReport) -> list:
 def _region_section(report: VerifyReport, figs, study_builder) -> list:
     from ..verify.roa import STATE_NAMES
 
-    reg, mc = dict(report.region), dict(report.monte_carlo)
+    reg, mc = report.region, report.monte_carlo
     out = [Heading(1, "Certified region and Monte Carlo", "region")]
-    req, box = dict(reg.get("required") or {}), dict(reg.get("box") or {})
-    if reg:
-        out.append(Para(f"Certificate status: {reg.get('status', 'unknown')}; certified rate "
-                        f"{_f(reg.get('rate'))} 1/s; region factor {_f(reg.get('region_factor'))} "
-                        f"({'contains' if reg.get('contains_required') else 'does NOT contain'} the required region). "
-                        f"{reg.get('detail', '')}"))
+    if reg is not None:
+        req, box = reg.required, reg.box
+        out.append(Para(f"Certificate status: {reg.status}; certified rate "
+                        f"{_f(reg.rate)} 1/s; region factor {_f(reg.region_factor)} "
+                        f"({'contains' if reg.contains_required else 'does NOT contain'} the required region). "
+                        f"{reg.detail}"))
         out.append(Table(("region key", "required (+-)", "certified box (+-)"),
                          tuple((k, _f(req.get(k)), _f(box.get(k))) for k in req),
                          caption="Required box of initial deviations and the largest certified box (rates zero).",
                          numeric=(1, 2)))
-    if reg.get("axis_extent"):
-        ax, pr = dict(reg["axis_extent"]), dict(reg.get("projection_extent") or {})
-        bw = list(reg.get("box_halfwidths") or [])
-        emp = dict(mc.get("empirical_axis_extent") or {})
-        cons = dict(mc.get("conservatism") or {})
+    if reg is not None and reg.axis_extent:
+        ax, pr = dict(reg.axis_extent), dict(reg.projection_extent or {})
+        bw = list(reg.box_halfwidths or [])
+        emp = dict(mc.empirical_axis_extent or {}) if mc is not None else {}
+        cons = dict(mc.conservatism or {}) if mc is not None else {}
         rows = tuple((n, _f(ax.get(n)), _f(pr.get(n)), _f(bw[k]) if k < len(bw) else "",
                       _f(emp.get(n)) if emp else "not run", _f(cons.get(n)) if cons else "not run")
                      for k, n in enumerate(STATE_NAMES))
@@ -448,10 +451,10 @@ def _region_section(report: VerifyReport, figs, study_builder) -> list:
                          caption="Extent of the certified set {e^T P e <= 1} per error coordinate (SI units); the "
                                  "empirical extents come from the probes beyond the set (full runs only).",
                          numeric=(1, 2, 3, 4, 5)))
-    if reg.get("assumptions"):
-        out.append(Table(("assumption on the box", "value"), _kv(reg["assumptions"]),
+    if reg is not None and reg.assumptions:
+        out.append(Table(("assumption on the box", "value"), _kv(reg.assumptions),
                          caption="What the interval model assumes on the box, checked.", wide_col=1))
-    inside = dict(mc.get("inside") or {})
+    inside = dict(mc.inside) if mc is not None else {}
     if inside:
         out.append(Table(("Monte Carlo inside the certified set", "value"),
                          _kv(inside, skip=("failed_initial_errors",)),
@@ -459,7 +462,7 @@ def _region_section(report: VerifyReport, figs, study_builder) -> list:
         for k, e in enumerate(inside.get("failed_initial_errors") or []):
             out.append(Para(f"failing initial error {k + 1}: " + ", ".join(f"{n} {_f(v, 6)}" for n, v in e.items()),
                             "why"))
-    shells = mc.get("shells") or []
+    shells = (mc.shells if mc is not None else None) or []
     if shells:
         out.append(Table(("shell scale", "samples", "converged fraction"),
                          tuple((_f(s.get("scale")), _f(s.get("samples")), _f(s.get("converged_fraction")))
@@ -533,11 +536,11 @@ def _footer(report: VerifyReport, *, command: str, file_hash: str) -> list:
         except metadata.PackageNotFoundError:  # pragma: no cover - matplotlib draws this report
             versions.setdefault(pkg, "not installed")
     versions.setdefault("python", platform.python_version())
-    st = dict(report.settings)
+    st = report.settings
     rows = (("slung-ctrl and solvers", ", ".join(f"{k} {v}" for k, v in versions.items())),
-            ("seed", str(st.get("seed"))),
-            ("quick mode", "yes" if st.get("quick") else "no"),
-            ("Monte-Carlo samples", str(st.get("mc_samples"))),
+            ("seed", str(None if st is None else st.seed)),
+            ("quick mode", "yes" if st is not None and st.quick else "no"),
+            ("Monte-Carlo samples", str(None if st is None else st.mc_samples)),
             ("command line", command),
             ("input file", report.source),
             ("input sha256 (verified)", report.sha256),
@@ -585,7 +588,7 @@ def build_document(report: VerifyReport, config, *, command: str = "", file_hash
     from . import figures
 
     loop = build_closed_loop(config)   # the spec the verification evaluated (same config, same sha256)
-    lin = dict(report.linear)
+    points = report.linear.points if report.linear is not None else {}
     if loop.timing is not None:      # the spec's sampled controller: the same hold and latency as the linear stage
         from ..verify.sampled import actuator as _hold
 
@@ -594,12 +597,13 @@ def build_document(report: VerifyReport, config, *, command: str = "", file_hash
         hold = None
     loops_at = {label: linear.tier_loops(loop.vehicle, loop.gains, kappa=float(pt["kappa"]), split=loop.split,
                                          actuator=hold)
-                for label, pt in dict(lin.get("points") or {}).items() if pt.get("kappa") is not None}
+                for label, pt in points.items() if pt.get("kappa") is not None}
     cache: dict = {}
 
     def study():
         if "study" not in cache:
-            required = dict(dict(report.region).get("required") or config.requirements.region.as_dict())
+            required = dict((report.region.required if report.region is not None else None)
+                            or config.requirements.region.as_dict())
             cache["study"] = figures.slice_study(report, loop, required)
         return cache["study"]
 

@@ -177,11 +177,11 @@ def decay_test_form(report, loop, required: dict) -> tuple[np.ndarray, float, st
     """
     from scipy.linalg import solve_continuous_lyapunov
 
-    reg = dict(report.region)
-    if reg.get("certified") and reg.get("P") is not None:
+    reg = report.region
+    if reg is not None and reg.certified and reg.P is not None:
         # the certified set is {e^T P e <= level} (level 1 for the LDI, the shell's own level)
-        level = float(reg.get("level") or 1.0)
-        return np.asarray(reg["P"], float) / level, float(reg.get("rate") or 0.0), "certificate"
+        level = float(reg.level or 1.0)
+        return np.asarray(reg.P, float) / level, float(reg.rate or 0.0), "certificate"
     A = closed_loop_jacobian(loop)
     if np.all(np.isfinite(A)) and np.linalg.eigvals(A).real.max() < 0.0:
         P = solve_continuous_lyapunov(A.T, -np.eye(8))
@@ -193,7 +193,8 @@ def decay_test_form(report, loop, required: dict) -> tuple[np.ndarray, float, st
     aL, aQ = required["load_angle"], required["quad_angle"]
     # rates are scaled like the angles per second: a box, not a certificate
     s = np.maximum(np.array([pos, pos, aL, aQ, vel, vel, aL, aQ], float), 1e-6)
-    rate = float(dict(dict(report.settings).get("requirements") or {}).get("decay_rate", 0.0))
+    req = report.settings.requirements if report.settings is not None else {}
+    rate = float(req.get("decay_rate", 0.0))
     return np.diag(1.0 / s ** 2), rate, "region box"
 
 
@@ -248,7 +249,7 @@ def slice_study(report, loop, required: dict | None = None, *, n: int = SLICE_GR
     from ..sim import simulate_loop
 
     if required is None:
-        required = dict(dict(report.region).get("required") or {})
+        required = dict(report.region.required) if report.region is not None else {}
     E0, meta, (P, rate, form) = slice_initial_errors(report, loop, required, n=n)
     certified = form == "certificate"
     x_ref0 = loop.reference.feedforward(np.array([0.0]), loop.vehicle).state[0]
@@ -630,7 +631,7 @@ def pole_figure(loops: dict, closed_loop_eigenvalues, *, title: str) -> Figure:
 
 def range_margins_figure(rng: dict, required: dict, *, title: str) -> Figure:
     """Phase margin, gain margin and steady load offset of every analysed plant of a vehicle
-    range (``report.linear["range"]``, from the verification), plants ordered by their smallest
+    range (``report.linear.range``, from the verification), plants ordered by their smallest
     normalised margin (worst first), with the required values dashed."""
     pts = sorted(rng["points"], key=lambda r: r["min_margin"])
     x = np.arange(len(pts))

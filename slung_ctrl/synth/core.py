@@ -39,7 +39,7 @@ def report_margins(report) -> dict:
     ``mc.inside``) count only when they do not pass, as -1. A required check that is not
     decided (inconclusive, or a NaN margin) counts as -1.
     """
-    req = report.settings.get("requirements", {}) if isinstance(report.settings, dict) else {}
+    req = report.settings.requirements if report.settings is not None else {}
     rate = max(float(req.get("decay_rate", 0.05)), FLOORS["rate"])
     out = {}
     for c in report.checks:
@@ -182,5 +182,5 @@ def synthesise(config, settings: SynthesisSettings, *, quick: bool = False, veri
     kept = keep_start(before, after) and not same and settings.contains(config.gains)
     if kept:
         gains, after = config.gains, before
-    consts = dict(after.settings.get("constants", {})) if isinstance(after.settings, dict) else {}
+    consts = dict(after.settings.constants) if after.settings is not None else {}
     return SynthesisResult(config, gains, settings, res, before, after, kept, consts, quick)

@@ -169,7 +169,7 @@ def linear_margins(loop, requirements: Requirements, *, inner_bandwidth_max: flo
     if thrust_max is not None or thrust_min is not None or moment_max is not None:
         V = region_vertices(req.region if region is None else region)
         q = hover_quantities([V[:, i] for i in range(8)], vehicle, gains, NUMPY_OPS, split)
-        f = np.asarray(q["f"], float)
+        f = np.asarray(q.f, float)
         if thrust_max is not None:
             out["synth.thrust_max"] = (thrust_max - f.max()) / thrust_max
         if thrust_min is not None:

@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import __version__
 from ..config import VerifyConfig
-from .results import CheckResult, VerifyReport, verdict_of
+from .results import CheckResult, LinearResult, MonteCarloResult, RegionResult, RunSettings, VerifyReport, verdict_of
 from .roa import EllipsoidSet
 
 __all__ = ["run", "build_reference", "build_closed_loop", "certify", "roa_settings", "roa_checks_from", "QUICK",
@@ -799,8 +799,9 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
                                                 "simulation: commands held and applied delay_s late)")},
                 "constants": cond["constants"]}
     return VerifyReport(name=cfg.name, source=cfg.source, sha256=cfg.sha256, verdict=verdict_of(checks), checks=checks,
-                        region=region, monte_carlo=mc, linear=lin, certificates=certificates, settings=settings,
-                        timings=timings, versions=versions)
+                        region=RegionResult.from_mapping(region), monte_carlo=MonteCarloResult.from_mapping(mc),
+                        linear=LinearResult.from_mapping(lin), certificates=certificates,
+                        settings=RunSettings.from_mapping(settings), timings=timings, versions=versions)
 
 
 def _import_solvers() -> None:

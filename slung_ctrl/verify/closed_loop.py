@@ -27,7 +27,8 @@ import numpy as np
 from ..control.cascade import check_split
 from ..params import Gains, Vehicle
 
-__all__ = ["NUMPY_OPS", "Nominal", "HOVER", "hover_closed_loop", "hover_closed_loop_array", "hover_quantities"]
+__all__ = ["NUMPY_OPS", "Nominal", "HOVER", "HoverQuantities", "hover_closed_loop", "hover_closed_loop_array",
+           "hover_quantities"]
 
 # asin_sat(v, v0) = asin(sat(v)): the controller saturates the asin argument of (29) to [-1, 1];
 # v0 (the argument on the nominal) matters only to the interval form (a sector about v0).
@@ -95,13 +96,53 @@ class Nominal:
 HOVER = Nominal()
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class HoverQuantities:
+    """Controller internals along an error state (:func:`hover_quantities`); each field has the
+    type of the error components (float, array or interval).
+
+    Parameters
+    ----------
+    A1, A2 : number
+        The load-position command A of (37) (horizontal, vertical) [N].
+    f : number
+        Thrust (35) [N].
+    v : number
+        The asin argument of (29).
+    w : number
+        asin(sat(v)) [rad].
+    tension : number
+        Cable tension T [N].
+    cos_d, d : number
+        d = phi_Q - phi_L [rad] and its cosine.
+    phl, phq, dphl : number
+        phi_L, phi_Q [rad] and phidot_L [rad/s] of the state (nominal plus error).
+    """
+
+    A1: object
+    A2: object
+    f: object
+    v: object
+    w: object
+    tension: object
+    cos_d: object
+    d: object
+    phl: object
+    phq: object
+    dphl: object
+
+    def map(self, fn) -> "HoverQuantities":
+        """The record with ``fn`` applied to every field (e.g. the value part of a dual number)."""
+        return HoverQuantities(**{name: fn(getattr(self, name)) for name in self.__dataclass_fields__})
+
+
 def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops, split: str,
-                     ref: Nominal = HOVER) -> dict:
+                     ref: Nominal = HOVER) -> HoverQuantities:
     """Controller internals along the error state ``e`` (a sequence of 8 components) about the
     nominal ``ref`` (hover by default).
 
     Returns A_1, A_2, f, v (the asin argument), w = asin(sat(v)), d = phi_Q - phi_L, cos d and
-    the tension T.
+    the tension T as a :class:`HoverQuantities`.
     """
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     m = mq + ml
@@ -126,8 +167,7 @@ def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops, split: str,
     d = phq - phl
     cd = ops.cos(d)
     T = (ml / m) * (f * cd + (mq * l) * dphl * dphl)
-    return {"A1": A1, "A2": A2, "f": f, "v": v, "w": w, "tension": T, "cos_d": cd, "d": d,
-            "phl": phl, "phq": phq, "dphl": dphl}
+    return HoverQuantities(A1=A1, A2=A2, f=f, v=v, w=w, tension=T, cos_d=cd, d=d, phl=phl, phq=phq, dphl=dphl)
 
 
 def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
@@ -139,8 +179,8 @@ def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
     kpQ, kdQ = gains.quad_attitude
     ex, ez, el, eq, vx, vz, del_, deq = e
     q = hover_quantities(e, vehicle, gains, ops, split, ref)
-    f, w, d, phl, phq, dphl = q["f"], q["w"], q["d"], q["phl"], q["phq"], q["dphl"]
-    a_p = -(f * q["cos_d"] + (mq * l) * dphl * dphl) / m
+    f, w, d, phl, phq, dphl = q.f, q.w, q.d, q.phl, q.phq, q.dphl
+    a_p = -(f * q.cos_d + (mq * l) * dphl * dphl) / m
     ddphq = -kpQ * (phq - (phl + w)) - kdQ * deq
     rows = [vx, vz, del_, deq, a_p * ops.sin(phl), -a_p * ops.cos(phl) - g, f * ops.sin(d) / (mq * l), ddphq]
     if not ref.is_hover:

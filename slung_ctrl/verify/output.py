@@ -230,28 +230,26 @@ def format_summary(report: VerifyReport, *, width: int = WIDTH) -> list[str]:
     out = [f"verdict: {report.verdict.upper()} (exit {report.exit_code}): {n['fail']} required fail, "
            f"{n['inconclusive']} inconclusive, {n['pass']} pass of {len(req)} required "
            f"({len(report.checks) - len(req)} not required)"]
-    reg = dict(report.region)
-    if reg:
-        if reg.get("certified"):
-            box = ", ".join(f"{k} +-{fmt_num(v)} {_REGION_UNITS.get(k, '')}".rstrip()
-                            for k, v in dict(reg.get("box") or {}).items())
+    reg = report.region
+    if reg is not None:
+        if reg.certified:
+            box = ", ".join(f"{k} +-{fmt_num(v)} {_REGION_UNITS.get(k, '')}".rstrip() for k, v in reg.box.items())
             s = f"region: certified box {box}"
-            if "region_factor" in reg:
-                s += f" ({fmt_num(reg['region_factor'])} x required"
-                s += ", contains it)" if reg.get("contains_required") else ", does NOT contain it)"
-            if reg.get("rate") is not None:
-                s += f"; rate {fmt_num(reg['rate'])} 1/s"
-            if reg.get("sampled_controller"):
-                s += f"; {reg['sampled_controller']} (the controller is sampled: inconclusive)"
-            if reg.get("method") == "shell":
-                s += f"; shell certificate, level {fmt_num(reg.get('level'))}, re-checked"
+            s += f" ({fmt_num(reg.region_factor)} x required"
+            s += ", contains it)" if reg.contains_required else ", does NOT contain it)"
+            if reg.rate is not None:
+                s += f"; rate {fmt_num(reg.rate)} 1/s"
+            if reg.sampled_controller:
+                s += f"; {reg.sampled_controller} (the controller is sampled: inconclusive)"
+            if reg.method == "shell":
+                s += f"; shell certificate, level {fmt_num(reg.level)}, re-checked"
         else:
-            s = f"region: not certified (status {reg.get('status', 'unknown')})"
-            if reg.get("required"):
+            s = f"region: not certified (status {reg.status})"
+            if reg.required:
                 s += "; required box " + ", ".join(f"{k} +-{fmt_num(v)} {_REGION_UNITS.get(k, '')}".rstrip()
-                                                  for k, v in dict(reg["required"]).items())
+                                                  for k, v in reg.required.items())
         out.append(s)
-    inside = dict(dict(report.monte_carlo).get("inside") or {})
+    inside = dict(report.monte_carlo.inside) if report.monte_carlo is not None else {}
     if inside:
         samples = inside.get("samples", 0)
         if samples:

@@ -21,6 +21,7 @@ A failed or inaccurate solve is ``inconclusive``, never ``pass`` (house style).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -31,7 +32,8 @@ import numpy as np
 from ..errors import ConfigError, ShapeError
 
 __all__ = ["STATUSES", "CheckResult", "Certificate", "VerifyReport", "verdict_of", "jsonable", "headroom_of",
-           "SCHEMA_VERSION", "EXIT_CODES"]
+           "SCHEMA_VERSION", "EXIT_CODES", "RegionResult", "MonteCarloResult", "LinearResult", "RunSettings",
+           "REGION_STATUSES"]
 
 STATUSES = ("pass", "fail", "inconclusive", "info")
 
@@ -240,6 +242,255 @@ class Certificate:
         }
 
 
+# --------------------------------------------------------------------------- report sections
+#
+# The sections of a VerifyReport are frozen records with declared fields, so that a renamed key
+# fails where the record is built (in every pipeline test), not in a report at run time. Their
+# ``to_dict()`` is the JSON section exactly: the fields of ``_ALWAYS`` are always written (None
+# becomes null), the others only when they are not None (e.g. the extents of a region exist only
+# when it is certified). Values are kept as the pipeline computed them (no float() of an int), so
+# the JSON bytes are those of the dicts these records replace. Nested per-name tables (per state,
+# per tier, per operating point) stay read-only mappings: their keys are data, not a schema.
+
+#: Statuses of a region certificate (``RegionResult.status``).
+REGION_STATUSES = ("certified", "not_certified", "inconclusive")
+
+
+def _freeze(v: Any) -> Any:
+    """A read-only view of a mapping, a tuple of a list; other values as they are."""
+    if isinstance(v, Mapping) and not isinstance(v, MappingProxyType):
+        return MappingProxyType(dict(v))
+    if isinstance(v, list):
+        return tuple(v)
+    return v
+
+
+def _section_dict(rec, always: tuple) -> dict:
+    out = {}
+    for f in dataclasses.fields(rec):
+        v = getattr(rec, f.name)
+        if f.name in always or v is not None:
+            out[f.name] = dict(v) if isinstance(v, Mapping) else (list(v) if isinstance(v, tuple) else v)
+    return out
+
+
+def _freeze_fields(rec) -> None:
+    for f in dataclasses.fields(rec):
+        object.__setattr__(rec, f.name, _freeze(getattr(rec, f.name)))
+
+
+class _Section:
+    """Shared behaviour of the report sections: :meth:`to_dict` and :meth:`from_mapping`."""
+
+    __slots__ = ()
+    _ALWAYS: tuple = ()
+
+    def to_dict(self) -> dict:
+        """The JSON section (plain dicts and lists; floats not yet encoded, see :func:`jsonable`)."""
+        return _section_dict(self, self._ALWAYS)
+
+    @classmethod
+    def from_mapping(cls, m: Mapping):
+        """The record of a section dict (as ``to_dict`` writes it); TypeError on an unknown or a
+        missing key, which names it."""
+        return cls(**dict(m))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RegionResult(_Section):
+    """The certified region of attraction in physical units (``VerifyReport.region``).
+
+    Parameters
+    ----------
+    status : {"certified", "not_certified", "inconclusive"}
+        Of the region evidence that counts (the LDI certificate, or the shell certificate).
+    certified : bool
+        True when the certificate exists and passed its re-check.
+    required : mapping of str to float
+        ``requirements.region``: half-widths of the required box per region key [m, m/s, rad].
+    box : mapping of str to float
+        The largest box of initial deviations inside the certified set, ``region_factor`` times
+        ``required`` (zeros when not certified).
+    contains_required : bool
+        Certified and ``region_factor >= 1``.
+    region_factor : float
+        Largest t with t x ``required`` (rates zero) inside the certified set; 0 when not certified.
+    rate : float
+        Certified exponential rate [1/s] (0 when none).
+    detail : str
+        How the region was obtained.
+    axis_extent, projection_extent : mapping of str to float, optional
+        Per error-state name: extent of the set along the axis, and of its projection (certified only).
+    P : sequence of sequences, optional
+        The (8, 8) quadratic form of the set {e^T P e <= level} (certified only).
+    level : float, optional
+        The set's level (1 for the LDI certificate, the shell's own for a shell certificate).
+    box_halfwidths : sequence of float, optional
+        Half-widths of the interval box of the LDI.
+    assumptions, recheck : mapping, optional
+        What the LDI assumed on its box, and its numpy re-check.
+    solver, solver_status : str, optional
+        The SDP solver and its status (reported only).
+    method : {"ldi", "shell"}, optional
+        Which certificate the set comes from.
+    inner_level : float, optional
+        Inner level of the shell (1 for the LDI set).
+    cells : mapping of str to int, optional
+        Shell certificate: proved, split and undecided cells.
+    proof_time : float, optional
+        Shell certificate: time of its proof [s].
+    shell_attempt : mapping, optional
+        Full mode: how far a shell proof got (also when it does not count).
+    sampled_controller : str, optional
+        Set when the controller is sampled: the certificate covers the continuous loop only.
+    """
+
+    _ALWAYS = ("status", "certified", "required", "box", "contains_required", "region_factor", "rate", "detail")
+
+    status: str
+    certified: bool
+    required: Mapping
+    box: Mapping
+    contains_required: bool
+    region_factor: float
+    rate: float
+    detail: str
+    axis_extent: Mapping | None = None
+    projection_extent: Mapping | None = None
+    P: Any = None
+    level: float | None = None
+    box_halfwidths: Any = None
+    assumptions: Mapping | None = None
+    recheck: Mapping | None = None
+    solver: str | None = None
+    solver_status: str | None = None
+    method: str | None = None
+    inner_level: float | None = None
+    cells: Mapping | None = None
+    proof_time: float | None = None
+    shell_attempt: Mapping | None = None
+    sampled_controller: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.status not in REGION_STATUSES:
+            raise ConfigError(f"`status` must be one of {REGION_STATUSES}, got {self.status!r}.")
+        _freeze_fields(self)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MonteCarloResult(_Section):
+    """The Monte-Carlo confirmation (``VerifyReport.monte_carlo``).
+
+    Parameters
+    ----------
+    inside : mapping
+        Runs from the certified set (:func:`.montecarlo.inside_check`): ``samples``,
+        ``failures``, ``failure_kinds``, ``worst_log_ratio``, ...; only ``samples`` and
+        ``failures`` (both 0) when there is no certified set.
+    range : mapping, optional
+        Runs under plants drawn from ``vehicle`` ranges (:func:`.montecarlo.inside_range_check`).
+    shells : sequence of mapping, optional
+        Full mode: runs from shells beyond the certified set (``scale``, ``samples``,
+        ``converged_fraction``).
+    empirical_axis_extent, empirical_extent_capped, certified_axis_extent, conservatism : mapping, optional
+        Full mode, per error-state name: the empirical extent, whether it hit the probe's cap,
+        the certified extent and their ratio.
+    samples : int, optional
+        Full mode: runs of the probe beyond the certified set.
+    """
+
+    _ALWAYS = ("inside",)
+
+    inside: Mapping
+    range: Mapping | None = None
+    shells: Any = None
+    empirical_axis_extent: Mapping | None = None
+    empirical_extent_capped: Mapping | None = None
+    certified_axis_extent: Mapping | None = None
+    conservatism: Mapping | None = None
+    samples: int | None = None
+
+    def __post_init__(self) -> None:
+        _freeze_fields(self)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LinearResult(_Section):
+    """The linear analysis of each cascade tier (``VerifyReport.linear``).
+
+    Parameters
+    ----------
+    points : mapping
+        Operating point label (``"hover"``, ``"kappa_min"``, ``"kappa_max"``) ->
+        ``{"kappa", "tiers": tier -> TierAnalysis.to_dict() with "loop_shape"}``.
+    separation : mapping
+        Operating point label -> bandwidth-ratio pair -> ratio.
+    timing : mapping or None
+        The sampled controller (rate, latency, model) or None for a continuous one (always written).
+    closed_loop_eigenvalues : sequence of (re, im)
+        Eigenvalues of the 8-state closed-loop Jacobian at the reference's start [1/s].
+    jacobian_vs_analytic : float, optional
+        Hover reference: largest difference of that Jacobian from the analytic hover matrix.
+    range : mapping, optional
+        Plant ranges: the box, the plants analysed and the worst value of each ranged check.
+    """
+
+    _ALWAYS = ("points", "separation", "timing", "closed_loop_eigenvalues")
+
+    points: Mapping
+    separation: Mapping
+    timing: Mapping | None
+    closed_loop_eigenvalues: Any
+    jacobian_vs_analytic: float | None = None
+    range: Mapping | None = None
+
+    def __post_init__(self) -> None:
+        _freeze_fields(self)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunSettings(_Section):
+    """What the numbers of a report depend on (``VerifyReport.settings``).
+
+    Parameters
+    ----------
+    seed : int
+        Monte-Carlo seed.
+    quick : bool
+        ``--quick`` mode.
+    mc_samples : int
+        Monte-Carlo runs inside the certified set (0 when not run).
+    kernel : str or None
+        The simulation kernel of those runs (None when not run).
+    roa_budget : float or None
+        Full mode: the shell search's budget [s]; None in quick mode.
+    requirements : mapping
+        The requirements section as numbers (``phase_margin_deg``, ``decay_rate``, ``region``, ...).
+    reference : mapping
+        ``kind`` and the reference's parameters.
+    controller : mapping
+        ``split``, ``timing`` and ``timing_model``.
+    constants : mapping
+        The proof constants of Props. 2-3 (``sources`` names where each comes from).
+    """
+
+    _ALWAYS = ("seed", "quick", "mc_samples", "kernel", "roa_budget", "requirements", "reference", "controller",
+               "constants")
+
+    seed: int
+    quick: bool
+    mc_samples: int
+    kernel: str | None
+    roa_budget: float | None
+    requirements: Mapping
+    reference: Mapping
+    controller: Mapping
+    constants: Mapping
+
+    def __post_init__(self) -> None:
+        _freeze_fields(self)
+
+
 SCHEMA_VERSION = "1.0"
 EXIT_CODES = {"pass": 0, "fail": 1, "inconclusive": 3}
 
@@ -255,6 +506,10 @@ def verdict_of(checks) -> str:
     return "pass"
 
 
+def _section(rec: _Section | None) -> dict:
+    return {} if rec is None else rec.to_dict()
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class VerifyReport:
     """Everything ``slung-verify`` concludes about one gain file; reports and the CLI read this.
@@ -267,20 +522,17 @@ class VerifyReport:
         From :func:`verdict_of` over ``checks``.
     checks : tuple of CheckResult
         Every check, required or not, in a stable order.
-    region : mapping
-        The certified region in physical units: ``status``, ``certified``, ``box`` (the largest
-        box of initial deviations, keys of ``requirements.region``), ``required``,
-        ``contains_required``, ``region_factor``, ``axis_extent`` and ``projection_extent`` (per
-        error-state name), ``rate``, ``P`` and ``box_halfwidths`` of the interval box.
-    monte_carlo : mapping
-        ``inside`` (``samples``, ``failures``, ``worst``...), ``shells``, ``empirical_axis_extent``,
-        ``conservatism`` (empirical / certified extent per axis).
-    linear : mapping
-        Per operating point and tier: margins, crossover, bandwidth, poles, damping; separation.
+    region : RegionResult or None
+        The certified region in physical units (None: not computed; JSON ``{}``).
+    monte_carlo : MonteCarloResult or None
+        Runs inside the certified set and, in full mode, beyond it (None: not run; JSON ``{}``).
+    linear : LinearResult or None
+        Per operating point and tier: margins, crossover, bandwidth, poles, damping; separation
+        (None: not computed; JSON ``{}``).
     certificates : mapping
         kind -> Certificate.to_dict() (Prop. 1, Prop. 2 corrected, ROA).
-    settings : mapping
-        Seed, sample counts, quick mode, requirements: what the numbers depend on.
+    settings : RunSettings or None
+        Seed, sample counts, quick mode, requirements: what the numbers depend on (None: JSON ``{}``).
     timings : mapping
         Stage -> seconds (excluded from the deterministic content).
     versions : mapping
@@ -292,13 +544,21 @@ class VerifyReport:
     sha256: str
     verdict: str
     checks: tuple
-    region: Mapping = field(default_factory=dict)
-    monte_carlo: Mapping = field(default_factory=dict)
-    linear: Mapping = field(default_factory=dict)
+    region: RegionResult | None = None
+    monte_carlo: MonteCarloResult | None = None
+    linear: LinearResult | None = None
     certificates: Mapping = field(default_factory=dict)
-    settings: Mapping = field(default_factory=dict)
+    settings: RunSettings | None = None
     timings: Mapping = field(default_factory=dict)
     versions: Mapping = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name, kind in (("region", RegionResult), ("monte_carlo", MonteCarloResult), ("linear", LinearResult),
+                           ("settings", RunSettings)):
+            v = getattr(self, name)
+            if v is not None and not isinstance(v, kind):
+                raise TypeError(f"`{name}` must be a {kind.__name__} or None, got {type(v).__name__} "
+                                f"(a dict becomes one with {kind.__name__}.from_mapping).")
 
     @property
     def exit_code(self) -> int:
@@ -317,11 +577,11 @@ class VerifyReport:
             "name": self.name, "source": self.source, "sha256": self.sha256,
             "verdict": self.verdict, "exit_code": self.exit_code,
             "checks": [c.to_dict() for c in self.checks],
-            "region": jsonable(dict(self.region)),
-            "monte_carlo": jsonable(dict(self.monte_carlo)),
-            "linear": jsonable(dict(self.linear)),
+            "region": jsonable(_section(self.region)),
+            "monte_carlo": jsonable(_section(self.monte_carlo)),
+            "linear": jsonable(_section(self.linear)),
             "certificates": jsonable(dict(self.certificates)),
-            "settings": jsonable(dict(self.settings)),
+            "settings": jsonable(_section(self.settings)),
             "versions": jsonable(dict(self.versions)),
         }
         if timings:

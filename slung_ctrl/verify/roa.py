@@ -132,7 +132,7 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
     xs = iv.variables(-b, b)
     q = hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref)
     v0 = 0.0 if ref.is_hover else iv.sin(iv.Interval.of(ref.phq) - iv.Interval.of(ref.phl))
-    theta = _IntervalOps.theta_range(q["v"], v0)
+    theta = _IntervalOps.theta_range(q.v, v0)
     out = []
     for th in (theta.lo, theta.hi):
         ops = _IntervalOps.with_theta(iv.Interval(th, th))
@@ -155,15 +155,15 @@ def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max
     try:
         q = hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref)
         if not ref.is_hover:
-            _IntervalOps.theta_range(q["v"], iv.sin(iv.Interval.of(ref.phq) - iv.Interval.of(ref.phl)))
+            _IntervalOps.theta_range(q.v, iv.sin(iv.Interval.of(ref.phq) - iv.Interval.of(ref.phl)))
     except (ZeroDivisionError, ValueError) as exc:  # A_2 or f straddling 0, nominal asin argument at 1
         return {"ok": False, "why": str(exc)}
     kpQ, kdQ = gains.quad_attitude
     # (25) at hover: M = J_Q (-k_p^Q (phi_Q - phi_L - w) - k_d^Q phidot_Q)
-    M = vehicle.planar_inertia * (-kpQ * (q["d"] - q["w"]) - kdQ * xs[7] + ref.ddphq)
-    out = {"tension_min": float(q["tension"].lo), "A2_min": float(q["A2"].lo),
-           "v_max": float(max(abs(q["v"].lo), abs(q["v"].hi))),
-           "thrust_min": float(q["f"].lo), "thrust_max": float(q["f"].hi),
+    M = vehicle.planar_inertia * (-kpQ * (q.d - q.w) - kdQ * xs[7] + ref.ddphq)
+    out = {"tension_min": float(q.tension.lo), "A2_min": float(q.A2.lo),
+           "v_max": float(max(abs(q.v.lo), abs(q.v.hi))),
+           "thrust_min": float(q.f.lo), "thrust_max": float(q.f.hi),
            "moment_abs_max": float(max(abs(M.lo), abs(M.hi)))}
     why = []
     if out["tension_min"] <= 0.0:

@@ -346,7 +346,7 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
                     iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), r) for k in range(8)]
         rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref)
         qs = hover_quantities(xs, vehicle, gains, _CenteredOps, split, ref)
-        qs = {k: (v.v if isinstance(v, CDual) else v) for k, v in qs.items()}
+        qs = qs.map(lambda v: v.v if isinstance(v, CDual) else v)
         rows_c = [rw.c for rw in rows]
     except (_Undecided, ZeroDivisionError, ValueError):
         return _cell_bounds_split(z0, r, coords, vehicle, gains, split=split, ref=ref, thrust_max=thrust_max,
@@ -417,12 +417,12 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
 
 def _assumptions_ok(qs, xs, vehicle, gains, thrust_max, thrust_min, moment_max, ref):
     kpQ, kdQ = gains.quad_attitude
-    ok = (np.asarray(qs["tension"].lo) > 0.0) & (np.asarray(qs["A2"].lo) > 0.0)
-    ok &= np.asarray(qs["f"].lo) > (thrust_min or 0.0)
+    ok = (np.asarray(qs.tension.lo) > 0.0) & (np.asarray(qs.A2.lo) > 0.0)
+    ok &= np.asarray(qs.f.lo) > (thrust_min or 0.0)
     if thrust_max is not None:
-        ok &= np.asarray(qs["f"].hi) < thrust_max
+        ok &= np.asarray(qs.f.hi) < thrust_max
     if moment_max is not None:
-        M = vehicle.planar_inertia * (-kpQ * (qs["d"] - qs["w"]) - kdQ * xs[7] + ref.ddphq)
+        M = vehicle.planar_inertia * (-kpQ * (qs.d - qs.w) - kdQ * xs[7] + ref.ddphq)
         ok &= np.maximum(np.abs(M.lo), np.abs(M.hi)) < moment_max
     return np.broadcast_to(ok, np.shape(xs[0].lo)).copy()
 
