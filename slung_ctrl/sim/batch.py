@@ -342,11 +342,75 @@ class _Diag:
     sat_f: np.ndarray
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
 class _Setup:
-    """Validated, shared configuration of one simulate_batch call."""
+    """Validated, shared configuration of one simulate_batch call (built once, read by every chunk).
 
-    def __init__(self, **kw: Any) -> None:
-        self.__dict__.update(kw)
+    Parameters
+    ----------
+    plant, ctrl : Vehicle
+        The simulated plant and the controller's model (either may hold (B,) batched fields).
+    gains : Gains
+        Cascade gains (scalar or (B,) batched).
+    reference : object
+        The :mod:`slung_ctrl.references` reference; ``mode`` is its ``mode``.
+    limits : ActuatorLimits or None
+    split : str
+        Tier-3 split of the controller.
+    x0 : (B, 8) ndarray
+        Initial states.
+    h : float
+        RK4 step [s]; ``n_steps`` steps, ``n_stages = 2 n_steps + 1`` half-step stages from ``t0``.
+    restitution : float
+        Coefficient of the re-taut impact.
+    fused, compiled : bool
+        The fused load-position kernel; the compiled (numba) kernel ``nb``.
+    bounds : dict
+        Divergence bounds.
+    rec_steps : ndarray of int
+        Recorded steps.
+    ctrl_batched, gains_batched, plant_batched : bool
+        Which inputs carry a batch axis.
+    timing : ControllerTiming or None
+        The sampled controller (``sample_steps`` per sample, ``delay_steps`` of latency).
+    check_every, block_stages : int
+        Steps between divergence checks; stages of nominal computed per block.
+    ff_list, ff_all : callable, Feedforward or None
+        The nominal shared by the batch (controller not batched): per stage, and all stages.
+    consts, ctable : list, ndarray or None
+        Fused kernel: per-stage constants, and their table for the compiled kernel.
+    """
+
+    plant: Vehicle
+    ctrl: Vehicle
+    gains: Gains
+    reference: Any
+    limits: Any
+    split: str
+    x0: np.ndarray
+    h: float
+    n_steps: int
+    n_stages: int
+    t0: float
+    restitution: float
+    mode: str
+    fused: bool
+    compiled: bool
+    nb: Any
+    bounds: dict
+    rec_steps: np.ndarray
+    ctrl_batched: bool
+    gains_batched: bool
+    plant_batched: bool
+    timing: Any
+    sample_steps: int
+    delay_steps: int
+    check_every: int
+    block_stages: int
+    ff_list: Any = None
+    ff_all: Any = None
+    consts: list | None = None
+    ctable: np.ndarray | None = None
 
 
 class _Chunk:
@@ -1084,13 +1148,7 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     # a set `timing` runs the numpy path (the held input lives only in _HeldInput; see above)
     fused = mode == "load_position" and timing is None
     n_stages = 2 * n_steps + 1
-    S = _Setup(plant=plant, ctrl=ctrl, gains=gains, reference=reference, limits=limits, split=split,
-               x0=x0a, h=h, n_steps=n_steps, n_stages=n_stages, t0=t0, restitution=e, mode=mode,
-               fused=fused, compiled=compiled, nb=nb, bounds=bounds, rec_steps=rec_steps, ctrl_batched=ctrl_batched,
-               gains_batched=gains_batched, plant_batched=plant_batched, timing=timing,
-               sample_steps=sample_steps, delay_steps=delay_steps,
-               check_every=max(1, min(every, 20)),
-               block_stages=max(2, int(2e6 // max(1, min(B, chunk_size)))))
+    shared: dict = {}            # the nominal shared by the batch and the fused stage constants
     if not ctrl_batched:
         times = t0 + 0.5 * h * np.arange(n_stages)
         ff_all = _cascade.nominal(reference, times, ctrl)      # shared by the batch
@@ -1104,16 +1162,22 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
                 r = _c[j] = _ff.take(j)
             return r
 
-        S.ff_list = ff_list
-        S.ff_all = ff_all
+        shared.update(ff_list=ff_list, ff_all=ff_all)
         if fused and not gains_batched:
             cd = {k: np.broadcast_to(v, (n_stages,)) for k, v in
                   _kernel.stage_constants(ff_all, gains, ctrl, split).items()}
             cS = np.ascontiguousarray(np.stack([cd["cS0"], cd["cS1"]], axis=1)[:, :, None])   # (stages, 2, 1)
             cA = np.ascontiguousarray(np.stack([cd["cA0"], cd["cA1"]], axis=1)[:, :, None])
-            S.consts = list(zip(cS, cA, cd["cv"].tolist(), cd["cvd"].tolist(), cd["cM"].tolist()))
+            shared["consts"] = list(zip(cS, cA, cd["cv"].tolist(), cd["cvd"].tolist(), cd["cM"].tolist()))
             if compiled:
-                S.ctable = np.ascontiguousarray(np.stack([cd[k] for k in _CT_KEYS], axis=1)[:, :, None])
+                shared["ctable"] = np.ascontiguousarray(np.stack([cd[k] for k in _CT_KEYS], axis=1)[:, :, None])
+    S = _Setup(plant=plant, ctrl=ctrl, gains=gains, reference=reference, limits=limits, split=split,
+               x0=x0a, h=h, n_steps=n_steps, n_stages=n_stages, t0=t0, restitution=e, mode=mode,
+               fused=fused, compiled=compiled, nb=nb, bounds=bounds, rec_steps=rec_steps, ctrl_batched=ctrl_batched,
+               gains_batched=gains_batched, plant_batched=plant_batched, timing=timing,
+               sample_steps=sample_steps, delay_steps=delay_steps,
+               check_every=max(1, min(every, 20)),
+               block_stages=max(2, int(2e6 // max(1, min(B, chunk_size)))), **shared)
 
     out = {
         "x": np.empty((B, T, _model.N_X)),
