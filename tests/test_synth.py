@@ -403,6 +403,6 @@ def test_actuator_margins_come_from_the_spec():
     V = region_vertices(req.region)
     for split in ("paper", "mass_weighted"):
         m = search.linear_margins(_hover_loop(g, split, thrust_max=6.0, moment_max=0.5), req, inner_bandwidth_max=100.0)
-        f = np.asarray(hover_quantities([V[:, i] for i in range(8)], HUMMINGBIRD, g, NUMPY_OPS, split)["f"])
+        f = np.asarray(hover_quantities([V[:, i] for i in range(8)], HUMMINGBIRD, g, NUMPY_OPS, split).f)
         assert m["synth.thrust_max"] == pytest.approx((6.0 - f.max()) / 6.0, rel=1e-12)
         assert "synth.moment_max" in m and "synth.thrust_min" not in m
