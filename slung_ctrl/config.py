@@ -79,7 +79,8 @@ from .params import ControllerTiming, DiskMarginRequirement, Gains, MassError, P
 
 __all__ = ["VerifyConfig", "ReferenceSpec", "SimulationSettings", "load", "loads", "read_text", "max_bytes_default",
            "CERTIFICATE_KEYS", "MAX_BYTES", "MAX_BYTES_ENV", "MAX_NODES", "MAX_DEPTH", "MAX_INT_DIGITS",
-           "MAX_SAMPLES", "MAX_STEPS"]
+           "MAX_SAMPLES", "MAX_STEPS", "SourceDoc", "format_value", "parse_mapping", "parse_number", "parse_vector",
+           "parse_int"]
 
 CERTIFICATE_KEYS = ("alpha", "alpha_min", "beta", "C", "d1", "d2", "d3", "c1", "c2", "c_Q")
 _REFERENCE_KEYS = {
@@ -469,7 +470,24 @@ def _short(key: str) -> str:
 
 
 def parse_mapping(doc: SourceDoc, value: object, path: str, allowed: dict[str, bool]) -> dict:
-    """Check a mapping: only ``allowed`` keys (name -> required)."""
+    """Check a mapping: only ``allowed`` keys (name -> required).
+
+    Parameters
+    ----------
+    doc : SourceDoc
+        The parsed file (its lines name the key in the error).
+    value : object
+        The parsed value at ``path`` (None reads as an empty mapping).
+    path : str
+        Dotted key path, e.g. ``"synthesis.budget"`` ("" for the top level).
+    allowed : dict of str to bool
+        The allowed keys, each True when it is required.
+
+    Returns
+    -------
+    dict
+        ``value``; a ConfigError naming file, line and key otherwise.
+    """
     if value is None:
         value = {}
     if not isinstance(value, dict):
@@ -494,7 +512,8 @@ def parse_mapping(doc: SourceDoc, value: object, path: str, allowed: dict[str, b
 
 
 def parse_number(doc: SourceDoc, value: object, path: str, *, positive: bool = False, nonneg: bool = False) -> float:
-    """A finite number at ``path`` (> 0 with ``positive``, >= 0 with ``nonneg``); else an error naming the line."""
+    """A finite number at ``path`` (not a bool) as float, > 0 with ``positive``, >= 0 with ``nonneg``;
+    else a ConfigError naming file, line and key (``doc``, ``path`` as in :func:`parse_mapping`)."""
     bad = isinstance(value, bool) or not isinstance(value, (int, float))
     if not bad:
         try:
@@ -513,7 +532,7 @@ def parse_number(doc: SourceDoc, value: object, path: str, *, positive: bool = F
 
 
 def parse_vector(doc: SourceDoc, value: object, path: str, n: int) -> tuple:
-    """A list of ``n`` finite numbers at ``path``, as a tuple of floats."""
+    """A list of ``n`` finite numbers at ``path`` as a tuple of floats (see :func:`parse_number`)."""
     if not isinstance(value, (list, tuple)) or len(value) != n:
         raise doc.error(path, f"{path} must be a list of {n} numbers, got {format_value(value)}.")
     return tuple(parse_number(doc, v, path) for v in value)
@@ -551,7 +570,7 @@ def _uncertain(doc: SourceDoc, value: object, path: str):
 
 
 def parse_int(doc: SourceDoc, value: object, path: str, minimum: int) -> int:
-    """An integer >= ``minimum`` at ``path`` (booleans rejected)."""
+    """An integer >= ``minimum`` at ``path`` (not a bool); else a ConfigError naming file, line and key."""
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise doc.error(path, f"{path} must be an integer >= {minimum}, got {format_value(value)}.")
     return value

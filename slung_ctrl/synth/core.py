@@ -20,7 +20,8 @@ from typing import Callable
 import numpy as np
 
 from ..params import Gains
-from .search import FLOORS, Problem, SearchResult, gains_to_vector, optimise
+from .search import FLOORS, Problem, SearchResult, optimise
+from .vector import gains_to_vector
 from .settings import SynthesisSettings
 
 __all__ = ["SynthesisResult", "synthesise", "report_margins", "smallest_margin", "keep_start", "GATES"]
@@ -48,7 +49,7 @@ def report_margins(report) -> dict:
     dict of str to float
         Check id -> normalised margin.
     """
-    req = report.settings.get("requirements", {}) if isinstance(report.settings, dict) else {}
+    req = report.settings.requirements if report.settings is not None else {}
     rate = max(float(req.get("decay_rate", 0.05)), FLOORS["rate"])
     out = {}
     for c in report.checks:
@@ -221,5 +222,5 @@ def synthesise(config, settings: SynthesisSettings, *, quick: bool = False, veri
     kept = keep_start(before, after) and not same and settings.contains(config.gains)
     if kept:
         gains, after = config.gains, before
-    consts = dict(after.settings.get("constants", {})) if isinstance(after.settings, dict) else {}
+    consts = dict(after.settings.constants) if after.settings is not None else {}
     return SynthesisResult(config, gains, settings, res, before, after, kept, consts, quick)

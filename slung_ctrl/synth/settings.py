@@ -42,13 +42,11 @@ import yaml
 from .. import config as _config
 from ..errors import ConfigError
 from ..params import Gains
+from .vector import GAIN_NAMES, gains_to_vector
 
-__all__ = ["GAIN_NAMES", "WEIGHT_KEYS", "OBJECTIVES", "TrackingSpec", "SynthesisSettings", "default_bounds",
+__all__ = ["WEIGHT_KEYS", "OBJECTIVES", "TrackingSpec", "SynthesisSettings", "default_bounds",
            "load", "loads", "strip_section"]
 
-#: The six searched gains, in the order of every gain vector of this package.
-GAIN_NAMES = ("quad_attitude.kp", "quad_attitude.kd", "load_attitude.kp", "load_attitude.kd",
-              "load_position.kp", "load_position.kd")
 #: Groups of normalised margins that a weight can scale (see slung_ctrl.synth.search).
 WEIGHT_KEYS = ("phase_margin", "gain_margin", "separation", "stability", "region", "bandwidth", "actuator")
 OBJECTIVES = ("margins", "tracking")
@@ -223,20 +221,7 @@ class SynthesisSettings:
         return b[:, 0], b[:, 1]
 
     def contains(self, gains: Gains) -> bool:
-        """Whether every gain lies in its bounds (the start must, for 'never worse than the start').
-
-        Parameters
-        ----------
-        gains : Gains
-            Scalar gains.
-
-        Returns
-        -------
-        bool
-            Every gain within its bounds (relative slack 1e-12).
-        """
-        from .search import gains_to_vector
-
+        """Whether every gain lies in its bounds (the start must, for 'never worse than the start')."""
         k = gains_to_vector(gains, log=False)
         lo, hi = np.array(self.bounds).T
         return bool(np.all(k >= lo * (1 - 1e-12)) and np.all(k <= hi * (1 + 1e-12)))

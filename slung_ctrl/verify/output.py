@@ -1,4 +1,4 @@
-"""Writers of ``slung-verify``: terminal table, JSON, JUnit XML, atomic files, progress bar.
+"""Writers of ``slung-verify``: terminal table, JSON, JUnit XML, progress bar.
 
 Everything here reads :class:`~slung_ctrl.verify.results.VerifyReport` records (and the
 :class:`InputError` records of inputs that could not be verified) and nothing else, so the
@@ -26,22 +26,20 @@ import math
 import os
 import re
 import shutil
-import stat
-import tempfile
 import textwrap
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from pathlib import Path
-from typing import IO, Any, Callable, Iterable, Mapping, Sequence
+from typing import IO, Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from ..io import atomic_write
 from .results import SCHEMA_VERSION, VerifyReport, jsonable
 
 __all__ = [
     "JSON_DIGITS", "WIDTH", "EXIT_SEVERITY", "VERDICT_OF_EXIT", "InputError", "worst_exit", "unique_names", "fmt_num",
     "format_report", "format_timings", "format_overall", "check_sections", "is_printed_condition", "fmt_headroom", "stable", "json_document", "dumps_json",
-    "write_json", "junit_tree", "write_junit", "atomic_write", "ProgressBar", "progress_wanted",
+    "write_json", "junit_tree", "write_junit", "ProgressBar", "progress_wanted",
 ]
 
 JSON_DIGITS = 12   # significant digits of every float in the JSON output
@@ -333,28 +331,26 @@ def format_summary(report: VerifyReport, *, width: int = WIDTH) -> list[str]:
     out = [f"verdict: {report.verdict.upper()} (exit {report.exit_code}): {n['fail']} required fail, "
            f"{n['inconclusive']} inconclusive, {n['pass']} pass of {len(req)} required "
            f"({len(report.checks) - len(req)} not required)"]
-    reg = dict(report.region)
-    if reg:
-        if reg.get("certified"):
-            box = ", ".join(f"{k} +-{fmt_num(v)} {_REGION_UNITS.get(k, '')}".rstrip()
-                            for k, v in dict(reg.get("box") or {}).items())
+    reg = report.region
+    if reg is not None:
+        if reg.certified:
+            box = ", ".join(f"{k} +-{fmt_num(v)} {_REGION_UNITS.get(k, '')}".rstrip() for k, v in reg.box.items())
             s = f"region: certified box {box}"
-            if "region_factor" in reg:
-                s += f" ({fmt_num(reg['region_factor'])} x required"
-                s += ", contains it)" if reg.get("contains_required") else ", does NOT contain it)"
-            if reg.get("rate") is not None:
-                s += f"; rate {fmt_num(reg['rate'])} 1/s"
-            if reg.get("sampled_controller"):
-                s += f"; {reg['sampled_controller']} (the controller is sampled: inconclusive)"
-            if reg.get("method") == "shell":
-                s += f"; shell certificate, level {fmt_num(reg.get('level'))}, re-checked"
+            s += f" ({fmt_num(reg.region_factor)} x required"
+            s += ", contains it)" if reg.contains_required else ", does NOT contain it)"
+            if reg.rate is not None:
+                s += f"; rate {fmt_num(reg.rate)} 1/s"
+            if reg.sampled_controller:
+                s += f"; {reg.sampled_controller} (the controller is sampled: inconclusive)"
+            if reg.method == "shell":
+                s += f"; shell certificate, level {fmt_num(reg.level)}, re-checked"
         else:
-            s = f"region: not certified (status {reg.get('status', 'unknown')})"
-            if reg.get("required"):
+            s = f"region: not certified (status {reg.status})"
+            if reg.required:
                 s += "; required box " + ", ".join(f"{k} +-{fmt_num(v)} {_REGION_UNITS.get(k, '')}".rstrip()
-                                                  for k, v in dict(reg["required"]).items())
+                                                  for k, v in reg.required.items())
         out.append(s)
-    inside = dict(dict(report.monte_carlo).get("inside") or {})
+    inside = dict(report.monte_carlo.inside) if report.monte_carlo is not None else {}
     if inside:
         samples = inside.get("samples", 0)
         if samples:
@@ -610,82 +606,6 @@ def write_junit(path: str | os.PathLike, outcomes: Sequence[VerifyReport | Input
         f.write(b"\n")
 
     atomic_write(path, write, binary=True)
-
-
-# --------------------------------------------------------------------------- files
-
-def umask_mode(base: int) -> int:
-    """``base`` (e.g. 0o666 for a file, 0o777 for a folder) less the process umask, as ``open`` gives.
-
-    Parameters
-    ----------
-    base : int
-        Permission bits before the umask.
-
-    Returns
-    -------
-    int
-        The permission bits.
-    """
-    umask = os.umask(0)
-    os.umask(umask)
-    return base & ~umask
-
-
-def fsync_dir(folder: Path) -> None:
-    """Make a rename or creation in ``folder`` durable (POSIX; a no-op where not possible).
-
-    Parameters
-    ----------
-    folder : Path
-        The folder.
-    """
-    with contextlib.suppress(OSError, AttributeError):
-        fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-def _new_file_mode(path: Path) -> int:
-    """The mode an ordinary ``open(path, "w")`` would give: keep an existing file's, else 0666 & ~umask."""
-    with contextlib.suppress(OSError):
-        return stat.S_IMODE(path.stat().st_mode)
-    return umask_mode(0o666)
-
-
-def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], *, binary: bool = False) -> None:
-    """Write a file so that readers see either the old file or the complete new one.
-
-    ``write(f)`` fills a temporary file in the same folder; it is flushed, fsynced and moved
-    over ``path`` with :func:`os.replace`. If ``write`` (or anything else) raises, the
-    temporary file is removed and ``path`` is left as it was.
-
-    Parameters
-    ----------
-    path : str or PathLike
-        Destination file.
-    write : callable
-        ``write(f)`` writes the content to the open temporary file ``f``.
-    binary : bool
-        Open the temporary file in binary mode (default: UTF-8 text with LF newlines).
-    """
-    path = Path(path)
-    folder = path.parent
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with (os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline="\n")) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, _new_file_mode(path))
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    fsync_dir(folder)                     # make the rename itself durable
 
 
 # --------------------------------------------------------------------------- progress
