@@ -78,18 +78,21 @@ def build_closed_loop(cfg: VerifyConfig):
                    timing=cfg.timing, plant=cfg.plant)
 
 
-def certify(loop, region, rate: float, *, ref=None, **settings):
+def certify(loop, region, rate: float, *, ref=None, over_range: bool = False, **settings):
     """:func:`.roa.certify_hover` of the spec ``loop``: its vehicle, gains, split and limits.
 
     ``ref`` is the :class:`.closed_loop.Nominal` to cover (hover by default); ``settings`` are
-    the search's keywords (:func:`roa_settings`).
+    the search's keywords (:func:`roa_settings`); ``over_range``: the certificate over the box
+    of plants ``loop.plant`` (interval plant parameters, each plant about its own equilibrium,
+    re-checked at every vertex plant), else for the nominal plant ``loop.vehicle``.
     """
     from . import roa
     from .closed_loop import HOVER
 
     return roa.certify_hover(loop.vehicle, loop.gains, region, rate, thrust_max=loop.thrust_max,
                              thrust_min=loop.thrust_min, moment_max=loop.moment_max, split=loop.split,
-                             ref=HOVER if ref is None else ref, **settings)
+                             ref=HOVER if ref is None else ref, plant=loop.plant if over_range else None,
+                             **settings)
 
 
 def _check(id, status, value, threshold, margin, unit="", detail="", required=True) -> CheckResult:
@@ -410,6 +413,17 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = 
     # a moving reference: one certificate for every time, with the nominal quantities as
     # intervals enclosing the whole reference over the horizon
     ref = HOVER if cfg.reference.kind == "hover" else Nominal.enclosing(flag, REFERENCE_DT)
+    ranged = None
+    if loop.plant is not None:  # the certificate over the box of plants (interval plant parameters)
+        ranged = certify(loop, req.region, req.decay_rate, ref=ref, over_range=True, **roa_settings(quick))
+        if ranged.certified:
+            checks, region = roa_checks_from(ranged, req)
+            region["over_range"] = dict(ranged.over_range)
+            region["centre"] = ranged.centre.tolist()
+            if loop.timing is not None:
+                checks = [_sampled_inconclusive(c, loop.timing) for c in checks]
+                region["sampled_controller"] = "the certificate covers the continuous-time loop only"
+            return ranged, checks, region
     cert = certify(loop, req.region, req.decay_rate, ref=ref, **roa_settings(quick))
     attempt = None
     if not quick and shell_applies(cfg, loop, cert):
@@ -422,7 +436,8 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = 
         checks = [_sampled_inconclusive(c, loop.timing) for c in checks]
         region["sampled_controller"] = "the certificate covers the continuous-time loop only"
     if loop.plant is not None:
-        checks = _not_over_range(checks, loop)
+        checks = _not_over_range(checks, loop, ranged)
+        region["over_range"] = {"status": ranged.status, "detail": ranged.detail, **dict(ranged.over_range)}
     return cert, checks, region
 
 
@@ -435,20 +450,26 @@ def _sampled_inconclusive(c: CheckResult, timing) -> CheckResult:
         f"sampled at {timing.rate_hz:g} Hz with {1e3 * timing.delay_s:.4g} ms latency (no inter-sample bound proved)"))
 
 
-def _not_over_range(checks: list, loop) -> list:
-    """With a box of plants the certificate covers the nominal plant only (its LDI has no
-    interval plant parameters yet): no region row may pass on it. A pass becomes inconclusive;
-    a fail stays a fail when the nominal plant is in the box (one plant of the box fails)."""
+def nominal_in_box(loop) -> bool:
+    """Whether the controller's nominal plant (k_f = 1) is one of the plants of ``loop.plant``."""
     from ..params import PlantRange
 
     nom = PlantRange.exact(loop.vehicle)
-    inside = bool(np.all((loop.plant.lo <= nom.lo) & (nom.hi <= loop.plant.hi)))
+    return bool(np.all((loop.plant.lo <= nom.lo) & (nom.hi <= loop.plant.hi)))
+
+
+def _not_over_range(checks: list, loop, ranged) -> list:
+    """With a box of plants whose certificate over the range (``ranged``, interval plant
+    parameters) did not hold, the nominal plant's certificate says nothing of the other plants:
+    no region row may pass on it. A pass becomes inconclusive; a fail stays a fail when the
+    nominal plant is in the box (one plant of the box fails)."""
+    inside = nominal_in_box(loop)
     out = []
     for c in checks:
         if c.status == "pass" or (c.status == "fail" and not inside):
             c = dataclasses.replace(c, status="inconclusive", detail=c.detail + "; certified for the nominal plant "
-                                    "only, not over vehicle ranges (the region certificate has no interval plant "
-                                    "parameters): inconclusive")
+                                    f"only: the certificate over the box of plants is {ranged.status} "
+                                    f"({ranged.detail}): inconclusive")
         out.append(c)
     return out
 
@@ -694,6 +715,13 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
     if not cert.certified:
         return [_check("mc.inside", "info", 0.0, 0.0, float("nan"), "",
                        "not run: there is no certified set to sample", required=False)], {"inside": {"samples": 0, "failures": 0}}
+    ranged = bool(getattr(cert, "over_range", None))
+    if ranged and not nominal_in_box(loop):
+        checks = [_check("mc.inside", "info", 0.0, 0.0, float("nan"), "",
+                         "not run: the certificate is over the box of plants, which does not hold the nominal plant "
+                         "(mc.range samples the box)", required=False)]
+        out = {"inside": {"samples": 0, "failures": 0}}
+        return _mc_range(cfg, cert, loop, n, horizon, seed, checks, out, quick)
     inside = montecarlo.inside_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT)
     if progress:
         progress("monte_carlo", 0.6)
@@ -707,16 +735,28 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
         detail += f"; SOUNDNESS ALARM: first failing initial error {inside['failed_initial_errors'][0]}"
     checks = [_check("mc.inside", "pass" if fails == 0 else "fail", float(fails), 0.0, -float(fails), "runs", detail)]
     out = {"inside": inside}
+    return _mc_range(cfg, cert, loop, n, horizon, seed, checks, out, quick)
+
+
+def _mc_range(cfg, cert, loop, n, horizon, seed, checks, out, quick):
+    """``mc.range`` (a box of plants) and, in full mode, the probes beyond the set."""
+    from . import montecarlo
+
     if loop.plant is not None:
-        rr = montecarlo.inside_range_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT,
-                                           hover=cfg.reference.kind == "hover")
+        hover = cfg.reference.kind == "hover"
+        rr = montecarlo.inside_range_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT, hover=hover)
         f = rr["failures"]
+        ranged = bool(getattr(cert, "over_range", None))
+        what = ("the certified set over the box" if ranged else "the nominal certified set")
+        rate = (f", and keep |x - x*_p|_P^2 <= its start x exp(-2 x {cert.rate:g} t) about its own plant's "
+                "equilibrium x*_p (the certificate's claim)" if ranged and hover else "")
         checks.append(_check("mc.range", "pass" if f == 0 else "fail", float(f), 0.0, -float(f), "runs",
-                             f"{n} runs from the nominal certified set, each with plant parameters drawn uniformly "
+                             f"{n} runs from {what}, each with plant parameters drawn uniformly "
                              f"from the box, {horizon:g} s under the nominal controller: each must stay taut, not "
-                             "diverge and (at hover) end closer to its plant's offset equilibrium than it started" + (f"; first failure {rr['failed'][0]}" if f else "")))
+                             "diverge and (at hover) end closer to its plant's offset equilibrium than it started"
+                             + rate + (f"; first failure {rr['failed'][0]}" if f else "")))
         out["range"] = rr
-    if not quick:
+    if not quick and out["inside"].get("samples", 0):
         out.update(montecarlo.probe_beyond(cert, loop, horizon=min(horizon, PROBE_HORIZON),
                                            seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES))
     return checks, out
@@ -768,7 +808,7 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     certificates = dict(cond["certificates"])
     certificates["roa"] = {k: v for k, v in region.items() if k in ("status", "certified", "P", "rate", "level", "detail",
                                                                    "solver", "solver_status", "recheck", "method",
-                                                                   "inner_level")}
+                                                                   "inner_level", "centre", "over_range")}
     if getattr(cert, "method", "ldi") == "shell":   # the proof itself (what --certificate re-checks)
         # as JSON text: the report's numbers are written to 12 digits, which would break the proof
         # (its root box, levels and T must be exact); this object is a valid --certificate file

@@ -27,7 +27,8 @@ import numpy as np
 from ..control.cascade import check_split
 from ..params import Gains, Vehicle
 
-__all__ = ["NUMPY_OPS", "Nominal", "HOVER", "hover_closed_loop", "hover_closed_loop_array", "hover_quantities"]
+__all__ = ["NUMPY_OPS", "Nominal", "HOVER", "PlantParams", "hover_closed_loop", "hover_closed_loop_array",
+           "hover_quantities"]
 
 # asin_sat(v, v0) = asin(sat(v)): the controller saturates the asin argument of (29) to [-1, 1];
 # v0 (the argument on the nominal) matters only to the interval form (a sector about v0).
@@ -95,13 +96,66 @@ class Nominal:
 HOVER = Nominal()
 
 
+@dataclass(frozen=True, slots=True)
+class PlantParams:
+    """The true plant's parameters as the closed loop uses them, when they differ from the
+    controller's model (``vehicle``): each a float (one plant) or an interval enclosing a box of
+    plants (:mod:`.interval`), so that one enclosure covers every plant of the box.
+
+    They enter in the combinations below, each computed once with outward rounding so that the
+    box's enclosure has no dependency overestimation (each parameter occurs once per field):
+
+    thrust_gain : k_f (the plant receives k_f f)
+    load_share : m_L' / (m_Q' + m_L')
+    inv_mass : 1 / (m_Q' + m_L')
+    mql : m_Q' l'
+    inv_mql : 1 / (m_Q' l')
+    inertia_ratio : J_Q / J_Q' (controller's over the plant's)
+    inertia_vertices : the two point enclosures J_Q / J_Q'_lo and J_Q / J_Q'_hi when J_Q' is
+        uncertain, else empty. The Jacobian is linear in J_Q / J_Q' (it scales row 7 only), so
+        an LDI may take these two vertices instead of the interval (a polytope, not a box: a
+        gain error of the whole attitude row is not an arbitrary entrywise perturbation).
+    """
+
+    thrust_gain: object
+    load_share: object
+    inv_mass: object
+    mql: object
+    inv_mql: object
+    inertia_ratio: object
+    inertia_vertices: tuple = ()
+
+    @staticmethod
+    def of_box(lo, hi, controller: Vehicle) -> "PlantParams":
+        """Intervals over the box [lo, hi] ((5,) each, order
+        :data:`slung_ctrl.params.PLANT_PARAMETERS`); a point when lo == hi (still intervals,
+        outward rounded)."""
+        from . import interval as iv
+
+        mq, ml, l, J, kf = (iv.Interval(float(a), float(b)) for a, b in zip(lo, hi))
+        m = mq + ml
+        mql = mq * l
+        Jc = iv.Interval(float(controller.planar_inertia))
+        verts = () if not float(lo[3]) < float(hi[3]) else \
+            (Jc / iv.Interval(float(lo[3])), Jc / iv.Interval(float(hi[3])))
+        return PlantParams(thrust_gain=kf, load_share=(1.0 + mq / ml).reciprocal(), inv_mass=m.reciprocal(),
+                           mql=mql, inv_mql=mql.reciprocal(), inertia_ratio=Jc / J, inertia_vertices=verts)
+
+    @staticmethod
+    def of_point(p, controller: Vehicle) -> "PlantParams":
+        """Floats for one plant ``p`` ((5,), order PLANT_PARAMETERS): the numpy closed loop."""
+        mq, ml, l, J, kf = (float(x) for x in p)
+        return PlantParams(thrust_gain=kf, load_share=ml / (mq + ml), inv_mass=1.0 / (mq + ml), mql=mq * l,
+                           inv_mql=1.0 / (mq * l), inertia_ratio=float(controller.planar_inertia) / J)
+
+
 def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops, split: str,
-                     ref: Nominal = HOVER) -> dict:
+                     ref: Nominal = HOVER, plant: PlantParams | None = None) -> dict:
     """Controller internals along the error state ``e`` (a sequence of 8 components) about the
     nominal ``ref`` (hover by default).
 
-    Returns A_1, A_2, f, v (the asin argument), w = asin(sat(v)), d = phi_Q - phi_L, cos d and
-    the tension T.
+    Returns A_1, A_2, f (the commanded thrust), v (the asin argument), w = asin(sat(v)),
+    d = phi_Q - phi_L, cos d and the tension T (of ``plant`` when given, else of ``vehicle``).
     """
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     m = mq + ml
@@ -125,24 +179,41 @@ def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops, split: str,
     w = ops.asin_sat(v, 0.0 if ref.is_hover else ops.sin(ref.phq - ref.phl))
     d = phq - phl
     cd = ops.cos(d)
-    T = (ml / m) * (f * cd + (mq * l) * dphl * dphl)
+    if plant is None:
+        T = (ml / m) * (f * cd + (mq * l) * dphl * dphl)
+    else:
+        T = plant.load_share * (plant.thrust_gain * f * cd + plant.mql * dphl * dphl)
     return {"A1": A1, "A2": A2, "f": f, "v": v, "w": w, "tension": T, "cos_d": cd, "d": d,
             "phl": phl, "phq": phq, "dphl": dphl}
 
 
 def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
-                      ref: Nominal = HOVER) -> list:
+                      ref: Nominal = HOVER, plant: PlantParams | None = None) -> list:
     """Time derivative of the error state e = x - x^d(t), a list of 8 components (same type as
-    ``e``): the closed loop minus the nominal's own derivative (zero at e = 0)."""
+    ``e``): the closed loop minus the nominal's own derivative (zero at e = 0).
+
+    ``plant``: the true plant when it differs from the controller's model ``vehicle`` (which
+    the cascade keeps); then the applied thrust is k_f f, (18)-(20) use the plant's masses,
+    length and inertia (M = J_Q u from the controller's J_Q, so phiddot_Q = (J_Q / J_Q') u) and
+    the error dynamics need not vanish at e = 0 (the equilibrium moves: :mod:`.robust`)."""
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     m = mq + ml
     kpQ, kdQ = gains.quad_attitude
     ex, ez, el, eq, vx, vz, del_, deq = e
-    q = hover_quantities(e, vehicle, gains, ops, split, ref)
+    q = hover_quantities(e, vehicle, gains, ops, split, ref, plant)
     f, w, d, phl, phq, dphl = q["f"], q["w"], q["d"], q["phl"], q["phq"], q["dphl"]
-    a_p = -(f * q["cos_d"] + (mq * l) * dphl * dphl) / m
     ddphq = -kpQ * (phq - (phl + w)) - kdQ * deq
-    rows = [vx, vz, del_, deq, a_p * ops.sin(phl), -a_p * ops.cos(phl) - g, f * ops.sin(d) / (mq * l), ddphq]
+    if plant is None:
+        a_p = -(f * q["cos_d"] + (mq * l) * dphl * dphl) / m
+        rows = [vx, vz, del_, deq, a_p * ops.sin(phl), -a_p * ops.cos(phl) - g, f * ops.sin(d) / (mq * l), ddphq]
+    else:
+        fp = plant.thrust_gain * f
+        a_p = -(fp * q["cos_d"] + plant.mql * dphl * dphl) * plant.inv_mass
+        r = plant.inertia_ratio
+        # M / J_Q' - phiddot_Q^d = r (ddphq + phiddot_Q^d) - phiddot_Q^d
+        row7 = r * ddphq if ref.is_hover else r * ddphq + (r - 1.0) * ref.ddphq
+        rows = [vx, vz, del_, deq, a_p * ops.sin(phl), -a_p * ops.cos(phl) - g, fp * ops.sin(d) * plant.inv_mql,
+                row7]
     if not ref.is_hover:
         # minus the nominal accelerations; (25) feeds phiddot_Q^d forward, so row 7 has none left
         rows[4] = rows[4] - ref.a_l[0]
@@ -152,8 +223,8 @@ def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
 
 
 def hover_closed_loop_array(E: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
-                            ref: Nominal = HOVER) -> np.ndarray:
-    """Vectorised numpy form: E (..., 8) -> Edot (..., 8)."""
+                            ref: Nominal = HOVER, plant: PlantParams | None = None) -> np.ndarray:
+    """Vectorised numpy form: E (..., 8) -> Edot (..., 8) (``plant``: floats, one plant)."""
     E = np.asarray(E, float)
-    out = hover_closed_loop([E[..., i] for i in range(8)], vehicle, gains, NUMPY_OPS, split, ref)
+    out = hover_closed_loop([E[..., i] for i in range(8)], vehicle, gains, NUMPY_OPS, split, ref, plant)
     return np.stack(np.broadcast_arrays(*out), axis=-1)

@@ -55,7 +55,7 @@ def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, se
     rng = np.random.default_rng(seed)
     n_b = samples // 2
     E0 = np.concatenate([sample_ellipsoid(cert.P, samples - n_b, rng),
-                         sample_ellipsoid(cert.P, n_b, rng, boundary=True)])
+                         sample_ellipsoid(cert.P, n_b, rng, boundary=True)]) + _centre(cert)[None, :]
     res = _simulate(loop, E0, horizon, dt, record_dt)
     E = res.x - (res.x_ref if res.x_ref.ndim == 3 else res.x_ref[None])
     E[..., 2] = np.angle(np.exp(1j * E[..., 2]))  # load angle error modulo 2 pi
@@ -77,6 +77,14 @@ def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, se
                           "diverged": int(res.diverged.sum())},
     }
     return out
+
+
+def _centre(cert) -> np.ndarray:
+    """The centre of the certified set (a certificate over a box of plants), else 0. Inside
+    the set of such a certificate the nominal plant (when in the box) converges to e = 0, its
+    own equilibrium, at the certified rate: the V-decay test about 0 applies to it."""
+    c = getattr(cert, "centre", None)
+    return np.zeros(8) if c is None else np.asarray(c, float)
 
 
 def plant_batch(plant_range, points: np.ndarray, nominal):
@@ -103,7 +111,7 @@ def inside_range_check(cert: RoaCertificate, loop, *, samples: int, horizon: flo
     rng = np.random.default_rng(seed + 7)
     n_b = samples // 2
     E0 = np.concatenate([sample_ellipsoid(cert.P, samples - n_b, rng),
-                         sample_ellipsoid(cert.P, n_b, rng, boundary=True)])
+                         sample_ellipsoid(cert.P, n_b, rng, boundary=True)]) + _centre(cert)[None, :]
     pr = loop.plant
     lo, hi = pr.lo, pr.hi
     pts = lo + (hi - lo) * rng.random((samples, lo.size))
@@ -114,6 +122,8 @@ def inside_range_check(cert: RoaCertificate, loop, *, samples: int, horizon: flo
     taut = ~res.slack_history.any(axis=1)
     ok = taut & ~res.diverged
     settled = np.ones(samples, bool)
+    rate_ok = np.ones(samples, bool)
+    over_range = bool(getattr(cert, "over_range", None))
     if hover:
         kp = float(loop.gains.load_position[0])
         X_eq = np.broadcast_to(x_ref0, (samples, 8)).copy()
@@ -122,13 +132,23 @@ def inside_range_check(cert: RoaCertificate, loop, *, samples: int, horizon: flo
         d1 = np.abs(res.x_final - X_eq).max(axis=1)
         settled = d1 < d0
         ok &= settled
+        if over_range:
+            # the certificate over the box: |x - x*_p|_P decays at the certified rate about each
+            # plant's own equilibrium x*_p, along the whole recorded history
+            D = res.x - X_eq[:, None, :]
+            D[..., 2] = np.angle(np.exp(1j * D[..., 2]))
+            V = np.einsum("bti,ij,btj->bt", D, cert.P, D)
+            env = V[:, :1] * np.exp(-2.0 * cert.rate * (res.t - res.t[0]))[None, :]
+            rate_ok = np.all(V <= env * (1.0 + V_REL_TOL) + V_ABS_TOL, axis=1)
+            ok &= rate_ok
     bad = np.flatnonzero(~ok)
     from ..params import PLANT_PARAMETERS
 
     return {"samples": int(samples), "failures": int(bad.size), "horizon": float(horizon), "dt": float(res.dt),
             "seed": int(seed),
             "failure_kinds": {"slack": int((~taut).sum()), "diverged": int(res.diverged.sum()),
-                              "not_settled": int((~settled).sum())},
+                              "not_settled": int((~settled).sum()), "rate": int((~rate_ok).sum())},
+            "rate_about_own_equilibrium": bool(hover and over_range),
             "failed": [{"initial_error": dict(zip(STATE_NAMES, map(float, E0[i]))),
                         "parameters": dict(zip(PLANT_PARAMETERS, map(float, pts[i])))} for i in bad[:5]]}
 

@@ -37,10 +37,45 @@ Method (a quadratic V on a linear differential inclusion, every step rigorous):
 4. Re-check. The returned P and tau are re-checked with numpy, independently of the solver:
    eigenvalues of the LMI matrix, of P and of the box-containment matrices with a margin far
    above rounding error; only then is the certificate ``certified``.
+
+Over a box of plants (``plant``, a :class:`slung_ctrl.params.PlantRange`; the controller keeps
+its nominal model). The plant parameters m_Q', m_L', l', J_Q', k_f are interval variables of
+every enclosure above, exactly like the reference's nominal quantities (constants with zero
+gradient, :class:`.closed_loop.PlantParams`), so one enclosure holds for every plant of the box.
+A mismatched plant no longer has its equilibrium at e = 0 (:mod:`.robust`: the load settles
+off the reference), so the certificate is not "V(e) decays" but a contraction argument that
+holds for each plant about its own equilibrium, without knowing it:
+
+a. Centre and box. The set is S = {(e - c)^T P (e - c) <= 1} with a centre c (the hover
+   equilibrium of the box's middle plant, a guess; nothing below assumes it is exact) inside
+   the box B = c + [-b, b]; all enclosures are over B x (parameter box).
+b. Contraction. The LMI of step 3 on the interval hull of the Jacobian over B gives, for any
+   two states e1, e2 of B and any one plant p: F_p(e1) - F_p(e2) = A (e1 - e2) with A in the
+   hull (mean value theorem on the segment, which lies in the convex B), hence
+   d/dt |e1 - e2|_P^2 <= -2 lambda |e1 - e2|_P^2 while both stay in B. The asin of (29) enters
+   by the secant between two arbitrary points (not from 0), in [1, 1/sqrt(1 - v_max^2)]: the
+   box must keep |v| < 1 (no saturation) under a range.
+c. Invariance. d = F_p(c) is enclosed by intervals over the parameter box (rows 0-3 are
+   zero: c has zero rates). On the boundary of S, V-dot = 2 (e - c)^T P (d + A (e - c))
+   <= -2 lambda + 2 sqrt(d^T P d) < 0 when d^T P d < lambda^2 for every vertex of the d box (a
+   convex function of d is largest at a vertex): an LMI-linear constraint on P in the SDP.
+   So S is forward invariant for every plant of the box.
+d. Conclusion, for every plant p of the box: the time-h flow map is a contraction of S in the
+   P-norm (factor exp(-lambda h)), so by Banach's fixed point theorem the plant has exactly one
+   equilibrium e*(p) in S (at a hover reference; for a moving reference, one trajectory that
+   stays in S), and every trajectory from S converges to it: |e(t) - e*(p)|_P <= exp(-lambda t)
+   |e(0) - e*(p)|_P. The set S contains the equilibria of all plants of the box and
+   t x requirements.region about the reference (t from the shifted vertices, exactly).
+e. Vertex re-check (:func:`recheck_vertices`). Each vertex plant of the box is re-derived on its
+   own (point parameters): its Jacobian hull must lie inside the certificate's hull (so the
+   same LMI with the same P and tau covers it, re-checked by eigenvalues), its own d must meet
+   the invariance bound, and its own box assumptions must hold. The certificate over the range
+   is rejected (inconclusive) if any vertex fails.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import time
 import warnings
@@ -50,11 +85,12 @@ import numpy as np
 
 from ..params import Gains, Region, Vehicle
 from . import interval as iv
-from .closed_loop import HOVER, Nominal, hover_closed_loop, hover_quantities
+from .closed_loop import HOVER, Nominal, PlantParams, hover_closed_loop, hover_quantities
 from .linear import hover_state_matrix
 
 __all__ = ["RoaCertificate", "interval_jacobian", "box_assumptions", "certify_hover", "recheck",
-           "region_vertices", "STATE_NAMES"]
+           "region_vertices", "STATE_NAMES", "disturbance", "recheck_vertices", "shifted_region_factor", "plant_vertices",
+           "pair_theta"]
 
 STATE_NAMES = ("e_x", "e_z", "e_L", "e_Q", "edot_x", "edot_z", "edot_L", "edot_Q")
 UNCERTAIN_ROWS = (4, 5, 6, 7)       # rows 0-3 are the exact kinematics e' = edot
@@ -76,8 +112,11 @@ class EllipsoidSet:
         return np.sqrt(np.diag(np.linalg.inv(self.P)))
 
     def contains(self, E: np.ndarray) -> np.ndarray:
-        """Whether error states E (..., 8) lie in the certified set."""
+        """Whether error states E (..., 8) lie in the certified set (about its centre, if any)."""
         E = np.asarray(E, float)
+        c = getattr(self, "centre", None)
+        if c is not None:
+            E = E - c
         return np.einsum("...i,ij,...j->...", E, self.P, E) <= 1.0
 
 
@@ -90,6 +129,9 @@ class RoaCertificate(EllipsoidSet):
     rate: the certified exponential decay rate lambda of V (e decays like exp(-lambda t)).
     region_factor: t such that t x requirements.region lies inside the level set (>= 1 passes).
     box_halfwidths: the interval-arithmetic box b (state order of STATE_NAMES).
+    centre: None (the set is about e = 0) or, over a box of plants, the centre c of the set
+    {(e - c)^T P (e - c) <= 1} and of the box c + [-b, b] (module docstring, a-e).
+    over_range: over a box of plants, what was proved and the vertex re-check; else empty.
     """
 
     status: str
@@ -104,6 +146,8 @@ class RoaCertificate(EllipsoidSet):
     solver_status: str = ""
     solve_time: float = 0.0
     detail: str = ""
+    centre: np.ndarray | None = None
+    over_range: dict = field(default_factory=dict)
 
     @property
     def certified(self) -> bool:
@@ -123,20 +167,50 @@ def region_vertices(region: Region) -> np.ndarray:
     return out
 
 
-def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
-                      ref: Nominal = HOVER) -> list:
-    """Interval LDI over the box |e| <= b (and every nominal in ``ref``'s intervals): a list of
-    (Ac, R) interval matrices, one per vertex of the asin sector theta (the Jacobian is affine
-    in theta, so the two vertices span it)."""
+def pair_theta(v) -> iv.Interval:
+    """Range of the secant slope of asin between any two points of v's range (not from 0):
+    [1, 1/sqrt(1 - v_max^2)] by the mean value theorem (asin' = 1/sqrt(1 - x^2) >= 1); no bound
+    once |v| may reach 1 (ZeroDivisionError), so under a parameter range the box keeps (29)
+    unsaturated."""
+    vr = v.v if isinstance(v, iv.IDual) else iv.Interval.of(v)
+    vmax = float(max(abs(vr.lo), abs(vr.hi)))
+    if not vmax < 1.0:
+        raise ZeroDivisionError("the asin argument of (29) may reach 1 on the box: no secant bound between two "
+                                "states (parameter range)")
+    return iv.Interval(1.0, float(iv._up(1.0 / np.sqrt(iv._down(1.0 - vmax * vmax)), 4)))
+
+
+def _box_variables(b, centre, dual: bool):
     b = np.asarray(b, float)
-    xs = iv.variables(-b, b)
-    q = hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref)
-    v0 = 0.0 if ref.is_hover else iv.sin(iv.Interval.of(ref.phq) - iv.Interval.of(ref.phl))
-    theta = _IntervalOps.theta_range(q["v"], v0)
+    c = np.zeros_like(b) if centre is None else np.asarray(centre, float)
+    lo, hi = iv._down(c - b), iv._up(c + b)
+    return iv.variables(lo, hi) if dual else [iv.Interval(lo[k], hi[k]) for k in range(b.size)]
+
+
+def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
+                      ref: Nominal = HOVER, plant: PlantParams | None = None, centre: np.ndarray | None = None,
+                      theta: iv.Interval | None = None) -> list:
+    """Interval LDI over the box |e - centre| <= b (and every nominal in ``ref``'s intervals,
+    and every plant of ``plant``'s intervals): a list of (Ac, R) interval matrices, one per
+    vertex of the asin sector theta (the Jacobian is affine in theta, so the two vertices span
+    it); with an uncertain J_Q' also one per vertex of J_Q / J_Q' (``PlantParams.inertia_vertices``,
+    the Jacobian is linear in it), r-major. With ``plant`` the sector is the secant between any two states (:func:`pair_theta`),
+    which the contraction argument needs; ``theta`` overrides the sector (the vertex re-check
+    uses the certificate's)."""
+    xs = _box_variables(b, centre, True)
+    q = hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref, plant)
+    if theta is None:
+        if plant is not None:
+            theta = pair_theta(q["v"])
+        else:
+            v0 = 0.0 if ref.is_hover else iv.sin(iv.Interval.of(ref.phq) - iv.Interval.of(ref.phl))
+            theta = _IntervalOps.theta_range(q["v"], v0)
     out = []
-    for th in (theta.lo, theta.hi):
+    plants = [plant] if plant is None or not plant.inertia_vertices else \
+        [dataclasses.replace(plant, inertia_ratio=r) for r in plant.inertia_vertices]
+    for pl, th in itertools.product(plants, (theta.lo, theta.hi)):
         ops = _IntervalOps.with_theta(iv.Interval(th, th))
-        rows = hover_closed_loop(xs, vehicle, gains, ops, split, ref)
+        rows = hover_closed_loop(xs, vehicle, gains, ops, split, ref, pl)
         Jlo = np.zeros((8, 8))
         Jhi = np.zeros((8, 8))
         for i, r in enumerate(rows):
@@ -148,13 +222,17 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
 
 def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max: float | None = None,
                     thrust_min: float | None = None, moment_max: float | None = None,
-                    split: str, ref: Nominal = HOVER) -> dict:
-    """Interval bounds over the box of what the model and controller assume; ``ok`` if all hold."""
-    b = np.asarray(b, float)
-    xs = [iv.Interval(-bk, bk) for bk in b]
+                    split: str, ref: Nominal = HOVER, plant: PlantParams | None = None,
+                    centre: np.ndarray | None = None) -> dict:
+    """Interval bounds over the box |e - centre| <= b of what the model and controller assume;
+    ``ok`` if all hold (with ``plant``, for every plant of its box; thrust is the commanded f,
+    which the limits clip)."""
+    xs = _box_variables(b, centre, False)
     try:
-        q = hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref)
-        if not ref.is_hover:
+        q = hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref, plant)
+        if plant is not None:
+            pair_theta(q["v"])
+        elif not ref.is_hover:
             _IntervalOps.theta_range(q["v"], iv.sin(iv.Interval.of(ref.phq) - iv.Interval.of(ref.phl)))
     except (ZeroDivisionError, ValueError) as exc:  # A_2 or f straddling 0, nominal asin argument at 1
         return {"ok": False, "why": str(exc)}
@@ -179,6 +257,37 @@ def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max
     out["ok"] = not why
     out["why"] = "; ".join(why)
     return out
+
+
+def disturbance(centre: np.ndarray, vehicle: Vehicle, gains: Gains, plant: PlantParams, *, split: str,
+                ref: Nominal = HOVER) -> tuple[np.ndarray, np.ndarray]:
+    """Enclosure (lo, hi) (8,) of F_p(centre) over every plant of ``plant``'s box (and every
+    nominal of ``ref``): the vector field at the set's centre (module docstring, c)."""
+    xs = [iv.Interval(float(c)) for c in centre]
+    rows = hover_closed_loop(xs, vehicle, gains, _IntervalOps, split, ref, plant)
+    lo = np.array([float(iv.Interval.of(r).lo) for r in rows])
+    hi = np.array([float(iv.Interval.of(r).hi) for r in rows])
+    return lo, hi
+
+
+def _dist_vertices(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Vertices (2^k, 8) of the box [lo, hi] over its k non-degenerate rows."""
+    rows = [i for i in range(lo.size) if lo[i] < hi[i] or lo[i] != 0.0]
+    out = np.zeros((2 ** len(rows), lo.size))
+    for k, combo in enumerate(itertools.product(*[(lo[i], hi[i]) for i in rows])):
+        out[k, rows] = combo
+    return out
+
+
+def shifted_region_factor(P: np.ndarray, vertices: np.ndarray, centre: np.ndarray) -> float:
+    """Largest t with (t v - c)^T P (t v - c) <= 1 for every vertex v (0 if c^T P c >= 1)."""
+    gam = float(centre @ P @ centre)
+    if not gam < 1.0:
+        return 0.0
+    a = np.einsum("ki,ij,kj->k", vertices, P, vertices)
+    bb = vertices @ P @ centre
+    a = np.maximum(a, 1e-300)
+    return float(np.min((bb + np.sqrt(bb * bb + a * (1.0 - gam))) / a))
 
 
 class _IntervalOps:
@@ -245,12 +354,14 @@ def scale_ldi(ldi: list, b: np.ndarray) -> list:
     return [((Ac * b[None, :]) / b[:, None], (R * b[None, :]) / b[:, None]) for Ac, R in ldi]
 
 
-def recheck(P, taus, ldi, lam, b, vertices, t) -> dict:
+def recheck(P, taus, ldi, lam, b, vertices, t, dist=None, centre=None) -> dict:
     """Solver-independent re-check of a candidate certificate; ``ok`` only with margins.
 
     All arguments in the coordinates the LMI was posed in (box-normalised z = e / b, so b = 1):
     ``ldi`` a list of interval matrices (Ac, R) (one per sector vertex), ``taus`` their
-    multipliers, ``vertices`` the region vertices, ``t`` the claimed region factor.
+    multipliers, ``vertices`` the region vertices, ``t`` the claimed region factor. Over a box
+    of plants: ``dist`` the vertices (k, 8) of the enclosure of F_p(c) (invariance: each
+    d^T P d < lam^2) and ``centre`` c, both in the same coordinates.
     """
     P = 0.5 * (P + P.T)
     out = {"lmi_margin": np.inf}
@@ -266,9 +377,18 @@ def recheck(P, taus, ldi, lam, b, vertices, t) -> dict:
     out["tau_min"] = float(min(np.min(tau) for tau in taus))
     Pinv = np.linalg.inv(P)
     out["box_margin"] = float(np.min(1.0 - np.diag(Pinv) / b**2))  # level set inside the box
-    out["region_level"] = float(np.max(np.einsum("ki,ij,kj->k", vertices, P, vertices)) * t * t)
+    if centre is None:
+        out["region_level"] = float(np.max(np.einsum("ki,ij,kj->k", vertices, P, vertices)) * t * t)
+    else:
+        W = t * vertices - centre[None, :]
+        out["region_level"] = float(np.max(np.einsum("ki,ij,kj->k", W, P, W)))
+    ok_dist = True
+    if dist is not None:
+        dd = float(np.max(np.einsum("ki,ij,kj->k", dist, P, dist))) if len(dist) else 0.0
+        out["invariance_margin"] = float(1.0 - dd / (lam * lam)) if lam > 0 else -np.inf
+        ok_dist = out["invariance_margin"] > RECHECK_REL_MARGIN
     out["ok"] = bool(out["lmi_margin"] > RECHECK_REL_MARGIN and out["P_min_eig"] > 0.0 and out["tau_min"] > 0.0
-                     and out["box_margin"] > RECHECK_REL_MARGIN and out["region_level"] <= 1.0)
+                     and out["box_margin"] > RECHECK_REL_MARGIN and out["region_level"] <= 1.0 and ok_dist)
     return out
 
 
@@ -279,7 +399,7 @@ class _Sdp:
     P well scaled whatever the box size; results are mapped back to e coordinates.
     """
 
-    def __init__(self, n_vertices: int):
+    def __init__(self, n_vertices: int, n_dist: int = 0):
         import cvxpy as cp
 
         self.cp = cp
@@ -305,11 +425,22 @@ class _Sdp:
             ej[j] = 1.0
             # strict containment in the unit box (1 - 1e-6), so that solver tolerance cannot breach it
             cons.append(cp.bmat([[P, ej], [ej.T, (1.0 - 1e-6) * np.ones((1, 1))]]) >> 0)
+        self.n_dist = n_dist
+        if n_dist:
+            # invariance over a box of plants: d^T P d <= lam^2 (1 - 1e-6) at the disturbance vertices
+            self.DD = cp.Parameter((n_dist, n * n))
+            self.lam2 = cp.Parameter(nonneg=True)
+            cons.append(self.DD @ cp.vec(P, order="C") <= self.lam2)
         self.prob = cp.Problem(cp.Minimize(self.s), cons)
 
-    def solve(self, ldi_z, lam, vertices_z):
+    def solve(self, ldi_z, lam, vertices_z, dist_z=None):
         """Solve in box-normalised coordinates; returns (Pz, taus, s, solver, status)."""
         cp = self.cp
+        if self.n_dist:
+            dz = np.zeros((self.n_dist, 8))
+            dz[:len(dist_z)] = dist_z
+            self.DD.value = np.einsum("ki,kj->kij", dz, dz).reshape(self.n_dist, -1)
+            self.lam2.value = lam * lam * (1.0 - 1e-6)
         for (Acz, Rz), pa, pd in zip(ldi_z, self.Ac, self.D):
             pa.value = Acz
             rho = Rz.sum(axis=1)
@@ -352,7 +483,7 @@ def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray, split: str)
 def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *,
                   thrust_max: float | None = None, thrust_min: float | None = None,
                   moment_max: float | None = None, split: str, ref: Nominal = HOVER, n_grid: int = 6, rounds: int = 2, rate_steps: int = 4,
-                  golden_steps: int = 4) -> RoaCertificate:
+                  golden_steps: int = 4, plant=None) -> RoaCertificate:
     """Search for the certificate of the module docstring that covers the most of ``region``.
 
     The box shape starts as the bounding box of the linear-Lyapunov ellipsoid through the
@@ -373,6 +504,10 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
     rate_steps : int
         When the region fits at ``rate``, bisection steps that raise the certified rate as far
         as the region still fits (same box).
+    plant : PlantRange or None
+        A box of true plants (the controller keeps ``vehicle``): the certificate of steps a-e
+        of the module docstring, re-checked at every vertex plant (:func:`recheck_vertices`);
+        None: the plant is ``vehicle``.
     """
     t0 = time.perf_counter()
     vertices = region_vertices(region)
@@ -382,21 +517,43 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
     if shape is None:
         return RoaCertificate("not_certified", detail="the hover linearisation is not asymptotically stable",
                               solve_time=time.perf_counter() - t0)
-    sdp = _Sdp(2)
+    pp = centre = dist = None
+    if plant is not None:
+        pp = PlantParams.of_box(plant.lo, plant.hi, vehicle)
+        centre = _range_centre(plant, vehicle, gains, split)
+        try:
+            dist = _dist_vertices(*disturbance(centre, vehicle, gains, pp, split=split, ref=ref))
+        except (ZeroDivisionError, ValueError) as exc:
+            return RoaCertificate("not_certified", solve_time=time.perf_counter() - t0,
+                                  detail=f"over the box of plants: the vector field at the centre has no enclosure ({exc})")
+    sdp = _Sdp(2 if pp is None or not pp.inertia_vertices else 4, 0 if dist is None else len(dist))
     best = None
     statuses = []
+
+    def factor(Pz, sv, vz, cz):
+        if cz is None:
+            return 1.0 / np.sqrt(sv) * (1.0 - 1e-6)
+        return shifted_region_factor(Pz, vz, cz) * (1.0 - 1e-6)
+
+    def scaled(b):
+        """(ldi_z, region vertices, the SDP's vertices, centre, disturbance vertices), z = e / b."""
+        ldi_z = scale_ldi(interval_jacobian(b, vehicle, gains, split, ref, pp, centre), b)
+        vz = vertices / b
+        if centre is None:
+            return ldi_z, vz, vz, None, None
+        cz = centre / b
+        return ldi_z, vz, vz - cz[None, :], cz, dist / b[None, :]
 
     def attempt(s, shape):
         nonlocal best
         b = s * shape
-        ldi_z = scale_ldi(interval_jacobian(b, vehicle, gains, split, ref), b)
-        vz = vertices / b
-        Pz, tau, sv, solver, status = sdp.solve(ldi_z, rate, vz)
+        ldi_z, vz, v_sdp, cz, dz = scaled(b)
+        Pz, tau, sv, solver, status = sdp.solve(ldi_z, rate, v_sdp, dz)
         statuses.append((solver, status))
         if Pz is None or sv is None or sv <= 0:
             return -np.inf
-        t = 1.0 / np.sqrt(sv) * (1.0 - 1e-6)
-        chk = recheck(Pz, tau, ldi_z, rate, np.ones(8), vz, t)
+        t = factor(Pz, sv, vz, cz)
+        chk = recheck(Pz, tau, ldi_z, rate, np.ones(8), vz, t, dz, cz)
         if not chk["ok"]:
             statuses.append((solver, "recheck_failed"))
             return -np.inf
@@ -405,7 +562,7 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
         return t
 
     for _ in range(rounds):
-        s_max = _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split, ref)
+        s_max = _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split, ref, pp, centre)
         if s_max is None:
             break
         _search_scale(lambda s: attempt(s, shape), s_max, n_grid, golden_steps)
@@ -414,54 +571,165 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
         # reshape: the bounding box of the best level set, in units of its own scale
         shape = np.sqrt(np.diag(np.linalg.inv(best[1])))
     elapsed = time.perf_counter() - t0
+    over = "" if plant is None else " over the box of plants (contraction about each plant's own equilibrium)"
     if best is None:
         numerical = [st for _, st in statuses if st in ("solver_error", "recheck_failed")]
         if numerical:
             return RoaCertificate("inconclusive", solve_time=elapsed,
-                                  detail=f"no certificate: {len(numerical)} of {len(statuses)} SDP attempts failed "
+                                  detail=f"no certificate{over}: {len(numerical)} of {len(statuses)} SDP attempts failed "
                                          "numerically or failed the re-check, the others were infeasible")
         return RoaCertificate("not_certified", solve_time=elapsed,
-                              detail=f"no box admits a common quadratic V with decay rate {rate} 1/s "
+                              detail=f"no box admits a common quadratic V with decay rate {rate} 1/s{over} "
                                      f"(LMI infeasible on all {len(statuses)} boxes tried)")
     t, P, tau, b, solver, status, chk = best
     cert_rate = rate
     if t >= 1.0:
         # the region fits: push the rate as far as it still fits (bisection, same box)
-        ldi_z = scale_ldi(interval_jacobian(b, vehicle, gains, split, ref), b)
-        vz = vertices / b
+        ldi_z, vz, v_sdp, cz, dz = scaled(b)
         lo, hi = rate, max(rate, -float(np.max(np.linalg.eigvals(hover_state_matrix(vehicle, gains, split)).real)))
         for _ in range(rate_steps):
             mid = 0.5 * (lo + hi)
-            Pz, tau_m, sv, solver_m, status_m = sdp.solve(ldi_z, mid, vz)
+            Pz, tau_m, sv, solver_m, status_m = sdp.solve(ldi_z, mid, v_sdp, dz)
             statuses.append((solver_m, status_m))
             # the region must still fit with the (1 - 1e-6) safety factor applied to t below
-            ok = Pz is not None and sv is not None and 0 < sv <= (1.0 - 1e-6) ** 2
+            if cz is None:
+                ok = Pz is not None and sv is not None and 0 < sv <= (1.0 - 1e-6) ** 2
+            else:
+                ok = Pz is not None and sv is not None and sv > 0 and factor(Pz, sv, vz, cz) >= 1.0
             if ok:
-                chk_m = recheck(Pz, tau_m, ldi_z, mid, np.ones(8), vz, 1.0)
+                chk_m = recheck(Pz, tau_m, ldi_z, mid, np.ones(8), vz, 1.0, dz, cz)
                 ok = chk_m["ok"]
             if ok:
                 lo = mid
-                t_m = 1.0 / np.sqrt(sv) * (1.0 - 1e-6)
+                t_m = factor(Pz, sv, vz, cz)
                 best = (t_m, (Pz / b[None, :]) / b[:, None], tau_m, b, solver_m, status_m,
-                        recheck(Pz, tau_m, ldi_z, mid, np.ones(8), vz, t_m))
+                        recheck(Pz, tau_m, ldi_z, mid, np.ones(8), vz, t_m, dz, cz))
                 cert_rate = mid
             else:
                 hi = mid
         t, P, tau, b, solver, status, chk = best
     elapsed = time.perf_counter() - t0
     assumptions = box_assumptions(b, vehicle, gains, thrust_max=thrust_max, thrust_min=thrust_min,
-                                  moment_max=moment_max, split=split, ref=ref)
-    return RoaCertificate("certified", P=P, tau=tau, rate=cert_rate, region_factor=float(t), box_halfwidths=b,
+                                  moment_max=moment_max, split=split, ref=ref, plant=pp, centre=centre)
+    detail = (f"quadratic V on an interval LDI over a box; {len(statuses)} SDPs in {rounds} "
+              "box-shape rounds, best re-checked with numpy")
+    if plant is None:
+        return RoaCertificate("certified", P=P, tau=tau, rate=cert_rate, region_factor=float(t), box_halfwidths=b,
+                              assumptions=assumptions, recheck=chk, solver=solver, solver_status=status,
+                              solve_time=elapsed, detail=detail)
+    cert = RoaCertificate("certified", P=P, tau=tau, rate=cert_rate, region_factor=float(t), box_halfwidths=b,
                           assumptions=assumptions, recheck=chk, solver=solver, solver_status=status,
-                          solve_time=elapsed,
-                          detail=f"quadratic V on an interval LDI over a box; {len(statuses)} SDPs in {rounds} "
-                                 "box-shape rounds, best re-checked with numpy")
+                          solve_time=elapsed, centre=centre)
+    vert = recheck_vertices(cert, vehicle, gains, plant, split=split, ref=ref, thrust_max=thrust_max,
+                            thrust_min=thrust_min, moment_max=moment_max)
+    over_range = {"box": plant.as_dict(), "centre": centre.tolist(),
+                  "disturbance": {"lo": (dist.min(axis=0)).tolist(), "hi": (dist.max(axis=0)).tolist()},
+                  "claim": "for every plant of the box: the set {(e - c)^T P (e - c) <= 1} is invariant, holds the "
+                           "plant's one equilibrium, and |e - e*|_P decays like exp(-rate t)",
+                  "vertex_recheck": {k: v for k, v in vert.items() if k != "vertices"},
+                  "vertices": vert["vertices"]}
+    if not vert["ok"]:
+        return RoaCertificate("inconclusive", solve_time=time.perf_counter() - t0, over_range=over_range,
+                              detail=f"the certificate over the box of plants was REJECTED: the re-check of vertex "
+                                     f"plant {vert['why']}")
+    detail = (f"quadratic V on an interval LDI over a box, with the plant parameters as intervals over the box "
+              f"(contraction about each plant's own equilibrium, set centred at the middle plant's equilibrium "
+              f"e_z = {centre[1]:.4g} m; invariance margin {chk['invariance_margin']:.3g}); {len(statuses)} SDPs, best "
+              f"re-checked with numpy and at each of {vert['count']} vertex plants on its own")
+    return dataclasses.replace(cert, over_range=over_range, detail=detail, solve_time=time.perf_counter() - t0)
 
 
-def _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split, ref) -> float | None:
+def _range_centre(plant, vehicle: Vehicle, gains: Gains, split: str) -> np.ndarray:
+    """The hover equilibrium error of the box's middle plant (the certificate's centre; a guess
+    that the proof does not rely on): zero when it has none."""
+    from .robust import hover_offset
+
+    mid = 0.5 * (plant.lo + plant.hi)
+    veh, kf = plant.vehicle(mid, vehicle)
+    eq = hover_offset(veh, vehicle, gains, split=split, thrust_gain=kf)
+    c = np.zeros(8)
+    if np.isfinite(eq.offset):
+        c[:4] = eq.state[:4]
+    return c
+
+
+def plant_vertices(plant) -> np.ndarray:
+    """The vertices (2^k, 5) of a box of plants over its k uncertain parameters."""
+    from ..params import PLANT_PARAMETERS
+
+    axes = [(plant.lo[i], plant.hi[i]) if k in plant.uncertain else (plant.lo[i],)
+            for i, k in enumerate(PLANT_PARAMETERS)]
+    return np.array(list(itertools.product(*axes)), float)
+
+
+def recheck_vertices(cert: RoaCertificate, vehicle: Vehicle, gains: Gains, plant, *, split: str,
+                     ref: Nominal = HOVER, thrust_max: float | None = None, thrust_min: float | None = None,
+                     moment_max: float | None = None) -> dict:
+    """Re-check a certificate over a box of plants at each vertex plant on its own (module
+    docstring, e): the vertex's own Jacobian enclosure (point parameters, the certificate's box
+    and sector) re-centred on the certificate's (A_c, R^v = |A_c^v - A_c| + R^v, rounded up),
+    the LMI re-checked by eigenvalues with the certificate's P and tau on it; the vertex's own
+    F(c) against the invariance bound; its own box assumptions. ``ok`` only if every vertex
+    passes; ``why`` names the first that does not."""
+    from ..params import PLANT_PARAMETERS
+
+    b, c = np.asarray(cert.box_halfwidths, float), np.asarray(cert.centre, float)
+    Pz = cert.P * b[None, :] * b[:, None]
+    lam = float(cert.rate)
+    pp = PlantParams.of_box(plant.lo, plant.hi, vehicle)
+    xs = _box_variables(b, c, True)
+    try:
+        theta = pair_theta(hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref, pp)["v"])
+        box_ldi = interval_jacobian(b, vehicle, gains, split, ref, pp, c, theta=theta)
+    except (ZeroDivisionError, ValueError) as exc:
+        return {"ok": False, "count": 0, "vertices": [], "why": f"(box) has no enclosure: {exc}"}
+    region_t = float(cert.region_factor)
+    out = {"ok": True, "count": 0, "vertices": [], "why": ""}
+    for p in plant_vertices(plant):
+        name = ", ".join(f"{k}={p[i]:.4g}" for i, k in enumerate(PLANT_PARAMETERS) if k in plant.uncertain) \
+            or "the single plant"
+        ppv = PlantParams.of_box(p, p, vehicle)
+        rec = {"parameters": dict(zip(PLANT_PARAMETERS, map(float, p)))}
+        try:
+            ldi_v = interval_jacobian(b, vehicle, gains, split, ref, ppv, c, theta=theta)
+            dist_v = _dist_vertices(*disturbance(c, vehicle, gains, ppv, split=split, ref=ref))
+        except (ZeroDivisionError, ValueError) as exc:
+            rec.update(ok=False, why=f"no enclosure ({exc})")
+            ldi_v = None
+        if ldi_v is not None:
+            recentred, inside = [], True
+            # the box's LDI components of this vertex's J_Q' (r-major, two sector vertices each)
+            k0 = 2 * int(p[3] != plant.lo[3]) if pp.inertia_vertices else 0
+            comps = box_ldi[k0:k0 + 2]
+            taus = list(cert.tau)[k0:k0 + 2]
+            for (Ac, R), (Acv, Rv) in zip(comps, ldi_v):
+                Rr = iv._up(np.abs(Acv - Ac) + Rv, 2)
+                inside &= bool(np.all(Rr <= R))
+                recentred.append((Ac, np.maximum(R, Rr)))
+            chk = recheck(Pz, taus, scale_ldi(recentred, b), lam, np.ones(8), np.zeros((1, 8)), region_t,
+                          dist_v / b[None, :], c / b)
+            asm = box_assumptions(b, vehicle, gains, thrust_max=thrust_max, thrust_min=thrust_min,
+                                  moment_max=moment_max, split=split, ref=ref, plant=ppv, centre=c)
+            ok = bool(chk["ok"] and asm["ok"])
+            why = [] if ok else ([f"LDI or invariance re-check failed (LMI margin {chk['lmi_margin']:.3g}, "
+                                  f"invariance margin {chk.get('invariance_margin', float('nan')):.3g})"]
+                                 if not chk["ok"] else []) + ([asm["why"]] if not asm["ok"] else [])
+            rec.update(ok=ok, hull_inside=inside, lmi_margin=chk["lmi_margin"],
+                       invariance_margin=chk.get("invariance_margin"), assumptions_ok=bool(asm["ok"]),
+                       why="; ".join(why))
+        out["vertices"].append(rec)
+        out["count"] += 1
+        if not rec["ok"] and out["ok"]:
+            out.update(ok=False, why=f"{name}: {rec['why']}")
+    return out
+
+
+def _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split, ref, plant=None,
+                         centre=None) -> float | None:
     """Largest s (bisection on a log scale) with the model assumptions valid on the box s * shape."""
     ok = lambda s: box_assumptions(s * shape, vehicle, gains, thrust_max=thrust_max,  # noqa: E731
-                                   thrust_min=thrust_min, moment_max=moment_max, split=split, ref=ref)["ok"]
+                                   thrust_min=thrust_min, moment_max=moment_max, split=split, ref=ref,
+                                   plant=plant, centre=centre)["ok"]
     lo, hi = 1e-6, 1.0
     while ok(hi) and hi < 1e4:
         lo, hi = hi, hi * 4.0
