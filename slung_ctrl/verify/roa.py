@@ -632,10 +632,10 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
         return RoaCertificate("inconclusive", solve_time=time.perf_counter() - t0, over_range=over_range,
                               detail=f"the certificate over the box of plants was REJECTED: the re-check of vertex "
                                      f"plant {vert['why']}")
-    detail = (f"quadratic V on an interval LDI over a box, with the plant parameters as intervals over the box "
-              f"(contraction about each plant's own equilibrium, set centred at the middle plant's equilibrium "
-              f"e_z = {centre[1]:.4g} m; invariance margin {chk['invariance_margin']:.3g}); {len(statuses)} SDPs, best "
-              f"re-checked with numpy and at each of {vert['count']} vertex plants on its own")
+    detail = (f"quadratic V on an interval LDI over a box, with the plant parameters as intervals over the box of "
+              f"plants (contraction about each plant's own equilibrium, set centred at the middle plant's equilibrium "
+              f"e_z = {centre[1]:.4g} m; max d^T P d / rate^2 = {1.0 - chk['invariance_margin']:.3g} < 1 at F(centre)); "
+              f"{len(statuses)} SDPs, best re-checked with numpy and at each of {vert['count']} vertex plants on its own")
     return dataclasses.replace(cert, over_range=over_range, detail=detail, solve_time=time.perf_counter() - t0)
 
 
