@@ -772,6 +772,8 @@ def _check_feasible(doc: _Doc, cfg: VerifyConfig) -> None:
     if tmin is not None and not tmin < H:
         raise doc.error("vehicle.thrust_min", f"vehicle.thrust_min = {tmin:g} N is not below {hover} "
                                               "(vehicle.quad_mass, vehicle.load_mass): the vehicle cannot hover.")
+    if cfg.plant is not None:
+        _check_box_hover(doc, cfg, tmin, tmax)
     f_lo, f_hi = _reference_thrust(doc, cfg)
     kind = cfg.reference.kind
     if kind != "hover":
@@ -817,6 +819,34 @@ def _check_feasible(doc: _Doc, cfg: VerifyConfig) -> None:
     if "beta" in cert and cert["beta"] > 1:
         raise doc.error("certificate.beta", f"certificate.beta must lie in [0, 1] (the chain after (57)), got "
                                             f"{cert['beta']:g}.")
+
+
+def _check_box_hover(doc: _Doc, cfg: VerifyConfig, tmin, tmax) -> None:
+    """Every plant of the box ``cfg.plant`` can hover within the thrust limits: at its hover
+    equilibrium the plant receives k_f f = (m_Q' + m_L') g, so the commanded f is
+    (m_Q' + m_L') g / k_f; it is largest at the corner (m_Q hi, m_L hi, k_f lo) and smallest at
+    (m_Q lo, m_L lo, k_f hi), the two vertex vehicles named in the message."""
+    pr, g = cfg.plant, float(cfg.vehicle.gravity)
+    (mq_lo, mq_hi), (ml_lo, ml_hi), (kf_lo, kf_hi) = pr.quad_mass, pr.load_mass, pr.thrust_gain
+
+    def key():
+        for k in ("load_mass", "quad_mass", "thrust_gain"):
+            if k in pr.uncertain or getattr(pr, k)[0] != (1.0 if k == "thrust_gain" else getattr(cfg.vehicle, k)):
+                return f"vehicle.{k}.range"
+        return "vehicle"
+
+    def corner(mq, ml, kf):
+        return (f"the vertex vehicle m_Q = {mq:g} kg, m_L = {ml:g} kg, k_f = {kf:g} of the vehicle ranges commands "
+                f"f = (m_Q + m_L) g / k_f = ({mq:g} + {ml:g}) x {g:g} / {kf:g} = {(mq + ml) * g / kf:.6g} N to hover")
+
+    f_max = (mq_hi + ml_hi) * g / kf_lo
+    f_min = (mq_lo + ml_lo) * g / kf_hi
+    if tmax is not None and not f_max < tmax:
+        raise doc.error(key(), f"{corner(mq_hi, ml_hi, kf_lo)}, not below vehicle.thrust_max = {tmax:g} N: that plant "
+                               "cannot hover (narrow the ranges or raise thrust_max).")
+    if tmin is not None and not tmin < f_min:
+        raise doc.error(key(), f"{corner(mq_lo, ml_lo, kf_hi)}, not above vehicle.thrust_min = {tmin:g} N: that plant "
+                               "cannot hover (narrow the ranges or lower thrust_min).")
 
 
 def load(path: str | Path, *, max_bytes: int | None = None) -> VerifyConfig:

@@ -170,3 +170,23 @@ def test_gate_passes_the_region_over_a_box_when_proved(cfg):
     assert rep.region["over_range"]["vertex_recheck"]["ok"]
     assert rep.monte_carlo["range"]["rate_about_own_equilibrium"]
     assert rep.verdict == "pass"
+
+
+@pytest.mark.parametrize("edit,words", [
+    (("  load_mass: 0.09 ", "  load_mass: {nominal: 0.09, range: [0.05, 1.2]} "),
+     ["m_L = 1.2 kg", "16.677 N", "thrust_max = 15 N", ":11:"]),
+    (("  thrust_max: 15.0 ", "  thrust_max: 15.0\n  thrust_gain: {nominal: 1, range: [0.35, 1.1]}\n  # "),
+     ["k_f = 0.35", "16.5369 N", "thrust_max = 15 N", ":16:"]),
+    (("  thrust_max: 15.0 ", "  thrust_max: 15.0\n  thrust_min: 3.0\n  thrust_gain: {nominal: 1, range: [0.9, 2.1]}\n  # "),
+     ["k_f = 2.1", "m_L = 0.09 kg", "2.75614 N", "thrust_min = 3 N", ":17:"]),
+])
+def test_every_vertex_vehicle_must_hover_within_the_thrust_limits(edit, words):
+    """Hover feasibility at the box corners: a one-line input error naming the vertex vehicle,
+    its hover thrust (m_Q + m_L) g / k_f and the limit."""
+    text = (EXAMPLES / "hummingbird-certified.yaml").read_text().replace(*edit)
+    with pytest.raises(config.ConfigError) as exc:
+        config.loads(text, source="ex.yaml")
+    msg = str(exc.value)
+    assert "\n" not in msg and "cannot hover" in msg
+    for w in words:
+        assert w in msg, (w, msg)
