@@ -154,7 +154,11 @@ def _verdict_and_checks(text, quick=True):
     rep = checks.run(config.loads(text), quick=quick)
     doc = output.json_document([rep], multi=False)   # strict JSON (no NaN/inf) with the range record
     assert ("range" in doc["linear"]) == (config.loads(text).plant is not None)
-    return rep.verdict, {c.id: c for c in rep.checks}
+    got = {c.id: c for c in rep.checks}
+    # a region row passes under a range only on the certificate over the box, re-checked at every vertex
+    if any(c.status == "pass" for k, c in got.items() if k.startswith("roa.")):
+        assert rep.region["over_range"]["vertex_recheck"]["ok"] and "box of plants" in got["roa.certificate"].detail
+    return rep.verdict, got
 
 
 def test_single_point_range_gates_its_offset_and_the_region_never_passes():
@@ -177,7 +181,6 @@ def _range_bar(path: Path, quick: bool):
     verdicts = {}
     for rng in ("[0.05, 0.15]", "[0.05, 0.05]", "[0.15, 0.15]"):
         verdicts[rng], got = _verdict_and_checks(_with(text, "load_mass", f"{{nominal: 0.09, range: {rng}}}"), quick)
-        assert all(c.status != "pass" for k, c in got.items() if k.startswith("roa."))
     box = verdicts.pop("[0.05, 0.15]")
     assert RANK[box] >= max(RANK[v] for v in verdicts.values()), (path.name, box, verdicts)
     return box, verdicts
@@ -189,9 +192,13 @@ def test_box_verdict_is_never_better_than_its_vertices():
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("quick", [True, False], ids=["quick", "full"])
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.yaml")), ids=lambda p: p.name)
-def test_box_verdict_is_never_better_than_its_vertices_on_every_example(path):
-    _range_bar(path, quick=False)
+def test_box_verdict_is_never_better_than_its_vertices_on_every_example(path, quick):
+    """The bar on every example: load_mass {nominal 0.09, range [0.05, 0.15]} against its two
+    vertex vehicles [0.05, 0.05] and [0.15, 0.15] verified one at a time (``-s`` prints them)."""
+    box, vertices = _range_bar(path, quick=quick)
+    print(f"\n{path.name} ({'quick' if quick else 'full'}): box {box}; vertices {vertices}")
 
 
 def test_range_figure_plots_the_verified_margins():

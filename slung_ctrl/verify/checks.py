@@ -253,6 +253,8 @@ def _range_point(cfg, loop, flag, p, backend) -> dict:
             vals[f"{label}.{tier}.stable"] = float(a is not None and a.stable)
             vals[f"{label}.{tier}.phase_margin"] = np.nan if a is None else a.pm_deg
             vals[f"{label}.{tier}.gain_margin"] = np.nan if a is None else a.gm_db
+            for key, v in _shape_values(None if loops is None else loops[tier]).items():
+                vals[f"{label}.{tier}.{key}"] = v
         bw = {t: (np.nan if loops is None else loops[t].analysis.bandwidth) for t in names}
         vals[f"{label}.separation.quad_attitude_over_load_attitude"] = bw["quad_attitude"] / bw["load_attitude"]
         vals[f"{label}.separation.load_attitude_over_load_position"] = bw["load_attitude"] / bw["load_position"]
@@ -269,11 +271,55 @@ def _range_point(cfg, loop, flag, p, backend) -> dict:
             rel.append((v - req.tier_separation) / req.tier_separation)
         elif k.endswith(".stable"):
             rel.append(0.0 if v else -np.inf)
+        else:
+            rel.extend(_shape_margin(k, v, req))
     rel.append(-vals["closed_loop.max_real_eig"])
     rel.append((req.mass_error.max_offset - vals["hover.offset"]) / req.mass_error.max_offset
                if req.mass_error is not None else np.inf)
     rel = np.nan_to_num(np.array(rel, float), nan=-np.inf)
     return {"parameters": p, "values": vals, "min_margin": float(rel.min())}
+
+
+#: Loop-shape values of a range point (:func:`.loopshape.loop_shape`), larger is better except Ms, Mt.
+_SHAPES = ("disk_gain_margin", "disk_phase_margin", "sensitivity_peak", "comp_sensitivity_peak", "delay_margin")
+
+
+def _shape_values(tier_loop) -> dict:
+    """Disk gain and phase margins, Ms, Mt and the delay margin of one tier loop (NaN when
+    there is no stable loop: a NaN is the worst value, it fails where it gates)."""
+    from . import loopshape
+
+    nan = float("nan")
+    if tier_loop is None or not tier_loop.analysis.stable:
+        return dict.fromkeys(_SHAPES, nan)
+    ls = loopshape.loop_shape(tier_loop.L_num, tier_loop.L_den)
+    return {"disk_gain_margin": float(ls.disk.gain_db), "disk_phase_margin": float(ls.disk.phase_deg),
+            "sensitivity_peak": float(ls.ms), "comp_sensitivity_peak": float(ls.mt),
+            "delay_margin": float(tier_loop.analysis.delay_margin)}
+
+
+def _shape_threshold(key: str, req):
+    """The requirement that gates a loop-shape key, or None (then the row is info)."""
+    dm = req.disk_margin
+    if key.endswith(".disk_gain_margin"):
+        return None if dm is None else dm.gain_db
+    if key.endswith(".disk_phase_margin"):
+        return None if dm is None else dm.phase_deg
+    if key.endswith(".sensitivity_peak") and not key.endswith(".comp_sensitivity_peak"):
+        return req.sensitivity_peak
+    if key.endswith(".delay_margin"):
+        return req.delay_margin
+    return None
+
+
+def _shape_margin(key: str, v: float, req) -> list:
+    """The normalised margin of a gating loop-shape value (for the worst point), else none."""
+    thr = _shape_threshold(key, req)
+    if thr is None:
+        return []
+    if key.endswith(".sensitivity_peak"):
+        return [(thr - v) / max(abs(thr), 1e-300)]
+    return [(v - thr) / max(abs(thr), 1e-300)]
 
 
 def _range_checks(cfg: VerifyConfig, loop, flag, checks: list, quick: bool) -> tuple[list, dict]:
@@ -304,7 +350,7 @@ def _range_checks(cfg: VerifyConfig, loop, flag, checks: list, quick: bool) -> t
             "its worst point) under the nominal controller"
     out_checks, worst_of = [], {}
     for key in pts[0]["values"]:
-        larger_bad = key in ("closed_loop.max_real_eig", "hover.offset")
+        larger_bad = key in ("closed_loop.max_real_eig", "hover.offset") or key.endswith("sensitivity_peak")
         vs = np.array([r["values"][key] for r in pts], float)
         bad = np.where(np.isnan(vs), np.inf if larger_bad else -np.inf, vs)
         i = int(np.argmax(bad) if larger_bad else np.argmin(bad))
@@ -321,6 +367,8 @@ def _range_checks(cfg: VerifyConfig, loop, flag, checks: list, quick: bool) -> t
             out_checks.append(_ge(cid, v, req.gain_margin_db, "dB", "gain margin, " + det))
         elif ".separation." in key:
             out_checks.append(_ge(cid, v, req.tier_separation, "", "closed-loop bandwidth ratio, " + det))
+        elif key.rsplit(".", 1)[-1] in _SHAPES:
+            out_checks.append(_range_shape_row(cid, key, v, req, det))
         elif key == "closed_loop.max_real_eig":
             ok = v < 0
             out_checks.append(_check(cid, "pass" if ok else "fail", v, 0.0, -v, "1/s",
@@ -335,7 +383,8 @@ def _range_checks(cfg: VerifyConfig, loop, flag, checks: list, quick: bool) -> t
     demoted = []
     for c in checks:
         if c.required and c.id.startswith("linear.") and not c.id.startswith("linear.range.") and (
-                c.id == "linear.closed_loop.max_real_eig" or ".separation." in c.id or c.id.endswith(_RANGED)):
+                c.id == "linear.closed_loop.max_real_eig" or ".separation." in c.id or c.id.endswith(_RANGED)
+                or c.id.rsplit(".", 1)[-1] in _SHAPES):
             c = dataclasses.replace(c, required=False, detail=c.detail + "; nominal plant only (the "
                                     "linear.range rows gate over the box)")
         demoted.append(c)
@@ -343,6 +392,24 @@ def _range_checks(cfg: VerifyConfig, loop, flag, checks: list, quick: bool) -> t
         {"parameters": dict(zip(PLANT_PARAMETERS, map(float, r["parameters"]))), "min_margin": r["min_margin"],
          "values": {k: float(v) for k, v in r["values"].items()}} for r in pts], "worst": worst_of}
     return demoted + out_checks, out
+
+
+def _range_shape_row(cid: str, key: str, v: float, req, det: str) -> CheckResult:
+    """A worst-case loop-shape row over the box: gating under its requirement, else info."""
+    thr = _shape_threshold(key, req)
+    nan = float("nan")
+    what = key.rsplit(".", 1)[-1]
+    if what == "comp_sensitivity_peak":
+        return _check(cid, "info", v, nan, nan, "", "largest Mt = ||L/(1 + L)||_inf; reported, never gating; " + det,
+                      required=False)
+    if what == "sensitivity_peak":
+        row = _le(cid, v, nan if thr is None else thr, "", "largest Ms = ||1/(1 + L)||_inf, " + det)
+    else:
+        unit, name = {"disk_gain_margin": ("dB", "balanced disk gain margin"),
+                      "disk_phase_margin": ("deg", "balanced disk phase margin"),
+                      "delay_margin": ("s", "delay margin (phase margin / crossover)")}[what]
+        row = _ge(cid, v, nan if thr is None else thr, unit, f"smallest {name}, " + det)
+    return _gate_or_info(row, thr)
 
 
 def mass_error_offset(vehicle, gains, load_fraction: float) -> float:
