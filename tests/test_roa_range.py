@@ -190,3 +190,38 @@ def test_every_vertex_vehicle_must_hover_within_the_thrust_limits(edit, words):
     assert "\n" not in msg and "cannot hover" in msg
     for w in words:
         assert w in msg, (w, msg)
+
+
+def test_loop_shape_rows_are_the_worst_over_the_box_and_name_the_plant(cfg):
+    """linear.range.*.disk_*/sensitivity_peak/delay_margin are the worst over the box's points
+    (each recomputed here from that plant's own mismatched loops), name the worst parameters,
+    gate under their requirements and demote the nominal rows to information."""
+    from slung_ctrl.verify import loopshape
+
+    text = (EXAMPLES / "hummingbird-certified.yaml").read_text()
+    text = text.replace("  load_mass: 0.09 ", "  load_mass: {nominal: 0.09, range: [0.05, 0.15]} ")
+    text = text.replace("  gain_margin_db: 6\n", "  gain_margin_db: 6\n  disk_margin: {gain_db: 4, phase_deg: 25}\n"
+                                                 "  sensitivity_peak: 2.0\n")
+    c = config.loads(text)
+    loop = checks.build_closed_loop(c)
+    lin, out = checks._linear_checks(c, loop, None, quick=True)
+    got = {x.id: x for x in lin}
+    pts = out["range"]["points"]
+    for tier in ("quad_attitude", "load_attitude", "load_position"):
+        ms, dpm = [], []
+        for r in pts:
+            p = np.array([r["parameters"][k] for k in PLANT_PARAMETERS])
+            plant, kf = c.plant.vehicle(p, c.vehicle)
+            loops, _ = robust.mismatched_loops(plant, c.vehicle, c.gains, split=c.split, thrust_gain=kf,
+                                               backend="numpy")
+            ls = loopshape.loop_shape(loops[tier].L_num, loops[tier].L_den)
+            ms.append(ls.ms)
+            dpm.append(ls.disk.phase_deg)
+        row = got[f"linear.range.hover.{tier}.sensitivity_peak"]
+        assert row.required and row.value == pytest.approx(max(ms), rel=1e-12)
+        assert "load_mass=" in row.detail
+        row = got[f"linear.range.hover.{tier}.disk_phase_margin"]
+        assert row.required and row.value == pytest.approx(min(dpm), rel=1e-12) and row.threshold == 25
+        assert not got[f"linear.hover.{tier}.sensitivity_peak"].required
+        assert not got[f"linear.range.hover.{tier}.comp_sensitivity_peak"].required
+        assert got[f"linear.range.hover.{tier}.delay_margin"].status == "info"   # no delay_margin requirement
