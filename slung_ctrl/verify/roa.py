@@ -61,11 +61,14 @@ c. Invariance. d = F_p(c) is enclosed by intervals over the parameter box (rows 
    convex function of d is largest at a vertex): an LMI-linear constraint on P in the SDP.
    So S is forward invariant for every plant of the box.
 d. Conclusion, for every plant p of the box: the time-h flow map is a contraction of S in the
-   P-norm (factor exp(-lambda h)), so by Banach's fixed point theorem the plant has exactly one
-   equilibrium e*(p) in S (at a hover reference; for a moving reference, one trajectory that
-   stays in S), and every trajectory from S converges to it: |e(t) - e*(p)|_P <= exp(-lambda t)
-   |e(0) - e*(p)|_P. The set S contains the equilibria of all plants of the box and
-   t x requirements.region about the reference (t from the shifted vertices, exactly).
+   P-norm (factor exp(-lambda h)), so at a hover reference, by Banach's fixed point theorem,
+   the plant has exactly one equilibrium e*(p) in S and every trajectory from S converges to
+   it: |e(t) - e*(p)|_P <= exp(-lambda t) |e(0) - e*(p)|_P. The set S contains the equilibria
+   of all plants of the box and t x requirements.region about the reference (t from the
+   shifted vertices, exactly). For a moving reference (time-varying field, enclosed over the
+   whole reference) there is no equilibrium; what is proved is that S is invariant and any two
+   trajectories of one plant from S approach each other at that rate (for the nominal plant,
+   e = 0 is one of them, so its error decays at that rate).
 e. Vertex re-check (:func:`recheck_vertices`). Each vertex plant of the box is re-derived on its
    own (point parameters): its Jacobian hull must lie inside the certificate's hull (so the
    same LMI with the same P and tau covers it, re-checked by eigenvalues), its own d must meet
