@@ -224,3 +224,17 @@ def test_range_figure_plots_the_verified_margins():
     np.testing.assert_allclose(off_ax.get_lines()[0].get_ydata(), [r["values"]["hover.offset"] for r in pts],
                                rtol=IDENTITY_TOL)
     assert rng["worst"]["hover.offset"]["parameters"]["load_mass"] == 0.15
+
+
+@pytest.mark.slow
+def test_a_passing_box_is_no_better_than_its_vertices():
+    """The bar where the box can pass (its certificate over the range holds): cable_length
+    {nominal 1.0, range [0.9, 1.1]} on hummingbird-certified.yaml against the vertex vehicles
+    [0.9, 0.9] and [1.1, 1.1] verified one at a time (quick mode)."""
+    text = (EXAMPLES / "hummingbird-certified.yaml").read_text()
+    verdicts = {}
+    for rng in ("[0.9, 1.1]", "[0.9, 0.9]", "[1.1, 1.1]"):
+        verdicts[rng], got = _verdict_and_checks(_with(text, "cable_length", f"{{nominal: 1.0, range: {rng}}}"), True)
+    box = verdicts.pop("[0.9, 1.1]")
+    print(f"\nhummingbird-certified.yaml, cable_length: box {box}; vertices {verdicts}")
+    assert RANK[box] >= max(RANK[v] for v in verdicts.values()), (box, verdicts)
