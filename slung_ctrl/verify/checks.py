@@ -13,6 +13,11 @@ Four independent lines of evidence, each a list of checks (``required`` ones gat
    set misses the region, the shell certificate (:mod:`.shell`, branch and bound on the
    nonlinear V-dot, budget ``roa_budget``) grows it, and counts only once its proof contains
    the region and passes the independent re-check (region ``method`` "shell", else "ldi");
+   with vehicle ranges the rows are judged on the LDI certificate over the box of plants (plant
+   parameters as intervals, a contraction about each plant's own equilibrium, re-checked at
+   every vertex plant: :mod:`.roa` steps a-e; ``region.over_range``), inconclusive when it does
+   not hold, and the shell never runs; with a sampled controller they are inconclusive (no
+   inter-sample bound is proved);
 4. Monte Carlo (:mod:`.montecarlo`): zero failures inside the certified set, and probes
    beyond it for the conservatism ratio.
 
