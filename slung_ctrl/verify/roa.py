@@ -54,7 +54,9 @@ b. Contraction. The LMI of step 3 on the interval hull of the Jacobian over B gi
    hull (mean value theorem on the segment, which lies in the convex B), hence
    d/dt |e1 - e2|_P^2 <= -2 lambda |e1 - e2|_P^2 while both stay in B. The asin of (29) enters
    by the secant between two arbitrary points (not from 0), in [1, 1/sqrt(1 - v_max^2)]: the
-   box must keep |v| < 1 (no saturation) under a range.
+   box must keep |v| < 1 (no saturation) under a range. J_Q / J_Q' scales row 7 only, so for
+   one plant the pair's matrix is bilinear in (J_Q / J_Q', secant): a convex combination of its
+   values at the four corners, each inside that corner's hull (the LMI is posed at all four).
 c. Invariance. d = F_p(c) is enclosed by intervals over the parameter box (rows 0-3 are
    zero: c has zero rates). On the boundary of S, V-dot = 2 (e - c)^T P (d + A (e - c))
    <= -2 lambda + 2 sqrt(d^T P d) < 0 when d^T P d < lambda^2 for every vertex of the d box (a
@@ -70,10 +72,11 @@ d. Conclusion, for every plant p of the box: the time-h flow map is a contractio
    trajectories of one plant from S approach each other at that rate (for the nominal plant,
    e = 0 is one of them, so its error decays at that rate).
 e. Vertex re-check (:func:`recheck_vertices`). Each vertex plant of the box is re-derived on its
-   own (point parameters): its Jacobian hull must lie inside the certificate's hull (so the
-   same LMI with the same P and tau covers it, re-checked by eigenvalues), its own d must meet
-   the invariance bound, and its own box assumptions must hold. The certificate over the range
-   is rejected (inconclusive) if any vertex fails.
+   own (point parameters): its own Jacobian hull, re-centred on the certificate's midpoints
+   (radius |A_c^v - A_c| + R^v, so a vertex hull that pokes out of the certificate's is
+   re-checked with the larger radius), must pass the LMI re-check by eigenvalues with the
+   certificate's P and tau; its own d must meet the invariance bound; its own box assumptions
+   must hold. The certificate over the range is rejected (inconclusive) if any vertex fails.
 """
 
 from __future__ import annotations
