@@ -4,7 +4,9 @@ Target (issue #12, not a test): the run over the box takes at most 3x the single
 
 Setup: examples/hummingbird-robust.yaml as it is (single vehicle), and the same file with
 load_mass {0.09: [0.05, 0.15]}, cable_length {1.0: [0.9, 1.1]} and quad_inertia
-{0.0023: [0.002, 0.0026]} (27 grid plants + the finer search, Monte Carlo over the box).
+{0.0023: [0.002, 0.0026]} (27 grid plants + the finer search with their loop shapes, the
+region certificate over the box (then the nominal one when it does not hold), Monte Carlo over
+the box).
 Each is verified ``--repeats`` times (default 3) through :func:`slung_ctrl.verify.checks.run`;
 the median wall times and their ratio are printed, with the per-stage timings.
 
