@@ -13,6 +13,11 @@ Four independent lines of evidence, each a list of checks (``required`` ones gat
    set misses the region, the shell certificate (:mod:`.shell`, branch and bound on the
    nonlinear V-dot, budget ``roa_budget``) grows it, and counts only once its proof contains
    the region and passes the independent re-check (region ``method`` "shell", else "ldi");
+   with vehicle ranges the rows are judged on the LDI certificate over the box of plants (plant
+   parameters as intervals, a contraction about each plant's own equilibrium, re-checked at
+   every vertex plant: :mod:`.roa` steps a-e; ``region.over_range``), inconclusive when it does
+   not hold, and the shell never runs; with a sampled controller they are inconclusive (no
+   inter-sample bound is proved);
 4. Monte Carlo (:mod:`.montecarlo`): zero failures inside the certified set, and probes
    beyond it for the conservatism ratio.
 
@@ -99,36 +104,21 @@ def build_closed_loop(cfg: VerifyConfig):
                    timing=cfg.timing, plant=cfg.plant)
 
 
-def certify(loop, region, rate: float, *, ref=None, **settings):
+def certify(loop, region, rate: float, *, ref=None, over_range: bool = False, **settings):
     """:func:`.roa.certify_hover` of the spec ``loop``: its vehicle, gains, split and limits.
 
     ``ref`` is the :class:`.closed_loop.Nominal` to cover (hover by default); ``settings`` are
-    the search's keywords (:func:`roa_settings`).
-
-    Parameters
-    ----------
-    loop : Cascade
-        The closed-loop spec.
-    region : Region
-        Half-widths of the region the set should contain (``requirements.region``).
-    rate : float
-        Decay rate lambda the certificate must prove [1/s].
-    ref : Nominal, optional
-        The nominal to cover (default hover).
-    **settings
-        Search keywords of :func:`.roa.certify_hover` (e.g. from :func:`roa_settings`).
-
-    Returns
-    -------
-    RoaCertificate
-        Certified, not certified, or inconclusive, with its set.
+    the search's keywords (:func:`roa_settings`); ``over_range``: the certificate over the box
+    of plants ``loop.plant`` (interval plant parameters, each plant about its own equilibrium,
+    re-checked at every vertex plant), else for the nominal plant ``loop.vehicle``.
     """
     from . import roa
     from .closed_loop import HOVER
 
     return roa.certify_hover(loop.vehicle, loop.gains, region, rate, thrust_max=loop.thrust_max,
                              thrust_min=loop.thrust_min, moment_max=loop.moment_max, split=loop.split,
-                             ref=HOVER if ref is None else ref, **settings)
+                             ref=HOVER if ref is None else ref, plant=loop.plant if over_range else None,
+                             **settings)
 
 
 def _check(id, status, value, threshold, margin, unit="", detail="", required=True) -> CheckResult:
@@ -289,6 +279,8 @@ def _range_point(cfg, loop, flag, p, backend) -> dict:
             vals[f"{label}.{tier}.stable"] = float(a is not None and a.stable)
             vals[f"{label}.{tier}.phase_margin"] = np.nan if a is None else a.pm_deg
             vals[f"{label}.{tier}.gain_margin"] = np.nan if a is None else a.gm_db
+            for key, v in _shape_values(None if loops is None else loops[tier]).items():
+                vals[f"{label}.{tier}.{key}"] = v
         bw = {t: (np.nan if loops is None else loops[t].analysis.bandwidth) for t in names}
         vals[f"{label}.separation.quad_attitude_over_load_attitude"] = bw["quad_attitude"] / bw["load_attitude"]
         vals[f"{label}.separation.load_attitude_over_load_position"] = bw["load_attitude"] / bw["load_position"]
@@ -305,11 +297,55 @@ def _range_point(cfg, loop, flag, p, backend) -> dict:
             rel.append((v - req.tier_separation) / req.tier_separation)
         elif k.endswith(".stable"):
             rel.append(0.0 if v else -np.inf)
+        else:
+            rel.extend(_shape_margin(k, v, req))
     rel.append(-vals["closed_loop.max_real_eig"])
     rel.append((req.mass_error.max_offset - vals["hover.offset"]) / req.mass_error.max_offset
                if req.mass_error is not None else np.inf)
     rel = np.nan_to_num(np.array(rel, float), nan=-np.inf)
     return {"parameters": p, "values": vals, "min_margin": float(rel.min())}
+
+
+#: Loop-shape values of a range point (:func:`.loopshape.loop_shape`), larger is better except Ms, Mt.
+_SHAPES = ("disk_gain_margin", "disk_phase_margin", "sensitivity_peak", "comp_sensitivity_peak", "delay_margin")
+
+
+def _shape_values(tier_loop) -> dict:
+    """Disk gain and phase margins, Ms, Mt and the delay margin of one tier loop (NaN when
+    there is no stable loop: a NaN is the worst value, it fails where it gates)."""
+    from . import loopshape
+
+    nan = float("nan")
+    if tier_loop is None or not tier_loop.analysis.stable:
+        return dict.fromkeys(_SHAPES, nan)
+    ls = loopshape.loop_shape(tier_loop.L_num, tier_loop.L_den)
+    return {"disk_gain_margin": float(ls.disk.gain_db), "disk_phase_margin": float(ls.disk.phase_deg),
+            "sensitivity_peak": float(ls.ms), "comp_sensitivity_peak": float(ls.mt),
+            "delay_margin": float(tier_loop.analysis.delay_margin)}
+
+
+def _shape_threshold(key: str, req):
+    """The requirement that gates a loop-shape key, or None (then the row is info)."""
+    dm = req.disk_margin
+    if key.endswith(".disk_gain_margin"):
+        return None if dm is None else dm.gain_db
+    if key.endswith(".disk_phase_margin"):
+        return None if dm is None else dm.phase_deg
+    if key.endswith(".sensitivity_peak") and not key.endswith(".comp_sensitivity_peak"):
+        return req.sensitivity_peak
+    if key.endswith(".delay_margin"):
+        return req.delay_margin
+    return None
+
+
+def _shape_margin(key: str, v: float, req) -> list:
+    """The normalised margin of a gating loop-shape value (for the worst point), else none."""
+    thr = _shape_threshold(key, req)
+    if thr is None:
+        return []
+    if key.endswith(".sensitivity_peak"):
+        return [(thr - v) / max(abs(thr), 1e-300)]
+    return [(v - thr) / max(abs(thr), 1e-300)]
 
 
 def _range_checks(cfg: VerifyConfig, loop, flag, checks: list, quick: bool) -> tuple[list, dict]:
@@ -340,7 +376,7 @@ def _range_checks(cfg: VerifyConfig, loop, flag, checks: list, quick: bool) -> t
             "its worst point) under the nominal controller"
     out_checks, worst_of = [], {}
     for key in pts[0]["values"]:
-        larger_bad = key in ("closed_loop.max_real_eig", "hover.offset")
+        larger_bad = key in ("closed_loop.max_real_eig", "hover.offset") or key.endswith("sensitivity_peak")
         vs = np.array([r["values"][key] for r in pts], float)
         bad = np.where(np.isnan(vs), np.inf if larger_bad else -np.inf, vs)
         i = int(np.argmax(bad) if larger_bad else np.argmin(bad))
@@ -357,6 +393,8 @@ def _range_checks(cfg: VerifyConfig, loop, flag, checks: list, quick: bool) -> t
             out_checks.append(_ge(cid, v, req.gain_margin_db, "dB", "gain margin, " + det))
         elif ".separation." in key:
             out_checks.append(_ge(cid, v, req.tier_separation, "", "closed-loop bandwidth ratio, " + det))
+        elif key.rsplit(".", 1)[-1] in _SHAPES:
+            out_checks.append(_range_shape_row(cid, key, v, req, det))
         elif key == "closed_loop.max_real_eig":
             ok = v < 0
             out_checks.append(_check(cid, "pass" if ok else "fail", v, 0.0, -v, "1/s",
@@ -371,7 +409,8 @@ def _range_checks(cfg: VerifyConfig, loop, flag, checks: list, quick: bool) -> t
     demoted = []
     for c in checks:
         if c.required and c.id.startswith("linear.") and not c.id.startswith("linear.range.") and (
-                c.id == "linear.closed_loop.max_real_eig" or ".separation." in c.id or c.id.endswith(_RANGED)):
+                c.id == "linear.closed_loop.max_real_eig" or ".separation." in c.id or c.id.endswith(_RANGED)
+                or c.id.rsplit(".", 1)[-1] in _SHAPES):
             c = dataclasses.replace(c, required=False, detail=c.detail + "; nominal plant only (the "
                                     "linear.range rows gate over the box)")
         demoted.append(c)
@@ -379,6 +418,24 @@ def _range_checks(cfg: VerifyConfig, loop, flag, checks: list, quick: bool) -> t
         {"parameters": dict(zip(PLANT_PARAMETERS, map(float, r["parameters"]))), "min_margin": r["min_margin"],
          "values": {k: float(v) for k, v in r["values"].items()}} for r in pts], "worst": worst_of}
     return demoted + out_checks, out
+
+
+def _range_shape_row(cid: str, key: str, v: float, req, det: str) -> CheckResult:
+    """A worst-case loop-shape row over the box: gating under its requirement, else info."""
+    thr = _shape_threshold(key, req)
+    nan = float("nan")
+    what = key.rsplit(".", 1)[-1]
+    if what == "comp_sensitivity_peak":
+        return _check(cid, "info", v, nan, nan, "", "largest Mt = ||L/(1 + L)||_inf; reported, never gating; " + det,
+                      required=False)
+    if what == "sensitivity_peak":
+        row = _le(cid, v, nan if thr is None else thr, "", "largest Ms = ||1/(1 + L)||_inf, " + det)
+    else:
+        unit, name = {"disk_gain_margin": ("dB", "balanced disk gain margin"),
+                      "disk_phase_margin": ("deg", "balanced disk phase margin"),
+                      "delay_margin": ("s", "delay margin (phase margin / crossover)")}[what]
+        row = _ge(cid, v, nan if thr is None else thr, unit, f"smallest {name}, " + det)
+    return _gate_or_info(row, thr)
 
 
 def mass_error_offset(vehicle, gains, load_fraction: float) -> float:
@@ -464,6 +521,17 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = 
     # a moving reference: one certificate for every time, with the nominal quantities as
     # intervals enclosing the whole reference over the horizon
     ref = HOVER if cfg.reference.kind == "hover" else Nominal.enclosing(flag, REFERENCE_DT)
+    ranged = None
+    if loop.plant is not None:  # the certificate over the box of plants (interval plant parameters)
+        ranged = certify(loop, req.region, req.decay_rate, ref=ref, over_range=True, **roa_settings(quick))
+        if ranged.certified:
+            checks, region = roa_checks_from(ranged, req)
+            region["over_range"] = dict(ranged.over_range)
+            region["centre"] = ranged.centre.tolist()
+            if loop.timing is not None:
+                checks = [_sampled_inconclusive(c, loop.timing) for c in checks]
+                region["sampled_controller"] = "the certificate covers the continuous-time loop only"
+            return ranged, checks, region
     cert = certify(loop, req.region, req.decay_rate, ref=ref, **roa_settings(quick))
     attempt = None
     if not quick and shell_applies(cfg, loop, cert):
@@ -476,7 +544,8 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = 
         checks = [_sampled_inconclusive(c, loop.timing) for c in checks]
         region["sampled_controller"] = "the certificate covers the continuous-time loop only"
     if loop.plant is not None:
-        checks = _not_over_range(checks, loop)
+        checks = _not_over_range(checks, loop, ranged)
+        region["over_range"] = {"status": ranged.status, "detail": ranged.detail, **dict(ranged.over_range)}
     return cert, checks, region
 
 
@@ -489,20 +558,26 @@ def _sampled_inconclusive(c: CheckResult, timing) -> CheckResult:
         f"sampled at {timing.rate_hz:g} Hz with {1e3 * timing.delay_s:.4g} ms latency (no inter-sample bound proved)"))
 
 
-def _not_over_range(checks: list, loop) -> list:
-    """With a box of plants the certificate covers the nominal plant only (its LDI has no
-    interval plant parameters yet): no region row may pass on it. A pass becomes inconclusive;
-    a fail stays a fail when the nominal plant is in the box (one plant of the box fails)."""
+def nominal_in_box(loop) -> bool:
+    """Whether the controller's nominal plant (k_f = 1) is one of the plants of ``loop.plant``."""
     from ..params import PlantRange
 
     nom = PlantRange.exact(loop.vehicle)
-    inside = bool(np.all((loop.plant.lo <= nom.lo) & (nom.hi <= loop.plant.hi)))
+    return bool(np.all((loop.plant.lo <= nom.lo) & (nom.hi <= loop.plant.hi)))
+
+
+def _not_over_range(checks: list, loop, ranged) -> list:
+    """With a box of plants whose certificate over the range (``ranged``, interval plant
+    parameters) did not hold, the nominal plant's certificate says nothing of the other plants:
+    no region row may pass on it. A pass becomes inconclusive; a fail stays a fail when the
+    nominal plant is in the box (one plant of the box fails)."""
+    inside = nominal_in_box(loop)
     out = []
     for c in checks:
         if c.status == "pass" or (c.status == "fail" and not inside):
             c = dataclasses.replace(c, status="inconclusive", detail=c.detail + "; certified for the nominal plant "
-                                    "only, not over vehicle ranges (the region certificate has no interval plant "
-                                    "parameters): inconclusive")
+                                    f"only: the certificate over the box of plants is {ranged.status} "
+                                    f"({ranged.detail}): inconclusive")
         out.append(c)
     return out
 
@@ -846,6 +921,13 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
     if not cert.certified:
         return [_check("mc.inside", "info", 0.0, 0.0, float("nan"), "",
                        "not run: there is no certified set to sample", required=False)], {"inside": {"samples": 0, "failures": 0}}
+    ranged = bool(getattr(cert, "over_range", None))
+    if ranged and not nominal_in_box(loop):
+        checks = [_check("mc.inside", "info", 0.0, 0.0, float("nan"), "",
+                         "not run: the certificate is over the box of plants, which does not hold the nominal plant "
+                         "(mc.range samples the box)", required=False)]
+        out = {"inside": {"samples": 0, "failures": 0}}
+        return _mc_range(cfg, cert, loop, n, horizon, seed, checks, out, quick)
     inside = montecarlo.inside_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT)
     if progress:
         progress("monte_carlo", 0.6)
@@ -859,16 +941,28 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
         detail += f"; SOUNDNESS ALARM: first failing initial error {inside['failed_initial_errors'][0]}"
     checks = [_check("mc.inside", "pass" if fails == 0 else "fail", float(fails), 0.0, -float(fails), "runs", detail)]
     out = {"inside": inside}
+    return _mc_range(cfg, cert, loop, n, horizon, seed, checks, out, quick)
+
+
+def _mc_range(cfg, cert, loop, n, horizon, seed, checks, out, quick):
+    """``mc.range`` (a box of plants) and, in full mode, the probes beyond the set."""
+    from . import montecarlo
+
     if loop.plant is not None:
-        rr = montecarlo.inside_range_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT,
-                                           hover=cfg.reference.kind == "hover")
+        hover = cfg.reference.kind == "hover"
+        rr = montecarlo.inside_range_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT, hover=hover)
         f = rr["failures"]
+        ranged = bool(getattr(cert, "over_range", None))
+        what = ("the certified set over the box" if ranged else "the nominal certified set")
+        rate = (f", and keep |x - x*_p|_P^2 <= its start x exp(-2 x {cert.rate:g} t) about its own plant's "
+                "equilibrium x*_p (the certificate's claim)" if ranged and hover else "")
         checks.append(_check("mc.range", "pass" if f == 0 else "fail", float(f), 0.0, -float(f), "runs",
-                             f"{n} runs from the nominal certified set, each with plant parameters drawn uniformly "
+                             f"{n} runs from {what}, each with plant parameters drawn uniformly "
                              f"from the box, {horizon:g} s under the nominal controller: each must stay taut, not "
-                             "diverge and (at hover) end closer to its plant's offset equilibrium than it started" + (f"; first failure {rr['failed'][0]}" if f else "")))
+                             "diverge and (at hover) end closer to its plant's offset equilibrium than it started"
+                             + rate + (f"; first failure {rr['failed'][0]}" if f else "")))
         out["range"] = rr
-    if not quick:
+    if not quick and out["inside"].get("samples", 0):
         out.update(montecarlo.probe_beyond(cert, loop, horizon=min(horizon, PROBE_HORIZON),
                                            seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES))
     return checks, out
@@ -939,7 +1033,7 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     certificates = dict(cond["certificates"])
     certificates["roa"] = {k: v for k, v in region.items() if k in ("status", "certified", "P", "rate", "level", "detail",
                                                                    "solver", "solver_status", "recheck", "method",
-                                                                   "inner_level")}
+                                                                   "inner_level", "centre", "over_range")}
     if getattr(cert, "method", "ldi") == "shell":   # the proof itself (what --certificate re-checks)
         # as JSON text: the report's numbers are written to 12 digits, which would break the proof
         # (its root box, levels and T must be exact); this object is a valid --certificate file

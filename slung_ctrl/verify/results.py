@@ -385,6 +385,11 @@ class RegionResult(_Section):
         Full mode: how far a shell proof got (also when it does not count).
     sampled_controller : str, optional
         Set when the controller is sampled: the certificate covers the continuous loop only.
+    over_range : mapping, optional
+        Under a vehicle range: what the certificate over the box of plants proved and its vertex
+        re-check (or, when it did not hold, its ``status`` and ``detail``).
+    centre : sequence of float, optional
+        Over a box of plants: the centre c of the set {(e - c)^T P (e - c) <= level}.
     """
 
     _ALWAYS = ("status", "certified", "required", "box", "contains_required", "region_factor", "rate", "detail")
@@ -412,6 +417,8 @@ class RegionResult(_Section):
     proof_time: float | None = None
     shell_attempt: Mapping | None = None
     sampled_controller: str | None = None
+    over_range: Mapping | None = None
+    centre: Any = None
 
     def __post_init__(self) -> None:
         if self.status not in REGION_STATUSES:
