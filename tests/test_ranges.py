@@ -157,7 +157,7 @@ def _verdict_and_checks(text, quick=True):
     got = {c.id: c for c in rep.checks}
     # a region row passes under a range only on the certificate over the box, re-checked at every vertex
     if any(c.status == "pass" for k, c in got.items() if k.startswith("roa.")):
-        assert rep.region["over_range"]["vertex_recheck"]["ok"] and "box of plants" in got["roa.certificate"].detail
+        assert rep.region.over_range["vertex_recheck"]["ok"] and "box of plants" in got["roa.certificate"].detail
     return rep.verdict, got
 
 

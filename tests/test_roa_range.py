@@ -167,8 +167,8 @@ def test_gate_passes_the_region_over_a_box_when_proved(cfg):
     for k in ("roa.certificate", "roa.decay_rate", "roa.contains_region", "mc.inside", "mc.range"):
         assert got[k].status == "pass" and got[k].required, (k, got[k].detail)
     assert "box of plants" in got["roa.certificate"].detail
-    assert rep.region["over_range"]["vertex_recheck"]["ok"]
-    assert rep.monte_carlo["range"]["rate_about_own_equilibrium"]
+    assert rep.region.over_range["vertex_recheck"]["ok"]
+    assert rep.monte_carlo.range["rate_about_own_equilibrium"]
     assert rep.verdict == "pass"
 
 
