@@ -5,9 +5,12 @@ mean-value theorem in integral form, F(x) - F(0) = (int_0^1 J(s x) ds) x, and th
 lies in the interval hull of J over any convex box containing 0 and x. That turns the
 nonlinear error dynamics into a linear differential inclusion with rigorous entry bounds.
 
-Rounding: every arithmetic result is widened by one ulp outward (``np.nextafter``), and the
-results of transcendental functions by four ulps (libm's sin/cos/asin/atan are accurate to
-about one ulp, not correctly rounded), so each computed interval contains the exact real range.
+Rounding: every arithmetic result x is widened outward by a relative 2 eps |x| plus the
+smallest normal number (:func:`_up`, :func:`_down`), at least one ulp of x, which covers the
+half-ulp error of a round-to-nearest operation (and underflow); results of transcendental
+functions are widened by 2 n eps |x| with n = 4 (libm's sin/cos/asin/atan are accurate to about
+one ulp, not correctly rounded), so each computed interval contains the exact real range. (A
+multiply and a max per element: about ten times cheaper than ``np.nextafter``.)
 Arrays of intervals broadcast like numpy arrays (one box per element).
 """
 
@@ -20,16 +23,31 @@ __all__ = ["Interval", "IDual", "sin", "cos", "asin", "atan", "sqrt", "sat", "va
 _INF = np.inf
 
 
+_EPS = np.finfo(float).eps
+_TINY = np.finfo(float).tiny    # smallest normal: covers the absolute error of an underflow
+
+
 def _down(x, n=1):
-    for _ in range(n):
-        x = np.nextafter(x, -_INF)
-    return x
+    """A float <= every real within n ulps of x (x a rounded result, n >= 1).
+
+    For x > 0: fl(x (1 - 2 n eps)) <= x - 2 n eps x + ulp(x)/2 <= x - n ulp(x), since
+    eps x / 2 < ulp(x) <= eps x in the normal range; symmetrically for x < 0 (the min picks the
+    factor that moves x down); the subtracted smallest normal covers subnormals and 0. +-inf
+    stay +-inf (never NaN)."""
+    c = 2.0 * n * _EPS
+    y = np.asarray(x, dtype=float) * (1.0 - c)
+    y = np.minimum(y, np.asarray(x, dtype=float) * (1.0 + c))
+    y -= _TINY
+    return y
 
 
 def _up(x, n=1):
-    for _ in range(n):
-        x = np.nextafter(x, _INF)
-    return x
+    """A float >= every real within n ulps of x (see :func:`_down`)."""
+    c = 2.0 * n * _EPS
+    y = np.asarray(x, dtype=float) * (1.0 + c)
+    y = np.maximum(y, np.asarray(x, dtype=float) * (1.0 - c))
+    y += _TINY
+    return y
 
 
 class Interval:
@@ -94,9 +112,14 @@ class Interval:
         if isinstance(o, IDual):
             return NotImplemented
         o = Interval.of(o)
-        p = np.stack(np.broadcast_arrays(self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi))
-        p = np.where(np.isnan(p), 0.0, p)  # 0 * inf inside an interval product is 0
-        return Interval(_down(p.min(axis=0)), _up(p.max(axis=0)))
+        a, b, c, d = self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi
+        lo = np.minimum(np.minimum(a, b), np.minimum(c, d))
+        hi = np.maximum(np.maximum(a, b), np.maximum(c, d))
+        if np.isnan(lo).any() or np.isnan(hi).any():   # 0 * inf inside an interval product is 0
+            p = np.stack(np.broadcast_arrays(a, b, c, d))
+            p = np.where(np.isnan(p), 0.0, p)
+            lo, hi = p.min(axis=0), p.max(axis=0)
+        return Interval(_down(lo), _up(hi))
 
     __rmul__ = __mul__
 
