@@ -77,14 +77,18 @@ class CDual:
     c + g [-r, r], so the correlations between the coordinates of e = T z (which the interval
     hull of e loses) are kept at every node; ``g`` then uses the tighter ranges."""
 
-    __slots__ = ("v", "g", "c", "r")
+    __slots__ = ("v", "g", "c", "r", "bad")
     __array_priority__ = 1002
 
-    def __init__(self, v, g, c, r):
+    def __init__(self, v, g, c, r, bad=None):
         spread = iv._up(np.sum(np.maximum(np.abs(g.lo), np.abs(g.hi)) * r, axis=-1) * (1 + 16 * EPS))
         lo = np.maximum(v.lo, iv._down(c.lo - spread))
         hi = np.minimum(v.hi, iv._up(c.hi + spread))
         self.v, self.g, self.c, self.r = iv.Interval(lo, np.maximum(lo, hi)), g, c, r
+        #: cells (mask over the batch, or None) on which this jet is not an enclosure (an
+        #: operation was undefined there: asin of |v| >= 1, a division by an interval about 0);
+        #: their values are placeholders and the cells come out undecided
+        self.bad = bad
 
     def _lift(self, o) -> "CDual":
         if isinstance(o, CDual):
@@ -93,41 +97,60 @@ class CDual:
         z = np.zeros(self.g.lo.shape)
         return CDual(o, iv.Interval(z, z), o, self.r)
 
+    def _bad(self, o=None):
+        b, ob = self.bad, None if o is None else o.bad
+        return ob if b is None else (b if ob is None else b | ob)
+
     def _chain(self, v, c, dv) -> "CDual":
-        return CDual(v, self.g * _ex(dv), c, self.r)
+        return CDual(v, self.g * _ex(dv), c, self.r, self.bad)
+
+    def masked(self, bad) -> "CDual":
+        """This jet with the cells ``bad`` replaced by 0 (and marked), so that an operation
+        undefined there can go on for the other cells of the batch."""
+        bad = np.broadcast_to(bad, self.v.lo.shape)
+        z = lambda i, m: iv.Interval(np.where(m, 0.0, i.lo), np.where(m, 0.0, i.hi))  # noqa: E731
+        out = CDual(z(self.v, bad), z(self.g, bad[..., None]), z(self.c, bad), self.r)
+        out.bad = bad.copy() if self.bad is None else (self.bad | bad)
+        return out
 
     def __add__(self, o):
         o = self._lift(o)
-        return CDual(self.v + o.v, self.g + o.g, self.c + o.c, self.r)
+        return CDual(self.v + o.v, self.g + o.g, self.c + o.c, self.r, self._bad(o))
 
     __radd__ = __add__
 
     def __neg__(self):
-        return CDual(-self.v, -self.g, -self.c, self.r)
+        return CDual(-self.v, -self.g, -self.c, self.r, self.bad)
 
     def __sub__(self, o):
         o = self._lift(o)
-        return CDual(self.v - o.v, self.g - o.g, self.c - o.c, self.r)
+        return CDual(self.v - o.v, self.g - o.g, self.c - o.c, self.r, self._bad(o))
 
     def __rsub__(self, o):
         return self._lift(o) - self
 
     def __mul__(self, o):
         o = self._lift(o)
-        return CDual(self.v * o.v, self.g * _ex(o.v) + _ex(self.v) * o.g, self.c * o.c, self.r)
+        return CDual(self.v * o.v, self.g * _ex(o.v) + _ex(self.v) * o.g, self.c * o.c, self.r, self._bad(o))
 
     __rmul__ = __mul__
 
     def __truediv__(self, o):
         o = self._lift(o)
+        zero = (o.v.lo <= 0.0) & (o.v.hi >= 0.0)
+        if np.any(zero):
+            ov = iv.Interval(np.where(zero, 1.0, o.v.lo), np.where(zero, 1.0, o.v.hi))
+            oc = iv.Interval(np.where(zero, 1.0, o.c.lo), np.where(zero, 1.0, o.c.hi))
+            og = iv.Interval(np.where(zero[..., None], 0.0, o.g.lo), np.where(zero[..., None], 0.0, o.g.hi))
+            o = CDual(ov, og, oc, o.r, zero if o.bad is None else (o.bad | zero))
         q = self.v / o.v
-        return CDual(q, (self.g - _ex(q) * o.g) * _ex(o.v.reciprocal()), self.c / o.c, self.r)
+        return CDual(q, (self.g - _ex(q) * o.g) * _ex(o.v.reciprocal()), self.c / o.c, self.r, self._bad(o))
 
     def __rtruediv__(self, o):
         return self._lift(o) / self
 
     def square(self):
-        return CDual(self.v.square(), 2.0 * _ex(self.v) * self.g, self.c.square(), self.r)
+        return CDual(self.v.square(), 2.0 * _ex(self.v) * self.g, self.c.square(), self.r, self.bad)
 
     def __pow__(self, k):
         if k != 2:
@@ -159,10 +182,13 @@ class _CenteredOps:
     @staticmethod
     def asin_sat(v, v0=0.0):
         vr = v.v if isinstance(v, CDual) else iv.Interval.of(v)
-        if np.any((vr.lo <= -1.0) | (vr.hi >= 1.0)):
-            raise _Undecided("the asin argument of (29) may reach +-1")
+        out = (vr.lo <= -1.0) | (vr.hi >= 1.0)
         if isinstance(v, CDual):
+            if np.any(out):      # those cells undecided (the certificate stays where (30) holds)
+                v = v.masked(out)
             return v._chain(iv.asin(v.v), iv.asin(v.c), 1.0 / iv.sqrt(1.0 - v.v.square()))
+        if np.any(out):
+            raise _Undecided("the asin argument of (29) may reach +-1")
         return iv.asin(vr)
 
 
@@ -346,6 +372,10 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
                     iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), r) for k in range(8)]
         rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref)
         qs = hover_quantities(xs, vehicle, gains, _CenteredOps, split, ref)
+        bad = np.zeros(N, bool)
+        for v in [*rows, *qs.values()]:
+            if isinstance(v, CDual) and v.bad is not None:
+                bad |= np.broadcast_to(v.bad, (N,))
         qs = {k: (v.v if isinstance(v, CDual) else v) for k, v in qs.items()}
         rows_c = [rw.c for rw in rows]
     except (_Undecided, ZeroDivisionError, ValueError):
@@ -412,6 +442,9 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
     contrib = r * (2.0 * Gabs + 2.0 * np.einsum("nji,ni->nj", JGabs, np.abs(z0) + r) + 2.0 * np.abs(q)[None, :] * np.abs(z0))
     ok_assume = _assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
+    out_W = np.where(bad, np.nan, out_W)
+    ok_assume &= ~bad
+    contrib = np.where(bad[:, None], r, contrib)
     return {"W": out_W, "contrib": contrib, "assume": ok_assume}
 
 
