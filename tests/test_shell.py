@@ -146,11 +146,16 @@ def test_proof_round_trips_through_json_and_rechecks(cert, cfg):
     chk = shell.recheck(back, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max)
     assert chk["ok"], chk["why"]
     # a proof with one claimed cell dropped from the tree no longer covers the shell
-    m, a = back.rounds[-1]
-    broken = tuple(back.rounds[:-1]) + ((m[1:], a),)
+    lo, hi, root, rounds = back.tree()[-1]
+    m, a = rounds[-1]
+    broken = tuple(back.tree()[:-1]) + ((lo, hi, root, tuple(rounds[:-1]) + ((m[1:], a),)),)
     import dataclasses
 
-    assert not shell.recheck(dataclasses.replace(back, rounds=broken), cfg.vehicle, cfg.gains, split=cfg.split,
+    assert not shell.recheck(dataclasses.replace(back, layers=broken), cfg.vehicle, cfg.gains, split=cfg.split,
+                             thrust_max=cfg.thrust_max)["ok"]
+    # layers that do not chain from the inner level are rejected
+    gap = ((lo * 1.01, hi, root, rounds),) if len(back.tree()) == 1 else back.tree()[1:]
+    assert not shell.recheck(dataclasses.replace(back, layers=tuple(gap)), cfg.vehicle, cfg.gains, split=cfg.split,
                              thrust_max=cfg.thrust_max)["ok"]
 
 
@@ -183,3 +188,64 @@ def test_out_of_budget_lowers_the_level_and_the_lowered_proof_rechecks(ldi, cfg)
 def test_fully_proved_target_keeps_a_root_box_containing_its_shell(cert):
     """The root box must contain the whole shell of the claimed level (sqrt rounded up)."""
     assert cert.root ** 2 >= cert.level / (1.0 - cert.margins["delta"])
+
+
+@pytest.mark.parametrize("kind", ["sinusoid", "chirp"])
+def test_moving_reference_cells_enclose_every_time_and_certify(kind, cfg, rng):
+    """Sinusoid and chirp references: with the nominal quantities as intervals enclosing the whole
+    reference (Nominal.enclosing), the cell bounds hold for the closed loop at every sampled time
+    of the reference (Nominal.at), and the shell grows a fixed-P inner set and re-checks."""
+    from slung_ctrl.flatness import planar as flat
+    from slung_ctrl.verify.closed_loop import Nominal, hover_closed_loop_array
+
+    dt = 0.01
+    t = np.arange(0.0, 6.0 + dt / 2, dt)
+    ref_traj = (references.sinusoid(amplitude=(0.1, 0.05), frequency_hz=0.2) if kind == "sinusoid" else
+                references.chirp(amplitude=(0.1, 0.05), f0_hz=0.1, f1_hz=0.25, duration=6.0))
+    fl = flat.flag(ref_traj.flat(t), cfg.vehicle, t=t)
+    nom = Nominal.enclosing(fl, dt)
+    A = hover_state_matrix(cfg.vehicle, cfg.gains, cfg.split)
+    rate = cfg.requirements.decay_rate
+    from scipy.linalg import solve_continuous_lyapunov
+
+    P = solve_continuous_lyapunov((A + 0.07 * np.eye(8)).T, -np.eye(8))   # slowest pole -0.10
+    P = 0.5 * (P + P.T)
+    coords = shell.shell_coordinates(P, A, rate)
+    n = 60
+    z0 = rng.standard_normal((n, 8)) * rng.uniform(0.2, 3.0, (n, 1)) * 1e-2
+    r = np.abs(z0) * 0.1 + 1e-4
+    ev = shell.cell_bounds(z0, r, coords, cfg.vehicle, cfg.gains, split=cfg.split, ref=nom)
+    finite = np.isfinite(ev["W"])
+    assert finite.sum() > n // 2
+    ks = rng.integers(0, len(t), 40)
+    for k in np.flatnonzero(finite):
+        Z = z0[k] + r[k] * rng.uniform(-1, 1, (40, 8))
+        E = Z @ coords["T"].T
+        for kk in ks[:10]:
+            F = hover_closed_loop_array(E, cfg.vehicle, cfg.gains, cfg.split, Nominal.at(fl, int(kk)))
+            W = 2 * np.einsum("ki,ij,kj->k", E, P, F) + 2 * rate * np.einsum("ki,ij,kj->k", E, P, E)
+            assert np.all(W <= ev["W"][k] + SAMPLE_TOL * (1 + np.abs(W))), (k, kk)
+    ldi = roa.certify_hover(cfg.vehicle, cfg.gains, REGION, rate, split=cfg.split, thrust_max=cfg.thrust_max,
+                            ref=nom, rate_steps=0)
+    assert ldi.certified
+    c = shell.certify_region(ldi, REGION, rate, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max,
+                             ref=nom, budget=30.0, workers=1, factors=(1.2 * ldi.region_factor, 1.5 * ldi.region_factor))
+    # the nominal quantities as independent intervals keep the enclosure of g(e) = f(e) - A e from
+    # vanishing at e = 0, so the shell may add nothing to the LDI's set here; but it never fails
+    # and whatever it claims re-checks
+    if c.certified:
+        assert c.level > c.inner_level
+        assert shell.recheck(c, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max, ref=nom)["ok"]
+    else:
+        assert c.level == c.inner_level == 1.0
+
+
+
+def test_shell_search_reports_progress(ldi, cfg):
+    """progress(stage, fraction) is called during the search with fractions of the budget in [0, 1]."""
+    seen = []
+    vmax = float(np.max(np.einsum("ki,ij,kj->k", roa.region_vertices(REGION), ldi.P, roa.region_vertices(REGION))))
+    shell.search_levels(ldi.P, [0.05 ** 2 * vmax, 0.06 ** 2 * vmax], ldi.rate, cfg.vehicle, cfg.gains, budget=20.0,
+                        split=cfg.split, thrust_max=cfg.thrust_max, inner=1.0, inner_tau=ldi.tau,
+                        inner_box=ldi.box_halfwidths, progress=lambda s, f: seen.append((s, f)))
+    assert seen and all(0.0 <= f <= 1.0 for _, f in seen) and all("shell" in s for s, _ in seen)

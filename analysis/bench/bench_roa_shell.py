@@ -105,13 +105,29 @@ def main(argv=None) -> dict:
     bad_chk = shell.recheck(cert, cfg.vehicle, cfg.gains, P=bad, workers=args.workers, **lim)
     print(f"  P perturbed 1 %: re-check ok={bad_chk['ok']} ({bad_chk['why']}); sampled max {bad_worst:.4g}")
     out.update(fraction=frac, recheck=chk, sampled_worst=worst)
+    cons_max = None
     if args.probe:
+        from slung_ctrl.verify import checks
+
         rc = roa.RoaCertificate("certified", P=cert.P / cert.level, rate=cert.rate)
-        pr = montecarlo.probe_beyond(rc, cfg.vehicle, cfg.gains, references.hover(), horizon=15.0, seed=0,
-                                     shell_samples=100, split=cfg.split)
+        pr = montecarlo.probe_beyond(rc, checks.build_closed_loop(cfg), horizon=15.0, seed=0, shell_samples=100)
         print("  conservatism (empirical / certified axis extent; * = capped by the probes): " + ", ".join(
             f"{n} {pr['conservatism'][n]:.3g}{'*' if pr['empirical_extent_capped'][n] else ''}" for n in names))
+        unc = [pr["conservatism"][n] for n in names if not pr["empirical_extent_capped"][n]]
+        cons_max = max(unc) if unc else None
         out["probe"] = pr
+    # every bar of issue 11, one line each
+    print("bars (issue 11):")
+    print(f"  certified box: {frac:.3f} x the 0.1 box (bar 0.5 x for the certified example, 0.15 x for the robust one; "
+          f"goals 1.0 x / 0.3 x)")
+    print(f"  conservatism on the uncapped axes: max {'not probed' if cons_max is None else f'{cons_max:.3g}'} (bar <= 10, goal <= 3)")
+    print(f"  soundness: {args.samples} sampled states, max (V-dot + 2 lambda V)/V = {worst:.4g} (bar < 0): "
+          f"{'met' if worst < 0 and taut else 'NOT met'}")
+    print(f"  wrong claims rejected where the samples say false: level +5 % "
+          f"{'rejected' if not hi_chk['ok'] else 'accepted'} (sampled {'false' if hi_worst >= 0 else 'true'}), "
+          f"P 1 % {'rejected' if not bad_chk['ok'] else 'accepted'} (sampled {'false' if bad_worst >= 0 else 'true'})")
+    print(f"  search {cert.proof_time:.1f} s (budget {args.budget:g} s, bar 180 s); re-check {chk.get('time', float('nan')):.1f} s "
+          f"(bar < 10 s)")
     return out
 
 

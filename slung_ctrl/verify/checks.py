@@ -403,7 +403,7 @@ def _condition_checks(cfg: VerifyConfig, loop, flag, quick: bool = False) -> tup
 
 
 def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = ROA_BUDGET, given=None,
-                given_only: bool = False):
+                given_only: bool = False, progress=None):
     from .closed_loop import HOVER, Nominal
 
     req = cfg.requirements
@@ -414,7 +414,7 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = 
     attempt = None
     if not quick and shell_applies(cfg, loop, cert):
         cert, attempt = shell_region(loop, cert, req, ref, roa_budget, given=given, given_only=given_only,
-                                     sha256=cfg.sha256)
+                                     sha256=cfg.sha256, progress=progress)
     checks, region = roa_checks_from(cert, req, shell_attempt=attempt)
     if given is not None:
         checks.append(_given_check(cert, attempt, quick, given_only))
@@ -522,7 +522,7 @@ class ShellRegion(EllipsoidSet):
 
 
 def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = None, given_only: bool = False,
-                 sha256: str = "") -> tuple:
+                 sha256: str = "", progress=None) -> tuple:
     """Grow the LDI certificate ``ldi`` (certified, missing ``req.region``) by the shell
     certificate within ``budget`` seconds (:func:`.shell.certify_region`, targets up to
     ``SHELL_REGION_MARGIN`` x the required region). Returns (certificate, attempt): a
@@ -543,13 +543,13 @@ def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = Non
         if out is not ldi or given_only:
             return out, attempt
         why = attempt["given"]
-        out, attempt = shell_region(loop, ldi, req, ref, budget)
+        out, attempt = shell_region(loop, ldi, req, ref, budget, progress=progress)
         attempt["given"] = f"{why}; searched again"
         return out, attempt
     factors = SHELL_SMALL_FACTORS + tuple(f for f in shell.REGION_FACTORS if f < 1.0) + (SHELL_REGION_MARGIN,)
     t0 = time.perf_counter()
     cert = shell.certify_region(ldi, req.region, ldi.rate, loop.vehicle, loop.gains, budget=budget,
-                                workers=SHELL_WORKERS, factors=factors, **kw)
+                                workers=SHELL_WORKERS, factors=factors, progress=progress, **kw)
     t = cert.region_factor(roa.region_vertices(req.region)) if cert.certified else 0.0
     attempt = {"status": cert.status, "region_factor": float(t), "level": float(cert.level),
                "budget": float(budget), "search_time": float(time.perf_counter() - t0),
@@ -762,7 +762,7 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     lin_checks, lin = stage("linear", _linear_checks, cfg, loop, flag, quick)
     cond_checks, cond = stage("conditions", _condition_checks, cfg, loop, flag, quick)
     cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick, roa_budget, certificate,
-                                     certificate_only)
+                                     certificate_only, progress)
     mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, loop, quick, seed, progress)
     checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)
     certificates = dict(cond["certificates"])

@@ -50,6 +50,12 @@ def _up(x, n=1):
     return y
 
 
+def _defers(o) -> bool:
+    """Whether a binary operation with ``o`` belongs to ``o`` (a jet: :class:`IDual`, or another
+    jet type with a higher ``__array_priority__``, e.g. the shell certificate's centred jets)."""
+    return isinstance(o, IDual) or getattr(o, "__array_priority__", 0) > Interval.__array_priority__
+
+
 class Interval:
     """Closed interval [lo, hi] (arrays broadcast elementwise)."""
 
@@ -87,7 +93,7 @@ class Interval:
 
     # -- arithmetic
     def __add__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         o = Interval.of(o)
         return Interval(_down(self.lo + o.lo), _up(self.hi + o.hi))
@@ -98,18 +104,18 @@ class Interval:
         return Interval(-self.hi, -self.lo)
 
     def __sub__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         o = Interval.of(o)
         return Interval(_down(self.lo - o.hi), _up(self.hi - o.lo))
 
     def __rsub__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         return Interval.of(o) - self
 
     def __mul__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         o = Interval.of(o)
         a, b, c, d = self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi
@@ -129,12 +135,12 @@ class Interval:
         return Interval(_down(1.0 / self.hi), _up(1.0 / self.lo))
 
     def __truediv__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         return self * Interval.of(o).reciprocal()
 
     def __rtruediv__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         return Interval.of(o) * self.reciprocal()
 
@@ -236,7 +242,7 @@ class IDual:
 
     @staticmethod
     def _lift(o, like: "IDual") -> "IDual":
-        if isinstance(o, IDual):
+        if _defers(o):
             return o
         o = Interval.of(o)
         z = np.zeros(like.g.lo.shape)

@@ -64,6 +64,7 @@ PROVE_MARGIN = 0.0              # W upper bound must be < -PROVE_MARGIN * |z|^2_
 LEVEL_SAFETY = 1.0 - 1e-9       # the certified level is this factor below the proved one
 INNER_REL_MARGIN = 1e-8         # inner LDI margin relative to the matrices' norms (rounding ~1e-15)
 CHUNK = 4096                    # cells evaluated per vectorised batch
+CUT_SHARE = 0.3                 # a round may take at most this share of the budget left, else it is cut
 
 
 def _ex(i: iv.Interval) -> iv.Interval:
@@ -232,6 +233,7 @@ class ShellCertificate:
     cells: dict = field(default_factory=dict)
     rounds: tuple = ()
     root: float = 0.0
+    layers: tuple = ()
     inner_tau: tuple | None = None
     inner_box: np.ndarray | None = None
     margins: dict = field(default_factory=dict)
@@ -242,6 +244,15 @@ class ShellCertificate:
     @property
     def certified(self) -> bool:
         return self.status == "certified"
+
+    def tree(self) -> list:
+        """The proof's layers [(lo, hi, root, rounds)]: V-levels lo < hi, the root box half-width
+        and the cell tree of the shell lo <= V <= hi; consecutive layers meet (lo of one is hi of
+        the one before), the first starts at ``inner_level`` and the last ends at ``level``. A
+        proof of one layer may be stored the older way (``rounds`` and ``root`` only)."""
+        if self.layers:
+            return [tuple(x) for x in self.layers]
+        return [(self.inner_level, self.level, self.root, self.rounds)] if self.rounds else []
 
     def region_factor(self, vertices: np.ndarray) -> float:
         """Largest t with t x every vertex inside {e^T P e <= level}."""
@@ -256,29 +267,38 @@ class ShellCertificate:
         """JSON-able record holding everything :func:`recheck` needs (the proof): P, the levels,
         the rate, T, the inner LDI multipliers and box, and the cell tree (per round: the proved
         mask as packed bits in hex and the split axes as hex bytes)."""
-        rounds = [{"n": int(len(m)), "proved": np.packbits(m.astype(np.uint8)).tobytes().hex(),
-                   "axes": np.asarray(a, np.uint8).tobytes().hex()} for m, a in self.rounds]
+        def pack(rounds):
+            return [{"n": int(len(m)), "proved": np.packbits(m.astype(np.uint8)).tobytes().hex(),
+                     "axes": np.asarray(a, np.uint8).tobytes().hex()} for m, a in rounds]
+
+        layers = [{"lo": float(lo), "hi": float(hi), "root": float(root), "rounds": pack(rd)}
+                  for lo, hi, root, rd in self.tree()]
         return {"method": self.method, "status": self.status, "P": np.asarray(self.P).tolist(),
                 "level": float(self.level), "inner_level": float(self.inner_level), "rate": float(self.rate),
                 "T": None if self.T is None else np.asarray(self.T).tolist(), "cells": dict(self.cells),
                 "inner": None if self.inner_tau is None else {"tau": [np.asarray(t).tolist() for t in self.inner_tau],
                                                               "box": np.asarray(self.inner_box).tolist()},
-                "rounds": rounds, "root": float(self.root), "margins": dict(self.margins), "proof_time": float(self.proof_time),
+                "layers": layers, "margins": dict(self.margins), "proof_time": float(self.proof_time),
                 "detail": self.detail}
 
     @staticmethod
     def from_dict(d: dict) -> "ShellCertificate":
         """Inverse of :meth:`to_dict` (a proof read back, to be re-checked before it counts)."""
-        rounds = []
-        for rd in d.get("rounds", []):
-            n = int(rd["n"])
-            m = np.unpackbits(np.frombuffer(bytes.fromhex(rd["proved"]), np.uint8))[:n].astype(bool)
-            rounds.append((m, np.frombuffer(bytes.fromhex(rd["axes"]), np.uint8).copy()))
+        def unpack(rds):
+            rounds = []
+            for rd in rds:
+                n = int(rd["n"])
+                m = np.unpackbits(np.frombuffer(bytes.fromhex(rd["proved"]), np.uint8))[:n].astype(bool)
+                rounds.append((m, np.frombuffer(bytes.fromhex(rd["axes"]), np.uint8).copy()))
+            return tuple(rounds)
+
+        rounds = unpack(d.get("rounds", []))
+        layers = tuple((float(x["lo"]), float(x["hi"]), float(x["root"]), unpack(x["rounds"])) for x in d.get("layers", []))
         inner = d.get("inner")
         return ShellCertificate(d["status"], method=d.get("method", "shell"), P=np.asarray(d["P"], float),
                                 level=float(d["level"]), inner_level=float(d["inner_level"]), rate=float(d["rate"]),
                                 T=None if d.get("T") is None else np.asarray(d["T"], float), cells=dict(d.get("cells", {})),
-                                rounds=tuple(rounds), root=float(d.get("root", 0.0)),
+                                rounds=rounds, root=float(d.get("root", 0.0)), layers=layers,
                                 inner_tau=None if inner is None else tuple(np.asarray(t, float) for t in inner["tau"]),
                                 inner_box=None if inner is None else np.asarray(inner["box"], float),
                                 margins=dict(d.get("margins", {})), proof_time=float(d.get("proof_time", 0.0)),
@@ -429,6 +449,12 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     pad_direct = 2.0 * np.sum(np.maximum(np.abs(hsum.lo), np.abs(hsum.hi)), axis=1)
     pad_cent = 2.0 * np.sum(np.abs(z0) * Gcabs, axis=1) + (h_cent - 2.0 * h0)   # h_cent - 2 h0 >= 0
     h_ub = np.minimum(h_direct + 32 * EPS * pad_direct, h_cent + 32 * EPS * np.abs(pad_cent)) + 1e-300
+    if not ref.is_hover:
+        # a moving reference: the nominal quantities are independent intervals, so the forms
+        # above do not vanish at z = 0 (dependency); G(0) = 0 for every value of them, so
+        # G(z) = (int_0^1 J_G(s z) ds) z lies in J_G(hull(0, cell)) z
+        h0b, bad0 = _origin_form(z0, r, coords, vehicle, gains, split, ref)
+        h_ub = np.where(bad0, h_ub, np.minimum(h_ub, h0b))
     zlo, zhi = z0 - r, z0 + r
     sqmin = _sq_min(zlo, zhi) * (1 - 4 * EPS)
     sqmax = np.maximum(zlo * zlo, zhi * zhi) * (1 + 4 * EPS)
@@ -446,6 +472,42 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     ok_assume &= ~bad
     contrib = np.where(bad[:, None], r, contrib)
     return {"W": out_W, "contrib": contrib, "assume": ok_assume}
+
+
+def _origin_form(z0, r, coords, vehicle, gains, split, ref):
+    """Upper bound of h = 2 z^T G(z) on the cells from G(z) in J_G(hull(0, cell)) z (the mean-value
+    form about z = 0, where G vanishes for every value of the interval nominal quantities), and
+    the cells where the jets over the hull are undefined (their bound is not used)."""
+    N = z0.shape[0]
+    T = coords["T"]
+    lo, hi = np.minimum(z0 - r, 0.0), np.maximum(z0 + r, 0.0)
+    zh, rh = 0.5 * (lo + hi), iv._up(0.5 * (hi - lo))
+    e0 = zh @ T.T
+    pad = _gamma(8) * (np.abs(zh) @ np.abs(T).T) + 1e-300
+    erad = (rh @ np.abs(T).T) * (1 + 16 * EPS) + pad
+    Tg = np.broadcast_to(T[None, :, :], (N, 8, 8))
+    try:
+        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), iv.Interval(Tg[:, k, :], Tg[:, k, :]),
+                    iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), rh) for k in range(8)]
+        rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref)
+    except (_Undecided, ZeroDivisionError, ValueError):
+        return np.full(N, np.inf), np.ones(N, bool)
+    bad = np.zeros(N, bool)
+    for v in rows:
+        if isinstance(v, CDual) and v.bad is not None:
+            bad |= np.broadcast_to(v.bad, (N,))
+    glo = np.stack([np.broadcast_to(v.g.lo, (N, 8)) for v in rows], axis=1)     # (N, row i, col j)
+    ghi = np.stack([np.broadcast_to(v.g.hi, (N, 8)) for v in rows], axis=1)
+    ATi_lo, ATi_hi = coords["AT"] - coords["ATr"], coords["AT"] + coords["ATr"]
+    gj = iv.Interval(glo, ghi) - iv.Interval(ATi_lo[None], ATi_hi[None])          # J_g = J_f - A T
+    gjt = iv.Interval(np.swapaxes(gj.lo, 1, 2), np.swapaxes(gj.hi, 1, 2))
+    JG = _ivec_matmul(coords["M"], coords["Mr"], gjt)                              # (N, col j, row i)
+    zc = iv.Interval(z0 - r, z0 + r)
+    zz = iv.Interval(zc.lo[:, :, None], zc.hi[:, :, None]) * iv.Interval(zc.lo[:, None, :], zc.hi[:, None, :])  # z_j z_i
+    terms = (zz * JG).hi                                                           # (N, j, i): z_j J_ij z_i
+    h = 2.0 * np.sum(terms, axis=(1, 2))
+    h = h + 2.0 * 64 * EPS * np.sum(np.abs(terms), axis=(1, 2)) + 1e-300
+    return np.where(bad, np.inf, h), bad
 
 
 def _assumptions_ok(qs, xs, vehicle, gains, thrust_max, thrust_min, moment_max, ref):
@@ -506,7 +568,7 @@ def _split(z0, r, j):
     return np.concatenate([za, zb]), np.concatenate([rn, rn])
 
 
-def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=None):
+def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=None, tick=None):
     """Branch and bound on the z-shell a2 <= |z|^2 <= b2 from the root box [-sqrt(b2), sqrt(b2)]^8.
 
     Returns the |z|^2 bound reached (b2 if the whole layer is proved), the per-cell decisions
@@ -518,6 +580,7 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
     decisions = {}
     counts = {"proved": 0, "split": 0, "undecided": 0, "dropped": 0}
     why = ""
+    sec_per_cell = np.inf
     while len(z0):
         keep, m2 = _meets(z0, r, a2, cur)
         counts["dropped"] += int((~keep).sum())
@@ -529,15 +592,40 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
             counts["undecided"] += len(z0)
             cur = min(cur, float(m2.min()))
             break
+        # innermost cells first: when the budget ends within a round, the level reached is the
+        # smallest |z|^2 of a cell left, so the cells near the inner set must come first
+        order = np.argsort(m2, kind="stable")
+        z0, r, m2 = z0[order], r[order], m2[order]
+        # a round predicted to take more than CUT_SHARE of the time left is cut back to its
+        # innermost cells: the level is lowered now to the smallest |z|^2 of the cells dropped
+        # (they lie beyond it), instead of spending the budget on the outermost cells, which are
+        # the most numerous, and ending lower (lowering the level is always sound)
+        left = deadline - time.perf_counter()
+        if np.isfinite(sec_per_cell) and len(z0) * sec_per_cell > CUT_SHARE * left:
+            k = max(1, int(CUT_SHARE * left / sec_per_cell))
+            if k < len(z0):
+                cut = float(m2[k])
+                keep = m2 < cut
+                counts["undecided"] += int((~keep).sum())
+                z0, r, m2 = z0[keep], r[keep], m2[keep]
+                cur = min(cur, cut)
+                why = "budget (the outermost cells were cut to keep within it)"
+                if not len(z0):
+                    break
         # in slices, so that the budget is kept within one slice's time
         step = CHUNK * 8
         parts = []
+        t_round = time.perf_counter()
         for i in range(0, len(z0), step):
             if parts and time.perf_counter() > deadline:
                 break
             parts.append(_evaluate(z0[i:i + step], r[i:i + step], coords, vehicle, gains, kw, pool))
+            if tick is not None:
+                tick()
         ev = {k: np.concatenate([o[k] for o in parts]) for k in parts[0]}
         n_ev = len(ev["W"])
+        if n_ev >= 4 * CHUNK:     # the cost per cell, from rounds large enough to amortise overheads
+            sec_per_cell = min(sec_per_cell, (time.perf_counter() - t_round) / n_ev)
         W, ok = ev["W"], ev["assume"]
         good = np.zeros(len(z0), bool)
         good[:n_ev] = np.isfinite(W) & (W < -PROVE_MARGIN * m2[:n_ev]) & ok
@@ -675,7 +763,7 @@ def inner_level(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, **kw
 def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gains: Gains, *,
                   split: str, thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER,
                   inner: float | None = None, inner_tau=None, inner_box=None, budget: float = 180.0,
-                  max_cells: int = 1_000_000, workers: int = 1, progress=None) -> ShellCertificate:
+                  max_cells: int = 1_000_000, workers: int = 1, progress=None, layers=None) -> ShellCertificate:
     """Branch and bound of the module docstring on the shell {inner <= V <= level}.
 
     Parameters
@@ -694,6 +782,12 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
         Largest number of active cells per round (memory); beyond it the level is lowered.
     workers : int
         Processes evaluating the cells (1: in this process).
+    progress : callable, optional
+        ``progress(stage, fraction)`` (e.g. :class:`.output.ProgressBar`), called as the search
+        goes with the fraction of the budget spent.
+    layers : sequence of float, optional
+        Intermediate levels (below ``level``): the shell is proved layer by layer, each a tree of
+        its own, so that a budget that runs out keeps every layer proved so far.
     """
     t0 = time.perf_counter()
     P = 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
@@ -712,25 +806,38 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     A = hover_state_matrix(vehicle, gains, split)
     coords = shell_coordinates(P, A, rate)
     delta = coords["delta"]
-    a2, b2 = c_in / (1.0 + delta), level / (1.0 - delta)
+    tops = sorted({float(c) for c in (layers or ()) if c_in < c < level} | {float(level)})
     pool = _pool(workers)
+    counts = {"proved": 0, "split": 0, "undecided": 0, "dropped": 0}
+    done, lo, why = [], c_in, ""
+    tick = None if progress is None else (
+        lambda: progress("roa: shell proof", min(1.0, (time.perf_counter() - t0) / max(budget, 1e-9))))
     try:
-        cur, dec, counts, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, t0 + budget, max_cells, pool)
+        for hi in tops:
+            a2, b2 = lo / (1.0 + delta), hi / (1.0 - delta)
+            cur, dec, cnt, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, t0 + budget, max_cells, pool, tick)
+            for k in counts:
+                counts[k] += cnt[k]
+            reached = hi if cur >= b2 else cur * (1.0 - delta) * LEVEL_SAFETY
+            if reached > lo:
+                done.append((lo, reached, _root(b2), tuple(_replay(a2, reached / (1.0 - delta), dec, _root(b2)))))
+                lo = reached
+            if reached < hi:
+                break
     finally:
         if pool is not None:
             pool.shutdown()
-    reached = level if cur >= b2 else cur * (1.0 - delta) * LEVEL_SAFETY
+    reached = lo
     elapsed = time.perf_counter() - t0
     if reached <= c_in:
         return ShellCertificate("not_certified", P=P, level=c_in, inner_level=c_in, rate=rate, T=coords["T"],
                                 cells=counts, proof_time=elapsed,
                                 detail=f"the shell proof reached no level beyond the inner set ({why})")
-    rounds = _replay(a2, reached / (1.0 - delta), dec, _root(b2))
     detail = (f"V-dot bounded by branch and bound on the shell {c_in:.4g} <= V <= {reached:.4g} "
-              f"({counts['proved']} cells proved, {counts['split']} splits")
-    detail += f"; level lowered: {why})" if why else ")"
+              f"({len(done)} layers, {counts['proved']} cells proved, {counts['split']} splits")
+    detail += f"; level lowered: {why})" if reached < level and why else ")"
     return ShellCertificate("certified", P=P, level=float(reached), inner_level=float(c_in), rate=float(rate),
-                            T=coords["T"], cells=counts, rounds=tuple(rounds), root=_root(b2),
+                            T=coords["T"], cells=counts, rounds=(), root=float(done[-1][2]), layers=tuple(done),
                             inner_tau=None if inner_tau is None else tuple(np.asarray(t, float) for t in inner_tau),
                             inner_box=None if inner_box is None else np.asarray(inner_box, float),
                             margins={"delta": delta, "eta": coords["eta"], "q_min": float(coords["q"].min()),
@@ -786,31 +893,45 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
     if not delta < 0.5:
         out["why"] = "T does not map the unit ball onto V's sets (delta >= 0.5)"
         return out
-    a2, b2 = cert.inner_level / (1.0 + delta), level / (1.0 - delta)
-    R = float(cert.root)
-    if not R * R >= b2:
-        out["why"] = "the root box of the cell tree does not contain the shell of the claimed level"
+    tree = cert.tree()
+    if not tree:
+        out["why"] = "the proof has no cell tree"
         return out
-    z0, r = np.zeros((1, 8)), np.full((1, 8), R)
+    # the layers must chain from the inner level to the claimed level (the last layer is
+    # replayed up to the claimed level, whatever it stored)
+    if tree[0][0] != cert.inner_level or any(tree[k + 1][0] != tree[k][1] for k in range(len(tree) - 1)):
+        out["why"] = "the layers of the proof do not chain from the inner level"
+        return out
     n_proved = 0
-    for prov, axes in cert.rounds:
+    for k, (lo, hi, R, rounds) in enumerate(tree):
+        hi = level if k == len(tree) - 1 else hi
+        if not hi > lo:
+            out["why"] = "a layer of the proof is empty or reversed"
+            return out
+        a2, b2 = lo / (1.0 + delta), hi / (1.0 - delta)
+        R = float(R)
+        if not R * R >= b2:
+            out["why"] = "the root box of the cell tree does not contain the shell of the claimed level"
+            return out
+        z0, r = np.zeros((1, 8)), np.full((1, 8), R)
+        for prov, axes in rounds:
+            keep, _ = _meets(z0, r, a2, b2)
+            z0, r = z0[keep], r[keep]
+            if len(z0) != len(prov) or int((~prov).sum()) != len(axes):
+                out["why"] = "the cell tree does not match the shell of the claimed level"
+                return out
+            ev = _evaluate(z0[prov], r[prov], coords, vehicle, gains, kw, pool)
+            _, m2 = _meets(z0[prov], r[prov], a2, b2)
+            good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
+            if not good.all():
+                out["why"] = f"{int((~good).sum())} claimed cells fail the fresh enclosure"
+                return out
+            n_proved += len(good)
+            z0, r = _split(z0[~prov], r[~prov], axes.astype(int))
         keep, _ = _meets(z0, r, a2, b2)
-        z0, r = z0[keep], r[keep]
-        if len(z0) != len(prov) or int((~prov).sum()) != len(axes):
-            out["why"] = "the cell tree does not match the shell of the claimed level"
+        if keep.any():
+            out["why"] = f"{int(keep.sum())} cells of the shell are not covered by the proof"
             return out
-        ev = _evaluate(z0[prov], r[prov], coords, vehicle, gains, kw, pool)
-        _, m2 = _meets(z0[prov], r[prov], a2, b2)
-        good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
-        if not good.all():
-            out["why"] = f"{int((~good).sum())} claimed cells fail the fresh enclosure"
-            return out
-        n_proved += len(good)
-        z0, r = _split(z0[~prov], r[~prov], axes.astype(int))
-    keep, _ = _meets(z0, r, a2, b2)
-    if keep.any():
-        out["why"] = f"{int(keep.sum())} cells of the shell are not covered by the proof"
-        return out
     out.update(ok=True, cells=n_proved, delta=delta, eta=coords["eta"], inner_margin=inner_rec["margin"],
                time=time.perf_counter() - t0)
     return out
@@ -882,12 +1003,33 @@ def ldi_inner(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, *, ste
 
 
 def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: Gains, *, budget: float = 180.0,
-                  **kw) -> ShellCertificate:
+                  progress=None, layered: bool = False, largest_first: bool = True, **kw) -> ShellCertificate:
     """Shell proofs for increasing target ``levels`` while the budget lasts: the best certified
-    one (the largest level), else the last attempt. Each attempt gets the budget that is left."""
+    one (the largest level), else the last attempt. Each attempt gets the budget that is left.
+    ``progress(stage, fraction)``: the fraction of the whole budget spent."""
     t0 = time.perf_counter()
+    if progress is not None:
+        kw["progress"] = lambda stage, f: progress(stage, min(1.0, (time.perf_counter() - t0) / max(budget, 1e-9)))
     best, last = None, None
-    for c in sorted(levels):
+    levels = sorted(levels)
+    if layered and levels:
+        # one proof, layer by layer up the targets: a budget that runs out keeps every layer
+        # proved so far (and the last one's proved part)
+        cert = certify_shell(P, levels[-1], rate, vehicle, gains, budget=budget, layers=levels[:-1], **kw)
+        import dataclasses
+
+        return dataclasses.replace(cert, proof_time=time.perf_counter() - t0)
+    if largest_first and levels:
+        # one tree for the largest target, its outermost cells cut as the budget requires, so
+        # it ends near the largest level the budget allows; smaller targets (increasing) only
+        # when it proves nothing beyond the inner set
+        cert = certify_shell(P, levels[-1], rate, vehicle, gains, budget=budget, **kw)
+        if cert.certified:
+            import dataclasses
+
+            return dataclasses.replace(cert, proof_time=time.perf_counter() - t0)
+        last, levels = cert, levels[:-1]
+    for c in levels:
         left = budget - (time.perf_counter() - t0)
         if left <= 0:
             break
@@ -912,7 +1054,7 @@ REGION_FACTORS = (0.05, 0.07, 0.1, 0.125, 0.15, 0.175, 0.2, 0.25, 0.3, 0.35, 0.4
 
 def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, split: str,
                    thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER, budget: float = 180.0,
-                   workers: int = 2, factors=REGION_FACTORS) -> ShellCertificate:
+                   workers: int = 2, factors=REGION_FACTORS, progress=None) -> ShellCertificate:
     """The shell certificate grown from an LDI certificate of :mod:`.roa` (``ldi``, certified):
     its P, its set {e^T P e <= 1} as the inner set (re-checked with its multipliers), and target
     levels at which ``factors`` x ``region`` (a :class:`slung_ctrl.params.Region`) fits, tried in
@@ -927,7 +1069,7 @@ def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, 
                                 detail="the LDI certificate already covers every target")
     return search_levels(ldi.P, levels, rate, vehicle, gains, budget=budget, split=split, thrust_max=thrust_max,
                          thrust_min=thrust_min, moment_max=moment_max, ref=ref, inner=1.0, inner_tau=ldi.tau,
-                         inner_box=ldi.box_halfwidths, workers=workers)
+                         inner_box=ldi.box_halfwidths, workers=workers, progress=progress)
 
 
 def region_fields(cert: ShellCertificate, region) -> dict:
@@ -945,3 +1087,108 @@ def region_fields(cert: ShellCertificate, region) -> dict:
             "axis_extent": dict(zip(roa.STATE_NAMES, cert.axis_extent().tolist())),
             "projection_extent": dict(zip(roa.STATE_NAMES, cert.projection_extent().tolist())),
             "detail": cert.detail}
+
+
+# -- a P for the large set (issue 11, part 2): simulation-aided choice (Topcu, Packard, Seiler)
+
+SHAPE_ROUNDS = 6             # alternations of sampling and the SDP per target
+SHAPE_SAMPLES = 3000         # states per round (half inside the set, half on and just beyond its boundary)
+SHAPE_KEEP = 400             # worst states carried to the next round
+SHAPE_LINEAR_MARGIN = 0.01   # the linearisation decays at rate + this in the new V (so an inner set exists)
+SHAPE_RAYS = 2000            # rays of the sampled level
+SHAPE_RADII = 60             # radii per ray (geometric)
+
+
+def _sampled_W(E, P, rate, vehicle, gains, split, ref, thrust_max):
+    """(V-dot + 2 rate V, V, whether the model's assumptions fail) at states E (n, 8), from the
+    closed-loop expression in floats (sampled: evidence for choosing P, never a proof)."""
+    from .closed_loop import NUMPY_OPS, hover_closed_loop_array
+
+    F = hover_closed_loop_array(E, vehicle, gains, split, ref)
+    V = np.einsum("ki,ij,kj->k", E, P, E)
+    W = 2.0 * np.einsum("ki,ij,kj->k", E, P, F) + 2.0 * rate * V
+    q = hover_quantities([E[:, i] for i in range(8)], vehicle, gains, NUMPY_OPS, split, ref)
+    bad = (np.abs(q["v"]) >= 0.98) | (q["tension"] <= 0) | (q["A2"] <= 0)
+    if thrust_max is not None:
+        bad |= q["f"] >= thrust_max
+    return W, V, bad, F
+
+
+def sampled_factor(P, vertices, rate, vehicle, gains, *, split, ref: Nominal = HOVER, thrust_max=None,
+                   rng=None, rays: int = SHAPE_RAYS, radii: int = SHAPE_RADII) -> float:
+    """The largest t (sampled along random rays of V's metric, so optimistic: a bound for the
+    proof, not a proof) such that V-dot < -2 rate V and the model's assumptions hold on the
+    sublevel set of V that contains t x the region's vertices."""
+    rng = np.random.default_rng(0) if rng is None else rng
+    L = np.linalg.cholesky(0.5 * (P + P.T))
+    U = rng.standard_normal((rays, 8))
+    U /= np.linalg.norm(U, axis=1, keepdims=True)
+    D = np.linalg.solve(L.T, U.T).T                     # V(D) = 1
+    vmax = float(np.max(np.einsum("ki,ij,kj->k", vertices, P, vertices)))
+    s = np.sqrt(vmax) * np.geomspace(0.01, 2.0, radii)
+    first = np.full(rays, np.inf)
+    for si in s:
+        W, V, bad, _ = _sampled_W(D * si, P, rate, vehicle, gains, split, ref, thrust_max)
+        first = np.where(np.isinf(first) & ((W >= 0) | bad), si, first)
+    return float(min(first.min(), s[-1]) / np.sqrt(vmax))
+
+
+def shape_P(P0, vertices, rate, vehicle, gains, *, split, target: float, ref: Nominal = HOVER, thrust_max=None,
+            rounds: int = SHAPE_ROUNDS, samples: int = SHAPE_SAMPLES, rng=None) -> list:
+    """Candidate P for the set that contains ``target`` x the region (its ``vertices``), chosen
+    on samples of the true closed loop: alternately sample states in (and just beyond) the
+    current set and solve the SDP
+
+        max gamma  s.t.  2 e_k^T P f(e_k) + 2 rate e_k^T P e_k <= -gamma V_old(e_k)   (sampled states)
+                         e_k^T P e_k >= 1.02   (states where the model's assumptions fail)
+                         v^T P v <= 1 (target x vertices),  A^T P + P A + 2 (rate + m) P <= 0,
+
+    keeping the worst states found, so the set sits where V decays and does not reach into the
+    directions where it does not. Returns [(P, sampled factor)] of every round (the caller picks;
+    each is only a candidate: the shell proof decides). States are scaled by the set's extents so
+    that the SDP is well conditioned."""
+    import cvxpy as cp
+    from .montecarlo import sample_ellipsoid
+
+    rng = np.random.default_rng(0) if rng is None else rng
+    A = hover_state_matrix(vehicle, gains, split)
+    V0 = target * np.asarray(vertices, float)
+    Pc = P0 / float(np.max(np.einsum("ki,ij,kj->k", V0, P0, V0)))
+    S = np.sqrt(np.diag(np.linalg.inv(Pc)))
+    Ay = (A * S[None, :]) / S[:, None]
+    VY = V0 / S
+    keep = np.zeros((0, 8))
+    out = []
+    for _ in range(rounds):
+        E = np.concatenate([sample_ellipsoid(Pc, samples // 2, rng),
+                            sample_ellipsoid(Pc, samples // 2, rng, boundary=True) * rng.uniform(1.0, 1.2, (samples // 2, 1)),
+                            keep])
+        W, V, bad, F = _sampled_W(E, Pc, rate, vehicle, gains, split, ref, thrust_max)
+        Y, FY = E / S, F / S
+        Sk = np.einsum("ki,kj->kij", Y, FY)
+        Cw = (Sk + np.swapaxes(Sk, 1, 2) + 2.0 * rate * np.einsum("ki,kj->kij", Y, Y)).reshape(len(E), 64)
+        Cv = np.einsum("ki,kj->kij", Y, Y).reshape(len(E), 64)
+        Py = cp.Variable((8, 8), symmetric=True)
+        g = cp.Variable()
+        vp = cp.vec(Py, order="F")
+        cons = [Cw[~bad] @ vp <= -g * V[~bad], Py >> 1e-8 * np.eye(8),
+                Ay.T @ Py + Py @ Ay + 2.0 * (rate + SHAPE_LINEAR_MARGIN) * Py << 0]
+        if bad.any():
+            cons.append(Cv[bad] @ vp >= 1.02)
+        cons += [cp.sum(cp.multiply(Py, np.outer(v, v))) <= 1.0 for v in VY]
+        prob = cp.Problem(cp.Maximize(g), cons)
+        try:
+            prob.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError:
+            break
+        if prob.status not in ("optimal", "optimal_inaccurate") or Py.value is None:
+            break
+        Pn = 0.5 * (Py.value + Py.value.T) / S[:, None] / S[None, :]
+        if np.linalg.eigvalsh(Pn).min() <= 0.0:
+            break
+        Pc = Pn
+        Wn, Vn, _, _ = _sampled_W(E, Pc, rate, vehicle, gains, split, ref, thrust_max)
+        keep = E[np.argsort(Wn / Vn)[-SHAPE_KEEP:]]
+        out.append((Pc, sampled_factor(Pc, vertices, rate, vehicle, gains, split=split, ref=ref,
+                                       thrust_max=thrust_max)))
+    return out
