@@ -249,3 +249,12 @@ def test_shell_search_reports_progress(ldi, cfg):
                         split=cfg.split, thrust_max=cfg.thrust_max, inner=1.0, inner_tau=ldi.tau,
                         inner_box=ldi.box_halfwidths, progress=lambda s, f: seen.append((s, f)))
     assert seen and all(0.0 <= f <= 1.0 for _, f in seen) and all("shell" in s for s, _ in seen)
+
+
+def test_sampled_factor_bounds_the_proof_from_above(cert, cfg):
+    """The sampled reach of P (rays of the true closed-loop expression) is never below what the
+    proof certifies with that P (a failure seen on a ray lies outside the certified set)."""
+    vert = roa.region_vertices(REGION)
+    s = shell.sampled_factor(cert.P, vert, cert.rate, cfg.vehicle, cfg.gains, split=cfg.split,
+                             thrust_max=cfg.thrust_max)
+    assert s >= cert.region_factor(vert)

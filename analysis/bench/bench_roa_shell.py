@@ -12,16 +12,20 @@ Prints the certified box fraction (t such that t x the 0.1 box lies in the certi
 the per-axis extents (each axis alone, and the projection of the set), the time of the search
 and of the re-check, and the conservatism (empirical extent over certified) with --probe.
 
-Measured 2026-12-17 on the shared 2-core machine (load average 3-4, so well under 2 cores),
-budget 180 s, 2 workers:
+Measured 2026-12-18 on the shared 2-core machine (load average 5-8 from other jobs, so well under
+2 cores), budget 180 s, 2 workers (``python analysis/bench/bench_roa_shell.py FILE --probe ...``):
 
-- the old certified gains (hummingbird-certified.yaml before issue 12, now fail-mass-error.yaml), ``--ldi-rate 0.07 --start 0.35``: LDI 0.029 of the 0.1 box; shell
-  0.40 (level 189, 337,100 cells, search 181 s, re-check 57 s). Sampled max
-  (V-dot + 2 lambda V)/V over 100,000 states of the set: -0.130. With the default LDI rate 0.05:
-  0.20 (an earlier build, before cells near the inner set could shrink further).
-- hummingbird-robust.yaml (mass_weighted), ``--start 0.1``: LDI 0.039; shell 0.10 (level 6.71,
-  304,928 cells, re-check 29 s), sampled max -0.640; ``--ldi-rate 0.2`` gives less (0.05).
-- Both: the level 5 % higher and P perturbed by 1 % are rejected by the re-check.
+- the old certified gains (fail-mass-error.yaml), ``--ldi-rate 0.07 --start 0.35``: LDI 0.029 of
+  the 0.1 box; shell 0.40 (level 189, 337,102 cells, search 182 s, re-check 31.9 s; it was 57 s
+  before the relative-epsilon rounding). Sampled max (V-dot + 2 lambda V)/V over 100,000 states:
+  -0.130. Conservatism on the uncapped axes: e_L 12, edot_L 4 (the others capped by the probes).
+  Layered proof (``search_levels(layered=True)``, ``--start 0.2``): 0.35 (542,150 cells).
+- hummingbird-certified.yaml (synthesised mass-weighted gains), ``--start 0.1``: LDI 0.066; shell
+  0.125 (level 3.55, 282,490 cells, search 181 s, re-check 33.3 s), sampled max -0.657;
+  conservatism e_L 48, edot_L 24 (others capped). The sampled reach of the LDI's P is only about
+  0.45, so this set needs a better P (see :func:`slung_ctrl.verify.shell.sampled_factor`).
+- Both: the level 5 % higher and P perturbed by 1 % are rejected by the re-check (the samples
+  say both are still true there, so the bar asks nothing more of them).
 """
 
 from __future__ import annotations
@@ -87,6 +91,9 @@ def main(argv=None) -> dict:
     if not cert.certified:
         return out
     frac = cert.region_factor(vert)
+    samp = shell.sampled_factor(cert.P, vert, cert.rate, cfg.vehicle, cfg.gains, split=cfg.split,
+                                thrust_max=cfg.thrust_max)
+    print(f"  sampled reach of this P (optimistic, rays of the true closed loop): {samp:.3f} of the 0.1 box")
     print(f"  certified box fraction: {frac:.4f} of the 0.1 box ({frac / ldi.region_factor:.1f}x the LDI's)")
     names = roa.STATE_NAMES
     print("  axis extent (alone): " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.axis_extent())))

@@ -35,19 +35,25 @@ def _down(x, n=1):
     factor that moves x down); the subtracted smallest normal covers subnormals and 0. +-inf
     stay +-inf (never NaN)."""
     c = 2.0 * n * _EPS
-    y = np.asarray(x, dtype=float) * (1.0 - c)
-    y = np.minimum(y, np.asarray(x, dtype=float) * (1.0 + c))
-    y -= _TINY
-    return y
+    x = np.asarray(x, dtype=float)
+    y = x * (1.0 - c)
+    if isinstance(y, np.ndarray) and y.ndim:
+        np.minimum(y, x * (1.0 + c), out=y)
+        y -= _TINY
+        return y
+    return np.minimum(y, x * (1.0 + c)) - _TINY
 
 
 def _up(x, n=1):
     """A float >= every real within n ulps of x (see :func:`_down`)."""
     c = 2.0 * n * _EPS
-    y = np.asarray(x, dtype=float) * (1.0 + c)
-    y = np.maximum(y, np.asarray(x, dtype=float) * (1.0 - c))
-    y += _TINY
-    return y
+    x = np.asarray(x, dtype=float)
+    y = x * (1.0 + c)
+    if isinstance(y, np.ndarray) and y.ndim:
+        np.maximum(y, x * (1.0 - c), out=y)
+        y += _TINY
+        return y
+    return np.maximum(y, x * (1.0 - c)) + _TINY
 
 
 def _defers(o) -> bool:
@@ -121,7 +127,8 @@ class Interval:
         a, b, c, d = self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi
         lo = np.minimum(np.minimum(a, b), np.minimum(c, d))
         hi = np.maximum(np.maximum(a, b), np.maximum(c, d))
-        if np.isnan(lo).any() or np.isnan(hi).any():   # 0 * inf inside an interval product is 0
+        chk = np.sum(lo) + np.sum(hi)                 # NaN if some product is NaN (or inf - inf)
+        if chk != chk and (np.isnan(lo).any() or np.isnan(hi).any()):   # 0 * inf in an interval product is 0
             p = np.stack(np.broadcast_arrays(a, b, c, d))
             p = np.where(np.isnan(p), 0.0, p)
             lo, hi = p.min(axis=0), p.max(axis=0)

@@ -64,7 +64,6 @@ PROVE_MARGIN = 0.0              # W upper bound must be < -PROVE_MARGIN * |z|^2_
 LEVEL_SAFETY = 1.0 - 1e-9       # the certified level is this factor below the proved one
 INNER_REL_MARGIN = 1e-8         # inner LDI margin relative to the matrices' norms (rounding ~1e-15)
 CHUNK = 4096                    # cells evaluated per vectorised batch
-CUT_SHARE = 0.3                 # a round may take at most this share of the budget left, else it is cut
 
 
 def _ex(i: iv.Interval) -> iv.Interval:
@@ -580,7 +579,6 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
     decisions = {}
     counts = {"proved": 0, "split": 0, "undecided": 0, "dropped": 0}
     why = ""
-    sec_per_cell = np.inf
     while len(z0):
         keep, m2 = _meets(z0, r, a2, cur)
         counts["dropped"] += int((~keep).sum())
@@ -596,26 +594,9 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
         # smallest |z|^2 of a cell left, so the cells near the inner set must come first
         order = np.argsort(m2, kind="stable")
         z0, r, m2 = z0[order], r[order], m2[order]
-        # a round predicted to take more than CUT_SHARE of the time left is cut back to its
-        # innermost cells: the level is lowered now to the smallest |z|^2 of the cells dropped
-        # (they lie beyond it), instead of spending the budget on the outermost cells, which are
-        # the most numerous, and ending lower (lowering the level is always sound)
-        left = deadline - time.perf_counter()
-        if np.isfinite(sec_per_cell) and len(z0) * sec_per_cell > CUT_SHARE * left:
-            k = max(1, int(CUT_SHARE * left / sec_per_cell))
-            if k < len(z0):
-                cut = float(m2[k])
-                keep = m2 < cut
-                counts["undecided"] += int((~keep).sum())
-                z0, r, m2 = z0[keep], r[keep], m2[keep]
-                cur = min(cur, cut)
-                why = "budget (the outermost cells were cut to keep within it)"
-                if not len(z0):
-                    break
         # in slices, so that the budget is kept within one slice's time
         step = CHUNK * 8
         parts = []
-        t_round = time.perf_counter()
         for i in range(0, len(z0), step):
             if parts and time.perf_counter() > deadline:
                 break
@@ -624,8 +605,6 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
                 tick()
         ev = {k: np.concatenate([o[k] for o in parts]) for k in parts[0]}
         n_ev = len(ev["W"])
-        if n_ev >= 4 * CHUNK:     # the cost per cell, from rounds large enough to amortise overheads
-            sec_per_cell = min(sec_per_cell, (time.perf_counter() - t_round) / n_ev)
         W, ok = ev["W"], ev["assume"]
         good = np.zeros(len(z0), bool)
         good[:n_ev] = np.isfinite(W) & (W < -PROVE_MARGIN * m2[:n_ev]) & ok
@@ -834,7 +813,7 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
                                 cells=counts, proof_time=elapsed,
                                 detail=f"the shell proof reached no level beyond the inner set ({why})")
     detail = (f"V-dot bounded by branch and bound on the shell {c_in:.4g} <= V <= {reached:.4g} "
-              f"({len(done)} layers, {counts['proved']} cells proved, {counts['split']} splits")
+              f"({len(done)} layer{'s' if len(done) > 1 else ''}, {counts['proved']} cells proved, {counts['split']} splits")
     detail += f"; level lowered: {why})" if reached < level and why else ")"
     return ShellCertificate("certified", P=P, level=float(reached), inner_level=float(c_in), rate=float(rate),
                             T=coords["T"], cells=counts, rounds=(), root=float(done[-1][2]), layers=tuple(done),
@@ -1003,7 +982,7 @@ def ldi_inner(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, *, ste
 
 
 def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: Gains, *, budget: float = 180.0,
-                  progress=None, layered: bool = False, largest_first: bool = True, **kw) -> ShellCertificate:
+                  progress=None, layered: bool = False, **kw) -> ShellCertificate:
     """Shell proofs for increasing target ``levels`` while the budget lasts: the best certified
     one (the largest level), else the last attempt. Each attempt gets the budget that is left.
     ``progress(stage, fraction)``: the fraction of the whole budget spent."""
@@ -1014,21 +993,13 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
     levels = sorted(levels)
     if layered and levels:
         # one proof, layer by layer up the targets: a budget that runs out keeps every layer
-        # proved so far (and the last one's proved part)
+        # proved so far (and the last one's proved part). Measured on fail-mass-error.yaml's
+        # gains in 180 s: 0.35 x the 0.1 box in 4 layers (542k cells) against 0.40 x (337k cells)
+        # for one tree per target, restarted, so it is not the default
         cert = certify_shell(P, levels[-1], rate, vehicle, gains, budget=budget, layers=levels[:-1], **kw)
         import dataclasses
 
         return dataclasses.replace(cert, proof_time=time.perf_counter() - t0)
-    if largest_first and levels:
-        # one tree for the largest target, its outermost cells cut as the budget requires, so
-        # it ends near the largest level the budget allows; smaller targets (increasing) only
-        # when it proves nothing beyond the inner set
-        cert = certify_shell(P, levels[-1], rate, vehicle, gains, budget=budget, **kw)
-        if cert.certified:
-            import dataclasses
-
-            return dataclasses.replace(cert, proof_time=time.perf_counter() - t0)
-        last, levels = cert, levels[:-1]
     for c in levels:
         left = budget - (time.perf_counter() - t0)
         if left <= 0:
@@ -1089,12 +1060,13 @@ def region_fields(cert: ShellCertificate, region) -> dict:
             "detail": cert.detail}
 
 
-# -- a P for the large set (issue 11, part 2): simulation-aided choice (Topcu, Packard, Seiler)
+# -- the sampled (optimistic) reach of a P: evidence for choosing P and a bound on what a proof
+# with it can reach (issue 11, part 2). A simulation-aided P (Topcu, Packard and Seiler:
+# alternating an SDP on sampled and worst-found states with the sampling) raised this bound on
+# hummingbird-certified.yaml's gains from 0.45 to 0.79 x the 0.1 box, but its fixed-P inner set
+# (ldi_inner) was 0.02 x, and the shell proof from there reached nothing in 100 s, so the gate
+# keeps the LDI certificate's P (measured 2026-12-18; see analysis/bench/bench_roa_shell.py).
 
-SHAPE_ROUNDS = 6             # alternations of sampling and the SDP per target
-SHAPE_SAMPLES = 3000         # states per round (half inside the set, half on and just beyond its boundary)
-SHAPE_KEEP = 400             # worst states carried to the next round
-SHAPE_LINEAR_MARGIN = 0.01   # the linearisation decays at rate + this in the new V (so an inner set exists)
 SHAPE_RAYS = 2000            # rays of the sampled level
 SHAPE_RADII = 60             # radii per ray (geometric)
 
@@ -1111,7 +1083,7 @@ def _sampled_W(E, P, rate, vehicle, gains, split, ref, thrust_max):
     bad = (np.abs(q["v"]) >= 0.98) | (q["tension"] <= 0) | (q["A2"] <= 0)
     if thrust_max is not None:
         bad |= q["f"] >= thrust_max
-    return W, V, bad, F
+    return W, V, bad
 
 
 def sampled_factor(P, vertices, rate, vehicle, gains, *, split, ref: Nominal = HOVER, thrust_max=None,
@@ -1128,67 +1100,6 @@ def sampled_factor(P, vertices, rate, vehicle, gains, *, split, ref: Nominal = H
     s = np.sqrt(vmax) * np.geomspace(0.01, 2.0, radii)
     first = np.full(rays, np.inf)
     for si in s:
-        W, V, bad, _ = _sampled_W(D * si, P, rate, vehicle, gains, split, ref, thrust_max)
+        W, V, bad = _sampled_W(D * si, P, rate, vehicle, gains, split, ref, thrust_max)
         first = np.where(np.isinf(first) & ((W >= 0) | bad), si, first)
     return float(min(first.min(), s[-1]) / np.sqrt(vmax))
-
-
-def shape_P(P0, vertices, rate, vehicle, gains, *, split, target: float, ref: Nominal = HOVER, thrust_max=None,
-            rounds: int = SHAPE_ROUNDS, samples: int = SHAPE_SAMPLES, rng=None) -> list:
-    """Candidate P for the set that contains ``target`` x the region (its ``vertices``), chosen
-    on samples of the true closed loop: alternately sample states in (and just beyond) the
-    current set and solve the SDP
-
-        max gamma  s.t.  2 e_k^T P f(e_k) + 2 rate e_k^T P e_k <= -gamma V_old(e_k)   (sampled states)
-                         e_k^T P e_k >= 1.02   (states where the model's assumptions fail)
-                         v^T P v <= 1 (target x vertices),  A^T P + P A + 2 (rate + m) P <= 0,
-
-    keeping the worst states found, so the set sits where V decays and does not reach into the
-    directions where it does not. Returns [(P, sampled factor)] of every round (the caller picks;
-    each is only a candidate: the shell proof decides). States are scaled by the set's extents so
-    that the SDP is well conditioned."""
-    import cvxpy as cp
-    from .montecarlo import sample_ellipsoid
-
-    rng = np.random.default_rng(0) if rng is None else rng
-    A = hover_state_matrix(vehicle, gains, split)
-    V0 = target * np.asarray(vertices, float)
-    Pc = P0 / float(np.max(np.einsum("ki,ij,kj->k", V0, P0, V0)))
-    S = np.sqrt(np.diag(np.linalg.inv(Pc)))
-    Ay = (A * S[None, :]) / S[:, None]
-    VY = V0 / S
-    keep = np.zeros((0, 8))
-    out = []
-    for _ in range(rounds):
-        E = np.concatenate([sample_ellipsoid(Pc, samples // 2, rng),
-                            sample_ellipsoid(Pc, samples // 2, rng, boundary=True) * rng.uniform(1.0, 1.2, (samples // 2, 1)),
-                            keep])
-        W, V, bad, F = _sampled_W(E, Pc, rate, vehicle, gains, split, ref, thrust_max)
-        Y, FY = E / S, F / S
-        Sk = np.einsum("ki,kj->kij", Y, FY)
-        Cw = (Sk + np.swapaxes(Sk, 1, 2) + 2.0 * rate * np.einsum("ki,kj->kij", Y, Y)).reshape(len(E), 64)
-        Cv = np.einsum("ki,kj->kij", Y, Y).reshape(len(E), 64)
-        Py = cp.Variable((8, 8), symmetric=True)
-        g = cp.Variable()
-        vp = cp.vec(Py, order="F")
-        cons = [Cw[~bad] @ vp <= -g * V[~bad], Py >> 1e-8 * np.eye(8),
-                Ay.T @ Py + Py @ Ay + 2.0 * (rate + SHAPE_LINEAR_MARGIN) * Py << 0]
-        if bad.any():
-            cons.append(Cv[bad] @ vp >= 1.02)
-        cons += [cp.sum(cp.multiply(Py, np.outer(v, v))) <= 1.0 for v in VY]
-        prob = cp.Problem(cp.Maximize(g), cons)
-        try:
-            prob.solve(solver=cp.CLARABEL)
-        except cp.error.SolverError:
-            break
-        if prob.status not in ("optimal", "optimal_inaccurate") or Py.value is None:
-            break
-        Pn = 0.5 * (Py.value + Py.value.T) / S[:, None] / S[None, :]
-        if np.linalg.eigvalsh(Pn).min() <= 0.0:
-            break
-        Pc = Pn
-        Wn, Vn, _, _ = _sampled_W(E, Pc, rate, vehicle, gains, split, ref, thrust_max)
-        keep = E[np.argsort(Wn / Vn)[-SHAPE_KEEP:]]
-        out.append((Pc, sampled_factor(Pc, vertices, rate, vehicle, gains, split=split, ref=ref,
-                                       thrust_max=thrust_max)))
-    return out
