@@ -5,10 +5,6 @@
 # for the (small) required region below. The tier-3 split is the corrected one (erratum P3-5, at the end):
 # with the printed split no k_p^x >= 0.88 N/m was found that keeps the margins with an attitude loop below
 # ~300 rad/s and a certificate (synthesis, #12); the soft printed-split set of old is fail-mass-error.yaml.
-# Region (issue 11): 6 mm, 6 mm/s, 6 mrad, which --quick's LDI certificate covers (6.4 mm) as well as
-# full mode's (6.6 mm). Full mode's shell certificate reaches further: 0.125 x the 0.1 box (12.5 mm) in
-# its 180 s budget, and a 1 cm region passes in full mode (shell level 2.32, 167,674 cells, re-check
-# 24.7 s on 2 shared cores at load 8.7) but not in --quick, so the region stays at what both prove.
 name: hummingbird-certified
 vehicle:
   quad_mass: 0.5          # m_Q [kg]
@@ -27,10 +23,14 @@ requirements:
   gain_margin_db: 6
   tier_separation: 3
   decay_rate: 0.05
-  region:
+  region:                # what both modes prove; full mode's shell reach: the note at the end
     load_position: 0.006  # [m]
     load_velocity: 0.006  # [m/s]
     load_angle: 0.006     # [rad]
     quad_angle: 0.006     # [rad]
 simulation: {samples: 2000, horizon: 20.0, seed: 0}
 controller: {split: mass_weighted}  # erratum P3-5
+# Region (issue 11): 6 mm, 6 mm/s, 6 mrad, which --quick's LDI certificate covers (6.4 mm) as well as
+# full mode's (6.6 mm). Full mode's shell certificate reaches further: 0.125 x the 0.1 box (12.5 mm) in
+# its 180 s budget, and a 1 cm region passes in full mode (shell level 2.32, 167,674 cells, re-check
+# 24.7 s on 2 shared cores at load 8.7) but not in --quick, so the region stays at what both prove.

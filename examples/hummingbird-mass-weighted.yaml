@@ -6,8 +6,6 @@
 # a 10 % heavier load) with a 71 rad/s attitude loop, every phase margin held, and a region of
 # attraction certified for 4 mm, 4 mm/s, 4 mrad (gains from `slung-verify synth`, k_p^x bounded to
 # [0.9, 9] N/m, from the previous k_p^x 0.3 set, whose 0.29 m offset fails the gate).
-# Region (issue 11): 5 mm, which --quick's LDI certificate covers (5.5 mm); full mode's shell
-# certificate grows a set beyond that only when the region asks for more.
 name: hummingbird-mass-weighted
 vehicle:
   quad_mass: 0.5          # m_Q [kg]
@@ -27,9 +25,11 @@ requirements:
   gain_margin_db: 6
   tier_separation: 3
   decay_rate: 0.05
-  region:
+  region:                # what both modes prove; full mode's shell reach: the note at the end
     load_position: 0.005  # [m]
     load_velocity: 0.005  # [m/s]
     load_angle: 0.005     # [rad]
     quad_angle: 0.005     # [rad]
 simulation: {samples: 2000, horizon: 20.0, seed: 0}
+# Region (issue 11): 5 mm, which --quick's LDI certificate covers (5.5 mm); full mode's shell
+# certificate grows a set beyond that only when the region asks for more.

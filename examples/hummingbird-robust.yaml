@@ -5,8 +5,6 @@
 # N/m: offsets of 4.4 m and 0.29 m); these gains were synthesised (`slung-verify synth`, from hummingbird-mass-weighted.yaml with
 # k_p^x bounded to [0.9, 9] N/m) to pass every check with it: offset 9.1 cm, every linear margin
 # held, and a region of attraction certified for the (small) required region below.
-# Region (issue 11): 2.5 mm (--quick's LDI certificate covers 2.8 mm, full mode's 3.9 mm; the shell
-# certificate of full mode reached 0.10 x the 0.1 box, 1 cm, in 180 s, which --quick cannot prove).
 name: hummingbird-robust
 vehicle:
   quad_mass: 0.5          # m_Q [kg]
@@ -26,10 +24,12 @@ requirements:
   gain_margin_db: 6
   tier_separation: 3
   decay_rate: 0.05
-  region:
+  region:                # what both modes prove; full mode's shell reach: the note at the end
     load_position: 0.0025  # [m]
     load_velocity: 0.0025  # [m/s]
     load_angle: 0.0025     # [rad]
     quad_angle: 0.0025     # [rad]
   mass_error: {load_fraction: 0.1, max_offset: 0.1}  # [-], [m]
 simulation: {samples: 2000, horizon: 20.0, seed: 0}
+# Region (issue 11): 2.5 mm (--quick's LDI certificate covers 2.8 mm, full mode's 3.9 mm; the shell
+# certificate of full mode reached 0.10 x the 0.1 box, 1 cm, in 180 s, which --quick cannot prove).

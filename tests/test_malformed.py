@@ -215,7 +215,7 @@ def test_yaml12_floats_do_not_change_pyyaml():
 def test_duplicate_keys_at_every_level():
     base = EXAMPLE.read_text()
     with pytest.raises(ConfigError, match=r"g.yaml:\d+: requirements.region.load_angle: duplicate key"):
-        config.loads(base.replace("    load_angle: 0.001     # [rad]\n",
+        config.loads(base.replace("    load_angle: 0.006     # [rad]\n",
                                   "    load_angle: 0.001\n    load_angle: 0.002\n"), "g.yaml")
     with pytest.raises(ConfigError, match=r"g.yaml:\d+: name: duplicate key"):
         config.loads(base + "name: again\n", "g.yaml")
@@ -226,8 +226,8 @@ def test_duplicate_keys_at_every_level():
 
 
 def test_aliases_within_budget_load():
-    text = EXAMPLE.read_text().replace("load_position: 0.001  # [m]", "load_position: &r 0.002") \
-        .replace("load_velocity: 0.001  # [m/s]", "load_velocity: *r")
+    text = EXAMPLE.read_text().replace("load_position: 0.006  # [m]", "load_position: &r 0.002") \
+        .replace("load_velocity: 0.006  # [m/s]", "load_velocity: *r")
     assert text.count("*r") == 1
     reg = config.loads(text, "g.yaml").requirements.region
     assert reg.load_position == reg.load_velocity == 0.002
