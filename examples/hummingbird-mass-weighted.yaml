@@ -25,9 +25,11 @@ requirements:
   gain_margin_db: 6
   tier_separation: 3
   decay_rate: 0.05
-  region:
-    load_position: 0.004  # [m]
-    load_velocity: 0.004  # [m/s]
-    load_angle: 0.004     # [rad]
-    quad_angle: 0.004     # [rad]
+  region:                # what both modes prove; full mode's shell reach: the note at the end
+    load_position: 0.005  # [m]
+    load_velocity: 0.005  # [m/s]
+    load_angle: 0.005     # [rad]
+    quad_angle: 0.005     # [rad]
 simulation: {samples: 2000, horizon: 20.0, seed: 0}
+# Region (issue 11): 5 mm, which --quick's LDI certificate covers (5.5 mm); full mode's shell
+# certificate grows a set beyond that only when the region asks for more.

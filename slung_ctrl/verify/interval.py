@@ -5,9 +5,12 @@ mean-value theorem in integral form, F(x) - F(0) = (int_0^1 J(s x) ds) x, and th
 lies in the interval hull of J over any convex box containing 0 and x. That turns the
 nonlinear error dynamics into a linear differential inclusion with rigorous entry bounds.
 
-Rounding: every arithmetic result is widened by one ulp outward (``np.nextafter``), and the
-results of transcendental functions by four ulps (libm's sin/cos/asin/atan are accurate to
-about one ulp, not correctly rounded), so each computed interval contains the exact real range.
+Rounding: every arithmetic result x is widened outward by a relative 2 eps |x| plus the
+smallest normal number (:func:`round_up`, :func:`round_down`), at least one ulp of x, which covers the
+half-ulp error of a round-to-nearest operation (and underflow); results of transcendental
+functions are widened by 2 n eps |x| with n = 4 (libm's sin/cos/asin/atan are accurate to about
+one ulp, not correctly rounded), so each computed interval contains the exact real range. (A
+multiply and a max per element: about ten times cheaper than ``np.nextafter``.)
 Arrays of intervals broadcast like numpy arrays (one box per element).
 """
 
@@ -20,18 +23,43 @@ __all__ = ["Interval", "IDual", "sin", "cos", "asin", "atan", "sqrt", "sat", "va
 _INF = np.inf
 
 
+_EPS = np.finfo(float).eps
+_TINY = np.finfo(float).tiny    # smallest normal: covers the absolute error of an underflow
+
+
 def round_down(x, n=1):
-    """x moved ``n`` floats towards -inf (outward rounding of a lower bound)."""
-    for _ in range(n):
-        x = np.nextafter(x, -_INF)
-    return x
+    """A float <= every real within n ulps of x (x a rounded result, n >= 1).
+
+    For x > 0: fl(x (1 - 2 n eps)) <= x - 2 n eps x + ulp(x)/2 <= x - n ulp(x), since
+    eps x / 2 < ulp(x) <= eps x in the normal range; symmetrically for x < 0 (the min picks the
+    factor that moves x down); the subtracted smallest normal covers subnormals and 0. +-inf
+    stay +-inf (never NaN)."""
+    c = 2.0 * n * _EPS
+    x = np.asarray(x, dtype=float)
+    y = x * (1.0 - c)
+    if isinstance(y, np.ndarray) and y.ndim:
+        np.minimum(y, x * (1.0 + c), out=y)
+        y -= _TINY
+        return y
+    return np.minimum(y, x * (1.0 + c)) - _TINY
 
 
 def round_up(x, n=1):
-    """x moved ``n`` floats towards +inf (outward rounding of an upper bound)."""
-    for _ in range(n):
-        x = np.nextafter(x, _INF)
-    return x
+    """A float >= every real within n ulps of x (see :func:`round_down`)."""
+    c = 2.0 * n * _EPS
+    x = np.asarray(x, dtype=float)
+    y = x * (1.0 + c)
+    if isinstance(y, np.ndarray) and y.ndim:
+        np.maximum(y, x * (1.0 - c), out=y)
+        y += _TINY
+        return y
+    return np.maximum(y, x * (1.0 - c)) + _TINY
+
+
+def _defers(o) -> bool:
+    """Whether a binary operation with ``o`` belongs to ``o`` (a jet: :class:`IDual`, or another
+    jet type with a higher ``__array_priority__``, e.g. the shell certificate's centred jets)."""
+    return isinstance(o, IDual) or getattr(o, "__array_priority__", 0) > Interval.__array_priority__
 
 
 class Interval:
@@ -112,7 +140,7 @@ class Interval:
 
     # -- arithmetic
     def __add__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         o = Interval.of(o)
         return Interval(round_down(self.lo + o.lo), round_up(self.hi + o.hi))
@@ -123,23 +151,29 @@ class Interval:
         return Interval(-self.hi, -self.lo)
 
     def __sub__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         o = Interval.of(o)
         return Interval(round_down(self.lo - o.hi), round_up(self.hi - o.lo))
 
     def __rsub__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         return Interval.of(o) - self
 
     def __mul__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         o = Interval.of(o)
-        p = np.stack(np.broadcast_arrays(self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi))
-        p = np.where(np.isnan(p), 0.0, p)  # 0 * inf inside an interval product is 0
-        return Interval(round_down(p.min(axis=0)), round_up(p.max(axis=0)))
+        a, b, c, d = self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi
+        lo = np.minimum(np.minimum(a, b), np.minimum(c, d))
+        hi = np.maximum(np.maximum(a, b), np.maximum(c, d))
+        chk = np.sum(lo) + np.sum(hi)                 # NaN if some product is NaN (or inf - inf)
+        if chk != chk and (np.isnan(lo).any() or np.isnan(hi).any()):   # 0 * inf in an interval product is 0
+            p = np.stack(np.broadcast_arrays(a, b, c, d))
+            p = np.where(np.isnan(p), 0.0, p)
+            lo, hi = p.min(axis=0), p.max(axis=0)
+        return Interval(round_down(lo), round_up(hi))
 
     __rmul__ = __mul__
 
@@ -161,12 +195,12 @@ class Interval:
         return Interval(round_down(1.0 / self.hi), round_up(1.0 / self.lo))
 
     def __truediv__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         return self * Interval.of(o).reciprocal()
 
     def __rtruediv__(self, o):
-        if isinstance(o, IDual):
+        if _defers(o):
             return NotImplemented
         return Interval.of(o) * self.reciprocal()
 
@@ -377,7 +411,7 @@ class IDual:
 
     @staticmethod
     def _lift(o, like: "IDual") -> "IDual":
-        if isinstance(o, IDual):
+        if _defers(o):
             return o
         o = Interval.of(o)
         z = np.zeros(like.g.lo.shape)

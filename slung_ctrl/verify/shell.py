@@ -89,14 +89,18 @@ class CDual:
         The cell's half-widths.
     """
 
-    __slots__ = ("v", "g", "c", "r")
+    __slots__ = ("v", "g", "c", "r", "bad")
     __array_priority__ = 1002
 
-    def __init__(self, v, g, c, r):
+    def __init__(self, v, g, c, r, bad=None):
         spread = iv.round_up(np.sum(np.maximum(np.abs(g.lo), np.abs(g.hi)) * r, axis=-1) * (1 + 16 * EPS))
         lo = np.maximum(v.lo, iv.round_down(c.lo - spread))
         hi = np.minimum(v.hi, iv.round_up(c.hi + spread))
         self.v, self.g, self.c, self.r = iv.Interval(lo, np.maximum(lo, hi)), g, c, r
+        #: cells (mask over the batch, or None) on which this jet is not an enclosure (an
+        #: operation was undefined there: asin of |v| >= 1, a division by an interval about 0);
+        #: their values are placeholders and the cells come out undecided
+        self.bad = bad
 
     def _lift(self, o) -> "CDual":
         if isinstance(o, CDual):
@@ -105,48 +109,60 @@ class CDual:
         z = np.zeros(self.g.lo.shape)
         return CDual(o, iv.Interval(z, z), o, self.r)
 
+    def _bad(self, o=None):
+        b, ob = self.bad, None if o is None else o.bad
+        return ob if b is None else (b if ob is None else b | ob)
+
     def _chain(self, v, c, dv) -> "CDual":
-        return CDual(v, self.g * _ex(dv), c, self.r)
+        return CDual(v, self.g * _ex(dv), c, self.r, self.bad)
+
+    def masked(self, bad) -> "CDual":
+        """This jet with the cells ``bad`` replaced by 0 (and marked), so that an operation
+        undefined there can go on for the other cells of the batch."""
+        bad = np.broadcast_to(bad, self.v.lo.shape)
+        z = lambda i, m: iv.Interval(np.where(m, 0.0, i.lo), np.where(m, 0.0, i.hi))  # noqa: E731
+        out = CDual(z(self.v, bad), z(self.g, bad[..., None]), z(self.c, bad), self.r)
+        out.bad = bad.copy() if self.bad is None else (self.bad | bad)
+        return out
 
     def __add__(self, o):
         o = self._lift(o)
-        return CDual(self.v + o.v, self.g + o.g, self.c + o.c, self.r)
+        return CDual(self.v + o.v, self.g + o.g, self.c + o.c, self.r, self._bad(o))
 
     __radd__ = __add__
 
     def __neg__(self):
-        return CDual(-self.v, -self.g, -self.c, self.r)
+        return CDual(-self.v, -self.g, -self.c, self.r, self.bad)
 
     def __sub__(self, o):
         o = self._lift(o)
-        return CDual(self.v - o.v, self.g - o.g, self.c - o.c, self.r)
+        return CDual(self.v - o.v, self.g - o.g, self.c - o.c, self.r, self._bad(o))
 
     def __rsub__(self, o):
         return self._lift(o) - self
 
     def __mul__(self, o):
         o = self._lift(o)
-        return CDual(self.v * o.v, self.g * _ex(o.v) + _ex(self.v) * o.g, self.c * o.c, self.r)
+        return CDual(self.v * o.v, self.g * _ex(o.v) + _ex(self.v) * o.g, self.c * o.c, self.r, self._bad(o))
 
     __rmul__ = __mul__
 
     def __truediv__(self, o):
         o = self._lift(o)
+        zero = (o.v.lo <= 0.0) & (o.v.hi >= 0.0)
+        if np.any(zero):
+            ov = iv.Interval(np.where(zero, 1.0, o.v.lo), np.where(zero, 1.0, o.v.hi))
+            oc = iv.Interval(np.where(zero, 1.0, o.c.lo), np.where(zero, 1.0, o.c.hi))
+            og = iv.Interval(np.where(zero[..., None], 0.0, o.g.lo), np.where(zero[..., None], 0.0, o.g.hi))
+            o = CDual(ov, og, oc, o.r, zero if o.bad is None else (o.bad | zero))
         q = self.v / o.v
-        return CDual(q, (self.g - _ex(q) * o.g) * _ex(o.v.reciprocal()), self.c / o.c, self.r)
+        return CDual(q, (self.g - _ex(q) * o.g) * _ex(o.v.reciprocal()), self.c / o.c, self.r, self._bad(o))
 
     def __rtruediv__(self, o):
         return self._lift(o) / self
 
     def square(self):
-        """The CDual of x^2.
-
-        Returns
-        -------
-        CDual
-            Value, gradient 2 v g and centre value squared.
-        """
-        return CDual(self.v.square(), 2.0 * _ex(self.v) * self.g, self.c.square(), self.r)
+        return CDual(self.v.square(), 2.0 * _ex(self.v) * self.g, self.c.square(), self.r, self.bad)
 
     def __pow__(self, k):
         if k != 2:
@@ -178,10 +194,13 @@ class _CenteredOps:
     @staticmethod
     def asin_sat(v, v0=0.0):
         vr = v.v if isinstance(v, CDual) else iv.Interval.of(v)
-        if np.any((vr.lo <= -1.0) | (vr.hi >= 1.0)):
-            raise _Undecided("the asin argument of (29) may reach +-1")
+        out = (vr.lo <= -1.0) | (vr.hi >= 1.0)
         if isinstance(v, CDual):
+            if np.any(out):      # those cells undecided (the certificate stays where (30) holds)
+                v = v.masked(out)
             return v._chain(iv.asin(v.v), iv.asin(v.c), 1.0 / iv.sqrt(1.0 - v.v.square()))
+        if np.any(out):
+            raise _Undecided("the asin argument of (29) may reach +-1")
         return iv.asin(vr)
 
 
@@ -277,6 +296,7 @@ class ShellCertificate:
     cells: dict = field(default_factory=dict)
     rounds: tuple = ()
     root: float = 0.0
+    layers: tuple = ()
     inner_tau: tuple | None = None
     inner_box: np.ndarray | None = None
     margins: dict = field(default_factory=dict)
@@ -289,6 +309,15 @@ class ShellCertificate:
         """True when ``status == "certified"``.
         """
         return self.status == "certified"
+
+    def tree(self) -> list:
+        """The proof's layers [(lo, hi, root, rounds)]: V-levels lo < hi, the root box half-width
+        and the cell tree of the shell lo <= V <= hi; consecutive layers meet (lo of one is hi of
+        the one before), the first starts at ``inner_level`` and the last ends at ``level``. A
+        proof of one layer may be stored the older way (``rounds`` and ``root`` only)."""
+        if self.layers:
+            return [tuple(x) for x in self.layers]
+        return [(self.inner_level, self.level, self.root, self.rounds)] if self.rounds else []
 
     def region_factor(self, vertices: np.ndarray) -> float:
         """Largest t with t x every vertex inside {e^T P e <= level}.
@@ -319,47 +348,39 @@ class ShellCertificate:
     def to_dict(self) -> dict:
         """JSON-able record holding everything :func:`recheck` needs (the proof): P, the levels,
         the rate, T, the inner LDI multipliers and box, and the cell tree (per round: the proved
-        mask as packed bits in hex and the split axes as hex bytes).
+        mask as packed bits in hex and the split axes as hex bytes)."""
+        def pack(rounds):
+            return [{"n": int(len(m)), "proved": np.packbits(m.astype(np.uint8)).tobytes().hex(),
+                     "axes": np.asarray(a, np.uint8).tobytes().hex()} for m, a in rounds]
 
-        Returns
-        -------
-        dict
-            The proof, JSON-ready (``from_dict`` reads it back).
-        """
-        rounds = [{"n": int(len(m)), "proved": np.packbits(m.astype(np.uint8)).tobytes().hex(),
-                   "axes": np.asarray(a, np.uint8).tobytes().hex()} for m, a in self.rounds]
+        layers = [{"lo": float(lo), "hi": float(hi), "root": float(root), "rounds": pack(rd)}
+                  for lo, hi, root, rd in self.tree()]
         return {"method": self.method, "status": self.status, "P": np.asarray(self.P).tolist(),
                 "level": float(self.level), "inner_level": float(self.inner_level), "rate": float(self.rate),
                 "T": None if self.T is None else np.asarray(self.T).tolist(), "cells": dict(self.cells),
                 "inner": None if self.inner_tau is None else {"tau": [np.asarray(t).tolist() for t in self.inner_tau],
                                                               "box": np.asarray(self.inner_box).tolist()},
-                "rounds": rounds, "root": float(self.root), "margins": dict(self.margins), "proof_time": float(self.proof_time),
+                "layers": layers, "margins": dict(self.margins), "proof_time": float(self.proof_time),
                 "detail": self.detail}
 
     @staticmethod
     def from_dict(d: dict) -> "ShellCertificate":
-        """Inverse of :meth:`to_dict` (a proof read back, to be re-checked before it counts).
+        """Inverse of :meth:`to_dict` (a proof read back, to be re-checked before it counts)."""
+        def unpack(rds):
+            rounds = []
+            for rd in rds:
+                n = int(rd["n"])
+                m = np.unpackbits(np.frombuffer(bytes.fromhex(rd["proved"]), np.uint8))[:n].astype(bool)
+                rounds.append((m, np.frombuffer(bytes.fromhex(rd["axes"]), np.uint8).copy()))
+            return tuple(rounds)
 
-        Parameters
-        ----------
-        d : dict
-            A record of :meth:`to_dict`.
-
-        Returns
-        -------
-        ShellCertificate
-            The certificate (not yet re-checked).
-        """
-        rounds = []
-        for rd in d.get("rounds", []):
-            n = int(rd["n"])
-            m = np.unpackbits(np.frombuffer(bytes.fromhex(rd["proved"]), np.uint8))[:n].astype(bool)
-            rounds.append((m, np.frombuffer(bytes.fromhex(rd["axes"]), np.uint8).copy()))
+        rounds = unpack(d.get("rounds", []))
+        layers = tuple((float(x["lo"]), float(x["hi"]), float(x["root"]), unpack(x["rounds"])) for x in d.get("layers", []))
         inner = d.get("inner")
         return ShellCertificate(d["status"], method=d.get("method", "shell"), P=np.asarray(d["P"], float),
                                 level=float(d["level"]), inner_level=float(d["inner_level"]), rate=float(d["rate"]),
                                 T=None if d.get("T") is None else np.asarray(d["T"], float), cells=dict(d.get("cells", {})),
-                                rounds=tuple(rounds), root=float(d.get("root", 0.0)),
+                                rounds=rounds, root=float(d.get("root", 0.0)), layers=layers,
                                 inner_tau=None if inner is None else tuple(np.asarray(t, float) for t in inner["tau"]),
                                 inner_box=None if inner is None else np.asarray(inner["box"], float),
                                 margins=dict(d.get("margins", {})), proof_time=float(d.get("proof_time", 0.0)),
@@ -503,6 +524,10 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
                     iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), r) for k in range(8)]
         rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref)
         qs = hover_quantities(xs, vehicle, gains, _CenteredOps, split, ref)
+        bad = np.zeros(N, bool)
+        for v in [*rows, *(getattr(qs, name) for name in qs.__dataclass_fields__)]:
+            if isinstance(v, CDual) and v.bad is not None:
+                bad |= np.broadcast_to(v.bad, (N,))
         qs = qs.map(lambda v: v.v if isinstance(v, CDual) else v)
         rows_c = [rw.c for rw in rows]
     except (_Undecided, ZeroDivisionError, ValueError):
@@ -556,6 +581,12 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     pad_direct = 2.0 * np.sum(np.maximum(np.abs(hsum.lo), np.abs(hsum.hi)), axis=1)
     pad_cent = 2.0 * np.sum(np.abs(z0) * Gcabs, axis=1) + (h_cent - 2.0 * h0)   # h_cent - 2 h0 >= 0
     h_ub = np.minimum(h_direct + 32 * EPS * pad_direct, h_cent + 32 * EPS * np.abs(pad_cent)) + 1e-300
+    if not ref.is_hover:
+        # a moving reference: the nominal quantities are independent intervals, so the forms
+        # above do not vanish at z = 0 (dependency); G(0) = 0 for every value of them, so
+        # G(z) = (int_0^1 J_G(s z) ds) z lies in J_G(hull(0, cell)) z
+        h0b, bad0 = _origin_form(z0, r, coords, vehicle, gains, split, ref)
+        h_ub = np.where(bad0, h_ub, np.minimum(h_ub, h0b))
     zlo, zhi = z0 - r, z0 + r
     sqmin = _sq_min(zlo, zhi) * (1 - 4 * EPS)
     sqmax = np.maximum(zlo * zlo, zhi * zhi) * (1 + 4 * EPS)
@@ -569,7 +600,46 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
     contrib = r * (2.0 * Gabs + 2.0 * np.einsum("nji,ni->nj", JGabs, np.abs(z0) + r) + 2.0 * np.abs(q)[None, :] * np.abs(z0))
     ok_assume = _assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
+    out_W = np.where(bad, np.nan, out_W)
+    ok_assume &= ~bad
+    contrib = np.where(bad[:, None], r, contrib)
     return {"W": out_W, "contrib": contrib, "assume": ok_assume}
+
+
+def _origin_form(z0, r, coords, vehicle, gains, split, ref):
+    """Upper bound of h = 2 z^T G(z) on the cells from G(z) in J_G(hull(0, cell)) z (the mean-value
+    form about z = 0, where G vanishes for every value of the interval nominal quantities), and
+    the cells where the jets over the hull are undefined (their bound is not used)."""
+    N = z0.shape[0]
+    T = coords["T"]
+    lo, hi = np.minimum(z0 - r, 0.0), np.maximum(z0 + r, 0.0)
+    zh, rh = 0.5 * (lo + hi), iv.round_up(0.5 * (hi - lo))
+    e0 = zh @ T.T
+    pad = _gamma(8) * (np.abs(zh) @ np.abs(T).T) + 1e-300
+    erad = (rh @ np.abs(T).T) * (1 + 16 * EPS) + pad
+    Tg = np.broadcast_to(T[None, :, :], (N, 8, 8))
+    try:
+        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), iv.Interval(Tg[:, k, :], Tg[:, k, :]),
+                    iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), rh) for k in range(8)]
+        rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref)
+    except (_Undecided, ZeroDivisionError, ValueError):
+        return np.full(N, np.inf), np.ones(N, bool)
+    bad = np.zeros(N, bool)
+    for v in rows:
+        if isinstance(v, CDual) and v.bad is not None:
+            bad |= np.broadcast_to(v.bad, (N,))
+    glo = np.stack([np.broadcast_to(v.g.lo, (N, 8)) for v in rows], axis=1)     # (N, row i, col j)
+    ghi = np.stack([np.broadcast_to(v.g.hi, (N, 8)) for v in rows], axis=1)
+    ATi_lo, ATi_hi = coords["AT"] - coords["ATr"], coords["AT"] + coords["ATr"]
+    gj = iv.Interval(glo, ghi) - iv.Interval(ATi_lo[None], ATi_hi[None])          # J_g = J_f - A T
+    gjt = iv.Interval(np.swapaxes(gj.lo, 1, 2), np.swapaxes(gj.hi, 1, 2))
+    JG = _ivec_matmul(coords["M"], coords["Mr"], gjt)                              # (N, col j, row i)
+    zc = iv.Interval(z0 - r, z0 + r)
+    zz = iv.Interval(zc.lo[:, :, None], zc.hi[:, :, None]) * iv.Interval(zc.lo[:, None, :], zc.hi[:, None, :])  # z_j z_i
+    terms = (zz * JG).hi                                                           # (N, j, i): z_j J_ij z_i
+    h = 2.0 * np.sum(terms, axis=(1, 2))
+    h = h + 2.0 * 64 * EPS * np.sum(np.abs(terms), axis=(1, 2)) + 1e-300
+    return np.where(bad, np.inf, h), bad
 
 
 def _assumptions_ok(qs, xs, vehicle, gains, thrust_max, thrust_min, moment_max, ref):
@@ -630,7 +700,7 @@ def _split(z0, r, j):
     return np.concatenate([za, zb]), np.concatenate([rn, rn])
 
 
-def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=None):
+def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=None, tick=None):
     """Branch and bound on the z-shell a2 <= |z|^2 <= b2 from the root box [-sqrt(b2), sqrt(b2)]^8.
 
     Returns the |z|^2 bound reached (b2 if the whole layer is proved), the per-cell decisions
@@ -653,6 +723,10 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
             counts["undecided"] += len(z0)
             cur = min(cur, float(m2.min()))
             break
+        # innermost cells first: when the budget ends within a round, the level reached is the
+        # smallest |z|^2 of a cell left, so the cells near the inner set must come first
+        order = np.argsort(m2, kind="stable")
+        z0, r, m2 = z0[order], r[order], m2[order]
         # in slices, so that the budget is kept within one slice's time
         step = CHUNK * 8
         parts = []
@@ -660,6 +734,8 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
             if parts and time.perf_counter() > deadline:
                 break
             parts.append(_evaluate(z0[i:i + step], r[i:i + step], coords, vehicle, gains, kw, pool))
+            if tick is not None:
+                tick()
         ev = {k: np.concatenate([o[k] for o in parts]) for k in parts[0]}
         n_ev = len(ev["W"])
         W, ok = ev["W"], ev["assume"]
@@ -879,7 +955,7 @@ def inner_level(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, **kw
 def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gains: Gains, *,
                   split: str, thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER,
                   inner: float | None = None, inner_tau=None, inner_box=None, budget: float = 180.0,
-                  max_cells: int = 1_000_000, workers: int = 1, progress=None) -> ShellCertificate:
+                  max_cells: int = 1_000_000, workers: int = 1, progress=None, layers=None) -> ShellCertificate:
     """Branch and bound of the module docstring on the shell {inner <= V <= level}.
 
     Parameters
@@ -915,12 +991,11 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     workers : int
         Processes evaluating the cells (1: in this process).
     progress : callable, optional
-        Accepted but not used.
-
-    Returns
-    -------
-    ShellCertificate
-        Certified at the largest level proved, or why not.
+        ``progress(stage, fraction)`` (e.g. :class:`.output.ProgressBar`), called as the search
+        goes with the fraction of the budget spent.
+    layers : sequence of float, optional
+        Intermediate levels (below ``level``): the shell is proved layer by layer, each a tree of
+        its own, so that a budget that runs out keeps every layer proved so far.
     """
     t0 = time.perf_counter()
     P = 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
@@ -939,25 +1014,38 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     A = hover_state_matrix(vehicle, gains, split)
     coords = shell_coordinates(P, A, rate)
     delta = coords["delta"]
-    a2, b2 = c_in / (1.0 + delta), level / (1.0 - delta)
+    tops = sorted({float(c) for c in (layers or ()) if c_in < c < level} | {float(level)})
     pool = _pool(workers)
+    counts = {"proved": 0, "split": 0, "undecided": 0, "dropped": 0}
+    done, lo, why = [], c_in, ""
+    tick = None if progress is None else (
+        lambda: progress("roa: shell proof", min(1.0, (time.perf_counter() - t0) / max(budget, 1e-9))))
     try:
-        cur, dec, counts, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, t0 + budget, max_cells, pool)
+        for hi in tops:
+            a2, b2 = lo / (1.0 + delta), hi / (1.0 - delta)
+            cur, dec, cnt, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, t0 + budget, max_cells, pool, tick)
+            for k in counts:
+                counts[k] += cnt[k]
+            reached = hi if cur >= b2 else cur * (1.0 - delta) * LEVEL_SAFETY
+            if reached > lo:
+                done.append((lo, reached, _root(b2), tuple(_replay(a2, reached / (1.0 - delta), dec, _root(b2)))))
+                lo = reached
+            if reached < hi:
+                break
     finally:
         if pool is not None:
             pool.shutdown()
-    reached = level if cur >= b2 else cur * (1.0 - delta) * LEVEL_SAFETY
+    reached = lo
     elapsed = time.perf_counter() - t0
     if reached <= c_in:
         return ShellCertificate("not_certified", P=P, level=c_in, inner_level=c_in, rate=rate, T=coords["T"],
                                 cells=counts, proof_time=elapsed,
                                 detail=f"the shell proof reached no level beyond the inner set ({why})")
-    rounds = _replay(a2, reached / (1.0 - delta), dec, _root(b2))
     detail = (f"V-dot bounded by branch and bound on the shell {c_in:.4g} <= V <= {reached:.4g} "
-              f"({counts['proved']} cells proved, {counts['split']} splits")
-    detail += f"; level lowered: {why})" if why else ")"
+              f"({len(done)} layer{'s' if len(done) > 1 else ''}, {counts['proved']} cells proved, {counts['split']} splits")
+    detail += f"; level lowered: {why})" if reached < level and why else ")"
     return ShellCertificate("certified", P=P, level=float(reached), inner_level=float(c_in), rate=float(rate),
-                            T=coords["T"], cells=counts, rounds=tuple(rounds), root=_root(b2),
+                            T=coords["T"], cells=counts, rounds=(), root=float(done[-1][2]), layers=tuple(done),
                             inner_tau=None if inner_tau is None else tuple(np.asarray(t, float) for t in inner_tau),
                             inner_box=None if inner_box is None else np.asarray(inner_box, float),
                             margins={"delta": delta, "eta": coords["eta"], "q_min": float(coords["q"].min()),
@@ -1041,31 +1129,45 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
     if not delta < 0.5:
         out["why"] = "T does not map the unit ball onto V's sets (delta >= 0.5)"
         return out
-    a2, b2 = cert.inner_level / (1.0 + delta), level / (1.0 - delta)
-    R = float(cert.root)
-    if not R * R >= b2:
-        out["why"] = "the root box of the cell tree does not contain the shell of the claimed level"
+    tree = cert.tree()
+    if not tree:
+        out["why"] = "the proof has no cell tree"
         return out
-    z0, r = np.zeros((1, 8)), np.full((1, 8), R)
+    # the layers must chain from the inner level to the claimed level (the last layer is
+    # replayed up to the claimed level, whatever it stored)
+    if tree[0][0] != cert.inner_level or any(tree[k + 1][0] != tree[k][1] for k in range(len(tree) - 1)):
+        out["why"] = "the layers of the proof do not chain from the inner level"
+        return out
     n_proved = 0
-    for prov, axes in cert.rounds:
+    for k, (lo, hi, R, rounds) in enumerate(tree):
+        hi = level if k == len(tree) - 1 else hi
+        if not hi > lo:
+            out["why"] = "a layer of the proof is empty or reversed"
+            return out
+        a2, b2 = lo / (1.0 + delta), hi / (1.0 - delta)
+        R = float(R)
+        if not R * R >= b2:
+            out["why"] = "the root box of the cell tree does not contain the shell of the claimed level"
+            return out
+        z0, r = np.zeros((1, 8)), np.full((1, 8), R)
+        for prov, axes in rounds:
+            keep, _ = _meets(z0, r, a2, b2)
+            z0, r = z0[keep], r[keep]
+            if len(z0) != len(prov) or int((~prov).sum()) != len(axes):
+                out["why"] = "the cell tree does not match the shell of the claimed level"
+                return out
+            ev = _evaluate(z0[prov], r[prov], coords, vehicle, gains, kw, pool)
+            _, m2 = _meets(z0[prov], r[prov], a2, b2)
+            good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
+            if not good.all():
+                out["why"] = f"{int((~good).sum())} claimed cells fail the fresh enclosure"
+                return out
+            n_proved += len(good)
+            z0, r = _split(z0[~prov], r[~prov], axes.astype(int))
         keep, _ = _meets(z0, r, a2, b2)
-        z0, r = z0[keep], r[keep]
-        if len(z0) != len(prov) or int((~prov).sum()) != len(axes):
-            out["why"] = "the cell tree does not match the shell of the claimed level"
+        if keep.any():
+            out["why"] = f"{int(keep.sum())} cells of the shell are not covered by the proof"
             return out
-        ev = _evaluate(z0[prov], r[prov], coords, vehicle, gains, kw, pool)
-        _, m2 = _meets(z0[prov], r[prov], a2, b2)
-        good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
-        if not good.all():
-            out["why"] = f"{int((~good).sum())} claimed cells fail the fresh enclosure"
-            return out
-        n_proved += len(good)
-        z0, r = _split(z0[~prov], r[~prov], axes.astype(int))
-    keep, _ = _meets(z0, r, a2, b2)
-    if keep.any():
-        out["why"] = f"{int(keep.sum())} cells of the shell are not covered by the proof"
-        return out
     out.update(ok=True, cells=n_proved, delta=delta, eta=coords["eta"], inner_margin=inner_rec["margin"],
                time=time.perf_counter() - t0)
     return out
@@ -1158,35 +1260,25 @@ def ldi_inner(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, *, ste
 
 
 def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: Gains, *, budget: float = 180.0,
-                  **kw) -> ShellCertificate:
+                  progress=None, layered: bool = False, **kw) -> ShellCertificate:
     """Shell proofs for increasing target ``levels`` while the budget lasts: the best certified
     one (the largest level), else the last attempt. Each attempt gets the budget that is left.
-
-    Parameters
-    ----------
-    P : (8, 8) array
-        V = e^T P e.
-    levels : iterable of float
-        Target outer levels.
-    rate : float
-        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
-    vehicle : Vehicle
-        The plant and controller model.
-    gains : Gains
-        The cascade's gains.
-    budget : float
-        Total wall-clock budget [s] (default 180).
-    **kw
-        Options of :func:`certify_shell`.
-
-    Returns
-    -------
-    ShellCertificate
-        The best certified attempt, else the last one.
-    """
+    ``progress(stage, fraction)``: the fraction of the whole budget spent."""
     t0 = time.perf_counter()
+    if progress is not None:
+        kw["progress"] = lambda stage, f: progress(stage, min(1.0, (time.perf_counter() - t0) / max(budget, 1e-9)))
     best, last = None, None
-    for c in sorted(levels):
+    levels = sorted(levels)
+    if layered and levels:
+        # one proof, layer by layer up the targets: a budget that runs out keeps every layer
+        # proved so far (and the last one's proved part). Measured on fail-mass-error.yaml's
+        # gains in 180 s: 0.35 x the 0.1 box in 4 layers (542k cells) against 0.40 x (337k cells)
+        # for one tree per target, restarted, so it is not the default
+        cert = certify_shell(P, levels[-1], rate, vehicle, gains, budget=budget, layers=levels[:-1], **kw)
+        import dataclasses
+
+        return dataclasses.replace(cert, proof_time=time.perf_counter() - t0)
+    for c in levels:
         left = budget - (time.perf_counter() - t0)
         if left <= 0:
             break
@@ -1211,7 +1303,7 @@ REGION_FACTORS = (0.05, 0.07, 0.1, 0.125, 0.15, 0.175, 0.2, 0.25, 0.3, 0.35, 0.4
 
 def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, split: str,
                    thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER, budget: float = 180.0,
-                   workers: int = 2, factors=REGION_FACTORS) -> ShellCertificate:
+                   workers: int = 2, factors=REGION_FACTORS, progress=None) -> ShellCertificate:
     """The shell certificate grown from an LDI certificate of :mod:`.roa` (``ldi``, certified):
     its P, its set {e^T P e <= 1} as the inner set (re-checked with its multipliers), and target
     levels at which ``factors`` x ``region`` (a :class:`slung_ctrl.params.Region`) fits, tried in
@@ -1259,7 +1351,7 @@ def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, 
                                 detail="the LDI certificate already covers every target")
     return search_levels(ldi.P, levels, rate, vehicle, gains, budget=budget, split=split, thrust_max=thrust_max,
                          thrust_min=thrust_min, moment_max=moment_max, ref=ref, inner=1.0, inner_tau=ldi.tau,
-                         inner_box=ldi.box_halfwidths, workers=workers)
+                         inner_box=ldi.box_halfwidths, workers=workers, progress=progress)
 
 
 def region_fields(cert: ShellCertificate, region) -> dict:
@@ -1291,3 +1383,48 @@ def region_fields(cert: ShellCertificate, region) -> dict:
             "axis_extent": dict(zip(roa.STATE_NAMES, cert.axis_extent().tolist())),
             "projection_extent": dict(zip(roa.STATE_NAMES, cert.projection_extent().tolist())),
             "detail": cert.detail}
+
+
+# -- the sampled (optimistic) reach of a P: evidence for choosing P and a bound on what a proof
+# with it can reach (issue 11, part 2). A simulation-aided P (Topcu, Packard and Seiler:
+# alternating an SDP on sampled and worst-found states with the sampling) raised this bound on
+# hummingbird-certified.yaml's gains from 0.45 to 0.79 x the 0.1 box, but its fixed-P inner set
+# (ldi_inner) was 0.02 x, and the shell proof from there reached nothing in 100 s, so the gate
+# keeps the LDI certificate's P (measured 2026-12-18; see analysis/bench/bench_roa_shell.py).
+
+SHAPE_RAYS = 2000            # rays of the sampled level
+SHAPE_RADII = 60             # radii per ray (geometric)
+
+
+def _sampled_W(E, P, rate, vehicle, gains, split, ref, thrust_max):
+    """(V-dot + 2 rate V, V, whether the model's assumptions fail) at states E (n, 8), from the
+    closed-loop expression in floats (sampled: evidence for choosing P, never a proof)."""
+    from .closed_loop import NUMPY_OPS, hover_closed_loop_array
+
+    F = hover_closed_loop_array(E, vehicle, gains, split, ref)
+    V = np.einsum("ki,ij,kj->k", E, P, E)
+    W = 2.0 * np.einsum("ki,ij,kj->k", E, P, F) + 2.0 * rate * V
+    q = hover_quantities([E[:, i] for i in range(8)], vehicle, gains, NUMPY_OPS, split, ref)
+    bad = (np.abs(q.v) >= 0.98) | (q.tension <= 0) | (q.A2 <= 0)
+    if thrust_max is not None:
+        bad |= q.f >= thrust_max
+    return W, V, bad
+
+
+def sampled_factor(P, vertices, rate, vehicle, gains, *, split, ref: Nominal = HOVER, thrust_max=None,
+                   rng=None, rays: int = SHAPE_RAYS, radii: int = SHAPE_RADII) -> float:
+    """The largest t (sampled along random rays of V's metric, so optimistic: a bound for the
+    proof, not a proof) such that V-dot < -2 rate V and the model's assumptions hold on the
+    sublevel set of V that contains t x the region's vertices."""
+    rng = np.random.default_rng(0) if rng is None else rng
+    L = np.linalg.cholesky(0.5 * (P + P.T))
+    U = rng.standard_normal((rays, 8))
+    U /= np.linalg.norm(U, axis=1, keepdims=True)
+    D = np.linalg.solve(L.T, U.T).T                     # V(D) = 1
+    vmax = float(np.max(np.einsum("ki,ij,kj->k", vertices, P, vertices)))
+    s = np.sqrt(vmax) * np.geomspace(0.01, 2.0, radii)
+    first = np.full(rays, np.inf)
+    for si in s:
+        W, V, bad = _sampled_W(D * si, P, rate, vehicle, gains, split, ref, thrust_max)
+        first = np.where(np.isinf(first) & ((W >= 0) | bad), si, first)
+    return float(min(first.min(), s[-1]) / np.sqrt(vmax))
