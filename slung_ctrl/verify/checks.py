@@ -685,7 +685,8 @@ def _shell_progress(attempt: dict, req) -> str:
     return out
 
 
-def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress) -> tuple[list, dict]:
+def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress, executor=None) -> tuple[list, dict]:
+    from ..parallel import ShardError
     from . import montecarlo
 
     sim = cfg.simulation
@@ -694,9 +695,27 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
     if not cert.certified:
         return [_check("mc.inside", "info", 0.0, 0.0, float("nan"), "",
                        "not run: there is no certified set to sample", required=False)], {"inside": {"samples": 0, "failures": 0}}
-    inside = montecarlo.inside_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT)
-    if progress:
-        progress("monte_carlo", 0.6)
+    total = n * (2 if loop.plant is not None else 1) + (0 if quick else montecarlo.probe_runs(PROBE_SHELL_SAMPLES))
+    done = 0
+
+    def tick(runs: int) -> None:
+        nonlocal done
+        done += runs
+        if progress:
+            progress("monte_carlo", done / total, runs=(done, total))
+
+    kw = dict(dt=MC_DT, executor=executor, on_done=tick)
+    try:
+        inside = montecarlo.inside_check(cert, loop, samples=n, horizon=horizon, seed=seed, **kw)
+        rr = (montecarlo.inside_range_check(cert, loop, samples=n, horizon=horizon, seed=seed,
+                                            hover=cfg.reference.kind == "hover", **kw)
+              if loop.plant is not None else None)
+        probe = ({} if quick else montecarlo.probe_beyond(cert, loop, horizon=min(horizon, PROBE_HORIZON), seed=seed,
+                                                          shell_samples=PROBE_SHELL_SAMPLES, **kw))
+    except ShardError as exc:   # a lost or failing task: nothing was confirmed, never a pass
+        msg = " ".join(str(exc).split())
+        return [_check("mc.inside", "inconclusive", float("nan"), 0.0, float("nan"), "runs",
+                       f"Monte Carlo did not complete: {msg}")], {"inside": {"samples": n, "failures": None, "error": msg}}
     fails = inside["failures"]
     detail = (f"{n} runs from the certified set (half on its boundary), {horizon:g} s: each must keep "
               f"V(e(t)) <= V(e(0)) exp(-2 x {cert.rate:g} t), stay taut and not diverge")
@@ -707,31 +726,31 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
         detail += f"; SOUNDNESS ALARM: first failing initial error {inside['failed_initial_errors'][0]}"
     checks = [_check("mc.inside", "pass" if fails == 0 else "fail", float(fails), 0.0, -float(fails), "runs", detail)]
     out = {"inside": inside}
-    if loop.plant is not None:
-        rr = montecarlo.inside_range_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT,
-                                           hover=cfg.reference.kind == "hover")
+    if rr is not None:
         f = rr["failures"]
         checks.append(_check("mc.range", "pass" if f == 0 else "fail", float(f), 0.0, -float(f), "runs",
                              f"{n} runs from the nominal certified set, each with plant parameters drawn uniformly "
                              f"from the box, {horizon:g} s under the nominal controller: each must stay taut, not "
                              "diverge and (at hover) end closer to its plant's offset equilibrium than it started" + (f"; first failure {rr['failed'][0]}" if f else "")))
         out["range"] = rr
-    if not quick:
-        out.update(montecarlo.probe_beyond(cert, loop, horizon=min(horizon, PROBE_HORIZON),
-                                           seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES))
+    out.update(probe)
     return checks, out
 
 
 def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
         progress: Callable[[str, float], None] | None = None, roa_budget: float = ROA_BUDGET,
-        certificate: dict | None = None, certificate_only: bool = False) -> VerifyReport:
+        certificate: dict | None = None, certificate_only: bool = False, executor=None) -> VerifyReport:
     """Verify one gain file; see the module docstring for what is checked.
 
     ``roa_budget``: wall-clock seconds of the shell certificate's search (full mode, only when
     the LDI's set misses ``requirements.region``; :data:`ROA_BUDGET` by default).
     ``certificate``: a shell proof as written by ``--certificate-out`` (the report's
     ``certificates.roa.proof``), re-checked instead of searching (:func:`shell_region`);
-    ``certificate_only``: never search, and the check ``roa.given_proof`` is required."""
+    ``certificate_only``: never search, and the check ``roa.given_proof`` is required.
+    ``executor``: where the Monte-Carlo sample blocks run (a :mod:`slung_ctrl.parallel`
+    executor; serial by default); the report does not depend on it. ``progress(stage,
+    fraction)`` is called as each stage starts and ends, and during Monte Carlo as each sample
+    block ends with the keyword ``runs=(done, total)``."""
     # cvxpy takes ~1 s to import; start it now so it overlaps the reference and linear stages
     # (the import lock makes the certificate stage wait for it if it is not done)
     import threading
@@ -763,7 +782,7 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     cond_checks, cond = stage("conditions", _condition_checks, cfg, loop, flag, quick)
     cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick, roa_budget, certificate,
                                      certificate_only)
-    mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, loop, quick, seed, progress)
+    mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, loop, quick, seed, progress, executor)
     checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)
     certificates = dict(cond["certificates"])
     certificates["roa"] = {k: v for k, v in region.items() if k in ("status", "certified", "P", "rate", "level", "detail",

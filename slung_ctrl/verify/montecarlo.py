@@ -9,17 +9,28 @@ Beyond the set, shells of the scaled ellipsoid (1.25x, 1.5x, 2x, ...) and rays a
 error axis probe the empirical region: a run recovers when it does not diverge and V has
 decayed at the certified rate by the end of the horizon. The conservatism ratio per axis is
 the empirical extent (largest tested multiple along the axis from which every tested smaller
-one recovered) over the certified extent 1/sqrt(P_kk). Everything is seeded: same seed, same samples, same numbers.
+one recovered) over the certified extent 1/sqrt(P_kk).
+
+Everything is seeded, by sample block (:mod:`slung_ctrl.parallel`): the runs of each stage
+(inside, range, probe) are cut into blocks of ``BLOCK_SIZE`` runs, block ``i`` draws its own
+samples from child ``i`` of the stage's ``SeedSequence``, and every executor (serial or a Dask
+cluster) simulates exactly these blocks. Same seed, same samples, same numbers, same JSON
+bytes, whatever the number of workers.
 """
 
 from __future__ import annotations
 
+import functools
+from dataclasses import dataclass
+from typing import Any, Callable
+
 import numpy as np
 
+from ..parallel import BLOCK_SIZE, Executor, SampleBlock, SerialExecutor, sample_blocks
 from .roa import STATE_NAMES, RoaCertificate
 
-__all__ = ["sample_ellipsoid", "inside_check", "inside_range_check", "probe_beyond", "AXIS_CAPS", "SHELLS",
-           "plant_batch"]
+__all__ = ["sample_ellipsoid", "inside_check", "inside_range_check", "probe_beyond", "probe_runs", "AXIS_CAPS",
+           "SHELLS", "plant_batch"]
 
 SHELLS = (1.25, 1.5, 2.0, 3.0, 4.0, 6.0)
 RAY_MULTIPLES = (1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0, 96.0, 128.0, 192.0,
@@ -47,34 +58,85 @@ def _simulate(loop, E0, horizon, dt, record_dt):
     return simulate_loop(loop, x_ref0[None, :] + E0, horizon, dt, record_dt=record_dt)
 
 
-def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, seed: int, dt: float = 2e-3,
-                 record_dt: float = 0.05) -> dict:
-    """Simulate ``samples`` initial errors in the certified set (half interior, half boundary)
-    under the closed-loop spec ``loop`` (a :class:`slung_ctrl.control.Cascade`: its vehicle,
-    gains, reference, split and actuator limits)."""
-    rng = np.random.default_rng(seed)
-    n_b = samples // 2
-    E0 = np.concatenate([sample_ellipsoid(cert.P, samples - n_b, rng),
-                         sample_ellipsoid(cert.P, n_b, rng, boundary=True)])
-    res = _simulate(loop, E0, horizon, dt, record_dt)
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _InsideJob:
+    """What every block of :func:`inside_check` shares (sent with each task)."""
+    P: np.ndarray
+    rate: float
+    loop: Any
+    interior: int           # runs 0 .. interior-1 of the stage start inside, the rest on the boundary
+    horizon: float
+    dt: float
+    record_dt: float
+
+
+def _initial_errors(P: np.ndarray, block: SampleBlock, interior: int, rng: np.random.Generator) -> np.ndarray:
+    """The block's initial errors: its runs below ``interior`` uniform in the set, the others on its boundary."""
+    k = max(0, min(block.stop, interior) - block.start)
+    return np.concatenate([sample_ellipsoid(P, k, rng), sample_ellipsoid(P, block.size - k, rng, boundary=True)])
+
+
+def _inside_block(job: _InsideJob, block: SampleBlock) -> dict:
+    """One block of :func:`inside_check`: per-run outcomes (arrays of the block's size)."""
+    E0 = _initial_errors(job.P, block, job.interior, block.rng())
+    res = _simulate(job.loop, E0, job.horizon, job.dt, job.record_dt)
     E = res.x - (res.x_ref if res.x_ref.ndim == 3 else res.x_ref[None])
     E[..., 2] = np.angle(np.exp(1j * E[..., 2]))  # load angle error modulo 2 pi
-    V = np.einsum("bti,ij,btj->bt", E, cert.P, E)
-    envelope = V[:, :1] * np.exp(-2.0 * cert.rate * (res.t - res.t[0]))[None, :]
-    rate_ok = np.all(V <= envelope * (1.0 + V_REL_TOL) + V_ABS_TOL, axis=1)
-    taut = ~res.slack_history.any(axis=1)
-    ok = rate_ok & taut & ~res.diverged
+    V = np.einsum("bti,ij,btj->bt", E, job.P, E)
+    envelope = V[:, :1] * np.exp(-2.0 * job.rate * (res.t - res.t[0]))[None, :]
+    return {"E0": E0, "rate_ok": np.all(V <= envelope * (1.0 + V_REL_TOL) + V_ABS_TOL, axis=1),
+            "taut": ~res.slack_history.any(axis=1), "diverged": np.asarray(res.diverged, bool),
+            "worst": np.max(np.log(np.maximum(V, 1e-300) / np.maximum(envelope, 1e-300)), axis=1),
+            "V_final": V[:, -1], "dt": float(res.dt), "kernel": res.kernel}
+
+
+def _run_blocks(fn, job, blocks, executor, on_done, what: str) -> dict:
+    """``fn(job, block)`` of every block through ``executor``; the per-run arrays concatenated
+    in block order, and the scalars of the blocks (``dt``, ``kernel``) as sorted unique lists."""
+    ex = SerialExecutor() if executor is None else executor
+    parts = ex.map(functools.partial(fn, job), blocks, labels=[b.label(what) for b in blocks],
+                   on_done=None if on_done is None else (lambda i, r: on_done(blocks[i].size)))
+    out = {}
+    for key in parts[0]:
+        vals = [p[key] for p in parts]
+        out[key] = np.concatenate(vals) if isinstance(vals[0], np.ndarray) else sorted(set(vals))
+    return out
+
+
+def _kernel_name(kernels: list) -> str:
+    """The kernel of the runs: one name, or the names joined by "+" when blocks differ."""
+    return "+".join(kernels)
+
+
+def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, seed: int, dt: float = 2e-3,
+                 record_dt: float = 0.05, executor: Executor | None = None,
+                 on_done: Callable[[int], None] | None = None) -> dict:
+    """Simulate ``samples`` initial errors in the certified set (the first ``samples -
+    samples // 2`` inside, the others on its boundary) under the closed-loop spec ``loop`` (a
+    :class:`slung_ctrl.control.Cascade`: its vehicle, gains, reference, split and actuator limits).
+
+    The runs are simulated in the sample blocks of :func:`slung_ctrl.parallel.sample_blocks`
+    (stream "inside"), each from its own seed, through ``executor`` (serial by default): the
+    numbers do not depend on the executor. ``on_done(runs)`` is called as each block ends."""
+    _positive_samples(samples)
+    blocks = sample_blocks(samples, seed, "inside")
+    n_b = samples // 2
+    job = _InsideJob(P=np.asarray(cert.P, float), rate=float(cert.rate), loop=loop, interior=samples - n_b,
+                     horizon=float(horizon), dt=float(dt), record_dt=float(record_dt))
+    r = _run_blocks(_inside_block, job, blocks, executor, on_done, "Monte-Carlo (inside)")
+    E0, rate_ok, taut = r["E0"], r["rate_ok"], r["taut"]
+    ok = rate_ok & taut & ~r["diverged"]
     bad = np.flatnonzero(~ok)
-    worst = np.max(np.log(np.maximum(V, 1e-300) / np.maximum(envelope, 1e-300)), axis=1)
+    worst = r["worst"]
     out = {
         "samples": int(samples), "interior": int(samples - n_b), "boundary": int(n_b),
-        "failures": int(bad.size), "rate": float(cert.rate), "horizon": float(horizon), "dt": float(res.dt),
-        "seed": int(seed), "kernel": res.kernel,
+        "failures": int(bad.size), "rate": float(cert.rate), "horizon": float(horizon), "dt": float(r["dt"][0]),
+        "seed": int(seed), "kernel": _kernel_name(r["kernel"]), "blocks": len(blocks), "block_size": BLOCK_SIZE,
         "worst_log_ratio": float(worst.max()) if worst.size else float("nan"),
-        "max_final_V": float(V[:, -1].max()),
+        "max_final_V": float(r["V_final"].max()),
         "failed_initial_errors": [dict(zip(STATE_NAMES, map(float, E0[i]))) for i in bad[:5]],
         "failure_kinds": {"rate": int((~rate_ok).sum()), "slack": int((~taut).sum()),
-                          "diverged": int(res.diverged.sum())},
+                          "diverged": int(r["diverged"].sum())},
     }
     return out
 
@@ -89,59 +151,117 @@ def plant_batch(plant_range, points: np.ndarray, nominal):
     return replace(veh, quad_mass=veh.quad_mass / kf, load_mass=veh.load_mass / kf)
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _RangeJob:
+    """What every block of :func:`inside_range_check` shares."""
+    P: np.ndarray
+    loop: Any
+    interior: int
+    horizon: float
+    dt: float
+    record_dt: float
+    hover: bool
+
+
+def _range_block(job: _RangeJob, block: SampleBlock) -> dict:
+    """One block of :func:`inside_range_check`: initial errors, plant points and per-run outcomes."""
+    from ..sim import simulate_batch
+
+    loop = job.loop
+    rng = block.rng()
+    E0 = _initial_errors(job.P, block, job.interior, rng)
+    pr = loop.plant
+    lo, hi = pr.lo, pr.hi
+    pts = lo + (hi - lo) * rng.random((block.size, lo.size))
+    plant = plant_batch(pr, pts, loop.vehicle)
+    x_ref0 = loop.reference.feedforward(np.array([0.0]), loop.vehicle).state[0]
+    res = simulate_batch(plant, loop.gains, loop.reference, x_ref0[None, :] + E0, job.horizon, job.dt,
+                         controller_vehicle=loop.vehicle, limits=loop.limits, split=loop.split,
+                         record_dt=job.record_dt)
+    settled = np.ones(block.size, bool)
+    if job.hover:
+        kp = float(loop.gains.load_position[0])
+        X_eq = np.broadcast_to(x_ref0, (block.size, 8)).copy()
+        X_eq[:, 1] -= (plant.total_mass - loop.vehicle.total_mass) * loop.vehicle.gravity / kp
+        d0 = np.abs(x_ref0[None, :] + E0 - X_eq).max(axis=1)
+        d1 = np.abs(res.x_final - X_eq).max(axis=1)
+        settled = d1 < d0
+    return {"E0": E0, "pts": pts, "taut": ~res.slack_history.any(axis=1), "diverged": np.asarray(res.diverged, bool),
+            "settled": settled, "dt": float(res.dt)}
+
+
 def inside_range_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, seed: int, hover: bool,
-                       dt: float = 2e-3, record_dt: float = 0.05) -> dict:
+                       dt: float = 2e-3, record_dt: float = 0.05, executor: Executor | None = None,
+                       on_done: Callable[[int], None] | None = None) -> dict:
     """Monte Carlo over the box ``loop.plant``: initial errors in the (nominal) certified set,
     as :func:`inside_check`, each with plant parameters drawn uniformly from the box (the
     controller keeps ``loop.vehicle``). A run passes when it stays taut, does not diverge and,
     at a hover reference, ends closer (max-norm of the state) to its own plant's equilibrium
     than it started: the error settles on the mismatched plant's offset, the closed form
     z_L* - z^d = -(m' / k_f - m) g / k_p^x with x_L, the angles and the rates zero (both splits,
-    :mod:`.robust`), so the nominal V-decay test does not apply."""
-    from ..sim import simulate_batch
-
-    rng = np.random.default_rng(seed + 7)
-    n_b = samples // 2
-    E0 = np.concatenate([sample_ellipsoid(cert.P, samples - n_b, rng),
-                         sample_ellipsoid(cert.P, n_b, rng, boundary=True)])
-    pr = loop.plant
-    lo, hi = pr.lo, pr.hi
-    pts = lo + (hi - lo) * rng.random((samples, lo.size))
-    plant = plant_batch(pr, pts, loop.vehicle)
-    x_ref0 = loop.reference.feedforward(np.array([0.0]), loop.vehicle).state[0]
-    res = simulate_batch(plant, loop.gains, loop.reference, x_ref0[None, :] + E0, horizon, dt,
-                         controller_vehicle=loop.vehicle, limits=loop.limits, split=loop.split, record_dt=record_dt)
-    taut = ~res.slack_history.any(axis=1)
-    ok = taut & ~res.diverged
-    settled = np.ones(samples, bool)
-    if hover:
-        kp = float(loop.gains.load_position[0])
-        X_eq = np.broadcast_to(x_ref0, (samples, 8)).copy()
-        X_eq[:, 1] -= (plant.total_mass - loop.vehicle.total_mass) * loop.vehicle.gravity / kp
-        d0 = np.abs(x_ref0[None, :] + E0 - X_eq).max(axis=1)
-        d1 = np.abs(res.x_final - X_eq).max(axis=1)
-        settled = d1 < d0
-        ok &= settled
+    :mod:`.robust`), so the nominal V-decay test does not apply. Sample blocks of stream
+    "range" (each block draws its errors, then its plant points); ``executor``, ``on_done`` as
+    :func:`inside_check`."""
+    _positive_samples(samples)
+    blocks = sample_blocks(samples, seed, "range")
+    job = _RangeJob(P=np.asarray(cert.P, float), loop=loop, interior=samples - samples // 2, horizon=float(horizon),
+                    dt=float(dt), record_dt=float(record_dt), hover=bool(hover))
+    r = _run_blocks(_range_block, job, blocks, executor, on_done, "Monte-Carlo (range)")
+    taut, settled = r["taut"], r["settled"]
+    ok = taut & ~r["diverged"] & settled
     bad = np.flatnonzero(~ok)
+    E0, pts = r["E0"], r["pts"]
     from ..params import PLANT_PARAMETERS
 
-    return {"samples": int(samples), "failures": int(bad.size), "horizon": float(horizon), "dt": float(res.dt),
-            "seed": int(seed),
-            "failure_kinds": {"slack": int((~taut).sum()), "diverged": int(res.diverged.sum()),
+    return {"samples": int(samples), "failures": int(bad.size), "horizon": float(horizon), "dt": float(r["dt"][0]),
+            "seed": int(seed), "blocks": len(blocks),
+            "failure_kinds": {"slack": int((~taut).sum()), "diverged": int(r["diverged"].sum()),
                               "not_settled": int((~settled).sum())},
             "failed": [{"initial_error": dict(zip(STATE_NAMES, map(float, E0[i]))),
                         "parameters": dict(zip(PLANT_PARAMETERS, map(float, pts[i])))} for i in bad[:5]]}
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _ProbeJob:
+    """What every block of :func:`probe_beyond` shares: the shells' scales per run, the rays."""
+    P: np.ndarray
+    rate: float
+    loop: Any
+    scales: np.ndarray      # (n_shell,) scale of each shell run, in run order
+    rays: np.ndarray        # (n_ray, 8) the deterministic ray starts (runs n_shell ...)
+    horizon: float
+    dt: float
+
+
+def _probe_block(job: _ProbeJob, block: SampleBlock) -> dict:
+    """One block of :func:`probe_beyond`: whether each run recovers."""
+    n_shell = job.scales.size
+    a, b = min(block.start, n_shell), min(block.stop, n_shell)
+    shell = job.scales[a:b, None] * sample_ellipsoid(job.P, b - a, block.rng(), boundary=True)
+    E0 = np.concatenate([shell, job.rays[max(block.start, n_shell) - n_shell:block.stop - n_shell]])
+    res = _simulate(job.loop, E0, job.horizon, job.dt, 0.1)
+    # "recovers": no divergence, and V has decayed at the certified rate by the end of the run
+    # (as inside the certified set, but judged at the end only); an absolute error threshold
+    # would be set by the horizon of the slow vertical loop rather than by stability
+    E_end = res.x_final - (res.x_ref[-1] if res.x_ref.ndim == 2 else res.x_ref[:, -1])
+    E_end[:, 2] = np.angle(np.exp(1j * E_end[:, 2]))
+    V0 = np.einsum("bi,ij,bj->b", E0, job.P, E0)
+    V1 = np.einsum("bi,ij,bj->b", E_end, job.P, E_end)
+    return {"conv": ~res.diverged & (V1 <= V0 * np.exp(-2.0 * job.rate * (res.t[-1] - res.t[0])))}
+
+
+def probe_runs(shell_samples: int = 100, shells: tuple = SHELLS) -> int:
+    """Runs of :func:`probe_beyond`: the shells' and two per ray multiple and axis."""
+    return len(shells) * int(shell_samples) + 8 * len(RAY_MULTIPLES) * 2
+
+
 def probe_beyond(cert: RoaCertificate, loop, *, horizon: float, seed: int, shell_samples: int = 200,
-                 dt: float = 2e-3, shells: tuple = SHELLS) -> dict:
+                 dt: float = 2e-3, shells: tuple = SHELLS, executor: Executor | None = None,
+                 on_done: Callable[[int], None] | None = None) -> dict:
     """Shells of the scaled certified set and rays along each axis; conservatism per axis
-    (closed-loop spec ``loop`` as in :func:`inside_check`)."""
-    rng = np.random.default_rng(seed + 1)
-    blocks, labels = [], []
-    for s in shells:
-        blocks.append(s * sample_ellipsoid(cert.P, shell_samples, rng, boundary=True))
-        labels += [("shell", s)] * shell_samples
+    (closed-loop spec ``loop`` as in :func:`inside_check`). The shell runs come first (``shell_samples``
+    per shell, boundary points of the set scaled by the shell), then the rays; sample blocks of
+    stream "probe"; ``executor``, ``on_done`` as :func:`inside_check`."""
     axis_ext = cert.axis_extent()
     rays = []
     for k in range(8):
@@ -151,17 +271,12 @@ def probe_beyond(cert: RoaCertificate, loop, *, horizon: float, seed: int, shell
                 e = np.zeros(8)
                 e[k] = sign * c
                 rays.append(e)
-                labels.append(("ray", k, mult, c))
-    E0 = np.concatenate(blocks + [np.array(rays)])
-    res = _simulate(loop, E0, horizon, dt, 0.1)
-    # "recovers": no divergence, and V has decayed at the certified rate by the end of the run
-    # (as inside the certified set, but judged at the end only); an absolute error threshold
-    # would be set by the horizon of the slow vertical loop rather than by stability
-    E_end = res.x_final - (res.x_ref[-1] if res.x_ref.ndim == 2 else res.x_ref[:, -1])
-    E_end[:, 2] = np.angle(np.exp(1j * E_end[:, 2]))
-    V0 = np.einsum("bi,ij,bj->b", E0, cert.P, E0)
-    V1 = np.einsum("bi,ij,bj->b", E_end, cert.P, E_end)
-    conv = ~res.diverged & (V1 <= V0 * np.exp(-2.0 * cert.rate * (res.t[-1] - res.t[0])))
+    scales = np.repeat(np.asarray(shells, float), int(shell_samples))
+    n = probe_runs(shell_samples, shells)
+    blocks = sample_blocks(n, seed, "probe")
+    job = _ProbeJob(P=np.asarray(cert.P, float), rate=float(cert.rate), loop=loop, scales=scales,
+                    rays=np.array(rays), horizon=float(horizon), dt=float(dt))
+    conv = _run_blocks(_probe_block, job, blocks, executor, on_done, "Monte-Carlo (probe)")["conv"]
     out_shells = []
     i = 0
     for s in shells:
@@ -182,5 +297,10 @@ def probe_beyond(cert: RoaCertificate, loop, *, horizon: float, seed: int, shell
         "empirical_extent_capped": dict(zip(STATE_NAMES, map(bool, capped))),
         "certified_axis_extent": dict(zip(STATE_NAMES, map(float, axis_ext))),
         "conservatism": dict(zip(STATE_NAMES, map(float, emp / axis_ext))),
-        "samples": int(E0.shape[0]),
+        "samples": int(n),
     }
+
+
+def _positive_samples(samples: int) -> None:
+    if int(samples) < 1:
+        raise ValueError(f"`samples` must be >= 1 run, got {samples!r}.")

@@ -256,7 +256,9 @@ def format_summary(report: VerifyReport, *, width: int = WIDTH) -> list[str]:
     inside = dict(dict(report.monte_carlo).get("inside") or {})
     if inside:
         samples = inside.get("samples", 0)
-        if samples:
+        if inside.get("error"):
+            s = f"monte carlo inside the certified set: did not complete ({inside['error']})"
+        elif samples:
             s = f"monte carlo inside the certified set: {inside.get('failures', 'nan')} failures / {samples} runs"
             kinds = dict(inside.get("failure_kinds") or {})
             if inside.get("failures") and kinds:

@@ -1,0 +1,274 @@
+"""Where the independent pieces of a run are computed: in this process, or on a Dask cluster.
+
+A run of ``slung-verify`` is made of independent tasks: one per gain file, and inside a file
+one per *sample block* of the Monte-Carlo checks (and, in synthesis, one per certified
+candidate). An *executor* maps a function over such tasks and returns the results in task
+order; :class:`SerialExecutor` runs them here, one after the other, :class:`DaskExecutor` on a
+``distributed`` cluster (a :class:`distributed.LocalCluster` of processes on this machine, or an
+existing scheduler). The results do not depend on the executor:
+
+1. **Seeds are split by sample block, not by worker.** The ``n`` runs of a Monte-Carlo stage
+   are cut into blocks of :data:`BLOCK_SIZE` runs (the last one shorter); block ``i`` draws its
+   initial errors from its own generator, seeded by child ``i`` of the stage's
+   :class:`numpy.random.SeedSequence` (:func:`sample_blocks`). A child of ``SeedSequence.spawn``
+   depends only on the parent and its index, so block ``i`` holds the same samples whatever the
+   number of blocks, workers or machines.
+2. **Every executor runs the same tasks.** The serial path simulates block by block as well
+   (never "all samples in one batch"), so serial and cluster compute the same floating-point
+   operations on the same inputs, and the results are reassembled in block order.
+
+Failures: a task that raises is retried :data:`TASK_RETRIES` times on the cluster (a worker
+that dies is replaced by its nanny and its tasks rerun); one that still fails raises
+:class:`ShardError` naming the task, which the Monte-Carlo checks turn into an *inconclusive*
+row (never a pass). ``KeyboardInterrupt`` cancels the submitted tasks.
+
+Dask is imported lazily (the optional extra ``cluster``): ``import slung_ctrl`` and serial runs
+never need it; :func:`dask_available` and :func:`cluster_unavailable` say whether it is there.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import itertools
+import os
+import uuid
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterator, Protocol, Sequence
+
+import numpy as np
+
+__all__ = ["BLOCK_SIZE", "TASK_RETRIES", "SCHEDULER_ENV", "STREAMS", "SampleBlock", "sample_blocks", "ShardError",
+           "Executor", "SerialExecutor", "DaskExecutor", "dask_available", "cluster_unavailable", "local_cluster",
+           "connect", "worker_executor"]
+
+#: Runs per Monte-Carlo sample block (the unit of seeding and of distribution); fixed, so the
+#: samples never depend on the number of workers.
+BLOCK_SIZE = 256
+#: Extra attempts of a failed task on the cluster (``distributed``'s ``retries=``).
+TASK_RETRIES = 2
+#: Environment variable naming an existing Dask scheduler (as ``--scheduler``).
+SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+#: Random streams of the Monte-Carlo stages: child ``k`` of ``SeedSequence(seed)`` seeds stage ``k``.
+STREAMS = {"inside": 0, "range": 1, "probe": 2}
+#: Topic of the progress events that tasks on the cluster send to the client.
+PROGRESS_TOPIC = "slung-ctrl-progress"
+_INSTALL_HINT = 'install it with `pip install "slung-ctrl[cluster]"` (dask[distributed])'
+
+
+class ShardError(RuntimeError):
+    """A task of an executor failed (after its retries on a cluster); the message names it."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SampleBlock:
+    """Runs ``start <= i < stop`` of a Monte-Carlo stage of ``n`` runs, with their own seed.
+
+    Parameters
+    ----------
+    index : int
+        Block number, 0-based.
+    start, stop : int
+        Global run indices of the block (``stop - start <= BLOCK_SIZE``).
+    n : int
+        Runs of the whole stage (a block may need to know where it sits, e.g. which runs of the
+        stage start on the certified set's boundary).
+    seed : numpy.random.SeedSequence
+        Child ``index`` of the stage's seed sequence.
+    """
+    index: int
+    start: int
+    stop: int
+    n: int
+    seed: np.random.SeedSequence = field(repr=False)
+
+    def __post_init__(self) -> None:
+        if not (0 <= self.start <= self.stop <= self.n):
+            raise ValueError(f"`SampleBlock` needs 0 <= start <= stop <= n, got {self.start}, {self.stop}, {self.n}.")
+
+    @property
+    def size(self) -> int:
+        return self.stop - self.start
+
+    def rng(self) -> np.random.Generator:
+        """A fresh generator of the block's seed (the same draws every time)."""
+        return np.random.default_rng(self.seed)
+
+    def label(self, what: str) -> str:
+        return f"{what} block {self.index} (runs {self.start}-{self.stop - 1} of {self.n})"
+
+
+def sample_blocks(n: int, seed: int, stream: str, *, size: int = BLOCK_SIZE) -> tuple[SampleBlock, ...]:
+    """The sample blocks of a stage of ``n`` runs: ``ceil(n / size)`` blocks of ``size`` runs.
+
+    Block ``i`` is seeded by ``SeedSequence(seed).spawn(len(STREAMS))[STREAMS[stream]].spawn(n_blocks)[i]``
+    (written as the equal ``SeedSequence(seed, spawn_key=(k, i))``): it depends on ``seed``,
+    ``stream`` and ``i`` only.
+    """
+    if stream not in STREAMS:
+        raise ValueError(f"`stream` must be one of {sorted(STREAMS)}, got {stream!r}.")
+    if int(size) <= 0:
+        raise ValueError(f"`size` must be > 0 runs, got {size!r}.")
+    n, size = int(n), int(size)
+    n_blocks = -(-n // size)
+    parent = np.random.SeedSequence(int(seed), spawn_key=(STREAMS[stream],))
+    return tuple(SampleBlock(index=i, start=i * size, stop=min(n, (i + 1) * size), n=n, seed=s)
+                 for i, s in enumerate(parent.spawn(n_blocks)))
+
+
+class Executor(Protocol):
+    """``map(fn, items, labels=..., on_done=...)`` -> results in item order; raises :class:`ShardError`."""
+
+    workers: int
+
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any], *, labels: Sequence[str],
+            on_done: Callable[[int, Any], None] | None = None) -> list: ...
+
+
+@dataclass(frozen=True, slots=True)
+class SerialExecutor:
+    """Every task in this process, in order (the default)."""
+
+    workers: int = 1
+
+    def map(self, fn, items, *, labels, on_done=None) -> list:
+        out = []
+        for i, item in enumerate(items):
+            try:
+                r = fn(item)
+            except Exception as exc:  # noqa: BLE001 - reported as the task's failure, with its cause
+                raise ShardError(f"{labels[i]} failed: {exc.__class__.__name__}: {exc}") from exc
+            out.append(r)
+            if on_done is not None:
+                on_done(i, r)
+        return out
+
+
+_counter = itertools.count()
+
+
+class DaskExecutor:
+    """Tasks on a ``distributed`` cluster, through ``client`` (or, on a worker, a ``worker_client``).
+
+    Parameters
+    ----------
+    client : distributed.Client or None
+        The client of the driver; None inside a task running on a worker (each :meth:`map`
+        then opens ``distributed.worker_client()``, which frees the worker's thread while the
+        sub-tasks run).
+    workers : int
+        Worker processes (for information and for how far synthesis looks ahead).
+    retries : int
+        Extra attempts of a failed task.
+    priority : int
+        Scheduler priority (sub-tasks of a file outrank the queued files, so files finish in turn).
+    """
+
+    def __init__(self, client: Any = None, *, workers: int = 1, retries: int = TASK_RETRIES, priority: int = 0):
+        self.client = client
+        self.workers = max(1, int(workers))
+        self.retries = int(retries)
+        self.priority = int(priority)
+
+    @contextlib.contextmanager
+    def _client(self) -> Iterator[Any]:
+        if self.client is not None:
+            yield self.client
+            return
+        from distributed import worker_client
+
+        with worker_client() as c:
+            yield c
+
+    def map(self, fn, items, *, labels, on_done=None) -> list:
+        from distributed import as_completed
+
+        items = list(items)
+        out: list = [None] * len(items)
+        if not items:
+            return out
+        tag = f"{getattr(fn, '__name__', 'task')}-{os.getpid()}-{next(_counter)}-{uuid.uuid4().hex[:8]}"
+        with self._client() as c:
+            futures = [c.submit(fn, item, key=f"{tag}-{i}", pure=False, retries=self.retries, priority=self.priority)
+                       for i, item in enumerate(items)]
+            index = {f.key: i for i, f in enumerate(futures)}
+            try:
+                for fut in as_completed(futures):
+                    i = index[fut.key]
+                    try:
+                        out[i] = fut.result()
+                    except Exception as exc:  # noqa: BLE001 - the task's failure, with its cause
+                        raise ShardError(f"{labels[i]} failed on the cluster (after {self.retries} retries): "
+                                         f"{exc.__class__.__name__}: {exc}") from exc
+                    if on_done is not None:
+                        on_done(i, out[i])
+            except BaseException:
+                c.cancel(futures)
+                raise
+        return out
+
+
+def dask_available() -> bool:
+    """True when ``dask.distributed`` can be imported."""
+    try:
+        return importlib.util.find_spec("distributed") is not None and importlib.util.find_spec("dask") is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def cluster_unavailable(option: str) -> str | None:
+    """The one-line usage error for ``option`` (--workers > 1, --scheduler) without Dask, else None."""
+    if dask_available():
+        return None
+    return f"{option} needs Dask, which is not installed: {_INSTALL_HINT}; or run serially without {option}."
+
+
+@contextlib.contextmanager
+def local_cluster(workers: int) -> Iterator[Any]:
+    """A :class:`distributed.Client` of a fresh ``LocalCluster`` of ``workers`` processes
+    (one thread each, loopback only, no dashboard), closed on exit.
+
+    Worker processes are not daemons, so a task may start its own processes (the shell
+    certificate's process pool)."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    with dask.config.set({"distributed.worker.daemon": False, "distributed.admin.system-monitor.gil.enabled": False,
+                          "logging.distributed": "error"}):
+        cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None, silence_logs=50)
+        try:
+            client = Client(cluster)
+            try:
+                yield client
+            finally:
+                client.close()
+        finally:
+            cluster.close()
+
+
+@contextlib.contextmanager
+def connect(address: str) -> Iterator[Any]:
+    """A :class:`distributed.Client` of the existing scheduler at ``address``, closed on exit."""
+    from distributed import Client
+
+    client = Client(address, timeout="20s")
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+def worker_executor(workers: int = 1) -> DaskExecutor:
+    """The executor of a task running on a worker: its sub-tasks go to the same cluster."""
+    return DaskExecutor(None, workers=workers, priority=1)
+
+
+def emit(event: dict) -> None:
+    """Send a progress event from a task on a worker to the client (dropped outside a worker)."""
+    try:
+        from distributed import get_worker
+
+        get_worker().log_event(PROGRESS_TOPIC, event)
+    except (ImportError, ValueError):
+        pass
