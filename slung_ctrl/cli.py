@@ -5,7 +5,13 @@
     slung-verify GAINS.yaml [GAINS2.yaml | FOLDER ...] [--json OUT] [--junit OUT]
                  [--report DIR] [--quick] [--roa-budget SECONDS] [--seed N] [--timings] [--no-progress]
                  [--max-bytes N] [--certificate-out FILE] [--certificate FILE [--certificate-only]]
+                 [--workers N | --scheduler ADDRESS]
     slung-verify synth GAINS.yaml -o TUNED.yaml [--quick] [--seed N] [--no-progress] ...
+
+With ``--workers N`` (N > 1) or ``--scheduler ADDRESS`` (or ``$DASK_SCHEDULER_ADDRESS``) the
+files are verified as tasks of a Dask cluster (:mod:`slung_ctrl.parallel`; a local cluster of
+N processes, or the given scheduler's), each file's Monte-Carlo sample blocks as sub-tasks;
+the outputs and exit code are those of the serial run, byte for byte.
 
 Exit codes: 0 every required check passes, 1 a required check fails, 2 bad input or usage,
 3 inconclusive or internal error. With several inputs the worst code wins, by the severity
@@ -93,6 +99,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timings", action="store_true",
                    help="print the time of each stage and include timings in --json/--junit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (there is none unless stderr is a TTY)")
+    p.add_argument("--workers", type=_pos_int, metavar="N", default=1,
+                   help="run the files, and the Monte-Carlo sample blocks of each, in parallel on a local Dask "
+                        "cluster of N processes (the `cluster` extra); the results do not depend on N")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="send the work to the existing Dask scheduler at ADDRESS (tcp://host:port; default "
+                        "$DASK_SCHEDULER_ADDRESS); its workers need slung-ctrl installed")
     p.add_argument("--max-bytes", type=_pos_int, metavar="N",
                    help="input size limit per gain file [bytes] (default 1 MiB, or $SLUNG_MAX_BYTES)")
     p.add_argument("--version", action="version", version=f"{PROG} {__version__}")
@@ -232,8 +244,6 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     """Verify every input of the parsed command line; returns the exit code."""
-    from .config import load
-    from .errors import ConfigError
     from .verify import output
 
     # Usage problems are found before minutes of verification, and leave no files behind.
@@ -258,29 +268,28 @@ def _run(args: argparse.Namespace) -> int:
         _err(msg)
         return 2
     show_progress = output.progress_wanted(sys.stderr, disabled=args.no_progress)
+    scheduler, msg = _engine(args)
+    if msg:
+        _err(msg)
+        return 2
+    if scheduler is not None:
+        return _run_distributed(args, targets, multi, scheduler, show_progress)
     outcomes: list = []
     configs: dict = {}                  # id(report) -> the VerifyConfig it verified (for --report)
     bar = None
     t_start = time.perf_counter()
     try:
-        for path, error in targets:
-            if error is not None:
-                _err(error)
-                outcomes.append(output.InputError(source=path, message=error, exit_code=2))
+        if show_progress:
+            bar = output.ProgressBar(sys.stderr, label="", files=len(targets) if multi else 1)
+        for index, (path, error) in enumerate(targets):
+            config, failed = _load_target(path, error, args.max_bytes, output)
+            if failed is not None:
+                outcomes.append(failed)
+                if bar:
+                    bar.finish_file(index)
                 continue
-            try:
-                with warnings.catch_warnings():
-                    if not _debug():    # numpy chatter on absurd numbers: the message says what is wrong
-                        warnings.simplefilter("ignore")
-                    config = load(path, max_bytes=args.max_bytes)
-            except ConfigError as exc:
-                _err(str(exc))
-                outcomes.append(output.InputError(source=path, message=" ".join(str(exc).split()), exit_code=2))
-                continue
-            except Exception as exc:  # noqa: BLE001 - a loader bug, not the user's input
-                outcomes.append(_internal(output, path, exc, "loading"))
-                continue
-            bar = output.ProgressBar(sys.stderr, label=path if multi else "") if show_progress else None
+            if bar:
+                bar.start_file(index, path if multi else "")
             t0 = time.perf_counter()
             try:
                 with warnings.catch_warnings():
@@ -290,6 +299,7 @@ def _run(args: argparse.Namespace) -> int:
             except Exception as exc:  # noqa: BLE001 - the contract: one line, exit 3
                 if bar:
                     bar.close()
+                    bar.finish_file(index)
                 outcomes.append(_internal(output, path, exc))
                 continue
             if bar:
@@ -303,12 +313,158 @@ def _run(args: argparse.Namespace) -> int:
             sys.stdout.flush()
             outcomes.append(report)
             configs[id(report)] = config
+            if bar:
+                bar.finish_file(index)
     except KeyboardInterrupt:
         if bar:
             bar.close()
         _err("interrupted: no output files were written.")
         return EXIT_INTERRUPTED
+    return _finish(args, outcomes, configs, multi, t_start, output)
 
+
+def _load_target(path: str, error: str | None, max_bytes: int | None, output):
+    """``(config, None)`` of a loadable input, else ``(None, InputError)`` (its line is on stderr)."""
+    from .config import load
+    from .errors import ConfigError
+
+    if error is not None:
+        _err(error)
+        return None, output.InputError(source=path, message=error, exit_code=2)
+    try:
+        with warnings.catch_warnings():
+            if not _debug():    # numpy chatter on absurd numbers: the message says what is wrong
+                warnings.simplefilter("ignore")
+            return load(path, max_bytes=max_bytes), None
+    except ConfigError as exc:
+        _err(str(exc))
+        return None, output.InputError(source=path, message=" ".join(str(exc).split()), exit_code=2)
+    except Exception as exc:  # noqa: BLE001 - a loader bug, not the user's input
+        return None, _internal(output, path, exc, "loading")
+
+
+def _engine(args) -> tuple[str | None, str | None]:
+    """Where the run goes: ``(None, None)`` serial in this process, ``("local", None)`` a local
+    cluster of ``--workers`` processes, ``(address, None)`` an existing scheduler; or ``(None,
+    usage error)``."""
+    from . import parallel
+
+    env = os.environ.get(parallel.SCHEDULER_ENV, "").strip()
+    if args.scheduler is not None and args.workers > 1:
+        return None, "--workers and --scheduler exclude each other (an existing cluster has its own workers)."
+    if args.scheduler is not None and not args.scheduler.strip():
+        return None, "--scheduler needs an address (tcp://host:port), got an empty string."
+    address = args.scheduler if args.scheduler is not None else (None if args.workers > 1 else env or None)
+    if address is None and args.workers == 1:
+        return None, None
+    opt = ("--scheduler" if args.scheduler is not None else f"${parallel.SCHEDULER_ENV}") if address else "--workers"
+    msg = parallel.cluster_unavailable(opt)
+    if msg:
+        return None, msg
+    return (address or "local"), None
+
+
+def _verify_on_worker(config, quick: bool, seed: int | None, options: dict, index: int, workers: int, debug: bool):
+    """The task of one gain file on a cluster worker: :func:`_verify` with the Monte-Carlo sample
+    blocks as sub-tasks of the same cluster, progress sent to the client; ``(report, wall)``."""
+    from . import parallel
+
+    def progress(stage, fraction, *, runs=None):
+        parallel.emit({"file": index, "stage": stage, "fraction": float(fraction),
+                       "runs": None if runs is None else [int(runs[0]), int(runs[1])]})
+
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        if not debug:           # solver chatter; every certificate is re-checked anyway
+            warnings.simplefilter("ignore")
+        report = _verify(config, quick=quick, seed=seed, progress=progress,
+                         executor=parallel.worker_executor(workers), **options)
+    return report, time.perf_counter() - t0
+
+
+def _run_distributed(args, targets, multi: bool, scheduler: str, show_progress: bool) -> int:
+    """:func:`_run` on a Dask cluster: every file loaded here, verified as a task (retried on a
+    lost worker), printed in input order as it completes; then the same outputs as serially."""
+    import contextlib
+
+    from . import parallel
+    from .verify import output
+
+    t_start = time.perf_counter()
+    outcomes: list = []
+    configs: dict = {}
+    loaded = [_load_target(path, error, args.max_bytes, output) for path, error in targets]
+    if not any(c is not None for c, _ in loaded):
+        return _finish(args, [o for _, o in loaded], configs, multi, t_start, output)
+    bar = output.ProgressBar(sys.stderr, files=len(targets) if multi else 1) if show_progress else None
+    futures: list = []
+    client = None
+    try:
+        with contextlib.ExitStack() as stack:
+            try:
+                client = stack.enter_context(parallel.local_cluster(args.workers) if scheduler == "local"
+                                             else parallel.connect(scheduler))
+            except Exception as exc:  # noqa: BLE001 - cannot start or reach the cluster: nothing was verified
+                where = f"a local cluster of {args.workers} workers" if scheduler == "local" else scheduler
+                _err(f"cannot start or reach the Dask cluster ({where}): {exc.__class__.__name__}: {exc}")
+                return 3
+            workers = args.workers if scheduler == "local" else max(1, len(client.scheduler_info()["workers"]))
+            if bar:
+                def on_event(event):
+                    msg = event[1] if isinstance(event, tuple) else event
+                    i = int(msg["file"])
+                    bar.update(i, msg["stage"], msg["fraction"], runs=None if msg["runs"] is None else tuple(msg["runs"]),
+                               label=targets[i][0] if multi else "")
+                client.subscribe_topic(parallel.PROGRESS_TOPIC, on_event)
+            try:
+                opts = _run_options(args)
+                for index, (config, failed) in enumerate(loaded):
+                    futures.append(None if config is None else client.submit(
+                        _verify_on_worker, config, args.quick, args.seed, opts, index, workers, _debug(),
+                        key=f"slung-verify-{index}-{os.getpid()}-{time.time_ns()}", pure=False,
+                        retries=parallel.TASK_RETRIES))
+                    if bar and futures[-1] is not None:     # files count as they finish, in any order
+                        futures[-1].add_done_callback(lambda _f, i=index: bar.finish_file(i))
+                for index, ((config, failed), fut) in enumerate(zip(loaded, futures)):
+                    path = targets[index][0]
+                    if failed is not None:
+                        outcomes.append(failed)
+                        if bar:
+                            bar.finish_file(index)
+                        continue
+                    try:
+                        report, wall = fut.result()
+                    except Exception as exc:  # noqa: BLE001 - after its retries: one line, exit 3
+                        with bar.paused() if bar else contextlib.nullcontext():
+                            outcomes.append(_internal(output, path, exc, "on the cluster (after "
+                                                      f"{parallel.TASK_RETRIES} retries) verifying"))
+                        continue
+                    with bar.paused() if bar else contextlib.nullcontext():   # no redraw amid the table
+                        if outcomes:
+                            print()
+                        print(output.format_report(report))
+                        if args.timings:
+                            print(output.format_timings(report, extra={"total (wall)": wall}))
+                        sys.stdout.flush()
+                    outcomes.append(report)
+                    configs[id(report)] = config
+            except KeyboardInterrupt:    # cancel the cluster's tasks before the cluster closes
+                with contextlib.suppress(Exception):
+                    client.cancel([f for f in futures if f is not None], force=True)
+                raise
+            if bar:
+                client.unsubscribe_topic(parallel.PROGRESS_TOPIC)
+                bar.close()
+    except KeyboardInterrupt:
+        if bar:
+            bar.close()
+        _err("interrupted: the cluster's tasks were cancelled; no output files were written.")
+        return EXIT_INTERRUPTED
+    return _finish(args, outcomes, configs, multi, t_start, output)
+
+
+def _finish(args, outcomes: list, configs: dict, multi: bool, t_start: float, output) -> int:
+    """The overall line (several inputs), the output files and the exit code of a run."""
     if multi:
         print()
         print(output.format_overall(outcomes))

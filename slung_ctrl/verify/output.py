@@ -29,6 +29,8 @@ import shutil
 import stat
 import tempfile
 import textwrap
+import threading
+import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -493,8 +495,23 @@ def progress_wanted(stream: IO, *, disabled: bool = False, environ: Mapping[str,
         return False
 
 
+#: Share of a file's wall time per stage (``slung-verify --timings`` of the bundled example:
+#: Monte Carlo is most of a run), for the ETA of the progress bar.
+STAGE_WEIGHTS = {"reference": 0.01, "linear": 0.09, "conditions": 0.01, "roa": 0.1, "monte_carlo": 0.79}
+#: The ETA is shown once this many seconds have passed and this share of the work is done.
+ETA_MIN_ELAPSED = 1.0
+ETA_MIN_DONE = 0.02
+
+
 class ProgressBar:
     """A one-line progress bar, redrawn in place with ``\\r``; a ``progress(stage, fraction)`` callable.
+
+    With several files it counts files ``k/N`` (:meth:`start_file`, :meth:`finish_file`; on a
+    cluster several files run at once, each with its own state, :meth:`update`), the
+    Monte-Carlo runs done of the file(s) running (the keyword ``runs=(done, total)``) and an
+    ETA: elapsed x (1 - p) / p, p the share of the work done (finished files plus the running
+    ones' stages, weighted by :data:`STAGE_WEIGHTS`). Thread-safe (a cluster's events arrive
+    on another thread).
 
     Parameters
     ----------
@@ -502,29 +519,98 @@ class ProgressBar:
         Where to draw (stderr).
     label : str
         Shown before the stage name (the input file when there are several).
+    files : int
+        Files of the run (1: no file count).
+    clock : callable
+        Seconds, monotonic (for the ETA).
     """
 
-    def __init__(self, stream: IO, label: str = ""):
+    def __init__(self, stream: IO, label: str = "", *, files: int = 1, clock: Callable[[], float] = time.monotonic):
         self.stream = stream
         self.label = label
+        self.files = max(1, int(files))
+        self._clock = clock
+        self._t0 = clock()
+        self._state: dict[int, tuple] = {}      # running file index -> (label, stage, fraction, runs)
+        self._done = 0
+        self._current = 0
         self._last: tuple | None = None
         self._drawn = 0
+        self._lock = threading.RLock()
 
-    def __call__(self, stage: str, fraction: float) -> None:
+    def __call__(self, stage: str, fraction: float, *, runs: tuple[int, int] | None = None) -> None:
+        self.update(self._current, stage, fraction, runs=runs)
+
+    def start_file(self, index: int, label: str) -> None:
+        """File ``index`` (0-based) starts; ``__call__`` now reports its stages."""
+        with self._lock:
+            self._current = index
+            self.label = label
+            self._state[index] = (label, "", 0.0, None)
+
+    def finish_file(self, index: int) -> None:
+        """File ``index`` is done (verified or not)."""
+        with self._lock:
+            self._state.pop(index, None)
+            self._done = min(self.files, self._done + 1)
+            self._draw()
+
+    def update(self, index: int, stage: str, fraction: float, *, runs: tuple[int, int] | None = None,
+               label: str | None = None) -> None:
+        """Stage ``stage`` of file ``index`` is ``fraction`` done (``runs`` Monte-Carlo runs of a total)."""
         try:
             f = float(fraction)
         except (TypeError, ValueError):
             f = 0.0
         f = 0.0 if math.isnan(f) else min(1.0, max(0.0, f))
-        pct = int(round(100 * f))
-        if (stage, pct) == self._last:
+        with self._lock:
+            old = self._state.get(index)
+            name = label if label is not None else (old[0] if old else self.label)
+            if runs is None and old is not None and old[1] == stage:
+                runs = old[3]
+            self._state[index] = (name, stage, f, runs)
+            self._draw()
+
+    def _share(self) -> float:
+        """The share of the run's work done, in [0, 1]."""
+        order = list(STAGE_WEIGHTS)
+        part = 0.0
+        for _, stage, f, _ in self._state.values():
+            if stage in STAGE_WEIGHTS:
+                k = order.index(stage)
+                part += sum(STAGE_WEIGHTS[s] for s in order[:k]) + STAGE_WEIGHTS[stage] * f
+        return min(1.0, (self._done + part) / self.files)
+
+    def _text(self) -> tuple[tuple, str]:
+        running = sorted(self._state.items())
+        parts = []
+        if self.files > 1:
+            parts.append(f"files {self._done}/{self.files}" + (f" ({len(running)} running)" if len(running) > 1 else ""))
+        if running:     # the file furthest into Monte Carlo, else furthest in its stage
+            label, stage, f, _ = max((s for _, s in running), key=lambda s: (s[1] == "monte_carlo", s[2]))
+            bar_w = 24
+            filled = int(round(bar_w * f))
+            head = f"{label}: " if label else ""
+            parts.append(f"{head}{stage} [{'#' * filled}{'.' * (bar_w - filled)}] {int(round(100 * f)):3d}%")
+        mc = [s[3] for _, s in running if s[3] is not None and s[1] == "monte_carlo"]
+        if mc:
+            parts.append(f"mc runs {sum(d for d, _ in mc)}/{sum(t for _, t in mc)}")
+        elapsed = self._clock() - self._t0
+        p = self._share()
+        eta = None
+        if elapsed >= ETA_MIN_ELAPSED and ETA_MIN_DONE <= p < 1.0:
+            eta = elapsed * (1.0 - p) / p
+            parts.append(f"ETA {int(eta) // 60}:{int(eta) % 60:02d}")
+        key = (self._done, tuple((i, s[1], int(round(100 * s[2])), s[3]) for i, s in running),
+               None if eta is None else int(eta))
+        return key, " | ".join(parts)
+
+    def _draw(self) -> None:
+        key, text = self._text()
+        if key == self._last:
             return
-        self._last = (stage, pct)
+        self._last = key
         cols = shutil.get_terminal_size((80, 24)).columns
-        bar_w = 24
-        filled = int(round(bar_w * f))
-        head = f"{self.label}: " if self.label else ""
-        text = f"{head}{stage} [{'#' * filled}{'.' * (bar_w - filled)}] {pct:3d}%"
         text = text[: max(10, cols - 1)]
         try:
             self.stream.write("\r" + text.ljust(self._drawn))
@@ -533,11 +619,21 @@ class ProgressBar:
             return
         self._drawn = len(text)
 
+    @contextlib.contextmanager
+    def paused(self):
+        """Erase the bar and hold it (no redraw from another thread) while the block prints."""
+        with self._lock:
+            self.close()
+            yield
+
     def close(self) -> None:
-        """Erase the bar (before the table goes to stdout)."""
-        if self._drawn:
-            with contextlib.suppress(OSError, ValueError):
-                self.stream.write("\r" + " " * self._drawn + "\r")
-                self.stream.flush()
-        self._drawn = 0
-        self._last = None
+        """Erase the bar (before the table goes to stdout); the next update draws it again."""
+        with self._lock:
+            if self._drawn:
+                with contextlib.suppress(OSError, ValueError):
+                    self.stream.write("\r" + " " * self._drawn + "\r")
+                    self.stream.flush()
+            self._drawn = 0
+            self._last = None
+
+
