@@ -344,24 +344,10 @@ def _load_target(path: str, error: str | None, max_bytes: int | None, output):
 
 
 def _engine(args) -> tuple[str | None, str | None]:
-    """Where the run goes: ``(None, None)`` serial in this process, ``("local", None)`` a local
-    cluster of ``--workers`` processes, ``(address, None)`` an existing scheduler; or ``(None,
-    usage error)``."""
+    """Where the run goes (:func:`slung_ctrl.parallel.engine` of --workers and --scheduler)."""
     from . import parallel
 
-    env = os.environ.get(parallel.SCHEDULER_ENV, "").strip()
-    if args.scheduler is not None and args.workers > 1:
-        return None, "--workers and --scheduler exclude each other (an existing cluster has its own workers)."
-    if args.scheduler is not None and not args.scheduler.strip():
-        return None, "--scheduler needs an address (tcp://host:port), got an empty string."
-    address = args.scheduler if args.scheduler is not None else (None if args.workers > 1 else env or None)
-    if address is None and args.workers == 1:
-        return None, None
-    opt = ("--scheduler" if args.scheduler is not None else f"${parallel.SCHEDULER_ENV}") if address else "--workers"
-    msg = parallel.cluster_unavailable(opt)
-    if msg:
-        return None, msg
-    return (address or "local"), None
+    return parallel.engine(args.workers, args.scheduler)
 
 
 def _verify_on_worker(config, quick: bool, seed: int | None, options: dict, index: int, workers: int, debug: bool):

@@ -40,7 +40,7 @@ import numpy as np
 
 __all__ = ["BLOCK_SIZE", "TASK_RETRIES", "SCHEDULER_ENV", "STREAMS", "SampleBlock", "sample_blocks", "ShardError",
            "Executor", "SerialExecutor", "DaskExecutor", "dask_available", "cluster_unavailable", "local_cluster",
-           "connect", "worker_executor"]
+           "connect", "engine", "worker_executor", "emit"]
 
 #: Runs per Monte-Carlo sample block (the unit of seeding and of distribution); fixed, so the
 #: samples never depend on the number of workers.
@@ -221,6 +221,26 @@ def cluster_unavailable(option: str) -> str | None:
     if dask_available():
         return None
     return f"{option} needs Dask, which is not installed: {_INSTALL_HINT}; or run serially without {option}."
+
+
+def engine(workers: int, scheduler: str | None, environ: dict | None = None) -> tuple[str | None, str | None]:
+    """Where a run goes, from ``--workers`` and ``--scheduler``: ``(None, None)`` serial in this
+    process, ``("local", None)`` a local cluster of ``workers`` processes, ``(address, None)`` an
+    existing scheduler (``scheduler``, else ``$DASK_SCHEDULER_ADDRESS`` unless ``workers`` > 1
+    asks for a local one); or ``(None, usage error)``."""
+    env = (os.environ if environ is None else environ).get(SCHEDULER_ENV, "").strip()
+    if scheduler is not None and workers > 1:
+        return None, "--workers and --scheduler exclude each other (an existing cluster has its own workers)."
+    if scheduler is not None and not scheduler.strip():
+        return None, "--scheduler needs an address (tcp://host:port), got an empty string."
+    address = scheduler if scheduler is not None else (None if workers > 1 else env or None)
+    if address is None and workers == 1:
+        return None, None
+    opt = ("--scheduler" if scheduler is not None else f"${SCHEDULER_ENV}") if address else "--workers"
+    msg = cluster_unavailable(opt)
+    if msg:
+        return None, msg
+    return (address or "local"), None
 
 
 @contextlib.contextmanager

@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -129,6 +130,9 @@ def test_without_dask_workers_is_a_usage_error_and_serial_runs(monkeypatch, caps
     assert "$DASK_SCHEDULER_ADDRESS needs Dask" in capsys.readouterr().err
     assert run_cli([EXAMPLES / PAIR[0], "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"]) == 2
     assert "exclude each other" in capsys.readouterr().err
+    monkeypatch.delenv(parallel.SCHEDULER_ENV)
+    assert run_cli(["synth", EXAMPLES / "hummingbird.yaml", "-o", tmp_path / "t.yaml", "--workers", "2"]) == 2
+    assert "--workers needs Dask" in capsys.readouterr().err and not (tmp_path / "t.yaml").exists()
 
 
 # --------------------------------------------------------------------------- progress
@@ -245,3 +249,55 @@ def test_local_cluster_workers_and_ctrl_c_leaves_no_output(serial_json, tmp_path
     assert p.returncode == cli.EXIT_INTERRUPTED, stderr
     assert "interrupted: the cluster's tasks were cancelled; no output files were written." in stderr
     assert not out2.exists() and list(tmp_path.glob(".int.json*")) == []
+
+
+# --------------------------------------------------------------------------- synthesis
+
+# the failing example with the reachable target of tests/test_synth.py, a small budget
+SYNTH_TARGET = """requirements:
+  region: {load_position: 0.001, load_velocity: 0.001, load_angle: 0.001, quad_angle: 0.001}
+  mass_error: {load_fraction: 0.1, max_offset: 100.0}
+synthesis:
+  budget: {linear: 40, roa: 3}
+"""
+
+
+def _synth_problem(executor=None):
+    from slung_ctrl.synth import search, settings
+
+    text = (EXAMPLES / "hummingbird.yaml").read_text() + SYNTH_TARGET
+    cfg, st = settings.loads(text, source="hummingbird.yaml")
+    return search.Problem(cfg, st, quick=True, executor=executor)
+
+
+def _search_outcome(problem):
+    from slung_ctrl.synth import search
+
+    res = search.optimise(problem)
+    return search.gains_to_vector(res.best.gains, log=False).tolist(), res.history, res.n_linear, res.n_roa
+
+
+@dataclass(frozen=True)
+class CountingExecutor(parallel.SerialExecutor):
+    """Serial, but claims two workers (so synthesis computes ahead) and counts the tasks."""
+    calls: list = field(default_factory=list)
+
+    def map(self, fn, items, *, labels, on_done=None):
+        self.calls.append(len(items))
+        return super().map(fn, items, labels=labels, on_done=on_done)
+
+
+@pytest.fixture(scope="module")
+def serial_search():
+    return _search_outcome(_synth_problem())
+
+
+def test_synthesis_computed_ahead_makes_the_same_search(serial_search):
+    ex = CountingExecutor(workers=2)
+    assert _search_outcome(_synth_problem(ex)) == serial_search
+    assert serial_search[3] == 3 and ex.calls and all(n == 2 for n in ex.calls)       # certificates were computed ahead, two at a time
+
+
+@pytest.mark.slow
+def test_synthesis_on_the_cluster_makes_the_same_search(cluster, serial_search):
+    assert _search_outcome(_synth_problem(parallel.DaskExecutor(cluster, workers=2))) == serial_search

@@ -3,7 +3,11 @@
 ::
 
     slung-verify synth GAINS.yaml -o TUNED.yaml [--quick] [--seed N] [--budget-linear N]
-                       [--budget-roa N] [--no-progress]
+                       [--budget-roa N] [--no-progress] [--workers N | --scheduler ADDRESS]
+
+With ``--workers N`` or ``--scheduler ADDRESS`` the certificates the search may ask for next are
+computed ahead in parallel on a Dask cluster (:meth:`.search.Problem.prefetch`), and the gate's
+Monte Carlo runs there: the same gains are written as by the serial run.
 
 Exit codes: 0 the tuned file was written and passes ``slung-verify`` (``--quick``: its quick
 mode); 2 bad input or usage (malformed gains file or ``synthesis:`` section, empty or inverted
@@ -52,6 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--budget-linear", type=lambda s: _count(s, 1), metavar="N", help="linear evaluations")
     p.add_argument("--budget-roa", type=lambda s: _count(s, 0), metavar="N", help="region certificates")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (there is none unless stderr is a TTY)")
+    p.add_argument("--workers", type=lambda s: _count(s, 1), metavar="N", default=1,
+                   help="compute candidates' certificates ahead and the gate's Monte Carlo on a local Dask cluster of "
+                        "N processes (the `cluster` extra); the result does not depend on N")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="use the existing Dask scheduler at ADDRESS instead (default $DASK_SCHEDULER_ADDRESS)")
     return p
 
 
@@ -72,7 +81,7 @@ def unreachable_message(result) -> str:
 
 
 def synth_file(input_path: str | Path, output_path: str | Path, *, quick: bool = False, seed: int | None = None,
-               budget_linear: int | None = None, budget_roa: int | None = None, progress=None):
+               budget_linear: int | None = None, budget_roa: int | None = None, progress=None, executor=None):
     """Synthesise from a gains file and write the tuned file; returns the :class:`SynthesisResult`.
 
     Raises
@@ -99,7 +108,7 @@ def synth_file(input_path: str | Path, output_path: str | Path, *, quick: bool =
     if st.objective != "margins":
         raise ConfigError(f"{src}: synthesis.objective {st.objective!r} is for analysis (slung_ctrl.synth.tracking): "
                           "`slung-verify synth` writes only gains that pass the gate (objective: margins).")
-    result = synthesise(cfg, st, quick=quick, progress=progress)
+    result = synthesise(cfg, st, quick=quick, progress=progress, executor=executor)
     if result.unreachable or not result.passed:
         raise ConfigError(unreachable_message(result))
     write_tuned(output_path, text, result)
@@ -139,14 +148,29 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    import contextlib
+
+    from .. import parallel
+
+    scheduler, msg = parallel.engine(args.workers, args.scheduler)
+    if msg:
+        _err(msg)
+        return 2
     bar = output.ProgressBar(sys.stderr) if output.progress_wanted(sys.stderr, disabled=args.no_progress) else None
     debug = os.environ.get("SLUNG_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
     try:
-        with warnings.catch_warnings():
+        with contextlib.ExitStack() as stack, warnings.catch_warnings():
             if not debug:
                 warnings.simplefilter("ignore")
+            executor = None
+            if scheduler is not None:
+                client = stack.enter_context(parallel.local_cluster(args.workers) if scheduler == "local"
+                                             else parallel.connect(scheduler))
+                n = args.workers if scheduler == "local" else max(1, len(client.scheduler_info()["workers"]))
+                executor = parallel.DaskExecutor(client, workers=n)
             result = synth_file(args.input, args.output, quick=args.quick, seed=args.seed,
-                                budget_linear=args.budget_linear, budget_roa=args.budget_roa, progress=bar)
+                                budget_linear=args.budget_linear, budget_roa=args.budget_roa, progress=bar,
+                                executor=executor)
     except ConfigError as exc:
         if bar:
             bar.close()

@@ -133,7 +133,7 @@ class SynthesisResult:
 
 
 def synthesise(config, settings: SynthesisSettings, *, quick: bool = False, verify: bool = True,
-               progress: Callable[[str, float], None] | None = None) -> SynthesisResult:
+               progress: Callable[[str, float], None] | None = None, executor=None) -> SynthesisResult:
     """Search gains for ``config`` and verify them against the start.
 
     Parameters
@@ -148,6 +148,9 @@ def synthesise(config, settings: SynthesisSettings, *, quick: bool = False, veri
         it the result carries the search's own scores only.
     progress : callable, optional
         ``progress(stage, fraction)``.
+    executor : slung_ctrl.parallel executor, optional
+        Where candidates' certificates (:meth:`.search.Problem.prefetch`) and the gate's
+        Monte-Carlo blocks run; the result does not depend on it.
 
     Returns
     -------
@@ -155,7 +158,7 @@ def synthesise(config, settings: SynthesisSettings, *, quick: bool = False, veri
     """
     import warnings
 
-    problem = Problem(config, settings, quick=quick)
+    problem = Problem(config, settings, quick=quick, executor=executor)
     res = optimise(problem, progress=progress)
     gains = res.best.gains
     # A negative search score is a failed gate check (computed as the gate computes it: the same
@@ -170,7 +173,7 @@ def synthesise(config, settings: SynthesisSettings, *, quick: bool = False, veri
             progress(stage, 0.0)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            rep = checks.run(cfg, quick=quick)
+            rep = checks.run(cfg, quick=quick, **({} if executor is None else {"executor": executor}))
         if progress:
             progress(stage, 1.0)
         return rep

@@ -306,9 +306,14 @@ class Problem:
     settings : SynthesisSettings
     quick : bool
         Use the certificate settings of ``slung-verify --quick`` (the final verification's).
+    executor : slung_ctrl.parallel executor, optional
+        Where certificates are computed ahead (:meth:`prefetch`; a Dask cluster's workers).
+        Without it, or with one worker, nothing is computed ahead. The search is the same
+        either way: a certificate computed ahead is only used, and counted against
+        ``budget.roa``, when the serial search asks for it.
     """
 
-    def __init__(self, config, settings: SynthesisSettings, *, quick: bool = False):
+    def __init__(self, config, settings: SynthesisSettings, *, quick: bool = False, executor=None):
         if config.reference.kind != "hover":
             raise ConfigError(f"{config.source}: synthesis needs `reference.kind: hover`, got "
                               f"{config.reference.kind!r}: the region-of-attraction certificate covers hover only.")
@@ -326,6 +331,8 @@ class Problem:
         self.free = settings.free
         self.lo, self.hi = lo, hi
         self._cache: dict = {}
+        self.executor = executor
+        self._ahead: dict = {}          # gains key -> certificate computed ahead, not yet asked for
         self.linear_budget = settings.budget_linear
         self.n_linear = 0
         self.n_roa = 0
@@ -369,7 +376,6 @@ class Problem:
     def full(self, k: np.ndarray) -> Evaluation:
         """Linear part plus the certificate at the required rate; counts against budget.roa."""
         from ..verify import roa
-        from ..verify.checks import certify
 
         ev = self.linear(k)
         if ev.stage == "roa":
@@ -383,16 +389,68 @@ class Problem:
             if self.n_roa >= self.settings.budget_roa:
                 raise _Budget
             self.n_roa += 1
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                cert = certify(self.loop.with_gains(ev.gains), cfg.requirements.region, cfg.requirements.decay_rate,
-                               **self.roa_kw)
+            cert = self._ahead.pop(tuple(float(v) for v in k), None)
+            if cert is None:
+                cert = _certify_task(self._job(ev.gains))
         m = dict(ev.margins)
         m.update(region_margins(cert, cfg.requirements, ev.score))
         s, b = score_of(m, self.settings.weights)
         full = Evaluation(ev.gains, MappingProxyType(m), s, b, "roa", cert)
         self._cache[tuple(float(v) for v in k)] = full
         return full
+
+
+    def _job(self, gains: Gains) -> tuple:
+        cfg = self.config
+        return (self.loop.with_gains(gains), cfg.requirements.region, cfg.requirements.decay_rate, self.roa_kw)
+
+    def _peek(self, k: np.ndarray) -> Evaluation:
+        """The linear evaluation of ``k`` without caching or counting it (for :meth:`prefetch`)."""
+        hit = self._cache.get(tuple(float(v) for v in k))
+        if hit is not None:
+            return hit
+        g = vector_to_gains(np.asarray(k), log=False)
+        m = linear_margins(self.loop.with_gains(g), self.config.requirements,
+                           inner_bandwidth_max=self.settings.inner_bandwidth_max)
+        s, b = score_of(m, self.settings.weights)
+        return Evaluation(g, MappingProxyType(m), s, b, "linear")
+
+    def prefetch(self, ks, floor: float = -math.inf) -> int:
+        """Compute ahead, in parallel on the executor's workers, the certificates the serial
+        search may ask for next: of ``ks`` in order, the first (at most the number of workers and
+        the budget left) with a linear score above ``floor`` that need an SDP and have none.
+        Returns how many were computed."""
+        ex = self.executor
+        if ex is None or ex.workers < 2:
+            return 0
+        room = min(ex.workers, self.settings.budget_roa - self.n_roa)
+        picked: list = []
+        for k in ks:
+            if len(picked) >= room:
+                break
+            key = tuple(float(v) for v in k)
+            if key in self._ahead or any(key == p[0] for p in picked):
+                continue
+            ev = self._peek(k)
+            if ev.stage == "roa" or ev.score <= floor or not ev.margins["synth.linear_decay"] > 0:
+                continue
+            picked.append((key, ev.gains))
+        if len(picked) < 2:         # one certificate is as fast here
+            return 0
+        certs = ex.map(_certify_task, [self._job(g) for _, g in picked],
+                       labels=[f"certificate of gains {list(key)}" for key, _ in picked])
+        self._ahead.update((key, c) for (key, _), c in zip(picked, certs))
+        return len(picked)
+
+
+def _certify_task(job: tuple):
+    """The region certificate at the required rate of one candidate (a task of :meth:`Problem.prefetch`)."""
+    from ..verify.checks import certify
+
+    loop, region, rate, roa_kw = job
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return certify(loop, region, rate, **roa_kw)
 
 
 # ------------------------------------------------------------------------------ the search
@@ -495,7 +553,8 @@ def optimise(problem: Problem, *, progress: Callable[[str, float], None] | None 
     problem.linear_budget = max(st.budget_linear, problem.n_linear)
     incumbent = None
     try:
-        for k in order:
+        for j, k in enumerate(order):
+            problem.prefetch(order[j:], -math.inf if incumbent is None else incumbent.score)
             tick("synth: certificate", problem.n_roa / max(st.budget_roa, 1))
             if incumbent is not None and problem.linear(k).score <= incumbent.score:
                 continue                                # cannot beat the incumbent: no SDP needed
@@ -517,15 +576,17 @@ def optimise(problem: Problem, *, progress: Callable[[str, float], None] | None 
 
             def poll(moves_list):
                 nonlocal local, u, incumbent
+                cands = []
                 for moves in moves_list:
                     v = u.copy()
                     for i, s in moves:
                         v[i] = np.clip(v[i] + s * step, 0.0, 1.0)
-                    if np.array_equal(v, u):
-                        continue
-                    k = problem.from_unit(v)
+                    if not np.array_equal(v, u):
+                        cands.append((v, problem.from_unit(v)))
+                for j, (v, k) in enumerate(cands):
                     if problem.linear(k).score <= local.score:
                         continue                        # cannot beat it: no SDP needed
+                    problem.prefetch([c[1] for c in cands[j:]], local.score)
                     ev = problem.full(k)
                     if ev.score > local.score:
                         local, u = ev, v
