@@ -32,6 +32,8 @@ def test_fig3_writes_figure():
 
 @pytest.mark.parametrize("script,args", [("bench/bench_trajectory.py", ["--repeats", "1"]),
                                          pytest.param("bench/bench_ranges.py", ["--repeats", "1", "--quick"],
+                                                      marks=pytest.mark.slow),
+                                         pytest.param("bench/bench_workers.py", ["--mode", "quick", "--files", "2"],
                                                       marks=pytest.mark.slow)])
 def test_bench_scripts_run(script, args):
     assert load(script).main(args) == 0

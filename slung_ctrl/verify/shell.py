@@ -726,9 +726,11 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
 
 
 def _pool(workers: int):
-    if workers <= 1:
-        return None
     import multiprocessing as mp
+
+    # a daemonic process (a Dask worker by default) may not start children: cells in-process
+    if workers <= 1 or mp.current_process().daemon:
+        return None
     from concurrent.futures import ProcessPoolExecutor
 
     return ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"))
