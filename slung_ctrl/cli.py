@@ -289,7 +289,7 @@ def _run(args: argparse.Namespace) -> int:
                     bar.finish_file(index)
                 continue
             if bar:
-                bar.start_file(index, path if multi else "")
+                bar.start_file(index, Path(path).name if multi else "")
             t0 = time.perf_counter()
             try:
                 with warnings.catch_warnings():
@@ -315,6 +315,8 @@ def _run(args: argparse.Namespace) -> int:
             configs[id(report)] = config
             if bar:
                 bar.finish_file(index)
+        if bar:
+            bar.close()
     except KeyboardInterrupt:
         if bar:
             bar.close()
@@ -400,7 +402,7 @@ def _run_distributed(args, targets, multi: bool, scheduler: str, show_progress: 
                     msg = event[1] if isinstance(event, tuple) else event
                     i = int(msg["file"])
                     bar.update(i, msg["stage"], msg["fraction"], runs=None if msg["runs"] is None else tuple(msg["runs"]),
-                               label=targets[i][0] if multi else "")
+                               label=Path(targets[i][0]).name if multi else "")
                 client.subscribe_topic(parallel.PROGRESS_TOPIC, on_event)
             try:
                 opts = _run_options(args)

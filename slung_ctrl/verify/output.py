@@ -549,11 +549,11 @@ class ProgressBar:
             self._state[index] = (label, "", 0.0, None)
 
     def finish_file(self, index: int) -> None:
-        """File ``index`` is done (verified or not)."""
+        """File ``index`` is done (verified or not); counted from the next update on (no redraw
+        here: the caller prints the file's outcome first)."""
         with self._lock:
             self._state.pop(index, None)
             self._done = min(self.files, self._done + 1)
-            self._draw()
 
     def update(self, index: int, stage: str, fraction: float, *, runs: tuple[int, int] | None = None,
                label: str | None = None) -> None:
@@ -582,16 +582,12 @@ class ProgressBar:
         return min(1.0, (self._done + part) / self.files)
 
     def _text(self) -> tuple[tuple, str]:
+        """The line: files k/N, Monte-Carlo runs, ETA (short, first: a narrow terminal cuts the
+        end), then the stage bar of the file furthest into Monte Carlo (else in its stage)."""
         running = sorted(self._state.items())
         parts = []
         if self.files > 1:
             parts.append(f"files {self._done}/{self.files}" + (f" ({len(running)} running)" if len(running) > 1 else ""))
-        if running:     # the file furthest into Monte Carlo, else furthest in its stage
-            label, stage, f, _ = max((s for _, s in running), key=lambda s: (s[1] == "monte_carlo", s[2]))
-            bar_w = 24
-            filled = int(round(bar_w * f))
-            head = f"{label}: " if label else ""
-            parts.append(f"{head}{stage} [{'#' * filled}{'.' * (bar_w - filled)}] {int(round(100 * f)):3d}%")
         mc = [s[3] for _, s in running if s[3] is not None and s[1] == "monte_carlo"]
         if mc:
             parts.append(f"mc runs {sum(d for d, _ in mc)}/{sum(t for _, t in mc)}")
@@ -601,6 +597,12 @@ class ProgressBar:
         if elapsed >= ETA_MIN_ELAPSED and ETA_MIN_DONE <= p < 1.0:
             eta = elapsed * (1.0 - p) / p
             parts.append(f"ETA {int(eta) // 60}:{int(eta) % 60:02d}")
+        if running:
+            label, stage, f, _ = max((s for _, s in running), key=lambda s: (s[1] == "monte_carlo", s[2]))
+            bar_w = 24 if self.files == 1 else 12
+            filled = int(round(bar_w * f))
+            head = f"{label}: " if label else ""
+            parts.append(f"{head}{stage} [{'#' * filled}{'.' * (bar_w - filled)}] {int(round(100 * f)):3d}%")
         key = (self._done, tuple((i, s[1], int(round(100 * s[2])), s[3]) for i, s in running),
                None if eta is None else int(eta))
         return key, " | ".join(parts)
