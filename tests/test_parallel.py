@@ -154,6 +154,7 @@ def test_progress_counts_files_runs_and_shows_an_eta(monkeypatch):
     bar.finish_file(0)
     bar.update(1, "monte_carlo", 0.5, runs=(1000, 2000), label="b.yaml")
     bar.update(2, "roa", 1.0, label="c.yaml")
+    bar.update(0, "monte_carlo", 1.0, label="a.yaml")                   # late event of a finished file: dropped
     text = s.getvalue().rsplit("\r", 1)[-1]
     # done: 1 file + b (0.21 + 0.79 / 2) + c (0.11 + 0.1) of 4 -> p = 0.45375, ETA = 10 (1 - p) / p = 12.04 s
     assert text == "files 1/4 (2 running) | mc runs 1000/2000 | ETA 0:12 | b.yaml: monte_carlo [######......]  50%"

@@ -533,6 +533,7 @@ class ProgressBar:
         self._t0 = clock()
         self._state: dict[int, tuple] = {}      # running file index -> (label, stage, fraction, runs)
         self._done = 0
+        self._finished: set[int] = set()       # a late event of a finished file is dropped
         self._current = 0
         self._last: tuple | None = None
         self._drawn = 0
@@ -553,7 +554,9 @@ class ProgressBar:
         here: the caller prints the file's outcome first)."""
         with self._lock:
             self._state.pop(index, None)
-            self._done = min(self.files, self._done + 1)
+            if index not in self._finished:
+                self._finished.add(index)
+                self._done = min(self.files, self._done + 1)
 
     def update(self, index: int, stage: str, fraction: float, *, runs: tuple[int, int] | None = None,
                label: str | None = None) -> None:
@@ -564,6 +567,8 @@ class ProgressBar:
             f = 0.0
         f = 0.0 if math.isnan(f) else min(1.0, max(0.0, f))
         with self._lock:
+            if index in self._finished:
+                return
             old = self._state.get(index)
             name = label if label is not None else (old[0] if old else self.label)
             if runs is None and old is not None and old[1] == stage:
