@@ -90,10 +90,24 @@ def test_monte_carlo_does_not_depend_on_the_number_of_shards(certified):
     assert runs == [256, 256, 88] and serial["blocks"] == 3 and serial["interior"] == 300
     for shards in (2, 5):
         assert montecarlo.inside_check(cert, loop, **kw, executor=ShardedExecutor(shards)) == serial
-    probe = montecarlo.probe_beyond(cert, loop, horizon=MC_HORIZON, seed=3, shell_samples=20)
-    assert probe["samples"] == montecarlo.probe_runs(20) and len(parallel.sample_blocks(probe["samples"], 3, "probe")) == 2
-    assert montecarlo.probe_beyond(cert, loop, horizon=MC_HORIZON, seed=3, shell_samples=20,
+    probe = montecarlo.probe_beyond(cert, loop, horizon=MC_HORIZON, seed=3, shell_samples=50)
+    assert montecarlo.probe_beyond(cert, loop, horizon=MC_HORIZON, seed=3, shell_samples=50,
                                    executor=ShardedExecutor(2)) == probe
+
+
+@pytest.mark.parametrize("shell_samples", [20, 50, 100])
+def test_probe_blocks_hold_the_shells_then_the_rays(certified, shell_samples):
+    """Blocks that end inside the shells, straddle them or hold rays only: together, every
+    shell run on its scaled boundary, then every ray once, in order."""
+    cert, loop = certified
+    job = montecarlo._probe_job(cert, loop, MC_HORIZON, 2e-3, shell_samples, montecarlo.SHELLS)
+    n = montecarlo.probe_runs(shell_samples)
+    E0 = np.concatenate([montecarlo._probe_starts(job, b) for b in parallel.sample_blocks(n, 3, "probe")])
+    n_shell = len(montecarlo.SHELLS) * shell_samples
+    assert E0.shape == (n, 8) and n - n_shell == job.rays.shape[0] == 8 * len(montecarlo.RAY_MULTIPLES) * 2
+    np.testing.assert_array_equal(E0[n_shell:], job.rays)
+    V = np.einsum("bi,ij,bj->b", E0[:n_shell], cert.P, E0[:n_shell])
+    np.testing.assert_allclose(V, (job.scales * (1.0 - 1e-9)) ** 2, rtol=1e-12)   # radius 1 - 1e-9, scaled
 
 
 def test_a_failing_block_is_inconclusive_never_a_pass(certified):

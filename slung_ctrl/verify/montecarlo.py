@@ -233,12 +233,17 @@ class _ProbeJob:
     dt: float
 
 
-def _probe_block(job: _ProbeJob, block: SampleBlock) -> dict:
-    """One block of :func:`probe_beyond`: whether each run recovers."""
+def _probe_starts(job: _ProbeJob, block: SampleBlock) -> np.ndarray:
+    """The block's initial errors: its shell runs (random boundary points, scaled), then its rays."""
     n_shell = job.scales.size
     a, b = min(block.start, n_shell), min(block.stop, n_shell)
     shell = job.scales[a:b, None] * sample_ellipsoid(job.P, b - a, block.rng(), boundary=True)
-    E0 = np.concatenate([shell, job.rays[max(block.start, n_shell) - n_shell:block.stop - n_shell]])
+    return np.concatenate([shell, job.rays[max(block.start - n_shell, 0):max(block.stop - n_shell, 0)]])
+
+
+def _probe_block(job: _ProbeJob, block: SampleBlock) -> dict:
+    """One block of :func:`probe_beyond`: whether each run recovers."""
+    E0 = _probe_starts(job, block)
     res = _simulate(job.loop, E0, job.horizon, job.dt, 0.1)
     # "recovers": no divergence, and V has decayed at the certified rate by the end of the run
     # (as inside the certified set, but judged at the end only); an absolute error threshold
@@ -248,6 +253,21 @@ def _probe_block(job: _ProbeJob, block: SampleBlock) -> dict:
     V0 = np.einsum("bi,ij,bj->b", E0, job.P, E0)
     V1 = np.einsum("bi,ij,bj->b", E_end, job.P, E_end)
     return {"conv": ~res.diverged & (V1 <= V0 * np.exp(-2.0 * job.rate * (res.t[-1] - res.t[0])))}
+
+
+def _probe_job(cert: RoaCertificate, loop, horizon: float, dt: float, shell_samples: int, shells: tuple) -> _ProbeJob:
+    axis_ext = cert.axis_extent()
+    rays = []
+    for k in range(8):
+        for mult in RAY_MULTIPLES:
+            c = min(mult * axis_ext[k], AXIS_CAPS[k])
+            for sign in (1.0, -1.0):
+                e = np.zeros(8)
+                e[k] = sign * c
+                rays.append(e)
+    return _ProbeJob(P=np.asarray(cert.P, float), rate=float(cert.rate), loop=loop,
+                     scales=np.repeat(np.asarray(shells, float), int(shell_samples)), rays=np.array(rays),
+                     horizon=float(horizon), dt=float(dt))
 
 
 def probe_runs(shell_samples: int = 100, shells: tuple = SHELLS) -> int:
@@ -263,19 +283,9 @@ def probe_beyond(cert: RoaCertificate, loop, *, horizon: float, seed: int, shell
     per shell, boundary points of the set scaled by the shell), then the rays; sample blocks of
     stream "probe"; ``executor``, ``on_done`` as :func:`inside_check`."""
     axis_ext = cert.axis_extent()
-    rays = []
-    for k in range(8):
-        for mult in RAY_MULTIPLES:
-            c = min(mult * axis_ext[k], AXIS_CAPS[k])
-            for sign in (1.0, -1.0):
-                e = np.zeros(8)
-                e[k] = sign * c
-                rays.append(e)
-    scales = np.repeat(np.asarray(shells, float), int(shell_samples))
+    job = _probe_job(cert, loop, horizon, dt, shell_samples, shells)
     n = probe_runs(shell_samples, shells)
     blocks = sample_blocks(n, seed, "probe")
-    job = _ProbeJob(P=np.asarray(cert.P, float), rate=float(cert.rate), loop=loop, scales=scales,
-                    rays=np.array(rays), horizon=float(horizon), dt=float(dt))
     conv = _run_blocks(_probe_block, job, blocks, executor, on_done, "Monte-Carlo (probe)")["conv"]
     out_shells = []
     i = 0
