@@ -43,8 +43,11 @@ __all__ = ["BLOCK_SIZE", "TASK_RETRIES", "SCHEDULER_ENV", "STREAMS", "SampleBloc
            "connect", "engine", "worker_executor", "emit"]
 
 #: Runs per Monte-Carlo sample block (the unit of seeding and of distribution); fixed, so the
-#: samples never depend on the number of workers.
-BLOCK_SIZE = 256
+#: samples never depend on the number of workers. Each block is one simulate call, whose time
+#: loop costs ~0.1 ms per step in Python whatever the batch: 8 blocks of 256 runs took 1.5x the
+#: time of one batch of 2048 (5 s horizon), 2 blocks of 1024 about 1.07x; the default 2000
+#: samples make 2 blocks, 10 000 make 10.
+BLOCK_SIZE = 1024
 #: Extra attempts of a failed task on the cluster (``distributed``'s ``retries=``).
 TASK_RETRIES = 2
 #: Environment variable naming an existing Dask scheduler (as ``--scheduler``).

@@ -38,8 +38,9 @@ def run_cli(argv: list[str]) -> int:
 # --------------------------------------------------------------------------- block seeding
 
 def test_block_seeds_depend_on_seed_stream_and_index_only():
-    a = parallel.sample_blocks(1000, 7, "inside")
-    b = parallel.sample_blocks(300, 7, "inside")
+    assert [blk.size for blk in parallel.sample_blocks(2000, 0, "inside")] == [parallel.BLOCK_SIZE, 2000 - parallel.BLOCK_SIZE]
+    a = parallel.sample_blocks(1000, 7, "inside", size=256)
+    b = parallel.sample_blocks(300, 7, "inside", size=256)
     assert [blk.size for blk in a] == [256, 256, 256, 232] and [blk.size for blk in b] == [256, 44]
     assert a[0].rng().random(5).tolist() == b[0].rng().random(5).tolist()    # fewer blocks: same first block
     assert a[1].rng().random(5).tolist() == b[1].rng().random(5).tolist()
@@ -47,7 +48,8 @@ def test_block_seeds_depend_on_seed_stream_and_index_only():
     ref = np.random.SeedSequence(7).spawn(len(parallel.STREAMS))[parallel.STREAMS["inside"]].spawn(4)
     for blk, ss in zip(a, ref):
         np.testing.assert_array_equal(blk.seed.generate_state(4), ss.generate_state(4))
-    others = [parallel.sample_blocks(300, 7, "range")[0], parallel.sample_blocks(300, 8, "inside")[0], a[1]]
+    others = [parallel.sample_blocks(300, 7, "range", size=256)[0], parallel.sample_blocks(300, 8, "inside", size=256)[0],
+              a[1]]
     draws = {tuple(blk.rng().random(3)) for blk in [a[0], *others]}
     assert len(draws) == 4                                               # streams, seeds, blocks differ
     assert sum(blk.size for blk in parallel.sample_blocks(1, 0, "probe")) == 1
@@ -84,14 +86,14 @@ def certified():
 
 def test_monte_carlo_does_not_depend_on_the_number_of_shards(certified):
     cert, loop = certified
-    kw = dict(samples=600, horizon=MC_HORIZON, seed=3)
+    kw = dict(samples=600, horizon=MC_HORIZON, seed=3, block_size=256)
     runs = []
     serial = montecarlo.inside_check(cert, loop, **kw, on_done=runs.append)
     assert runs == [256, 256, 88] and serial["blocks"] == 3 and serial["interior"] == 300
     for shards in (2, 5):
         assert montecarlo.inside_check(cert, loop, **kw, executor=ShardedExecutor(shards)) == serial
-    probe = montecarlo.probe_beyond(cert, loop, horizon=MC_HORIZON, seed=3, shell_samples=50)
-    assert montecarlo.probe_beyond(cert, loop, horizon=MC_HORIZON, seed=3, shell_samples=50,
+    probe = montecarlo.probe_beyond(cert, loop, horizon=MC_HORIZON, seed=3, shell_samples=50, block_size=256)
+    assert montecarlo.probe_beyond(cert, loop, horizon=MC_HORIZON, seed=3, shell_samples=50, block_size=256,
                                    executor=ShardedExecutor(2)) == probe
 
 
@@ -102,7 +104,7 @@ def test_probe_blocks_hold_the_shells_then_the_rays(certified, shell_samples):
     cert, loop = certified
     job = montecarlo._probe_job(cert, loop, MC_HORIZON, 2e-3, shell_samples, montecarlo.SHELLS)
     n = montecarlo.probe_runs(shell_samples)
-    E0 = np.concatenate([montecarlo._probe_starts(job, b) for b in parallel.sample_blocks(n, 3, "probe")])
+    E0 = np.concatenate([montecarlo._probe_starts(job, b) for b in parallel.sample_blocks(n, 3, "probe", size=256)])
     n_shell = len(montecarlo.SHELLS) * shell_samples
     assert E0.shape == (n, 8) and n - n_shell == job.rays.shape[0] == 8 * len(montecarlo.RAY_MULTIPLES) * 2
     np.testing.assert_array_equal(E0[n_shell:], job.rays)
@@ -217,7 +219,7 @@ def test_cluster_json_bytes_equal_the_serial_run(cluster, serial_json, tmp_path,
 
 def test_cluster_task_failure_is_named_and_inconclusive(cluster):
     ex = parallel.DaskExecutor(cluster, workers=2, retries=1)
-    blocks = parallel.sample_blocks(300, 0, "inside")
+    blocks = parallel.sample_blocks(300, 0, "inside", size=256)
     with pytest.raises(parallel.ShardError, match=r"test block 1 \(runs 256-299 of 300\) failed on the cluster "
                                                   r"\(after 1 retries\): OSError: disk on fire"):
         ex.map(_boom_second, blocks, labels=[b.label("test") for b in blocks])

@@ -110,16 +110,17 @@ def _kernel_name(kernels: list) -> str:
 
 def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, seed: int, dt: float = 2e-3,
                  record_dt: float = 0.05, executor: Executor | None = None,
-                 on_done: Callable[[int], None] | None = None) -> dict:
+                 on_done: Callable[[int], None] | None = None, block_size: int = BLOCK_SIZE) -> dict:
     """Simulate ``samples`` initial errors in the certified set (the first ``samples -
     samples // 2`` inside, the others on its boundary) under the closed-loop spec ``loop`` (a
     :class:`slung_ctrl.control.Cascade`: its vehicle, gains, reference, split and actuator limits).
 
     The runs are simulated in the sample blocks of :func:`slung_ctrl.parallel.sample_blocks`
     (stream "inside"), each from its own seed, through ``executor`` (serial by default): the
-    numbers do not depend on the executor. ``on_done(runs)`` is called as each block ends."""
+    numbers do not depend on the executor (they do on ``block_size``, which is why it is a
+    constant). ``on_done(runs)`` is called as each block ends."""
     _positive_samples(samples)
-    blocks = sample_blocks(samples, seed, "inside")
+    blocks = sample_blocks(samples, seed, "inside", size=block_size)
     n_b = samples // 2
     job = _InsideJob(P=np.asarray(cert.P, float), rate=float(cert.rate), loop=loop, interior=samples - n_b,
                      horizon=float(horizon), dt=float(dt), record_dt=float(record_dt))
@@ -131,7 +132,7 @@ def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, se
     out = {
         "samples": int(samples), "interior": int(samples - n_b), "boundary": int(n_b),
         "failures": int(bad.size), "rate": float(cert.rate), "horizon": float(horizon), "dt": float(r["dt"][0]),
-        "seed": int(seed), "kernel": _kernel_name(r["kernel"]), "blocks": len(blocks), "block_size": BLOCK_SIZE,
+        "seed": int(seed), "kernel": _kernel_name(r["kernel"]), "blocks": len(blocks), "block_size": int(block_size),
         "worst_log_ratio": float(worst.max()) if worst.size else float("nan"),
         "max_final_V": float(r["V_final"].max()),
         "failed_initial_errors": [dict(zip(STATE_NAMES, map(float, E0[i]))) for i in bad[:5]],
@@ -192,7 +193,7 @@ def _range_block(job: _RangeJob, block: SampleBlock) -> dict:
 
 def inside_range_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, seed: int, hover: bool,
                        dt: float = 2e-3, record_dt: float = 0.05, executor: Executor | None = None,
-                       on_done: Callable[[int], None] | None = None) -> dict:
+                       on_done: Callable[[int], None] | None = None, block_size: int = BLOCK_SIZE) -> dict:
     """Monte Carlo over the box ``loop.plant``: initial errors in the (nominal) certified set,
     as :func:`inside_check`, each with plant parameters drawn uniformly from the box (the
     controller keeps ``loop.vehicle``). A run passes when it stays taut, does not diverge and,
@@ -200,10 +201,10 @@ def inside_range_check(cert: RoaCertificate, loop, *, samples: int, horizon: flo
     than it started: the error settles on the mismatched plant's offset, the closed form
     z_L* - z^d = -(m' / k_f - m) g / k_p^x with x_L, the angles and the rates zero (both splits,
     :mod:`.robust`), so the nominal V-decay test does not apply. Sample blocks of stream
-    "range" (each block draws its errors, then its plant points); ``executor``, ``on_done`` as
-    :func:`inside_check`."""
+    "range" (each block draws its errors, then its plant points); ``executor``, ``on_done``,
+    ``block_size`` as :func:`inside_check`."""
     _positive_samples(samples)
-    blocks = sample_blocks(samples, seed, "range")
+    blocks = sample_blocks(samples, seed, "range", size=block_size)
     job = _RangeJob(P=np.asarray(cert.P, float), loop=loop, interior=samples - samples // 2, horizon=float(horizon),
                     dt=float(dt), record_dt=float(record_dt), hover=bool(hover))
     r = _run_blocks(_range_block, job, blocks, executor, on_done, "Monte-Carlo (range)")
@@ -277,15 +278,15 @@ def probe_runs(shell_samples: int = 100, shells: tuple = SHELLS) -> int:
 
 def probe_beyond(cert: RoaCertificate, loop, *, horizon: float, seed: int, shell_samples: int = 200,
                  dt: float = 2e-3, shells: tuple = SHELLS, executor: Executor | None = None,
-                 on_done: Callable[[int], None] | None = None) -> dict:
+                 on_done: Callable[[int], None] | None = None, block_size: int = BLOCK_SIZE) -> dict:
     """Shells of the scaled certified set and rays along each axis; conservatism per axis
     (closed-loop spec ``loop`` as in :func:`inside_check`). The shell runs come first (``shell_samples``
     per shell, boundary points of the set scaled by the shell), then the rays; sample blocks of
-    stream "probe"; ``executor``, ``on_done`` as :func:`inside_check`."""
+    stream "probe"; ``executor``, ``on_done``, ``block_size`` as :func:`inside_check`."""
     axis_ext = cert.axis_extent()
     job = _probe_job(cert, loop, horizon, dt, shell_samples, shells)
     n = probe_runs(shell_samples, shells)
-    blocks = sample_blocks(n, seed, "probe")
+    blocks = sample_blocks(n, seed, "probe", size=block_size)
     conv = _run_blocks(_probe_block, job, blocks, executor, on_done, "Monte-Carlo (probe)")["conv"]
     out_shells = []
     i = 0
