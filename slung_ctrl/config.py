@@ -922,7 +922,7 @@ def _check_feasible(doc: SourceDoc, cfg: VerifyConfig) -> None:
                                             f"{cert['beta']:g}.")
 
 
-def _check_box_hover(doc: _Doc, cfg: VerifyConfig, tmin, tmax) -> None:
+def _check_box_hover(doc: SourceDoc, cfg: VerifyConfig, tmin, tmax) -> None:
     """Every plant of the box ``cfg.plant`` can hover within the thrust limits: at its hover
     equilibrium the plant receives k_f f = (m_Q' + m_L') g, so the commanded f is
     (m_Q' + m_L') g / k_f; it is largest at the corner (m_Q hi, m_L hi, k_f lo) and smallest at

@@ -912,7 +912,8 @@ def _shell_progress(attempt: dict, req) -> str:
     return out
 
 
-def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress) -> tuple[list, dict]:
+def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress, executor=None) -> tuple[list, dict]:
+    from ..parallel import ShardError
     from . import montecarlo
 
     sim = cfg.simulation
@@ -922,37 +923,53 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
         return [_check("mc.inside", "info", 0.0, 0.0, float("nan"), "",
                        "not run: there is no certified set to sample", required=False)], {"inside": {"samples": 0, "failures": 0}}
     ranged = bool(getattr(cert, "over_range", None))
-    if ranged and not nominal_in_box(loop):
+    # a certificate over a box that does not hold the nominal plant: mc.range samples the box,
+    # there is no nominal run from the set (and no probe beyond it)
+    nominal_runs = not (ranged and not nominal_in_box(loop))
+    total = (n * ((1 if nominal_runs else 0) + (1 if loop.plant is not None else 0))
+             + (montecarlo.probe_runs(PROBE_SHELL_SAMPLES) if nominal_runs and not quick else 0))
+    done = 0
+
+    def tick(runs: int) -> None:
+        nonlocal done
+        done += runs
+        if progress:
+            progress("monte_carlo", done / max(total, 1), runs=(done, total))
+
+    kw = dict(dt=MC_DT, executor=executor, on_done=tick)
+    try:
+        inside = (montecarlo.inside_check(cert, loop, samples=n, horizon=horizon, seed=seed, **kw)
+                  if nominal_runs else None)
+        rr = (montecarlo.inside_range_check(cert, loop, samples=n, horizon=horizon, seed=seed,
+                                            hover=cfg.reference.kind == "hover", **kw)
+              if loop.plant is not None else None)
+        probe = ({} if quick or not nominal_runs else
+                 montecarlo.probe_beyond(cert, loop, horizon=min(horizon, PROBE_HORIZON), seed=seed,
+                                         shell_samples=PROBE_SHELL_SAMPLES, **kw))
+    except ShardError as exc:   # a lost or failing task: nothing was confirmed, never a pass
+        msg = " ".join(str(exc).split())
+        return [_check("mc.inside", "inconclusive", float("nan"), 0.0, float("nan"), "runs",
+                       f"Monte Carlo did not complete: {msg}")], {"inside": {"samples": n, "failures": None, "error": msg}}
+    if inside is None:
         checks = [_check("mc.inside", "info", 0.0, 0.0, float("nan"), "",
                          "not run: the certificate is over the box of plants, which does not hold the nominal plant "
                          "(mc.range samples the box)", required=False)]
         out = {"inside": {"samples": 0, "failures": 0}}
-        return _mc_range(cfg, cert, loop, n, horizon, seed, checks, out, quick)
-    inside = montecarlo.inside_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT)
-    if progress:
-        progress("monte_carlo", 0.6)
-    fails = inside["failures"]
-    detail = (f"{n} runs from the certified set (half on its boundary), {horizon:g} s: each must keep "
-              f"V(e(t)) <= V(e(0)) exp(-2 x {cert.rate:g} t), stay taut and not diverge")
-    if loop.timing is not None:
-        detail += (f"; simulated with the sampled controller ({loop.timing.rate_hz:g} Hz, "
-                   f"{1e3 * loop.timing.delay_s:.4g} ms latency, commands held)")
-    if fails:
-        detail += f"; SOUNDNESS ALARM: first failing initial error {inside['failed_initial_errors'][0]}"
-    checks = [_check("mc.inside", "pass" if fails == 0 else "fail", float(fails), 0.0, -float(fails), "runs", detail)]
-    out = {"inside": inside}
-    return _mc_range(cfg, cert, loop, n, horizon, seed, checks, out, quick)
-
-
-def _mc_range(cfg, cert, loop, n, horizon, seed, checks, out, quick):
-    """``mc.range`` (a box of plants) and, in full mode, the probes beyond the set."""
-    from . import montecarlo
-
-    if loop.plant is not None:
-        hover = cfg.reference.kind == "hover"
-        rr = montecarlo.inside_range_check(cert, loop, samples=n, horizon=horizon, seed=seed, dt=MC_DT, hover=hover)
+    else:
+        fails = inside["failures"]
+        detail = (f"{n} runs from the certified set (half on its boundary), {horizon:g} s: each must keep "
+                  f"V(e(t)) <= V(e(0)) exp(-2 x {cert.rate:g} t), stay taut and not diverge")
+        if loop.timing is not None:
+            detail += (f"; simulated with the sampled controller ({loop.timing.rate_hz:g} Hz, "
+                       f"{1e3 * loop.timing.delay_s:.4g} ms latency, commands held)")
+        if fails:
+            detail += f"; SOUNDNESS ALARM: first failing initial error {inside['failed_initial_errors'][0]}"
+        checks = [_check("mc.inside", "pass" if fails == 0 else "fail", float(fails), 0.0, -float(fails), "runs",
+                         detail)]
+        out = {"inside": inside}
+    if rr is not None:
         f = rr["failures"]
-        ranged = bool(getattr(cert, "over_range", None))
+        hover = cfg.reference.kind == "hover"
         what = ("the certified set over the box" if ranged else "the nominal certified set")
         rate = (f", and keep |x - x*_p|_P^2 <= its start x exp(-2 x {cert.rate:g} t) about its own plant's "
                 "equilibrium x*_p (the certificate's claim)" if ranged and hover else "")
@@ -962,15 +979,13 @@ def _mc_range(cfg, cert, loop, n, horizon, seed, checks, out, quick):
                              "diverge and (at hover) end closer to its plant's offset equilibrium than it started"
                              + rate + (f"; first failure {rr['failed'][0]}" if f else "")))
         out["range"] = rr
-    if not quick and out["inside"].get("samples", 0):
-        out.update(montecarlo.probe_beyond(cert, loop, horizon=min(horizon, PROBE_HORIZON),
-                                           seed=seed, dt=MC_DT, shell_samples=PROBE_SHELL_SAMPLES))
+    out.update(probe)
     return checks, out
 
 
 def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
         progress: Callable[[str, float], None] | None = None, roa_budget: float = ROA_BUDGET,
-        certificate: dict | None = None, certificate_only: bool = False) -> VerifyReport:
+        certificate: dict | None = None, certificate_only: bool = False, executor=None) -> VerifyReport:
     """Verify one gain file; see the module docstring for what is checked.
 
     Parameters
@@ -991,6 +1006,10 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
         ``certificates.roa.proof``), re-checked instead of searching (:func:`shell_region`).
     certificate_only : bool
         Never search, and the check ``roa.given_proof`` is required (default False).
+    executor : Executor, optional
+        Where the Monte-Carlo sample blocks run (a :mod:`slung_ctrl.parallel` executor; serial
+        by default); the report does not depend on it. During Monte Carlo ``progress`` is also
+        called as each sample block ends, with the keyword ``runs=(done, total)``.
 
     Returns
     -------
@@ -1028,7 +1047,7 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     cond_checks, cond = stage("conditions", _condition_checks, cfg, loop, flag, quick)
     cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick, roa_budget, certificate,
                                      certificate_only, progress)
-    mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, loop, quick, seed, progress)
+    mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, loop, quick, seed, progress, executor)
     checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)
     certificates = dict(cond["certificates"])
     certificates["roa"] = {k: v for k, v in region.items() if k in ("status", "certified", "P", "rate", "level", "detail",
