@@ -602,6 +602,10 @@ class _Chunk:
         if S.compiled:      # (15, n) buffers of the compiled kernel: state, a1, tp, flags
             Wa, Wb, Kw = np.zeros((15, n)), np.zeros((15, n)), np.zeros((3, 4, n))
             nb_step = S.nb.step_per_run if self.per_run_consts else S.nb.step
+            # shared stage constants: the multi-step kernel (the time loop compiled, up to the
+            # next step where this loop has work: a check, a record, the end or an event)
+            multi = not self.per_run_consts
+            W0, ST = np.empty((15, n)), np.empty((4, n))
             Wa[:8] = S.x0[lo:hi].T
             Xa, Xb = Wa[:8], Wb[:8]
             W_of = {id(Xa): Wa, id(Xb): Wb}
@@ -635,7 +639,9 @@ class _Chunk:
             ff0 = self.ff_at(0)
             kern.u[:, 0] = np.broadcast_to(np.asarray(ff0.thrust, float), (n,))
             kern.u[:, 1] = np.broadcast_to(np.asarray(ff0.moment, float), (n,))
-        for k in range(N + 1):
+        k = -1
+        while k < N:
+            k += 1
             tk = S.t0 + k * h
             Q, V = halves[id(X)]
             if not S.compiled:
@@ -717,7 +723,28 @@ class _Chunk:
             # ---- RK4 (Nystrom arrangement) over the chunk, in place:
             # A = a1 (+ a2 + a3), Bf = a2 (+ a3), C = a3 then a4; no other temporaries.
             jm, je = 2 * k + 1, 2 * k + 2
-            if S.compiled:
+            if S.compiled and multi:
+                # steps k -> k + g, ping-pong between W and Xprev's buffer (see nb.steps);
+                # more than one only while no run is slack, up to the next check or record
+                k1 = N
+                if not slack.any():
+                    k1 = min(N, (k // S.check_every + 1) * S.check_every)
+                    if rec_pos < rec_steps.size:
+                        k1 = min(k1, int(rec_steps[rec_pos]))
+                else:
+                    k1 = k + 1
+                g = int(nb.steps(W, W_of[id(Xprev)], W0, S.ctable, 2 * k, k1 - k, self.P, h, lim, ST))
+                if g > 1:       # the statistics of the step starts k+1 .. k+g-1
+                    np.add(n_asin, ST[0].astype(np.int64), out=n_asin)
+                    if S.limits is not None:
+                        np.add(n_act, ST[1].astype(np.int64), out=n_act)
+                    np.fmin(tp_min, ST[2], out=tp_min)
+                    np.fmax(swing, ST[3], out=swing)
+                k += g - 1
+                tk = S.t0 + k * h
+                if g % 2 == 0:                  # the new state is back in W (swapped back below)
+                    X, Xprev = Xprev, X
+            elif S.compiled:
                 tab, row = self.ctable(jm)
                 nb_step(W, W_of[id(Xprev)], Kw, tab, row, row + 1, self.P, h, lim)
             else:

@@ -156,8 +156,15 @@ def asin(v):
 @njit(**_INL)
 def _accel(i, q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, P, lim):
     """Accelerations, tp, sat_v, sat_f of run i (the operations of FusedLoadPosition.accel)."""
-    kp, kd, kpl, kdl = P[0, i], P[1, i], P[2, i], P[3, i]
-    kpq, kdq = P[4, i], P[5, i]
+    return _accel_p(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM,
+                    (P[0, i], P[1, i], P[2, i], P[3, i], P[4, i], P[5, i], P[6, i], P[7, i], P[8, i], P[9, i],
+                     P[10, i], P[11, i], P[12, i], P[13, i], P[14, i]), lim)
+
+
+@njit(**_INL)
+def _accel_p(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, prm, lim):
+    """:func:`_accel` with the run's parameters (a tuple in the order of P_ROWS) as values."""
+    kp, kd, kpl, kdl, kpq, kdq, inv_mql, mql, neg_mql_m, neg_g, jc, jp, jr, fmax, mmax = prm
     sL, cL = sincos(q2)
     sQ, cQ = sincos(q3)
     S0 = cS0 - (q0 * kp + v0 * kd)
@@ -167,7 +174,6 @@ def _accel(i, q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, P
     F = S1 * cQ - S0 * sQ
     satf = False
     if lim:
-        fmax = P[13, i]
         satf = (F < 0.0) | (F > fmax)
         F = 0.0 if F < 0.0 else F                # NaN passes, as np.clip
         F = fmax if F > fmax else F
@@ -182,21 +188,20 @@ def _accel(i, q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, P
     eq = (q3 - q2) - asin(vc)
     aq = cM - (eq * kpq + v3 * kdq)
     if lim:
-        mmax = P[14, i]
-        M = aq * P[10, i]
+        M = aq * jc
         satf = satf | (abs(M) > mmax)
         M = -mmax if M < -mmax else M
         M = mmax if M > mmax else M
-        aq = M / P[11, i]
+        aq = M / jp
     else:
-        aq = aq * P[12, i]
+        aq = aq * jr
     sd = sQ * cL - cQ * sL
     cd = cQ * cL + sQ * sL
-    Fm = F * P[6, i]
+    Fm = F * inv_mql
     a2 = Fm * sd
     TP = Fm * cd + v2 * v2
-    ap = TP * P[8, i]
-    return ap * sL, P[9, i] - ap * cL, a2, aq, TP * P[7, i], satv, satf
+    ap = TP * neg_mql_m
+    return ap * sL, neg_g - ap * cL, a2, aq, TP * mql, satv, satf
 
 
 @njit(**_BIG)
@@ -305,3 +310,142 @@ def accel_cols(W, C, j, P, lim, cols):
         W[12, i] = t
         W[13, i] = 1.0 if sv else 0.0
         W[14, i] = 1.0 if sf else 0.0
+
+
+
+
+@njit(**_BIG)
+def _pass(m, L, Ln, PL, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, e2, e3, e4, e5, e6):
+    """One RK4 step of the m <= BLOCK runs of a block: L -> Ln, in one pass over the runs with
+    the whole step in registers (the three stages, the update and the first stage at the new
+    state: the operations of :func:`_block`, so the same bits).
+
+    L, Ln and PL are block-local flat arrays, row r of run k at r * BLOCK + k (the layout of
+    :func:`_block` rows, and P_ROWS for PL): with a compile-time row stride LLVM sees each
+    array as one contiguous group, needs three run-time alias checks and vectorises the loop
+    (with the rows of (15, n) arrays, whose stride is a run-time value, it gives up).
+    """
+    hh = 0.5 * h
+    h4 = 0.25 * h * h
+    h2 = 0.5 * h * h
+    h6 = h * h / 6.0
+    hs = h / 6.0
+    B = BLOCK
+    for k in range(m):
+        kp, kd, kpl, kdl, kpq, kdq = PL[k], PL[B + k], PL[2 * B + k], PL[3 * B + k], PL[4 * B + k], PL[5 * B + k]
+        imql, mql, nmm, ng, jc = PL[6 * B + k], PL[7 * B + k], PL[8 * B + k], PL[9 * B + k], PL[10 * B + k]
+        jp, jr, fmax, mmax = PL[11 * B + k], PL[12 * B + k], PL[13 * B + k], PL[14 * B + k]
+        prm = (kp, kd, kpl, kdl, kpq, kdq, imql, mql, nmm, ng, jc, jp, jr, fmax, mmax)
+        x0, x1, x2, x3 = L[k], L[B + k], L[2 * B + k], L[3 * B + k]
+        w0, w1, w2, w3 = L[4 * B + k], L[5 * B + k], L[6 * B + k], L[7 * B + k]
+        a10, a11, a12, a13 = L[8 * B + k], L[9 * B + k], L[10 * B + k], L[11 * B + k]
+        b0, b1, b2, b3, _, _, _ = _accel_p(
+            w0 * hh + x0, w1 * hh + x1, w2 * hh + x2, w3 * hh + x3,
+            a10 * hh + w0, a11 * hh + w1, a12 * hh + w2, a13 * hh + w3, m0, m1, m2, m3, m4, m5, m6, prm, lim)
+        c0, c1, c2, c3, _, _, _ = _accel_p(
+            (w0 * hh + x0) + a10 * h4, (w1 * hh + x1) + a11 * h4, (w2 * hh + x2) + a12 * h4,
+            (w3 * hh + x3) + a13 * h4, b0 * hh + w0, b1 * hh + w1, b2 * hh + w2, b3 * hh + w3,
+            m0, m1, m2, m3, m4, m5, m6, prm, lim)
+        d0, d1, d2, d3, _, _, _ = _accel_p(
+            b0 * h2 + (w0 * h + x0), b1 * h2 + (w1 * h + x1), b2 * h2 + (w2 * h + x2), b3 * h2 + (w3 * h + x3),
+            c0 * h + w0, c1 * h + w1, c2 * h + w2, c3 * h + w3, e0, e1, e2, e3, e4, e5, e6, prm, lim)
+        t0 = a10 + b0 + c0
+        t1 = a11 + b1 + c1
+        t2 = a12 + b2 + c2
+        t3 = a13 + b3 + c3
+        q0 = t0 * h6 + (w0 * h + x0)
+        q1 = t1 * h6 + (w1 * h + x1)
+        q2 = t2 * h6 + (w2 * h + x2)
+        q3 = t3 * h6 + (w3 * h + x3)
+        v0 = ((b0 + c0) + t0 + d0) * hs + w0
+        v1 = ((b1 + c1) + t1 + d1) * hs + w1
+        v2 = ((b2 + c2) + t2 + d2) * hs + w2
+        v3 = ((b3 + c3) + t3 + d3) * hs + w3
+        n0, n1, n2, n3, tp, sv, sf = _accel_p(q0, q1, q2, q3, v0, v1, v2, v3, e0, e1, e2, e3, e4, e5, e6,
+                                              prm, lim)
+        Ln[k], Ln[B + k], Ln[2 * B + k], Ln[3 * B + k] = q0, q1, q2, q3
+        Ln[4 * B + k], Ln[5 * B + k], Ln[6 * B + k], Ln[7 * B + k] = v0, v1, v2, v3
+        Ln[8 * B + k], Ln[9 * B + k], Ln[10 * B + k], Ln[11 * B + k] = n0, n1, n2, n3
+        Ln[12 * B + k] = tp
+        Ln[13 * B + k] = 1.0 if sv else 0.0
+        Ln[14 * B + k] = 1.0 if sf else 0.0
+
+
+@njit(**_BIG)
+def _run_steps(lo, hi, Wa, Wb, C, j0, nsteps, P, h, lim, ST):
+    """Up to ``nsteps`` RK4 steps of runs [lo, hi) (at most BLOCK) from Wa (the state of step
+    k0, stage row j0 = 2 k0 of C): after g steps the state is in Wa for even g, in Wb for odd
+    g, the one before in the other (the ping-pong of single steps). At each new step start
+    before the last the per-step statistics of ``_Chunk.run`` are accumulated into ST (rows:
+    asin-saturated steps, actuator-saturated steps, min tp, max |phi_L|), unless some run has
+    tp <= 0 there (a taut -> slack candidate): then the block stops at that step. Returns g.
+    """
+    m = hi - lo
+    B = BLOCK
+    La, Lb, PL = np.empty(15 * B), np.empty(15 * B), np.empty(15 * B)
+    SL = np.empty(4 * B)
+    for r in range(15):
+        for k in range(m):
+            La[r * B + k] = Wa[r, lo + k]
+            PL[r * B + k] = P[r, lo + k]
+    for k in range(m):
+        SL[k], SL[B + k], SL[2 * B + k], SL[3 * B + k] = 0.0, 0.0, np.inf, 0.0
+    g = nsteps
+    for s in range(nsteps):
+        jm = j0 + 2 * s + 1
+        je = jm + 1
+        src, dst = (La, Lb) if s % 2 == 0 else (Lb, La)
+        _pass(m, src, dst, PL, h, lim, C[jm, 0, 0], C[jm, 1, 0], C[jm, 2, 0], C[jm, 3, 0], C[jm, 4, 0],
+              C[jm, 5, 0], C[jm, 6, 0], C[je, 0, 0], C[je, 1, 0], C[je, 2, 0], C[je, 3, 0], C[je, 4, 0],
+              C[je, 5, 0], C[je, 6, 0])
+        if s + 1 == nsteps:
+            break
+        ev = False                               # a taut -> slack candidate: Python's event path
+        for k in range(m):
+            ev = ev | (dst[12 * B + k] <= 0.0)
+        if ev:
+            g = s + 1
+            break
+        for k in range(m):                       # the statistics of the new step start
+            SL[k] += dst[13 * B + k]
+            SL[B + k] += dst[14 * B + k]
+            tp = dst[12 * B + k]
+            SL[2 * B + k] = tp if tp < SL[2 * B + k] else SL[2 * B + k]      # np.fmin (NaN never taken)
+            a = abs(dst[2 * B + k])
+            SL[3 * B + k] = a if a > SL[3 * B + k] else SL[3 * B + k]        # np.fmax
+    last, prev = (La, Lb) if g % 2 == 0 else (Lb, La)
+    Wl, Wo = (Wa, Wb) if g % 2 == 0 else (Wb, Wa)
+    for r in range(15):
+        for k in range(m):
+            Wl[r, lo + k] = last[r * B + k]
+            Wo[r, lo + k] = prev[r * B + k]
+    for r in range(4):
+        for k in range(m):
+            ST[r, lo + k] = SL[r * B + k]
+    return g
+
+
+@njit(parallel=True, **_NB)
+def steps(Wa, Wb, W0, C, j0, nsteps, P, h, lim, ST):
+    """Up to ``nsteps`` RK4 steps of every run from Wa (15, n) at stage row j0 (layout in
+    :func:`_block`; C the (stages, 7, 1) shared stage constants), ping-pong with Wb (see
+    :func:`_run_steps`: after g steps the state is in Wa for even g, in Wb for odd g). Stops
+    at the first step start (before the last) where some run has tp <= 0, for every run alike
+    (blocks that went further are redone from the entry state, kept in W0). ST (4, n) gets
+    the statistics of the step starts strictly between. Returns g >= 1. Bits do not depend
+    on the thread count or on BLOCK.
+    """
+    n = Wa.shape[1]
+    nblk = (n + BLOCK - 1) // BLOCK
+    W0[...] = Wa
+    got = np.empty(nblk, dtype=np.int64)
+    for b in prange(nblk):
+        got[b] = _run_steps(b * BLOCK, min(n, (b + 1) * BLOCK), Wa, Wb, C, j0, nsteps, P, h, lim, ST)
+    g = got.min()
+    if g < nsteps:
+        for b in prange(nblk):
+            if got[b] != g:
+                lo, hi = b * BLOCK, min(n, (b + 1) * BLOCK)
+                Wa[:, lo:hi] = W0[:, lo:hi]
+                _run_steps(lo, hi, Wa, Wb, C, j0, g, P, h, lim, ST)
+    return g
