@@ -110,6 +110,9 @@ def main(argv=None) -> dict:
           f"{cpu['numba, 1 thread'] / cpu['numpy, 1 thread']:5.2f}x per busy core (bar >= 5x, goal 10x)")
     print(f"  ratio numba 2 threads / numba 1 thread: {two:5.2f}x (bar >= 1.7x)")
     print(f"  ratio numba 2 threads / numpy 1 thread: {r['numba, 2 threads'] / r['numpy, 1 thread']:5.2f}x")
+    print(f"  bars: 1 thread {'met' if one >= 5.0 else 'NOT met'} (wall), 2 threads {'met' if two >= 1.7 else 'NOT met'}; "
+          f"load average now {os.getloadavg()[0]:.2f} (other processes share the cores: per busy core is the "
+          "steadier figure)")
     for kernel in ("numpy", "numba"):
         imp, call = first_call(kernel)
         print(f"  fresh process, kernel={kernel}: import {imp:.2f} s, first (tiny) simulate_batch {call:.2f} s")

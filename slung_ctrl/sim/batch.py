@@ -63,6 +63,7 @@ import numpy as np
 from ..control import cascade as _cascade
 from ..errors import ConfigError
 from ..models import planar as _model
+from .. import references as _references
 from ..params import ControllerTiming, Gains, Vehicle
 from . import kernel as _kernel
 
@@ -367,8 +368,13 @@ class _Chunk:
             self.kernel = _kernel.FusedLoadPosition(n, self.plant, self.ctrl, self.gains, S.limits)
             if S.compiled:
                 self.P = S.nb.pack_params(self.kernel, n)
+                pl = self.plant
+                self.SP = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in
+                                    (pl.quad_mass, pl.cable_length, pl.gravity, pl.planar_inertia)])
         else:
             self.kernel = _kernel.Generic(n, self.plant, self.ctrl, self.gains, S.limits, S.split)
+        # shared stage constants: the compiled multi-step kernel, and the compiled slack step
+        self.multi = S.compiled and S.fused and not self.per_run_consts
         self._block = (None, None, None)
 
     # ---------------------------------------------------------------- feedforward access
@@ -434,6 +440,8 @@ class _Chunk:
             return ff.take(jj - start).take(cols)
         if self.per_run_ff:
             return _cascade.nominal(S.reference, t, _take_vehicle(self.ctrl, cols), elementwise=True)
+        if isinstance(S.reference, _references.Hover):   # the nominal does not depend on t:
+            return S.ff_list(0)                          # the same record (bit for bit)
         return _cascade.nominal(S.reference, t, self.ctrl)
 
     # -------------------------------------------------------------------- event path
@@ -472,8 +480,11 @@ class _Chunk:
         u, _ = self._u(_model.slack_to_taut(xs, sub[0]), ff, sub)
         return _model.rhs_slack(xs, u, sub[0])
 
-    def _step_mode(self, slack: bool, x, h, ff3, sub):
-        """One RK4 step of per-run length h (m,) with the stage feedforward ff3."""
+    def _step_mode(self, slack: bool, x, h, ff3, sub, cols=None):
+        """One RK4 step of per-run length h (m,) with the stage feedforward ff3 (chunk
+        columns ``cols``: slack runs take the compiled step when the kernel is compiled)."""
+        if slack and cols is not None and self.multi:
+            return self._slack_compiled(x, h, ff3, cols)
         f = self._f_slack if slack else self._f_taut
         hh = h[:, None]
         k1 = f(x, ff3[0], sub)
@@ -481,6 +492,20 @@ class _Chunk:
         k3 = f(x + 0.5 * hh * k2, ff3[1], sub)
         k4 = f(x + hh * k3, ff3[2], sub)
         return x + (hh / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+    def _slack_compiled(self, x, h, ff3, cols):
+        """:meth:`_step_mode` of slack runs by :func:`kernel_numba.slack_step` (the same
+        operations as the readable functions, to rounding)."""
+        S, m = self.S, x.shape[0]
+        C3 = np.empty((3, len(_CT_KEYS), m))
+        for j, ff in enumerate(ff3):
+            cd = _kernel.stage_constants(ff, self.gains, self.ctrl, S.split)
+            for r, key in enumerate(_CT_KEYS):
+                C3[j, r] = cd[key]
+        out, G = np.empty((m, _model.N_XS)), np.empty((m, 2))
+        S.nb.slack_step(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(np.broadcast_to(h, (m,)), dtype=float),
+                        C3, np.ascontiguousarray(cols, dtype=np.int64), self.P, self.SP, S.limits is not None, out, G)
+        return out
 
     def _guard(self, slack: bool, x, ff, sub):
         """phi >= 0 once the guard has crossed: -T (taut) or the cable gap (slack)."""
@@ -509,7 +534,7 @@ class _Chunk:
             s = np.where((s > lo[a]) & (s < hi[a]), s, 0.5 * (lo[a] + hi[a]))
             sub = self._sub(cols[a])
             ff3 = self.ff3(t[a], s, cols[a])
-            fs = self._guard(slack, self._step_mode(slack, x[a], s, ff3, sub), ff3[2], sub)
+            fs = self._guard(slack, self._step_mode(slack, x[a], s, ff3, sub, cols[a]), ff3[2], sub)
             up = fs >= 0.0
             ia, ib = a[up], a[~up]
             hi[ia], fhi[ia] = s[up], fs[up]
@@ -544,7 +569,7 @@ class _Chunk:
                 y = xs[r] if mode_slack else x[r]
                 h = t_b - t_a[r]
                 ff3 = self.ff3(t_a[r], h, c)
-                y1 = self._step_mode(mode_slack, y, h, ff3, sub)
+                y1 = self._step_mode(mode_slack, y, h, ff3, sub, c)
                 g0 = self._guard(mode_slack, y, ff3[0], sub)
                 g1 = self._guard(mode_slack, y1, ff3[2], sub)
                 crossed = (g0 < 0.0) & (g1 >= 0.0)
@@ -563,7 +588,7 @@ class _Chunk:
                 yc, hc = y[crossed], h[crossed]
                 s = self._locate(mode_slack, yc, t_a[rc], hc, g0[crossed], g1[crossed], cc)
                 ff3 = self.ff3(t_a[rc], s, cc)
-                y_ev = self._step_mode(mode_slack, yc, s, ff3, subc)
+                y_ev = self._step_mode(mode_slack, yc, s, ff3, subc, cc)
                 t_ev = t_a[rc] + s
                 t_a[rc] = t_ev
                 glob = cc + self.lo
@@ -998,9 +1023,11 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     threads : int
         numpy kernel: chunks simulated in parallel threads (numpy releases the GIL in its
         kernels); compiled kernel: numba threads over the runs of a chunk (at most
-        NUMBA_NUM_THREADS), whose results do not depend on it. The compiled kernel
-        synchronises its threads once per step: on a machine whose cores are busy with other
-        processes 2 threads can be slower than 1 (analysis/bench/bench_kernel.py).
+        NUMBA_NUM_THREADS; fewer for small batches), whose results do not depend on it. The
+        compiled kernel synchronises its threads at every step where the Python loop has work
+        (checks, records, events: every 20 steps or more often), and numba's idle threads
+        spin: on a machine whose cores are busy with other processes 2 threads are slower
+        than 1 (analysis/bench/bench_kernel.py), hence the default 1.
     kernel : "auto", "numpy" or "numba"
         Taut RK4 step of the load-position mode: the reference numpy kernel
         (:mod:`.kernel`) or the compiled one (:mod:`.kernel_numba`, needs numba: the

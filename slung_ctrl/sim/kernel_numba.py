@@ -1,12 +1,23 @@
-"""Compiled (numba) RK4 step of the fused load-position kernel (internal, optional).
+"""Compiled (numba) RK4 steps of the fused load-position kernel (internal, optional).
 
 The physics is that of :class:`slung_ctrl.sim.kernel.FusedLoadPosition` (the cascade in
 load-position mode, actuator limits optional, followed by the corrected taut dynamics), in the
-same operation order, evaluated per run with the state in locals: one call advances every
-run of a chunk by one classical RK4 step (Nystrom arrangement, as in
-:mod:`slung_ctrl.sim.batch`) and evaluates the first stage of the next step (accelerations,
-tension and saturation flags) at the new state. Runs are independent, so ``prange`` over runs
-gives the same bits whatever the thread count. No fastmath: reassociation would make a run's
+same operation order, evaluated per run with the state in locals (the Nystrom arrangement of
+classical RK4, as in :mod:`slung_ctrl.sim.batch`); every step also evaluates the first stage
+of the next one (accelerations, tension and saturation flags) at the new state.
+
+* :func:`steps` (shared stage constants, the hot path) compiles the time loop: it advances
+  blocks of BLOCK runs, copied into block-local flat buffers, over up to ``nsteps`` steps (the
+  caller's next divergence check or record), one vectorised pass per step with the whole
+  step in registers, and accumulates the per-step statistics in the kernel. It stops every
+  run at the first step start where some run's tension reaches 0 (the Python event path then
+  takes over at exactly that step).
+* :func:`step` / :func:`step_per_run` advance one step (per-run stage constants: a batched
+  controller model or gains), :func:`accel_cols` evaluates the first stage of given runs.
+* :func:`slack_step` is the classical RK4 step of slack runs (the event path's step).
+
+Runs are independent, so ``prange`` over runs or blocks gives the same bits whatever the
+thread count or block. No fastmath and no FMA contraction: reassociation would make a run's
 bits depend on whether it fell in a vectorised loop body or its remainder (i.e. on the
 chunking), and the verify JSON has to be byte-identical across thread and worker counts.
 
@@ -15,15 +26,10 @@ numpy's speed, and libm calls stop LLVM from vectorising the loop over runs. So 
 atan2 and asin are written out here in branch-free IEEE arithmetic (Cephes' minimax
 polynomials and rational functions, Cody-Waite reduction by pi/2): they are within a few ulp
 of libm (``tests/test_kernel_numba.py`` checks 1e-15 absolute) and are inlined, branch-free,
-into one pass over the runs per RK4 stage, so that LLVM can vectorise those loops (the three
-stage passes vectorise, the update pass with its flag stores does not). Measured
-(analysis/bench/bench_kernel.py, a busy 2-core machine): ~1.5x the numpy kernel's
-trajectory-steps/s per busy core; the issue's 5x is not reached (open item).
-Plain IEEE operations, no FMA
-contraction: a run's bits do not depend on its place in the chunk or on the thread count.
-The reduction is exact for |angle| < 8e8 rad (the rate bound of
-the divergence check keeps angles far below that). The two kernels agree to rounding;
-``tests/test_kernel_numba.py`` holds their final states equal to 1e-9 over 10 s.
+into the pass over the runs, which LLVM vectorises (AVX2: 4 runs at a time). The reduction
+is exact for |angle| < 8e8 rad (the rate bound of the divergence check keeps angles far below
+that). The two kernels agree to rounding; ``tests/test_kernel_numba.py`` holds their final
+states equal to 1e-9 over 10 s. Speed: analysis/bench/bench_kernel.py (and the README).
 
 Only imported when numba is installed (``simulate_batch(kernel=...)`` chooses); ``cache=True`` keeps the
 compiled code on disk next to this file (``__pycache__``), so only the first call after an
@@ -39,7 +45,8 @@ from numba import njit, prange
 
 from ..control.cascade import F_FLOOR
 
-__all__ = ["P_ROWS", "pack_params", "step", "step_per_run", "accel_cols", "sincos", "atan2", "asin"]
+__all__ = ["P_ROWS", "pack_params", "steps", "step", "step_per_run", "accel_cols", "slack_step", "sincos", "atan2",
+           "asin"]
 
 #: Rows of the per-run parameter table (``pack_params``).
 P_ROWS = ("kp", "kd", "kpl", "kdl", "kpq", "kdq", "inv_mql", "mql", "neg_mql_m", "neg_g", "jc", "jp", "j_ratio",
@@ -137,19 +144,29 @@ def atan2(y, x):
 
 @njit(**_INL)
 def asin(v):
-    """asin v for |v| <= 1 (Cephes asin.c: rational on |v| <= 0.625, else via sqrt(2 (1 - |v|)))."""
+    """asin v for |v| <= 1 (Cephes asin.c: rational on |v| <= 0.625, else via sqrt(2 (1 - |v|))).
+
+    Branch-free: the two rational functions share one Horner pass with selected coefficients
+    and one division (the leading terms start as exact 0 and 1, so each branch's value has
+    the bits of its own Horner scheme) instead of both being evaluated and one dropped.
+    """
     a = abs(v)
-    if a > 0.625:
-        zz = 1.0 - a
-        p = zz * ((((_R0 * zz + _R1) * zz + _R2) * zz + _R3) * zz + _R4) / \
-            ((((zz + _T0) * zz + _T1) * zz + _T2) * zz + _T3)
-        zz = math.sqrt(zz + zz)
-        z = ((_PIO4 - zz) - (zz * p - _MOREBITS)) + _PIO4
-    else:
-        zz = a * a
-        z = zz * (((((_A0 * zz + _A1) * zz + _A2) * zz + _A3) * zz + _A4) * zz + _A5) / \
-            (((((zz + _B0) * zz + _B1) * zz + _B2) * zz + _B3) * zz + _B4)
-        z = a * z + a
+    big = a > 0.625
+    u = 1.0 - a if big else a * a
+    n = 0.0 if big else _A0
+    n = n * u + (_R0 if big else _A1)
+    n = n * u + (_R1 if big else _A2)
+    n = n * u + (_R2 if big else _A3)
+    n = n * u + (_R3 if big else _A4)
+    n = n * u + (_R4 if big else _A5)
+    d = 1.0 if big else u + _B0
+    d = d * u + (_T0 if big else _B1)
+    d = d * u + (_T1 if big else _B2)
+    d = d * u + (_T2 if big else _B3)
+    d = d * u + (_T3 if big else _B4)
+    p = u * n / d
+    s = math.sqrt(u + u)
+    z = (((_PIO4 - s) - (s * p - _MOREBITS)) + _PIO4) if big else a * p + a
     return -z if v < 0.0 else z
 
 
@@ -449,3 +466,88 @@ def steps(Wa, Wb, W0, C, j0, nsteps, P, h, lim, ST):
                 Wa[:, lo:hi] = W0[:, lo:hi]
                 _run_steps(lo, hi, Wa, Wb, C, j0, g, P, h, lim, ST)
     return g
+
+
+@njit(**_INL)
+def _u_p(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, prm, lim):
+    """The cascade's input (f, M) at the taut-chart state (the operations of :func:`_accel_p`
+    up to the moment, with M = J_c phiddot_Q^cmd clipped by the limits)."""
+    kp, kd, kpl, kdl, kpq, kdq, inv_mql, mql, neg_mql_m, neg_g, jc, jp, jr, fmax, mmax = prm
+    sL, cL = sincos(q2)
+    sQ, cQ = sincos(q3)
+    S0 = cS0 - (q0 * kp + v0 * kd)
+    S1 = cS1 - (q1 * kp + v1 * kd)
+    A0 = S0 + cA0
+    A1 = S1 + cA1
+    F = S1 * cQ - S0 * sQ
+    if lim:
+        F = 0.0 if F < 0.0 else F
+        F = fmax if F > fmax else F
+    el = atan2(sL * A1 + cL * A0, cL * A1 - sL * A0)
+    Ff = F_FLOOR if F < F_FLOOR else F
+    vv = cv / Ff - el * kpl
+    vv = vv - v2 * kdl
+    vv = vv + cvd
+    vc = -1.0 if vv < -1.0 else vv
+    vc = 1.0 if vc > 1.0 else vc
+    eq = (q3 - q2) - asin(vc)
+    M = (cM - (eq * kpq + v3 * kdq)) * jc
+    if lim:
+        M = -mmax if M < -mmax else M
+        M = mmax if M > mmax else M
+    return F, M, sQ, cQ
+
+
+@njit(**_INL)
+def _slack_f(s, c, prm, lim, mq, l, g, J):
+    """d/dt of the slack state s (10-tuple, the order of ``planar.N_XS``) under the cascade
+    evaluated on its taut chart (``planar.slack_to_taut``, then ``planar.rhs_slack``)."""
+    r0 = s[0] - s[2]
+    r1 = s[1] - s[3]
+    w0 = s[5] - s[7]
+    w1 = s[6] - s[8]
+    rn = math.sqrt(r0 * r0 + r1 * r1)
+    phl = atan2(r0, -r1)
+    dphl = (r0 * w1 - r1 * w0) / (rn * l)
+    F, M, sQ, cQ = _u_p(s[0], s[1], phl, s[4], s[5], s[6], dphl, s[9], c[0], c[1], c[2], c[3], c[4], c[5], c[6],
+                        prm, lim)
+    return (s[5], s[6], s[7], s[8], s[9], 0.0, -g, -F * sQ / mq, F * cQ / mq - g, M / J)
+
+
+@njit(**_NB)
+def slack_step(XS, hv, C3, cols, P, SP, lim, OUT, G):
+    """One classical RK4 step (the arrangement of ``_Chunk._step_mode``) of slack runs.
+
+    XS (m, 10) slack states of the chunk columns ``cols`` (m,), hv (m,) step lengths, C3
+    (3, 7, m) the stage constants at t, t + h/2 and t + h; P the (15, n) parameter table, SP
+    (4, n) the plant's m_Q, l, g, J_Q. Writes the new states into OUT (m, 10) and the cable
+    gaps |x_L - x_Q| - l at the start and the end into G (m, 2).
+    """
+    for k in range(XS.shape[0]):
+        i = np.int64(cols[k])
+        prm = (P[0, i], P[1, i], P[2, i], P[3, i], P[4, i], P[5, i], P[6, i], P[7, i], P[8, i], P[9, i],
+               P[10, i], P[11, i], P[12, i], P[13, i], P[14, i])
+        mq, l, g, J = SP[0, i], SP[1, i], SP[2, i], SP[3, i]
+        h = hv[k]
+        hh = 0.5 * h
+        c1 = (C3[0, 0, k], C3[0, 1, k], C3[0, 2, k], C3[0, 3, k], C3[0, 4, k], C3[0, 5, k], C3[0, 6, k])
+        c2 = (C3[1, 0, k], C3[1, 1, k], C3[1, 2, k], C3[1, 3, k], C3[1, 4, k], C3[1, 5, k], C3[1, 6, k])
+        c3 = (C3[2, 0, k], C3[2, 1, k], C3[2, 2, k], C3[2, 3, k], C3[2, 4, k], C3[2, 5, k], C3[2, 6, k])
+        y = (XS[k, 0], XS[k, 1], XS[k, 2], XS[k, 3], XS[k, 4], XS[k, 5], XS[k, 6], XS[k, 7], XS[k, 8], XS[k, 9])
+        k1 = _slack_f(y, c1, prm, lim, mq, l, g, J)
+        y2 = (y[0] + hh * k1[0], y[1] + hh * k1[1], y[2] + hh * k1[2], y[3] + hh * k1[3], y[4] + hh * k1[4],
+              y[5] + hh * k1[5], y[6] + hh * k1[6], y[7] + hh * k1[7], y[8] + hh * k1[8], y[9] + hh * k1[9])
+        k2 = _slack_f(y2, c2, prm, lim, mq, l, g, J)
+        y3 = (y[0] + hh * k2[0], y[1] + hh * k2[1], y[2] + hh * k2[2], y[3] + hh * k2[3], y[4] + hh * k2[4],
+              y[5] + hh * k2[5], y[6] + hh * k2[6], y[7] + hh * k2[7], y[8] + hh * k2[8], y[9] + hh * k2[9])
+        k3 = _slack_f(y3, c2, prm, lim, mq, l, g, J)
+        y4 = (y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2], y[3] + h * k3[3], y[4] + h * k3[4],
+              y[5] + h * k3[5], y[6] + h * k3[6], y[7] + h * k3[7], y[8] + h * k3[8], y[9] + h * k3[9])
+        k4 = _slack_f(y4, c3, prm, lim, mq, l, g, J)
+        h6 = h / 6.0
+        for j in range(10):
+            OUT[k, j] = y[j] + h6 * (((k1[j] + 2.0 * k2[j]) + 2.0 * k3[j]) + k4[j])
+        r0, r1 = y[0] - y[2], y[1] - y[3]
+        G[k, 0] = math.sqrt(r0 * r0 + r1 * r1) - l
+        r0, r1 = OUT[k, 0] - OUT[k, 2], OUT[k, 1] - OUT[k, 3]
+        G[k, 1] = math.sqrt(r0 * r0 + r1 * r1) - l
