@@ -151,3 +151,26 @@ def test_kernel_choice(vehicle, monkeypatch):
     monkeypatch.delenv(KERNEL_ENV)
     with pytest.raises(ConfigError, match="kernel"):
         simulate_batch(vehicle, GAINS, R.hover(), x0, 0.1, split="paper", kernel="jax")
+
+
+def test_event_stops_do_not_change_the_other_runs_bits(vehicle):
+    # the multi-step kernel stops every run at the first step where some run's tension
+    # reaches 0, and the slack runs are stepped by the compiled slack step: a run's bits must
+    # not depend on which other runs share its batch
+    ref = R.sinusoid((0.2, 0.1), 0.3)
+    rng = np.random.default_rng(5)
+    calm = np.repeat(ref.feedforward([0.0], vehicle).state, 40, axis=0)
+    calm[:, [P.XL, P.ZL, P.PHI_L]] += rng.uniform(-0.2, 0.2, (40, 3))
+    x0 = np.concatenate([_event_starts() + ref.feedforward([0.0], vehicle).state, calm])
+    kw = dict(split="paper", kernel="numba", record_dt=0.05, limits=C.ActuatorLimits(thrust_max=12.0))
+    both = simulate_batch(vehicle, GAINS, ref, x0, 4.0, 2e-3, **kw)
+    events = simulate_batch(vehicle, GAINS, ref, x0[:3], 4.0, 2e-3, **kw)
+    quiet = simulate_batch(vehicle, GAINS, ref, x0[3:], 4.0, 2e-3, **kw)
+    assert both.slack[0] and not quiet.slack.any()
+    np.testing.assert_array_equal(both.x[:3], events.x)
+    np.testing.assert_array_equal(both.x[3:], quiet.x)
+    np.testing.assert_array_equal(both.xs_final[:3], events.xs_final)
+    np.testing.assert_array_equal(both.first_slack_time[:3], events.first_slack_time)
+    np.testing.assert_array_equal(both.min_tension[3:], quiet.min_tension)
+    np.testing.assert_array_equal(both.asin_saturated_steps, np.concatenate([events.asin_saturated_steps,
+                                                                             quiet.asin_saturated_steps]))

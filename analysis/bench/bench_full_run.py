@@ -1,0 +1,127 @@
+"""Benchmark: the full ``slung-verify`` run of an example, numpy kernel against the fast path.
+
+Runs the CLI (``--timings --no-progress``) in fresh subprocesses, round robin so that load on
+a shared machine falls on every variant alike, and prints the medians of the CPU time (user +
+system, the steadier figure on a shared machine) and wall time of the whole process and the
+wall time of each stage (reference, linear, conditions, roa, monte_carlo), then their ratios:
+
+* ``numpy``: this tree with ``SLUNG_CTRL_KERNEL=numpy`` (the reference kernel; the rest of
+  the code as the fast path);
+* ``fast``: this tree with the defaults (the compiled kernel where it applies, numba threads);
+* ``main`` (with ``--main DIR``): the code in DIR (e.g. a checkout of main) with its defaults,
+  for "x times faster than today" in the same session.
+
+Bar (issue 13): the full run of examples/hummingbird-certified.yaml >= 3x faster than today's
+main in the same run; goal < 5 s on 2 cores with 10,000 Monte-Carlo samples (``--samples
+10000`` runs a copy of the file with that many).
+
+    python analysis/bench/bench_full_run.py [FILE] [--repeats 3] [--main /work/main] [--samples N]
+        [--variants numpy,fast,main]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+_RUN = "import sys; from slung_ctrl.cli import main; sys.exit(main(sys.argv[1:]))"
+_LINE = re.compile(r"^\s+([a-z_ ()]+?)\s+([0-9.eE+-]+)\s*$")
+
+
+def run_once(tree: Path, cfg: Path, env_extra: dict) -> dict:
+    """Wall time of one CLI process and its ``--timings`` lines (s)."""
+    env = dict(os.environ, PYTHONPATH=str(tree), **env_extra)
+    t = time.perf_counter()
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    out = subprocess.run([sys.executable, "-c", _RUN, str(cfg), "--timings", "--no-progress"], cwd=tree,
+                         env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (ru1.ru_utime + ru1.ru_stime) - (ru.ru_utime + ru.ru_stime)
+    if out.returncode not in (0, 1, 3):
+        raise RuntimeError(f"{tree}: exit {out.returncode}\n{out.stderr[-2000:]}")
+    times = {"process (wall)": wall, "process (cpu)": cpu}
+    on = False
+    for line in out.stdout.splitlines():
+        if line.startswith("timings [s]:"):
+            on = True
+            continue
+        m = _LINE.match(line) if on else None
+        if m:
+            times[m.group(1)] = float(m.group(2))
+        elif on:
+            on = False
+    verdict = next((ln for ln in out.stdout.splitlines() if ln.startswith("verdict:")), "?")
+    return {"times": times, "verdict": verdict}
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("file", nargs="?", default=str(ROOT / "examples" / "hummingbird-certified.yaml"))
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--main", default=None, help="a tree with today's main, run with its defaults")
+    p.add_argument("--samples", type=int, default=None, help="Monte-Carlo samples (a copy of the file)")
+    p.add_argument("--variants", default=None, help="comma-separated subset of numpy,fast,main")
+    p.add_argument("--no-warm", action="store_true", help="skip the warm-up run of each variant")
+    args = p.parse_args(argv)
+    cfg = Path(args.file).resolve()
+    tmp = None
+    if args.samples is not None:
+        doc = yaml.safe_load(cfg.read_text())
+        doc.setdefault("simulation", {})["samples"] = int(args.samples)
+        tmp = tempfile.TemporaryDirectory()
+        cfg = Path(tmp.name) / cfg.name
+        cfg.write_text(yaml.safe_dump(doc, sort_keys=False))
+    variants = {"numpy": (ROOT, {"SLUNG_CTRL_KERNEL": "numpy"}), "fast": (ROOT, {})}
+    if args.main:
+        variants["main"] = (Path(args.main).resolve(), {})
+    if args.variants:
+        variants = {k: v for k, v in variants.items() if k in args.variants.split(",")}
+    print(f"{cfg.name}{'' if args.samples is None else f' with {args.samples} samples'}: {os.cpu_count()} CPUs, "
+          f"load average {os.getloadavg()[0]:.2f} at the start, medians of {args.repeats} (round robin)")
+    for name, (tree, env) in ({} if args.no_warm else variants).items():   # warm: numba's on-disk cache
+        run_once(tree, cfg, env)
+    res = {k: [] for k in variants}
+    loads = []
+    for _ in range(args.repeats):
+        for name, (tree, env) in variants.items():
+            res[name].append(run_once(tree, cfg, env))
+            loads.append(os.getloadavg()[0])
+    stages = []
+    for rs in res.values():
+        for r in rs:
+            stages += [s for s in r["times"] if s not in stages]
+    med = {k: {s: float(np.median([r["times"].get(s, np.nan) for r in rs])) for s in stages} for k, rs in res.items()}
+    w = max(len(s) for s in stages)
+    print(f"  {'[s]':<{w}} " + " ".join(f"{k:>9}" for k in variants))
+    for s in stages:
+        print(f"  {s:<{w}} " + " ".join(f"{med[k][s]:9.3f}" for k in variants))
+    for k, rs in res.items():
+        print(f"  {k}: {rs[-1]['verdict']}")
+    base = "main" if "main" in variants else "numpy"
+    if "fast" in variants and base in variants:
+        for s in ("process (cpu)", "process (wall)", "total (wall)", "monte_carlo"):
+            if s in stages:
+                print(f"  ratio {base} / fast, {s}: {med[base][s] / med['fast'][s]:5.2f}x"
+                      + (" (bar >= 3x vs main)" if base == "main" and s == "total (wall)" else ""))
+    if base == "main" and "numpy" in variants:
+        print(f"  ratio numpy / fast, total (wall): {med['numpy']['total (wall)'] / med['fast']['total (wall)']:5.2f}x")
+    print(f"  load average during the runs: median {np.median(loads):.2f}, max {max(loads):.2f}")
+    if tmp is not None:
+        tmp.cleanup()
+    return {"medians": med, "runs": res}
+
+
+if __name__ == "__main__":
+    main()
