@@ -28,6 +28,12 @@ RAY_MULTIPLES = (1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0
 AXIS_CAPS = np.array([5.0, 5.0, 1.5, 1.5, 5.0, 5.0, 20.0, 50.0])
 V_REL_TOL = 1e-6    # integration error allowance on the exponential envelope (relative)
 V_ABS_TOL = 1e-12   # and absolute, for runs that have converged to rounding level
+#: Significant digits of ``max_final_V`` in the report: at the end of the horizon the runs have
+#: converged to the integration noise floor (V ~ 1e-15, below V_ABS_TOL), where the numpy and
+#: the compiled kernel differ in the 10th digit (their sin/cos/atan2/asin differ by ulps); with
+#: 3 digits the report is the same bytes with either kernel (unless a value sits within ~1e-9
+#: relative of a rounding boundary).
+MAX_V_DIGITS = 3
 
 
 def sample_ellipsoid(P: np.ndarray, n: int, rng: np.random.Generator, *, boundary: bool = False) -> np.ndarray:
@@ -71,7 +77,7 @@ def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, se
         "failures": int(bad.size), "rate": float(cert.rate), "horizon": float(horizon), "dt": float(res.dt),
         "seed": int(seed), "kernel": res.kernel,
         "worst_log_ratio": float(worst.max()) if worst.size else float("nan"),
-        "max_final_V": float(V[:, -1].max()),
+        "max_final_V": float(f"{V[:, -1].max():.{MAX_V_DIGITS}g}"),
         "failed_initial_errors": [dict(zip(STATE_NAMES, map(float, E0[i]))) for i in bad[:5]],
         "failure_kinds": {"rate": int((~rate_ok).sum()), "slack": int((~taut).sum()),
                           "diverged": int(res.diverged.sum())},
