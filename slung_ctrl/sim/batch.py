@@ -979,7 +979,7 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
                    record_dt: float | None = None, t0: float = 0.0, restitution: float = 0.0,
                    converge_tol: float = DEFAULT_CONVERGE_TOL, settle_time: float | None = None,
                    divergence_bounds: dict | None = None, chunk_size: int = 4096,
-                   threads: int = 1, kernel: str = "auto", timing: ControllerTiming | None = None) -> BatchResult:
+                   threads: int | None = None, kernel: str = "auto", timing: ControllerTiming | None = None) -> BatchResult:
     """Simulate B closed-loop runs of the cascade on the planar hybrid model.
 
     Parameters
@@ -1020,14 +1020,14 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     chunk_size : int
         Runs per vectorised chunk of the numpy kernel (memory/cache trade-off); the compiled
         kernel uses chunks of at least :data:`COMPILED_CHUNK` runs.
-    threads : int
+    threads : int, optional
         numpy kernel: chunks simulated in parallel threads (numpy releases the GIL in its
-        kernels); compiled kernel: numba threads over the runs of a chunk (at most
-        NUMBA_NUM_THREADS; fewer for small batches), whose results do not depend on it. The
-        compiled kernel synchronises its threads at every step where the Python loop has work
-        (checks, records, events: every 20 steps or more often), and numba's idle threads
-        spin: on a machine whose cores are busy with other processes 2 threads are slower
-        than 1 (analysis/bench/bench_kernel.py), hence the default 1.
+        kernels; default 1); compiled kernel: numba threads over the runs of a chunk (default
+        and at most NUMBA_NUM_THREADS, fewer for small batches), whose results do not depend
+        on it. The compiled kernel synchronises its threads at every step where the Python loop
+        has work (checks, records, events: every 20 steps or more often); its idle threads
+        sleep (OMP_WAIT_POLICY=PASSIVE, :mod:`.kernel_numba`), so other processes on the cores
+        cost it little; set NUMBA_NUM_THREADS=1 in processes that run one per core.
     kernel : "auto", "numpy" or "numba"
         Taut RK4 step of the load-position mode: the reference numpy kernel
         (:mod:`.kernel`) or the compiled one (:mod:`.kernel_numba`, needs numba: the
@@ -1096,8 +1096,9 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
         bounds.update({k: _positive(f"divergence_bounds[{k!r}]", v) for k, v in divergence_bounds.items()})
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
         raise ConfigError(f"`chunk_size` must be an integer >= 1, got {chunk_size!r}.")
-    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
-        raise ConfigError(f"`threads` must be an integer >= 1, got {threads!r}.")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
+                                or threads < 1):
+        raise ConfigError(f"`threads` must be an integer >= 1 or None, got {threads!r}.")
     for name, size in (("vehicle", _vehicle_batch(plant, "vehicle")),
                        ("controller_vehicle", _vehicle_batch(ctrl, "controller_vehicle")),
                        ("gains", _gains_batch(gains))):
@@ -1190,6 +1191,9 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     }
     # balanced chunks of at most chunk_size runs, a multiple of `threads` of them
     n_chunks = -(-B // chunk_size)
+    if threads is None:
+        import numba
+        threads = numba.config.NUMBA_NUM_THREADS if compiled else 1
     nt = 1 if compiled else threads              # (the compiled kernel threads within a chunk)
     n_chunks = min(B, -(-n_chunks // nt) * nt)
     size = -(-B // n_chunks)

@@ -39,9 +39,17 @@ install compiles.
 from __future__ import annotations
 
 import math
+import os
 
-import numpy as np
-from numba import njit, prange
+# numba's OpenMP threads spin between parallel regions by default (GNU OpenMP's active wait):
+# with other processes on the cores an idle thread then burns a core and a region waits for a
+# descheduled thread (2 threads measured 1.6x slower than 1, at twice the CPU); passive waits
+# sleep (2 threads 1.36x faster than 1 at a load average of 6.5 on 2 cores, the same CPU).
+# Must be set before the OpenMP runtime starts (numba's first parallel call); a user's value wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
+from numba import njit, prange  # noqa: E402
 
 from ..control.cascade import F_FLOOR
 
