@@ -258,8 +258,11 @@ def local_cluster(workers: int) -> Iterator[Any]:
 
     with dask.config.set({"distributed.worker.daemon": False, "distributed.admin.system-monitor.gil.enabled": False,
                           "logging.distributed": "error"}):
+        # one worker process per core: the compiled kernel and BLAS stay single-threaded inside
+        # each (numba's default would start a thread per core in every worker)
         cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=50)
+                               dashboard_address=None, silence_logs=50,
+                               env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
         try:
             client = Client(cluster)
             try:

@@ -63,6 +63,7 @@ import numpy as np
 from ..control import cascade as _cascade
 from ..errors import ConfigError
 from ..models import planar as _model
+from .. import references as _references
 from ..params import ControllerTiming, Gains, Vehicle
 from . import kernel as _kernel
 
@@ -485,8 +486,13 @@ class _Chunk:
             self.kernel = _kernel.FusedLoadPosition(n, self.plant, self.ctrl, self.gains, S.limits)
             if S.compiled:
                 self.P = S.nb.pack_params(self.kernel, n)
+                pl = self.plant
+                self.SP = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in
+                                    (pl.quad_mass, pl.cable_length, pl.gravity, pl.planar_inertia)])
         else:
             self.kernel = _kernel.Generic(n, self.plant, self.ctrl, self.gains, S.limits, S.split)
+        # shared stage constants: the compiled multi-step kernel, and the compiled slack step
+        self.multi = S.compiled and S.fused and not self.per_run_consts
         self._block = (None, None, None)
 
     # ---------------------------------------------------------------- feedforward access
@@ -552,6 +558,8 @@ class _Chunk:
             return ff.take(jj - start).take(cols)
         if self.per_run_ff:
             return _cascade.nominal(S.reference, t, _take_vehicle(self.ctrl, cols), elementwise=True)
+        if isinstance(S.reference, _references.Hover):   # the nominal does not depend on t:
+            return S.ff_list(0)                          # the same record (bit for bit)
         return _cascade.nominal(S.reference, t, self.ctrl)
 
     # -------------------------------------------------------------------- event path
@@ -590,8 +598,11 @@ class _Chunk:
         u, _ = self._u(_model.slack_to_taut(xs, sub[0]), ff, sub)
         return _model.rhs_slack(xs, u, sub[0])
 
-    def _step_mode(self, slack: bool, x, h, ff3, sub):
-        """One RK4 step of per-run length h (m,) with the stage feedforward ff3."""
+    def _step_mode(self, slack: bool, x, h, ff3, sub, cols=None):
+        """One RK4 step of per-run length h (m,) with the stage feedforward ff3 (chunk
+        columns ``cols``: slack runs take the compiled step when the kernel is compiled)."""
+        if slack and cols is not None and self.multi:
+            return self._slack_compiled(x, h, ff3, cols)
         f = self._f_slack if slack else self._f_taut
         hh = h[:, None]
         k1 = f(x, ff3[0], sub)
@@ -599,6 +610,20 @@ class _Chunk:
         k3 = f(x + 0.5 * hh * k2, ff3[1], sub)
         k4 = f(x + hh * k3, ff3[2], sub)
         return x + (hh / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+    def _slack_compiled(self, x, h, ff3, cols):
+        """:meth:`_step_mode` of slack runs by :func:`kernel_numba.slack_step` (the same
+        operations as the readable functions, to rounding)."""
+        S, m = self.S, x.shape[0]
+        C3 = np.empty((3, len(_CT_KEYS), m))
+        for j, ff in enumerate(ff3):
+            cd = _kernel.stage_constants(ff, self.gains, self.ctrl, S.split)
+            for r, key in enumerate(_CT_KEYS):
+                C3[j, r] = cd[key]
+        out, G = np.empty((m, _model.N_XS)), np.empty((m, 2))
+        S.nb.slack_step(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(np.broadcast_to(h, (m,)), dtype=float),
+                        C3, np.ascontiguousarray(cols, dtype=np.int64), self.P, self.SP, S.limits is not None, out, G)
+        return out
 
     def _guard(self, slack: bool, x, ff, sub):
         """phi >= 0 once the guard has crossed: -T (taut) or the cable gap (slack)."""
@@ -627,7 +652,7 @@ class _Chunk:
             s = np.where((s > lo[a]) & (s < hi[a]), s, 0.5 * (lo[a] + hi[a]))
             sub = self._sub(cols[a])
             ff3 = self.ff3(t[a], s, cols[a])
-            fs = self._guard(slack, self._step_mode(slack, x[a], s, ff3, sub), ff3[2], sub)
+            fs = self._guard(slack, self._step_mode(slack, x[a], s, ff3, sub, cols[a]), ff3[2], sub)
             up = fs >= 0.0
             ia, ib = a[up], a[~up]
             hi[ia], fhi[ia] = s[up], fs[up]
@@ -662,7 +687,7 @@ class _Chunk:
                 y = xs[r] if mode_slack else x[r]
                 h = t_b - t_a[r]
                 ff3 = self.ff3(t_a[r], h, c)
-                y1 = self._step_mode(mode_slack, y, h, ff3, sub)
+                y1 = self._step_mode(mode_slack, y, h, ff3, sub, c)
                 g0 = self._guard(mode_slack, y, ff3[0], sub)
                 g1 = self._guard(mode_slack, y1, ff3[2], sub)
                 crossed = (g0 < 0.0) & (g1 >= 0.0)
@@ -681,7 +706,7 @@ class _Chunk:
                 yc, hc = y[crossed], h[crossed]
                 s = self._locate(mode_slack, yc, t_a[rc], hc, g0[crossed], g1[crossed], cc)
                 ff3 = self.ff3(t_a[rc], s, cc)
-                y_ev = self._step_mode(mode_slack, yc, s, ff3, subc)
+                y_ev = self._step_mode(mode_slack, yc, s, ff3, subc, cc)
                 t_ev = t_a[rc] + s
                 t_a[rc] = t_ev
                 glob = cc + self.lo
@@ -720,6 +745,10 @@ class _Chunk:
         if S.compiled:      # (15, n) buffers of the compiled kernel: state, a1, tp, flags
             Wa, Wb, Kw = np.zeros((15, n)), np.zeros((15, n)), np.zeros((3, 4, n))
             nb_step = S.nb.step_per_run if self.per_run_consts else S.nb.step
+            # shared stage constants: the multi-step kernel (the time loop compiled, up to the
+            # next step where this loop has work: a check, a record, the end or an event)
+            multi = not self.per_run_consts
+            W0, ST = np.empty((15, n)), np.empty((4, n))
             Wa[:8] = S.x0[lo:hi].T
             Xa, Xb = Wa[:8], Wb[:8]
             W_of = {id(Xa): Wa, id(Xb): Wb}
@@ -753,7 +782,9 @@ class _Chunk:
             ff0 = self.ff_at(0)
             kern.u[:, 0] = np.broadcast_to(np.asarray(ff0.thrust, float), (n,))
             kern.u[:, 1] = np.broadcast_to(np.asarray(ff0.moment, float), (n,))
-        for k in range(N + 1):
+        k = -1
+        while k < N:
+            k += 1
             tk = S.t0 + k * h
             Q, V = halves[id(X)]
             if not S.compiled:
@@ -835,7 +866,28 @@ class _Chunk:
             # ---- RK4 (Nystrom arrangement) over the chunk, in place:
             # A = a1 (+ a2 + a3), Bf = a2 (+ a3), C = a3 then a4; no other temporaries.
             jm, je = 2 * k + 1, 2 * k + 2
-            if S.compiled:
+            if S.compiled and multi:
+                # steps k -> k + g, ping-pong between W and Xprev's buffer (see nb.steps);
+                # more than one only while no run is slack, up to the next check or record
+                k1 = N
+                if not slack.any():
+                    k1 = min(N, (k // S.check_every + 1) * S.check_every)
+                    if rec_pos < rec_steps.size:
+                        k1 = min(k1, int(rec_steps[rec_pos]))
+                else:
+                    k1 = k + 1
+                g = int(nb.steps(W, W_of[id(Xprev)], W0, S.ctable, 2 * k, k1 - k, self.P, h, lim, ST))
+                if g > 1:       # the statistics of the step starts k+1 .. k+g-1
+                    np.add(n_asin, ST[0].astype(np.int64), out=n_asin)
+                    if S.limits is not None:
+                        np.add(n_act, ST[1].astype(np.int64), out=n_act)
+                    np.fmin(tp_min, ST[2], out=tp_min)
+                    np.fmax(swing, ST[3], out=swing)
+                k += g - 1
+                tk = S.t0 + k * h
+                if g % 2 == 0:                  # the new state is back in W (swapped back below)
+                    X, Xprev = Xprev, X
+            elif S.compiled:
                 tab, row = self.ctable(jm)
                 nb_step(W, W_of[id(Xprev)], Kw, tab, row, row + 1, self.P, h, lim)
             else:
@@ -1045,7 +1097,7 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
                    record_dt: float | None = None, t0: float = 0.0, restitution: float = 0.0,
                    converge_tol: float = DEFAULT_CONVERGE_TOL, settle_time: float | None = None,
                    divergence_bounds: dict | None = None, chunk_size: int = 4096,
-                   threads: int = 1, kernel: str = "auto", timing: ControllerTiming | None = None) -> BatchResult:
+                   threads: int | None = None, kernel: str = "auto", timing: ControllerTiming | None = None) -> BatchResult:
     """Simulate B closed-loop runs of the cascade on the planar hybrid model.
 
     Parameters
@@ -1086,12 +1138,14 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     chunk_size : int
         Runs per vectorised chunk of the numpy kernel (memory/cache trade-off); the compiled
         kernel uses chunks of at least :data:`COMPILED_CHUNK` runs.
-    threads : int
+    threads : int, optional
         numpy kernel: chunks simulated in parallel threads (numpy releases the GIL in its
-        kernels); compiled kernel: numba threads over the runs of a chunk (at most
-        NUMBA_NUM_THREADS), whose results do not depend on it. The compiled kernel
-        synchronises its threads once per step: on a machine whose cores are busy with other
-        processes 2 threads can be slower than 1 (analysis/bench/bench_kernel.py).
+        kernels; default 1); compiled kernel: numba threads over the runs of a chunk (default
+        and at most NUMBA_NUM_THREADS, fewer for small batches), whose results do not depend
+        on it. The compiled kernel synchronises its threads at every step where the Python loop
+        has work (checks, records, events: every 20 steps or more often); its idle threads
+        sleep (OMP_WAIT_POLICY=PASSIVE, :mod:`.kernel_numba`), so other processes on the cores
+        cost it little; set NUMBA_NUM_THREADS=1 in processes that run one per core.
     kernel : "auto", "numpy" or "numba"
         Taut RK4 step of the load-position mode: the reference numpy kernel
         (:mod:`.kernel`) or the compiled one (:mod:`.kernel_numba`, needs numba: the
@@ -1160,8 +1214,9 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
         bounds.update({k: _positive(f"divergence_bounds[{k!r}]", v) for k, v in divergence_bounds.items()})
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
         raise ConfigError(f"`chunk_size` must be an integer >= 1, got {chunk_size!r}.")
-    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
-        raise ConfigError(f"`threads` must be an integer >= 1, got {threads!r}.")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
+                                or threads < 1):
+        raise ConfigError(f"`threads` must be an integer >= 1 or None, got {threads!r}.")
     for name, size in (("vehicle", _vehicle_batch(plant, "vehicle")),
                        ("controller_vehicle", _vehicle_batch(ctrl, "controller_vehicle")),
                        ("gains", _gains_batch(gains))):
@@ -1254,6 +1309,9 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     }
     # balanced chunks of at most chunk_size runs, a multiple of `threads` of them
     n_chunks = -(-B // chunk_size)
+    if threads is None:
+        import numba
+        threads = numba.config.NUMBA_NUM_THREADS if compiled else 1
     nt = 1 if compiled else threads              # (the compiled kernel threads within a chunk)
     n_chunks = min(B, -(-n_chunks // nt) * nt)
     size = -(-B // n_chunks)
