@@ -325,6 +325,29 @@ class SourceDoc:
     (memoised per node, so an alias bomb costs as much as its text) against ``MAX_NODES``,
     recursive aliases, duplicate keys at every level (both lines named), integers of more than
     ``MAX_INT_DIGITS`` digits. Only then are Python objects constructed.
+
+    Parameters
+    ----------
+    text : str
+        The YAML text of one document.
+    source : str
+        Name of the file (or other origin) the text came from; every error message starts with it.
+
+    Attributes
+    ----------
+    source : str
+        As given.
+    data : object
+        The constructed document (``None`` for an empty one).
+    lines : dict of str to int
+        1-based line of every mapping key, by dotted key path (``"gains.k_x"``; the first
+        occurrence wins).
+
+    Raises
+    ------
+    ConfigError
+        The text is not valid YAML, or is refused (too large, recursive aliases, duplicate keys,
+        oversized integers, nested too deeply); the message names ``source`` and the line.
     """
 
     def __init__(self, text: str, source: str):
@@ -447,6 +470,21 @@ class SourceDoc:
                 self._walk(v, p)
 
     def error(self, path: str, message: str) -> ConfigError:
+        """A :class:`ConfigError` whose message starts with ``source:line`` of ``path``.
+
+        Parameters
+        ----------
+        path : str
+            Dotted key path the message is about; when it has no recorded line, its closest
+            recorded parent's line is used (or no line at all).
+        message : str
+            The sentence to append after ``source:line: ``.
+
+        Returns
+        -------
+        ConfigError
+            The error, to be raised by the caller.
+        """
         line = self.lines.get(path)
         while line is None and "." in path:
             path = path.rsplit(".", 1)[0]
@@ -456,7 +494,19 @@ class SourceDoc:
 
 
 def format_value(v: object) -> str:
-    """A value for an error message: strings quoted, long ones cut (one short line)."""
+    """A value for an error message: strings quoted, long ones cut (one short line).
+
+    Parameters
+    ----------
+    v : object
+        The value as parsed from YAML.
+
+    Returns
+    -------
+    str
+        ``repr`` of a string, ``str`` of anything else, cut to at most ``_SHOW`` characters
+        (ending in ``...``); a long list or mapping as ``"a list of N items"``.
+    """
     if isinstance(v, (list, tuple, dict)) and len(repr(v)) > _SHOW:
         return f"a {'mapping' if isinstance(v, dict) else 'list'} of {len(v)} items"
     s = repr(v) if isinstance(v, str) else str(v)
@@ -469,7 +519,30 @@ def _short(key: str) -> str:
 
 
 def parse_mapping(doc: SourceDoc, value: object, path: str, allowed: dict[str, bool]) -> dict:
-    """Check a mapping: only ``allowed`` keys (name -> required)."""
+    """Check a mapping: only ``allowed`` keys (name -> required).
+
+    Parameters
+    ----------
+    doc : SourceDoc
+        The parsed document, for the lines in error messages.
+    value : object
+        The parsed value at ``path``; ``None`` (an empty section) counts as ``{}``.
+    path : str
+        Dotted key path of ``value`` (``""`` for the top level).
+    allowed : dict of str to bool
+        Every key the mapping may hold, mapped to whether it is required.
+
+    Returns
+    -------
+    dict
+        ``value`` itself (``{}`` for ``None``).
+
+    Raises
+    ------
+    ConfigError
+        ``value`` is not a mapping, has a non-string or unknown key (with a "did you mean"
+        hint), or lacks a required key; the message names the file, line and key path.
+    """
     if value is None:
         value = {}
     if not isinstance(value, dict):
@@ -494,7 +567,32 @@ def parse_mapping(doc: SourceDoc, value: object, path: str, allowed: dict[str, b
 
 
 def parse_number(doc: SourceDoc, value: object, path: str, *, positive: bool = False, nonneg: bool = False) -> float:
-    """A finite number at ``path`` (> 0 with ``positive``, >= 0 with ``nonneg``); else an error naming the line."""
+    """A finite number at ``path`` (> 0 with ``positive``, >= 0 with ``nonneg``); else an error naming the line.
+
+    Parameters
+    ----------
+    doc : SourceDoc
+        The parsed document, for the lines in error messages.
+    value : object
+        The parsed value; an int or float (booleans are rejected).
+    path : str
+        Dotted key path of ``value``.
+    positive : bool, optional
+        Require ``value > 0``.
+    nonneg : bool, optional
+        Require ``value >= 0``.
+
+    Returns
+    -------
+    float
+        ``value`` as a float.
+
+    Raises
+    ------
+    ConfigError
+        ``value`` is not a finite number (including integers beyond float range) or breaks the
+        requested sign; the message names the file, line and key path.
+    """
     bad = isinstance(value, bool) or not isinstance(value, (int, float))
     if not bad:
         try:
@@ -513,7 +611,29 @@ def parse_number(doc: SourceDoc, value: object, path: str, *, positive: bool = F
 
 
 def parse_vector(doc: SourceDoc, value: object, path: str, n: int) -> tuple:
-    """A list of ``n`` finite numbers at ``path``, as a tuple of floats."""
+    """A list of ``n`` finite numbers at ``path``, as a tuple of floats.
+
+    Parameters
+    ----------
+    doc : SourceDoc
+        The parsed document, for the lines in error messages.
+    value : object
+        The parsed value; a list (or tuple) of numbers.
+    path : str
+        Dotted key path of ``value``.
+    n : int
+        Required length.
+
+    Returns
+    -------
+    tuple of float
+        The ``n`` entries, each checked by :func:`parse_number`.
+
+    Raises
+    ------
+    ConfigError
+        ``value`` is not a list of length ``n``, or an entry is not a finite number.
+    """
     if not isinstance(value, (list, tuple)) or len(value) != n:
         raise doc.error(path, f"{path} must be a list of {n} numbers, got {format_value(value)}.")
     return tuple(parse_number(doc, v, path) for v in value)
@@ -551,7 +671,29 @@ def _uncertain(doc: SourceDoc, value: object, path: str):
 
 
 def parse_int(doc: SourceDoc, value: object, path: str, minimum: int) -> int:
-    """An integer >= ``minimum`` at ``path`` (booleans rejected)."""
+    """An integer >= ``minimum`` at ``path`` (booleans rejected).
+
+    Parameters
+    ----------
+    doc : SourceDoc
+        The parsed document, for the lines in error messages.
+    value : object
+        The parsed value.
+    path : str
+        Dotted key path of ``value``.
+    minimum : int
+        Smallest allowed value.
+
+    Returns
+    -------
+    int
+        ``value`` unchanged.
+
+    Raises
+    ------
+    ConfigError
+        ``value`` is not an int (a bool is refused) or is below ``minimum``.
+    """
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise doc.error(path, f"{path} must be an integer >= {minimum}, got {format_value(value)}.")
     return value
