@@ -103,7 +103,19 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
 
 
 def as_column(v: Any) -> Any:
-    """A scalar or (B,) vehicle/gain field, broadcastable against (..., 2)."""
+    """A scalar or (B,) vehicle/gain field, broadcastable against (..., 2).
+
+    Parameters
+    ----------
+    v : float or array_like
+        A vehicle or gain field: a scalar, or an array ``(B,)`` for a Monte Carlo batch.
+
+    Returns
+    -------
+    float or np.ndarray
+        A Python float for a scalar; otherwise the array with a trailing axis, ``(B, 1)``, so
+        that it multiplies a batch of vectors ``(B, 2)``.
+    """
     a = np.asarray(v, dtype=float)
     return float(a) if a.ndim == 0 else a[..., None]
 
