@@ -104,7 +104,26 @@ def _param(value: object, rank: int) -> np.ndarray | float:
 
 
 def batch_shape(flat_batch: tuple, vehicle: Vehicle) -> tuple:
-    """Batch shape of the result: the flat output's, broadcast with batched vehicle fields."""
+    """Batch shape of the result: the flat output's, broadcast with batched vehicle fields.
+
+    Parameters
+    ----------
+    flat_batch : tuple of int
+        Batch shape of the flat output (its shape without the derivative and space axes).
+    vehicle : Vehicle
+        Parameters; ``quad_mass``, ``load_mass``, ``cable_length``, ``gravity`` and
+        ``planar_inertia`` may be arrays ``(B,)``.
+
+    Returns
+    -------
+    tuple of int
+        The broadcast batch shape.
+
+    Raises
+    ------
+    ConfigError
+        The shapes do not broadcast.
+    """
     fields = ("quad_mass", "load_mass", "cable_length", "gravity")
     try:
         return np.broadcast_shapes(flat_batch, np.shape(vehicle.planar_inertia),
@@ -115,7 +134,25 @@ def batch_shape(flat_batch: tuple, vehicle: Vehicle) -> tuple:
 
 
 def check_times(t: object, batch: tuple) -> np.ndarray | None:
-    """``t`` as float times broadcastable to ``batch`` (only to name singular samples), or None."""
+    """``t`` as float times broadcastable to ``batch`` (only to name singular samples), or None.
+
+    Parameters
+    ----------
+    t : array_like or None
+        Sample times [s], used only in error messages.
+    batch : tuple of int
+        Batch shape of the result.
+
+    Returns
+    -------
+    np.ndarray or None
+        ``t`` broadcast to ``batch`` (a read-only view), or ``None`` when ``t`` is ``None``.
+
+    Raises
+    ------
+    ConfigError
+        ``t`` does not broadcast to ``batch``.
+    """
     if t is None:
         return None
     try:
@@ -125,7 +162,23 @@ def check_times(t: object, batch: tuple) -> np.ndarray | None:
 
 
 def check_min_tension(min_tension: object) -> float:
-    """``min_tension`` [N] as a finite float >= 0; ConfigError otherwise."""
+    """``min_tension`` [N] as a finite float >= 0; ConfigError otherwise.
+
+    Parameters
+    ----------
+    min_tension : object
+        Smallest cable tension T [N] accepted as taut.
+
+    Returns
+    -------
+    float
+        ``min_tension`` as a float.
+
+    Raises
+    ------
+    ConfigError
+        ``min_tension`` is not a number, is negative, NaN or infinite.
+    """
     try:
         mt = float(min_tension)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -136,7 +189,24 @@ def check_min_tension(min_tension: object) -> float:
 
 
 def raise_where(bad: np.ndarray, what: str, t: np.ndarray | None) -> None:
-    """Raise FlatnessError if any sample of the boolean batch mask ``bad`` is set."""
+    """Raise FlatnessError if any sample of the boolean batch mask ``bad`` is set.
+
+    Parameters
+    ----------
+    bad : np.ndarray of bool
+        Batch mask of singular samples.
+    what : str
+        What is singular, the start of the message.
+    t : np.ndarray or None
+        Sample times [s] broadcastable with ``bad``; when given, the message lists the times of
+        the first offending samples too.
+
+    Raises
+    ------
+    FlatnessError
+        Some entry of ``bad`` is true; the message names how many samples and the first batch
+        indices (and times).
+    """
     bad = np.asarray(bad) if t is None else np.broadcast_to(bad, np.broadcast_shapes(np.shape(bad), t.shape))
     if not np.any(bad):
         return
@@ -152,7 +222,33 @@ def raise_where(bad: np.ndarray, what: str, t: np.ndarray | None) -> None:
 
 
 def tension_and_direction(a: np.ndarray, vehicle: Vehicle, min_tension: float, t) -> tuple:
-    """(24): T p = -m_L a with a = xddot_L + g e3 a vector jet; returns (T, p)."""
+    """(24): T p = -m_L a with a = xddot_L + g e3 a vector jet; returns (T, p).
+
+    Parameters
+    ----------
+    a : np.ndarray
+        Vector jet of a = xddot_L + g e3, shape ``(..., K+1, d)`` (d = 2 or 3) [m/s^2 and its
+        derivatives].
+    vehicle : Vehicle
+        Parameters; m_L = ``load_mass`` and g = ``gravity`` are used.
+    min_tension : float
+        Smallest tension [N] accepted; below it (or below ``SINGULAR_RTOL`` m_L g) is singular.
+    t : np.ndarray or None
+        Sample times [s] for the error message.
+
+    Returns
+    -------
+    tension : np.ndarray
+        Scalar jet of T = m_L |a| [N], shape ``(..., K+1)``.
+    p : np.ndarray
+        Vector jet of the cable unit vector p = -a / |a| from quadrotor to load,
+        shape ``(..., K+1, d)``.
+
+    Raises
+    ------
+    FlatnessError
+        T is at or below the threshold at some sample (load near free fall).
+    """
     ml, g = vehicle.load_mass, vehicle.gravity
     threshold = np.maximum(SINGULAR_RTOL * np.asarray(ml) * g, min_tension)
     # Check the value before the jet recursions divide by |a|.
@@ -166,7 +262,35 @@ def tension_and_direction(a: np.ndarray, vehicle: Vehicle, min_tension: float, t
 
 
 def thrust_vector(x_l: np.ndarray, p: np.ndarray, a: np.ndarray, vehicle: Vehicle, t) -> tuple:
-    """(1), (22)+(24): x_Q jet and F = f R e3 = m_Q (xddot_Q + g e3) + m_L a; returns (x_Q, F, f)."""
+    """(1), (22)+(24): x_Q jet and F = f R e3 = m_Q (xddot_Q + g e3) + m_L a; returns (x_Q, F, f).
+
+    Parameters
+    ----------
+    x_l : np.ndarray
+        Vector jet of the load position x_L [m], shape ``(..., K_L+1, d)``.
+    p : np.ndarray
+        Vector jet of the cable unit vector p (quadrotor to load), shape ``(..., K+1, d)``.
+    a : np.ndarray
+        Vector jet of a = xddot_L + g e3, shape ``(..., K+1, d)``.
+    vehicle : Vehicle
+        Parameters; m_Q, m_L, l and g are used.
+    t : np.ndarray or None
+        Sample times [s] for the error message.
+
+    Returns
+    -------
+    x_q : np.ndarray
+        Vector jet of x_Q = x_L - l p [m], shape ``(..., K+1, d)`` with K = order of ``p``.
+    force : np.ndarray
+        Vector jet of the thrust vector F = f R e3 [N], shape ``(..., K-1, d)``.
+    f : np.ndarray
+        Scalar jet of the thrust magnitude f = |F| [N], shape ``(..., K-1)``.
+
+    Raises
+    ------
+    FlatnessError
+        |F| is at or below ``SINGULAR_RTOL`` (m_Q + m_L) g at some sample (attitude undefined).
+    """
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     K = jets.order(p, 1)
     x_q = x_l[..., :K + 1, :] - _param(l, 1) * p
@@ -183,7 +307,21 @@ def thrust_vector(x_l: np.ndarray, p: np.ndarray, a: np.ndarray, vehicle: Vehicl
 
 
 def accel_plus_gravity(x_l: np.ndarray, g: float) -> np.ndarray:
-    """a = xddot_L + g e3 as a vector jet of order K - 2."""
+    """a = xddot_L + g e3 as a vector jet of order K - 2.
+
+    Parameters
+    ----------
+    x_l : np.ndarray
+        Vector jet of the load position x_L [m], shape ``(..., K+1, d)``, K >= 2; the last
+        space axis is vertical (e3).
+    g : float
+        Gravity [m/s^2].
+
+    Returns
+    -------
+    np.ndarray
+        Vector jet of a [m/s^2 and its derivatives], shape ``(..., K-1, d)``.
+    """
     a = jets.diff(x_l, 2, rank=1).copy()
     a[..., 0, -1] += g
     return a
