@@ -94,7 +94,27 @@ def _check_last(name: str, a: object, n: int) -> np.ndarray:
 
 
 def vehicle_arrays(vehicle: object) -> tuple:
-    """(m_Q, m_L, L, g, J) as arrays; J has shape (..., 3, 3)."""
+    """(m_Q, m_L, L, g, J) as arrays; J has shape (..., 3, 3).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Parameters; any field may be batched ``(B,)``, and a batched scalar inertia ``(B,)``
+        becomes an isotropic ``(B, 3, 3)``.
+
+    Returns
+    -------
+    m_q, m_l, length, g : np.ndarray
+        Quadrotor mass m_Q [kg], load mass m_L [kg], cable length L [m], gravity g [m/s^2],
+        each of shape ``()`` or ``(B,)``.
+    J : np.ndarray
+        Quadrotor inertia [kg m^2], shape ``(3, 3)`` or ``(B, 3, 3)``.
+
+    Raises
+    ------
+    ConfigError
+        ``vehicle`` is not a :class:`~slung_ctrl.params.Vehicle`.
+    """
     if not isinstance(vehicle, Vehicle):
         raise ConfigError(f"`vehicle` must be a slung_ctrl.Vehicle, got {type(vehicle).__name__}.")
     J = vehicle.quad_inertia
@@ -189,19 +209,54 @@ def _rot(x: np.ndarray, sl: slice) -> np.ndarray:
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis (np.cross has ~40 us of overhead per call)."""
+    """a x b over the last axis (np.cross has ~40 us of overhead per call).
+
+    Parameters
+    ----------
+    a, b : np.ndarray
+        Vectors, shape ``(..., 3)``; the batch axes broadcast.
+
+    Returns
+    -------
+    np.ndarray
+        a x b, shape ``(..., 3)``.
+    """
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a . b over the last axis."""
+    """a . b over the last axis.
+
+    Parameters
+    ----------
+    a, b : np.ndarray
+        Vectors, shape ``(..., n)``; the batch axes broadcast.
+
+    Returns
+    -------
+    np.ndarray
+        a . b, shape ``(...)``.
+    """
     return np.sum(a * b, axis=-1)
 
 
 def matvec(A: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """A v over the last axes: (..., n, m) times (..., m)."""
+    """A v over the last axes: (..., n, m) times (..., m).
+
+    Parameters
+    ----------
+    A : np.ndarray
+        Matrices, shape ``(..., n, m)``.
+    v : np.ndarray
+        Vectors, shape ``(..., m)``; the batch axes broadcast with ``A``'s.
+
+    Returns
+    -------
+    np.ndarray
+        A v, shape ``(..., n)``.
+    """
     return (A @ v[..., None])[..., 0]
 
 
