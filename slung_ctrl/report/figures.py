@@ -467,7 +467,27 @@ def new_figure(height: float, nrows: int, ncols: int, title: str, *, left: float
 
     Fixed margins instead of a layout engine: the layout costs nothing at draw time and
     :func:`relayout` can reserve a caption strip for the PDF page without moving anything
-    else. Returns ``(fig, axes (nrows, ncols))``.
+    else.
+
+    Parameters
+    ----------
+    height : float
+        Figure height [in]; the width is ``PAGE_WIDTH``.
+    nrows, ncols : int
+        Grid of axes.
+    title : str
+        Figure suptitle.
+    left, right, top, bottom : float, optional
+        Margins from the figure edges to the grid [in].
+    hgap, wgap : float, optional
+        Vertical gap between rows and horizontal gap between columns [in].
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The figure (not attached to pyplot), its grid stored for :func:`relayout`.
+    axes : np.ndarray of matplotlib.axes.Axes
+        Shape ``(nrows, ncols)``, always two-dimensional.
     """
     fig = Figure(figsize=(PAGE_WIDTH, height))
     fig._slung_grid = dict(nrows=nrows, ncols=ncols, left=left, right=right, top=top, bottom=bottom,
