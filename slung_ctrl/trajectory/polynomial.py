@@ -172,7 +172,28 @@ def sample_times(durations: np.ndarray, samples_per_segment: int) -> tuple[np.nd
 
 
 def eval_matrix(n_seg: int, degree: int, r: int, seg: np.ndarray, tau: np.ndarray) -> sp.csr_matrix:
-    """Sparse rows evaluating d^r / dtau^r at (seg, tau): (len(tau), n_seg (n + 1)), no 1/T^r."""
+    """Sparse rows evaluating d^r / dtau^r at (seg, tau): (len(tau), n_seg (n + 1)), no 1/T^r.
+
+    Parameters
+    ----------
+    n_seg : int
+        Number of segments N.
+    degree : int
+        Polynomial degree n of every segment.
+    r : int
+        Derivative order with respect to the normalised time tau.
+    seg : np.ndarray of int
+        Segment index of each sample, shape ``(M,)``.
+    tau : np.ndarray
+        Normalised time in its segment, in [0, 1], shape ``(M,)``.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        Shape ``(M, N (n + 1))``; row i times the stacked coefficients (segment-major, power
+        0..n within a segment) is d^r p / dtau^r at sample i. Divide by T_seg^r for the time
+        derivative.
+    """
     n1 = degree + 1
     F = falling(degree, r)[r]
     pw = np.clip(np.arange(n1) - r, 0, None)
@@ -274,7 +295,20 @@ class PiecewisePolynomial(Evaluable):
         return self.derivatives(self.knots, (0,))[:, 0, :]
 
     def derivatives(self, t: np.ndarray, orders: tuple[int, ...]) -> np.ndarray:
-        """Derivatives of the given orders at flat times t (M,) [s], no checks: (M, len(orders), d)."""
+        """Derivatives of the given orders at flat times t (M,) [s], no checks: (M, len(orders), d).
+
+        Parameters
+        ----------
+        t : np.ndarray
+            Times [s], shape ``(M,)``; a time outside the knots is evaluated at the nearer end.
+        orders : tuple of int
+            Derivative orders to evaluate (0 is the position); orders above the degree give zeros.
+
+        Returns
+        -------
+        np.ndarray
+            Shape ``(M, len(orders), d)``: the r-th time derivative [m/s^r] for each order r.
+        """
         N, n1, d = self.coeffs.shape
         seg = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, N - 1)
         Ts = self.durations[seg]

@@ -181,7 +181,25 @@ class SinusoidalTrajectory(Evaluable):
         return self.poly_coeffs.shape[0] - 1
 
     def derivatives(self, t: np.ndarray, orders: tuple[int, ...]) -> np.ndarray:
-        """Derivatives of the given orders at flat times t (M,) [s], no checks: (M, len(orders), d)."""
+        """Derivatives of the given orders at flat times t (M,) [s], no checks: (M, len(orders), d).
+
+        Parameters
+        ----------
+        t : np.ndarray
+            Times [s], shape ``(M,)``.
+        orders : tuple of int
+            Derivative orders to evaluate (0 is the position).
+
+        Returns
+        -------
+        np.ndarray
+            Shape ``(M, len(orders), d)``: the r-th time derivative [m/s^r] for each order r.
+
+        Raises
+        ------
+        TrajectoryError
+            An order r is so high that (pi n_harmonics / T)^r overflows float64 (T the duration).
+        """
         Ttot = self.knots[-1]
         s = t / Ttot
         P, M = self.poly_degree, self.n_harmonics
