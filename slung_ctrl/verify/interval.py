@@ -21,14 +21,40 @@ _INF = np.inf
 
 
 def round_down(x, n=1):
-    """x moved ``n`` floats towards -inf (outward rounding of a lower bound)."""
+    """x moved ``n`` floats towards -inf (outward rounding of a lower bound).
+
+    Parameters
+    ----------
+    x : float or np.ndarray
+        Lower bound(s).
+    n : int, optional
+        How many units in the last place to step.
+
+    Returns
+    -------
+    float or np.ndarray
+        ``x`` after ``n`` steps of ``np.nextafter`` towards -inf (same shape).
+    """
     for _ in range(n):
         x = np.nextafter(x, -_INF)
     return x
 
 
 def round_up(x, n=1):
-    """x moved ``n`` floats towards +inf (outward rounding of an upper bound)."""
+    """x moved ``n`` floats towards +inf (outward rounding of an upper bound).
+
+    Parameters
+    ----------
+    x : float or np.ndarray
+        Upper bound(s).
+    n : int, optional
+        How many units in the last place to step.
+
+    Returns
+    -------
+    float or np.ndarray
+        ``x`` after ``n`` steps of ``np.nextafter`` towards +inf (same shape).
+    """
     for _ in range(n):
         x = np.nextafter(x, _INF)
     return x

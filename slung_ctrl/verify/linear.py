@@ -349,7 +349,25 @@ def analyse_loop(L_num, L_den, T_num, T_den, *, backend: str = "control") -> Loo
 
 def position_loop_mass(vehicle: Vehicle, split: str) -> float:
     """Mass the horizontal position loop acts on: m_L with the printed split of (37)-(38)
-    (erratum P3-5), m_Q + m_L with the mass-weighted split."""
+    (erratum P3-5), m_Q + m_L with the mass-weighted split.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Parameters (m_Q, m_L).
+    split : {"paper", "mass_weighted"}
+        Which split of the thrust between load and quadrotor position loops.
+
+    Returns
+    -------
+    float or np.ndarray
+        m_L [kg] for ``"paper"``, m_Q + m_L [kg] for ``"mass_weighted"``.
+
+    Raises
+    ------
+    ValueError
+        ``split`` is neither.
+    """
     if split not in ("paper", "mass_weighted"):
         raise ValueError(f"`split` must be 'paper' or 'mass_weighted', got {split!r}.")
     return vehicle.load_mass if split == "paper" else vehicle.total_mass
