@@ -33,7 +33,29 @@ _AXES = {2: ("a pair of numbers (x, z)", "a finite pair (x, z)"), 3: ("a 3-vecto
 
 
 def as_vector(name: str, value: object, *, allow_none: bool = False, dim: int = 2) -> np.ndarray | None:
-    """A read-only (dim,) position-like vector; ConfigError naming ``name`` otherwise."""
+    """A read-only (dim,) position-like vector; ConfigError naming ``name`` otherwise.
+
+    Parameters
+    ----------
+    name : str
+        Name of the argument or field, for the message (``"release.position"``).
+    value : object
+        The given vector.
+    allow_none : bool, optional
+        Accept ``None`` (an optional field) and return it.
+    dim : int, optional
+        2 (x, z) or 3 (x, y, z).
+
+    Returns
+    -------
+    np.ndarray or None
+        A new read-only float array ``(dim,)`` [the unit of the field], or ``None``.
+
+    Raises
+    ------
+    ConfigError
+        ``value`` is not a finite vector of length ``dim``.
+    """
     if value is None and allow_none:
         return None
     what, finite = _AXES[dim]
@@ -48,7 +70,27 @@ def as_vector(name: str, value: object, *, allow_none: bool = False, dim: int = 
 
 
 def as_points(name: str, value: object, *, dim: int = 2) -> np.ndarray:
-    """A read-only (N, dim) array of points (one point may be given flat); ConfigError otherwise."""
+    """A read-only (N, dim) array of points (one point may be given flat); ConfigError otherwise.
+
+    Parameters
+    ----------
+    name : str
+        Name of the argument or field, for the message (``"taut.via"``).
+    value : object
+        ``None``, an empty sequence, one point ``(dim,)`` or points ``(N, dim)`` [m].
+    dim : int, optional
+        2 (x, z) or 3 (x, y, z).
+
+    Returns
+    -------
+    np.ndarray
+        Read-only float array ``(N, dim)``; ``(0, dim)`` for ``None`` or empty.
+
+    Raises
+    ------
+    ConfigError
+        ``value`` is not numeric, or not a finite ``(N, dim)`` array.
+    """
     if value is None:
         return np.zeros((0, dim))
     try:
@@ -66,7 +108,27 @@ def as_points(name: str, value: object, *, dim: int = 2) -> np.ndarray:
 
 
 def as_durations(name: str, value: object) -> np.ndarray:
-    """A read-only non-empty (N,) array of finite durations > 0 [s]; TrajectoryError otherwise."""
+    """A read-only non-empty (N,) array of finite durations > 0 [s]; TrajectoryError otherwise.
+
+    Parameters
+    ----------
+    name : str
+        Name of the argument or field, for the message (``"taut.durations"``).
+    value : object
+        One duration or a sequence of them [s].
+
+    Returns
+    -------
+    np.ndarray
+        Read-only float array ``(N,)``, N >= 1.
+
+    Raises
+    ------
+    ConfigError
+        ``value`` is not numeric.
+    TrajectoryError
+        ``value`` is empty, not 1-D, or holds a non-finite or non-positive duration.
+    """
     try:
         v = np.atleast_1d(np.array(value, dtype=float))
     except (TypeError, ValueError):
@@ -78,7 +140,27 @@ def as_durations(name: str, value: object) -> np.ndarray:
 
 
 def positive(name: str, value: object, *, strict: bool = True) -> float:
-    """``value`` as a finite float > 0 (``strict``) or >= 0; ConfigError naming ``name`` otherwise."""
+    """``value`` as a finite float > 0 (``strict``) or >= 0; ConfigError naming ``name`` otherwise.
+
+    Parameters
+    ----------
+    name : str
+        Name of the argument, for the message.
+    value : object
+        The given number.
+    strict : bool, optional
+        Require > 0 (default) rather than >= 0.
+
+    Returns
+    -------
+    float
+        ``value`` as a float.
+
+    Raises
+    ------
+    ConfigError
+        ``value`` is not a number, not finite, or breaks the sign requirement.
+    """
     try:
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -185,6 +267,9 @@ class Catch:
         x_Q^(2..k-1)(t_2^-) of the slack phase; a row of NaN leaves that derivative free.
         Default: all free (natural boundary conditions of (44): the gentlest slack phase). E.g.
         xddot_Q = (m_L / m_Q) g e3 puts the thrust vector (m_Q + m_L) g e3 at the catch.
+    tension_rates : (j,) array, optional
+        T^(k) [N/s^k] after the catch for the orders beyond those the thrust-vector jet F
+        fixes (default 0), as in :func:`.jets.catch_jet`.
     """
 
     angle: float
@@ -259,6 +344,7 @@ class TautPhase:
 
     @property
     def duration(self) -> float:
+        """Total duration of the phase, the sum of ``durations`` [s]."""
         return float(self.durations.sum())
 
 
@@ -294,13 +380,24 @@ class SlackPhase:
 
     @property
     def duration(self) -> float:
+        """Total duration of the phase, the sum of ``durations`` [s]."""
         return float(self.durations.sum())
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class InputLimits:
     """Actuator limits checked by the feasibility report: thrust in [thrust_min, thrust_max] [N],
-    |M| <= moment_max [N m]; +inf for no limit."""
+    |M| <= moment_max [N m]; +inf for no limit.
+
+    Parameters
+    ----------
+    thrust_min : float, optional
+        Smallest thrust f [N], >= 0 (default 0).
+    thrust_max : float, optional
+        Largest thrust f [N], > ``thrust_min`` (default inf).
+    moment_max : float, optional
+        Largest moment |M| [N m] (in 3D the 2-norm), >= 0 (default inf).
+    """
 
     thrust_min: float = 0.0
     thrust_max: float = np.inf

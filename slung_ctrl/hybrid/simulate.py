@@ -42,7 +42,22 @@ _EVENT_XTOL = 1e-13  # [s] event-time tolerance of the root finder
 
 @dataclass(frozen=True, slots=True)
 class HybridModel:
-    """The functions of one model (planar or 3D) that the hybrid integrator needs."""
+    """The functions of one model (planar or 3D) that the hybrid integrator needs.
+
+    Attributes
+    ----------
+    name : str
+        ``"planar"`` or ``"spatial"``; also picks where v_L sits in a slack state when an
+        impulse is measured.
+    module : module
+        :mod:`slung_ctrl.models.planar` or :mod:`slung_ctrl.models.spatial`: ``rhs``,
+        ``rhs_slack``, ``tension``, ``cable_gap``, ``taut_to_slack``, ``impact``,
+        ``slack_to_taut``, ``energy_slack`` and optionally ``project`` / ``project_slack``.
+    n_x : int
+        Size of the taut-chart state.
+    n_xs : int
+        Size of the slack state (load and quadrotor as separate bodies).
+    """
 
     name: str
     module: ModuleType
@@ -50,30 +65,100 @@ class HybridModel:
     n_xs: int
 
     def rhs(self, mode: str) -> Callable:
+        """The right-hand side ``f(x, u, vehicle)`` of a mode.
+
+        Parameters
+        ----------
+        mode : {"taut", "slack"}
+            The mode; anything but ``"taut"`` selects the slack dynamics.
+
+        Returns
+        -------
+        callable
+            ``module.rhs`` (taut) or ``module.rhs_slack`` (slack, (11)-(16)).
+        """
         return self.module.rhs if mode == TAUT else self.module.rhs_slack
 
     def project(self, mode: str, x: np.ndarray) -> np.ndarray:
-        """Projection back onto the constraint manifold after a step (identity in the plane)."""
+        """Projection back onto the constraint manifold after a step (identity in the plane).
+
+        Parameters
+        ----------
+        mode : {"taut", "slack"}
+            The mode whose coordinates ``x`` is in.
+        x : np.ndarray
+            State after an RK4 step, ``(n_x,)`` taut or ``(n_xs,)`` slack.
+
+        Returns
+        -------
+        np.ndarray
+            ``module.project`` / ``module.project_slack`` of ``x`` (e.g. |p| = 1, R in SO(3));
+            ``x`` itself when the model defines none.
+        """
         fn = getattr(self.module, "project" if mode == TAUT else "project_slack", None)
         return x if fn is None else fn(x)
 
     def to_slack(self, x: np.ndarray, vehicle: Vehicle) -> np.ndarray:
+        """The taut-chart state in slack coordinates (reset Delta_1, a change of coordinates).
+
+        Parameters
+        ----------
+        x : np.ndarray
+            Taut state ``(n_x,)``.
+        vehicle : Vehicle
+            Parameters (the cable length places the quadrotor).
+
+        Returns
+        -------
+        np.ndarray
+            Slack state ``(n_xs,)``.
+        """
         return self.module.taut_to_slack(x, vehicle)
 
 
 def planar_model() -> HybridModel:
-    """Hybrid description of the planar model, :mod:`slung_ctrl.models.planar`."""
+    """Hybrid description of the planar model, :mod:`slung_ctrl.models.planar`.
+
+    Returns
+    -------
+    HybridModel
+        ``name="planar"``, ``n_x = N_X``, ``n_xs = N_XS`` of the planar model.
+    """
     return HybridModel("planar", planar, planar.N_X, planar.N_XS)
 
 
 def spatial_model() -> HybridModel:
-    """Hybrid description of the 3D model, :mod:`slung_ctrl.models.spatial`."""
+    """Hybrid description of the 3D model, :mod:`slung_ctrl.models.spatial`.
+
+    Returns
+    -------
+    HybridModel
+        ``name="spatial"``, ``n_x = N_X``, ``n_xs = N_XS`` of the 3D model.
+    """
     return HybridModel("spatial", spatial, spatial.N_X, spatial.N_XS)
 
 
 @dataclass(frozen=True, slots=True)
 class Event:
-    """A mode switch at time ``t``: ``kind`` is "slack" (tension lost) or "taut" (re-tension)."""
+    """A mode switch at time ``t``: ``kind`` is "slack" (tension lost) or "taut" (re-tension).
+
+    Attributes
+    ----------
+    t : float
+        Located event time [s].
+    kind : str
+        ``"slack"`` (tension lost, guard S_1), ``"taut"`` (re-tension, guard S_2 then
+        Delta_2), ``"bounce"`` (re-tension with restitution > 0: the load rebounds and the cable
+        is slack again) or ``"graze"`` (taut with no tension after the impulse: stays slack).
+    state_before : np.ndarray
+        State just before the switch, in the coordinates of the mode before it.
+    state_after : np.ndarray
+        State just after the switch, in the coordinates of the mode after it.
+    impulse : float
+        Cable impulse at a re-tension, m_L |Delta v_L| [N s]; 0 at a release.
+    energy_lost : float
+        Kinetic energy dissipated by the jerk [J]; 0 at a release.
+    """
 
     t: float
     kind: str
@@ -97,6 +182,9 @@ class HybridTrajectory:
     mode : (T,) array of str
         "taut" or "slack" at each grid time.
     events : tuple of Event
+        The located mode switches, in time order.
+    model : str
+        Name of the :class:`HybridModel` that produced the run (``"planar"`` or ``"spatial"``).
     """
 
     t: np.ndarray
@@ -106,7 +194,14 @@ class HybridTrajectory:
     model: str = "planar"
 
     def slack_intervals(self) -> list[tuple[float, float]]:
-        """(start, end) of each zero-tension phase, from the located event times."""
+        """(start, end) of each zero-tension phase, from the located event times.
+
+        Returns
+        -------
+        list of (float, float)
+            [s]; a slack phase still open at the end of the run ends at ``t[-1]``. Bounce and graze
+            events neither open nor close an interval.
+        """
         out, start = [], None
         for ev in self.events:
             if ev.kind == SLACK:
@@ -154,6 +249,18 @@ def simulate_hybrid(
         Coefficient of restitution of the cable jerk, in [0, 1]; 0 (inelastic) by default.
     max_events : int
         Guard against Zeno chattering (e > 0): more events than this raise ConfigError.
+
+    Returns
+    -------
+    HybridTrajectory
+        The state at every grid time in slack coordinates, the mode there and the located
+        events (a taut start without tension switches to slack at ``t_grid[0]``).
+
+    Raises
+    ------
+    ConfigError
+        ``t_grid`` is not strictly increasing with >= 2 times, ``mode0`` is unknown, ``x0``
+        has the wrong shape, or more than ``max_events`` switches occur.
     """
     from scipy.optimize import brentq  # lazy: keeps `import slung_ctrl` fast
 
@@ -278,6 +385,26 @@ def compare_simulation(plan, sim: HybridTrajectory) -> dict:
     half the largest displacement between grid samples, a lower bound of the clearance along the
     whole continuous path (a signed distance is 1-Lipschitz; between samples each body stays
     within half a step's chord of one of them, up to O(dt^2) curvature), and ``sim_grid_dt_s``.
+
+    Parameters
+    ----------
+    plan : HybridPlan or HybridPlan3D
+        The plan; its geometry names the model and the state layout.
+    sim : HybridTrajectory
+        A run of that plan's model (e.g. :func:`simulate_plan`), its grid inside
+        ``[0, plan.duration]``.
+
+    Returns
+    -------
+    dict
+        ``max_load_dev_before_impact_m``, ``max_quad_dev_before_impact_m``,
+        ``max_load_dev_after_impact_m``, ``max_quad_dev_after_impact_m`` [m] (before / after
+        the first planned catch); ``plan_slack_intervals``, ``sim_slack_intervals`` [s];
+        ``slack_interval_error_s`` (inf when the counts differ or there is none);
+        ``impact_momentum_error_Ns`` (largest component of the change of m_L v_L + m_Q v_Q at
+        each simulated re-tension); ``sim_clearances_m`` (``"<obstacle> <body>"`` -> smallest
+        clearance); for a 3D plan ``sim_clearances_certified_m`` and ``sim_grid_dt_s``; and
+        ``sim_events``, a list of ``(t, kind)``.
     """
     v, geo = plan.vehicle, plan.geometry
     smp = plan.sample(sim.t)
