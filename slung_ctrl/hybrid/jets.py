@@ -215,12 +215,39 @@ def release_quotient(coeffs: np.ndarray, duration: float, gravity: float) -> tup
 
 
 def direction_jet(b: np.ndarray) -> np.ndarray:
-    """p = b / |b| as a vector jet (..., K+1, d); b must not vanish (checked by the caller)."""
+    """p = b / |b| as a vector jet (..., K+1, d); b must not vanish (checked by the caller).
+
+    Parameters
+    ----------
+    b : np.ndarray
+        Vector jet ``(..., K+1, d)`` of b = a / (t - t_1) on a release segment.
+
+    Returns
+    -------
+    np.ndarray
+        Jet of the unit vector p = b / |b| ``(..., K+1, d)`` (quadrotor to load; for t < t_1,
+        p = -a / |a| = b / |b|).
+    """
     return jets.normalise(b)
 
 
 def release_quad_jet(x_l: np.ndarray, b: np.ndarray, cable_length: float) -> np.ndarray:
-    """x_Q = x_L - l b/|b| (1) on the release segment, derivatives 0..K of b's jet (..., K+1, d)."""
+    """x_Q = x_L - l b/|b| (1) on the release segment, derivatives 0..K of b's jet (..., K+1, d).
+
+    Parameters
+    ----------
+    x_l : np.ndarray
+        Load position jet ``(..., K_L+1, d)`` [m], K_L >= K.
+    b : np.ndarray
+        Jet of b = a / (t - t_1), ``(..., K+1, d)``.
+    cable_length : float
+        l [m].
+
+    Returns
+    -------
+    np.ndarray
+        Quadrotor position jet x_Q ``(..., K+1, d)`` [m, m/s, ...].
+    """
     K = jets.order(b, 1)
     return x_l[..., :K + 1, :] - cable_length * direction_jet(b)
 
@@ -257,7 +284,26 @@ def release_slack_jet(x_l: np.ndarray, b: np.ndarray, vehicle: Vehicle) -> np.nd
 
 
 def ballistic_jet(x1: np.ndarray, v1: np.ndarray, s: np.ndarray, gravity: float, K: int) -> np.ndarray:
-    """Free-fall load (12): derivatives 0..K of x_L(t_1 + s), shape ``s.shape + (K+1, d)``."""
+    """Free-fall load (12): derivatives 0..K of x_L(t_1 + s), shape ``s.shape + (K+1, d)``.
+
+    Parameters
+    ----------
+    x1 : np.ndarray
+        Load position at the release x_L(t_1), ``(d,)`` [m].
+    v1 : np.ndarray
+        Load velocity at the release xdot_L(t_1), ``(d,)`` [m/s].
+    s : np.ndarray
+        Time since the release [s], any shape.
+    gravity : float
+        g [m/s^2]; it acts along the last axis (e3).
+    K : int
+        Highest derivative; orders above 2 are zero.
+
+    Returns
+    -------
+    np.ndarray
+        x_L = x1 + v1 s - g e3 s^2 / 2 and its derivatives 0..K, ``s.shape + (K+1, d)``.
+    """
     x1, v1 = np.asarray(x1, float), np.asarray(v1, float)
     s = np.asarray(s, dtype=float)[..., None]
     ge3 = np.zeros_like(x1)
@@ -272,7 +318,20 @@ def ballistic_jet(x1: np.ndarray, v1: np.ndarray, s: np.ndarray, gravity: float,
 
 
 def quad_force_jet(x_q: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """F = f R e3 = m_Q (xddot_Q + g e3) of a free quadrotor (14), jet (..., K-1, d)."""
+    """F = f R e3 = m_Q (xddot_Q + g e3) of a free quadrotor (14), jet (..., K-1, d).
+
+    Parameters
+    ----------
+    x_q : np.ndarray
+        Quadrotor position jet ``(..., K+1, d)`` [m], K >= 2; the last axis is vertical.
+    vehicle : Vehicle
+        Parameters (m_Q, g).
+
+    Returns
+    -------
+    np.ndarray
+        Thrust-vector jet F [N, N/s, ...], ``(..., K-1, d)``.
+    """
     F = vehicle.quad_mass * jets.diff(x_q, 2, rank=1).copy()
     F[..., 0, -1] += vehicle.quad_mass * vehicle.gravity
     return F
@@ -285,6 +344,8 @@ def planar_quad_flag(x_q: np.ndarray, vehicle: Vehicle) -> tuple[np.ndarray, np.
     ----------
     x_q : (..., K+1, 2) array, K >= 4
         Quadrotor position [m] and derivatives 0..K.
+    vehicle : Vehicle
+        Parameters (m_Q, g, J_Q = ``planar_inertia``).
 
     Returns
     -------

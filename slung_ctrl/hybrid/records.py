@@ -46,6 +46,8 @@ class PlanEvent(Event):
 
     Attributes
     ----------
+    t, kind, state_before, state_after, impulse, energy_lost
+        As in :class:`.simulate.Event`; ``kind`` is ``"slack"`` (release) or ``"taut"`` (catch).
     impact_speed : float
         Separation rate s just before the jerk [m/s] (0 at a release).
     tension_after : float
@@ -58,7 +60,27 @@ class PlanEvent(Event):
 
 @dataclass(frozen=True, slots=True)
 class PlanCheck:
-    """One feasibility check: ``value`` compared with ``threshold`` (``ok`` is the verdict)."""
+    """One feasibility check: ``value`` compared with ``threshold`` (``ok`` is the verdict).
+
+    Attributes
+    ----------
+    name : str
+        What is checked (``"tension"``, ``"thrust max"``, an obstacle clearance, ...).
+    ok : bool
+        The verdict: ``value >= threshold`` (``value <= threshold`` when ``upper``).
+    value : float
+        The worst value found on the check grid, in ``unit``.
+    threshold : float
+        The bound, in ``unit``.
+    unit : str
+        Unit of ``value`` and ``threshold`` (``"N"``, ``"m"``, ...).
+    t : float
+        Time of the worst value [s] (NaN when not tied to one time).
+    detail : str
+        A sentence for the report.
+    upper : bool
+        ``threshold`` is an upper bound (default: a lower bound).
+    """
 
     name: str
     ok: bool
@@ -75,6 +97,14 @@ class PlanCheck:
         return self.threshold - self.value if self.upper else self.value - self.threshold
 
     def as_dict(self) -> dict:
+        """The check as JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``name``, ``ok``, ``value``, ``threshold``, ``unit``, ``t``, ``bound`` (``"upper"`` /
+            ``"lower"``) and ``detail``; a non-finite number as ``None`` (NaN) or ``"inf"`` / ``"-inf"``.
+        """
         return {"name": self.name, "ok": bool(self.ok), "value": _jsonable(self.value),
                 "threshold": _jsonable(self.threshold), "unit": self.unit, "t": _jsonable(self.t),
                 "bound": "upper" if self.upper else "lower", "detail": self.detail}
@@ -117,9 +147,25 @@ class FeasibilityReport:
     grid_dt: float
 
     def failed(self) -> tuple:
+        """The checks that fail.
+
+        Returns
+        -------
+        tuple of PlanCheck
+            The checks with ``ok`` false, in report order.
+        """
         return tuple(c for c in self.checks if not c.ok)
 
     def as_dict(self) -> dict:
+        """The report as JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``ok``, ``checks`` (each :meth:`PlanCheck.as_dict`), ``slack_intervals`` and
+            ``slack_durations`` [s], ``min_tension_N``, ``thrust_range_N``, ``moment_range_Nm``,
+            ``impact_speeds_mps``, ``impulses_Ns``, ``energy_lost_J``, ``grid_dt_s``.
+        """
         return {"ok": bool(self.ok), "checks": [c.as_dict() for c in self.checks],
                 "slack_intervals": [list(map(float, iv)) for iv in self.slack_intervals],
                 "slack_durations": [float(b - a) for a, b in self.slack_intervals],
@@ -178,6 +224,8 @@ class PlanSample(SampleBase):
 
     Attributes
     ----------
+    t, mode, xs, state, x_L, v_L, a_L, x_Q, v_Q, a_Q, tension, thrust, moment, input, flags
+        As in :class:`SampleBase`.
     phi_L : (M, 3) array
         phi_L and derivatives 0..2 (NaN in slack phases).
     phi_Q : (M, 3) array
@@ -204,9 +252,12 @@ class PlanSample3D(SampleBase):
 
     Attributes
     ----------
+    t, mode, xs, state, x_L, v_L, a_L, x_Q, v_Q, a_Q, tension, thrust, moment, input, flags
+        As in :class:`SampleBase`.
     p : (M, 3) array
         Cable direction (NaN in slack phases).
     R : (M, 3, 3) array
+        Quadrotor attitude, R in SO(3).
     Omega : (M, 3) array
         [rad/s].
     yaw : (M, 3) array
@@ -331,55 +382,260 @@ class Geometry:
         raise NotImplementedError
 
     def inertia_ok(self, vehicle: Vehicle) -> bool:
-        """Whether J_Q has a shape this model plans with (no Monte Carlo batch)."""
+        """Whether J_Q has a shape this model plans with (no Monte Carlo batch).
+
+        Parameters
+        ----------
+        vehicle : Vehicle
+            Parameters.
+
+        Returns
+        -------
+        bool
+            True when the quadrotor inertia is unbatched (a scalar in the plane; a scalar, (3,)
+            diagonal or (3, 3) matrix in 3D).
+        """
         raise NotImplementedError
 
     def check_yaw(self, yaw: object) -> Callable | None:
-        """The yaw as a checked jet function t (M,) -> (M, 3), or None in the plane."""
+        """The yaw as a checked jet function t (M,) -> (M, 3), or None in the plane.
+
+        Parameters
+        ----------
+        yaw : object
+            The planner's ``yaw`` argument (3D: None, a constant angle [rad] or a callable).
+
+        Returns
+        -------
+        callable or None
+            ``psi(t) -> (M, 3)``, the yaw and its derivatives 0..2 [rad, rad/s, rad/s^2]; None in
+            the plane.
+
+        Raises
+        ------
+        ConfigError
+            ``yaw`` is given where it does not apply or is not a valid yaw.
+        """
         raise NotImplementedError
 
     def check_window(self, obstacle: object, load_radius: float) -> None:
-        """TrajectoryError when a window opening is not wider than the load."""
+        """TrajectoryError when a window opening is not wider than the load.
+
+        Parameters
+        ----------
+        obstacle : object
+            One of the plan's obstacles; only windows are checked.
+        load_radius : float
+            Radius of the load [m].
+
+        Raises
+        ------
+        TrajectoryError
+            The window's opening is not wider than 2 ``load_radius``.
+        """
         raise NotImplementedError
 
     def flag(self, x_l: np.ndarray, vehicle: Vehicle, t: np.ndarray, psi: np.ndarray | None):
-        """The model's flatness flag from the load jet (and the yaw jet in 3D)."""
+        """The model's flatness flag from the load jet (and the yaw jet in 3D).
+
+        Parameters
+        ----------
+        x_l : np.ndarray
+            Load position jet x_L and its derivatives, ``(M, K+1, d)`` [m, m/s, ...].
+        vehicle : Vehicle
+            Parameters.
+        t : np.ndarray
+            Absolute times ``(M,)`` [s], for error messages.
+        psi : np.ndarray or None
+            Yaw jet ``(M, 3)`` in 3D, None in the plane.
+
+        Returns
+        -------
+        PlanarFlag or SpatialFlag
+            The flag of the batch ``(M,)`` (``flag_type``).
+        """
         raise NotImplementedError
 
     def assemble(self, x_l, x_q, p, tension, force, f, vehicle: Vehicle, t: np.ndarray, psi):
-        """The flag from the release segment's jets (p = b/|b|, no 0/0 at t_1)."""
+        """The flag from the release segment's jets (p = b/|b|, no 0/0 at t_1).
+
+        Parameters
+        ----------
+        x_l : np.ndarray
+            Load position jet ``(M, K+1, d)`` [m].
+        x_q : np.ndarray
+            Quadrotor position jet ``(M, K'+1, d)`` [m].
+        p : np.ndarray
+            Cable direction jet ``(M, K'+1, d)``.
+        tension : np.ndarray
+            Tension jet T ``(M, K'+1)`` [N].
+        force : np.ndarray
+            Thrust-vector jet F = f R e3 ``(M, K'-1, d)`` [N].
+        f : np.ndarray
+            Thrust jet f = |F| ``(M, K'-1)`` [N].
+        vehicle : Vehicle
+            Parameters.
+        t : np.ndarray
+            Absolute times ``(M,)`` [s], for error messages.
+        psi : np.ndarray or None
+            Yaw jet ``(M, 3)`` in 3D, None in the plane.
+
+        Returns
+        -------
+        PlanarFlag or SpatialFlag
+            The flag of the batch ``(M,)``.
+        """
         raise NotImplementedError
 
     def slack_eval(self, phase: SolvedPhase, s: np.ndarray, vehicle: Vehicle, t: np.ndarray, psi) -> SlackSample:
-        """A slack phase at local times s: ballistic load, free quadrotor."""
+        """A slack phase at local times s: ballistic load, free quadrotor.
+
+        Parameters
+        ----------
+        phase : SolvedPhase
+            A solved slack phase (``traj`` is x_Q, ``load_start`` the load at the release).
+        s : np.ndarray
+            Local times in the phase ``(M,)`` [s].
+        vehicle : Vehicle
+            Parameters.
+        t : np.ndarray
+            Absolute times ``(M,)`` [s], for error messages.
+        psi : np.ndarray or None
+            Yaw jet ``(M, 3)`` in 3D, None in the plane.
+
+        Returns
+        -------
+        SlackSample
+            The load and quadrotor jets, thrust, moment and attitude at the samples.
+        """
         raise NotImplementedError
 
     def pre_impact(self, x_l, v_l, x_q, force, vehicle: Vehicle, t: np.ndarray, psi) -> np.ndarray:
-        """The slack state just before a catch, the attitude from the thrust-vector jet ``force``."""
+        """The slack state just before a catch, the attitude from the thrust-vector jet ``force``.
+
+        Parameters
+        ----------
+        x_l, v_l : np.ndarray
+            Load position [m] and velocity [m/s] at the catch, ``(d,)``.
+        x_q : np.ndarray
+            Quadrotor position jet at the catch, ``(K+1, d)`` [m, m/s, ...].
+        force : np.ndarray
+            Thrust-vector jet F = f R e3 at the catch, ``(K'+1, d)`` [N, N/s, ...].
+        vehicle : Vehicle
+            Parameters.
+        t : np.ndarray
+            Time of the catch ``(1,)`` [s], for error messages.
+        psi : np.ndarray or None
+            Yaw jet ``(1, 3)`` in 3D, None in the plane.
+
+        Returns
+        -------
+        np.ndarray
+            Slack state ``(n_xs,)`` in the model's order.
+        """
         raise NotImplementedError
 
     def taut_fields(self, flag) -> dict:
-        """``sample_fields`` of a taut flag."""
+        """``sample_fields`` of a taut flag.
+
+        Parameters
+        ----------
+        flag : PlanarFlag or SpatialFlag
+            Flag of a batch of samples ``(M,)``.
+
+        Returns
+        -------
+        dict of str to np.ndarray
+            One entry per name of ``sample_fields``, leading axis M.
+        """
         raise NotImplementedError
 
     def slack_fields(self, sample: SlackSample) -> dict:
-        """``sample_fields`` of a slack sample."""
+        """``sample_fields`` of a slack sample.
+
+        Parameters
+        ----------
+        sample : SlackSample
+            A slack phase at a batch of samples ``(M,)``.
+
+        Returns
+        -------
+        dict of str to np.ndarray
+            One entry per name of ``sample_fields``, leading axis M (NaN where undefined in slack).
+        """
         raise NotImplementedError
 
     def pack(self, kin: list, fields: dict, psi) -> tuple:
-        """(xs, input, extra sample fields) from the kinematics [x_L, v_L, a_L, x_Q, v_Q, a_Q]."""
+        """(xs, input, extra sample fields) from the kinematics [x_L, v_L, a_L, x_Q, v_Q, a_Q].
+
+        Parameters
+        ----------
+        kin : list of np.ndarray
+            ``[x_L, v_L, a_L, x_Q, v_Q, a_Q]``, each ``(M, d)``.
+        fields : dict of str to np.ndarray
+            The filled ``sample_fields`` (``thrust``, ``moment`` and the geometry's own).
+        psi : np.ndarray or None
+            Yaw jet ``(M, 3)`` in 3D, None in the plane.
+
+        Returns
+        -------
+        xs : np.ndarray
+            Slack state ``(M, n_xs)``.
+        input : np.ndarray
+            Input [f, M] ``(M, n_u)``.
+        extra : dict
+            Keyword arguments for ``sample_type`` beyond the common fields.
+        """
         raise NotImplementedError
 
 
 # ------------------------------------------------------------------------------- evaluation
 
 def take(psi: np.ndarray | None, sel) -> np.ndarray | None:
-    """``psi[sel]`` for a yaw jet, None for the planar plan (no yaw)."""
+    """``psi[sel]`` for a yaw jet, None for the planar plan (no yaw).
+
+    Parameters
+    ----------
+    psi : np.ndarray or None
+        Yaw jet ``(M, 3)``, or None.
+    sel : index or mask
+        Which samples.
+
+    Returns
+    -------
+    np.ndarray or None
+        ``psi[sel]``, or None.
+    """
     return None if psi is None else psi[sel]
 
 
 def release_jets(phase: SolvedPhase, s: np.ndarray, K: int, vehicle: Vehicle) -> tuple:
-    """On the release segment: x_L (..., 7, d), b, p, a (..., K+1, d) and T (..., K+1) jets at local times s."""
+    """On the release segment: x_L (..., 7, d), b, p, a (..., K+1, d) and T (..., K+1) jets at local times s.
+
+    Parameters
+    ----------
+    phase : SolvedPhase
+        A taut phase that ends in a release (``release_b`` set).
+    s : np.ndarray
+        Local times in the phase ``(M,)`` [s], clamped to the last segment.
+    K : int
+        Jet order of b, p, a and T.
+    vehicle : Vehicle
+        Parameters (m_L).
+
+    Returns
+    -------
+    x_l : np.ndarray
+        Load position jet x_L ``(M, 7, d)`` [m].
+    b : np.ndarray
+        Jet of b = a / (t - t_1) ``(M, K+1, d)``.
+    p : np.ndarray
+        Cable direction jet p = b / |b| ``(M, K+1, d)``.
+    a : np.ndarray
+        Jet of a = xddot_L + g e3 = (t - t_1) b ``(M, K+1, d)`` [m/s^2].
+    tension : np.ndarray
+        Tension jet T = m_L (t_1 - t) |b| ``(M, K+1)`` [N].
+    """
     tr = phase.traj
     seg0 = float(tr.knots[-2])
     Ts = float(tr.durations[-1])
@@ -394,7 +650,20 @@ def release_jets(phase: SolvedPhase, s: np.ndarray, K: int, vehicle: Vehicle) ->
 
 
 def check_release_b(b: np.ndarray, t: np.ndarray) -> None:
-    """TrajectoryError where b = 0 before a release: T = m_L (t_1 - t)|b| would have a double zero."""
+    """TrajectoryError where b = 0 before a release: T = m_L (t_1 - t)|b| would have a double zero.
+
+    Parameters
+    ----------
+    b : np.ndarray
+        Jet of b = a / (t - t_1), ``(M, K+1, d)``.
+    t : np.ndarray
+        Absolute times ``(M,)`` [s], for the message.
+
+    Raises
+    ------
+    TrajectoryError
+        |b| = 0 (or NaN) at some sample; the message names the first such time.
+    """
     nb = np.linalg.norm(b[..., 0, :], axis=-1)
     if np.any(~(nb > 0.0)):
         i = int(np.argmax(~(nb > 0.0)))
@@ -403,7 +672,23 @@ def check_release_b(b: np.ndarray, t: np.ndarray) -> None:
 
 
 def stitch_flags(parts: list, n: int, flag_type: type):
-    """One flag record of batch (n,) from ``(index, flag)`` parts that cover it."""
+    """One flag record of batch (n,) from ``(index, flag)`` parts that cover it.
+
+    Parameters
+    ----------
+    parts : list of (index, flag)
+        Sample indices (integer array or mask) and the flag evaluated there; together they cover
+        ``0..n-1``.
+    n : int
+        Size of the full batch.
+    flag_type : type
+        The flag dataclass (``PlanarFlag`` / ``SpatialFlag``).
+
+    Returns
+    -------
+    PlanarFlag or SpatialFlag
+        The flag of the whole batch ``(n,)`` (the single part itself when there is only one).
+    """
     if len(parts) == 1:
         return parts[0][1]
     out = {}
@@ -417,7 +702,35 @@ def stitch_flags(parts: list, n: int, flag_type: type):
 
 
 def phase_flag(geo: Geometry, phase: SolvedPhase, s: np.ndarray, vehicle: Vehicle, t_abs: np.ndarray, psi):
-    """Flag of a taut phase at local times s (M,), through b = a/(t - t_1) on a release segment."""
+    """Flag of a taut phase at local times s (M,), through b = a/(t - t_1) on a release segment.
+
+    Parameters
+    ----------
+    geo : Geometry
+        The plan's geometry.
+    phase : SolvedPhase
+        A solved taut phase.
+    s : np.ndarray
+        Local times in the phase ``(M,)`` [s], clamped into it.
+    vehicle : Vehicle
+        Parameters.
+    t_abs : np.ndarray
+        Absolute times ``(M,)`` [s], for error messages.
+    psi : np.ndarray or None
+        Yaw jet ``(M, 3)`` in 3D, None in the plane.
+
+    Returns
+    -------
+    PlanarFlag or SpatialFlag
+        The flag of the batch ``(M,)``.
+
+    Raises
+    ------
+    TrajectoryError
+        b = 0 on the release segment (:func:`check_release_b`).
+    FlatnessError
+        The flatness map is singular at a sample.
+    """
     tr = phase.traj
     s = np.clip(s, 0.0, tr.duration)
     if phase.release_b is None:
@@ -489,19 +802,53 @@ class PlanBase:
         return np.array([e.t for e in self.events])
 
     def slack_intervals(self) -> list[tuple[float, float]]:
-        """(t_1, t_2) of each planned zero-tension phase."""
+        """(t_1, t_2) of each planned zero-tension phase.
+
+        Returns
+        -------
+        list of (float, float)
+            Start and end [s] of each slack phase.
+        """
         return [(ph.t_start, ph.t_end) for ph in self.phases if ph.kind == SLACK]
 
     def phase_index(self, t: np.ndarray) -> np.ndarray:
-        """Index of the phase active at each time (right-continuous at the switches)."""
+        """Index of the phase active at each time (right-continuous at the switches).
+
+        Parameters
+        ----------
+        t : np.ndarray
+            Times [s].
+
+        Returns
+        -------
+        np.ndarray of int
+            Phase index per time, clamped to ``0..len(phases)-1``.
+        """
         return np.clip(np.searchsorted(self._knots, t, side="right") - 1, 0, len(self.phases) - 1)
 
     def heading(self, t: np.ndarray) -> np.ndarray | None:
-        """The yaw jet (M, 3) at times t; None in the plane."""
+        """The yaw jet (M, 3) at times t; None in the plane.
+
+        Parameters
+        ----------
+        t : np.ndarray
+            Times ``(M,)`` [s].
+
+        Returns
+        -------
+        np.ndarray or None
+            None for a planar plan (``HybridPlan3D`` overrides this).
+        """
         return None
 
     def initial_state(self) -> np.ndarray:
-        """Taut state (the model's N_X,) at t = 0."""
+        """Taut state (the model's N_X,) at t = 0.
+
+        Returns
+        -------
+        np.ndarray
+            Taut-chart state ``(N_X,)``, the start of :func:`.simulate.simulate_plan`.
+        """
         return self.sample(np.array([0.0])).state[0]
 
     def _times(self, t: object) -> np.ndarray:
@@ -512,7 +859,23 @@ class PlanBase:
         return np.clip(tt, 0.0, self.duration)
 
     def sample(self, t: object):
-        """Evaluate the plan at times t (M,) [s]: every state, input and the tension (vectorised per phase)."""
+        """Evaluate the plan at times t (M,) [s]: every state, input and the tension (vectorised per phase).
+
+        Parameters
+        ----------
+        t : array_like
+            Times in ``[0, duration]`` [s] (a scalar or ``(M,)``; round-off outside is clamped).
+
+        Returns
+        -------
+        PlanSample or PlanSample3D
+            The geometry's ``sample_type`` at the M times.
+
+        Raises
+        ------
+        TrajectoryError
+            A time is not finite or lies outside ``[0, duration]``.
+        """
         t = self._times(t)
         M, geo, v = t.size, self.geometry, self.vehicle
         idx = self.phase_index(t)
@@ -552,6 +915,21 @@ class PlanBase:
         Inside a slack phase the previous taut phase's end (first half) or the next one's start
         (second half) is used: the feedforward a taut-cable controller needs when the simulated
         switch differs from the planned one.
+
+        Parameters
+        ----------
+        t : array_like
+            Times in ``[0, duration]`` [s].
+
+        Returns
+        -------
+        PlanarFlag or SpatialFlag
+            The flag of the batch ``(M,)``.
+
+        Raises
+        ------
+        TrajectoryError
+            A time is not finite or lies outside ``[0, duration]``.
         """
         t = self._times(t)
         idx = self.phase_index(t)
@@ -588,6 +966,18 @@ class PlanBase:
         A simulation's switch times differ from the plan's by round-off (~1e-9 s): in that
         sliver the phase of the simulated mode is used, evaluated at its end (its inputs are
         continuous there), so the input switches exactly at the simulated event.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        mode : {"taut", "slack"}, optional
+            The simulated mode; None uses the planned phase at ``t``.
+
+        Returns
+        -------
+        np.ndarray
+            ``[f, M]``: thrust [N] and moment [N m] (one component in the plane, three in 3D).
         """
         i = int(self.phase_index(np.array([t]))[0])
         if mode is not None and self.phases[i].kind != mode:
@@ -605,6 +995,16 @@ class PlanBase:
         The inputs at every RK4 stage time of ``t_grid`` (t_i, t_i + h/2, t_i + h with
         h = t_{i+1} - t_i, computed exactly as the integrator does) are evaluated in one
         vectorised pass and cached; other times (event location) are evaluated exactly.
+
+        Parameters
+        ----------
+        t_grid : np.ndarray, optional
+            The integrator's grid [s]; None caches nothing.
+
+        Returns
+        -------
+        callable
+            ``u_fn(t, x, mode) -> [f, M]``; ``x`` is ignored (feedforward).
         """
         cache: dict[float, tuple[str, np.ndarray]] = {}
         if t_grid is not None:
