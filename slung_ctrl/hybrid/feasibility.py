@@ -36,7 +36,20 @@ MAX_TILT = float(np.radians(80.0))
 
 
 def check_grid(plan: PlanBase, dt: float) -> np.ndarray:
-    """The check grid: uniform of spacing <= ``dt`` [s] over the plan, plus every switch and knot time."""
+    """The check grid: uniform of spacing <= ``dt`` [s] over the plan, plus every switch and knot time.
+
+    Parameters
+    ----------
+    plan : PlanBase
+        The plan (``HybridPlan`` or ``HybridPlan3D``).
+    dt : float
+        Largest spacing of the uniform part [s].
+
+    Returns
+    -------
+    np.ndarray
+        Sorted unique times in ``[0, plan.duration]`` [s].
+    """
     n = max(2, int(np.ceil(plan.duration / dt)) + 1)
     extra = [e.t for e in plan.events]
     for ph in plan.phases:
@@ -65,6 +78,38 @@ def feasibility(plan: PlanBase, *, tension_margin: float | None = None, switch_w
       trajectory of the planar model but not a flight plan (and in 3D the yaw construction is
       singular with the thrust axis horizontal);
     * ``<obstacle> <body>``: clearance >= 0 for the load, the quadrotor and the taut cable.
+
+    Parameters
+    ----------
+    plan : PlanBase
+        The plan (``HybridPlan`` or ``HybridPlan3D``).
+    tension_margin : float, optional
+        T_min [N] outside the switching windows, >= 0; default
+        ``TENSION_MARGIN_FRACTION`` m_L g.
+    switch_window : float, optional
+        Half-width [s] of the windows around each switch where T need only be > 0, >= 0.
+    slack_margin : float, optional
+        [m] required l - |x_Q - x_L| in the core of a slack phase (away from its ends by
+        ``switch_window`` or a quarter of its duration), >= 0.
+    limits : InputLimits, optional
+        Actuator limits; default 0 < f <= ``THRUST_TO_WEIGHT`` (m_Q + m_L) g, no moment limit.
+    check_dt : float, optional
+        Spacing of the uniform check grid [s], > 0 (:func:`check_grid`).
+    max_tilt : float or None, optional
+        Largest tilt of the thrust axis from vertical [rad], > 0; None: no tilt check.
+
+    Returns
+    -------
+    FeasibilityReport
+        Every check, the verdict ``ok`` (all checks pass), the slack intervals, the smallest
+        tension outside the switching windows (NaN when there is no such sample), the thrust and
+        moment ranges, and the impact speed, impulse and energy lost at each planned catch.
+
+    Raises
+    ------
+    ConfigError
+        A margin, window, grid spacing or tilt is not a valid number, or ``limits`` is not an
+        :class:`InputLimits`.
     """
     v = plan.vehicle
     check_dt = positive("check_dt", check_dt)

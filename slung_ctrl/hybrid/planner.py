@@ -56,7 +56,26 @@ ORDERS = (6, 7, 8)
 # ------------------------------------------------------------------------------- checks
 
 def check_vehicle(vehicle: object, geo: Geometry) -> Vehicle:
-    """A Vehicle with scalar fields (no Monte Carlo batch) and an inertia the geometry accepts."""
+    """A Vehicle with scalar fields (no Monte Carlo batch) and an inertia the geometry accepts.
+
+    Parameters
+    ----------
+    vehicle : object
+        The planner's ``vehicle`` argument.
+    geo : Geometry
+        The geometry, which judges the inertia (:meth:`.records.Geometry.inertia_ok`).
+
+    Returns
+    -------
+    Vehicle
+        ``vehicle`` itself.
+
+    Raises
+    ------
+    ConfigError
+        ``vehicle`` is not a Vehicle, or a mass, the cable length, gravity or the inertia is
+        batched.
+    """
     if not isinstance(vehicle, Vehicle):
         raise ConfigError(f"`vehicle` must be a slung_ctrl.Vehicle, got {type(vehicle).__name__}.")
     for name in ("quad_mass", "load_mass", "cable_length", "gravity"):
@@ -69,7 +88,29 @@ def check_vehicle(vehicle: object, geo: Geometry) -> Vehicle:
 
 def check_phases(phases: object, taut: type, slack: type) -> tuple:
     """The phase specs as a tuple, checked to alternate ``taut``, ``slack``, ..., ``taut`` (the
-    geometry's spec types) and to connect."""
+    geometry's spec types) and to connect.
+
+    Parameters
+    ----------
+    phases : object
+        The planner's ``phases`` argument, a sequence of phase specs.
+    taut, slack : type
+        The geometry's taut and slack spec types (planar or 3D).
+
+    Returns
+    -------
+    tuple
+        The specs, an odd number of them, taut at even positions; every taut phase but the last
+        ends in a ``release``, the last at a ``goal``.
+
+    Raises
+    ------
+    ConfigError
+        ``phases`` is not a sequence.
+    TrajectoryError
+        An even or zero count, a spec of the wrong type or dimension, or a taut phase whose end
+        does not connect to what follows.
+    """
     try:
         ph = tuple(phases)  # type: ignore[arg-type]
     except TypeError:
@@ -94,7 +135,32 @@ def check_phases(phases: object, taut: type, slack: type) -> tuple:
 
 
 def solve(waypoints, durations, k, start, end, where: str) -> PiecewisePolynomial:
-    """The exact minimum-derivative polynomial (44) of one phase; errors prefixed with ``where``."""
+    """The exact minimum-derivative polynomial (44) of one phase; errors prefixed with ``where``.
+
+    Parameters
+    ----------
+    waypoints : np.ndarray
+        Positions at the knots ``(N + 1, d)`` [m]: start, via points, end.
+    durations : np.ndarray
+        Segment durations ``(N,)`` [s].
+    k : int
+        Order of (44): the k-th derivative is minimised.
+    start, end : np.ndarray or None
+        Derivatives 1..k-1 at the start and the end ``(k - 1, d)``; a NaN row is free, None is
+        rest (as :func:`slung_ctrl.trajectory.minimum_derivative` defines).
+    where : str
+        Prefix of error messages (``"phases[2] (taut)"``).
+
+    Returns
+    -------
+    PiecewisePolynomial
+        The phase's flat output in local time [0, sum(durations)].
+
+    Raises
+    ------
+    TrajectoryError
+        The solve fails; the message starts with ``where``.
+    """
     try:
         return minimum_derivative(waypoints, durations, order=k, method="direct",
                                   start_derivatives=start, end_derivatives=end)
@@ -103,7 +169,33 @@ def solve(waypoints, durations, k, start, end, where: str) -> PiecewisePolynomia
 
 
 def check_orders(order: object, release_continuity: object, start_derivatives: object, dim: int) -> tuple:
-    """(k, release_continuity, x_L^(1..k-1) at t = 0) of a planner call, validated."""
+    """(k, release_continuity, x_L^(1..k-1) at t = 0) of a planner call, validated.
+
+    Parameters
+    ----------
+    order : object
+        k of (44), one of ``ORDERS``.
+    release_continuity : object
+        Number of thrust-vector derivatives matched at a release, an integer in [1, k - 3].
+    start_derivatives : object
+        x_L^(1..k-1)(0) ``(k - 1, dim)``, or None for rest.
+    dim : int
+        2 or 3.
+
+    Returns
+    -------
+    k : int
+        The order.
+    release_continuity : int
+        As given.
+    jet_in : np.ndarray
+        ``(k - 1, dim)`` start derivatives (zeros for None).
+
+    Raises
+    ------
+    ConfigError
+        Any of the three is invalid (a bool is not an integer here).
+    """
     if isinstance(order, bool) or not isinstance(order, numbers.Integral) or int(order) not in ORDERS:
         raise ConfigError(f"`order` must be one of {ORDERS} (the moment needs x_L^(6)), got {order!r}.")
     k = int(order)
@@ -123,8 +215,38 @@ def solve_taut(spec, pos_in: np.ndarray, jet_in: np.ndarray, k: int, t0: float, 
 
     A phase ending in a release meets S_1 exactly: xddot_L(t_1) = -g e3 with the chosen jerk,
     and its last segment is snapped so that a(t_1) = 0 with b = a / (t - t_1) kept as a
-    polynomial (no 0/0 at the release). Returns ``(phase, xl_end, b_end)``: the x_L and b jets
-    to order k - 1 at t_1 (None for the last phase, which ends at its goal).
+    polynomial (no 0/0 at the release).
+
+    Parameters
+    ----------
+    spec : TautPhase or TautPhase3D
+        The phase spec.
+    pos_in : np.ndarray
+        x_L at the phase start ``(d,)`` [m].
+    jet_in : np.ndarray
+        x_L^(1..k-1) at the phase start ``(k - 1, d)``.
+    k : int
+        Order of (44).
+    t0 : float
+        Absolute start time [s].
+    g : float
+        Gravity [m/s^2].
+    where : str
+        Prefix of error messages.
+
+    Returns
+    -------
+    phase : SolvedPhase
+        The solved taut phase (with ``release_b`` when it ends in a release).
+    xl_end : np.ndarray or None
+        x_L and derivatives 0..k-1 at t_1, ``(k, d)``; None for the last phase.
+    b_end : np.ndarray or None
+        b and derivatives 0..k-1 at t_1, ``(k, d)``; None for the last phase.
+
+    Raises
+    ------
+    TrajectoryError
+        The minimum-derivative solve fails.
     """
     dim = spec.DIM
     ge3 = g * np.eye(dim)[-1]
@@ -161,8 +283,43 @@ def solve_slack(spec, release_state: tuple, k: int, vehicle: Vehicle, t0: float,
     The load flies the ballistic arc from the release (x_L, v_L); at t_2 the quadrotor is on the
     sphere, x_Q = x_L - l p, with the pre-impact velocity the catch spec fixes (its separation
     rate along p, its tangential rate across it). The thrust-vector derivatives beyond
-    ``release_continuity`` are left free at the release. Returns ``(phase, xl2, vl2, xq_end,
-    end)``: the load at t_2^-, the x_Q jet to order k - 1 at t_2^-, and the end conditions.
+    ``release_continuity`` are left free at the release.
+
+    Parameters
+    ----------
+    spec : SlackPhase or SlackPhase3D
+        The phase spec.
+    release_state : tuple
+        ``(x_L, v_L, x_Q jet)`` at t_1^+: load position [m], velocity [m/s] ``(d,)`` and the
+        quadrotor jet to order k - 1, ``(k, d)``.
+    k : int
+        Order of (44).
+    vehicle : Vehicle
+        Parameters (m_Q, m_L, l, g).
+    t0 : float
+        Absolute start time t_1 [s].
+    release_continuity : int
+        Thrust-vector derivatives matched at the release.
+    where : str
+        Prefix of error messages.
+
+    Returns
+    -------
+    phase : SolvedPhase
+        The solved slack phase (``load_start`` set).
+    xl2, vl2 : np.ndarray
+        Load position [m] and velocity [m/s] at t_2^-, ``(d,)``.
+    xq_end : np.ndarray
+        x_Q and derivatives 0..k-1 at t_2^-, ``(k, d)``.
+    end : np.ndarray
+        The end conditions x_Q^(1..k-1)(t_2^-) imposed, ``(k - 1, d)`` (NaN free).
+
+    Raises
+    ------
+    ConfigError
+        ``catch.quad_derivatives`` has the wrong shape for this order.
+    TrajectoryError
+        The minimum-derivative solve fails.
     """
     dim = spec.DIM
     c = spec.catch
@@ -198,7 +355,23 @@ def catch_orders(end: np.ndarray, k: int, tension_rates) -> tuple:
 
     F is matched to the order the slack phase fixed at its end (at least F, F': the state; for
     k > 6 also the orders x_L^(k-1) needs); beyond it the post-impact tension's derivatives are
-    ``catch.tension_rates`` (default zero). Returns ``(n_F, rates)``.
+    ``catch.tension_rates`` (default zero).
+
+    Parameters
+    ----------
+    end : np.ndarray
+        The slack phase's end conditions x_Q^(1..k-1)(t_2^-) ``(k - 1, d)``, NaN where free.
+    k : int
+        Order of (44).
+    tension_rates : np.ndarray or None
+        ``catch.tension_rates``, padded with zeros or cut to the number needed.
+
+    Returns
+    -------
+    n_F : int
+        How many orders of F (0..n_F-1) are matched.
+    rates : np.ndarray or None
+        Tension derivatives for :func:`.jets.catch_jet` (None: its default, zeros).
     """
     known = end[1:]
     n_known = int(np.argmax(np.isnan(known[:, 0]))) if np.any(np.isnan(known[:, 0])) else known.shape[0]
@@ -212,12 +385,48 @@ def apply_catch(where: str, catch, pre: np.ndarray, t2: float, xl2: np.ndarray, 
            vehicle: Vehicle, model, iv_l, iv_q) -> tuple:
     """The catch at t_2 (planar or 3D): reset Delta_2 and the post-impact flat jet.
 
-    ``pre`` is the slack state just before the jerk in the coordinates of ``model``
-    (:mod:`slung_ctrl.models.planar` or ``.spatial``: its ``impact``, ``slack_to_taut``,
-    ``taut_to_slack``, ``energy_slack``), ``iv_l`` / ``iv_q`` index the load and quadrotor
-    velocities in it, ``F`` the thrust-vector jet at t_2^-. The inelastic impulse conserves the
-    total momentum (re-checked to MOMENTUM_TOL) and the next taut phase starts from the load jet
-    :func:`.jets.catch_jet` builds on the post-impact state. Returns ``(x_jet, event)``.
+    The inelastic impulse conserves the total momentum (re-checked to MOMENTUM_TOL) and the next
+    taut phase starts from the load jet :func:`.jets.catch_jet` builds on the post-impact state.
+
+    Parameters
+    ----------
+    where : str
+        Prefix of error messages.
+    catch : Catch or Catch3D
+        The catch spec (direction, separation rate, tension rates).
+    pre : np.ndarray
+        The slack state just before the jerk, in the coordinates of ``model``.
+    t2 : float
+        Time of the catch [s].
+    xl2 : np.ndarray
+        Load position at t_2 ``(d,)`` [m].
+    F : np.ndarray
+        Thrust-vector jet F = f R e3 at t_2^- ``(k - 2, d)`` [N, N/s, ...].
+    end : np.ndarray
+        The slack phase's end conditions (:func:`catch_orders`).
+    k : int
+        Order of (44).
+    vehicle : Vehicle
+        Parameters (m_Q, m_L, l).
+    model : module
+        :mod:`slung_ctrl.models.planar` or ``.spatial``: its ``impact``, ``slack_to_taut``,
+        ``taut_to_slack``, ``energy_slack``.
+    iv_l, iv_q : index
+        Where the load and quadrotor velocities sit in a slack state.
+
+    Returns
+    -------
+    x_jet : np.ndarray
+        The post-impact load jet x_L^(0..k-1), ``(k, d)``.
+    event : PlanEvent
+        The catch: states before and after (slack coordinates), impulse mu s [N s], energy lost
+        [J], impact speed s [m/s], tension just after [N].
+
+    Raises
+    ------
+    TrajectoryError
+        No tension just after the impact (T <= 0, erratum M3), or momentum not conserved to
+        ``MOMENTUM_TOL``.
     """
     mq, ml, l = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length
     post = model.impact(pre, vehicle)
@@ -252,13 +461,57 @@ def plan(geo: Geometry, vehicle: Vehicle, start: object, phases: object, *, yaw:
     """Plan a taut/slack/taut... hybrid trajectory (Definition 1) for the geometry ``geo``.
 
     The arguments are those of :func:`slung_ctrl.hybrid.plan_hybrid` (planar) and
-    :func:`slung_ctrl.hybrid.plan_hybrid_3d` (3D, with ``yaw``), which document them; ``geo``
-    is :data:`.planar.PLANAR` or :data:`.spatial.SPATIAL`.
+    :func:`slung_ctrl.hybrid.plan_hybrid_3d` (3D, with ``yaw``), which document them in full.
+
+    Parameters
+    ----------
+    geo : Geometry
+        :data:`.planar.PLANAR` or :data:`.spatial.SPATIAL`.
+    vehicle : Vehicle
+        Scalar fields (no Monte Carlo batch).
+    start : array_like
+        x_L(0), ``(d,)`` [m].
+    phases : sequence
+        Taut, slack, taut, ... specs of the geometry's types.
+    yaw : float, callable or None, optional
+        3D only: psi [rad] or ``yaw(t) -> (M, 3)``; None (psi = 0 in 3D). Must be None in the plane.
+    order : int, optional
+        k of (44), one of ``ORDERS`` (default 6).
+    start_derivatives : array_like, optional
+        x_L^(1..k-1)(0) ``(k - 1, d)``; default rest.
+    obstacles : sequence, optional
+        Obstacles of the geometry's types.
+    load_radius, quad_radius : float, optional
+        Radii of the load and quadrotor [m], >= 0.
+    tension_margin : float, optional
+        T_min [N] outside the switching windows; default ``TENSION_MARGIN_FRACTION`` m_L g.
+    switch_window : float, optional
+        Half-width [s] of the windows around the switches (:func:`.feasibility.feasibility`).
+    slack_margin : float, optional
+        [m] cable slack margin inside a slack phase.
+    limits : InputLimits, optional
+        Actuator limits; default 0 < f <= ``THRUST_TO_WEIGHT`` (m_Q + m_L) g.
+    check_dt : float, optional
+        Spacing of the dense check grid [s].
+    check : bool, optional
+        Raise if a feasibility check fails (default); else return the plan with the report.
+    release_continuity : int, optional
+        Thrust-vector derivatives matched at a release, 1..k-3 (default 1).
+    max_tilt : float or None, optional
+        Largest tilt of the thrust axis [rad] (default 80 deg); None: no tilt check.
 
     Returns
     -------
     HybridPlan or HybridPlan3D
         The geometry's plan record, with its feasibility report and planning time.
+
+    Raises
+    ------
+    ConfigError
+        Malformed arguments.
+    TrajectoryError
+        Phases that cannot connect, a window narrower than the load, no tension after an impact,
+        or (``check=True``) any failed feasibility check, named in the message.
     """
     t_wall = _time.perf_counter()
     vehicle = check_vehicle(vehicle, geo)
