@@ -37,6 +37,20 @@ def rectangle_distance(points: np.ndarray, x_min: float, x_max: float, z_min: fl
 
     Bounds may be infinite (half-strips); the distance is exact (Euclidean outside, minus the
     penetration depth inside).
+
+    Parameters
+    ----------
+    points : array_like
+        Points ``(..., 2)`` in (x, z) [m].
+    x_min, x_max : float
+        Horizontal bounds [m], ``x_min < x_max`` (may be -inf / +inf).
+    z_min, z_max : float
+        Vertical bounds [m], ``z_min < z_max`` (may be -inf / +inf).
+
+    Returns
+    -------
+    np.ndarray
+        Signed distance ``(...)`` [m], > 0 outside, < 0 inside.
     """
     P = np.asarray(points, dtype=float)
     with np.errstate(invalid="ignore"):
@@ -81,18 +95,43 @@ class Window:
         return self.top - self.bottom
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance [m] to the wall: the nearer of the pieces below and above the opening.
+
+        Parameters
+        ----------
+        points : array_like
+            Points ``(..., 2)`` in (x, z) [m].
+
+        Returns
+        -------
+        np.ndarray
+            ``(...)`` [m], > 0 outside the wall (in the opening or beside the wall).
+        """
         x1 = self.wall_x + self.thickness
         lower = rectangle_distance(points, self.wall_x, x1, -np.inf, self.bottom)
         upper = rectangle_distance(points, self.wall_x, x1, self.top, np.inf)
         return np.minimum(lower, upper)
 
     def as_dict(self) -> dict:
+        """The window as JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``wall_x``, ``bottom``, ``top``, ``thickness`` [m].
+        """
         return {"wall_x": self.wall_x, "bottom": self.bottom, "top": self.top, "thickness": self.thickness}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Ceiling:
-    """The half-plane z >= height [m] (z: the last axis, so the 3D :class:`Ceiling3D` is this class)."""
+    """The half-plane z >= height [m] (z: the last axis, so the 3D :class:`Ceiling3D` is this class).
+
+    Parameters
+    ----------
+    height : float
+        z of the ceiling [m].
+    """
 
     height: float
 
@@ -102,15 +141,40 @@ class Ceiling:
     name = "ceiling"
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance ``height - z`` [m] (z the last coordinate).
+
+        Parameters
+        ----------
+        points : array_like
+            Points ``(..., d)`` [m].
+
+        Returns
+        -------
+        np.ndarray
+            ``(...)`` [m], > 0 below the ceiling.
+        """
         return self.height - np.asarray(points, dtype=float)[..., -1]
 
     def as_dict(self) -> dict:
+        """The ceiling as JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``height`` [m].
+        """
         return {"height": self.height}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Ground:
-    """The half-plane z <= height [m] (the floor; z: the last axis, as for :class:`Ceiling`)."""
+    """The half-plane z <= height [m] (the floor; z: the last axis, as for :class:`Ceiling`).
+
+    Parameters
+    ----------
+    height : float, optional
+        z of the floor [m] (default 0).
+    """
 
     height: float = 0.0
 
@@ -120,15 +184,44 @@ class Ground:
     name = "ground"
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance ``z - height`` [m] (z the last coordinate).
+
+        Parameters
+        ----------
+        points : array_like
+            Points ``(..., d)`` [m].
+
+        Returns
+        -------
+        np.ndarray
+            ``(...)`` [m], > 0 above the floor.
+        """
         return np.asarray(points, dtype=float)[..., -1] - self.height
 
     def as_dict(self) -> dict:
+        """The floor as JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``height`` [m].
+        """
         return {"height": self.height}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Box:
-    """The rectangle [x_min, x_max] x [z_min, z_max] [m]; z_min may be -inf (standing on the ground)."""
+    """The rectangle [x_min, x_max] x [z_min, z_max] [m]; z_min may be -inf (standing on the ground).
+
+    Parameters
+    ----------
+    x_min, x_max : float
+        Horizontal extent [m], ``x_min < x_max``, finite.
+    z_max : float
+        Top [m], finite.
+    z_min : float, optional
+        Bottom [m], ``< z_max``; default -inf.
+    """
 
     x_min: float
     x_max: float
@@ -145,9 +238,28 @@ class Box:
     name = "box"
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance [m] to the box (:func:`rectangle_distance`).
+
+        Parameters
+        ----------
+        points : array_like
+            Points ``(..., 2)`` in (x, z) [m].
+
+        Returns
+        -------
+        np.ndarray
+            ``(...)`` [m], > 0 outside.
+        """
         return rectangle_distance(points, self.x_min, self.x_max, self.z_min, self.z_max)
 
     def as_dict(self) -> dict:
+        """The box as JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``x_min``, ``x_max``, ``z_min``, ``z_max`` [m] (``z_min`` may be -inf).
+        """
         return {"x_min": self.x_min, "x_max": self.x_max, "z_min": self.z_min, "z_max": self.z_max}
 
 
@@ -158,6 +270,18 @@ def box_distance(points: np.ndarray, lo, hi) -> np.ndarray:
 
     Exact: Euclidean outside, minus the penetration depth inside; the d-dimensional form of
     :func:`rectangle_distance`.
+
+    Parameters
+    ----------
+    points : array_like
+        Points ``(..., d)`` [m].
+    lo, hi : array_like
+        Lower and upper bounds per axis ``(d,)`` [m], ``lo < hi`` (may be -inf / +inf).
+
+    Returns
+    -------
+    np.ndarray
+        Signed distance ``(...)`` [m], > 0 outside, < 0 inside.
     """
     P = np.asarray(points, dtype=float)
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
@@ -234,14 +358,36 @@ class Window3D:
         return self.right - self.left, self.top - self.bottom
 
     def to_wall(self, points: np.ndarray) -> np.ndarray:
-        """Wall-frame coordinates (s, u, z) of points (..., 3): s along n, u along the wall."""
+        """Wall-frame coordinates (s, u, z) of points (..., 3): s along n, u along the wall.
+
+        Parameters
+        ----------
+        points : array_like
+            Points ``(..., 3)`` in (x, y, z) [m].
+
+        Returns
+        -------
+        np.ndarray
+            ``(..., 3)`` [m]: (x - o) . n, (x - o) . u and z.
+        """
         P = np.asarray(points, dtype=float)
         d = P[..., :2] - np.asarray(self.origin)
         c, s = np.cos(self.normal_angle), np.sin(self.normal_angle)
         return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1], P[..., 2]], axis=-1)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
-        """[m] to the wall: the union of four slab pieces around the opening (below, above, left, right)."""
+        """[m] to the wall: the union of four slab pieces around the opening (below, above, left, right).
+
+        Parameters
+        ----------
+        points : array_like
+            Points ``(..., 3)`` in (x, y, z) [m].
+
+        Returns
+        -------
+        np.ndarray
+            ``(...)`` [m], > 0 outside the wall.
+        """
         W = self.to_wall(points)
         th, inf = self.thickness, np.inf
         pieces = [((0.0, -inf, -inf), (th, inf, self.bottom)), ((0.0, -inf, self.top), (th, inf, inf)),
@@ -249,6 +395,14 @@ class Window3D:
         return np.min(np.stack([box_distance(W, lo, hi) for lo, hi in pieces]), axis=0)
 
     def as_dict(self) -> dict:
+        """The window as JSON-ready data.
+
+        Returns
+        -------
+        dict
+            ``origin`` [x_0, y_0], ``normal_angle`` [rad], ``left``, ``right``, ``bottom``, ``top``,
+            ``thickness`` [m].
+        """
         return {"origin": list(self.origin), "normal_angle": self.normal_angle, "left": self.left,
                 "right": self.right, "bottom": self.bottom, "top": self.top, "thickness": self.thickness}
 
@@ -256,12 +410,24 @@ class Window3D:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Ceiling3D(Ceiling):
-    """The half-space z >= height [m]."""
+    """The half-space z >= height [m].
+
+    Parameters
+    ----------
+    height : float
+        z of the ceiling [m].
+    """
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Ground3D(Ground):
-    """The half-space z <= height [m] (the floor)."""
+    """The half-space z <= height [m] (the floor).
+
+    Parameters
+    ----------
+    height : float, optional
+        z of the floor [m] (default 0).
+    """
 
 
 OBSTACLE_TYPES = (Window, Ceiling, Ground, Box)
@@ -272,7 +438,25 @@ CHORD_POINTS = 17
 
 def check_obstacles(obstacles: object, types: tuple = OBSTACLE_TYPES) -> tuple:
     """Validate a sequence of obstacles of the given ``types`` (default the planar Window,
-    Ceiling, Ground, Box; the 3D planner passes its own); one obstacle alone is accepted too."""
+    Ceiling, Ground, Box; the 3D planner passes its own); one obstacle alone is accepted too.
+
+    Parameters
+    ----------
+    obstacles : object
+        None, one obstacle, or a sequence of them.
+    types : tuple of type, optional
+        The accepted obstacle classes.
+
+    Returns
+    -------
+    tuple
+        The obstacles (empty for None).
+
+    Raises
+    ------
+    ConfigError
+        ``obstacles`` is not a sequence, or an entry is not of one of ``types``.
+    """
     names = "/".join(t.__name__ for t in types)
     if obstacles is None:
         return ()
@@ -294,6 +478,23 @@ def clearances(obstacle, x_load: np.ndarray, x_quad: np.ndarray, taut: np.ndarra
 
     The chord is checked only where ``taut`` is set (a slack cable has no known shape); elsewhere
     its clearance is +inf. Negative values are penetrations.
+
+    Parameters
+    ----------
+    obstacle : Window, Ceiling, Ground, Box, Window3D, Ceiling3D or Ground3D
+        Anything with ``signed_distance(points) -> (...)``.
+    x_load, x_quad : np.ndarray
+        Load and quadrotor positions ``(M, d)`` [m].
+    taut : np.ndarray of bool
+        ``(M,)``, where the cable is taut.
+    load_radius, quad_radius : float
+        Radii of the load and quadrotor bodies [m].
+
+    Returns
+    -------
+    dict of str to np.ndarray
+        ``"load"``, ``"quad"`` and ``"cable"`` (the smallest signed distance over
+        ``CHORD_POINTS`` points along the chord; +inf where slack), each ``(M,)`` [m].
     """
     out = {"load": obstacle.signed_distance(x_load) - load_radius,
            "quad": obstacle.signed_distance(x_quad) - quad_radius}
