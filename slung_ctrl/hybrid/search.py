@@ -71,7 +71,21 @@ class DurationSearch:
 
 
 def plan_cost(plan, time_weight: float = 0.0) -> float:
-    """sum over phases of integral |x^(k)|^2 dt (44) plus ``time_weight`` x the plan's duration."""
+    """sum over phases of integral |x^(k)|^2 dt (44) plus ``time_weight`` x the plan's duration.
+
+    Parameters
+    ----------
+    plan : HybridPlan or HybridPlan3D
+        A solved plan.
+    time_weight : float, optional
+        Weight of the total duration [cost units per s] (default 0).
+
+    Returns
+    -------
+    float
+        The cost of (44) summed over the phases (x_L in taut, x_Q in slack phases) plus
+        ``time_weight`` times ``plan.duration``.
+    """
     return float(sum(ph.traj.cost for ph in plan.phases)) + time_weight * plan.duration
 
 

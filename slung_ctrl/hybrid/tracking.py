@@ -31,7 +31,19 @@ SLACK_PD = (25.0, 10.0)
 
 
 def stage_times(t_grid: np.ndarray) -> np.ndarray:
-    """Every time at which RK4 on ``t_grid`` evaluates the input (steps' ends and midpoints)."""
+    """Every time at which RK4 on ``t_grid`` evaluates the input (steps' ends and midpoints).
+
+    Parameters
+    ----------
+    t_grid : np.ndarray
+        The integrator's grid ``(T,)`` [s], increasing.
+
+    Returns
+    -------
+    np.ndarray
+        Sorted unique times [s]: the grid, ``t_i + h/2`` and ``t_i + h`` formed as RK4 forms them
+        (``t_i + h`` may differ from ``t_{i+1}`` in the last bit).
+    """
     t = np.asarray(t_grid, dtype=float)
     t0, h = t[:-1], np.diff(t)
     # the stage times exactly as RK4 forms them (t0 + h may differ from t1 in the last bit)
@@ -39,7 +51,20 @@ def stage_times(t_grid: np.ndarray) -> np.ndarray:
 
 
 def time_grid(horizon: float, dt: float) -> np.ndarray:
-    """Uniform RK4 grid over [0, horizon] whose step does not exceed ``dt``."""
+    """Uniform RK4 grid over [0, horizon] whose step does not exceed ``dt``.
+
+    Parameters
+    ----------
+    horizon : float
+        End time [s].
+    dt : float
+        Largest step [s], > 0.
+
+    Returns
+    -------
+    np.ndarray
+        ``(n + 1,)`` times from 0 to ``horizon`` [s], n = ceil(horizon / dt) >= 1.
+    """
     n = max(1, int(np.ceil(horizon / dt - 1e-9)))
     return np.linspace(0.0, horizon, n + 1)
 
@@ -47,9 +72,19 @@ def time_grid(horizon: float, dt: float) -> np.ndarray:
 def stage_lookup(t_grid: np.ndarray, evaluate):
     """The references at every RK4 stage time of ``t_grid``, evaluated once (vectorised).
 
-    ``evaluate(times) -> table`` computes them for an array of times; returns ``lookup(t) ->
-    (table, i)``: the precomputed table and the row of t, or a fresh one-row table (row 0) for a
-    time off the grid (the event location's fractional steps).
+    Parameters
+    ----------
+    t_grid : np.ndarray
+        The integrator's grid ``(T,)`` [s].
+    evaluate : callable
+        ``evaluate(times) -> table``: the references for an array of times (a table indexed by
+        the row of a time).
+
+    Returns
+    -------
+    callable
+        ``lookup(t) -> (table, i)``: the precomputed table and the row of t, or a fresh one-row
+        table (row 0) for a time off the grid (the event location's fractional steps).
     """
     keys = stage_times(t_grid)
     table = evaluate(keys)
@@ -119,8 +154,23 @@ def fly_plan(plan, gains: Gains, dt: float = 1e-3, *, slack_pd: tuple = SLACK_PD
 def tension_along(sim: HybridTrajectory, u_fn, vehicle, model=planar) -> np.ndarray:
     """(T,) cable tension [N] of a simulated run under the input law that flew it (0 when slack).
 
-    ``model``: the module of the run's dynamics (:mod:`slung_ctrl.models.planar` or ``.spatial``:
-    its ``slack_to_taut`` and ``tension``)."""
+    Parameters
+    ----------
+    sim : HybridTrajectory
+        The simulated run (states in slack coordinates).
+    u_fn : callable
+        ``u_fn(t, x, mode) -> u``, the input law of the run.
+    vehicle : Vehicle
+        Parameters.
+    model : module, optional
+        The module of the run's dynamics (:mod:`slung_ctrl.models.planar`, the default, or
+        ``.spatial``): its ``slack_to_taut`` and ``tension``.
+
+    Returns
+    -------
+    np.ndarray
+        Tension T ``(T,)`` [N] at the grid times; 0 where the run is slack.
+    """
     T = np.zeros(sim.t.size)
     for i, (t, xs, md) in enumerate(zip(sim.t, sim.xs, sim.mode)):
         if md == "taut":

@@ -151,5 +151,20 @@ def fly_plan_3d(plan, gains: Gains, dt: float = 1e-3, *, slack_pd: tuple = SLACK
 
 
 def tension_along_3d(sim: HybridTrajectory, u_fn, vehicle) -> np.ndarray:
-    """(T,) cable tension [N] of a simulated 3D run under the input law that flew it (0 when slack)."""
+    """(T,) cable tension [N] of a simulated 3D run under the input law that flew it (0 when slack).
+
+    Parameters
+    ----------
+    sim : HybridTrajectory
+        The simulated 3D run (states in slack coordinates).
+    u_fn : callable
+        ``u_fn(t, x, mode) -> u``, the input law of the run.
+    vehicle : Vehicle
+        Parameters.
+
+    Returns
+    -------
+    np.ndarray
+        Tension T ``(T,)`` [N] at the grid times; 0 where the run is slack.
+    """
     return tension_along(sim, u_fn, vehicle, model=_m)
