@@ -21,7 +21,9 @@ where they are defined). For each public callable (name without a leading unders
 Public methods (defined in the class body, not inherited, not dunder) obey the function rules.
 Properties need a docstring but no sections (numpydoc documents them as attributes).
 Only plain Python functions are inspected: compiled callables (numba dispatchers) are not.
-The modules of :data:`MOVING_TO_HYBRID` are skipped while issue #14 moves them.
+The deprecation aliases at the hybrid planner's old paths (``trajectory/hybrid*.py``,
+``models/hybrid.py``, ``sim/hybrid_tracking*.py``) define nothing: they forward names through a
+module ``__getattr__``, so the walk imports them and finds nothing to check.
 """
 
 from __future__ import annotations
@@ -45,20 +47,6 @@ import slung_ctrl
 _SECTION_RE = re.compile(r"^(?P<name>[A-Z][A-Za-z ]+)\n-{3,}\s*$", re.MULTILINE)
 #: modules whose import needs an optional dependency; skipped when that dependency is absent
 OPTIONAL_MODULES = {"slung_ctrl.sim.kernel_numba": "numba"}
-#: the hybrid planner's old homes, which issue #14 moves into ``slung_ctrl/hybrid/`` on a parallel
-#: branch (one planner over a planar/3D adapter): documented there, not here, so that the two
-#: branches merge cleanly. After the move these paths are deprecation aliases (re-exports, which
-#: this check skips anyway) and this set can go; ``slung_ctrl.hybrid`` itself is checked.
-MOVING_TO_HYBRID = frozenset({
-    "slung_ctrl.models.hybrid",
-    "slung_ctrl.sim.hybrid_tracking",
-    "slung_ctrl.sim.hybrid_tracking_3d",
-    "slung_ctrl.trajectory.hybrid",
-    "slung_ctrl.trajectory.hybrid_obstacles",
-    "slung_ctrl.trajectory.hybrid_phases",
-    "slung_ctrl.trajectory.hybrid_search",
-    "slung_ctrl.trajectory.hybrid_spatial",
-})
 
 
 def sections(doc: str | None) -> dict[str, str]:
@@ -248,7 +236,7 @@ def public_modules() -> tuple[list, list[str]]:
     """
     modules, skipped = [slung_ctrl], []
     for info in pkgutil.walk_packages(slung_ctrl.__path__, prefix="slung_ctrl."):
-        if any(part.startswith("_") for part in info.name.split(".")) or info.name in MOVING_TO_HYBRID:
+        if any(part.startswith("_") for part in info.name.split(".")):
             continue
         try:
             modules.append(importlib.import_module(info.name))
@@ -301,7 +289,8 @@ def test_every_public_callable_documents_its_arguments_and_return():
         problems.extend(p)
     names = {m.__name__ for m in modules}
     for expected in ("slung_ctrl.params", "slung_ctrl.control.cascade", "slung_ctrl.verify.checks",
-                     "slung_ctrl.synth.search", "slung_ctrl.report.figures", "slung_ctrl.cli"):
+                     "slung_ctrl.synth.search", "slung_ctrl.report.figures", "slung_ctrl.cli",
+                     "slung_ctrl.hybrid.planner", "slung_ctrl.trajectory.hybrid"):
         assert expected in names, f"the walk missed {expected}"
     assert total > 200, f"only {total} public callables found: is the walk broken? {skipped}"
     assert not problems, f"{len(problems)} documentation problems:\n" + "\n".join(problems)
