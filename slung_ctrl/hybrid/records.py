@@ -65,9 +65,10 @@ class PlanCheck:
     Attributes
     ----------
     name : str
-        What is checked (``"tension"``, ``"thrust max"``, an obstacle clearance, ...).
+        What is checked (``"tension margin"``, ``"thrust max"``, ``"<obstacle> <body>"``, ...).
     ok : bool
-        The verdict: ``value >= threshold`` (``value <= threshold`` when ``upper``).
+        The verdict: ``value >= threshold`` (``value <= threshold`` when ``upper``; some
+        checks, e.g. ``tension positive``, require strict inequality).
     value : float
         The worst value found on the check grid, in ``unit``.
     threshold : float
@@ -392,8 +393,8 @@ class Geometry:
         Returns
         -------
         bool
-            True when the quadrotor inertia is unbatched (a scalar in the plane; a scalar, (3,)
-            diagonal or (3, 3) matrix in 3D).
+            True when the quadrotor inertia is unbatched (a scalar in the plane; a scalar or a
+            (3, 3) matrix in 3D).
         """
         raise NotImplementedError
 
