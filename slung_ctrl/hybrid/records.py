@@ -432,7 +432,7 @@ class Geometry:
         Raises
         ------
         TrajectoryError
-            The window's opening is not wider than 2 ``load_radius``.
+            The window opening is not wider than 2 ``load_radius`` (in 3D: its width or its height).
         """
         raise NotImplementedError
 
