@@ -319,8 +319,8 @@ class SlackSample:
     ----------
     x_l, x_q : (M, K+1, d) arrays
         Load (ballistic) and quadrotor jets.
-    thrust : (M, 3) array
-        f and derivatives 0..2 [N].
+    thrust : (M, J) array, J >= 3
+        f and derivatives 0..J-1 [N] (planar J = 5, 3D J = 3).
     moment : (M,) or (M, 3) array
         M [N m].
     attitude : object
