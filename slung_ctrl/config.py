@@ -421,7 +421,10 @@ class SourceDoc:
                 if node.tag not in (_STR_TAG, _MERGE_TAG):   # e.g. `!!int fast`: the constructor's error, located
                     try:
                         loader.construct_object(node)
-                    except (yaml.YAMLError, ValueError, TypeError, OverflowError) as exc:
+                    # PyYAML's own constructors fail on empty or odd scalars with IndexError (`!!int`),
+                    # KeyError (`!!bool`) or AttributeError (`!!timestamp x`): those are bad input too.
+                    except (yaml.YAMLError, ValueError, TypeError, OverflowError, IndexError, KeyError,
+                            AttributeError) as exc:
                         what = (f"no constructor for the tag {node.tag}" if isinstance(exc, yaml.constructor.ConstructorError)
                                 else getattr(exc, "problem", None) or str(exc))
                         raise ConfigError(f"{self._at(node)}: {path or 'the document'}: cannot read "

@@ -261,6 +261,18 @@ def test_mutated_example_never_crashes(data):
         assert msg.startswith("m.yaml") and "\n" not in msg, msg
 
 
+@pytest.mark.parametrize("value", ["!!int", "!!int ", "!!float ", "!!bool ", "!!timestamp x"])
+def test_explicit_tag_on_an_unreadable_scalar_is_a_config_error(value):
+    """PyYAML's constructors raise IndexError / KeyError / AttributeError on these (found by
+    :func:`test_mutated_example_never_crashes`): one ConfigError line naming file and line."""
+    text = _base().replace("  quad_mass: 0.5", "  quad_mass: " + value)
+    assert text != _base()
+    with pytest.raises(ConfigError) as exc:
+        config.loads(text, "m.yaml")
+    msg = str(exc.value)
+    assert msg.startswith("m.yaml:") and "vehicle.quad_mass" in msg and "cannot read" in msg and "\n" not in msg, msg
+
+
 def test_long_keys_give_a_short_line():
     """A 900 kB key (explicit `? key` form: libyaml refuses longer simple keys) is named cut short,
     on its own line."""
