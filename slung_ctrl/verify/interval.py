@@ -33,7 +33,20 @@ def round_down(x, n=1):
     For x > 0: fl(x (1 - 2 n eps)) <= x - 2 n eps x + ulp(x)/2 <= x - n ulp(x), since
     eps x / 2 < ulp(x) <= eps x in the normal range; symmetrically for x < 0 (the min picks the
     factor that moves x down); the subtracted smallest normal covers subnormals and 0. +-inf
-    stay +-inf (never NaN)."""
+    stay +-inf (never NaN).
+
+    Parameters
+    ----------
+    x : float or np.ndarray
+        Lower bound(s), each a rounded floating-point result.
+    n : int, optional
+        How many units in the last place the true value may lie away (default 1).
+
+    Returns
+    -------
+    float or np.ndarray
+        A lower bound of every real within ``n`` ulps of ``x`` (same shape).
+    """
     c = 2.0 * n * _EPS
     x = np.asarray(x, dtype=float)
     y = x * (1.0 - c)
@@ -45,7 +58,20 @@ def round_down(x, n=1):
 
 
 def round_up(x, n=1):
-    """A float >= every real within n ulps of x (see :func:`round_down`)."""
+    """A float >= every real within n ulps of x (see :func:`round_down`).
+
+    Parameters
+    ----------
+    x : float or np.ndarray
+        Upper bound(s), each a rounded floating-point result.
+    n : int, optional
+        How many units in the last place the true value may lie away (default 1).
+
+    Returns
+    -------
+    float or np.ndarray
+        An upper bound of every real within ``n`` ulps of ``x`` (same shape).
+    """
     c = 2.0 * n * _EPS
     x = np.asarray(x, dtype=float)
     y = x * (1.0 + c)
