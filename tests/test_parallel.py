@@ -269,7 +269,7 @@ def test_local_cluster_workers_and_ctrl_c_leaves_no_output(serial_json, tmp_path
 
 # --------------------------------------------------------------------------- synthesis
 
-# the failing example with the reachable target of tests/test_synth.py, a small budget
+# the failing example with the reachable target of tests/synth/test_synth.py, a small budget
 SYNTH_TARGET = """requirements:
   region: {load_position: 0.001, load_velocity: 0.001, load_angle: 0.001, quad_angle: 0.001}
   mass_error: {load_fraction: 0.1, max_offset: 100.0}

@@ -14,7 +14,7 @@ kernel of :mod:`.kernel`; the attitude modes run the readable cascade and model 
 Accuracy: with a smooth closed loop RK4 at the default 1 ms step matches solve_ivp
 (rtol 1e-10) to ~1e-10 over 10 s; where the asin argument of (29) enters or leaves
 saturation, asin has a square-root cusp at |v| = 1 and the fixed step is only good to ~1e-6
-(tests/test_sim.py::test_rk4_matches_solve_ivp_on_large_taut_runs).
+(tests/sim/test_sim.py::test_rk4_matches_solve_ivp_on_large_taut_runs).
 
 Hybrid cable (paper Sec. II-B, Def. 1), same semantics as :mod:`slung_ctrl.models.hybrid`
 -----------------------------------------------------------------------------------------
@@ -70,7 +70,7 @@ from . import kernel as _kernel
 __all__ = ["Status", "BatchResult", "SimResult", "simulate_batch", "simulate", "simulate_loop", "DEFAULT_DT",
            "DEFAULT_RECORD_DT", "DEFAULT_CONVERGE_TOL", "DIVERGENCE_BOUNDS", "KERNELS", "KERNEL_ENV"]
 
-#: [s] default RK4 step: the step of the solve_ivp accuracy test (tests/test_sim.py).
+#: [s] default RK4 step: the step of the solve_ivp accuracy test (tests/sim/test_sim.py).
 DEFAULT_DT = 1e-3
 #: [s] default spacing of the recorded (decimated) history.
 DEFAULT_RECORD_DT = 0.01

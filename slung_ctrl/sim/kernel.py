@@ -9,7 +9,7 @@ accelerations ``(4, n)`` of the taut closed loop.
   :func:`slung_ctrl.control.cascade.control` (load-position mode) followed by the corrected
   taut dynamics :func:`slung_ctrl.models.planar.rhs`, fused into in-place ufuncs on
   preallocated buffers. It repeats that physics for speed only;
-  ``tests/test_sim.py::test_fused_kernel_matches_readable_path`` holds it equal to the
+  ``tests/sim/test_sim.py::test_fused_kernel_matches_readable_path`` holds it equal to the
   readable functions to ~1e-13 on random states, and the readable functions are the ones
   integrated by solve_ivp in the accuracy test. Two algebraic shortcuts, both exact:
   sin and cos of phi_L and phi_Q come from one tan of the half angles (tan is SIMD in numpy,

@@ -25,10 +25,10 @@ Scalar libm (sin, cos, atan2, asin: ~130 ns per stage together) would bound this
 numpy's speed, and libm calls stop LLVM from vectorising the loop over runs. So sin/cos,
 atan2 and asin are written out here in branch-free IEEE arithmetic (Cephes' minimax
 polynomials and rational functions, Cody-Waite reduction by pi/2): they are within a few ulp
-of libm (``tests/test_kernel_numba.py`` checks 1e-15 absolute) and are inlined, branch-free,
+of libm (``tests/sim/test_kernel_numba.py`` checks 1e-15 absolute) and are inlined, branch-free,
 into the pass over the runs, which LLVM vectorises (AVX2: 4 runs at a time). The reduction
 is exact for |angle| < 8e8 rad (the rate bound of the divergence check keeps angles far below
-that). The two kernels agree to rounding; ``tests/test_kernel_numba.py`` holds their final
+that). The two kernels agree to rounding; ``tests/sim/test_kernel_numba.py`` holds their final
 states equal to 1e-9 over 10 s. Speed: analysis/bench/bench_kernel.py (and the README).
 
 Only imported when numba is installed (``simulate_batch(kernel=...)`` chooses); ``cache=True`` keeps the

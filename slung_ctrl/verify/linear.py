@@ -299,7 +299,7 @@ def analyse_loop(L_num, L_den, T_num, T_den, *, backend: str = "control") -> Loo
 
     ``backend="control"`` takes the phase margin and bandwidth from python-control
     (``stability_margins``, ``bandwidth``); ``"numpy"`` from the polynomial roots above (the
-    two agree to 1e-9, ``tests/test_verify.py``). Gain margins are always the exact root-locus
+    two agree to 1e-9, ``tests/verify/test_verify.py``). Gain margins are always the exact root-locus
     interval of :func:`gain_margin_interval` (python-control's GM is the factor to the first
     phase crossover, which misses the lower margin of a conditionally stable loop).
 

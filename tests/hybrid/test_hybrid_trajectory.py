@@ -22,7 +22,7 @@ from slung_ctrl.hybrid import (Catch, Ceiling, Ground, Release, SlackPhase, Taut
                                plan_hybrid, simulate_plan)
 from slung_ctrl.hybrid import jets as hp
 
-ANALYSIS = Path(__file__).resolve().parents[1] / "analysis"
+ANALYSIS = Path(__file__).resolve().parents[2] / "analysis"
 
 IDENTITY = 1e-10       # exact identities evaluated in float64
 SYMPY_TOL = 1e-9       # float64 jets against exact rational arithmetic (relative)

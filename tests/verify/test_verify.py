@@ -13,7 +13,7 @@ from slung_ctrl.models import planar
 from slung_ctrl.params import MassError, Region
 from slung_ctrl.verify import checks, closed_loop, interval as iv, linear, roa
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 PASSING = EXAMPLES / "hummingbird-certified.yaml"
 GAINS = Gains(quad_attitude=(3600.0, 84.0), load_attitude=(4.0, 0.8), load_position=(0.02, 0.12))
 SMALL = Region(load_position=0.001, load_velocity=0.001, load_angle=0.001, quad_angle=0.001)

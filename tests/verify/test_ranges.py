@@ -14,7 +14,7 @@ from slung_ctrl.params import PLANT_PARAMETERS, PlantRange
 from slung_ctrl.verify import checks, robust
 from slung_ctrl.verify.montecarlo import plant_batch
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
 NOMINAL = Vehicle(quad_mass=0.5, load_mass=0.09, cable_length=1.0, quad_inertia=0.0023)
 GAINS_OF = {"paper": Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33)),

@@ -1,7 +1,7 @@
 """The compiled (numba) RK4 kernel against the numpy reference kernel: same trajectories.
 
 Final states agree to KERNEL_ATOL over 10 s on the starts of the solve_ivp accuracy test
-(tests/test_sim.py), both splits, with and without actuator limits, through slack and
+(tests/sim/test_sim.py), both splits, with and without actuator limits, through slack and
 re-tension events (with and without restitution), with per-run gains and plants, and the
 counters and statuses are equal. Skipped when numba is not installed.
 """

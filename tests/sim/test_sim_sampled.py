@@ -15,7 +15,7 @@ from slung_ctrl.params import ControllerTiming
 from slung_ctrl.sim import simulate, simulate_batch, simulate_loop
 from slung_ctrl.verify import checks
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "fail-mass-error.yaml"  # the old certified gains (paper split)
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "fail-mass-error.yaml"  # the old certified gains (paper split)
 HELD_ATOL = 1e-8   # RK4 at 1 ms with a constant input on each step vs DOP853 per hold interval
 GAINS = Gains(quad_attitude=(900.0, 60.0), load_attitude=(5.5, 1.25), load_position=(0.36, 0.33))
 
@@ -61,7 +61,7 @@ def test_step_is_refined_to_put_samples_and_latency_on_steps(vehicle):
 
 
 def test_slack_events_work_with_the_held_input(vehicle):
-    """The over-rotation of tests/test_sim.py's event test, at 1 kHz: the cable goes slack and
+    """The over-rotation of tests/sim/test_sim.py's event test, at 1 kHz: the cable goes slack and
     re-tensions, located with the held input, and the run stays finite."""
     x0 = np.zeros(8)
     x0[[P.PHI_Q, P.DPHI_Q, P.VXL]] = [1.5, 20.0, 3.0]
@@ -79,7 +79,7 @@ def _loop(controller: str | None):
 
 
 def test_100hz_10ms_oscillates_or_diverges_while_the_continuous_loop_converges():
-    """The linear stage fails this controller's attitude tier (tests/test_gate_loopshape.py);
+    """The linear stage fails this controller's attitude tier (tests/verify/test_gate_loopshape.py);
     the sampled simulator agrees: from a 0.01 rad attitude error the run does not decay."""
     x0 = np.zeros((1, 8))
     x0[0, P.PHI_Q] = 0.01

@@ -20,7 +20,7 @@ from slung_ctrl.params import Requirements
 from slung_ctrl.synth import cli as synth_cli
 from slung_ctrl.synth import core, search, settings, tracking, tuned, vector
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "hummingbird.yaml"
 # The certified example's required region (1 mm / 1 mrad): the ROA certificate cannot cover the
 # default 0.1 region for any gains found (best factor 0.056, examples/hummingbird.yaml), so a passing target

@@ -16,7 +16,7 @@ from slung_ctrl.verify import roa, shell
 from slung_ctrl.verify.linear import hover_state_matrix
 from slung_ctrl.verify.montecarlo import sample_ellipsoid
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 REGION = Region(load_position=0.1, load_velocity=0.1, load_angle=0.1, quad_angle=0.1)
 TARGET_FACTOR = 0.07        # of the 0.1 box: a level the search reaches in a few seconds
 SAMPLE_TOL = 1e-12          # relative rounding allowance of the sampled V-dot
@@ -128,7 +128,7 @@ def test_bench_roa_shell_runs():
     """analysis/bench/bench_roa_shell.py end to end with a short budget (slow: ~1 min)."""
     import importlib.util
 
-    path = Path(__file__).resolve().parents[1] / "analysis" / "bench" / "bench_roa_shell.py"
+    path = Path(__file__).resolve().parents[2] / "analysis" / "bench" / "bench_roa_shell.py"
     spec = importlib.util.spec_from_file_location("bench_roa_shell", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

@@ -25,7 +25,7 @@ from slung_ctrl.flatness import spatial as fs
 from slung_ctrl.models import planar as P
 from slung_ctrl.models import spatial as S
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXACT = 1e-9            # [N, N m] identities: nominal input, planar restriction
 LIN_TOL = 1e-5          # eigenvalues of central-difference Jacobians (h = 1e-6), relative to max(1, |lambda|)
 SHRINK = 0.1            # perturbed hover: the state error shrinks by 10x ...

@@ -79,7 +79,7 @@ def test_window_passage_slack_duration_search_keeps_every_check():
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "analysis" / "window_passage.py"
+    path = Path(__file__).resolve().parents[2] / "analysis" / "window_passage.py"
     spec = importlib.util.spec_from_file_location(path.stem, path)
     wp = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(wp)

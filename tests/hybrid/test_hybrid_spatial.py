@@ -23,7 +23,7 @@ from slung_ctrl import hybrid as h3
 from slung_ctrl.hybrid import Window
 from slung_ctrl.hybrid.spatial import attitude_from_force, pivot_swing_3d, quad_flag
 
-ANALYSIS = Path(__file__).resolve().parents[1] / "analysis"
+ANALYSIS = Path(__file__).resolve().parents[2] / "analysis"
 
 IDENTITY = 1e-10        # exact identities in float64
 EQUIV = 1e-9            # [m, N, s] 3D plan in a vertical plane vs the planar plan

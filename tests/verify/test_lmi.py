@@ -206,7 +206,7 @@ def test_bench_script_runs(capsys):
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "analysis" / "bench" / "bench_roa_drake.py"
+    path = Path(__file__).resolve().parents[2] / "analysis" / "bench" / "bench_roa_drake.py"
     spec = importlib.util.spec_from_file_location("bench_roa_drake", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

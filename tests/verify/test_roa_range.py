@@ -14,7 +14,7 @@ from slung_ctrl.verify import checks, interval as iv, robust, roa
 from slung_ctrl.verify.closed_loop import PlantParams, hover_closed_loop, hover_closed_loop_array
 from slung_ctrl.verify.montecarlo import sample_ellipsoid
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 IDENTITY_RTOL = 1e-10   # the closed-loop expression vs planar.rhs under cascade.control, / max |value|
 VDOT_TOL = 1e-9         # sampled V-dot inequality, relative to |V-dot|
 QUICK = checks.roa_settings(True)

@@ -8,7 +8,7 @@ import pytest
 from slung_ctrl import ConfigError, config
 from slung_ctrl.verify import checks, linear, loopshape, sampled
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 CERTIFIED = (EXAMPLES / "fail-mass-error.yaml").read_text()  # the gains the figures were measured on (paper split)
 DISK_TOL = 1e-9          # exact loop shape vs python-control on a grid holding the worst frequency
 SAMPLED_REL_TOL = 0.02   # the bar: 1 kHz, zero delay, within 2 % of the continuous loop
@@ -131,7 +131,7 @@ def test_controller_timing_is_carried_by_the_spec():
 
 def test_1khz_zero_delay_agrees_with_the_continuous_loop():
     """Same verdict, every margin within 2 %, except the attitude PM, which loses the hold's exact
-    w_c T/2 (tests/test_sampled.py shows the exact ZOH discretisation loses the same)."""
+    w_c T/2 (tests/verify/test_sampled.py shows the exact ZOH discretisation loses the same)."""
     _, _, cont, _ = _lin(CERTIFIED)
     _, loop, samp, out = _lin(_with(CERTIFIED, controller="{rate_hz: 1000, delay_s: 0}"))
     assert out["timing"]["rate_hz"] == 1000.0

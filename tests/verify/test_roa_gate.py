@@ -17,7 +17,7 @@ from slung_ctrl.verify import checks, roa, shell
 from slung_ctrl.verify.closed_loop import HOVER
 from slung_ctrl.verify.montecarlo import sample_ellipsoid
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 # beyond the LDI's set (2.1 mm for these gains), a level the shell reaches in a few seconds
 SHELL_REGION = Region(load_position=0.004, load_velocity=0.004, load_angle=0.004, quad_angle=0.004)
 BUDGET = 60.0       # [s] generous: the search stops once the target (1.01 x the region) is proved

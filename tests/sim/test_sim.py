@@ -291,7 +291,7 @@ def test_paper_figure_scripts(tmp_path, monkeypatch):
     import importlib.util
     import pathlib
 
-    root = pathlib.Path(__file__).resolve().parents[1]
+    root = pathlib.Path(__file__).resolve().parents[2]
     monkeypatch.setenv("MPLBACKEND", "Agg")
 
     def load(name):

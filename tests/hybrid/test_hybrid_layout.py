@@ -6,7 +6,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parents[1] / "slung_ctrl"
+PACKAGE = Path(__file__).resolve().parents[2] / "slung_ctrl"
 
 
 def _private(name: str) -> bool:
