@@ -6,7 +6,8 @@ writes, run from the repository root (so ``source`` reads ``examples/<example>.y
 refactor that changes any number or key of the JSON fails there.
 
 The JSON carries no wall-clock time: ``timings`` enters it only with ``--timings``, which is
-not given here. ``versions`` names the installed packages, so regenerate after an upgrade.
+not given here. The runs use the numpy kernel (``SLUNG_CTRL_KERNEL=numpy``: every install has
+it), and the ``versions`` section (the installed packages) is emptied before the comparison.
 
 Run it only when a change of the JSON is intended, and say so in the commit::
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import json
 import os
 import sys
 import tempfile
@@ -59,19 +61,36 @@ def run_json(example: Path, *, quick: bool = True) -> bytes:
         The content of the JSON file, whatever the verdict (the exit code is not checked here).
     """
     from slung_ctrl.cli import main
+    from slung_ctrl.sim.batch import KERNEL_ENV
 
     rel = example.resolve().relative_to(ROOT).as_posix()
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "out.json"
         argv = [rel, "--json", str(out), "--no-progress"] + (["--quick"] if quick else [])
-        cwd = os.getcwd()
+        cwd, kernel = os.getcwd(), os.environ.get(KERNEL_ENV)
         os.chdir(ROOT)
+        # the numpy kernel, which every install has (the JSON names the kernel that ran)
+        os.environ[KERNEL_ENV] = "numpy"
         try:
             with contextlib.redirect_stdout(io.StringIO()):    # the terminal table is not compared
                 main(argv)
         finally:
             os.chdir(cwd)
-        return out.read_bytes()
+            if kernel is None:
+                os.environ.pop(KERNEL_ENV, None)
+            else:
+                os.environ[KERNEL_ENV] = kernel
+        return mask_versions(out.read_bytes())
+
+
+def mask_versions(data: bytes) -> bytes:
+    """The JSON with its ``versions`` section (the installed packages) replaced by ``{}``: the
+    golden files guard the code's numbers and keys, not the environment's package versions (CI
+    installs the newest)."""
+    doc = json.loads(data)
+    if "versions" in doc:
+        doc["versions"] = {}
+    return (json.dumps(doc, indent=2, allow_nan=True) + "\n").encode()
 
 
 def main(argv: list[str] | None = None) -> int:

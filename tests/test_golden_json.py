@@ -3,7 +3,9 @@
 ``tests/golden/<example>.json`` holds what ``slung-verify examples/<example>.yaml --quick --json``
 wrote before the results became typed records; a refactor must not change one byte. An
 intended change regenerates them with ``python analysis/golden.py`` (and says so in the commit).
-The JSON holds no wall-clock time (``timings`` only with ``--timings``), so nothing is excluded.
+The JSON holds no wall-clock time (``timings`` only with ``--timings``); the runs use the numpy
+kernel and the ``versions`` section is emptied (:func:`golden.mask_versions`), so the files do
+not depend on numba being installed or on the package versions CI installs.
 """
 
 from __future__ import annotations
