@@ -130,7 +130,18 @@ class EllipsoidSet:
         return np.sqrt(np.diag(np.linalg.inv(self.P)))
 
     def contains(self, E: np.ndarray) -> np.ndarray:
-        """Whether error states E (..., 8) lie in the certified set (about its centre, if any)."""
+        """Whether error states E (..., 8) lie in the certified set (about its centre, if any).
+
+        Parameters
+        ----------
+        E : (..., 8) array
+            Error states e = x - x^d.
+
+        Returns
+        -------
+        (...) bool array
+            (e - c)^T P (e - c) <= 1, with c = 0 when the set has no centre.
+        """
         E = np.asarray(E, float)
         c = getattr(self, "centre", None)
         if c is not None:
@@ -150,6 +161,36 @@ class RoaCertificate(EllipsoidSet):
     centre: None (the set is about e = 0) or, over a box of plants, the centre c of the set
     {(e - c)^T P (e - c) <= 1} and of the box c + [-b, b] (module docstring, a-e).
     over_range: over a box of plants, what was proved and the vertex re-check; else empty.
+
+    Attributes
+    ----------
+    status : str
+        ``"certified"``, ``"not_certified"`` or ``"inconclusive"``.
+    P : (8, 8) array or None
+        The set {(e - c)^T P (e - c) <= 1}.
+    tau : array or None
+        S-procedure multipliers of the LMIs, one array per LDI vertex (sector vertex, and J_Q'
+        vertex over a box of plants).
+    rate : float
+        Certified decay rate lambda [1/s].
+    region_factor : float
+        t with t x requirements.region inside the set (>= 1 passes).
+    box_halfwidths : (8,) array or None
+        The interval-arithmetic box b.
+    assumptions : dict
+        :func:`box_assumptions` over the box (tension, A_2, asin argument, thrust and moment).
+    recheck : dict
+        :func:`recheck` margins.
+    solver, solver_status : str
+        The LMI solver and its last status.
+    solve_time : float
+        Wall-clock time of the search [s].
+    detail : str
+        Why it is (not) certified.
+    centre : (8,) array or None
+        The centre c of the set and of the box (over a box of plants); None: c = 0.
+    over_range : dict
+        Over a box of plants, what was proved and :func:`recheck_vertices`; else empty.
     """
 
     status: str
@@ -202,7 +243,23 @@ def pair_theta(v) -> iv.Interval:
     """Range of the secant slope of asin between any two points of v's range (not from 0):
     [1, 1/sqrt(1 - v_max^2)] by the mean value theorem (asin' = 1/sqrt(1 - x^2) >= 1); no bound
     once |v| may reach 1 (ZeroDivisionError), so under a parameter range the box keeps (29)
-    unsaturated."""
+    unsaturated.
+
+    Parameters
+    ----------
+    v : Interval, IDual or float
+        Enclosure of the asin argument v of (29) over the box.
+
+    Returns
+    -------
+    Interval
+        [1, 1/sqrt(1 - v_max^2)], the upper end rounded up.
+
+    Raises
+    ------
+    ZeroDivisionError
+        When |v| may reach 1 on the box.
+    """
     vr = v.v if isinstance(v, iv.IDual) else iv.Interval.of(v)
     vmax = float(max(abs(vr.lo), abs(vr.hi)))
     if not vmax < 1.0:
@@ -227,7 +284,37 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
     it); with an uncertain J_Q' also one per vertex of J_Q / J_Q' (``PlantParams.inertia_vertices``,
     the Jacobian is linear in it), r-major. With ``plant`` the sector is the secant between any two states (:func:`pair_theta`),
     which the contraction argument needs; ``theta`` overrides the sector (the vertex re-check
-    uses the certificate's)."""
+    uses the certificate's).
+
+    Parameters
+    ----------
+    b : (8,) array
+        Half-widths of the box of error states.
+    vehicle : Vehicle
+        The controller's model (and the plant when ``plant`` is None).
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    plant : PlantParams or None
+        The box of true plants as intervals; None: the plant is ``vehicle``.
+    centre : (8,) array or None
+        Centre c of the box; None: 0.
+    theta : Interval or None
+        The asin sector to use; None: derived from the box as above.
+
+    Returns
+    -------
+    list of (Ac, R)
+        Per LDI vertex: the (8, 8) centre and (8, 8) radius (rounded up) of the interval Jacobian.
+
+    Raises
+    ------
+    ZeroDivisionError, ValueError
+        When the box has no enclosure (A_2 or f straddling 0, the asin argument reaching 1).
+    """
     xs = _box_variables(b, centre, True)
     q = hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref, plant)
     if theta is None:
@@ -257,7 +344,37 @@ def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max
                     centre: np.ndarray | None = None) -> dict:
     """Interval bounds over the box |e - centre| <= b of what the model and controller assume;
     ``ok`` if all hold (with ``plant``, for every plant of its box; thrust is the commanded f,
-    which the limits clip)."""
+    which the limits clip).
+
+    Parameters
+    ----------
+    b : (8,) array
+        Half-widths of the box of error states.
+    vehicle : Vehicle
+        The controller's model (and the plant when ``plant`` is None).
+    gains : Gains
+        The cascade's gains.
+    thrust_max, thrust_min : float, optional
+        Thrust limits f_max, f_min [N]; f must stay strictly inside them (f > 0 without f_min).
+    moment_max : float, optional
+        Bound on |M| [N m].
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    plant : PlantParams or None
+        The box of true plants as intervals; None: the plant is ``vehicle``. With it the asin
+        argument must also admit the secant bound of :func:`pair_theta`.
+    centre : (8,) array or None
+        Centre c of the box; None: 0.
+
+    Returns
+    -------
+    dict
+        ``tension_min`` [N], ``A2_min`` [N], ``v_max``, ``thrust_min``, ``thrust_max`` [N],
+        ``moment_abs_max`` [N m], ``ok`` and ``why``; or only ``ok = False`` and ``why`` when
+        the interval evaluation fails.
+    """
     xs = _box_variables(b, centre, False)
     try:
         q = hover_quantities(xs, vehicle, gains, _IntervalOps, split, ref, plant)
@@ -293,7 +410,28 @@ def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max
 def disturbance(centre: np.ndarray, vehicle: Vehicle, gains: Gains, plant: PlantParams, *, split: str,
                 ref: Nominal = HOVER) -> tuple[np.ndarray, np.ndarray]:
     """Enclosure (lo, hi) (8,) of F_p(centre) over every plant of ``plant``'s box (and every
-    nominal of ``ref``): the vector field at the set's centre (module docstring, c)."""
+    nominal of ``ref``): the vector field at the set's centre (module docstring, c).
+
+    Parameters
+    ----------
+    centre : (8,) array
+        The set's centre c (an error state).
+    vehicle : Vehicle
+        The controller's model.
+    gains : Gains
+        The cascade's gains.
+    plant : PlantParams
+        The box of true plants as intervals.
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+
+    Returns
+    -------
+    lo, hi : (8,) array
+        Lower and upper bounds of de/dt at e = c, in the state order of STATE_NAMES.
+    """
     xs = [iv.Interval(float(c)) for c in centre]
     rows = hover_closed_loop(xs, vehicle, gains, _IntervalOps, split, ref, plant)
     lo = np.array([float(iv.Interval.of(r).lo) for r in rows])
@@ -311,7 +449,22 @@ def _dist_vertices(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 
 
 def shifted_region_factor(P: np.ndarray, vertices: np.ndarray, centre: np.ndarray) -> float:
-    """Largest t with (t v - c)^T P (t v - c) <= 1 for every vertex v (0 if c^T P c >= 1)."""
+    """Largest t with (t v - c)^T P (t v - c) <= 1 for every vertex v (0 if c^T P c >= 1).
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        The set's matrix.
+    vertices : (k, 8) array
+        Region vertices.
+    centre : (8,) array
+        The set's centre c.
+
+    Returns
+    -------
+    float
+        The region factor t of a set centred on c (0 when the origin is not inside it).
+    """
     gam = float(centre @ P @ centre)
     if not gam < 1.0:
         return 0.0
@@ -406,6 +559,33 @@ def recheck(P, taus, ldi, lam, b, vertices, t, dist=None, centre=None) -> dict:
     multipliers, ``vertices`` the region vertices, ``t`` the claimed region factor. Over a box
     of plants: ``dist`` the vertices (k, 8) of the enclosure of F_p(c) (invariance: each
     d^T P d < lam^2) and ``centre`` c, both in the same coordinates.
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        Candidate Lyapunov matrix (symmetrised).
+    taus : list of arrays
+        S-procedure multipliers, one per LDI vertex.
+    ldi : list of (Ac, R)
+        Interval matrices, one per LDI vertex.
+    lam : float
+        The claimed decay rate lambda [1/s].
+    b : (8,) array
+        Box half-widths (ones in normalised coordinates).
+    vertices : (k, 8) array
+        Region vertices.
+    t : float
+        The claimed region factor.
+    dist : (k, 8) array or None
+        Vertices of the enclosure of F_p(c) over a box of plants; None: no invariance check.
+    centre : (8,) array or None
+        The set's centre c; None: 0.
+
+    Returns
+    -------
+    dict
+        ``lmi_margin``, ``P_min_eig``, ``P_cond``, ``tau_min``, ``box_margin``, ``region_level``,
+        with ``dist`` also ``invariance_margin`` (1 - max d^T P d / lambda^2), and ``ok``.
     """
     P = 0.5 * (P + P.T)
     out = {"lmi_margin": np.inf}
@@ -566,6 +746,12 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
         A box of true plants (the controller keeps ``vehicle``): the certificate of steps a-e
         of the module docstring, re-checked at every vertex plant (:func:`recheck_vertices`);
         None: the plant is ``vehicle``.
+
+    Returns
+    -------
+    RoaCertificate
+        The best certificate found, or why there is none (a solver or re-check failure is
+        ``"inconclusive"``); over a box of plants with its ``centre`` and ``over_range``.
     """
     t0 = time.perf_counter()
     vertices = region_vertices(region)
@@ -712,7 +898,19 @@ def _range_centre(plant, vehicle: Vehicle, gains: Gains, split: str) -> np.ndarr
 
 
 def plant_vertices(plant) -> np.ndarray:
-    """The vertices (2^k, 5) of a box of plants over its k uncertain parameters."""
+    """The vertices (2^k, 5) of a box of plants over its k uncertain parameters.
+
+    Parameters
+    ----------
+    plant : PlantRange
+        The box of plants.
+
+    Returns
+    -------
+    (2^k, 5) array
+        One row per vertex, columns in the order of ``PLANT_PARAMETERS`` (m_Q [kg], m_L [kg],
+        l [m], J_Q [kg m^2], k_f); a parameter without uncertainty keeps its single value.
+    """
     from ..params import PLANT_PARAMETERS
 
     axes = [(plant.lo[i], plant.hi[i]) if k in plant.uncertain else (plant.lo[i],)
@@ -728,7 +926,35 @@ def recheck_vertices(cert: RoaCertificate, vehicle: Vehicle, gains: Gains, plant
     and sector) re-centred on the certificate's (A_c, R^v = |A_c^v - A_c| + R^v, rounded up),
     the LMI re-checked by eigenvalues with the certificate's P and tau on it; the vertex's own
     F(c) against the invariance bound; its own box assumptions. ``ok`` only if every vertex
-    passes; ``why`` names the first that does not."""
+    passes; ``why`` names the first that does not.
+
+    Parameters
+    ----------
+    cert : RoaCertificate
+        A certificate over the box of plants (with ``P``, ``tau``, ``box_halfwidths`` and
+        ``centre``).
+    vehicle : Vehicle
+        The controller's model.
+    gains : Gains
+        The cascade's gains.
+    plant : PlantRange
+        The box of plants the certificate was searched over.
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    thrust_max, thrust_min : float, optional
+        Thrust limits [N] each vertex's box assumptions must respect.
+    moment_max : float, optional
+        Moment limit [N m].
+
+    Returns
+    -------
+    dict
+        ``ok``, ``count`` (vertices checked), ``why`` and ``vertices``: one dict per vertex
+        with ``parameters``, ``ok``, ``why`` and, when it has an enclosure, ``hull_inside``,
+        ``lmi_margin``, ``invariance_margin`` and ``assumptions_ok``.
+    """
     from ..params import PLANT_PARAMETERS
 
     b, c = np.asarray(cert.box_halfwidths, float), np.asarray(cert.centre, float)
