@@ -72,7 +72,18 @@ class HoverLure:
     kappa: float
 
     def rhs(self, x: np.ndarray) -> np.ndarray:
-        """x' of the Lur'e form, x of shape (..., 4)."""
+        """x' of the Lur'e form, x of shape (..., 4).
+
+        Parameters
+        ----------
+        x : (..., 4) array
+            (phi_L, phidot_L, phi_Q, phidot_Q) [rad, rad/s].
+
+        Returns
+        -------
+        (..., 4) array
+            x'.
+        """
         x = np.asarray(x, dtype=float)
         w1 = np.sin(x @ self.c_psi)
         w2 = np.arcsin(np.clip(x @ self.c_v, -1.0, 1.0))
@@ -95,6 +106,20 @@ def hover_lure(vehicle: Vehicle, gains: Gains, *, thrust: float | None = None) -
     phiddot_L = kappa sin(phi_Q - phi_L) (19 corrected, M2); phi_Q^c = phi_L + asin(sat(v)),
     v = -k_p^L phi_L - k_d^L phidot_L (29, with the saturation the controller applies outside
     |v| < 1); phiddot_Q = -k_p^Q (phi_Q - phi_Q^c) - k_d^Q phidot_Q (25-26).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The plant (planar, scalar fields).
+    gains : Gains
+        Tiers 1-2 are used.
+    thrust : float, optional
+        Fixed f [N]; default (m_Q + m_L) g.
+
+    Returns
+    -------
+    HoverLure
+        Read-only arrays.
     """
     f, kappa, kpQ, kdQ, kpL, kdL = _hover_data(vehicle, gains, thrust)
     A0 = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], [kpQ, 0.0, -kpQ, -kdQ]])
@@ -114,6 +139,27 @@ def hover_attitude_rhs(x: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust:
     The state x = (phi_L, phidot_L, phi_Q, phidot_Q), shape (..., 4), is embedded in the
     planar taut state and passed to :func:`slung_ctrl.models.planar.rhs` with u = [f, M],
     M = J_Q(-k_p^Q(phi_Q - phi_Q^c) - k_d^Q phidot_Q) (25) and phi_Q^c = phi_L + asin(sat(v)).
+
+    Parameters
+    ----------
+    x : (..., 4) array
+        (phi_L, phidot_L, phi_Q, phidot_Q) [rad, rad/s].
+    vehicle : Vehicle
+        The plant (planar, scalar fields).
+    gains : Gains
+        Tiers 1-2 are used.
+    thrust : float, optional
+        Fixed f [N]; default (m_Q + m_L) g.
+
+    Returns
+    -------
+    (..., 4) array
+        x'.
+
+    Raises
+    ------
+    ShapeError
+        ``x`` is not of shape (..., 4).
     """
     from ..models import planar
 
@@ -137,9 +183,31 @@ def hover_vdot(x: np.ndarray, P: np.ndarray, vehicle: Vehicle, gains: Gains, *, 
                model: str = "true") -> np.ndarray:
     """Vdot = 2 x^T P x' of V = x^T P x, shape (...,).
 
+    Parameters
+    ----------
+    x : (..., 4) array
+        (phi_L, phidot_L, phi_Q, phidot_Q) [rad, rad/s].
+    P : (4, 4) array
+        V = x^T P x.
+    vehicle : Vehicle
+        The plant (planar, scalar fields).
+    gains : Gains
+        Tiers 1-2 are used.
+    thrust : float, optional
+        Fixed f [N]; default (m_Q + m_L) g.
     model : {"true", "taylor3"}
         "true" uses :func:`hover_attitude_rhs` (sin, asin, sat); "taylor3" replaces
         sin(psi) by psi - psi^3/6 and asin(v) by v + v^3/6 (the unsound polynomial model).
+
+    Returns
+    -------
+    (...) array
+        Vdot.
+
+    Raises
+    ------
+    ConfigError
+        ``model`` is neither ``"true"`` nor ``"taylor3"``.
     """
     x = np.asarray(x, dtype=float)
     P = np.asarray(P, dtype=float)
@@ -155,7 +223,27 @@ def hover_vdot(x: np.ndarray, P: np.ndarray, vehicle: Vehicle, gains: Gains, *, 
 
 
 def hover_lyapunov_P(vehicle: Vehicle, gains: Gains, *, thrust: float | None = None) -> np.ndarray:
-    """P of A^T P + P A = -I for the linearisation A (the fixed V of the benchmark), (4, 4)."""
+    """P of A^T P + P A = -I for the linearisation A (the fixed V of the benchmark), (4, 4).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The plant (planar, scalar fields).
+    gains : Gains
+        Tiers 1-2 are used.
+    thrust : float, optional
+        Fixed f [N]; default (m_Q + m_L) g.
+
+    Returns
+    -------
+    (4, 4) array
+        Symmetric P.
+
+    Raises
+    ------
+    ConfigError
+        The linearisation is not Hurwitz.
+    """
     import scipy.linalg as sla
 
     A = hover_lure(vehicle, gains, thrust=thrust).A
@@ -185,6 +273,23 @@ def violation_level(vehicle: Vehicle, gains: Gains, P: np.ndarray, *, thrust: fl
     crossing on the best rays, then polishes with SLSQP (min V subject to Vdot >= 0, exact
     gradients of the Lur'e form); the state returned is pushed outward along its ray until the
     TRUE Vdot (:func:`hover_vdot`, planar model) is > 0 strictly.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The plant (planar, scalar fields).
+    gains : Gains
+        Tiers 1-2 are used.
+    P : (4, 4) array
+        V = x^T P x.
+    thrust : float, optional
+        Fixed f [N]; default (m_Q + m_L) g.
+    level_cap : float
+        Largest level searched (default 1e3).
+    n_dirs : int
+        Number of random ray directions (default 2000).
+    seed : int
+        Random seed (default 0).
 
     Returns
     -------
@@ -263,6 +368,21 @@ def hover_search_P(vehicle: Vehicle, gains: Gains, P_ref: np.ndarray, *, thrust:
     :func:`violation_level` (a fast, optimistic upper bound: certify the result with
     :func:`hover_roa_certificate`).
 
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The plant (planar, scalar fields).
+    gains : Gains
+        Tiers 1-2 are used.
+    P_ref : (4, 4) array
+        The metric whose sublevel set should be large.
+    thrust : float, optional
+        Fixed f [N]; default (m_Q + m_L) g.
+    n_iter : int
+        Search iterations (default 60; the first third random).
+    seed : int
+        Random seed (default 0).
+
     Returns
     -------
     (P', q, c)
@@ -294,6 +414,30 @@ def vdot_witness(vehicle: Vehicle, gains: Gains, P: np.ndarray, level: float, *,
     """The sampled point of the shell {V = level} with the largest true Vdot.
 
     Returns (x, Vdot(x)); Vdot > 0 shows that {V <= level} is not a certified level.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The plant (planar, scalar fields).
+    gains : Gains
+        Tiers 1-2 are used.
+    P : (4, 4) array
+        V = x^T P x.
+    level : float
+        The level of the shell.
+    thrust : float, optional
+        Fixed f [N]; default (m_Q + m_L) g.
+    n : int
+        Number of samples (default 20000).
+    seed : int
+        Random seed (default 1).
+
+    Returns
+    -------
+    x : (4,) array
+        The sample.
+    vdot : float
+        Its true Vdot.
     """
     P, T = _whiten(P)
     rng = np.random.default_rng(seed)
@@ -309,6 +453,23 @@ def sampled_vdot_check(vehicle: Vehicle, gains: Gains, P: np.ndarray, level: flo
                        n: int = 20000, seed: int = 2) -> dict:
     """Evaluate the TRUE Vdot at sampled states of {V <= level}: half uniform in the ellipsoid,
     half on its boundary.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The plant (planar, scalar fields).
+    gains : Gains
+        Tiers 1-2 are used.
+    P : (4, 4) array
+        V = x^T P x.
+    level : float
+        The level of the set.
+    thrust : float, optional
+        Fixed f [N]; default (m_Q + m_L) g.
+    n : int
+        Number of samples (default 20000).
+    seed : int
+        Random seed (default 2).
 
     Returns
     -------
@@ -556,6 +717,15 @@ def hover_roa_certificate(vehicle: Vehicle, gains: Gains, *, P: np.ndarray | Non
         Largest level considered when no violation is found.
     time_budget : float
         Seconds for the cell refinement (the certificate is sound whenever it stops).
+    rel_gap : float
+        Refinement stops once the level is within this fraction of gamma_up (default 1e-3).
+    cell0 : float, optional
+        Initial cell half-width in (psi, v) (default 1/5 of the larger half-extent of psi or v
+        over the capped set {V <= gamma_up}).
+    min_cell : float, optional
+        Smallest cell half-width (default 1/200 of that half-extent).
+    seed : int
+        Random seed of :func:`violation_level` (default 0).
 
     Returns
     -------
