@@ -68,6 +68,22 @@ def solve(prob, *, fallback: bool = True, clarabel_opts: dict | None = None) -> 
     """Solve with CLARABEL, then SCS if CLARABEL raises or returns no usable point.
 
     Returns (solver name(s), status). The status is reported, never trusted.
+
+    Parameters
+    ----------
+    prob : cvxpy.Problem
+        The problem; solved in place (its variables hold the point afterwards).
+    fallback : bool
+        Try SCS (``max_iters`` 20000) after CLARABEL (default True); False: CLARABEL only.
+    clarabel_opts : dict, optional
+        Keyword options passed to CLARABEL.
+
+    Returns
+    -------
+    solver : str
+        The solvers tried, joined by ``"->"`` (e.g. ``"CLARABEL->SCS"``).
+    status : str
+        The last solver's ``prob.status``, or ``"solver_error"`` when no solver returned one.
     """
     cp = _cp()
     tried = []
@@ -310,7 +326,24 @@ def common_lyapunov_rate(A_list: np.ndarray, *, kind: str, rate_rtol: float = 1e
 # --------------------------------------------------------------------------- Prop. 1 / 2
 
 def scalar_gain_pair(pair) -> tuple[float, float]:
-    """``(k_p, k_d)`` of one tier as floats; the certificates need scalar gains (not a batch)."""
+    """``(k_p, k_d)`` of one tier as floats; the certificates need scalar gains (not a batch).
+
+    Parameters
+    ----------
+    pair : (k_p, k_d)
+        One tier's gains from :class:`~slung_ctrl.params.Gains` (e.g. ``gains.quad_attitude``),
+        k_p [1/s^2], k_d [1/s].
+
+    Returns
+    -------
+    k_p, k_d : float
+        The two gains.
+
+    Raises
+    ------
+    ShapeError
+        Either gain is an array (a Monte Carlo batch) rather than a scalar.
+    """
     kp, kd = pair
     if np.ndim(kp) or np.ndim(kd):
         raise ShapeError(f"certificates need scalar gains, got {pair!r}.")
@@ -318,7 +351,23 @@ def scalar_gain_pair(pair) -> tuple[float, float]:
 
 
 def prop1_matrix(gains: Gains) -> np.ndarray:
-    """A of (26) in z_Q = [e_Q, edot_Q]: [[0, 1], [-k_p^Q, -k_d^Q]], shape (2, 2)."""
+    """A of (26) in z_Q = [e_Q, edot_Q]: [[0, 1], [-k_p^Q, -k_d^Q]], shape (2, 2).
+
+    Parameters
+    ----------
+    gains : Gains
+        Supplies k_p^Q [1/s^2], k_d^Q [1/s] (scalars).
+
+    Returns
+    -------
+    (2, 2) array
+        The tier-1 error matrix.
+
+    Raises
+    ------
+    ShapeError
+        The tier's gains are a batch, not scalars.
+    """
     kp, kd = scalar_gain_pair(gains.quad_attitude)
     return np.array([[0.0, 1.0], [-kp, -kd]])
 
