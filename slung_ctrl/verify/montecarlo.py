@@ -142,7 +142,45 @@ def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, se
     The runs are simulated in the sample blocks of :func:`slung_ctrl.parallel.sample_blocks`
     (stream "inside"), each from its own seed, through ``executor`` (serial by default): the
     numbers do not depend on the executor (they do on ``block_size``, which is why it is a
-    constant). ``on_done(runs)`` is called as each block ends."""
+    constant). ``on_done(runs)`` is called as each block ends.
+
+    Parameters
+    ----------
+    cert : RoaCertificate
+        The certified set (about its centre, if any) and rate lambda.
+    loop : Cascade
+        The closed-loop spec.
+    samples : int
+        Number of runs (>= 1).
+    horizon : float
+        Simulated time [s].
+    seed : int
+        Random seed of the sample blocks.
+    dt : float
+        RK4 step [s] (default 2e-3).
+    record_dt : float
+        Recording interval [s] (default 0.05).
+    executor : Executor, optional
+        Where the blocks run (:mod:`slung_ctrl.parallel`); default a :class:`SerialExecutor`.
+        The numbers do not depend on it.
+    on_done : callable, optional
+        ``on_done(runs)``, called as each block ends with its number of runs (for a progress bar).
+    block_size : int
+        Runs per sample block (default ``BLOCK_SIZE``); the random draws depend on it.
+
+    Returns
+    -------
+    dict
+        ``samples``, ``interior``, ``boundary``, ``failures`` (runs that left the V-decay
+        envelope, went slack or diverged), ``rate``, ``horizon``, ``dt``, ``seed``, ``kernel``,
+        ``blocks``, ``block_size``, ``worst_log_ratio``, ``max_final_V`` (``MAX_V_DIGITS``
+        significant digits), ``failed_initial_errors`` (up to 5) and ``failure_kinds``.
+
+    Raises
+    ------
+    ValueError
+        ``samples`` < 1.
+    """
     _positive_samples(samples)
     blocks = sample_blocks(samples, seed, "inside", size=block_size)
     n_b = samples // 2
@@ -261,7 +299,47 @@ def inside_range_check(cert: RoaCertificate, loop, *, samples: int, horizon: flo
     z_L* - z^d = -(m' / k_f - m) g / k_p^x with x_L, the angles and the rates zero (both splits,
     :mod:`.robust`), so the nominal V-decay test does not apply. Sample blocks of stream
     "range" (each block draws its errors, then its plant points); ``executor``, ``on_done``,
-    ``block_size`` as :func:`inside_check`."""
+    ``block_size`` as :func:`inside_check`.
+
+    Parameters
+    ----------
+    cert : RoaCertificate
+        The certified set: the nominal one, or one over the box of plants (with ``centre`` and
+        ``over_range``, when each run must also decay at the rate about its own equilibrium).
+    loop : Cascade
+        The closed-loop spec with a ``plant`` range.
+    samples : int
+        Number of runs (>= 1).
+    horizon : float
+        Simulated time [s].
+    seed : int
+        Random seed of the sample blocks.
+    hover : bool
+        The reference is hover (enables the settling test).
+    dt : float
+        RK4 step [s] (default 2e-3).
+    record_dt : float
+        Recording interval [s] (default 0.05).
+    executor : Executor, optional
+        Where the blocks run (:mod:`slung_ctrl.parallel`); default a :class:`SerialExecutor`.
+        The numbers do not depend on it.
+    on_done : callable, optional
+        ``on_done(runs)``, called as each block ends with its number of runs (for a progress bar).
+    block_size : int
+        Runs per sample block (default ``BLOCK_SIZE``); the random draws depend on it.
+
+    Returns
+    -------
+    dict
+        ``samples``, ``failures``, ``horizon``, ``dt``, ``seed``, ``blocks``, ``failure_kinds``
+        (``slack``, ``diverged``, ``not_settled``, ``rate``), ``rate_about_own_equilibrium`` and
+        ``failed`` (up to 5 initial errors with their plant parameters).
+
+    Raises
+    ------
+    ValueError
+        ``samples`` < 1.
+    """
     _positive_samples(samples)
     blocks = sample_blocks(samples, seed, "range", size=block_size)
     over_range = bool(getattr(cert, "over_range", None))
@@ -334,7 +412,20 @@ def _probe_job(cert: RoaCertificate, loop, horizon: float, dt: float, shell_samp
 
 
 def probe_runs(shell_samples: int = 100, shells: tuple = SHELLS) -> int:
-    """Runs of :func:`probe_beyond`: the shells' and two per ray multiple and axis."""
+    """Runs of :func:`probe_beyond`: the shells' and two per ray multiple and axis.
+
+    Parameters
+    ----------
+    shell_samples : int
+        Samples per shell (default 100).
+    shells : tuple of float
+        Scales of the certified set (default ``SHELLS``).
+
+    Returns
+    -------
+    int
+        ``len(shells) * shell_samples + 2 * 8 * len(RAY_MULTIPLES)`` (for a progress total).
+    """
     return len(shells) * int(shell_samples) + 8 * len(RAY_MULTIPLES) * 2
 
 
@@ -344,7 +435,39 @@ def probe_beyond(cert: RoaCertificate, loop, *, horizon: float, seed: int, shell
     """Shells of the scaled certified set and rays along each axis; conservatism per axis
     (closed-loop spec ``loop`` as in :func:`inside_check`). The shell runs come first (``shell_samples``
     per shell, boundary points of the set scaled by the shell), then the rays; sample blocks of
-    stream "probe"; ``executor``, ``on_done``, ``block_size`` as :func:`inside_check`."""
+    stream "probe"; ``executor``, ``on_done``, ``block_size`` as :func:`inside_check`.
+
+    Parameters
+    ----------
+    cert : RoaCertificate
+        The certified set.
+    loop : Cascade
+        The closed-loop spec.
+    horizon : float
+        Simulated time [s].
+    seed : int
+        Random seed of the sample blocks.
+    shell_samples : int
+        Samples per shell (default 200).
+    dt : float
+        RK4 step [s] (default 2e-3).
+    shells : tuple of float
+        Scales of the certified set to probe (default ``SHELLS``).
+    executor : Executor, optional
+        Where the blocks run (:mod:`slung_ctrl.parallel`); default a :class:`SerialExecutor`.
+        The numbers do not depend on it.
+    on_done : callable, optional
+        ``on_done(runs)``, called as each block ends with its number of runs (for a progress bar).
+    block_size : int
+        Runs per sample block (default ``BLOCK_SIZE``); the random draws depend on it.
+
+    Returns
+    -------
+    dict
+        ``shells`` (per scale: ``scale``, ``samples``, ``converged_fraction``),
+        ``empirical_axis_extent``, ``empirical_extent_capped``, ``certified_axis_extent``,
+        ``conservatism`` (empirical over certified extent per axis) and ``samples``.
+    """
     axis_ext = cert.axis_extent()
     job = _probe_job(cert, loop, horizon, dt, shell_samples, shells)
     n = probe_runs(shell_samples, shells)
