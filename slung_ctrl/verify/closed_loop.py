@@ -163,7 +163,18 @@ class HoverQuantities:
     dphl: object
 
     def map(self, fn) -> "HoverQuantities":
-        """The record with ``fn`` applied to every field (e.g. the value part of a dual number)."""
+        """The record with ``fn`` applied to every field (e.g. the value part of a dual number).
+
+        Parameters
+        ----------
+        fn : callable
+            Applied to each field's value.
+
+        Returns
+        -------
+        HoverQuantities
+            A new record of ``fn(field)``.
+        """
         return HoverQuantities(**{name: fn(getattr(self, name)) for name in self.__dataclass_fields__})
 
 
@@ -174,15 +185,25 @@ class PlantParams:
     plants (:mod:`.interval`), so that one enclosure covers every plant of the box.
 
     They enter in the combinations below, each computed once with outward rounding so that the
-    box's enclosure has no dependency overestimation (each parameter occurs once per field):
+    box's enclosure has no dependency overestimation (each parameter occurs once per field).
+    Primes mark the plant's parameters, unprimed ones the controller's.
 
-    thrust_gain : k_f (the plant receives k_f f)
-    load_share : m_L' / (m_Q' + m_L')
-    inv_mass : 1 / (m_Q' + m_L')
-    mql : m_Q' l'
-    inv_mql : 1 / (m_Q' l')
-    inertia_ratio : J_Q / J_Q' (controller's over the plant's)
-    inertia_vertices : the two point enclosures J_Q / J_Q'_lo and J_Q / J_Q'_hi when J_Q' is
+    Attributes
+    ----------
+    thrust_gain : float or Interval
+        k_f (the plant receives k_f f).
+    load_share : float or Interval
+        m_L' / (m_Q' + m_L').
+    inv_mass : float or Interval
+        1 / (m_Q' + m_L') [1/kg].
+    mql : float or Interval
+        m_Q' l' [kg m].
+    inv_mql : float or Interval
+        1 / (m_Q' l') [1/(kg m)].
+    inertia_ratio : float or Interval
+        J_Q / J_Q' (controller's over the plant's).
+    inertia_vertices : tuple of Interval
+        The two point enclosures J_Q / J_Q'_lo and J_Q / J_Q'_hi when J_Q' is
         uncertain, else empty. The Jacobian is linear in J_Q / J_Q' (it scales row 7 only), so
         an LDI may take these two vertices instead of the interval (a polytope, not a box: a
         gain error of the whole attitude row is not an arbitrary entrywise perturbation).
@@ -200,7 +221,20 @@ class PlantParams:
     def of_box(lo, hi, controller: Vehicle) -> "PlantParams":
         """Intervals over the box [lo, hi] ((5,) each, order
         :data:`slung_ctrl.params.PLANT_PARAMETERS`); a point when lo == hi (still intervals,
-        outward rounded)."""
+        outward rounded).
+
+        Parameters
+        ----------
+        lo, hi : (5,) array
+            Corners of the box of plants: m_Q' [kg], m_L' [kg], l' [m], J_Q' [kg m^2], k_f.
+        controller : Vehicle
+            The controller's model (its J_Q enters ``inertia_ratio``).
+
+        Returns
+        -------
+        PlantParams
+            Interval fields; ``inertia_vertices`` set when lo[3] < hi[3].
+        """
         from . import interval as iv
 
         mq, ml, l, J, kf = (iv.Interval(float(a), float(b)) for a, b in zip(lo, hi))
@@ -214,7 +248,20 @@ class PlantParams:
 
     @staticmethod
     def of_point(p, controller: Vehicle) -> "PlantParams":
-        """Floats for one plant ``p`` ((5,), order PLANT_PARAMETERS): the numpy closed loop."""
+        """Floats for one plant ``p`` ((5,), order PLANT_PARAMETERS): the numpy closed loop.
+
+        Parameters
+        ----------
+        p : (5,) array
+            m_Q' [kg], m_L' [kg], l' [m], J_Q' [kg m^2], k_f of the plant.
+        controller : Vehicle
+            The controller's model (its J_Q enters ``inertia_ratio``).
+
+        Returns
+        -------
+        PlantParams
+            Float fields, no ``inertia_vertices``.
+        """
         mq, ml, l, J, kf = (float(x) for x in p)
         return PlantParams(thrust_gain=kf, load_share=ml / (mq + ml), inv_mass=1.0 / (mq + ml), mql=mq * l,
                            inv_mql=1.0 / (mq * l), inertia_ratio=float(controller.planar_inertia) / J)
@@ -227,6 +274,31 @@ def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops, split: str,
 
     Returns A_1, A_2, f (the commanded thrust), v (the asin argument), w = asin(sat(v)),
     d = phi_Q - phi_L, cos d and the tension T (of ``plant`` when given, else of ``vehicle``).
+
+    Parameters
+    ----------
+    e : sequence of 8
+        Error state [e_x, e_z, e_L, e_Q, edot_x, edot_z, edot_L, edot_Q] (floats, arrays or
+        intervals, whatever ``ops`` works on).
+    vehicle : Vehicle
+        The controller's model (and the plant when ``plant`` is None).
+    gains : Gains
+        The cascade's gains.
+    ops : namespace
+        ``sin``, ``cos``, ``atan``, ``asin_sat`` for the type of ``e`` (e.g. ``NUMPY_OPS``).
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    plant : PlantParams or None
+        The true plant when it differs from ``vehicle`` (floats: one plant; intervals: a box of
+        plants); None: the plant is ``vehicle``.
+
+    Returns
+    -------
+    HoverQuantities
+        ``A1``, ``A2`` [N] (A of (37)), ``f`` [N], ``v`` (29), ``w`` [rad], ``tension`` T [N],
+        ``cos_d``, ``d`` = phi_Q - phi_L [rad], ``phl``, ``phq`` [rad], ``dphl`` [rad/s].
     """
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     m = mq + ml
@@ -265,7 +337,31 @@ def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
     ``plant``: the true plant when it differs from the controller's model ``vehicle`` (which
     the cascade keeps); then the applied thrust is k_f f, (18)-(20) use the plant's masses,
     length and inertia (M = J_Q u from the controller's J_Q, so phiddot_Q = (J_Q / J_Q') u) and
-    the error dynamics need not vanish at e = 0 (the equilibrium moves: :mod:`.robust`)."""
+    the error dynamics need not vanish at e = 0 (the equilibrium moves: :mod:`.robust`).
+
+    Parameters
+    ----------
+    e : sequence of 8
+        Error state (floats, arrays or intervals).
+    vehicle : Vehicle
+        The controller's model (and the plant when ``plant`` is None).
+    gains : Gains
+        The cascade's gains.
+    ops : namespace
+        Elementary functions for the type of ``e`` (see :func:`hover_quantities`).
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    plant : PlantParams or None
+        The true plant when it differs from ``vehicle`` (floats: one plant; intervals: a box of
+        plants); None: the plant is ``vehicle``.
+
+    Returns
+    -------
+    list of 8
+        edot, same type as ``e``.
+    """
     mq, ml, l, g = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length, vehicle.gravity
     m = mq + ml
     kpQ, kdQ = gains.quad_attitude
@@ -294,7 +390,28 @@ def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
 
 def hover_closed_loop_array(E: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
                             ref: Nominal = HOVER, plant: PlantParams | None = None) -> np.ndarray:
-    """Vectorised numpy form: E (..., 8) -> Edot (..., 8) (``plant``: floats, one plant)."""
+    """Vectorised numpy form: E (..., 8) -> Edot (..., 8) (``plant``: floats, one plant).
+
+    Parameters
+    ----------
+    E : (..., 8) array
+        Error states.
+    vehicle : Vehicle
+        The controller's model (and the plant when ``plant`` is None).
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    plant : PlantParams or None
+        One true plant (float fields, :meth:`PlantParams.of_point`); None: the plant is ``vehicle``.
+
+    Returns
+    -------
+    (..., 8) array
+        Edot.
+    """
     E = np.asarray(E, float)
     out = hover_closed_loop([E[..., i] for i in range(8)], vehicle, gains, NUMPY_OPS, split, ref, plant)
     return np.stack(np.broadcast_arrays(*out), axis=-1)
