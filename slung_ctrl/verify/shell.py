@@ -87,6 +87,10 @@ class CDual:
         Enclosure of the value at the centre z0.
     r : (..., n) array
         The cell's half-widths.
+    bad : bool array or None
+        Cells of the batch on which the jet is not an enclosure (an operation was undefined
+        there: asin of |v| >= 1, a division by an interval about 0); None: none. Such cells come
+        out undecided.
     """
 
     __slots__ = ("v", "g", "c", "r", "bad")
@@ -118,7 +122,18 @@ class CDual:
 
     def masked(self, bad) -> "CDual":
         """This jet with the cells ``bad`` replaced by 0 (and marked), so that an operation
-        undefined there can go on for the other cells of the batch."""
+        undefined there can go on for the other cells of the batch.
+
+        Parameters
+        ----------
+        bad : bool array
+            Mask over the batch (broadcast to the value's shape) of the cells to replace.
+
+        Returns
+        -------
+        CDual
+            The jet with value, gradient and centre value 0 on ``bad``, and ``bad`` added to its mask.
+        """
         bad = np.broadcast_to(bad, self.v.lo.shape)
         z = lambda i, m: iv.Interval(np.where(m, 0.0, i.lo), np.where(m, 0.0, i.hi))  # noqa: E731
         out = CDual(z(self.v, bad), z(self.g, bad[..., None]), z(self.c, bad), self.r)
@@ -162,6 +177,13 @@ class CDual:
         return self._lift(o) / self
 
     def square(self):
+        """The CDual of x^2.
+
+        Returns
+        -------
+        CDual
+            Value squared, gradient 2 v g and centre value squared (same mask).
+        """
         return CDual(self.v.square(), 2.0 * _ex(self.v) * self.g, self.c.square(), self.r, self.bad)
 
     def __pow__(self, k):
@@ -274,6 +296,9 @@ class ShellCertificate:
         Per round of the branch and bound: (proved mask, split axes), the cell tree.
     root : float
         Half-width of the root box of the tree (z coordinates).
+    layers : tuple
+        The proof layer by layer, ``(lo, hi, root, rounds)`` per shell lo <= V <= hi (see
+        :meth:`tree`); empty when the proof is one tree (``rounds`` and ``root``).
     inner_tau, inner_box : tuple of arrays, array or None
         Multipliers and box of the inner LDI certificate (None: proved by :func:`inner_check`).
     margins : dict
@@ -314,7 +339,13 @@ class ShellCertificate:
         """The proof's layers [(lo, hi, root, rounds)]: V-levels lo < hi, the root box half-width
         and the cell tree of the shell lo <= V <= hi; consecutive layers meet (lo of one is hi of
         the one before), the first starts at ``inner_level`` and the last ends at ``level``. A
-        proof of one layer may be stored the older way (``rounds`` and ``root`` only)."""
+        proof of one layer may be stored the older way (``rounds`` and ``root`` only).
+
+        Returns
+        -------
+        list of (float, float, float, tuple)
+            ``(lo, hi, root, rounds)`` per layer; empty when nothing beyond the inner set was proved.
+        """
         if self.layers:
             return [tuple(x) for x in self.layers]
         return [(self.inner_level, self.level, self.root, self.rounds)] if self.rounds else []
@@ -348,7 +379,13 @@ class ShellCertificate:
     def to_dict(self) -> dict:
         """JSON-able record holding everything :func:`recheck` needs (the proof): P, the levels,
         the rate, T, the inner LDI multipliers and box, and the cell tree (per round: the proved
-        mask as packed bits in hex and the split axes as hex bytes)."""
+        mask as packed bits in hex and the split axes as hex bytes).
+
+        Returns
+        -------
+        dict
+            The proof, JSON-ready (``from_dict`` reads it back).
+        """
         def pack(rounds):
             return [{"n": int(len(m)), "proved": np.packbits(m.astype(np.uint8)).tobytes().hex(),
                      "axes": np.asarray(a, np.uint8).tobytes().hex()} for m, a in rounds]
@@ -365,7 +402,18 @@ class ShellCertificate:
 
     @staticmethod
     def from_dict(d: dict) -> "ShellCertificate":
-        """Inverse of :meth:`to_dict` (a proof read back, to be re-checked before it counts)."""
+        """Inverse of :meth:`to_dict` (a proof read back, to be re-checked before it counts).
+
+        Parameters
+        ----------
+        d : dict
+            A record of :meth:`to_dict`.
+
+        Returns
+        -------
+        ShellCertificate
+            The certificate (not yet re-checked).
+        """
         def unpack(rds):
             rounds = []
             for rd in rds:
@@ -996,6 +1044,11 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     layers : sequence of float, optional
         Intermediate levels (below ``level``): the shell is proved layer by layer, each a tree of
         its own, so that a budget that runs out keeps every layer proved so far.
+
+    Returns
+    -------
+    ShellCertificate
+        Certified at the largest level proved (and re-checked), or why not.
     """
     t0 = time.perf_counter()
     P = 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
@@ -1265,7 +1318,36 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
                   progress=None, layered: bool = False, **kw) -> ShellCertificate:
     """Shell proofs for increasing target ``levels`` while the budget lasts: the best certified
     one (the largest level), else the last attempt. Each attempt gets the budget that is left.
-    ``progress(stage, fraction)``: the fraction of the whole budget spent."""
+    ``progress(stage, fraction)``: the fraction of the whole budget spent.
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        V = e^T P e.
+    levels : iterable of float
+        Target outer levels (tried in increasing order).
+    rate : float
+        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    budget : float
+        Total wall-clock budget [s] (default 180).
+    progress : callable, optional
+        ``progress(stage, fraction)``, the fraction of the whole budget spent.
+    layered : bool
+        One proof layer by layer up the targets (:func:`certify_shell`'s ``layers``) instead of
+        one tree per target, restarted (default False).
+    **kw
+        Options of :func:`certify_shell` (``split``, ``thrust_max``, ``inner_tau``, ...).
+
+    Returns
+    -------
+    ShellCertificate
+        The best certified attempt, else the last one (not certified when the budget allowed
+        none); ``proof_time`` is the whole search.
+    """
     t0 = time.perf_counter()
     if progress is not None:
         kw["progress"] = lambda stage, f: progress(stage, min(1.0, (time.perf_counter() - t0) / max(budget, 1e-9)))
@@ -1337,6 +1419,8 @@ def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, 
         Processes evaluating the cells (default 2).
     factors : sequence of float
         Region scale factors to target (default ``REGION_FACTORS``).
+    progress : callable, optional
+        ``progress(stage, fraction)``, passed to :func:`search_levels`.
 
     Returns
     -------
@@ -1417,7 +1501,39 @@ def sampled_factor(P, vertices, rate, vehicle, gains, *, split, ref: Nominal = H
                    rng=None, rays: int = SHAPE_RAYS, radii: int = SHAPE_RADII) -> float:
     """The largest t (sampled along random rays of V's metric, so optimistic: a bound for the
     proof, not a proof) such that V-dot < -2 rate V and the model's assumptions hold on the
-    sublevel set of V that contains t x the region's vertices."""
+    sublevel set of V that contains t x the region's vertices.
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        V = e^T P e.
+    vertices : (k, 8) array
+        The region's vertices (error states).
+    rate : float
+        Decay rate lambda [1/s].
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    thrust_max : float, optional
+        Thrust limit [N] the assumptions must respect.
+    rng : numpy.random.Generator, optional
+        Source of the ray directions (default ``default_rng(0)``).
+    rays : int
+        Random ray directions (default ``SHAPE_RAYS``).
+    radii : int
+        Radii per ray, geometric from 0.01 to 2 x the region's level (default ``SHAPE_RADII``).
+
+    Returns
+    -------
+    float
+        t, capped at 2: the first radius on any ray where V-dot >= -2 lambda V or an assumption
+        fails, over the region's largest vertex level.
+    """
     rng = np.random.default_rng(0) if rng is None else rng
     L = np.linalg.cholesky(0.5 * (P + P.T))
     U = rng.standard_normal((rays, 8))
