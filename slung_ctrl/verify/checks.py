@@ -111,6 +111,27 @@ def certify(loop, region, rate: float, *, ref=None, over_range: bool = False, **
     the search's keywords (:func:`roa_settings`); ``over_range``: the certificate over the box
     of plants ``loop.plant`` (interval plant parameters, each plant about its own equilibrium,
     re-checked at every vertex plant), else for the nominal plant ``loop.vehicle``.
+
+    Parameters
+    ----------
+    loop : Cascade
+        The closed-loop spec (vehicle, gains, split, thrust and moment limits, ``plant``).
+    region : Region
+        Half-widths of the region the set should contain (``requirements.region``).
+    rate : float
+        Decay rate lambda the certificate must prove [1/s].
+    ref : Nominal, optional
+        The nominal to cover (default hover).
+    over_range : bool
+        Certify over the box of plants ``loop.plant`` (default False: the nominal plant).
+    **settings
+        Search keywords of :func:`.roa.certify_hover` (e.g. from :func:`roa_settings`).
+
+    Returns
+    -------
+    RoaCertificate
+        Certified, not certified, or inconclusive, with its set (over a box of plants with its
+        ``centre`` and ``over_range`` record).
     """
     from . import roa
     from .closed_loop import HOVER
@@ -559,7 +580,19 @@ def _sampled_inconclusive(c: CheckResult, timing) -> CheckResult:
 
 
 def nominal_in_box(loop) -> bool:
-    """Whether the controller's nominal plant (k_f = 1) is one of the plants of ``loop.plant``."""
+    """Whether the controller's nominal plant (k_f = 1) is one of the plants of ``loop.plant``.
+
+    Parameters
+    ----------
+    loop : Cascade
+        The closed-loop spec with a ``plant`` range.
+
+    Returns
+    -------
+    bool
+        True when every nominal parameter (m_Q, m_L, l, J_Q of ``loop.vehicle`` and k_f = 1) lies
+        in its interval of ``loop.plant``.
+    """
     from ..params import PlantRange
 
     nom = PlantRange.exact(loop.vehicle)
@@ -725,6 +758,9 @@ def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = Non
         Do not search when ``given`` does not count (default False).
     sha256 : str
         SHA-256 of the gains file, matched against ``given["gains_sha256"]``.
+    progress : callable, optional
+        ``progress(stage, fraction)`` of the search (e.g. :class:`.output.ProgressBar`), passed to
+        :func:`.shell.certify_region`.
 
     Returns
     -------
