@@ -688,7 +688,15 @@ class ProgressBar:
         self.update(self._current, stage, fraction, runs=runs)
 
     def start_file(self, index: int, label: str) -> None:
-        """File ``index`` (0-based) starts; ``__call__`` now reports its stages."""
+        """File ``index`` (0-based) starts; ``__call__`` now reports its stages.
+
+        Parameters
+        ----------
+        index : int
+            The file's position in the run (0-based).
+        label : str
+            Its name on the bar (the input file).
+        """
         with self._lock:
             self._current = index
             self.label = label
@@ -696,7 +704,14 @@ class ProgressBar:
 
     def finish_file(self, index: int) -> None:
         """File ``index`` is done (verified or not); counted from the next update on (no redraw
-        here: the caller prints the file's outcome first)."""
+        here: the caller prints the file's outcome first).
+
+        Parameters
+        ----------
+        index : int
+            The file's position in the run (0-based); a file finished twice counts once, and its
+            later events are dropped.
+        """
         with self._lock:
             self._state.pop(index, None)
             if index not in self._finished:
@@ -705,7 +720,21 @@ class ProgressBar:
 
     def update(self, index: int, stage: str, fraction: float, *, runs: tuple[int, int] | None = None,
                label: str | None = None) -> None:
-        """Stage ``stage`` of file ``index`` is ``fraction`` done (``runs`` Monte-Carlo runs of a total)."""
+        """Stage ``stage`` of file ``index`` is ``fraction`` done (``runs`` Monte-Carlo runs of a total).
+
+        Parameters
+        ----------
+        index : int
+            The file's position in the run (0-based); ignored once the file is finished.
+        stage : str
+            The stage name (a key of :data:`STAGE_WEIGHTS` counts towards the ETA).
+        fraction : float
+            Share of the stage done, clipped to [0, 1] (NaN or not a number: 0).
+        runs : (int, int), optional
+            Monte-Carlo runs ``(done, total)``; None keeps the file's last count within the same stage.
+        label : str, optional
+            The file's name on the bar; None keeps its last one.
+        """
         try:
             f = float(fraction)
         except (TypeError, ValueError):
@@ -773,7 +802,13 @@ class ProgressBar:
 
     @contextlib.contextmanager
     def paused(self):
-        """Erase the bar and hold it (no redraw from another thread) while the block prints."""
+        """Erase the bar and hold it (no redraw from another thread) while the block prints.
+
+        Yields
+        ------
+        None
+            The bar is erased and its lock held for the duration of the ``with`` block.
+        """
         with self._lock:
             self.close()
             yield
