@@ -115,6 +115,9 @@ def synth_file(input_path: str | Path, output_path: str | Path, *, quick: bool =
         Override ``synthesis.budget``.
     progress : callable, optional
         ``progress(stage, fraction)``.
+    executor : slung_ctrl.parallel executor, optional
+        Where region certificates are computed ahead (:class:`.search.Problem`; a Dask cluster's
+        workers); None: all in this process. The result does not depend on it.
 
     Returns
     -------
@@ -157,7 +160,18 @@ def _err(line: str) -> None:
 
 
 def format_result(result) -> str:
-    """A short stdout summary: gains and smallest margins before and after."""
+    """A short stdout summary: gains and smallest margins before and after.
+
+    Parameters
+    ----------
+    result : SynthesisResult
+        A verified synthesis (``before`` and ``after`` set).
+
+    Returns
+    -------
+    str
+        The summary lines.
+    """
     from .vector import GAIN_NAMES, gains_to_vector
 
     b0, b1 = gains_to_vector(result.config.gains, log=False), gains_to_vector(result.gains, log=False)
