@@ -506,7 +506,22 @@ class Problem:
         """Compute ahead, in parallel on the executor's workers, the certificates the serial
         search may ask for next: of ``ks`` in order, the first (at most the number of workers and
         the budget left) with a linear score above ``floor`` that need an SDP and have none.
-        Returns how many were computed."""
+        Returns how many were computed.
+
+        Parameters
+        ----------
+        ks : iterable of (6,) array
+            Candidate gain vectors (not logarithms, order of :data:`GAIN_NAMES`), most likely first.
+        floor : float
+            Only candidates whose linear score exceeds it (default -inf) and whose linear decay
+            margin is > 0 are computed.
+
+        Returns
+        -------
+        int
+            Certificates computed ahead (0 without an executor of two or more workers, or with
+            fewer than two candidates).
+        """
         ex = self.executor
         if ex is None or ex.workers < 2:
             return 0
