@@ -221,7 +221,18 @@ class SynthesisSettings:
         return b[:, 0], b[:, 1]
 
     def contains(self, gains: Gains) -> bool:
-        """Whether every gain lies in its bounds (the start must, for 'never worse than the start')."""
+        """Whether every gain lies in its bounds (the start must, for 'never worse than the start').
+
+        Parameters
+        ----------
+        gains : Gains
+            Scalar gains.
+
+        Returns
+        -------
+        bool
+            True when each of the six gains lies in its ``bounds`` (to a relative 1e-12).
+        """
         k = gains_to_vector(gains, log=False)
         lo, hi = np.array(self.bounds).T
         return bool(np.all(k >= lo * (1 - 1e-12)) and np.all(k <= hi * (1 + 1e-12)))
