@@ -222,7 +222,27 @@ def render_tuned(text: str, result: SynthesisResult) -> str:
 
 
 def write_tuned(path: str | os.PathLike, text: str, result: SynthesisResult) -> Path:
-    """Render and write the tuned file atomically; ConfigError if it cannot be written (nothing is left)."""
+    """Render and write the tuned file atomically; ConfigError if it cannot be written (nothing is left).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The output file.
+    text : str
+        The input gains document.
+    result : SynthesisResult
+        The synthesis.
+
+    Returns
+    -------
+    Path
+        The written file.
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be written (named in the message); no partial file is left.
+    """
     p = check_output_path(path, source=result.config.source)
     doc = render_tuned(text, result)
     try:
