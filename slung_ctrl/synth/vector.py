@@ -50,7 +50,12 @@ def round_sig(k: np.ndarray, digits: int = SIG_DIGITS) -> np.ndarray:
     k : array_like
         Gains, any shape; returned flattened to 1-D.
     digits : int
-        Significant digits.
+        Significant digits (default ``SIG_DIGITS``).
+
+    Returns
+    -------
+    1-D array
+        The rounded values.
     """
     return np.array([float(f"{v:.{digits}g}") for v in np.asarray(k, float)])
 
@@ -64,6 +69,11 @@ def vector_to_gains(k: np.ndarray, *, log: bool = True) -> Gains:
         In the order of :data:`GAIN_NAMES`.
     log : bool
         ``k`` holds natural logarithms of the gains.
+
+    Returns
+    -------
+    Gains
+        The gains (k_p^Q, k_d^Q), (k_p^L, k_d^L), (k_p^x, k_d^x).
     """
     k = np.exp(np.asarray(k, float)) if log else np.asarray(k, float)
     return Gains(quad_attitude=(k[0], k[1]), load_attitude=(k[2], k[3]), load_position=(k[4], k[5]))
