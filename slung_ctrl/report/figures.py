@@ -865,7 +865,23 @@ def pole_figure(loops: dict, closed_loop_eigenvalues, *, title: str) -> Figure:
 def range_margins_figure(rng: dict, required: dict, *, title: str) -> Figure:
     """Phase margin, gain margin and steady load offset of every analysed plant of a vehicle
     range (``report.linear.range``, from the verification), plants ordered by their smallest
-    normalised margin (worst first), with the required values dashed."""
+    normalised margin (worst first), with the required values dashed.
+
+    Parameters
+    ----------
+    rng : dict
+        ``report.linear.range``: ``points`` (per plant ``min_margin``, ``values``, ``parameters``)
+        and ``uncertain`` (the parameters named in the worst plant's title).
+    required : dict
+        The requirements (``phase_margin_deg``, ``gain_margin_db``, ``mass_error.max_offset`` [m]).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three panels: PM [deg], GM [dB] per tier, steady load offset [m].
+    """
     pts = sorted(rng["points"], key=lambda r: r["min_margin"])
     x = np.arange(len(pts))
     fig, axs = new_figure(4.6, 1, 3, title, bottom=1.1, wgap=0.7)
