@@ -21,14 +21,31 @@ __all__ = ["atomic_write", "write_synced", "umask_mode", "fsync_dir"]
 
 
 def umask_mode(base: int) -> int:
-    """``base`` (e.g. 0o666 for a file, 0o777 for a folder) less the process umask, as ``open`` gives."""
+    """``base`` (e.g. 0o666 for a file, 0o777 for a folder) less the process umask, as ``open`` gives.
+
+    Parameters
+    ----------
+    base : int
+        Permission bits before the umask.
+
+    Returns
+    -------
+    int
+        ``base & ~umask``.
+    """
     umask = os.umask(0)
     os.umask(umask)
     return base & ~umask
 
 
 def fsync_dir(folder: Path) -> None:
-    """Make a rename or creation in ``folder`` durable (POSIX; a no-op where not possible)."""
+    """Make a rename or creation in ``folder`` durable (POSIX; a no-op where not possible).
+
+    Parameters
+    ----------
+    folder : Path
+        The folder whose entries changed (an ``OSError`` on opening or syncing it is ignored).
+    """
     with contextlib.suppress(OSError, AttributeError):
         fd = os.open(folder, os.O_RDONLY)
         try:
@@ -82,6 +99,18 @@ def write_synced(path: Path, data: bytes) -> None:
 
     For files inside a temporary folder or under a temporary name that the caller renames into
     place afterwards (``slung_ctrl.report``).
+
+    Parameters
+    ----------
+    path : Path
+        The file to create or overwrite.
+    data : bytes
+        Its whole content.
+
+    Raises
+    ------
+    OSError
+        The file cannot be written.
     """
     with open(path, "wb") as f:
         f.write(data)
