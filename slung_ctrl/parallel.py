@@ -91,13 +91,32 @@ class SampleBlock:
 
     @property
     def size(self) -> int:
+        """Runs in the block, ``stop - start``."""
         return self.stop - self.start
 
     def rng(self) -> np.random.Generator:
-        """A fresh generator of the block's seed (the same draws every time)."""
+        """A fresh generator of the block's seed (the same draws every time).
+
+        Returns
+        -------
+        numpy.random.Generator
+            ``default_rng(self.seed)``.
+        """
         return np.random.default_rng(self.seed)
 
     def label(self, what: str) -> str:
+        """The block's name in messages and progress events.
+
+        Parameters
+        ----------
+        what : str
+            The stage (e.g. ``"Monte-Carlo (inside)"``).
+
+        Returns
+        -------
+        str
+            ``"<what> block <index> (runs <start>-<stop - 1> of <n>)"``.
+        """
         return f"{what} block {self.index} (runs {self.start}-{self.stop - 1} of {self.n})"
 
 
@@ -107,6 +126,27 @@ def sample_blocks(n: int, seed: int, stream: str, *, size: int = BLOCK_SIZE) -> 
     Block ``i`` is seeded by ``SeedSequence(seed).spawn(len(STREAMS))[STREAMS[stream]].spawn(n_blocks)[i]``
     (written as the equal ``SeedSequence(seed, spawn_key=(k, i))``): it depends on ``seed``,
     ``stream`` and ``i`` only.
+
+    Parameters
+    ----------
+    n : int
+        Runs of the stage.
+    seed : int
+        The stage's seed (the check's ``seed``).
+    stream : str
+        A key of :data:`STREAMS` (``"inside"``, ``"range"``, ``"probe"``).
+    size : int
+        Runs per block (default :data:`BLOCK_SIZE`); the last block may be shorter.
+
+    Returns
+    -------
+    tuple of SampleBlock
+        In run order; empty when ``n`` is 0.
+
+    Raises
+    ------
+    ValueError
+        ``stream`` is not a key of :data:`STREAMS`, or ``size`` <= 0.
     """
     if stream not in STREAMS:
         raise ValueError(f"`stream` must be one of {sorted(STREAMS)}, got {stream!r}.")
@@ -120,21 +160,89 @@ def sample_blocks(n: int, seed: int, stream: str, *, size: int = BLOCK_SIZE) -> 
 
 
 class Executor(Protocol):
-    """``map(fn, items, labels=..., on_done=...)`` -> results in item order; raises :class:`ShardError`."""
+    """``map(fn, items, labels=..., on_done=...)`` -> results in item order; raises :class:`ShardError`.
+
+    A :class:`typing.Protocol`: :class:`SerialExecutor` and :class:`DaskExecutor` satisfy it.
+
+    Attributes
+    ----------
+    workers : int
+        Workers the tasks run on (1: in this process).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        None: a protocol is not instantiated (``typing`` gives it a placeholder ``__init__``).
+    """
 
     workers: int
 
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any], *, labels: Sequence[str],
-            on_done: Callable[[int, Any], None] | None = None) -> list: ...
+            on_done: Callable[[int, Any], None] | None = None) -> list:
+        """Run ``fn(item)`` for every item; the results in item order.
+
+        Parameters
+        ----------
+        fn : callable
+            ``fn(item)``, the task (picklable for a cluster).
+        items : sequence
+            One task input each (e.g. the :class:`SampleBlock` of a stage).
+        labels : sequence of str
+            One name per item, for the error message of a failed task.
+        on_done : callable, optional
+            ``on_done(i, result)`` as task ``i`` finishes (in completion order on a cluster).
+
+        Returns
+        -------
+        list
+            ``[fn(item) for item in items]``.
+
+        Raises
+        ------
+        ShardError
+            A task raised (on a cluster after its retries); the message names it by its label and
+            carries the cause.
+        """
+        ...
 
 
 @dataclass(frozen=True, slots=True)
 class SerialExecutor:
-    """Every task in this process, in order (the default)."""
+    """Every task in this process, in order (the default).
+
+    Attributes
+    ----------
+    workers : int
+        The worker count it reports (default 1, so synthesis computes nothing ahead).
+    """
 
     workers: int = 1
 
     def map(self, fn, items, *, labels, on_done=None) -> list:
+        """Run ``fn(item)`` for every item; the results in item order.
+
+        Parameters
+        ----------
+        fn : callable
+            ``fn(item)``, the task (picklable for a cluster).
+        items : sequence
+            One task input each (e.g. the :class:`SampleBlock` of a stage).
+        labels : sequence of str
+            One name per item, for the error message of a failed task.
+        on_done : callable, optional
+            ``on_done(i, result)`` as task ``i`` finishes (in item order).
+
+        Returns
+        -------
+        list
+            ``[fn(item) for item in items]``.
+
+        Raises
+        ------
+        ShardError
+            A task raised (on a cluster after its retries); the message names it by its label and
+            carries the cause.
+        """
         out = []
         for i, item in enumerate(items):
             try:
@@ -184,6 +292,33 @@ class DaskExecutor:
             yield c
 
     def map(self, fn, items, *, labels, on_done=None) -> list:
+        """Submit ``fn(item)`` of every item to the cluster; the results in item order.
+
+        Each task has a unique key (never cached), ``retries`` and ``priority``; an interrupt or a
+        failed task cancels the tasks still queued.
+
+        Parameters
+        ----------
+        fn : callable
+            ``fn(item)``, the task (picklable for a cluster).
+        items : sequence
+            One task input each (e.g. the :class:`SampleBlock` of a stage).
+        labels : sequence of str
+            One name per item, for the error message of a failed task.
+        on_done : callable, optional
+            ``on_done(i, result)`` as task ``i`` finishes (in completion order on a cluster).
+
+        Returns
+        -------
+        list
+            ``[fn(item) for item in items]``.
+
+        Raises
+        ------
+        ShardError
+            A task raised (on a cluster after its retries); the message names it by its label and
+            carries the cause.
+        """
         from distributed import as_completed
 
         items = list(items)
@@ -212,7 +347,13 @@ class DaskExecutor:
 
 
 def dask_available() -> bool:
-    """True when ``dask.distributed`` can be imported."""
+    """True when ``dask.distributed`` can be imported.
+
+    Returns
+    -------
+    bool
+        Both ``dask`` and ``distributed`` are importable (checked without importing them).
+    """
     try:
         return importlib.util.find_spec("distributed") is not None and importlib.util.find_spec("dask") is not None
     except (ImportError, ValueError):
@@ -220,7 +361,19 @@ def dask_available() -> bool:
 
 
 def cluster_unavailable(option: str) -> str | None:
-    """The one-line usage error for ``option`` (--workers > 1, --scheduler) without Dask, else None."""
+    """The one-line usage error for ``option`` (--workers > 1, --scheduler) without Dask, else None.
+
+    Parameters
+    ----------
+    option : str
+        The option (or environment variable) that asked for a cluster, named in the message.
+
+    Returns
+    -------
+    str or None
+        The message (how to install the ``cluster`` extra, or run serially); None when Dask is
+        available.
+    """
     if dask_available():
         return None
     return f"{option} needs Dask, which is not installed: {_INSTALL_HINT}; or run serially without {option}."
@@ -230,7 +383,24 @@ def engine(workers: int, scheduler: str | None, environ: dict | None = None) -> 
     """Where a run goes, from ``--workers`` and ``--scheduler``: ``(None, None)`` serial in this
     process, ``("local", None)`` a local cluster of ``workers`` processes, ``(address, None)`` an
     existing scheduler (``scheduler``, else ``$DASK_SCHEDULER_ADDRESS`` unless ``workers`` > 1
-    asks for a local one); or ``(None, usage error)``."""
+    asks for a local one); or ``(None, usage error)``.
+
+    Parameters
+    ----------
+    workers : int
+        ``--workers`` (1: no local cluster).
+    scheduler : str or None
+        ``--scheduler``, the address of an existing scheduler (``tcp://host:port``).
+    environ : dict, optional
+        The environment to read :data:`SCHEDULER_ENV` from (default ``os.environ``).
+
+    Returns
+    -------
+    target : str or None
+        ``None`` (serial), ``"local"`` or the scheduler's address.
+    error : str or None
+        The usage error (both options given, an empty address, Dask missing), else None.
+    """
     env = (os.environ if environ is None else environ).get(SCHEDULER_ENV, "").strip()
     if scheduler is not None and workers > 1:
         return None, "--workers and --scheduler exclude each other (an existing cluster has its own workers)."
@@ -252,7 +422,18 @@ def local_cluster(workers: int) -> Iterator[Any]:
     (one thread each, loopback only, no dashboard), closed on exit.
 
     Worker processes are not daemons, so a task may start its own processes (the shell
-    certificate's process pool)."""
+    certificate's process pool).
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes (one thread each; numba and OpenMP run single-threaded in them).
+
+    Yields
+    ------
+    distributed.Client
+        The client; the cluster and client are closed when the ``with`` block ends.
+    """
     import dask
     from distributed import Client, LocalCluster
 
@@ -275,7 +456,18 @@ def local_cluster(workers: int) -> Iterator[Any]:
 
 @contextlib.contextmanager
 def connect(address: str) -> Iterator[Any]:
-    """A :class:`distributed.Client` of the existing scheduler at ``address``, closed on exit."""
+    """A :class:`distributed.Client` of the existing scheduler at ``address``, closed on exit.
+
+    Parameters
+    ----------
+    address : str
+        The scheduler's address (``tcp://host:port``); connecting times out after 20 s.
+
+    Yields
+    ------
+    distributed.Client
+        The client, closed when the ``with`` block ends.
+    """
     from distributed import Client
 
     client = Client(address, timeout="20s")
@@ -286,12 +478,30 @@ def connect(address: str) -> Iterator[Any]:
 
 
 def worker_executor(workers: int = 1) -> DaskExecutor:
-    """The executor of a task running on a worker: its sub-tasks go to the same cluster."""
+    """The executor of a task running on a worker: its sub-tasks go to the same cluster.
+
+    Parameters
+    ----------
+    workers : int
+        The cluster's worker count (default 1; for how far synthesis looks ahead).
+
+    Returns
+    -------
+    DaskExecutor
+        Without a client (each ``map`` opens a ``worker_client``), priority 1 so that a running
+        file's sub-tasks outrank the queued files.
+    """
     return DaskExecutor(None, workers=workers, priority=1)
 
 
 def emit(event: dict) -> None:
-    """Send a progress event from a task on a worker to the client (dropped outside a worker)."""
+    """Send a progress event from a task on a worker to the client (dropped outside a worker).
+
+    Parameters
+    ----------
+    event : dict
+        The event (picklable), logged under :data:`PROGRESS_TOPIC` for the client's progress bar.
+    """
     try:
         from distributed import get_worker
 
