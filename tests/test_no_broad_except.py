@@ -13,7 +13,9 @@ import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "slung_ctrl"
-BOUNDARY = {"cli.py", "synth/cli.py"}     # process boundary: internal error -> exit 3
+# process boundaries: an internal error -> exit 3 (cli); a failing task -> ShardError, so the
+# Monte-Carlo row is inconclusive, never a pass (parallel)
+BOUNDARY = {"cli.py", "synth/cli.py", "parallel.py"}
 BROAD = {"Exception", "BaseException"}
 
 
