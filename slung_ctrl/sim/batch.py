@@ -1310,8 +1310,11 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     # balanced chunks of at most chunk_size runs, a multiple of `threads` of them
     n_chunks = -(-B // chunk_size)
     if threads is None:
-        import numba
-        threads = numba.config.NUMBA_NUM_THREADS if compiled else 1
+        if compiled:    # numba is importable: the compiled kernel was chosen
+            import numba
+            threads = numba.config.NUMBA_NUM_THREADS
+        else:           # the numpy kernel runs one thread (numba may not be installed)
+            threads = 1
     nt = 1 if compiled else threads              # (the compiled kernel threads within a chunk)
     n_chunks = min(B, -(-n_chunks // nt) * nt)
     size = -(-B // n_chunks)
