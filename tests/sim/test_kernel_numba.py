@@ -86,6 +86,7 @@ def test_compiled_kernel_matches_numpy_through_slack_and_impacts(vehicle, split,
     assert a.slack[0] and (restitution > 0 or a.retaut_events[0] > 0)   # events are compared too
 
 
+@pytest.mark.slow   # 30 s; the accuracy-start and event tests above keep both kernels equal in the default suite
 def test_compiled_kernel_matches_numpy_with_per_run_gains_and_plants(vehicle):
     B = 4
     plant = Vehicle(quad_mass=np.array([0.5, 0.55, 0.45, 0.5]), load_mass=np.array([0.09, 0.1, 0.08, 0.09]),

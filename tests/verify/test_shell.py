@@ -190,7 +190,8 @@ def test_fully_proved_target_keeps_a_root_box_containing_its_shell(cert):
     assert cert.root ** 2 >= cert.level / (1.0 - cert.margins["delta"])
 
 
-@pytest.mark.parametrize("kind", ["sinusoid", "chirp"])
+# the chirp runs under -m slow (34 s): the default suite keeps one moving reference
+@pytest.mark.parametrize("kind", ["sinusoid", pytest.param("chirp", marks=pytest.mark.slow)])
 def test_moving_reference_cells_enclose_every_time_and_certify(kind, cfg, rng):
     """Sinusoid and chirp references: with the nominal quantities as intervals enclosing the whole
     reference (Nominal.enclosing), the cell bounds hold for the closed loop at every sampled time
