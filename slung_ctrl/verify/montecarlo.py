@@ -100,15 +100,24 @@ def _initial_errors(P: np.ndarray, block: SampleBlock, interior: int, rng: np.ra
     return np.concatenate([sample_ellipsoid(P, k, rng), sample_ellipsoid(P, block.size - k, rng, boundary=True)])
 
 
+def _v_decay(D: np.ndarray, P: np.ndarray, rate: float, t: np.ndarray):
+    """The certified V-decay test along recorded histories: D (B, T, 8) the state minus the
+    point the certificate is about (load angle taken modulo 2 pi here, in place), V = D^T P D,
+    its envelope V(0) exp(-2 rate t), and whether each run stays under it (with the integration
+    allowances V_REL_TOL, V_ABS_TOL). One test for the nominal and the box-of-plants checks."""
+    D[..., 2] = np.angle(np.exp(1j * D[..., 2]))
+    V = np.einsum("bti,ij,btj->bt", D, P, D)
+    envelope = V[:, :1] * np.exp(-2.0 * rate * (t - t[0]))[None, :]
+    return V, envelope, np.all(V <= envelope * (1.0 + V_REL_TOL) + V_ABS_TOL, axis=1)
+
+
 def _inside_block(job: _InsideJob, block: SampleBlock) -> dict:
     """One block of :func:`inside_check`: per-run outcomes (arrays of the block's size)."""
     E0 = _initial_errors(job.P, block, job.interior, block.rng()) + job.centre[None, :]
     res = _simulate(job.loop, E0, job.horizon, job.dt, job.record_dt)
-    E = res.x - (res.x_ref if res.x_ref.ndim == 3 else res.x_ref[None])
-    E[..., 2] = np.angle(np.exp(1j * E[..., 2]))  # load angle error modulo 2 pi
-    V = np.einsum("bti,ij,btj->bt", E, job.P, E)
-    envelope = V[:, :1] * np.exp(-2.0 * job.rate * (res.t - res.t[0]))[None, :]
-    return {"E0": E0, "rate_ok": np.all(V <= envelope * (1.0 + V_REL_TOL) + V_ABS_TOL, axis=1),
+    V, envelope, rate_ok = _v_decay(res.x - (res.x_ref if res.x_ref.ndim == 3 else res.x_ref[None]), job.P,
+                                    job.rate, res.t)
+    return {"E0": E0, "rate_ok": rate_ok,
             "taut": ~res.slack_history.any(axis=1), "diverged": np.asarray(res.diverged, bool),
             "worst": np.max(np.log(np.maximum(V, 1e-300) / np.maximum(envelope, 1e-300)), axis=1),
             "V_final": V[:, -1], "dt": float(res.dt), "kernel": res.kernel}
@@ -279,11 +288,7 @@ def _range_block(job: _RangeJob, block: SampleBlock) -> dict:
         if job.over_range:
             # the certificate over the box: |x - x*_p|_P decays at the certified rate about each
             # plant's own equilibrium x*_p, along the whole recorded history
-            D = res.x - X_eq[:, None, :]
-            D[..., 2] = np.angle(np.exp(1j * D[..., 2]))
-            V = np.einsum("bti,ij,btj->bt", D, job.P, D)
-            env = V[:, :1] * np.exp(-2.0 * job.rate * (res.t - res.t[0]))[None, :]
-            rate_ok = np.all(V <= env * (1.0 + V_REL_TOL) + V_ABS_TOL, axis=1)
+            rate_ok = _v_decay(res.x - X_eq[:, None, :], job.P, job.rate, res.t)[2]
     return {"E0": E0, "pts": pts, "taut": ~res.slack_history.any(axis=1), "diverged": np.asarray(res.diverged, bool),
             "settled": settled, "rate_ok": rate_ok, "dt": float(res.dt)}
 
