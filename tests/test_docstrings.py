@@ -18,7 +18,11 @@ where they are defined). For each public callable (name without a leading unders
   own ``__init__`` in the class docstring's or ``__init__``'s ``Parameters`` section.
   Enums, exceptions and other classes without their own ``__init__`` need only a docstring.
 
-Public methods (defined in the class body, not inherited, not dunder) obey the function rules.
+Public methods (defined in the class body, not inherited, not dunder) obey the function rules,
+with one exception: a method that overrides a base-class method with the same arguments, where
+the base's docstring passes these rules, needs only a docstring of its own (a protocol such as
+``hybrid.records.Geometry`` documents its arguments once; each implementation says what it makes
+of them).
 Properties need a docstring but no sections (numpydoc documents them as attributes).
 Only plain Python functions are inspected: compiled callables (numba dispatchers) are not.
 The deprecation aliases at the hybrid planner's old paths (``trajectory/hybrid*.py``,
@@ -220,8 +224,38 @@ def class_problems(cls, where: str) -> list[str]:
                 problems.append(f"{where}.{name}: property without a docstring")
             continue
         if inspect.isfunction(member):
+            if documented_override(cls, name, member):
+                if not (member.__doc__ or "").strip():  # getdoc() would inherit the base's
+                    problems.append(f"{where}.{name}: no docstring")
+                continue
             problems.extend(function_problems(member, f"{where}.{name}"))
     return problems
+
+
+def documented_override(cls, name: str, member) -> bool:
+    """Whether ``member`` overrides a documented base-class method with the same arguments.
+
+    Parameters
+    ----------
+    cls : type
+        The class that defines ``member``.
+    name : str
+        The method's name.
+    member : callable
+        The plain function defined in ``cls``'s body.
+
+    Returns
+    -------
+    bool
+        True when the nearest base class that defines ``name`` has a plain function there whose
+        argument names equal ``member``'s and whose docstring passes :func:`function_problems`.
+    """
+    for base in cls.__mro__[1:]:
+        if name in vars(base):
+            inherited = vars(base)[name]
+            return (inspect.isfunction(inherited) and _arg_names(inherited) == _arg_names(member)
+                    and not function_problems(inherited, name))
+    return False
 
 
 def public_modules() -> tuple[list, list[str]]:
@@ -415,6 +449,65 @@ def test_the_check_fails_on_a_stale_parameter_entry():
 def test_the_check_passes_a_documented_function():
     assert function_problems(_documented, "_documented") == []
     assert function_problems(_no_return_value, "_no_return_value") == []
+
+
+class _Protocol:
+    """A protocol whose method documents its arguments once."""
+
+    def area(self, w: float) -> float:
+        """Area of a strip.
+
+        Parameters
+        ----------
+        w : float
+            Width [m].
+
+        Returns
+        -------
+        float
+            Area [m^2].
+        """
+        raise NotImplementedError
+
+    def volume(self, w: float) -> float:
+        """Volume (undocumented arguments: overrides must document their own)."""
+        raise NotImplementedError
+
+
+class _Implementation(_Protocol):
+    """An implementation of the protocol."""
+
+    def area(self, w: float) -> float:
+        """Unit height."""
+        return w
+
+    def volume(self, w: float) -> float:
+        """Unit height and depth."""
+        return w
+
+
+class _Renamed(_Protocol):
+    """An implementation that renamed the argument."""
+
+    def area(self, width: float) -> float:
+        """Unit height."""
+        return width
+
+
+class _Silent(_Protocol):
+    """An implementation without a docstring on its method."""
+
+    def area(self, w: float) -> float:
+        return w
+
+
+def test_an_override_of_a_documented_protocol_method_needs_only_a_docstring():
+    assert class_problems(_Implementation, "_Implementation") == [
+        "_Implementation.volume: arguments ['w'] not in its Parameters section",
+        "_Implementation.volume: returns a value but has no Returns section"]
+    problems = class_problems(_Renamed, "_Renamed")
+    assert any(p.startswith("_Renamed.area: arguments ['width']") for p in problems), problems
+    assert class_problems(_Silent, "_Silent") == ["_Silent.area: no docstring"]
 
 
 def test_the_check_fails_on_undocumented_fields_constructor_and_methods():

@@ -40,15 +40,8 @@ class PlanarGeometry(Geometry):
 
     Attributes
     ----------
-    dim, model, hybrid_model, taut_phase, slack_phase, obstacle_types, flag_type, sample_type
-        As in :class:`.records.Geometry`; :data:`PLANAR` sets 2, :mod:`slung_ctrl.models.planar`,
-        :func:`.simulate.planar_model`, :class:`.phases.TautPhase`, :class:`.phases.SlackPhase`,
-        the planar obstacles, :class:`~slung_ctrl.flatness.planar.PlanarFlag` and
-        :class:`.records.PlanSample`.
-    velocity_index, sample_fields, certify_clearances
-        As in :class:`.records.Geometry`; :data:`PLANAR` sets the (v_xL, v_zL), (v_xQ, v_zQ)
-        slack-state indices, ``phi_L`` (3,), ``phi_Q`` (3,), ``thrust`` (), ``moment`` () and
-        False.
+    dim, model, hybrid_model, taut_phase, slack_phase, obstacle_types, flag_type, sample_type, velocity_index, sample_fields, certify_clearances
+        As in :class:`.records.Geometry`; :data:`PLANAR` below gives their values.
     """
 
     @property
@@ -56,108 +49,34 @@ class PlanarGeometry(Geometry):
         """:class:`HybridPlan`, the record :func:`.planner.plan` returns for this geometry."""
         return HybridPlan
 
+    # The maps below implement the protocol of :class:`.records.Geometry`, where their arguments
+    # and returns are documented; each docstring says only what the plane makes of it.
+
     def inertia_ok(self, vehicle: Vehicle) -> bool:
-        """Whether the planar inertia J_Q is a scalar (no Monte Carlo batch).
-
-        Parameters
-        ----------
-        vehicle : Vehicle
-            Parameters.
-
-        Returns
-        -------
-        bool
-            ``vehicle.planar_inertia`` is 0-dimensional.
-        """
+        """In the plane J_Q must be a scalar (``vehicle.planar_inertia`` 0-dimensional)."""
         return np.ndim(vehicle.planar_inertia) == 0
 
     def check_yaw(self, yaw: object) -> None:
-        """Refuse a yaw: the planar model has none.
-
-        Parameters
-        ----------
-        yaw : object
-            The planner's ``yaw`` argument; must be None.
-
-        Raises
-        ------
-        ConfigError
-            ``yaw`` is not None.
-        """
+        """ConfigError unless ``yaw`` is None: the planar model has no yaw."""
         if yaw is not None:
             raise ConfigError(f"`yaw` applies to the 3D planner (plan_hybrid_3d) only, got yaw={yaw!r}.")
 
-    def check_window(self, o: object, load_radius: float) -> None:
-        """TrajectoryError when a window opening (top - bottom) is not wider than the load.
-
-        Parameters
-        ----------
-        o : object
-            One of the plan's obstacles; only a :class:`.obstacles.Window` is checked.
-        load_radius : float
-            Radius of the load [m].
-
-        Raises
-        ------
-        TrajectoryError
-            ``o.opening <= 2 load_radius``.
-        """
-        if isinstance(o, Window) and not o.opening > 2.0 * load_radius:
+    def check_window(self, obstacle: object, load_radius: float) -> None:
+        """A :class:`.obstacles.Window` must open (top - bottom) wider than the load's diameter."""
+        if isinstance(obstacle, Window) and not obstacle.opening > 2.0 * load_radius:
             raise TrajectoryError(
-                f"the window opening top - bottom = {o.opening:.6g} m is not wider than the load (diameter "
-                f"2 load_radius = {2 * load_radius:.6g} m): the load cannot pass the window constraint.")
+                f"the window opening top - bottom = {obstacle.opening:.6g} m is not wider than the load "
+                f"(diameter 2 load_radius = {2 * load_radius:.6g} m): the load cannot pass the window constraint.")
 
     def flag(self, x_l, vehicle, t, psi) -> PlanarFlag:
-        """:func:`slung_ctrl.flatness.planar.flag` of a load jet.
-
-        Parameters
-        ----------
-        x_l : np.ndarray
-            Load position jet x_L, ``(M, K+1, 2)`` [m, m/s, ...], K >= 6.
-        vehicle : Vehicle
-            Parameters.
-        t : np.ndarray
-            Absolute times ``(M,)`` [s], for error messages.
-        psi : None
-            Unused (no yaw in the plane).
-
-        Returns
-        -------
-        PlanarFlag
-            The flag of the batch ``(M,)``.
-        """
+        """:func:`slung_ctrl.flatness.planar.flag` of the load jet (``psi`` is None)."""
         return flat.flag(x_l, vehicle, t=t)
 
     def assemble(self, x_l, x_q, p, tension, force, f, vehicle, t, psi) -> PlanarFlag:
-        """PlanarFlag from jets, as :func:`slung_ctrl.flatness.planar.flag` assembles it.
+        """The PlanarFlag as :func:`slung_ctrl.flatness.planar.flag` builds it, from the jets.
 
-        phi_L = atan2(p_x, -p_z), phi_Q = atan2(-F_x, F_z), M = J_Q phiddot_Q (20).
-
-        Parameters
-        ----------
-        x_l : np.ndarray
-            Load position jet ``(M, >=7, 2)`` [m].
-        x_q : np.ndarray
-            Quadrotor position jet ``(M, >=5, 2)`` [m].
-        p : np.ndarray
-            Cable direction jet ``(M, >=5, 2)`` (quadrotor to load).
-        tension : np.ndarray
-            Tension jet T ``(M, >=5)`` [N].
-        force : np.ndarray
-            Thrust-vector jet F = f R e3 ``(M, >=3, 2)`` [N].
-        f : np.ndarray
-            Thrust jet f = |F| ``(M, >=3)`` [N].
-        vehicle : Vehicle
-            Parameters (J_Q = ``planar_inertia``).
-        t : np.ndarray
-            Absolute times ``(M,)`` [s] (unused here).
-        psi : None
-            Unused (no yaw in the plane).
-
-        Returns
-        -------
-        PlanarFlag
-            The flag of the batch ``(M,)``, jets cut to the orders ``PlanarFlag`` holds.
+        phi_L = atan2(p_x, -p_z), phi_Q = atan2(-F_x, F_z), M = J_Q phiddot_Q (20); ``t`` and
+        ``psi`` are unused in the plane.
         """
         phi_l = jets.atan2(p[..., 0], -p[..., 1])
         phi_q = jets.atan2(-force[..., 0], force[..., 1])
@@ -172,27 +91,7 @@ class PlanarGeometry(Geometry):
                           moment=moment, state=state, input=u, state_dot=state_dot)
 
     def slack_eval(self, phase, s, vehicle, t, psi) -> SlackSample:
-        """A slack phase at local times s: ballistic load (12), free quadrotor (16).
-
-        Parameters
-        ----------
-        phase : SolvedPhase
-            A solved slack phase (``traj`` is x_Q, ``load_start`` the load at the release).
-        s : np.ndarray
-            Local times ``(M,)`` [s], clamped into the phase.
-        vehicle : Vehicle
-            Parameters.
-        t : np.ndarray
-            Absolute times ``(M,)`` [s] (unused here).
-        psi : None
-            Unused (no yaw in the plane).
-
-        Returns
-        -------
-        SlackSample
-            Load jet ``(M, 3, 2)``, quadrotor jet ``(M, 7, 2)``, f and its derivatives, M, and the
-            phi_Q jet as ``attitude``.
-        """
+        """Ballistic load (12) and the free planar quadrotor (16); ``attitude`` is the phi_Q jet."""
         s = np.clip(s, 0.0, phase.traj.duration)
         x_q = phase.traj.flat(s)                                        # (M, 7, 2)
         _, f, phi, M = hjets.planar_quad_flag(x_q, vehicle)
@@ -200,86 +99,24 @@ class PlanarGeometry(Geometry):
         return SlackSample(hjets.ballistic_jet(x1, v1, s, vehicle.gravity, 2), x_q, f, M, phi)
 
     def pre_impact(self, x_l, v_l, x_q, force, vehicle, t, psi) -> np.ndarray:
-        """The slack state (10,) just before the jerk, phi_Q from the thrust-vector jet.
-
-        Parameters
-        ----------
-        x_l, v_l : np.ndarray
-            Load position [m] and velocity [m/s] at the catch, ``(2,)``.
-        x_q : np.ndarray
-            Quadrotor position jet at the catch, ``(>=2, 2)`` [m, m/s, ...].
-        force : np.ndarray
-            Thrust-vector jet F at the catch, ``(>=2, 2)`` [N, N/s].
-        vehicle : Vehicle
-            Parameters (unused here).
-        t : np.ndarray
-            Time of the catch [s] (unused here).
-        psi : None
-            Unused (no yaw in the plane).
-
-        Returns
-        -------
-        np.ndarray
-            Slack state ``(10,)`` in the order of :mod:`slung_ctrl.models.planar`.
-        """
+        """The planar slack state (10,): phi_Q and its rate from atan2(-F_x, F_z) of the force jet."""
         phi_q = jets.atan2(-force[None, :2, 0], force[None, :2, 1])[0]
         pre = np.empty(model.N_XS)
         pre[_XL], pre[_XQ], pre[model.S_PHI_Q] = x_l, x_q[0], phi_q[0]
         pre[_VL], pre[_VQ], pre[model.S_DPHI_Q] = v_l, x_q[1], phi_q[1]
         return pre
 
-    def taut_fields(self, fl: PlanarFlag) -> dict:
-        """``sample_fields`` of a taut flag: phi_L, phi_Q (derivatives 0..2), f, M.
+    def taut_fields(self, flag: PlanarFlag) -> dict:
+        """phi_L and phi_Q with two derivatives, f and M of the flag."""
+        return {"phi_L": flag.phi_L[:, :3], "phi_Q": flag.phi_Q[:, :3], "thrust": flag.thrust[:, 0],
+                "moment": flag.moment}
 
-        Parameters
-        ----------
-        fl : PlanarFlag
-            Flag of a batch ``(M,)``.
-
-        Returns
-        -------
-        dict of str to np.ndarray
-            ``phi_L`` (M, 3), ``phi_Q`` (M, 3) [rad, rad/s, rad/s^2], ``thrust`` (M,) [N],
-            ``moment`` (M,) [N m].
-        """
-        return {"phi_L": fl.phi_L[:, :3], "phi_Q": fl.phi_Q[:, :3], "thrust": fl.thrust[:, 0], "moment": fl.moment}
-
-    def slack_fields(self, e: SlackSample) -> dict:
-        """``sample_fields`` of a slack sample: phi_Q (derivatives 0..2), f, M (phi_L is left NaN).
-
-        Parameters
-        ----------
-        e : SlackSample
-            A slack phase at a batch ``(M,)``.
-
-        Returns
-        -------
-        dict of str to np.ndarray
-            ``phi_Q`` (M, 3), ``thrust`` (M,) [N], ``moment`` (M,) [N m].
-        """
-        return {"phi_Q": e.attitude[:, :3], "thrust": e.thrust[:, 0], "moment": e.moment}
+    def slack_fields(self, sample: SlackSample) -> dict:
+        """phi_Q with two derivatives, f and M; phi_L stays NaN (no cable angle when slack)."""
+        return {"phi_Q": sample.attitude[:, :3], "thrust": sample.thrust[:, 0], "moment": sample.moment}
 
     def pack(self, kin, fields, psi) -> tuple:
-        """(xs, input, extra sample fields) from the kinematics [x_L, v_L, a_L, x_Q, v_Q, a_Q].
-
-        Parameters
-        ----------
-        kin : list of np.ndarray
-            ``[x_L, v_L, a_L, x_Q, v_Q, a_Q]``, each ``(M, 2)``.
-        fields : dict of str to np.ndarray
-            ``phi_L``, ``phi_Q``, ``thrust``, ``moment`` of every sample.
-        psi : None
-            Unused (no yaw in the plane).
-
-        Returns
-        -------
-        xs : np.ndarray
-            Slack state ``(M, 10)``.
-        input : np.ndarray
-            ``[f, M]``, ``(M, 2)``.
-        extra : dict
-            ``phi_L`` and ``phi_Q`` for :class:`.records.PlanSample`.
-        """
+        """The planar slack state (M, 10), the input [f, M] and phi_L, phi_Q for PlanSample."""
         x_L, v_L, _, x_Q, v_Q, _ = kin
         phi_Q = fields["phi_Q"]
         xs = np.empty((x_L.shape[0], model.N_XS))
@@ -288,18 +125,7 @@ class PlanarGeometry(Geometry):
         return xs, np.stack([fields["thrust"], fields["moment"]], axis=-1), {"phi_L": fields["phi_L"], "phi_Q": phi_Q}
 
     def positions(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(x_L, x_Q) of slack states (..., 10).
-
-        Parameters
-        ----------
-        xs : np.ndarray
-            Slack states ``(..., 10)``.
-
-        Returns
-        -------
-        x_l, x_q : np.ndarray
-            Load and quadrotor positions ``(..., 2)`` [m].
-        """
+        """(x_L, x_Q) ``(..., 2)`` [m] of planar slack states ``(..., 10)``."""
         return xs[..., _XL], xs[..., _XQ]
 
 

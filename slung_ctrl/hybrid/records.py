@@ -589,6 +589,21 @@ class Geometry:
         """
         raise NotImplementedError
 
+    def positions(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The load and quadrotor positions of slack states.
+
+        Parameters
+        ----------
+        xs : np.ndarray
+            Slack states ``(..., n_xs)`` in the model's order.
+
+        Returns
+        -------
+        x_l, x_q : np.ndarray
+            Load and quadrotor positions ``(..., d)`` [m].
+        """
+        raise NotImplementedError
+
 
 # ------------------------------------------------------------------------------- evaluation
 

@@ -194,76 +194,30 @@ def _check_yaw(yaw: object) -> Callable:
 class SpatialGeometry(Geometry):
     """The 3D system for :func:`.planner.plan`: the maps of :class:`.records.Geometry`.
 
+    Beyond the plane it carries the yaw jet psi (``check_yaw``), the attitude as R in SO(3) with
+    body rate Omega, and J_Q as a scalar or a (3, 3) matrix.
+
     Attributes
     ----------
-    dim, model, hybrid_model, taut_phase, slack_phase, obstacle_types, flag_type, sample_type
-        As in :class:`.records.Geometry`; :data:`SPATIAL` sets 3, :mod:`slung_ctrl.models.spatial`,
-        :func:`.simulate.spatial_model`, :class:`.phases.TautPhase3D`, :class:`.phases.SlackPhase3D`,
-        the 3D obstacles, :class:`~slung_ctrl.flatness.spatial.SpatialFlag` and
-        :class:`.records.PlanSample3D`.
-    velocity_index, sample_fields, certify_clearances
-        As in :class:`.records.Geometry`; :data:`SPATIAL` sets the v_L, v_Q slack-state slices,
-        ``p`` (3,), ``R`` (3, 3), ``Omega`` (3,), ``thrust`` (), ``moment`` (3,) and True.
+    dim, model, hybrid_model, taut_phase, slack_phase, obstacle_types, flag_type, sample_type, velocity_index, sample_fields, certify_clearances
+        As in :class:`.records.Geometry`; :data:`SPATIAL` below gives their values.
     """
 
-    @property
-    def plan_type(self) -> type:
-        """:class:`HybridPlan3D`, the record :func:`.planner.plan` returns for this geometry."""
-        return HybridPlan3D
+    # The protocol of :class:`.records.Geometry` documents the arguments and returns of these
+    # maps; here each docstring says what changes in 3D: the yaw, R in SO(3), J_Q a matrix.
 
     def inertia_ok(self, vehicle: Vehicle) -> bool:
-        """Whether J_Q is unbatched: a scalar (isotropic) or a (3, 3) matrix.
-
-        Parameters
-        ----------
-        vehicle : Vehicle
-            Parameters.
-
-        Returns
-        -------
-        bool
-            ``np.shape(vehicle.quad_inertia)`` is ``()`` or ``(3, 3)``.
-        """
+        """In 3D J_Q may be a scalar (isotropic) or a (3, 3) matrix, but not a batch."""
         return np.shape(vehicle.quad_inertia) in ((), (3, 3))
 
     def check_yaw(self, yaw: object) -> Callable:
-        """The yaw as a checked jet function; None means psi = 0.
-
-        Parameters
-        ----------
-        yaw : float, callable or None
-            A constant psi [rad], or ``yaw(t) -> (M, 3)`` (psi, psidot, psiddot).
-
-        Returns
-        -------
-        callable
-            ``t -> (M, 3)``; a callable's output is checked for shape and finiteness at each call
-            (ConfigError otherwise).
-
-        Raises
-        ------
-        ConfigError
-            ``yaw`` is neither a finite number nor a callable.
-        """
+        """None means psi = 0; a constant [rad] or a callable ``t -> (M, 3)`` is checked at each call."""
         return _check_yaw(0.0 if yaw is None else yaw)
 
-    def check_window(self, o: object, load_radius: float) -> None:
-        """TrajectoryError when a window opening is not wider and taller than the load.
-
-        Parameters
-        ----------
-        o : object
-            One of the plan's obstacles; only a :class:`.obstacles.Window3D` is checked.
-        load_radius : float
-            Radius of the load [m].
-
-        Raises
-        ------
-        TrajectoryError
-            The opening's width or height is not > 2 ``load_radius``.
-        """
-        if isinstance(o, Window3D):
-            w, h = o.opening
+    def check_window(self, obstacle: object, load_radius: float) -> None:
+        """A :class:`.obstacles.Window3D` must be both wider and taller than the load's diameter."""
+        if isinstance(obstacle, Window3D):
+            w, h = obstacle.opening
             if not min(w, h) > 2.0 * load_radius:
                 raise TrajectoryError(
                     f"the window opening (width right - left = {w:.6g} m, height top - bottom = {h:.6g} m) is not "
@@ -271,79 +225,15 @@ class SpatialGeometry(Geometry):
                     "the window constraint.")
 
     def flag(self, x_l, vehicle, t, psi) -> SpatialFlag:
-        """:func:`slung_ctrl.flatness.spatial.flag` of a load jet and the yaw jet.
-
-        Parameters
-        ----------
-        x_l : np.ndarray
-            Load position jet x_L, ``(M, K+1, 3)`` [m, m/s, ...], K >= 6.
-        vehicle : Vehicle
-            Parameters.
-        t : np.ndarray
-            Absolute times ``(M,)`` [s], for error messages.
-        psi : np.ndarray
-            Yaw jet ``(M, 3)`` [rad, rad/s, rad/s^2].
-
-        Returns
-        -------
-        SpatialFlag
-            The flag of the batch ``(M,)``.
-        """
+        """:func:`slung_ctrl.flatness.spatial.flag` of the load jet and the yaw jet ``psi``."""
         return flat3.flag(x_l, psi, vehicle, t=t)
 
     def assemble(self, x_l, x_q, p, tension, force, f, vehicle, t, psi) -> SpatialFlag:
-        """SpatialFlag from the release segment's jets (p = b/|b| instead of -a/|a|).
-
-        Parameters
-        ----------
-        x_l : np.ndarray
-            Load position jet ``(M, >=7, 3)`` [m].
-        x_q : np.ndarray
-            Quadrotor position jet ``(M, >=5, 3)`` [m].
-        p : np.ndarray
-            Cable direction jet ``(M, >=5, 3)`` (quadrotor to load).
-        tension : np.ndarray
-            Tension jet T ``(M, >=5)`` [N].
-        force : np.ndarray
-            Thrust-vector jet F = f R e3 ``(M, >=3, 3)`` [N].
-        f : np.ndarray
-            Thrust jet f = |F| (unused: :func:`attitude_from_force` recomputes it).
-        vehicle : Vehicle
-            Parameters (J_Q).
-        t : np.ndarray
-            Absolute times ``(M,)`` [s], for error messages.
-        psi : np.ndarray
-            Yaw jet ``(M, 3)``.
-
-        Returns
-        -------
-        SpatialFlag
-            The flag of the batch ``(M,)``; the cable rate omega = p x pdot.
-        """
+        """The SpatialFlag from the release segment's jets; ``f`` is recomputed by :func:`attitude_from_force`."""
         return _spatial_flag_from_jets(x_l, psi, x_q, p, tension, force, vehicle, t)
 
     def slack_eval(self, phase, s, vehicle, t, psi) -> SlackSample:
-        """A slack phase at local times s: ballistic load (12), free quadrotor (:func:`quad_flag`).
-
-        Parameters
-        ----------
-        phase : SolvedPhase
-            A solved slack phase (``traj`` is x_Q, ``load_start`` the load at the release).
-        s : np.ndarray
-            Local times ``(M,)`` [s], clamped into the phase.
-        vehicle : Vehicle
-            Parameters.
-        t : np.ndarray
-            Absolute times ``(M,)`` [s], for error messages.
-        psi : np.ndarray
-            Yaw jet ``(M, 3)``.
-
-        Returns
-        -------
-        SlackSample
-            Load jet ``(M, 3, 3)``, quadrotor jet ``(M, 7, 3)``, f, M and the :class:`QuadFlag`
-            as ``attitude``.
-        """
+        """Ballistic load (12) and the free quadrotor of :func:`quad_flag`, whose record is ``attitude``."""
         s = np.clip(s, 0.0, phase.traj.duration)
         x_q = phase.traj.flat(s)                                        # (M, 7, 3)
         q = quad_flag(x_q, psi, vehicle, t)
@@ -351,87 +241,25 @@ class SpatialGeometry(Geometry):
         return SlackSample(hjets.ballistic_jet(x1, v1, s, vehicle.gravity, 2), x_q, q.thrust, q.moment, q)
 
     def pre_impact(self, x_l, v_l, x_q, force, vehicle, t, psi) -> np.ndarray:
-        """The slack state (24,) just before the jerk, R and Omega from the thrust-vector jet and the yaw.
-
-        Parameters
-        ----------
-        x_l, v_l : np.ndarray
-            Load position [m] and velocity [m/s] at the catch, ``(3,)``.
-        x_q : np.ndarray
-            Quadrotor position jet at the catch, ``(>=2, 3)`` [m, m/s, ...].
-        force : np.ndarray
-            Thrust-vector jet F at the catch, ``(>=3, 3)`` [N, N/s, N/s^2].
-        vehicle : Vehicle
-            Parameters (J_Q).
-        t : np.ndarray
-            Time of the catch ``(1,)`` [s], for error messages.
-        psi : np.ndarray
-            Yaw jet ``(1, 3)``.
-
-        Returns
-        -------
-        np.ndarray
-            Slack state ``(24,)`` in the order of :mod:`slung_ctrl.models.spatial`.
-        """
+        """The 3D slack state (24,): R and Omega from the force jet (three terms) and the yaw."""
         q = attitude_from_force(force[None, :3], psi, _inertia(vehicle), t)
         xs = np.empty(model.N_XS)
         xs[model.IS_X_L], xs[model.IS_V_L], xs[model.IS_X_Q], xs[model.IS_V_Q] = x_l, v_l, x_q[0], x_q[1]
         xs[model.IS_R], xs[model.IS_OMEGA_Q] = q.R[0].reshape(9), q.Omega[0]
         return xs
 
-    def taut_fields(self, fl: SpatialFlag) -> dict:
-        """``sample_fields`` of a taut flag: p, R, Omega, f, M.
+    def taut_fields(self, flag: SpatialFlag) -> dict:
+        """p, R, Omega [rad/s], f [N] and M (3,) [N m] of the flag."""
+        return {"p": flag.p[:, 0], "R": flag.R, "Omega": flag.Omega, "thrust": flag.thrust[:, 0],
+                "moment": flag.moment}
 
-        Parameters
-        ----------
-        fl : SpatialFlag
-            Flag of a batch ``(M,)``.
-
-        Returns
-        -------
-        dict of str to np.ndarray
-            ``p`` (M, 3), ``R`` (M, 3, 3), ``Omega`` (M, 3) [rad/s], ``thrust`` (M,) [N],
-            ``moment`` (M, 3) [N m].
-        """
-        return {"p": fl.p[:, 0], "R": fl.R, "Omega": fl.Omega, "thrust": fl.thrust[:, 0], "moment": fl.moment}
-
-    def slack_fields(self, e: SlackSample) -> dict:
-        """``sample_fields`` of a slack sample: R, Omega, f, M (p is left NaN).
-
-        Parameters
-        ----------
-        e : SlackSample
-            A slack phase at a batch ``(M,)``; its ``attitude`` is a :class:`QuadFlag`.
-
-        Returns
-        -------
-        dict of str to np.ndarray
-            ``R`` (M, 3, 3), ``Omega`` (M, 3) [rad/s], ``thrust`` (M,) [N], ``moment`` (M, 3) [N m].
-        """
-        q = e.attitude
+    def slack_fields(self, sample: SlackSample) -> dict:
+        """R, Omega, f and M of the sample's :class:`QuadFlag`; p stays NaN (no cable direction when slack)."""
+        q = sample.attitude
         return {"R": q.R, "Omega": q.Omega, "thrust": q.thrust[:, 0], "moment": q.moment}
 
     def pack(self, kin, fields, psi) -> tuple:
-        """(xs, input, extra sample fields) from the kinematics [x_L, v_L, a_L, x_Q, v_Q, a_Q].
-
-        Parameters
-        ----------
-        kin : list of np.ndarray
-            ``[x_L, v_L, a_L, x_Q, v_Q, a_Q]``, each ``(M, 3)``.
-        fields : dict of str to np.ndarray
-            ``p``, ``R``, ``Omega``, ``thrust``, ``moment`` of every sample.
-        psi : np.ndarray
-            Yaw jet ``(M, 3)``.
-
-        Returns
-        -------
-        xs : np.ndarray
-            Slack state ``(M, 24)``.
-        input : np.ndarray
-            ``[f, M]``, ``(M, 4)``.
-        extra : dict
-            ``p``, ``R``, ``Omega`` and ``yaw`` for :class:`.records.PlanSample3D`.
-        """
+        """The 3D slack state (M, 24), the input [f, M] (M, 4) and p, R, Omega, yaw for PlanSample3D."""
         x_L, v_L, _, x_Q, v_Q, _ = kin
         M = x_L.shape[0]
         xs = np.empty((M, model.N_XS))
@@ -442,19 +270,13 @@ class SpatialGeometry(Geometry):
         return xs, u, {"p": fields["p"], "R": fields["R"], "Omega": fields["Omega"], "yaw": psi}
 
     def positions(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(x_L, x_Q) of slack states (..., 24).
-
-        Parameters
-        ----------
-        xs : np.ndarray
-            Slack states ``(..., 24)``.
-
-        Returns
-        -------
-        x_l, x_q : np.ndarray
-            Load and quadrotor positions ``(..., 3)`` [m].
-        """
+        """(x_L, x_Q) ``(..., 3)`` [m] of 3D slack states ``(..., 24)``."""
         return xs[..., model.IS_X_L], xs[..., model.IS_X_Q]
+
+    @property
+    def plan_type(self) -> type:
+        """:class:`HybridPlan3D` (defined below, hence looked up at call time)."""
+        return HybridPlan3D
 
 
 #: The 3D geometry.
@@ -484,18 +306,7 @@ class HybridPlan3D(PlanBase):
     yaw: Callable = field(default=_constant_yaw(0.0), repr=False)
 
     def heading(self, t: np.ndarray) -> np.ndarray:
-        """The yaw jet (M, 3) (psi, psidot, psiddot) at times t.
-
-        Parameters
-        ----------
-        t : np.ndarray
-            Times ``(M,)`` [s].
-
-        Returns
-        -------
-        np.ndarray
-            ``(M, 3)`` [rad, rad/s, rad/s^2].
-        """
+        """``yaw(t)``: (psi, psidot, psiddot) ``(M, 3)`` [rad, rad/s, rad/s^2]."""
         return self.yaw(t)
 
 
