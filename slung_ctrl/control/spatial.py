@@ -60,7 +60,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, ShapeError
 from ..flatness.spatial import SpatialFlag
 from ..models import spatial as _m
 from ..models.spatial import cross, dot, matvec, vehicle_arrays
@@ -155,7 +155,7 @@ class Feedforward3D:
         for name, core in want.items():
             shape = np.shape(getattr(self, name))
             if shape != batch + core:
-                raise ConfigError(f"`Feedforward3D.{name}` must have shape {batch + core}, got {shape}.")
+                raise ShapeError(f"`Feedforward3D.{name}` must have shape {batch + core}, got {shape}.")
 
     @property
     def shape(self) -> tuple:
@@ -432,7 +432,7 @@ def control3d(x: np.ndarray, ff: Feedforward3D, gains: Gains, vehicle: Vehicle, 
     """
     x = np.asarray(x, dtype=float)
     if x.ndim == 0 or x.shape[-1] != _m.N_X:
-        raise ConfigError(f"`x` must have shape (..., {_m.N_X}), got {x.shape}.")
+        raise ShapeError(f"`x` must have shape (..., {_m.N_X}), got {x.shape}.")
     if not isinstance(ff, Feedforward3D):
         raise ConfigError(f"`ff` must be a Feedforward3D, got {type(ff).__name__}.")
     if not isinstance(gains, Gains):

@@ -15,7 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..errors import ConfigError, TrajectoryError
+from ..errors import ConfigError, ShapeError, TrajectoryError
 
 __all__ = ["Release", "Catch", "TautPhase", "SlackPhase", "InputLimits", "Release3D", "Catch3D", "TautPhase3D",
            "SlackPhase3D", "TAUT", "SLACK", "as_vector", "as_points", "as_durations", "positive"]
@@ -102,7 +102,7 @@ def as_points(name: str, value: object, *, dim: int = 2) -> np.ndarray:
     if v.shape == (dim,):
         v = v[None]
     if v.ndim != 2 or v.shape[1] != dim or not np.all(np.isfinite(v)):
-        raise ConfigError(f"`{name}` must be a finite (N, {dim}) array of points, got shape {v.shape}.")
+        raise ShapeError(f"`{name}` must be a finite (N, {dim}) array of points, got shape {v.shape}.")
     v.setflags(write=False)
     return v
 

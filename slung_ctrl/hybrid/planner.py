@@ -34,7 +34,7 @@ import time as _time
 
 import numpy as np
 
-from ..errors import ConfigError, TrajectoryError
+from ..errors import ConfigError, ShapeError, TrajectoryError
 from ..params import Vehicle
 from ..trajectory import minimum_derivative
 from ..trajectory.polynomial import PiecewisePolynomial
@@ -80,7 +80,7 @@ def check_vehicle(vehicle: object, geo: Geometry) -> Vehicle:
         raise ConfigError(f"`vehicle` must be a slung_ctrl.Vehicle, got {type(vehicle).__name__}.")
     for name in ("quad_mass", "load_mass", "cable_length", "gravity"):
         if np.ndim(getattr(vehicle, name)) != 0:
-            raise ConfigError(f"`vehicle.{name}` must be a scalar for planning, got shape {np.shape(getattr(vehicle, name))}.")
+            raise ShapeError(f"`vehicle.{name}` must be a scalar for planning, got shape {np.shape(getattr(vehicle, name))}.")
     if not geo.inertia_ok(vehicle):
         raise ConfigError("`vehicle.quad_inertia` must be a scalar or a 3x3 matrix for planning, not a batch.")
     return vehicle
@@ -339,7 +339,7 @@ def solve_slack(spec, release_state: tuple, k: int, vehicle: Vehicle, t0: float,
     else:
         qd = c.quad_derivatives
         if qd.shape != (k - 2, dim):
-            raise ConfigError(f"`{where}.catch.quad_derivatives` must have shape ({k - 2}, {dim}) for order "
+            raise ShapeError(f"`{where}.catch.quad_derivatives` must have shape ({k - 2}, {dim}) for order "
                               f"{k}, got {qd.shape}.")
         end[1:] = qd
     W = np.vstack([xq_jet[0][None], spec.via, (xl2 - l * n)[None]])

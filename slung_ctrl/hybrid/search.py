@@ -33,7 +33,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import ConfigError, TrajectoryError
+from ..errors import ConfigError, ShapeError, TrajectoryError
 
 __all__ = ["DurationSearch", "plan_cost", "optimise_durations", "J_INFEASIBLE"]
 
@@ -132,7 +132,7 @@ def optimise_durations(build: Callable[[np.ndarray], object], durations0, bounds
     d0 = np.asarray(durations0, dtype=float).reshape(-1)
     b = np.asarray(bounds, dtype=float)
     if b.shape != (d0.size, 2):
-        raise ConfigError(f"`bounds` must be {d0.size} pairs (low, high), one per duration, got shape {b.shape}.")
+        raise ShapeError(f"`bounds` must be {d0.size} pairs (low, high), one per duration, got shape {b.shape}.")
     lo, hi = b[:, 0], b[:, 1]
     if not np.all(np.isfinite(b)) or np.any(lo <= 0) or np.any(lo > hi):
         raise ConfigError(f"`bounds` must be finite pairs with 0 < low <= high [s], got {b.tolist()!r}.")

@@ -26,7 +26,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, ShapeError
 from ..models import planar, spatial
 from ..models.integrators import rk4_step
 from ..params import Vehicle
@@ -273,7 +273,7 @@ def simulate_hybrid(
     x = np.array(x0, dtype=float)
     n0 = model.n_x if mode0 == TAUT else model.n_xs
     if x.shape != (n0,):
-        raise ConfigError(f"`x0` must have shape ({n0},) for mode {mode0!r}, got {x.shape}.")
+        raise ShapeError(f"`x0` must have shape ({n0},) for mode {mode0!r}, got {x.shape}.")
     mode = mode0
     mod = model.module
     xs_out = np.empty((t_grid.size, model.n_xs))

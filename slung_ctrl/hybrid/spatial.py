@@ -17,7 +17,7 @@ from typing import Callable, ClassVar
 
 import numpy as np
 
-from ..errors import ConfigError, TrajectoryError
+from ..errors import ConfigError, ShapeError, TrajectoryError
 from ..flatness import jets
 from ..flatness import spatial as flat3
 from ..flatness.planar import SINGULAR_RTOL, raise_where
@@ -177,7 +177,7 @@ def _check_yaw(yaw: object) -> Callable:
         def checked(t, _f=yaw):
             y = np.asarray(_f(np.asarray(t, dtype=float)), dtype=float)
             if y.shape != np.shape(t) + (3,) or not np.all(np.isfinite(y)):
-                raise ConfigError(f"`yaw(t)` must return finite (psi, psidot, psiddot) of shape {np.shape(t) + (3,)}, "
+                raise ShapeError(f"`yaw(t)` must return finite (psi, psidot, psiddot) of shape {np.shape(t) + (3,)}, "
                                   f"got shape {y.shape}.")
             return y
         return checked

@@ -61,7 +61,7 @@ from typing import Any
 import numpy as np
 
 from ..control import cascade as _cascade
-from ..errors import ConfigError
+from ..errors import ConfigError, ShapeError
 from ..models import planar as _model
 from .. import references as _references
 from ..params import ControllerTiming, Gains, Vehicle
@@ -1167,6 +1167,8 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     ------
     ConfigError
         Malformed arguments (one sentence naming the argument).
+    ShapeError
+        ``x0`` is not of shape (B, 8).
     FlatnessError
         The reference's nominal has tension <= 0 somewhere on the horizon.
     """
@@ -1186,7 +1188,7 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
     except (TypeError, ValueError):
         raise ConfigError(f"`x0` must be a numeric (B, 8) array, got {type(x0).__name__}.") from None
     if x0a.ndim != 2 or x0a.shape[1] != _model.N_X or x0a.shape[0] < 1:
-        raise ConfigError(f"`x0` must have shape (B, {_model.N_X}) with B >= 1, got shape {x0a.shape}.")
+        raise ShapeError(f"`x0` must have shape (B, {_model.N_X}) with B >= 1, got shape {x0a.shape}.")
     if not np.all(np.isfinite(x0a)):
         raise ConfigError("`x0` must be finite, got non-finite entries in rows "
                           f"{np.nonzero(~np.all(np.isfinite(x0a), axis=1))[0][:5].tolist()}.")
@@ -1455,14 +1457,16 @@ def simulate(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarray, hor
     Raises
     ------
     ConfigError
-        ``x0`` is not a numeric (8,) array, or as :func:`simulate_batch`.
+        ``x0`` is not numeric, or as :func:`simulate_batch`.
+    ShapeError
+        ``x0`` is not of shape (8,).
     """
     try:
         x = np.array(x0, dtype=float)
     except (TypeError, ValueError):
         raise ConfigError(f"`x0` must be a numeric (8,) array, got {type(x0).__name__}.") from None
     if x.shape != (_model.N_X,):
-        raise ConfigError(f"`x0` must have shape ({_model.N_X},), got shape {x.shape}.")
+        raise ShapeError(f"`x0` must have shape ({_model.N_X},), got shape {x.shape}.")
     return simulate_batch(vehicle, gains, reference, x[None], horizon, dt, **kw).run(0)
 
 

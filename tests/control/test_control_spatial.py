@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from slung_ctrl import HUMMINGBIRD, ConfigError, Gains, Vehicle, config
+from slung_ctrl import HUMMINGBIRD, ConfigError, Gains, ShapeError, Vehicle, config
 from slung_ctrl.control import cascade as C
 from slung_ctrl.control import spatial as CS
 from slung_ctrl.control.cascade import ActuatorLimits
@@ -310,7 +310,7 @@ def test_perturbed_hover_starts_converge(rng):
 def test_bad_input_raises_config_error(vehicle):
     ff = _hover_ff3(vehicle)
     x = ff.state
-    with pytest.raises(ConfigError, match="`x`"):
+    with pytest.raises(ShapeError, match="`x`"):
         CS.control3d(x[:8], ff, GAINS, vehicle, split="paper")
     with pytest.raises(ConfigError, match="`ff`"):
         CS.control3d(x, C.Feedforward.from_flag(fp.flag(np.zeros((7, 2)) + [0, 1], vehicle)), GAINS, vehicle, split="paper")
@@ -324,7 +324,7 @@ def test_bad_input_raises_config_error(vehicle):
         CS.control3d(x, ff, GAINS, vehicle, limits=5.0, split="paper")
     with pytest.raises(ConfigError, match="`flag`"):
         CS.Feedforward3D.from_flag(ff)
-    with pytest.raises(ConfigError, match="Feedforward3D.R"):
+    with pytest.raises(ShapeError, match="Feedforward3D.R"):
         CS.Feedforward3D(**{**{n: getattr(ff, n) for n in ff.__dataclass_fields__}, "R": np.eye(2)})
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from slung_ctrl import ConfigError
+from slung_ctrl import ConfigError, ShapeError
 from slung_ctrl.hybrid import simulate as hybrid
 from slung_ctrl.models import planar
 
@@ -73,7 +73,7 @@ def test_slack_intervals_and_restitution(vehicle):
     assert run.mode[-1] == "slack"
     with pytest.raises(ConfigError, match="t_grid"):
         hybrid.simulate_hybrid(vehicle, np.zeros(8), u_fn, np.array([0.0, 0.0]))
-    with pytest.raises(ConfigError, match="x0"):
+    with pytest.raises(ShapeError, match="x0"):
         hybrid.simulate_hybrid(vehicle, np.zeros(9), u_fn, np.linspace(0, 1, 3))
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from slung_ctrl import ConfigError, Gains, Vehicle, references as R
+from slung_ctrl import ConfigError, Gains, ShapeError, Vehicle, references as R
 from slung_ctrl.control import cascade as C
 from slung_ctrl.hybrid import simulate as hybrid
 from slung_ctrl.models import planar as P
@@ -257,9 +257,16 @@ def test_result_is_a_frozen_record(vehicle):
         res.x[0, 0, 0] = 1.0
 
 
+@pytest.mark.parametrize("kw", [dict(x0=np.zeros(8)), dict(x0=np.zeros((2, 7)))])
+def test_a_misshapen_state_is_a_shape_error(vehicle, kw):
+    """An x0 of the wrong shape is the caller's programming error (ShapeError), not a config value."""
+    args = dict(vehicle=vehicle, gains=GAINS, reference=R.hover(), x0=np.zeros((2, 8)), horizon=1.0, split="paper")
+    args.update(kw)
+    with pytest.raises(ShapeError, match="`x0`"):
+        simulate_batch(**args)
+
+
 @pytest.mark.parametrize("kw, arg", [
-    (dict(x0=np.zeros(8)), "x0"),
-    (dict(x0=np.zeros((2, 7))), "x0"),
     (dict(x0=np.full((1, 8), np.nan)), "x0"),
     (dict(horizon=0.0), "horizon"),
     (dict(horizon=-1.0), "horizon"),
