@@ -543,6 +543,8 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = 
     # intervals enclosing the whole reference over the horizon
     ref = HOVER if cfg.reference.kind == "hover" else Nominal.enclosing(flag, REFERENCE_DT)
     ranged = None
+    if loop.timing is not None and loop.plant is None and cfg.reference.kind == "hover":
+        return _sampled_roa_checks(cfg, loop, quick, given, given_only)
     if loop.plant is not None:  # the certificate over the box of plants (interval plant parameters)
         ranged = certify(loop, req.region, req.decay_rate, ref=ref, over_range=True, **roa_settings(quick))
         if ranged.certified:
@@ -568,6 +570,52 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = 
         checks = _not_over_range(checks, loop, ranged)
         region["over_range"] = {"status": ranged.status, "detail": ranged.detail, **dict(ranged.over_range)}
     return cert, checks, region
+
+
+def _sampled_roa_checks(cfg: VerifyConfig, loop, quick: bool, given, given_only: bool):
+    """The region rows of a sampled controller (nominal plant, hover): the Lyapunov-Krasovskii
+    certificate of the sampled, delayed loop (:mod:`.sampled_roa`), never the continuous one."""
+    from . import sampled_roa
+
+    req = cfg.requirements
+    cert = sampled_roa.certify_sampled(loop.vehicle, loop.gains, req.region, req.decay_rate, loop.timing,
+                                       thrust_max=loop.thrust_max, thrust_min=loop.thrust_min,
+                                       moment_max=loop.moment_max, split=loop.split, **sampled_roa_settings(quick))
+    checks, region = roa_checks_from(cert, req)
+    tm = dict(cert.timing)
+    region["timing"] = tm
+    region["sampled_controller"] = (
+        f"the certificate is of the sampled loop ({loop.timing.rate_hz:g} Hz, {1e3 * loop.timing.delay_s:.4g} ms "
+        f"latency, every tier held): input delay h(t) in [{1e3 * tm['h_min_s']:.4g}, {1e3 * tm['h_max_s']:.4g}] ms, "
+        "Lyapunov-Krasovskii functional on the interval LDI of (e, e(t - h))")
+    if cert.certified:
+        region["lyapunov_P"] = cert.lyapunov_P.tolist()
+        region["lag_s"] = float(cert.lag)
+        checks = [dataclasses.replace(c, detail=c.detail + f"; sampled loop: e^T P e <= exp(-2 rate (t - "
+                                      f"{1e3 * cert.lag:.4g} ms)) e(0)^T P0 e(0), the set is {{e^T P0 e <= 1}}")
+                  if c.id == "roa.decay_rate" else c for c in checks]
+    if given is not None:
+        checks.append(_check("roa.given_proof", "fail" if given_only else "info", 0.0, 1.0, -1.0, "",
+                             "not used: a given proof is of the continuous loop; the sampled loop has its own "
+                             "certificate", required=given_only))
+    return cert, checks, region
+
+
+def sampled_roa_settings(quick: bool) -> dict:
+    """Search effort of :func:`.sampled_roa.certify_sampled` (each SDP of the functional costs
+    ~5 s on a busy 2-core machine, 10 times the LDI's).
+
+    Parameters
+    ----------
+    quick : bool
+        The ``--quick`` search.
+
+    Returns
+    -------
+    dict
+        ``n_grid``, ``rounds``, ``golden_steps``.
+    """
+    return {"n_grid": 3, "rounds": 1, "golden_steps": 2} if quick else {"n_grid": 4, "rounds": 1, "golden_steps": 3}
 
 
 def _sampled_inconclusive(c: CheckResult, timing) -> CheckResult:
@@ -923,7 +971,7 @@ def roa_checks_from(cert, req, shell_attempt: dict | None = None) -> tuple[list,
                        "P": cert.P.tolist(), "level": 1.0, "box_halfwidths": cert.box_halfwidths.tolist(),
                        "assumptions": dict(cert.assumptions), "recheck": dict(cert.recheck),
                        "solver": cert.solver, "solver_status": cert.solver_status,
-                       "method": "ldi", "inner_level": 1.0})
+                       "method": getattr(cert, "method", "ldi"), "inner_level": 1.0})
         if getattr(cert, "method", "ldi") == "shell":
             from . import shell
 
@@ -995,6 +1043,10 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
         fails = inside["failures"]
         detail = (f"{n} runs from the certified set (half on its boundary), {horizon:g} s: each must keep "
                   f"V(e(t)) <= V(e(0)) exp(-2 x {cert.rate:g} t), stay taut and not diverge")
+        if getattr(cert, "lyapunov_P", None) is not None:   # the sampled loop's certificate
+            detail = (f"{n} runs from the certified set {{e^T P0 e <= 1}} (half on its boundary), {horizon:g} s: each "
+                      f"must keep e(t)^T P e(t) <= e(0)^T P0 e(0) exp(-2 x {cert.rate:g} (t - {1e3 * cert.lag:.4g} ms)), "
+                      "stay taut and not diverge")
         if loop.timing is not None:
             detail += (f"; simulated with the sampled controller ({loop.timing.rate_hz:g} Hz, "
                        f"{1e3 * loop.timing.delay_s:.4g} ms latency, commands held)")

@@ -92,6 +92,8 @@ class _InsideJob:
     dt: float
     record_dt: float
     centre: np.ndarray      # (8,) centre of the certified set (a certificate over a box of plants), else 0
+    P_track: np.ndarray | None = None   # the sampled loop's certificate: the P of e(t)^T P e(t) (P is P0)
+    lag: float = 0.0                    # and its latency [s]
 
 
 def _initial_errors(P: np.ndarray, block: SampleBlock, interior: int, rng: np.random.Generator) -> np.ndarray:
@@ -100,14 +102,21 @@ def _initial_errors(P: np.ndarray, block: SampleBlock, interior: int, rng: np.ra
     return np.concatenate([sample_ellipsoid(P, k, rng), sample_ellipsoid(P, block.size - k, rng, boundary=True)])
 
 
-def _v_decay(D: np.ndarray, P: np.ndarray, rate: float, t: np.ndarray):
+def _v_decay(D: np.ndarray, P: np.ndarray, rate: float, t: np.ndarray, P0: np.ndarray | None = None,
+             lag: float = 0.0):
     """The certified V-decay test along recorded histories: D (B, T, 8) the state minus the
     point the certificate is about (load angle taken modulo 2 pi here, in place), V = D^T P D,
     its envelope V(0) exp(-2 rate t), and whether each run stays under it (with the integration
-    allowances V_REL_TOL, V_ABS_TOL). One test for the nominal and the box-of-plants checks."""
+    allowances V_REL_TOL, V_ABS_TOL). One test for the nominal and the box-of-plants checks.
+    The sampled loop's certificate (:mod:`.sampled_roa`): the envelope starts from
+    D(0)^T P0 D(0) and decays from t = lag (the latency)."""
     D[..., 2] = np.angle(np.exp(1j * D[..., 2]))
     V = np.einsum("bti,ij,btj->bt", D, P, D)
-    envelope = V[:, :1] * np.exp(-2.0 * rate * (t - t[0]))[None, :]
+    if P0 is None:
+        envelope = V[:, :1] * np.exp(-2.0 * rate * (t - t[0]))[None, :]
+    else:
+        V0 = np.einsum("bi,ij,bj->b", D[:, 0], P0, D[:, 0])[:, None]
+        envelope = V0 * np.exp(-2.0 * rate * (t - t[0] - lag))[None, :]
     return V, envelope, np.all(V <= envelope * (1.0 + V_REL_TOL) + V_ABS_TOL, axis=1)
 
 
@@ -115,8 +124,11 @@ def _inside_block(job: _InsideJob, block: SampleBlock) -> dict:
     """One block of :func:`inside_check`: per-run outcomes (arrays of the block's size)."""
     E0 = _initial_errors(job.P, block, job.interior, block.rng()) + job.centre[None, :]
     res = _simulate(job.loop, E0, job.horizon, job.dt, job.record_dt)
-    V, envelope, rate_ok = _v_decay(res.x - (res.x_ref if res.x_ref.ndim == 3 else res.x_ref[None]), job.P,
-                                    job.rate, res.t)
+    D = res.x - (res.x_ref if res.x_ref.ndim == 3 else res.x_ref[None])
+    if job.P_track is None:
+        V, envelope, rate_ok = _v_decay(D, job.P, job.rate, res.t)
+    else:
+        V, envelope, rate_ok = _v_decay(D, job.P_track, job.rate, res.t, P0=job.P, lag=job.lag)
     return {"E0": E0, "rate_ok": rate_ok,
             "taut": ~res.slack_history.any(axis=1), "diverged": np.asarray(res.diverged, bool),
             "worst": np.max(np.log(np.maximum(V, 1e-300) / np.maximum(envelope, 1e-300)), axis=1),
@@ -194,7 +206,8 @@ def inside_check(cert: RoaCertificate, loop, *, samples: int, horizon: float, se
     blocks = sample_blocks(samples, seed, "inside", size=block_size)
     n_b = samples // 2
     job = _InsideJob(P=np.asarray(cert.P, float), rate=float(cert.rate), loop=loop, interior=samples - n_b,
-                     horizon=float(horizon), dt=float(dt), record_dt=float(record_dt), centre=_centre(cert))
+                     horizon=float(horizon), dt=float(dt), record_dt=float(record_dt), centre=_centre(cert),
+                     P_track=getattr(cert, "lyapunov_P", None), lag=float(getattr(cert, "lag", 0.0)))
     r = _run_blocks(_inside_block, job, blocks, executor, on_done, "Monte-Carlo (inside)")
     E0, rate_ok, taut = r["E0"], r["rate_ok"], r["taut"]
     ok = rate_ok & taut & ~r["diverged"]

@@ -342,7 +342,9 @@ def format_summary(report: VerifyReport, *, width: int = WIDTH) -> list[str]:
             s += ", contains it)" if reg.contains_required else ", does NOT contain it)"
             if reg.rate is not None:
                 s += f"; rate {fmt_num(reg.rate)} 1/s"
-            if reg.sampled_controller:
+            if reg.sampled_controller and reg.method == "sampled_lkf":
+                s += f"; {reg.sampled_controller}"
+            elif reg.sampled_controller:
                 s += f"; {reg.sampled_controller} (the controller is sampled: inconclusive)"
             if reg.method == "shell":
                 s += f"; shell certificate, level {fmt_num(reg.level)}, re-checked"

@@ -373,7 +373,7 @@ class RegionResult(_Section):
         What the LDI assumed on its box, and its numpy re-check.
     solver, solver_status : str, optional
         The SDP solver and its status (reported only).
-    method : {"ldi", "shell"}, optional
+    method : {"ldi", "shell", "sampled_lkf"}, optional
         Which certificate the set comes from.
     inner_level : float, optional
         Inner level of the shell (1 for the LDI set).
@@ -384,12 +384,20 @@ class RegionResult(_Section):
     shell_attempt : mapping, optional
         Full mode: how far a shell proof got (also when it does not count).
     sampled_controller : str, optional
-        Set when the controller is sampled: the certificate covers the continuous loop only.
+        Set when the controller is sampled: what the certificate covers (the sampled loop, or the
+        continuous loop only, when its rows are inconclusive).
     over_range : mapping, optional
         Under a vehicle range: what the certificate over the box of plants proved and its vertex
         re-check (or, when it did not hold, its ``status`` and ``detail``).
     centre : sequence of float, optional
         Over a box of plants: the centre c of the set {(e - c)^T P (e - c) <= level}.
+    timing : mapping, optional
+        The sampled loop's certificate (method ``"sampled_lkf"``, :mod:`.sampled_roa`): rate,
+        latency, the input-delay bound [h_min_s, h_max_s] it used, the functional and LMI sizes.
+    lyapunov_P : sequence of sequences, optional
+        Sampled loop: the P of e(t)^T P e(t) <= exp(-2 rate (t - lag_s)) e(0)^T P0 e(0) (``P`` is P0).
+    lag_s : float, optional
+        Sampled loop: the latency [s] from which the decay is counted.
     """
 
     _ALWAYS = ("status", "certified", "required", "box", "contains_required", "region_factor", "rate", "detail")
@@ -419,6 +427,9 @@ class RegionResult(_Section):
     sampled_controller: str | None = None
     over_range: Mapping | None = None
     centre: Any = None
+    timing: Mapping | None = None
+    lyapunov_P: Any = None
+    lag_s: float | None = None
 
     def __post_init__(self) -> None:
         if self.status not in REGION_STATUSES:
