@@ -162,16 +162,21 @@ def test_100hz_10ms_fails_the_attitude_tier():
     assert out["timing"]["effective_delay_s"] == pytest.approx(0.015)
 
 
-def test_sampled_controller_never_passes_on_the_continuous_certificate():
-    """1 kHz passes every linear check, but the region certificate is of the continuous loop:
-    its rows are inconclusive (never a pass), and the verdict with them."""
+def test_sampled_controller_passes_only_on_the_sampled_certificate():
+    """1 kHz passes every linear check; the region rows are the sampled loop's own certificate
+    (:mod:`slung_ctrl.verify.sampled_roa`, input delay h in [0, 1] ms), never the continuous
+    one, and on it the verdict passes (it was inconclusive while only the continuous loop had a
+    certificate)."""
     # the offset gate (which these old gains fail) is lifted: the verdict is the certificate's
     cfg = config.loads(_with(CERTIFIED, "  mass_error: {max_offset: 100}\n", controller="{rate_hz: 1000, delay_s: 0}"),
                        "g.yaml")
     rep = checks.run(cfg, quick=True)
     roa = [c for c in rep.checks if c.id.startswith("roa.")]
-    assert roa and all(c.status == "inconclusive" and "continuous loop only" in c.detail for c in roa)
-    assert rep.verdict == "inconclusive"
+    assert roa and all(c.status == "pass" and "continuous loop only" not in c.detail for c in roa)
+    assert "sampled loop (1000 Hz" in next(c for c in roa if c.id == "roa.certificate").detail
+    assert rep.region.method == "sampled_lkf" and rep.region.timing["h_max_s"] == pytest.approx(0.001)
+    assert rep.region.lyapunov_P is not None and "sampled loop" in rep.region.sampled_controller
+    assert rep.verdict == "pass"
     assert rep.settings.controller["timing"]["rate_hz"] == 1000.0
     assert rep.linear.timing["delay_s"] == 0.0
     mc = next(c for c in rep.checks if c.id == "mc.inside")
