@@ -564,8 +564,15 @@ class SampledCertificate(EllipsoidSet):
     assumptions, recheck : dict
         :func:`sampled_assumptions` and :func:`recheck_sampled` (scalars).
     solver, solver_status, detail : str
+        The SDP solver, its last status, and what was proved (or why not).
     solve_time : float
-        [s].
+        Wall-clock time of the search [s].
+    centre : None
+        The set is about e = 0 (the interface of :class:`.roa.RoaCertificate`).
+    over_range : dict
+        Empty (the nominal plant only).
+    method : str
+        ``"sampled_lkf"`` (``region.method`` in the report).
     """
 
     status: str
