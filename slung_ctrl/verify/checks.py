@@ -603,7 +603,9 @@ def _sampled_roa_checks(cfg: VerifyConfig, loop, quick: bool, given, given_only:
 
 def sampled_roa_settings(quick: bool) -> dict:
     """Search effort of :func:`.sampled_roa.certify_sampled` (each SDP of the functional costs
-    ~5 s on a busy 2-core machine, 10 times the LDI's).
+    ~4 s on a busy 2-core machine, 10 times the LDI's). Two box-shape rounds in both modes: the
+    reshaped box is what reaches the region (1 kHz, no latency, ``hummingbird-certified.yaml``:
+    region factor 0.25 after one round, 1.06 after two in --quick, 1.10 in full mode).
 
     Parameters
     ----------
@@ -615,7 +617,7 @@ def sampled_roa_settings(quick: bool) -> dict:
     dict
         ``n_grid``, ``rounds``, ``golden_steps``.
     """
-    return {"n_grid": 3, "rounds": 1, "golden_steps": 2} if quick else {"n_grid": 4, "rounds": 1, "golden_steps": 3}
+    return {"n_grid": 4, "rounds": 2, "golden_steps": 2} if quick else {"n_grid": 6, "rounds": 2, "golden_steps": 4}
 
 
 def _sampled_inconclusive(c: CheckResult, timing) -> CheckResult:
