@@ -60,12 +60,22 @@ Method (every step rigorous, all enclosures by interval arithmetic with outward 
    model assumptions (tension > 0 for the held thrust over B x B, A_2 > 0, thrust and moment
    inside their limits, as in :func:`.roa.box_assumptions` for the commands) are checked by
    intervals over the box.
-6. Re-check (numpy, independent of the solver): eigenvalues of each LMI matrix below
-   -RECHECK_REL_MARGIN x its norm, P, S0, S1, R0, R1 and [[R1, S12], [S12^T, R1]] positive
-   definite, tau > 0, {e^T P e <= 1} inside B with the same margin, P0 and t recomputed. A solver
-   failure or a failed re-check is ``inconclusive``; an infeasible LMI on every box tried is
-   ``not_certified``. Only the nominal plant at a hover reference is covered (a box of plants or
-   a moving reference under a sampled controller stays inconclusive in the gate).
+6. Re-check (numpy, independent of the solver): the largest eigenvalue of each LMI matrix,
+   after a Jacobi congruence D M D (D = diag(|M_ii|^-1/2), which keeps the sign of every
+   eigenvalue), below -RECHECK_LMI_MARGIN x its norm; P, S0, S1, R0, R1 and
+   [[R1, S12], [S12^T, R1]] positive definite; tau > 0; {e^T P e <= 1} inside B with
+   .roa's margin; P0 and t recomputed from the re-checked matrices. A solver failure or a failed
+   re-check is ``inconclusive``; an infeasible LMI on every box tried is ``not_certified``.
+7. Necessary condition, first (:func:`linear_sampled_radius`): the exact discretisation of the
+   sampled loop linearised at hover (ZOH and latency, lifted over the delayed samples). If it
+   decays slower than lambda the LMI is infeasible on every box, so the result is
+   ``not_certified`` without an SDP (100 Hz with 10 ms on the bundled example: spectral radius
+   1.205 per sample, the simulator oscillates).
+
+Only the nominal plant at a hover reference is covered: under a sampled controller a box of
+plants or a moving reference keeps the continuous certificate's rows inconclusive in the gate.
+The box shape of the search is the continuous linearisation's Lyapunov ellipsoid's, as in
+:mod:`.roa` (an unstable continuous linearisation gives ``not_certified``: nothing to search).
 """
 
 from __future__ import annotations
