@@ -1046,3 +1046,127 @@ def _search_scale(f, s_max: float, n_grid: int, golden_steps: int = 5) -> None:
             a, x1, f1 = x1, x2, f2
             x2 = a + gr * (c - a)
             f2 = f(np.exp(x2))
+
+
+# The search's building blocks, public for the sampled loop's certificate (:mod:`.sampled_roa`),
+# which poses another LMI on the same boxes, enclosures and search (hover, the nominal plant).
+
+def box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray, split: str) -> np.ndarray | None:
+    """The box shape of :func:`certify_hover`'s first round: the bounding box of the linear
+    Lyapunov ellipsoid (A^T P + P A = -I at hover) through the region's vertices.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    vertices : (k, 8) array
+        Region vertices.
+    split : str
+        ``"paper"`` or ``"mass_weighted"``.
+
+    Returns
+    -------
+    (8,) array or None
+        Half-widths; None when the hover linearisation is not asymptotically stable.
+    """
+    return _box_shape(vehicle, gains, vertices, split)
+
+
+def box_variables(b: np.ndarray, dual: bool) -> list:
+    """Interval variables of the box |e| <= b (outward rounded).
+
+    Parameters
+    ----------
+    b : (n,) array
+        Half-widths.
+    dual : bool
+        Interval duals with unit gradients (:func:`.interval.variables`), else plain intervals.
+
+    Returns
+    -------
+    list
+        n variables.
+    """
+    return _box_variables(b, None, dual)
+
+
+def largest_valid_scale(shape: np.ndarray, ok) -> float | None:
+    """Largest s (bisection on a log scale, as :func:`certify_hover`) with ``ok(s * shape)``.
+
+    Parameters
+    ----------
+    shape : (8,) array
+        Box shape.
+    ok : callable
+        ``ok(b) -> bool``: the model assumptions hold on the box b.
+
+    Returns
+    -------
+    float or None
+        The scale; None when even the smallest box fails.
+    """
+    lo, hi = 1e-6, 1.0
+    while ok(hi * shape) and hi < 1e4:
+        lo, hi = hi, hi * 4.0
+    if not ok(lo * shape):
+        return None
+    for _ in range(30):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if ok(mid * shape) else (lo, mid)
+    return lo
+
+
+def search_scale(f, s_max: float, n_grid: int, golden_steps: int) -> None:
+    """Maximise f(s) over (0, s_max]: a log grid, then golden section (as :func:`certify_hover`).
+
+    Parameters
+    ----------
+    f : callable
+        ``f(s) -> float`` (-inf when there is no certificate at s); called for its side effects.
+    s_max : float
+        Largest scale.
+    n_grid : int
+        Log-grid points.
+    golden_steps : int
+        Golden-section steps.
+
+    Returns
+    -------
+    None
+    """
+    _search_scale(f, s_max, n_grid, golden_steps)
+
+
+def interval_ops(theta: iv.Interval | None = None):
+    """The interval namespace of the closed loop (asin(sat(v)) as a sector), optionally with the
+    sector fixed at ``theta``.
+
+    Parameters
+    ----------
+    theta : Interval, optional
+        A fixed sector value; None: derived from the argument's range.
+
+    Returns
+    -------
+    namespace
+        ``sin``, ``cos``, ``atan``, ``asin_sat`` for intervals and interval duals.
+    """
+    return _IntervalOps if theta is None else _IntervalOps.with_theta(theta)
+
+
+def asin_sector(v) -> iv.Interval:
+    """The sector [theta_lo, theta_hi] of asin(sat(v)) / v over v's range at hover (secant from 0).
+
+    Parameters
+    ----------
+    v : Interval or IDual
+        Enclosure of the asin argument of (29).
+
+    Returns
+    -------
+    Interval
+        The sector.
+    """
+    return _IntervalOps.theta_range(v, 0.0)

@@ -88,9 +88,9 @@ import numpy as np
 
 from ..params import ControllerTiming, Gains, Region, Vehicle
 from . import interval as iv
-from .closed_loop import HOVER, NUMPY_OPS, hover_quantities
-from .roa import (RECHECK_REL_MARGIN, UNCERTAIN_ROWS, EllipsoidSet, _IntervalOps, _box_shape, _box_variables,
-                  _largest_valid_scale, _search_scale, box_assumptions, region_vertices)
+from .closed_loop import NUMPY_OPS, hover_quantities
+from .roa import (RECHECK_REL_MARGIN, UNCERTAIN_ROWS, EllipsoidSet, asin_sector, box_assumptions, box_shape,
+                  box_variables, interval_ops, largest_valid_scale, region_vertices, search_scale)
 
 __all__ = ["SampledCertificate", "sampled_closed_loop", "sampled_jacobian", "sampled_assumptions",
            "certify_sampled", "recheck_sampled", "start_bound", "linear_sampled_radius", "METHOD",
@@ -195,12 +195,12 @@ def sampled_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str) 
         When the box has no enclosure (A_2 or f straddling 0).
     """
     b = np.asarray(b, float)
-    xs = _box_variables(np.concatenate([b, b]), None, True)
+    xs = box_variables(np.concatenate([b, b]), True)
     e, ed = xs[:8], xs[8:]
-    theta = _IntervalOps.theta_range(hover_quantities(ed, vehicle, gains, _IntervalOps, split).v, 0.0)
+    theta = asin_sector(hover_quantities(ed, vehicle, gains, interval_ops(), split).v)
     out = []
     for th in (theta.lo, theta.hi):
-        rows = sampled_closed_loop(e, ed, vehicle, gains, _IntervalOps.with_theta(iv.Interval(th, th)), split)
+        rows = sampled_closed_loop(e, ed, vehicle, gains, interval_ops(iv.Interval(th, th)), split)
         Jlo, Jhi = np.zeros((8, 16)), np.zeros((8, 16))
         for i, r in enumerate(rows):
             if isinstance(r, iv.IDual):
@@ -239,7 +239,7 @@ def sampled_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust
                           split=split)
     if "thrust_min" not in out:      # no enclosure at all
         return out
-    xs = _box_variables(b, None, False)
+    xs = box_variables(b, False)
     f = iv.Interval(out["thrust_min"], out["thrust_max"])
     mq, ml, l = vehicle.quad_mass, vehicle.load_mass, vehicle.cable_length
     T = (ml / (mq + ml)) * (f * iv.cos(xs[3] - xs[2]) + (mq * l) * xs[6] * xs[6])
@@ -668,7 +668,7 @@ def certify_sampled(vehicle: Vehicle, gains: Gains, region: Region, rate: float,
     hM = hm + T
     rec = _timing_record(timing, hm, hM)
     vertices = region_vertices(region)
-    shape = _box_shape(vehicle, gains, vertices, split)
+    shape = box_shape(vehicle, gains, vertices, split)
     if shape is None:
         return SampledCertificate("not_certified", timing=rec, solve_time=time.perf_counter() - t0,
                                   detail="the hover linearisation is not asymptotically stable")
@@ -710,7 +710,7 @@ def certify_sampled(vehicle: Vehicle, gains: Gains, region: Region, rate: float,
         s_max = _largest_valid_scale_sampled(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split)
         if s_max is None:
             break
-        _search_scale(lambda s: attempt(s, shape), s_max, n_grid, golden_steps)
+        search_scale(lambda s: attempt(s, shape), s_max, n_grid, golden_steps)
         if best is None:
             break
         Pe = best[1]["P"] / best[3][None, :] / best[3][:, None]
@@ -749,17 +749,5 @@ def certify_sampled(vehicle: Vehicle, gains: Gains, region: Region, rate: float,
 
 def _largest_valid_scale_sampled(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split):
     """Largest s with :func:`sampled_assumptions` valid on s * shape (bisection on a log scale)."""
-    s = _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split, HOVER)
-    if s is None:
-        return None
-    ok = lambda x: sampled_assumptions(x * shape, vehicle, gains, thrust_max=thrust_max,  # noqa: E731
-                                       thrust_min=thrust_min, moment_max=moment_max, split=split)["ok"]
-    if ok(s):
-        return s
-    lo, hi = 1e-6 * s, s
-    if not ok(lo):
-        return None
-    for _ in range(30):
-        mid = np.sqrt(lo * hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return lo
+    return largest_valid_scale(shape, lambda b: sampled_assumptions(
+        b, vehicle, gains, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max, split=split)["ok"])

@@ -111,10 +111,10 @@ def test_100hz_10ms_is_not_certified(example):
     assert c.status == "not_certified" and not c.certified
     assert c.timing["linearisation"]["spectral_radius"] > 1.0
     # bypass the necessary condition: the SDP of the functional on a small box
-    from slung_ctrl.verify.roa import _box_shape, region_vertices
+    from slung_ctrl.verify.roa import box_shape, region_vertices
 
     verts = region_vertices(cfg.requirements.region)
-    b = 1e-2 * _box_shape(loop.vehicle, loop.gains, verts, loop.split)
+    b = 1e-2 * box_shape(loop.vehicle, loop.gains, verts, loop.split)
     ldi = sampled_roa.sampled_jacobian(b, loop.vehicle, loop.gains, loop.split)
     bb = np.concatenate([b, b])
     ldi_z = [((Ac * bb[None, :]) / b[:, None], (R * bb[None, :]) / b[:, None]) for Ac, R in ldi]
