@@ -1011,18 +1011,9 @@ def recheck_vertices(cert: RoaCertificate, vehicle: Vehicle, gains: Gains, plant
 def _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split, ref, plant=None,
                          centre=None) -> float | None:
     """Largest s (bisection on a log scale) with the model assumptions valid on the box s * shape."""
-    ok = lambda s: box_assumptions(s * shape, vehicle, gains, thrust_max=thrust_max,  # noqa: E731
-                                   thrust_min=thrust_min, moment_max=moment_max, split=split, ref=ref,
-                                   plant=plant, centre=centre)["ok"]
-    lo, hi = 1e-6, 1.0
-    while ok(hi) and hi < 1e4:
-        lo, hi = hi, hi * 4.0
-    if not ok(lo):
-        return None
-    for _ in range(30):
-        mid = np.sqrt(lo * hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return lo
+    return largest_valid_scale(shape, lambda b: box_assumptions(
+        b, vehicle, gains, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max, split=split, ref=ref,
+        plant=plant, centre=centre)["ok"])
 
 
 def _search_scale(f, s_max: float, n_grid: int, golden_steps: int = 5) -> None:
