@@ -330,7 +330,8 @@ def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops, split: str,
 
 
 def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
-                      ref: Nominal = HOVER, plant: PlantParams | None = None) -> list:
+                      ref: Nominal = HOVER, plant: PlantParams | None = None,
+                      quantities: HoverQuantities | None = None) -> list:
     """Time derivative of the error state e = x - x^d(t), a list of 8 components (same type as
     ``e``): the closed loop minus the nominal's own derivative (zero at e = 0).
 
@@ -356,6 +357,9 @@ def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
     plant : PlantParams or None
         The true plant when it differs from ``vehicle`` (floats: one plant; intervals: a box of
         plants); None: the plant is ``vehicle``.
+    quantities : HoverQuantities, optional
+        :func:`hover_quantities` of the same arguments, when the caller has it already (so that
+        it is not evaluated twice); None: computed here.
 
     Returns
     -------
@@ -366,7 +370,7 @@ def hover_closed_loop(e, vehicle: Vehicle, gains: Gains, ops, split: str,
     m = mq + ml
     kpQ, kdQ = gains.quad_attitude
     ex, ez, el, eq, vx, vz, del_, deq = e
-    q = hover_quantities(e, vehicle, gains, ops, split, ref, plant)
+    q = hover_quantities(e, vehicle, gains, ops, split, ref, plant) if quantities is None else quantities
     f, w, d, phl, phq, dphl = q.f, q.w, q.d, q.phl, q.phq, q.dphl
     ddphq = -kpQ * (phq - (phl + w)) - kdQ * deq
     if plant is None:

@@ -70,6 +70,15 @@ def _ex(i: iv.Interval) -> iv.Interval:
     return iv.Interval(i.lo[..., None], i.hi[..., None])
 
 
+def _scale(i: iv.Interval, k: float) -> iv.Interval:
+    """[lo, hi] x k for a float k (two products instead of four), rounded outward."""
+    if k == 0.0:        # (0 x inf is 0 in an interval product)
+        z = np.zeros(np.shape(i.lo))
+        return iv.Interval(z, z)
+    a, b = (i.lo * k, i.hi * k) if k > 0.0 else (i.hi * k, i.lo * k)
+    return iv.Interval(iv.round_down(a), iv.round_up(b))
+
+
 class CDual:
     """A centred interval jet over a cell z0 +- r: the value enclosure ``v``, the gradient
     enclosure ``g`` (..., n) with respect to z over the cell, and a point enclosure ``c`` of the
@@ -106,6 +115,14 @@ class CDual:
         #: their values are placeholders and the cells come out undecided
         self.bad = bad
 
+    @classmethod
+    def _raw(cls, v, g, c, r, bad):
+        """A jet as it is (no intersection with its mean-value form): for results that are as
+        tight as that form already (a constant added, a scaling by a float)."""
+        out = object.__new__(cls)
+        out.v, out.g, out.c, out.r, out.bad = v, g, c, r, bad
+        return out
+
     def _lift(self, o) -> "CDual":
         if isinstance(o, CDual):
             return o
@@ -141,23 +158,33 @@ class CDual:
         return out
 
     def __add__(self, o):
-        o = self._lift(o)
+        if not isinstance(o, CDual):      # a constant: the gradient is unchanged
+            o = iv.Interval.of(o)
+            return CDual._raw(self.v + o, self.g, self.c + o, self.r, self.bad)
         return CDual(self.v + o.v, self.g + o.g, self.c + o.c, self.r, self._bad(o))
 
     __radd__ = __add__
 
     def __neg__(self):
-        return CDual(-self.v, -self.g, -self.c, self.r, self.bad)
+        return CDual._raw(-self.v, -self.g, -self.c, self.r, self.bad)
 
     def __sub__(self, o):
-        o = self._lift(o)
+        if not isinstance(o, CDual):
+            o = iv.Interval.of(o)
+            return CDual._raw(self.v - o, self.g, self.c - o, self.r, self.bad)
         return CDual(self.v - o.v, self.g - o.g, self.c - o.c, self.r, self._bad(o))
 
     def __rsub__(self, o):
-        return self._lift(o) - self
+        return (-self) + o
 
     def __mul__(self, o):
-        o = self._lift(o)
+        if not isinstance(o, CDual):
+            if isinstance(o, (float, int, np.floating)) and not isinstance(o, bool):
+                # a float constant: every part scaled exactly as an interval product would
+                k = float(o)
+                return CDual._raw(_scale(self.v, k), _scale(self.g, k), _scale(self.c, k), self.r, self.bad)
+            o = iv.Interval.of(o)         # an interval constant: zero gradient
+            return CDual(self.v * o, self.g * _ex(o), self.c * o, self.r, self.bad)
         return CDual(self.v * o.v, self.g * _ex(o.v) + _ex(self.v) * o.g, self.c * o.c, self.r, self._bad(o))
 
     __rmul__ = __mul__
@@ -570,8 +597,8 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
         Tg = np.broadcast_to(T[None, :, :], (N, 8, 8))
         xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), iv.Interval(Tg[:, k, :], Tg[:, k, :]),
                     iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), r) for k in range(8)]
-        rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref)
         qs = hover_quantities(xs, vehicle, gains, _CenteredOps, split, ref)
+        rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref, quantities=qs)
         bad = np.zeros(N, bool)
         for v in [*rows, *(getattr(qs, name) for name in qs.__dataclass_fields__)]:
             if isinstance(v, CDual) and v.bad is not None:
