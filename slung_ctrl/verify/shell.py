@@ -671,6 +671,7 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     quad_ub = quad_ub + 32 * EPS * (np.sum(np.abs(qsq), axis=1) + eta * np.sum(sqmax, axis=1))
     out_W = quad_ub + h_ub
     out_W = out_W + 4 * EPS * (np.abs(quad_ub) + np.abs(h_ub))
+    out_W = np.minimum(out_W, _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGabs, sqmax))
     # split score: first-order terms of the bound per coordinate
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
     contrib = r * (2.0 * Gabs + 2.0 * np.einsum("nji,ni->nj", JGabs, np.abs(z0) + r) + 2.0 * np.abs(q)[None, :] * np.abs(z0))
@@ -679,6 +680,36 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     ok_assume &= ~bad
     contrib = np.where(bad[:, None], r, contrib)
     return {"W": out_W, "contrib": contrib, "assume": ok_assume}
+
+
+def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGabs, sqmax):
+    """Upper bound of W on the cells z0 +- r with the first-order terms of h and of the quadratic
+    part taken together per coordinate (they partly cancel where the nonlinearity erodes the
+    linear decay, which the separate bounds of :func:`cell_bounds` lose).
+
+    With z = z0 + d, |d_j| <= r_j, and G(z) = G(z0) + J d (J in the cell's interval Jacobian):
+    W <= -sum q_j z_j^2 + eta |z|^2 + 2 z^T G(z)
+       = [2 z0^T G(z0) - sum q_j z0_j^2] + sum_j (a_j d_j - q_j d_j^2) + 2 d^T J d + eta |z|^2,
+    a_j = 2 G_j(z0) + 2 (z0^T J)_j - 2 q_j z0_j in an interval [alo, ahi]. Each term of the sum
+    is at most g_j(A_j), A_j = max(|alo|, |ahi|) (g convex and even in a): A^2 / (4 q) when
+    q > 0 and A <= 2 q r, else A r - q r^2; and |2 d^T J d| <= 2 r^T |J| r."""
+    two_q_z0 = 2.0 * q[None, :] * z0
+    alo = 2.0 * Gc.lo + 2.0 * zJ_lo - two_q_z0
+    ahi = 2.0 * Gc.hi + 2.0 * zJ_hi - two_q_z0
+    # zJ's sums were rounded: their error is relative to sum_i |J_ij| |z0_i|, not to the sum
+    zJ_size = np.einsum("nji,ni->nj", JGabs, np.abs(z0))
+    size = 2.0 * (np.abs(Gc.lo) + np.abs(Gc.hi) + np.abs(zJ_lo) + np.abs(zJ_hi) + 2.0 * zJ_size) + np.abs(two_q_z0)
+    A = np.maximum(np.abs(alo), np.abs(ahi)) + 16 * EPS * size + 1e-300      # rounded sums padded
+    qq = np.broadcast_to(q[None, :], A.shape)
+    inner = (qq > 0) & (A <= 2.0 * qq * r)
+    g = np.where(inner, A * A / (4.0 * np.where(qq > 0, qq, 1.0)), A * r - qq * r * r)
+    g = g + 8 * EPS * (A * r + np.abs(qq) * r * r)                           # each g_j's rounding
+    const = 2.0 * np.sum(z0 * Gc.mid, axis=1) + 2.0 * np.sum(np.abs(z0) * Gc.rad, axis=1) - np.sum(q[None, :] * z0 * z0, axis=1)
+    const_size = 2.0 * np.sum(np.abs(z0) * (np.abs(Gc.lo) + np.abs(Gc.hi)), axis=1) + np.sum(np.abs(q)[None, :] * z0 * z0, axis=1)
+    second = 2.0 * np.einsum("nj,nji,ni->n", r, JGabs, r)
+    out = const + np.sum(g, axis=1) + second + eta * np.sum(sqmax, axis=1)
+    size = const_size + np.sum(np.abs(g), axis=1) + second + eta * np.sum(sqmax, axis=1)
+    return out + 64 * EPS * size + 1e-300
 
 
 def _origin_form(z0, r, coords, vehicle, gains, split, ref):
@@ -1220,7 +1251,9 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
     if tree[0][0] != cert.inner_level or any(tree[k + 1][0] != tree[k][1] for k in range(len(tree) - 1)):
         out["why"] = "the layers of the proof do not chain from the inner level"
         return out
-    n_proved = 0
+    # replay every layer's tree first (cheap), collecting the claimed cells; then evaluate them
+    # all in one pass (one batch over the workers instead of one per round)
+    claimed_z, claimed_r = [], []
     for k, (lo, hi, R, rounds) in enumerate(tree):
         hi = level if k == len(tree) - 1 else hi
         if not hi > lo:
@@ -1238,18 +1271,21 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
             if len(z0) != len(prov) or int((~prov).sum()) != len(axes):
                 out["why"] = "the cell tree does not match the shell of the claimed level"
                 return out
-            ev = _evaluate(z0[prov], r[prov], coords, vehicle, gains, kw, pool)
-            _, m2 = _meets(z0[prov], r[prov], a2, b2)
-            good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
-            if not good.all():
-                out["why"] = f"{int((~good).sum())} claimed cells fail the fresh enclosure"
-                return out
-            n_proved += len(good)
+            claimed_z.append(z0[prov])
+            claimed_r.append(r[prov])
             z0, r = _split(z0[~prov], r[~prov], axes.astype(int))
         keep, _ = _meets(z0, r, a2, b2)
         if keep.any():
             out["why"] = f"{int(keep.sum())} cells of the shell are not covered by the proof"
             return out
+    z0, r = np.concatenate(claimed_z), np.concatenate(claimed_r)
+    ev = _evaluate(z0, r, coords, vehicle, gains, kw, pool)
+    _, m2 = _meets(z0, r, 0.0, np.inf)
+    good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
+    if not good.all():
+        out["why"] = f"{int((~good).sum())} claimed cells fail the fresh enclosure"
+        return out
+    n_proved = len(good)
     out.update(ok=True, cells=n_proved, delta=delta, eta=coords["eta"], inner_margin=inner_rec["margin"],
                time=time.perf_counter() - t0)
     return out
