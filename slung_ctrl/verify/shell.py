@@ -671,9 +671,12 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     quad_ub = quad_ub + 32 * EPS * (np.sum(np.abs(qsq), axis=1) + eta * np.sum(sqmax, axis=1))
     out_W = quad_ub + h_ub
     out_W = out_W + 4 * EPS * (np.abs(quad_ub) + np.abs(h_ub))
-    out_W = np.minimum(out_W, _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGabs, sqmax))
+    W_joint, _ = _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGabs, sqmax)
+    out_W = np.minimum(out_W, W_joint)
     # split score: first-order terms of the bound per coordinate
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
+    # (scoring by the joint form's own terms, r_j (A_j + 2 sum_i |J_ji| r_i), measured 6.6x more
+    # cells for the 0.1 x proof of hummingbird-certified.yaml: this score splits radially more)
     contrib = r * (2.0 * Gabs + 2.0 * np.einsum("nji,ni->nj", JGabs, np.abs(z0) + r) + 2.0 * np.abs(q)[None, :] * np.abs(z0))
     ok_assume = _assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
     out_W = np.where(bad, np.nan, out_W)
@@ -709,7 +712,7 @@ def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGabs, sqmax):
     second = 2.0 * np.einsum("nj,nji,ni->n", r, JGabs, r)
     out = const + np.sum(g, axis=1) + second + eta * np.sum(sqmax, axis=1)
     size = const_size + np.sum(np.abs(g), axis=1) + second + eta * np.sum(sqmax, axis=1)
-    return out + 64 * EPS * size + 1e-300
+    return out + 64 * EPS * size + 1e-300, A
 
 
 def _origin_form(z0, r, coords, vehicle, gains, split, ref):
