@@ -671,7 +671,7 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     quad_ub = quad_ub + 32 * EPS * (np.sum(np.abs(qsq), axis=1) + eta * np.sum(sqmax, axis=1))
     out_W = quad_ub + h_ub
     out_W = out_W + 4 * EPS * (np.abs(quad_ub) + np.abs(h_ub))
-    W_joint, _ = _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGabs, sqmax)
+    W_joint, _ = _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax)
     out_W = np.minimum(out_W, W_joint)
     # split score: first-order terms of the bound per coordinate
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
@@ -685,7 +685,7 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     return {"W": out_W, "contrib": contrib, "assume": ok_assume}
 
 
-def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGabs, sqmax):
+def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax):
     """Upper bound of W on the cells z0 +- r with the first-order terms of h and of the quadratic
     part taken together per coordinate (they partly cancel where the nonlinearity erodes the
     linear decay, which the separate bounds of :func:`cell_bounds` lose).
@@ -694,8 +694,19 @@ def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGabs, sqmax):
     W <= -sum q_j z_j^2 + eta |z|^2 + 2 z^T G(z)
        = [2 z0^T G(z0) - sum q_j z0_j^2] + sum_j (a_j d_j - q_j d_j^2) + 2 d^T J d + eta |z|^2,
     a_j = 2 G_j(z0) + 2 (z0^T J)_j - 2 q_j z0_j in an interval [alo, ahi]. Each term of the sum
-    is at most g_j(A_j), A_j = max(|alo|, |ahi|) (g convex and even in a): A^2 / (4 q) when
-    q > 0 and A <= 2 q r, else A r - q r^2; and |2 d^T J d| <= 2 r^T |J| r."""
+    is at most g_j(A_j), A_j = max(|alo|, |ahi|) (g convex and even in a): A^2 / (4 q') when
+    q' > 0 and A <= 2 q' r, else A r - q' r^2. The second-order term goes in two parts:
+    2 d^T J d = 2 sum_j J_jj d_j^2 + 2 sum_{i<j} (J_ij + J_ji) d_i d_j; the diagonal joins the
+    quadratic, q'_j = q_j - 2 max J_jj (rounded down: g decreases in q), and the pairs are at
+    most sum_{i != j} |J_ij + J_ji| r_i r_j (the symmetric sums, which cancel where J's
+    antisymmetric part is large). Both are never above the plain 2 r^T |J| r."""
+    jd_hi = np.diagonal(JG.hi, axis1=1, axis2=2)                               # (N, 8): max J_jj
+    qd = q[None, :] - 2.0 * jd_hi                                               # q'
+    qd = qd - 4 * EPS * (np.abs(qd) + 2.0 * np.abs(jd_hi)) - 1e-300
+    S = np.maximum(np.abs(JG.lo + np.swapaxes(JG.lo, 1, 2)), np.abs(JG.hi + np.swapaxes(JG.hi, 1, 2)))
+    S = S * (1 + 4 * EPS) + 1e-300
+    idx = np.arange(8)
+    S[:, idx, idx] = 0.0
     two_q_z0 = 2.0 * q[None, :] * z0
     alo = 2.0 * Gc.lo + 2.0 * zJ_lo - two_q_z0
     ahi = 2.0 * Gc.hi + 2.0 * zJ_hi - two_q_z0
@@ -703,13 +714,13 @@ def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGabs, sqmax):
     zJ_size = np.einsum("nji,ni->nj", JGabs, np.abs(z0))
     size = 2.0 * (np.abs(Gc.lo) + np.abs(Gc.hi) + np.abs(zJ_lo) + np.abs(zJ_hi) + 2.0 * zJ_size) + np.abs(two_q_z0)
     A = np.maximum(np.abs(alo), np.abs(ahi)) + 16 * EPS * size + 1e-300      # rounded sums padded
-    qq = np.broadcast_to(q[None, :], A.shape)
+    qq = qd
     inner = (qq > 0) & (A <= 2.0 * qq * r)
     g = np.where(inner, A * A / (4.0 * np.where(qq > 0, qq, 1.0)), A * r - qq * r * r)
     g = g + 8 * EPS * (A * r + np.abs(qq) * r * r)                           # each g_j's rounding
     const = 2.0 * np.sum(z0 * Gc.mid, axis=1) + 2.0 * np.sum(np.abs(z0) * Gc.rad, axis=1) - np.sum(q[None, :] * z0 * z0, axis=1)
     const_size = 2.0 * np.sum(np.abs(z0) * (np.abs(Gc.lo) + np.abs(Gc.hi)), axis=1) + np.sum(np.abs(q)[None, :] * z0 * z0, axis=1)
-    second = 2.0 * np.einsum("nj,nji,ni->n", r, JGabs, r)
+    second = np.einsum("nj,nji,ni->n", r, S, r)
     out = const + np.sum(g, axis=1) + second + eta * np.sum(sqmax, axis=1)
     size = const_size + np.sum(np.abs(g), axis=1) + second + eta * np.sum(sqmax, axis=1)
     return out + 64 * EPS * size + 1e-300, A
