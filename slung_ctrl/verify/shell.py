@@ -675,8 +675,9 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     out_W = np.minimum(out_W, W_joint)
     # split score: first-order terms of the bound per coordinate
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
-    # (scoring by the joint form's own terms, r_j (A_j + 2 sum_i |J_ji| r_i), measured 6.6x more
-    # cells for the 0.1 x proof of hummingbird-certified.yaml: this score splits radially more)
+    # (measured on the 0.1 x proof of hummingbird-certified.yaml, 60.7k cells with this score:
+    # the joint form's own terms r_j (A_j + 2 sum_i |J_ji| r_i) 6.6x more cells; without the
+    # |G| term 19x; with r_j^2 in place of r_j 1.4x; |G| weighted 2x or the q term halved within 3 %)
     contrib = r * (2.0 * Gabs + 2.0 * np.einsum("nji,ni->nj", JGabs, np.abs(z0) + r) + 2.0 * np.abs(q)[None, :] * np.abs(z0))
     ok_assume = _assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
     out_W = np.where(bad, np.nan, out_W)
