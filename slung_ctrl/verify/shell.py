@@ -581,7 +581,8 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     -------
     dict
         ``W`` (N,) upper bounds (NaN: undecided), ``contrib`` (N, 8) first-order contributions,
-        ``assume`` (N,) whether the assumptions hold.
+        ``assume`` (N,) whether the assumptions hold; ``W`` is the smaller of ``W_separate``
+        (the quadratic part and h bounded apart) and ``W_joint`` (:func:`_joint_form`).
     """
     N = z0.shape[0]
     T, q, eta = coords["T"], coords["q"], coords["eta"]
@@ -671,6 +672,7 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     quad_ub = quad_ub + 32 * EPS * (np.sum(np.abs(qsq), axis=1) + eta * np.sum(sqmax, axis=1))
     out_W = quad_ub + h_ub
     out_W = out_W + 4 * EPS * (np.abs(quad_ub) + np.abs(h_ub))
+    W_sep = out_W
     W_joint, _ = _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax)
     out_W = np.minimum(out_W, W_joint)
     # split score: first-order terms of the bound per coordinate
@@ -683,7 +685,8 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     out_W = np.where(bad, np.nan, out_W)
     ok_assume &= ~bad
     contrib = np.where(bad[:, None], r, contrib)
-    return {"W": out_W, "contrib": contrib, "assume": ok_assume}
+    return {"W": out_W, "contrib": contrib, "assume": ok_assume,
+            "W_separate": np.where(bad, np.nan, W_sep), "W_joint": np.where(bad, np.nan, W_joint)}
 
 
 def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax):
@@ -780,7 +783,8 @@ def _cell_bounds_split(z0, r, coords, vehicle, gains, **kw):
     by one in halves of the batch so that only the offending cells come out undecided."""
     N = z0.shape[0]
     if N == 1:
-        return {"W": np.array([np.nan]), "contrib": np.maximum(r, 0.0), "assume": np.array([False])}
+        return {"W": np.array([np.nan]), "contrib": np.maximum(r, 0.0), "assume": np.array([False]),
+                "W_separate": np.array([np.nan]), "W_joint": np.array([np.nan])}
     h = N // 2
     a = cell_bounds(z0[:h], r[:h], coords, vehicle, gains, **kw)
     b = cell_bounds(z0[h:], r[h:], coords, vehicle, gains, **kw)
@@ -794,7 +798,8 @@ def _evaluate_chunk(args):
 
 def _evaluate(z0, r, coords, vehicle, gains, kw, pool=None):
     if not len(z0):
-        return {"W": np.zeros(0), "contrib": np.zeros((0, 8)), "assume": np.zeros(0, bool)}
+        return {"W": np.zeros(0), "contrib": np.zeros((0, 8)), "assume": np.zeros(0, bool),
+                "W_separate": np.zeros(0), "W_joint": np.zeros(0)}
     if pool is not None and len(z0) > CHUNK:
         parts = list(pool.map(_evaluate_chunk, [(z0[i:i + CHUNK], r[i:i + CHUNK], coords, vehicle, gains, kw)
                                                 for i in range(0, len(z0), CHUNK)]))

@@ -70,6 +70,28 @@ def test_cell_bounds_enclose_the_true_closed_loop(cfg, ldi, rng):
     assert np.any(ev["W"][finite] < 0)
 
 
+def test_joint_cell_bound_encloses_and_is_tighter_on_shell_cells(cfg, ldi, rng):
+    """The joint per-coordinate bound (first-order terms of h and of the quadratic part
+    together) holds at sampled points of cells on the shell, W is the smaller of the two forms,
+    and the joint one is the tighter on most of these cells (what cut the proof's cell count)."""
+    A = hover_state_matrix(cfg.vehicle, cfg.gains, cfg.split)
+    coords = shell.shell_coordinates(ldi.P, A, ldi.rate)
+    n = 300
+    u = rng.standard_normal((n, 8))
+    z0 = u / np.linalg.norm(u, axis=1, keepdims=True) * rng.uniform(1.2, 3.0, (n, 1))
+    r = rng.uniform(0.05, 0.4, (n, 8))
+    ev = shell.cell_bounds(z0, r, coords, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max)
+    ok = np.isfinite(ev["W"])
+    assert ok.sum() > n // 2
+    assert np.array_equal(ev["W"][ok], np.minimum(ev["W_separate"], ev["W_joint"])[ok])
+    assert np.mean(ev["W_joint"][ok] < ev["W_separate"][ok]) > 0.5
+    for k in np.flatnonzero(ok):
+        Z = z0[k] + r[k] * rng.uniform(-1, 1, (200, 8))
+        Z[:20] = z0[k] + r[k] * np.sign(rng.standard_normal((20, 8)))   # corners
+        W, _, _ = _true_W(Z @ coords["T"].T, ldi.P, ldi.rate, cfg)
+        assert np.all(W <= ev["W_joint"][k] + SAMPLE_TOL * (1 + np.abs(W))), k
+
+
 def test_shell_certificate_grows_the_ldi_set_and_is_rechecked(cert, ldi, cfg):
     assert cert.certified and cert.method == "shell"
     assert cert.level > 2.0 * cert.inner_level and cert.inner_level == 1.0
