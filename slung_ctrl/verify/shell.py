@@ -683,7 +683,8 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
     # (measured on the 0.1 x proof of hummingbird-certified.yaml, 60.7k cells with this score:
     # the joint form's own terms r_j (A_j + 2 sum_i |J_ji| r_i) 6.6x more cells; without the
-    # |G| term 19x; with r_j^2 in place of r_j 1.4x; |G| weighted 2x or the q term halved within 3 %)
+    # |G| term 19x; without the q term 1.9x; with r_j^2 in place of r_j 1.4x; |G| weighted 2x or
+    # the q term weighted 0.5x or 1x within 8 %)
     contrib = r * (2.0 * Gabs + 2.0 * np.einsum("nji,ni->nj", JGabs, np.abs(z0) + r) + 2.0 * np.abs(q)[None, :] * np.abs(z0))
     ok_assume = _assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
     out_W = np.where(bad, np.nan, out_W)
