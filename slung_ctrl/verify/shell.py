@@ -599,7 +599,7 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     ok_assume = np.zeros(N, bool)
     try:
         # interval derivative over the cell (gradients with respect to z)
-        Tg = np.broadcast_to(T[None, :, :], (N, 8, 8))
+        Tg = T[None, :, :]      # gradients (1, 8): shared by the cells until a product makes them per cell
         xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), iv.Interval(Tg[:, k, :], Tg[:, k, :]),
                     iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), r) for k in range(8)]
         qs = hover_quantities(xs, vehicle, gains, _CenteredOps, split, ref)
