@@ -677,6 +677,15 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     out_W = quad_ub + h_ub
     out_W = out_W + 4 * EPS * (np.abs(quad_ub) + np.abs(h_ub))
     W_sep = out_W
+    # the same coefficient as w^T J_g with w = M^T z0 (G(z) = M g(z0) + M J_g d, J_g with rows
+    # in the interval Jacobian of g): M's mixing of J_g's rows is then not hulled first
+    wm = z0 @ M
+    wr = (np.abs(z0) @ Mr + _gamma(8) * (np.abs(z0) @ np.abs(M))) * (1 + 16 * EPS) + 1e-300
+    w = iv.Interval(iv.round_down(wm - wr), iv.round_up(wm + wr))
+    wJ = iv.Interval(w.lo[:, :, None], w.hi[:, :, None]) * gjac                 # (N, k, j)
+    wJ_size = np.sum(np.maximum(np.abs(wJ.lo), np.abs(wJ.hi)), axis=1)
+    zJ_lo = np.maximum(zJ_lo, np.sum(wJ.lo, axis=1) - 16 * EPS * wJ_size - 1e-300)
+    zJ_hi = np.minimum(zJ_hi, np.sum(wJ.hi, axis=1) + 16 * EPS * wJ_size + 1e-300)
     W_joint, _ = _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax)
     out_W = np.minimum(out_W, W_joint)
     # split score: first-order terms of the bound per coordinate
@@ -708,7 +717,9 @@ def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax):
     2 d^T J d = 2 sum_j J_jj d_j^2 + 2 sum_{i<j} (J_ij + J_ji) d_i d_j; the diagonal joins the
     quadratic, q'_j = q_j - 2 max J_jj (rounded down: g decreases in q), and the pairs are at
     most sum_{i != j} |J_ij + J_ji| r_i r_j (the symmetric sums, which cancel where J's
-    antisymmetric part is large). Both are never above the plain 2 r^T |J| r."""
+    antisymmetric part is large). Both are never above the plain 2 r^T |J| r. The caller passes
+    (z0^T J)_j intersected with (w^T J_g)_j, w = M^T z0 (the same coefficient when the mean
+    value is taken per row of g: G(z) = M g(z0) + M J_g d), which does not hull M J_g first.
     jd_hi = np.diagonal(JG.hi, axis1=1, axis2=2)                               # (N, 8): max J_jj
     qd = q[None, :] - 2.0 * jd_hi                                               # q'
     qd = qd - 4 * EPS * (np.abs(qd) + 2.0 * np.abs(jd_hi)) - 1e-300
