@@ -719,7 +719,7 @@ def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax):
     most sum_{i != j} |J_ij + J_ji| r_i r_j (the symmetric sums, which cancel where J's
     antisymmetric part is large). Both are never above the plain 2 r^T |J| r. The caller passes
     (z0^T J)_j intersected with (w^T J_g)_j, w = M^T z0 (the same coefficient when the mean
-    value is taken per row of g: G(z) = M g(z0) + M J_g d), which does not hull M J_g first.
+    value is taken per row of g: G(z) = M g(z0) + M J_g d), which does not hull M J_g first."""
     jd_hi = np.diagonal(JG.hi, axis1=1, axis2=2)                               # (N, 8): max J_jj
     qd = q[None, :] - 2.0 * jd_hi                                               # q'
     qd = qd - 4 * EPS * (np.abs(qd) + 2.0 * np.abs(jd_hi)) - 1e-300
