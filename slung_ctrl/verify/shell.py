@@ -1576,6 +1576,11 @@ def region_fields(cert: ShellCertificate, region) -> dict:
 # hummingbird-certified.yaml's gains from 0.45 to 0.79 x the 0.1 box, but its fixed-P inner set
 # (ldi_inner) was 0.02 x, and the shell proof from there reached nothing in 100 s, so the gate
 # keeps the LDI certificate's P (measured 2026-12-18; see analysis/bench/bench_roa_shell.py).
+# Tried again with the inner set kept from the LDI's own P1 through nested level sets (the shell
+# of V2 from the largest c with {V2 <= c} inside {V1 <= 1}, P2 - c P1 >= 0 posed in the SDP with
+# c = 0.008, a linear margin of rate + 0.1, four sampled rounds at 0.6 x the 0.1 box): sampled
+# reach 0.57-0.82 x, but that shell spans a radius ratio of 11 and the proof reached no level in
+# 90 s (2.4 million splits, the cells at the inner boundary undecided when the budget ran out).
 
 SHAPE_RAYS = 2000            # rays of the sampled level
 SHAPE_RADII = 60             # radii per ray (geometric)
