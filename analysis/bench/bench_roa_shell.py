@@ -12,20 +12,29 @@ Prints the certified box fraction (t such that t x the 0.1 box lies in the certi
 the per-axis extents (each axis alone, and the projection of the set), the time of the search
 and of the re-check, and the conservatism (empirical extent over certified) with --probe.
 
-Measured 2026-12-18 on the shared 2-core machine (load average 5-8 from other jobs, so well under
-2 cores), budget 180 s, 2 workers (``python analysis/bench/bench_roa_shell.py FILE --probe ...``):
+Measured 2026-12-18 04:00-04:20 UTC on the shared 2-core machine (load average 4-5 from other jobs,
+so well under 2 cores), budget 180 s, 2 workers (``python analysis/bench/bench_roa_shell.py FILE
+--probe ...``), with the joint cell bound (:func:`slung_ctrl.verify.shell._joint_form`):
 
-- the old certified gains (fail-mass-error.yaml), ``--ldi-rate 0.07 --start 0.35``: LDI 0.029 of
-  the 0.1 box; shell 0.40 (level 189, 337,102 cells, search 182 s, re-check 31.9 s; it was 57 s
-  before the relative-epsilon rounding). Sampled max (V-dot + 2 lambda V)/V over 100,000 states:
-  -0.130. Conservatism on the uncapped axes: e_L 12, edot_L 4 (the others capped by the probes).
-  Layered proof (``search_levels(layered=True)``, ``--start 0.2``): 0.35 (542,150 cells).
-- hummingbird-certified.yaml (synthesised mass-weighted gains), ``--start 0.1``: LDI 0.066; shell
-  0.125 (level 3.55, 282,490 cells, search 181 s, re-check 33.3 s), sampled max -0.657;
-  conservatism e_L 48, edot_L 24 (others capped). The sampled reach of the LDI's P is only about
-  0.45, so this set needs a better P (see :func:`slung_ctrl.verify.shell.sampled_factor`).
-- Both: the level 5 % higher and P perturbed by 1 % are rejected by the re-check (the samples
-  say both are still true there, so the bar asks nothing more of them).
+- hummingbird-certified.yaml (synthesised mass-weighted gains), ``--start 0.1``: LDI 0.066 of the
+  0.1 box; shell 0.30 (level 20.4, 811,858 cells, search 181 s, re-check 34.6 s); it was 0.125
+  (282,490 cells, re-check 33.3 s) before the joint bound. Sampled max (V-dot + 2 lambda V)/V
+  over 100,000 states: -0.632. Conservatism on the uncapped axes: e_L 16, edot_L 8 (the others
+  capped by the probes). The sampled reach of the LDI's P is 0.57, which bounds any proof with it.
+- hummingbird-robust.yaml, ``--start 0.05``: LDI 0.039; shell 0.20 (level 26.8, 525,006 cells,
+  search 181 s, re-check 17.7 s; 0.10 before); sampled max -0.609; conservatism e_L 24, edot_x 24,
+  edot_L 12. The sampled reach of its P is 0.33.
+- the old certified gains (fail-mass-error.yaml), ``--ldi-rate 0.07 --start 0.35``: LDI 0.029;
+  shell 0.60 (level 425, 263,968 cells, search 181 s, re-check 7.3 s; 0.40 with 337,102 cells and
+  a 31.9 s re-check before); sampled max -0.128; conservatism e_L 8, edot_L 3. These gains fail
+  the offset gate (issue 12), so they are not the example's.
+- Every file: the level 5 % higher and P perturbed by 1 % are rejected by the re-check (the
+  samples say both are still true there, so the bar asks nothing more of them).
+- The re-check's cost is its cell count: 43-55k cells per CPU-second of one process (measured
+  with ``time.process_time`` on 40,960 cells of a proof). The 0.1 x proof of
+  hummingbird-certified.yaml has 44,168 cells and re-checks in 4.0 s at load 4 (163,890 cells and
+  11.3 s before). The 0.30 x proof's 812k cells are 15-19 CPU-s by that rate, so about 8-10 s on
+  two idle cores: an estimate, not measured (the machine was never idle); 35 s measured here.
 """
 
 from __future__ import annotations
