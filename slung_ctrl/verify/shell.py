@@ -20,7 +20,11 @@ cells, so quadratic terms keep their size:
    the one expression of the closed loop, over centred jets :class:`CDual`: every node's
    value range is intersected with its own mean-value form, which keeps the correlations of
    e = T z that the interval hull of a cell loses). The mean-value form keeps the enclosure of
-   h O(|z|^2 r) wide, so cells may be a sizeable fraction of their distance to 0.
+   h O(|z|^2 r) wide, so cells may be a sizeable fraction of their distance to 0. A second
+   bound (:func:`_joint_form`) takes the first-order terms of h and of the quadratic part
+   together per coordinate (they cancel partly where the nonlinearity erodes the linear decay)
+   with the exact maximum of a_j d_j - q_j d_j^2 over the cell; the smaller bound counts (it
+   cut the cells of the example's proofs by 2.7x).
    The saturated asin of (29) enters with its derivative 1/sqrt(1 - v^2); a cell on which
    |v| may reach 1 is undecided (the certificate stays where (30) holds).
 3. On each cell the model's assumptions are checked as in :func:`.roa.box_assumptions`:
@@ -70,6 +74,15 @@ def _ex(i: iv.Interval) -> iv.Interval:
     return iv.Interval(i.lo[..., None], i.hi[..., None])
 
 
+def _scale(i: iv.Interval, k: float) -> iv.Interval:
+    """[lo, hi] x k for a float k (two products instead of four), rounded outward."""
+    if k == 0.0:        # (0 x inf is 0 in an interval product)
+        z = np.zeros(np.shape(i.lo))
+        return iv.Interval(z, z)
+    a, b = (i.lo * k, i.hi * k) if k > 0.0 else (i.hi * k, i.lo * k)
+    return iv.Interval(iv.round_down(a), iv.round_up(b))
+
+
 class CDual:
     """A centred interval jet over a cell z0 +- r: the value enclosure ``v``, the gradient
     enclosure ``g`` (..., n) with respect to z over the cell, and a point enclosure ``c`` of the
@@ -106,6 +119,14 @@ class CDual:
         #: their values are placeholders and the cells come out undecided
         self.bad = bad
 
+    @classmethod
+    def _raw(cls, v, g, c, r, bad):
+        """A jet as it is (no intersection with its mean-value form): for results that are as
+        tight as that form already (a constant added, a scaling by a float)."""
+        out = object.__new__(cls)
+        out.v, out.g, out.c, out.r, out.bad = v, g, c, r, bad
+        return out
+
     def _lift(self, o) -> "CDual":
         if isinstance(o, CDual):
             return o
@@ -141,23 +162,33 @@ class CDual:
         return out
 
     def __add__(self, o):
-        o = self._lift(o)
+        if not isinstance(o, CDual):      # a constant: the gradient is unchanged
+            o = iv.Interval.of(o)
+            return CDual._raw(self.v + o, self.g, self.c + o, self.r, self.bad)
         return CDual(self.v + o.v, self.g + o.g, self.c + o.c, self.r, self._bad(o))
 
     __radd__ = __add__
 
     def __neg__(self):
-        return CDual(-self.v, -self.g, -self.c, self.r, self.bad)
+        return CDual._raw(-self.v, -self.g, -self.c, self.r, self.bad)
 
     def __sub__(self, o):
-        o = self._lift(o)
+        if not isinstance(o, CDual):
+            o = iv.Interval.of(o)
+            return CDual._raw(self.v - o, self.g, self.c - o, self.r, self.bad)
         return CDual(self.v - o.v, self.g - o.g, self.c - o.c, self.r, self._bad(o))
 
     def __rsub__(self, o):
-        return self._lift(o) - self
+        return (-self) + o
 
     def __mul__(self, o):
-        o = self._lift(o)
+        if not isinstance(o, CDual):
+            if isinstance(o, (float, int, np.floating)) and not isinstance(o, bool):
+                # a float constant: every part scaled exactly as an interval product would
+                k = float(o)
+                return CDual._raw(_scale(self.v, k), _scale(self.g, k), _scale(self.c, k), self.r, self.bad)
+            o = iv.Interval.of(o)         # an interval constant: zero gradient
+            return CDual(self.v * o, self.g * _ex(o), self.c * o, self.r, self.bad)
         return CDual(self.v * o.v, self.g * _ex(o.v) + _ex(self.v) * o.g, self.c * o.c, self.r, self._bad(o))
 
     __rmul__ = __mul__
@@ -554,7 +585,8 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     -------
     dict
         ``W`` (N,) upper bounds (NaN: undecided), ``contrib`` (N, 8) first-order contributions,
-        ``assume`` (N,) whether the assumptions hold.
+        ``assume`` (N,) whether the assumptions hold; ``W`` is the smaller of ``W_separate``
+        (the quadratic part and h bounded apart) and ``W_joint`` (:func:`_joint_form`).
     """
     N = z0.shape[0]
     T, q, eta = coords["T"], coords["q"], coords["eta"]
@@ -567,11 +599,11 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     ok_assume = np.zeros(N, bool)
     try:
         # interval derivative over the cell (gradients with respect to z)
-        Tg = np.broadcast_to(T[None, :, :], (N, 8, 8))
+        Tg = T[None, :, :]      # gradients (1, 8): shared by the cells until a product makes them per cell
         xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), iv.Interval(Tg[:, k, :], Tg[:, k, :]),
                     iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), r) for k in range(8)]
-        rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref)
         qs = hover_quantities(xs, vehicle, gains, _CenteredOps, split, ref)
+        rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref, quantities=qs)
         bad = np.zeros(N, bool)
         for v in [*rows, *(getattr(qs, name) for name in qs.__dataclass_fields__)]:
             if isinstance(v, CDual) and v.bad is not None:
@@ -644,14 +676,74 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     quad_ub = quad_ub + 32 * EPS * (np.sum(np.abs(qsq), axis=1) + eta * np.sum(sqmax, axis=1))
     out_W = quad_ub + h_ub
     out_W = out_W + 4 * EPS * (np.abs(quad_ub) + np.abs(h_ub))
+    W_sep = out_W
+    # the same coefficient as w^T J_g with w = M^T z0 (G(z) = M g(z0) + M J_g d, J_g with rows
+    # in the interval Jacobian of g): M's mixing of J_g's rows is then not hulled first
+    wm = z0 @ M
+    wr = (np.abs(z0) @ Mr + _gamma(8) * (np.abs(z0) @ np.abs(M))) * (1 + 16 * EPS) + 1e-300
+    w = iv.Interval(iv.round_down(wm - wr), iv.round_up(wm + wr))
+    wJ = iv.Interval(w.lo[:, :, None], w.hi[:, :, None]) * gjac                 # (N, k, j)
+    wJ_size = np.sum(np.maximum(np.abs(wJ.lo), np.abs(wJ.hi)), axis=1)
+    zJ_lo = np.maximum(zJ_lo, np.sum(wJ.lo, axis=1) - 16 * EPS * wJ_size - 1e-300)
+    zJ_hi = np.minimum(zJ_hi, np.sum(wJ.hi, axis=1) + 16 * EPS * wJ_size + 1e-300)
+    W_joint, _ = _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax)
+    out_W = np.minimum(out_W, W_joint)
     # split score: first-order terms of the bound per coordinate
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
+    # (measured on the 0.1 x proof of hummingbird-certified.yaml, 60.7k cells with this score:
+    # the joint form's own terms r_j (A_j + 2 sum_i |J_ji| r_i) 6.6x more cells; without the
+    # |G| term 19x; without the q term 1.9x; with r_j^2 in place of r_j 1.4x; |G| weighted 2x or
+    # the q term weighted 0.5x or 1x within 8 %)
     contrib = r * (2.0 * Gabs + 2.0 * np.einsum("nji,ni->nj", JGabs, np.abs(z0) + r) + 2.0 * np.abs(q)[None, :] * np.abs(z0))
     ok_assume = _assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
     out_W = np.where(bad, np.nan, out_W)
     ok_assume &= ~bad
     contrib = np.where(bad[:, None], r, contrib)
-    return {"W": out_W, "contrib": contrib, "assume": ok_assume}
+    return {"W": out_W, "contrib": contrib, "assume": ok_assume,
+            "W_separate": np.where(bad, np.nan, W_sep), "W_joint": np.where(bad, np.nan, W_joint)}
+
+
+def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax):
+    """Upper bound of W on the cells z0 +- r with the first-order terms of h and of the quadratic
+    part taken together per coordinate (they partly cancel where the nonlinearity erodes the
+    linear decay, which the separate bounds of :func:`cell_bounds` lose).
+
+    With z = z0 + d, |d_j| <= r_j, and G(z) = G(z0) + J d (J in the cell's interval Jacobian):
+    W <= -sum q_j z_j^2 + eta |z|^2 + 2 z^T G(z)
+       = [2 z0^T G(z0) - sum q_j z0_j^2] + sum_j (a_j d_j - q_j d_j^2) + 2 d^T J d + eta |z|^2,
+    a_j = 2 G_j(z0) + 2 (z0^T J)_j - 2 q_j z0_j in an interval [alo, ahi]. Each term of the sum
+    is at most g_j(A_j), A_j = max(|alo|, |ahi|) (g convex and even in a): A^2 / (4 q') when
+    q' > 0 and A <= 2 q' r, else A r - q' r^2. The second-order term goes in two parts:
+    2 d^T J d = 2 sum_j J_jj d_j^2 + 2 sum_{i<j} (J_ij + J_ji) d_i d_j; the diagonal joins the
+    quadratic, q'_j = q_j - 2 max J_jj (rounded down: g decreases in q), and the pairs are at
+    most sum_{i != j} |J_ij + J_ji| r_i r_j (the symmetric sums, which cancel where J's
+    antisymmetric part is large). Both are never above the plain 2 r^T |J| r. The caller passes
+    (z0^T J)_j intersected with (w^T J_g)_j, w = M^T z0 (the same coefficient when the mean
+    value is taken per row of g: G(z) = M g(z0) + M J_g d), which does not hull M J_g first."""
+    jd_hi = np.diagonal(JG.hi, axis1=1, axis2=2)                               # (N, 8): max J_jj
+    qd = q[None, :] - 2.0 * jd_hi                                               # q'
+    qd = qd - 4 * EPS * (np.abs(qd) + 2.0 * np.abs(jd_hi)) - 1e-300
+    S = np.maximum(np.abs(JG.lo + np.swapaxes(JG.lo, 1, 2)), np.abs(JG.hi + np.swapaxes(JG.hi, 1, 2)))
+    S = S * (1 + 4 * EPS) + 1e-300
+    idx = np.arange(8)
+    S[:, idx, idx] = 0.0
+    two_q_z0 = 2.0 * q[None, :] * z0
+    alo = 2.0 * Gc.lo + 2.0 * zJ_lo - two_q_z0
+    ahi = 2.0 * Gc.hi + 2.0 * zJ_hi - two_q_z0
+    # zJ's sums were rounded: their error is relative to sum_i |J_ij| |z0_i|, not to the sum
+    zJ_size = np.einsum("nji,ni->nj", JGabs, np.abs(z0))
+    size = 2.0 * (np.abs(Gc.lo) + np.abs(Gc.hi) + np.abs(zJ_lo) + np.abs(zJ_hi) + 2.0 * zJ_size) + np.abs(two_q_z0)
+    A = np.maximum(np.abs(alo), np.abs(ahi)) + 16 * EPS * size + 1e-300      # rounded sums padded
+    qq = qd
+    inner = (qq > 0) & (A <= 2.0 * qq * r)
+    g = np.where(inner, A * A / (4.0 * np.where(qq > 0, qq, 1.0)), A * r - qq * r * r)
+    g = g + 8 * EPS * (A * r + np.abs(qq) * r * r)                           # each g_j's rounding
+    const = 2.0 * np.sum(z0 * Gc.mid, axis=1) + 2.0 * np.sum(np.abs(z0) * Gc.rad, axis=1) - np.sum(q[None, :] * z0 * z0, axis=1)
+    const_size = 2.0 * np.sum(np.abs(z0) * (np.abs(Gc.lo) + np.abs(Gc.hi)), axis=1) + np.sum(np.abs(q)[None, :] * z0 * z0, axis=1)
+    second = np.einsum("nj,nji,ni->n", r, S, r)
+    out = const + np.sum(g, axis=1) + second + eta * np.sum(sqmax, axis=1)
+    size = const_size + np.sum(np.abs(g), axis=1) + second + eta * np.sum(sqmax, axis=1)
+    return out + 64 * EPS * size + 1e-300, A
 
 
 def _origin_form(z0, r, coords, vehicle, gains, split, ref):
@@ -707,7 +799,8 @@ def _cell_bounds_split(z0, r, coords, vehicle, gains, **kw):
     by one in halves of the batch so that only the offending cells come out undecided."""
     N = z0.shape[0]
     if N == 1:
-        return {"W": np.array([np.nan]), "contrib": np.maximum(r, 0.0), "assume": np.array([False])}
+        return {"W": np.array([np.nan]), "contrib": np.maximum(r, 0.0), "assume": np.array([False]),
+                "W_separate": np.array([np.nan]), "W_joint": np.array([np.nan])}
     h = N // 2
     a = cell_bounds(z0[:h], r[:h], coords, vehicle, gains, **kw)
     b = cell_bounds(z0[h:], r[h:], coords, vehicle, gains, **kw)
@@ -721,7 +814,8 @@ def _evaluate_chunk(args):
 
 def _evaluate(z0, r, coords, vehicle, gains, kw, pool=None):
     if not len(z0):
-        return {"W": np.zeros(0), "contrib": np.zeros((0, 8)), "assume": np.zeros(0, bool)}
+        return {"W": np.zeros(0), "contrib": np.zeros((0, 8)), "assume": np.zeros(0, bool),
+                "W_separate": np.zeros(0), "W_joint": np.zeros(0)}
     if pool is not None and len(z0) > CHUNK:
         parts = list(pool.map(_evaluate_chunk, [(z0[i:i + CHUNK], r[i:i + CHUNK], coords, vehicle, gains, kw)
                                                 for i in range(0, len(z0), CHUNK)]))
@@ -1193,7 +1287,9 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
     if tree[0][0] != cert.inner_level or any(tree[k + 1][0] != tree[k][1] for k in range(len(tree) - 1)):
         out["why"] = "the layers of the proof do not chain from the inner level"
         return out
-    n_proved = 0
+    # replay every layer's tree first (cheap), collecting the claimed cells; then evaluate them
+    # all in one pass (one batch over the workers instead of one per round)
+    claimed_z, claimed_r = [], []
     for k, (lo, hi, R, rounds) in enumerate(tree):
         hi = level if k == len(tree) - 1 else hi
         if not hi > lo:
@@ -1211,18 +1307,21 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
             if len(z0) != len(prov) or int((~prov).sum()) != len(axes):
                 out["why"] = "the cell tree does not match the shell of the claimed level"
                 return out
-            ev = _evaluate(z0[prov], r[prov], coords, vehicle, gains, kw, pool)
-            _, m2 = _meets(z0[prov], r[prov], a2, b2)
-            good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
-            if not good.all():
-                out["why"] = f"{int((~good).sum())} claimed cells fail the fresh enclosure"
-                return out
-            n_proved += len(good)
+            claimed_z.append(z0[prov])
+            claimed_r.append(r[prov])
             z0, r = _split(z0[~prov], r[~prov], axes.astype(int))
         keep, _ = _meets(z0, r, a2, b2)
         if keep.any():
             out["why"] = f"{int(keep.sum())} cells of the shell are not covered by the proof"
             return out
+    z0, r = np.concatenate(claimed_z), np.concatenate(claimed_r)
+    ev = _evaluate(z0, r, coords, vehicle, gains, kw, pool)
+    _, m2 = _meets(z0, r, 0.0, np.inf)
+    good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
+    if not good.all():
+        out["why"] = f"{int((~good).sum())} claimed cells fail the fresh enclosure"
+        return out
+    n_proved = len(good)
     out.update(ok=True, cells=n_proved, delta=delta, eta=coords["eta"], inner_margin=inner_rec["margin"],
                time=time.perf_counter() - t0)
     return out
@@ -1477,6 +1576,11 @@ def region_fields(cert: ShellCertificate, region) -> dict:
 # hummingbird-certified.yaml's gains from 0.45 to 0.79 x the 0.1 box, but its fixed-P inner set
 # (ldi_inner) was 0.02 x, and the shell proof from there reached nothing in 100 s, so the gate
 # keeps the LDI certificate's P (measured 2026-12-18; see analysis/bench/bench_roa_shell.py).
+# Tried again with the inner set kept from the LDI's own P1 through nested level sets (the shell
+# of V2 from the largest c with {V2 <= c} inside {V1 <= 1}, P2 - c P1 >= 0 posed in the SDP with
+# c = 0.008, a linear margin of rate + 0.1, four sampled rounds at 0.6 x the 0.1 box): sampled
+# reach 0.57-0.82 x, but that shell spans a radius ratio of 11 and the proof reached no level in
+# 90 s (2.4 million splits, the cells at the inner boundary undecided when the budget ran out).
 
 SHAPE_RAYS = 2000            # rays of the sampled level
 SHAPE_RADII = 60             # radii per ray (geometric)
