@@ -193,9 +193,11 @@ def test_certify_region_and_its_region_fields(ldi, cfg):
 
 def test_out_of_budget_lowers_the_level_and_the_lowered_proof_rechecks(ldi, cfg):
     """A target far beyond a 4 s budget: the level drops to what the proved cells cover, and that
-    proof (a tree cut below its root box) re-checks; never more than the target."""
+    proof (a tree cut below its root box) re-checks; never more than the target. The whole 0.1
+    box is the target: 180 s proves 0.60 x of it for these gains (bench_roa_shell), so no machine
+    proves it in 4 s (0.3 x was proved in 4 s on a quiet machine once the cell bound got tighter)."""
     vmax = float(np.max(np.einsum("ki,ij,kj->k", roa.region_vertices(REGION), ldi.P, roa.region_vertices(REGION))))
-    target = 0.3 ** 2 * vmax
+    target = 1.0 ** 2 * vmax
     c = shell.certify_shell(ldi.P, target, ldi.rate, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max,
                             inner=1.0, inner_tau=ldi.tau, inner_box=ldi.box_halfwidths, budget=4.0)
     assert c.level < target
