@@ -154,6 +154,27 @@ def test_1khz_zero_delay_agrees_with_the_continuous_loop():
         assert abs(s.value - c.value) <= SAMPLED_REL_TOL * abs(c.value), (rid, c.value, s.value)
 
 
+def test_1khz_zero_delay_agrees_within_2_percent_where_the_hold_costs_less():
+    """The bar itself, on a loop whose attitude crossover lets it hold: the hold's phase lag at
+    crossover is w_c T / 2 (41.2 rad/s: 1.18 deg of a 76.3 deg PM, 1.5 %), so at 1 kHz every
+    linear figure of every tier stays within 2 % and every verdict agrees. (At w_c = 89 rad/s, as
+    in the shipped hummingbird gains, the same lag is 5 % of the PM: the test above.)"""
+    text = (EXAMPLES / "fail-slow-inner.yaml").read_text()
+    _, _, cont, _ = _lin(text)
+    _, loop, samp, _ = _lin(_with(text, controller="{rate_hz: 1000, delay_s: 0}"))
+    wc = float(cont["linear.hover.quad_attitude.phase_margin"].detail.split("crossover ")[1].split(" ")[0])
+    assert np.degrees(wc * loop.timing.period / 2) < SAMPLED_REL_TOL * cont["linear.hover.quad_attitude.phase_margin"].value
+    compared = 0
+    for rid, c in cont.items():
+        s = samp[rid]
+        assert (s.status == "fail") == (c.status == "fail"), rid
+        if not np.isfinite(c.value) or rid.endswith((".stable", "max_real_eig", "mass_error_offset")):
+            continue
+        assert abs(s.value - c.value) <= SAMPLED_REL_TOL * abs(c.value), (rid, c.value, s.value)
+        compared += 1
+    assert compared >= 20, compared
+
+
 def test_100hz_10ms_fails_the_attitude_tier():
     _, _, rows, out = _lin(_with(CERTIFIED, controller="{rate_hz: 100, delay_s: 0.010}"))
     pm, st = rows["linear.hover.quad_attitude.phase_margin"], rows["linear.hover.quad_attitude.stable"]
