@@ -156,9 +156,10 @@ def test_catch_jet_matches_lie_derivatives_of_taut_dynamics(rng):
     point = {t: 0, X: x_l[0], Z: x_l[1], P: phi, VX: v_l[0], VZ: v_l[1], W: w}
     hx, hz = flow[VX], flow[VZ]
     ref = []
-    for _ in range(4):                                          # x_L^(2..5)
+    for k in range(4):                                          # x_L^(2..5)
         ref.append([float(hx.subs(point)), float(hz.subs(point))])
-        hx, hz = lie(hx), lie(hz)
+        if k < 3:                                               # (the 6th derivative is not compared)
+            hx, hz = lie(hx), lie(hz)
     np.testing.assert_allclose(x_jet[2:6], np.array(ref), rtol=SYMPY_TOL, atol=SYMPY_TOL * 100)
     # erratum M3 tension at the catch
     T_ref = ml / m * (np.hypot(*F[0]) * np.cos(np.arctan2(-F[0, 0], F[0, 1]) - phi) + mq * l * w ** 2)

@@ -176,8 +176,10 @@ def test_single_point_range_gates_its_offset_and_the_region_never_passes():
     assert "load_mass" not in got["linear.range.hover.offset"].detail  # no uncertain parameter: "the single plant"
 
 
-def _range_bar(path: Path, quick: bool):
+def _range_bar(path: Path, quick: bool, horizon: float | None = None):
     text = path.read_text()
+    if horizon is not None:     # shorter Monte-Carlo runs (the same runs for the box and its vertices)
+        text = _with(text, "simulation", f"{{samples: 2000, horizon: {horizon}, seed: 0}}")
     verdicts = {}
     for rng in ("[0.05, 0.15]", "[0.05, 0.05]", "[0.15, 0.15]"):
         verdicts[rng], got = _verdict_and_checks(_with(text, "load_mass", f"{{nominal: 0.09, range: {rng}}}"), quick)
@@ -187,7 +189,9 @@ def _range_bar(path: Path, quick: bool):
 
 
 def test_box_verdict_is_never_better_than_its_vertices():
-    box, vertices = _range_bar(EXAMPLES / "hummingbird-robust.yaml", quick=True)
+    # the verdicts come from the linear and region rows; 1 s Monte-Carlo runs (not --quick's 5 s)
+    # keep the default suite short, the slow test below runs every example as written
+    box, vertices = _range_bar(EXAMPLES / "hummingbird-robust.yaml", quick=True, horizon=1.0)
     assert box in ("fail", "inconclusive")
 
 

@@ -40,10 +40,20 @@ def test_ten_percent_heavier_load_is_the_mass_error_check():
     assert eq.offset == pytest.approx(mass_error_offset(NOMINAL, GAINS_PAPER, 0.1), rel=RTOL_ROOT)
 
 
-def test_offset_agrees_with_a_mismatched_simulation():
+# from the nominal hover (3.6 m from the offset equilibrium) the run needs 60 s at 1 ms (-m slow);
+# the default run starts 1 mm / 1 mrad beside the predicted equilibrium and must reach it (the
+# slowest mode decays ~10x per 6.5 s: 25 s leave ~3e-8 of a 1e-6 tolerance), at the Monte-Carlo
+# step of 2 ms (an RK4 fixed point is an equilibrium of the model whatever the step)
+@pytest.mark.parametrize("start,horizon,dt", [
+    pytest.param("near", 25.0, 2e-3, id="near"),
+    pytest.param("hover", 60.0, 1e-3, id="from_hover", marks=pytest.mark.slow)])
+def test_offset_agrees_with_a_mismatched_simulation(start, horizon, dt):
     plant = dataclasses.replace(NOMINAL, load_mass=0.15, quad_mass=0.55)
     eq = hover_offset(plant, NOMINAL, GAINS, split="mass_weighted")
-    res = simulate_batch(plant, GAINS, hover(), np.zeros((1, 8)), 60.0, controller_vehicle=NOMINAL,
+    x0 = np.zeros((1, 8))
+    if start == "near":
+        x0[0] = eq.state + np.array([1e-3, -1e-3, 1e-3, 0.0, 0.0, 0.0, 0.0, 0.0])
+    res = simulate_batch(plant, GAINS, hover(), x0, horizon, dt, controller_vehicle=NOMINAL,
                          split="mass_weighted")
     np.testing.assert_allclose(res.x_final[0, :4], eq.state[:4], atol=1e-6)
 

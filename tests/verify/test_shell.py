@@ -230,7 +230,8 @@ def test_moving_reference_cells_enclose_every_time_and_certify(kind, cfg, rng):
                             ref=nom, rate_steps=0)
     assert ldi.certified
     c = shell.certify_region(ldi, REGION, rate, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max,
-                             ref=nom, budget=30.0, workers=1, factors=(1.2 * ldi.region_factor, 1.5 * ldi.region_factor))
+                             ref=nom, budget=8.0, workers=1, factors=(1.2 * ldi.region_factor, 1.5 * ldi.region_factor))
+    # (the search used all of a 30 s budget without a proof, as it uses all of these 8 s)
     # the nominal quantities as independent intervals keep the enclosure of g(e) = f(e) - A e from
     # vanishing at e = 0, so the shell may add nothing to the LDI's set here; but it never fails
     # and whatever it claims re-checks
