@@ -166,7 +166,10 @@ def test_sampled_controller_never_passes_on_the_continuous_certificate():
     """1 kHz passes every linear check, but the region certificate is of the continuous loop:
     its rows are inconclusive (never a pass), and the verdict with them."""
     # the offset gate (which these old gains fail) is lifted: the verdict is the certificate's
-    cfg = config.loads(_with(CERTIFIED, "  mass_error: {max_offset: 100}\n", controller="{rate_hz: 1000, delay_s: 0}"),
+    # (1 s Monte-Carlo runs: their verdict is not what is checked here, only that they ran sampled)
+    text = CERTIFIED.replace("simulation: {samples: 2000, horizon: 20.0, seed: 0}", "simulation: {samples: 2000, horizon: 1.0, seed: 0}")
+    assert text != CERTIFIED
+    cfg = config.loads(_with(text, "  mass_error: {max_offset: 100}\n", controller="{rate_hz: 1000, delay_s: 0}"),
                        "g.yaml")
     rep = checks.run(cfg, quick=True)
     roa = [c for c in rep.checks if c.id.startswith("roa.")]
