@@ -160,8 +160,12 @@ def test_gate_passes_the_region_over_a_box_when_proved(cfg):
     text = (EXAMPLES / "hummingbird-certified.yaml").read_text()
     text = text.replace("  cable_length: 1.0 ", "  cable_length: {nominal: 1.0, range: [0.9, 1.1]} ")
     text = text.replace("  quad_inertia: 0.0023 ", "  quad_inertia: {nominal: 0.0023, range: [0.002, 0.0026]} ")
+    # 2 s Monte-Carlo runs instead of --quick's 5 s (the gate's wiring is checked here; the rate
+    # about each plant's own equilibrium is sampled on the set by the falsification test above)
+    text = text.replace("simulation: {samples: 2000, horizon: 20.0, seed: 0}", "simulation: {samples: 2000, horizon: 2.0, seed: 0}")
     c = config.loads(text)
     assert c.plant is not None and set(c.plant.uncertain) == {"cable_length", "quad_inertia"}
+    assert c.simulation.horizon == 2.0
     rep = checks.run(c, quick=True)
     got = {x.id: x for x in rep.checks}
     for k in ("roa.certificate", "roa.decay_rate", "roa.contains_region", "mc.inside", "mc.range"):
