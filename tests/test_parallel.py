@@ -198,13 +198,25 @@ def cluster():
 
 @pytest.fixture(scope="module")
 def serial_json(tmp_path_factory):
-    """The serial run's JSON bytes of the pair of examples and of the first one alone (--quick)."""
+    """The serial run's JSON bytes of the pair of examples (--quick)."""
     d = tmp_path_factory.mktemp("serial")
     assert run_cli([*(EXAMPLES / f for f in PAIR), "--quick", "--json", d / "pair.json"]) == 1
-    assert run_cli([EXAMPLES / PAIR[0], "--quick", "--json", d / "one.json"]) == 0
-    return {"pair": (d / "pair.json").read_bytes(), "one": (d / "one.json").read_bytes()}
+    return {"pair": (d / "pair.json").read_bytes()}
 
 
+def test_engine_is_serial_by_default_or_names_the_scheduler(monkeypatch):
+    monkeypatch.delenv(parallel.SCHEDULER_ENV, raising=False)
+    address = "tcp://127.0.0.1:8786"
+    args = cli.build_parser().parse_args([str(EXAMPLES / PAIR[0])])
+    assert cli._engine(args) == (None, None)                               # serial by default
+    monkeypatch.setenv(parallel.SCHEDULER_ENV, address)
+    assert cli._engine(args) == (address, None)                            # the environment variable alone
+    assert cli._engine(cli.build_parser().parse_args([str(EXAMPLES / PAIR[0]), "--workers", "2"])) == ("local", None)
+
+
+# the default suite compares the JSON bytes of a --workers 2 run of the pair with the serial ones
+# (test_local_cluster_workers_and_ctrl_c_leaves_no_output); --scheduler ADDRESS runs under -m slow
+@pytest.mark.slow
 def test_cluster_json_bytes_equal_the_serial_run(cluster, serial_json, tmp_path, monkeypatch):
     monkeypatch.delenv(parallel.SCHEDULER_ENV, raising=False)
     address = cluster.cluster.scheduler_address
@@ -251,10 +263,10 @@ def test_local_cluster_workers_and_ctrl_c_leaves_no_output(serial_json, tmp_path
     env.pop(parallel.SCHEDULER_ENV, None)
     code = "import sys; from slung_ctrl.cli import main; sys.exit(main(sys.argv[1:]))"
     out = tmp_path / "w.json"
-    done = subprocess.run([sys.executable, "-c", code, str(EXAMPLES / PAIR[0]), "--quick", "--workers", "2",
+    done = subprocess.run([sys.executable, "-c", code, *(str(EXAMPLES / f) for f in PAIR), "--quick", "--workers", "2",
                            "--json", str(out)], env=env, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    assert out.read_bytes() == serial_json["one"]
+    assert done.returncode == 1, done.stderr
+    assert out.read_bytes() == serial_json["pair"]
     # full mode runs long enough to be interrupted while the cluster works
     out2 = tmp_path / "int.json"
     p = subprocess.Popen([sys.executable, "-c", code, str(EXAMPLES / PAIR[0]), "--workers", "2", "--json", str(out2)],

@@ -108,14 +108,23 @@ def test_release_limits_match_sympy():
     xq = sp.Matrix(xl) - l * p
     F_minus = mq * (xq.diff(t, 2) + sp.Matrix([0, g])) + ml * a
     K = 5
-    xl_jet = np.array([[float(sp.diff(xl[j], t, k).subs(t, 1)) for j in range(2)] for k in range(K + 1)])
-    b_jet = np.array([[float(sp.diff(b[j], t, k).subs(t, 1)) for j in range(2)] for k in range(K + 1)])
-    xq_minus = np.array([[float(sp.diff(xq[j], t, k).subs(t, 1)) for j in range(2)] for k in range(K + 1)])
+
+    def jet(h, n):      # [h(1), h'(1), ..., h^(n-1)(1)] of a 2-vector, differentiating once per order
+        out, h = [], list(h)
+        for k in range(n):
+            out.append([float(c.subs(t, 1)) for c in h])
+            if k < n - 1:
+                h = [sp.diff(c, t) for c in h]
+        return np.array(out)
+
+    xl_jet = jet(xl, K + 1)
+    b_jet = jet(b, K + 1)
+    xq_minus = jet(xq, K + 1)
     got_minus = hp.release_quad_jet(xl_jet, b_jet, 1.0)
     np.testing.assert_allclose(got_minus, xq_minus, rtol=SYMPY_TOL, atol=SYMPY_TOL)
     got_plus = hp.release_slack_jet(xl_jet, b_jet, v)
     F_plus = hp.quad_force_jet(got_plus, v)                     # orders 0..3
-    F_ref = np.array([[float(sp.diff(F_minus[j], t, k).subs(t, 1)) for j in range(2)] for k in range(K - 1)])
+    F_ref = jet(F_minus, K - 1)
     np.testing.assert_allclose(F_plus, F_ref, rtol=SYMPY_TOL, atol=SYMPY_TOL * np.abs(F_ref).max())
     # position, velocity and acceleration of the quadrotor are continuous; the jerk is not
     np.testing.assert_allclose(got_plus[:3], xq_minus[:3], rtol=0, atol=SYMPY_TOL)

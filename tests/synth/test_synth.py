@@ -94,6 +94,10 @@ def test_search_never_worse_than_start_from_a_passing_start():
     assert r.start.stage == "roa" or r.start.score <= r.best.score   # certified, or dominated by its bound
 
 
+# under -m slow: tests/test_parallel.py::test_synthesis_computed_ahead_makes_the_same_search runs the
+# same seeded search from this example and target twice (serial, and computed ahead) in the default
+# suite and compares the gains, the history and the counts
+@pytest.mark.slow
 def test_deterministic_same_seed_same_gains():
     cfg, st = settings.loads(failing_text(DET_BUDGET), source="h.yaml")
     runs = [search.optimise(search.Problem(cfg, st, quick=True)) for _ in range(2)]

@@ -463,8 +463,11 @@ def test_sinusoidal_gram_matches_sympy():
     s = sp.symbols("s")
     basis = [sp.Integer(1), s] + [sp.sin(j * sp.pi * s) for j in range(1, M + 1)] + \
             [sp.cos(j * sp.pi * s) for j in range(1, M + 1)]
-    G_sym = np.array([[float(sp.integrate(sp.diff(a, s, k) * sp.diff(b, s, k), (s, 0, 1))) for b in basis]
-                      for a in basis])
+    d = [sp.diff(a, s, k) for a in basis]
+    G_sym = np.zeros((len(basis), len(basis)))
+    for i in range(len(basis)):
+        for j in range(i, len(basis)):      # the integrand is symmetric in (a, b): the upper triangle, mirrored
+            G_sym[i, j] = G_sym[j, i] = float(sp.integrate(d[i] * d[j], (s, 0, 1)))
     np.testing.assert_allclose(sinusoidal_gram(M, P, k), G_sym, rtol=RTOL_IDENTITY, atol=1e-9)
 
 
