@@ -667,16 +667,33 @@ def test_examples_declare_verdict_and_load():
         load(path)
 
 
+# the README recipe test below checks the --quick verdicts of these two in the default suite
+RECIPE_EXAMPLES = ("fail-unstable.yaml", "hummingbird-certified.yaml")
+
+
 @needs_pipeline
-def test_examples_quick_verdicts(tmp_path, capsys):
-    """The real pipeline on examples/ (one folder run): each file's declared verdict and exit code."""
-    want = [expected_verdict(p) for p in EXAMPLES]
+@pytest.mark.parametrize("whole", [False, pytest.param(True, marks=pytest.mark.slow)], ids=["others", "examples"])
+def test_examples_quick_verdicts(tmp_path, capsys, monkeypatch, whole):
+    """The real pipeline on examples/ (one folder run): each file's declared verdict and exit code.
+    The default suite runs a copy of the folder without RECIPE_EXAMPLES, -m slow examples/ itself."""
+    import shutil
+
+    files = EXAMPLES if whole else [p for p in EXAMPLES if p.name not in RECIPE_EXAMPLES]
+    assert whole or len(files) == len(EXAMPLES) - len(RECIPE_EXAMPLES)
+    folder = ROOT / "examples"
+    if not whole:
+        (tmp_path / "examples").mkdir()
+        for p in files:
+            shutil.copy(p, tmp_path / "examples" / p.name)
+        monkeypatch.chdir(tmp_path)     # (a relative folder: the table's long paths wrap as for examples/)
+        folder = Path("examples")
+    want = [expected_verdict(p) for p in files]
     js, xml = tmp_path / "r.json", tmp_path / "r.xml"
-    code = cli.main([str(ROOT / "examples"), "--quick", "--json", str(js), "--junit", str(xml)])
+    code = cli.main([str(folder), "--quick", "--json", str(js), "--junit", str(xml)])
     cap = capsys.readouterr()
     doc = json.loads(js.read_text())
     got = [(Path(r["source"]).name, r["verdict"]) for r in doc["reports"]]
-    assert got == [(p.name, w) for p, w in zip(EXAMPLES, want)], cap.out
+    assert got == [(p.name, w) for p, w in zip(files, want)], cap.out
     assert doc["errors"] == []
     assert code == output.worst_exit(EXIT_CODES[w] for w in want) == doc["exit_code"]
     assert cap.err == ""                            # no warnings, no progress bar outside a TTY
@@ -762,6 +779,7 @@ def test_readme_ci_recipe_on_a_copy_of_examples_quick(tmp_path):
     empty folder (out/ missing), with --quick appended to keep the default suite short; the
     slow test runs it as written on all of examples/."""
     files = [ROOT / "examples" / "hummingbird-certified.yaml", ROOT / "examples" / "fail-unstable.yaml"]
+    assert sorted(f.name for f in files) == sorted(RECIPE_EXAMPLES)
     argv, p = _run_readme_recipe(tmp_path, ["--quick"], files)
     _check_recipe_outputs(tmp_path, argv, p, sorted(files))
 

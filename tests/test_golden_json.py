@@ -21,8 +21,9 @@ _spec = importlib.util.spec_from_file_location("golden", ROOT / "analysis" / "go
 golden = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(golden)
 
-# Cheap examples for the default suite (a few seconds each in --quick mode); the others are slow.
-CHEAP = ("fail-unstable", "fail-phase-margin", "hummingbird-certified")
+# Cheap examples for the default suite (a few seconds each in --quick mode): a pass with its region
+# and Monte Carlo, and a fail; the others are slow (tests/test_cli.py checks their quick verdicts).
+CHEAP = ("fail-unstable", "hummingbird-certified")
 EXAMPLES = golden.examples()
 
 

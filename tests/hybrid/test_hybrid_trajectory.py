@@ -452,18 +452,21 @@ def test_ceiling_flight_script_runs():
     assert (mod.REPORTS / "ceiling_flight.png").stat().st_size > 10_000
 
 
-def test_closed_loop_flight_of_the_plan_removes_an_offset(window_run, window_module):
+# 2 ms steps in the default suite (measured: switches 0.9 / 3.7 ms off, 4.7 cm, 1.2 cm at the end),
+# the 1 ms flight under -m slow (as the 3D fast/full pair of tests/control/test_control_spatial.py)
+@pytest.mark.parametrize("dt", [2e-3, pytest.param(1e-3, marks=pytest.mark.slow)], ids=["2ms", "1ms"])
+def test_closed_loop_flight_of_the_plan_removes_an_offset(window_run, window_module, dt):
     """slung_ctrl.hybrid.fly_plan: the cascade (taut) and the x_Q law (slack) fly
     the window passage from a 2 cm load offset: one slack interval, within 5 ms of the plan's
     (measured 3.7 ms: the offset shifts the release), the load within 10 cm of the plan
-    (measured 5.5 cm, just after the catch), and the offset is smaller at the end."""
+    (measured 5.5 cm at 1 ms, just after the catch), and the offset is smaller at the end."""
     from slung_ctrl.models import planar
     from slung_ctrl.hybrid.tracking import fly_plan, stage_times
 
     plan = window_run["plan"]
     x0 = plan.initial_state().copy()
     x0[planar.XL] += 0.02
-    sim, _ = fly_plan(plan, window_module.GAINS, 1e-3, x0=x0, split=window_module.SPLIT)
+    sim, _ = fly_plan(plan, window_module.GAINS, dt, x0=x0, split=window_module.SPLIT)
     assert [e.kind for e in sim.events] == ["slack", "taut"]
     (p1, p2), = plan.slack_intervals()
     assert abs(sim.events[0].t - p1) < 5e-3 and abs(sim.events[1].t - p2) < 5e-3
