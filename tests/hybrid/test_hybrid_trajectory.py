@@ -108,14 +108,23 @@ def test_release_limits_match_sympy():
     xq = sp.Matrix(xl) - l * p
     F_minus = mq * (xq.diff(t, 2) + sp.Matrix([0, g])) + ml * a
     K = 5
-    xl_jet = np.array([[float(sp.diff(xl[j], t, k).subs(t, 1)) for j in range(2)] for k in range(K + 1)])
-    b_jet = np.array([[float(sp.diff(b[j], t, k).subs(t, 1)) for j in range(2)] for k in range(K + 1)])
-    xq_minus = np.array([[float(sp.diff(xq[j], t, k).subs(t, 1)) for j in range(2)] for k in range(K + 1)])
+
+    def jet(h, n):      # [h(1), h'(1), ..., h^(n-1)(1)] of a 2-vector, differentiating once per order
+        out, h = [], list(h)
+        for k in range(n):
+            out.append([float(c.subs(t, 1)) for c in h])
+            if k < n - 1:
+                h = [sp.diff(c, t) for c in h]
+        return np.array(out)
+
+    xl_jet = jet(xl, K + 1)
+    b_jet = jet(b, K + 1)
+    xq_minus = jet(xq, K + 1)
     got_minus = hp.release_quad_jet(xl_jet, b_jet, 1.0)
     np.testing.assert_allclose(got_minus, xq_minus, rtol=SYMPY_TOL, atol=SYMPY_TOL)
     got_plus = hp.release_slack_jet(xl_jet, b_jet, v)
     F_plus = hp.quad_force_jet(got_plus, v)                     # orders 0..3
-    F_ref = np.array([[float(sp.diff(F_minus[j], t, k).subs(t, 1)) for j in range(2)] for k in range(K - 1)])
+    F_ref = jet(F_minus, K - 1)
     np.testing.assert_allclose(F_plus, F_ref, rtol=SYMPY_TOL, atol=SYMPY_TOL * np.abs(F_ref).max())
     # position, velocity and acceleration of the quadrotor are continuous; the jerk is not
     np.testing.assert_allclose(got_plus[:3], xq_minus[:3], rtol=0, atol=SYMPY_TOL)
@@ -156,9 +165,10 @@ def test_catch_jet_matches_lie_derivatives_of_taut_dynamics(rng):
     point = {t: 0, X: x_l[0], Z: x_l[1], P: phi, VX: v_l[0], VZ: v_l[1], W: w}
     hx, hz = flow[VX], flow[VZ]
     ref = []
-    for _ in range(4):                                          # x_L^(2..5)
+    for k in range(4):                                          # x_L^(2..5)
         ref.append([float(hx.subs(point)), float(hz.subs(point))])
-        hx, hz = lie(hx), lie(hz)
+        if k < 3:                                               # (the 6th derivative is not compared)
+            hx, hz = lie(hx), lie(hz)
     np.testing.assert_allclose(x_jet[2:6], np.array(ref), rtol=SYMPY_TOL, atol=SYMPY_TOL * 100)
     # erratum M3 tension at the catch
     T_ref = ml / m * (np.hypot(*F[0]) * np.cos(np.arctan2(-F[0, 0], F[0, 1]) - phi) + mq * l * w ** 2)
@@ -442,18 +452,21 @@ def test_ceiling_flight_script_runs():
     assert (mod.REPORTS / "ceiling_flight.png").stat().st_size > 10_000
 
 
-def test_closed_loop_flight_of_the_plan_removes_an_offset(window_run, window_module):
+# 2 ms steps in the default suite (measured: switches 0.9 / 3.7 ms off, 4.7 cm, 1.2 cm at the end),
+# the 1 ms flight under -m slow (as the 3D fast/full pair of tests/control/test_control_spatial.py)
+@pytest.mark.parametrize("dt", [2e-3, pytest.param(1e-3, marks=pytest.mark.slow)], ids=["2ms", "1ms"])
+def test_closed_loop_flight_of_the_plan_removes_an_offset(window_run, window_module, dt):
     """slung_ctrl.hybrid.fly_plan: the cascade (taut) and the x_Q law (slack) fly
     the window passage from a 2 cm load offset: one slack interval, within 5 ms of the plan's
     (measured 3.7 ms: the offset shifts the release), the load within 10 cm of the plan
-    (measured 5.5 cm, just after the catch), and the offset is smaller at the end."""
+    (measured 5.5 cm at 1 ms, just after the catch), and the offset is smaller at the end."""
     from slung_ctrl.models import planar
     from slung_ctrl.hybrid.tracking import fly_plan, stage_times
 
     plan = window_run["plan"]
     x0 = plan.initial_state().copy()
     x0[planar.XL] += 0.02
-    sim, _ = fly_plan(plan, window_module.GAINS, 1e-3, x0=x0, split=window_module.SPLIT)
+    sim, _ = fly_plan(plan, window_module.GAINS, dt, x0=x0, split=window_module.SPLIT)
     assert [e.kind for e in sim.events] == ["slack", "taut"]
     (p1, p2), = plan.slack_intervals()
     assert abs(sim.events[0].t - p1) < 5e-3 and abs(sim.events[1].t - p2) < 5e-3
