@@ -94,6 +94,9 @@ _INL = dict(cache=True, error_model="numpy", inline="always")
 _BIG = dict(cache=True, error_model="numpy")
 #: Runs per parallel work item of :func:`step`.
 BLOCK = 256
+#: Steps a block takes with the full functions only after a step where more than a quarter
+#: of its runs were outside the small-argument ranges (then the fast pass is tried again).
+_FULL_STEPS = 16
 
 # Cody-Waite pi/2 in three parts (Cephes DP1..DP3 doubled: q * PIO2_1 is exact for q < 2^29).
 _PIO2_1, _PIO2_2, _PIO2_3 = 1.5707962512969970703125, 7.5497894158615963533e-08, 5.3903028581581190529e-15
@@ -123,44 +126,118 @@ _PIO2 = 1.57079632679489661923
 _PI = 3.14159265358979323846
 
 
+def _host_has_fma() -> bool:
+    """Whether the CPU numba compiles for has fused multiply-add (x86 FMA3, or AArch64/POWER)."""
+    try:
+        import llvmlite.binding as ll
+        feats = ll.get_host_cpu_features()
+    except Exception:  # noqa: BLE001 - no feature list (some platforms): take the portable path
+        return False
+    return bool(feats.get("fma", False) or feats.get("neon", False) or feats.get("vsx", False))
+
+
+#: Whether :func:`fma` is the hardware fused multiply-add (else a * b + c, two roundings).
+HAS_FMA = _host_has_fma()
+
+if HAS_FMA:
+    from llvmlite import ir as _ir
+    from numba.core import cgutils as _cgutils, types as _types
+    from numba.core.extending import intrinsic as _intrinsic
+
+    @_intrinsic
+    def _fma_intr(typingctx, a, b, c):
+        sig = _types.float64(_types.float64, _types.float64, _types.float64)
+
+        def codegen(context, builder, signature, args):
+            d = _ir.DoubleType()
+            fn = _cgutils.get_or_insert_function(builder.module, _ir.FunctionType(d, [d, d, d]), "llvm.fma.f64")
+            return builder.call(fn, args)
+        return sig, codegen
+
+    @njit(**_INL)
+    def fma(a, b, c):
+        """a * b + c with one rounding (llvm.fma: one vfmadd instruction, vectorised)."""
+        return _fma_intr(float(a), float(b), float(c))
+else:
+    @njit(**_INL)
+    def fma(a, b, c):
+        """a * b + c (no fused multiply-add on this CPU: two roundings)."""
+        return a * b + c
+
+
+@njit(**_INL)
+def _sc_poly(z):
+    """(sin z, cos z) on |z| <= pi/4 (Cephes' minimax polynomials)."""
+    zz = z * z
+    ps = fma(fma(fma(fma(fma(_S5, zz, _S4), zz, _S3), zz, _S2), zz, _S1), zz, _S0)
+    pc = fma(fma(fma(fma(fma(_C5, zz, _C4), zz, _C3), zz, _C2), zz, _C1), zz, _C0)
+    return fma(z * zz, ps, z), fma(zz * zz, pc, fma(-0.5, zz, 1.0))
+
+
 @njit(**_INL)
 def sincos(x):
-    """(sin x, cos x), within a few ulp of libm for |x| < 8e8 (NaN in, NaN out)."""
-    q = math.floor(x * _TWO_OVER_PI + 0.5)
-    z = ((x - q * _PIO2_1) - q * _PIO2_2) - q * _PIO2_3
-    zz = z * z
-    s = z + z * zz * (((((_S5 * zz + _S4) * zz + _S3) * zz + _S2) * zz + _S1) * zz + _S0)
-    c = (1.0 - 0.5 * zz) + zz * zz * (((((_C5 * zz + _C4) * zz + _C3) * zz + _C2) * zz + _C1) * zz + _C0)
-    m = q - 4.0 * math.floor(q * 0.25)       # quadrant 0..3
-    sn = s if m == 0.0 else (c if m == 1.0 else (-s if m == 2.0 else -c))
-    cs = c if m == 0.0 else (-s if m == 1.0 else (-c if m == 2.0 else s))
+    """(sin x, cos x), within a few ulp of libm for |x| < 8e8 (NaN in, NaN out).
+
+    The quadrant is a float (np.floor: vroundpd); math.floor's int64 would be converted lane
+    by lane (no packed double -> int64 conversion in AVX2). For |x| <= SMALL_ANGLE the
+    quadrant is 0 and the reduction exact (z = x): the value is ``_sc_poly(x)``, bit for bit.
+    """
+    q = np.floor(fma(x, _TWO_OVER_PI, 0.5))
+    z = fma(q, -_PIO2_3, fma(q, -_PIO2_2, fma(q, -_PIO2_1, x)))
+    s, c = _sc_poly(z)
+    m = fma(np.floor(q * 0.25), -4.0, q)      # quadrant 0..3
+    odd = (m == 1.0) | (m == 3.0)
+    sn = c if odd else s
+    cs = s if odd else c
+    sn = -sn if m >= 2.0 else sn
+    cs = -cs if (m == 1.0) | (m == 2.0) else cs
     return sn, cs
 
 
+#: |x| up to which sincos(x) is _sc_poly(x) (quadrant 0: x 2/pi + 1/2 < 1 with margin).
+SMALL_ANGLE = 0.78
+#: atan2(y, x) with x > 0 and |y| <= ATAN_SMALL x is _atan_poly(|y| / x) with the sign of y.
+ATAN_SMALL = 0.66
+#: asin(v) with |v| <= ASIN_SMALL is the first rational function of asin, no sqrt.
+ASIN_SMALL = 0.625
+
+
 @njit(**_INL)
-def _atan01(x):
-    """atan x for x in [0, 1]."""
-    big = x > 0.66
-    xr = (x - 1.0) / (x + 1.0) if big else x
+def _atan_poly(xr):
+    """atan xr for |xr| <= 0.66 (Cephes atan.c's rational function)."""
     z = xr * xr
-    p = (((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4
-    qq = ((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4
-    r = xr * (z * p / qq) + xr
-    return (_PIO4 + (r + 0.5 * _MOREBITS)) if big else r
+    p = fma(fma(fma(fma(_P0, z, _P1), z, _P2), z, _P3), z, _P4)
+    qq = fma(fma(fma(fma(z + _Q0, z, _Q1), z, _Q2), z, _Q3), z, _Q4)
+    return fma(xr, z * p / qq, xr)
 
 
 @njit(**_INL)
 def atan2(y, x):
-    """atan2(y, x) within ~1 ulp of libm (NaN in, NaN out; atan2(0, 0) = 0)."""
+    """atan2(y, x) within ~1 ulp of libm (NaN in, NaN out; atan2(0, 0) = 0).
+
+    The ratio r = min/max of |x|, |y| is reduced by (r - 1) / (r + 1) above ATAN_SMALL, formed
+    as (num - den) / (num + den) (one division instead of two).
+    """
     ax, ay = abs(x), abs(y)
     swap = ay > ax
     num = ax if swap else ay
     den = ay if swap else ax
-    a = num / den if den != 0.0 else 0.0
-    r = _atan01(a)
+    den = den if den != 0.0 else 1.0
+    big = num > ATAN_SMALL * den
+    r = _atan_poly((num - den if big else num) / (num + den if big else den))
+    r = (_PIO4 + (r + 0.5 * _MOREBITS)) if big else r
     r = (_PIO2 - r + _MOREBITS) if swap else r
     r = (_PI - r + 2.0 * _MOREBITS) if x < 0.0 else r
     return -r if y < 0.0 else r
+
+
+@njit(**_INL)
+def _asin_small(a):
+    """asin a for 0 <= a <= ASIN_SMALL: a + a u P(u) / Q(u), u = a^2 (Cephes asin.c)."""
+    u = a * a
+    n = fma(fma(fma(fma(fma(_A0, u, _A1), u, _A2), u, _A3), u, _A4), u, _A5)
+    d = fma(fma(fma(fma(u + _B0, u, _B1), u, _B2), u, _B3), u, _B4)
+    return fma(a, u * n / d, a)
 
 
 @njit(**_INL)
@@ -169,25 +246,26 @@ def asin(v):
 
     Branch-free: the two rational functions share one Horner pass with selected coefficients
     and one division (the leading terms start as exact 0 and 1, so each branch's value has
-    the bits of its own Horner scheme) instead of both being evaluated and one dropped.
+    the bits of its own Horner scheme, i.e. of ``_asin_small`` for |v| <= ASIN_SMALL) instead
+    of both being evaluated and one dropped.
     """
     a = abs(v)
-    big = a > 0.625
+    big = a > ASIN_SMALL
     u = 1.0 - a if big else a * a
     n = 0.0 if big else _A0
-    n = n * u + (_R0 if big else _A1)
-    n = n * u + (_R1 if big else _A2)
-    n = n * u + (_R2 if big else _A3)
-    n = n * u + (_R3 if big else _A4)
-    n = n * u + (_R4 if big else _A5)
+    n = fma(n, u, _R0 if big else _A1)
+    n = fma(n, u, _R1 if big else _A2)
+    n = fma(n, u, _R2 if big else _A3)
+    n = fma(n, u, _R3 if big else _A4)
+    n = fma(n, u, _R4 if big else _A5)
     d = 1.0 if big else u + _B0
-    d = d * u + (_T0 if big else _B1)
-    d = d * u + (_T1 if big else _B2)
-    d = d * u + (_T2 if big else _B3)
-    d = d * u + (_T3 if big else _B4)
+    d = fma(d, u, _T0 if big else _B1)
+    d = fma(d, u, _T1 if big else _B2)
+    d = fma(d, u, _T2 if big else _B3)
+    d = fma(d, u, _T3 if big else _B4)
     p = u * n / d
     s = math.sqrt(u + u)
-    z = (((_PIO4 - s) - (s * p - _MOREBITS)) + _PIO4) if big else a * p + a
+    z = (((_PIO4 - s) - fma(s, p, -_MOREBITS)) + _PIO4) if big else fma(a, p, a)
     return -z if v < 0.0 else z
 
 
@@ -202,29 +280,60 @@ def _accel(i, q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, P
 @njit(**_INL)
 def _accel_p(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, prm, lim):
     """:func:`_accel` with the run's parameters (a tuple in the order of P_ROWS) as values."""
+    a0, a1, a2, a3, tp, sv, sf, _ = _accel_g(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM,
+                                             prm, lim, False)
+    return a0, a1, a2, a3, tp, sv, sf
+
+
+@njit(**_INL)
+def _accel_g(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, prm, lim, fast):
+    """:func:`_accel_p`, and ok. With ``fast`` (a constant: compiled away) the functions take
+    their small-argument branches only (no range reduction, quadrants, octants or sqrt):
+    where ok (every argument in its small range) the values are those of the full functions
+    bit for bit, elsewhere they are wrong and the caller recomputes the run with fast=False.
+    """
     kp, kd, kpl, kdl, kpq, kdq, inv_mql, mql, neg_mql_m, neg_g, jc, jp, jr, fmax, mmax = prm
-    sL, cL = sincos(q2)
-    sQ, cQ = sincos(q3)
-    S0 = cS0 - (q0 * kp + v0 * kd)
-    S1 = cS1 - (q1 * kp + v1 * kd)
+    if fast:
+        sL, cL = _sc_poly(q2)
+        sQ, cQ = _sc_poly(q3)
+    else:
+        sL, cL = sincos(q2)
+        sQ, cQ = sincos(q3)
+    S0 = cS0 - fma(q0, kp, v0 * kd)
+    S1 = cS1 - fma(q1, kp, v1 * kd)
     A0 = S0 + cA0
     A1 = S1 + cA1
-    F = S1 * cQ - S0 * sQ
+    F = fma(S1, cQ, -(S0 * sQ))
     satf = False
     if lim:
         satf = (F < 0.0) | (F > fmax)
         F = 0.0 if F < 0.0 else F                # NaN passes, as np.clip
         F = fmax if F > fmax else F
-    el = atan2(sL * A1 + cL * A0, cL * A1 - sL * A0)
+    ey = fma(sL, A1, cL * A0)
+    ex = fma(cL, A1, -(sL * A0))
+    if fast:
+        ay = abs(ey)
+        ok = (abs(q2) <= SMALL_ANGLE) & (abs(q3) <= SMALL_ANGLE) & (ex > 0.0) & (ay <= ATAN_SMALL * ex)
+        r = _atan_poly(ay / ex)
+        el = -r if ey < 0.0 else r
+    else:
+        ok = True
+        el = atan2(ey, ex)
     Ff = F_FLOOR if F < F_FLOOR else F
-    vv = cv / Ff - el * kpl
-    vv = vv - v2 * kdl
+    vv = fma(el, -kpl, cv / Ff)
+    vv = fma(v2, -kdl, vv)
     vv = vv + cvd
     vc = -1.0 if vv < -1.0 else vv
     vc = 1.0 if vc > 1.0 else vc
     satv = vv != vc                              # NaN counts as saturated, as np.not_equal
-    eq = (q3 - q2) - asin(vc)
-    aq = cM - (eq * kpq + v3 * kdq)
+    if fast:
+        avc = abs(vc)
+        ok = ok & (avc <= ASIN_SMALL)
+        z = _asin_small(avc)
+        eq = (q3 - q2) - (-z if vc < 0.0 else z)
+    else:
+        eq = (q3 - q2) - asin(vc)
+    aq = cM - fma(eq, kpq, v3 * kdq)
     if lim:
         M = aq * jc
         satf = satf | (abs(M) > mmax)
@@ -233,13 +342,13 @@ def _accel_p(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, pr
         aq = M / jp
     else:
         aq = aq * jr
-    sd = sQ * cL - cQ * sL
-    cd = cQ * cL + sQ * sL
+    sd = fma(sQ, cL, -(cQ * sL))
+    cd = fma(cQ, cL, sQ * sL)
     Fm = F * inv_mql
     a2 = Fm * sd
-    TP = Fm * cd + v2 * v2
+    TP = fma(Fm, cd, v2 * v2)
     ap = TP * neg_mql_m
-    return ap * sL, neg_g - ap * cL, a2, aq, TP * mql, satv, satf
+    return ap * sL, neg_g - ap * cL, a2, aq, TP * mql, satv, satf, ok
 
 
 @njit(**_BIG)
@@ -352,16 +461,179 @@ def accel_cols(W, C, j, P, lim, cols):
 
 
 
+@njit(**_INL)
+def _prm(PL, k):
+    """The parameters of run k of a block-local table PL (P_ROWS order)."""
+    B = BLOCK
+    return (PL[k], PL[B + k], PL[2 * B + k], PL[3 * B + k], PL[4 * B + k], PL[5 * B + k], PL[6 * B + k],
+            PL[7 * B + k], PL[8 * B + k], PL[9 * B + k], PL[10 * B + k], PL[11 * B + k], PL[12 * B + k],
+            PL[13 * B + k], PL[14 * B + k])
+
+
+@njit(**_INL)
+def _stage_in(j, L, K, k, h):
+    """The state (q, v) at which stage j (2, 3, 4) of run k is evaluated (Nystrom RK4: a2 at
+    (Q + h/2 V, V + h/2 a1), a3 at (Q + h/2 V + h^2/4 a1, V + h/2 a2), a4 at
+    (Q + h V + h^2/2 a2, V + h a3)); a1 in L rows 8-11, a2 and a3 in K rows 0-3 and 4-7."""
+    B = BLOCK
+    hh = 0.5 * h
+    if j == 2:
+        return (L[4 * B + k] * hh + L[k], L[5 * B + k] * hh + L[B + k], L[6 * B + k] * hh + L[2 * B + k],
+                L[7 * B + k] * hh + L[3 * B + k], L[8 * B + k] * hh + L[4 * B + k],
+                L[9 * B + k] * hh + L[5 * B + k], L[10 * B + k] * hh + L[6 * B + k],
+                L[11 * B + k] * hh + L[7 * B + k])
+    if j == 3:
+        h4 = 0.25 * h * h
+        return ((L[4 * B + k] * hh + L[k]) + L[8 * B + k] * h4, (L[5 * B + k] * hh + L[B + k]) + L[9 * B + k] * h4,
+                (L[6 * B + k] * hh + L[2 * B + k]) + L[10 * B + k] * h4,
+                (L[7 * B + k] * hh + L[3 * B + k]) + L[11 * B + k] * h4,
+                K[k] * hh + L[4 * B + k], K[B + k] * hh + L[5 * B + k], K[2 * B + k] * hh + L[6 * B + k],
+                K[3 * B + k] * hh + L[7 * B + k])
+    h2 = 0.5 * h * h
+    return (K[k] * h2 + (L[4 * B + k] * h + L[k]), K[B + k] * h2 + (L[5 * B + k] * h + L[B + k]),
+            K[2 * B + k] * h2 + (L[6 * B + k] * h + L[2 * B + k]),
+            K[3 * B + k] * h2 + (L[7 * B + k] * h + L[3 * B + k]),
+            K[4 * B + k] * h + L[4 * B + k], K[5 * B + k] * h + L[5 * B + k], K[6 * B + k] * h + L[6 * B + k],
+            K[7 * B + k] * h + L[7 * B + k])
+
+
+@njit(**_INL)
+def _stage(j, m, L, K, PL, OK, IDX, h, lim, c0, c1, c2, c3, c4, c5, c6):
+    """Stage j (2, 3, 4) of the m runs of a block into K rows 4 (j - 2) .. 4 (j - 2) + 3.
+
+    One vectorised pass with the small-argument functions (``_accel_g(fast=True)``), then the
+    runs where they do not apply again with the full ones: scalar over those runs, or (more
+    than a quarter of the block) a vectorised full pass over all (then True is returned).
+    Either way every run gets the full functions' bits.
+    """
+    B = BLOCK
+    o = 4 * (j - 2) * B
+    nbad = 0
+    for k in range(m):
+        x0, x1, x2, x3, y0, y1, y2, y3 = _stage_in(j, L, K, k, h)
+        a0, a1, a2, a3, _, _, _, ok = _accel_g(x0, x1, x2, x3, y0, y1, y2, y3, c0, c1, c2, c3, c4, c5, c6,
+                                               _prm(PL, k), lim, True)
+        K[o + k], K[o + B + k], K[o + 2 * B + k], K[o + 3 * B + k] = a0, a1, a2, a3
+        OK[k] = ok
+        nbad += np.int64(0 if ok else 1)
+    if nbad == 0:
+        return False
+    if 4 * nbad > m:
+        _stage_full(j, m, L, K, PL, h, lim, c0, c1, c2, c3, c4, c5, c6)
+        return True
+    n = 0
+    for k in range(m):
+        if not OK[k]:
+            IDX[n] = k
+            n += 1
+    for i in range(n):
+        k = IDX[i]
+        x0, x1, x2, x3, y0, y1, y2, y3 = _stage_in(j, L, K, k, h)
+        a0, a1, a2, a3, _, _, _ = _accel_p(x0, x1, x2, x3, y0, y1, y2, y3, c0, c1, c2, c3, c4, c5, c6,
+                                           _prm(PL, k), lim)
+        K[o + k], K[o + B + k], K[o + 2 * B + k], K[o + 3 * B + k] = a0, a1, a2, a3
+    return False
+
+
+@njit(**_INL)
+def _stage_full(j, m, L, K, PL, h, lim, c0, c1, c2, c3, c4, c5, c6):
+    """Stage j of :func:`_stage` with the full functions only (one vectorised pass)."""
+    B = BLOCK
+    o = 4 * (j - 2) * B
+    for k in range(m):
+        x0, x1, x2, x3, y0, y1, y2, y3 = _stage_in(j, L, K, k, h)
+        a0, a1, a2, a3, _, _, _ = _accel_p(x0, x1, x2, x3, y0, y1, y2, y3, c0, c1, c2, c3, c4, c5, c6,
+                                           _prm(PL, k), lim)
+        K[o + k], K[o + B + k], K[o + 2 * B + k], K[o + 3 * B + k] = a0, a1, a2, a3
+
+
+@njit(**_INL)
+def _put_first(Ln, k, a0, a1, a2, a3, tp, sv, sf):
+    B = BLOCK
+    Ln[8 * B + k], Ln[9 * B + k], Ln[10 * B + k], Ln[11 * B + k] = a0, a1, a2, a3
+    Ln[12 * B + k] = tp
+    Ln[13 * B + k] = 1.0 if sv else 0.0
+    Ln[14 * B + k] = 1.0 if sf else 0.0
+
+
 @njit(**_BIG)
-def _pass(m, L, Ln, PL, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, e2, e3, e4, e5, e6):
-    """One RK4 step of the m <= BLOCK runs of a block: L -> Ln, in one pass over the runs with
-    the whole step in registers (the three stages, the update and the first stage at the new
-    state: the operations of :func:`_block`, so the same bits).
+def _pass(m, L, Ln, PL, K, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, e2, e3, e4, e5, e6):
+    """One RK4 step of the m <= BLOCK runs of a block: L -> Ln (the operations of
+    :func:`_block`, so the same bits): the three stages (:func:`_stage`), then the update and
+    the first stage at the new state.
 
     L, Ln and PL are block-local flat arrays, row r of run k at r * BLOCK + k (the layout of
     :func:`_block` rows, and P_ROWS for PL): with a compile-time row stride LLVM sees each
-    array as one contiguous group, needs three run-time alias checks and vectorises the loop
-    (with the rows of (15, n) arrays, whose stride is a run-time value, it gives up).
+    array as one contiguous group, needs few run-time alias checks and vectorises the loops
+    (with the rows of (15, n) arrays, whose stride is a run-time value, it gives up). K
+    (12 BLOCK), OK (BLOCK, bool) and IDX (BLOCK, int) are scratch. One pass per stage: a
+    loop body with the four dependent evaluations of a step in it is one long dependency
+    chain that the out-of-order core cannot overlap with the next run's (latency-bound).
+
+    Each evaluation first takes the small-argument functions (:func:`_stage`). Returns True
+    when some evaluation found more than a quarter of the block outside the small ranges
+    (the caller then steps with :func:`_pass_full` a while).
+    """
+    h6 = h * h / 6.0
+    hs = h / 6.0
+    B = BLOCK
+    full = _stage(2, m, L, K, PL, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6)
+    full |= _stage(3, m, L, K, PL, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6)
+    full |= _stage(4, m, L, K, PL, OK, IDX, h, lim, e0, e1, e2, e3, e4, e5, e6)
+    nbad = 0
+    for k in range(m):                           # the update, then a1 of the next step
+        x0, x1, x2, x3 = L[k], L[B + k], L[2 * B + k], L[3 * B + k]
+        w0, w1, w2, w3 = L[4 * B + k], L[5 * B + k], L[6 * B + k], L[7 * B + k]
+        b0, b1, b2, b3 = K[k], K[B + k], K[2 * B + k], K[3 * B + k]
+        c0, c1, c2, c3 = K[4 * B + k], K[5 * B + k], K[6 * B + k], K[7 * B + k]
+        t0 = L[8 * B + k] + b0 + c0
+        t1 = L[9 * B + k] + b1 + c1
+        t2 = L[10 * B + k] + b2 + c2
+        t3 = L[11 * B + k] + b3 + c3
+        q0 = t0 * h6 + (w0 * h + x0)
+        q1 = t1 * h6 + (w1 * h + x1)
+        q2 = t2 * h6 + (w2 * h + x2)
+        q3 = t3 * h6 + (w3 * h + x3)
+        v0 = ((b0 + c0) + t0 + K[8 * B + k]) * hs + w0
+        v1 = ((b1 + c1) + t1 + K[9 * B + k]) * hs + w1
+        v2 = ((b2 + c2) + t2 + K[10 * B + k]) * hs + w2
+        v3 = ((b3 + c3) + t3 + K[11 * B + k]) * hs + w3
+        Ln[k], Ln[B + k], Ln[2 * B + k], Ln[3 * B + k] = q0, q1, q2, q3
+        Ln[4 * B + k], Ln[5 * B + k], Ln[6 * B + k], Ln[7 * B + k] = v0, v1, v2, v3
+        n0, n1, n2, n3, tp, sv, sf, ok = _accel_g(q0, q1, q2, q3, v0, v1, v2, v3, e0, e1, e2, e3, e4, e5, e6,
+                                                  _prm(PL, k), lim, True)
+        _put_first(Ln, k, n0, n1, n2, n3, tp, sv, sf)
+        OK[k] = ok
+        nbad += np.int64(0 if ok else 1)
+    if nbad == 0:
+        return full
+    if 4 * nbad > m:
+        for k in range(m):
+            n0, n1, n2, n3, tp, sv, sf = _accel_p(Ln[k], Ln[B + k], Ln[2 * B + k], Ln[3 * B + k], Ln[4 * B + k],
+                                                  Ln[5 * B + k], Ln[6 * B + k], Ln[7 * B + k],
+                                                  e0, e1, e2, e3, e4, e5, e6, _prm(PL, k), lim)
+            _put_first(Ln, k, n0, n1, n2, n3, tp, sv, sf)
+        return True
+    n = 0
+    for k in range(m):
+        if not OK[k]:
+            IDX[n] = k
+            n += 1
+    for i in range(n):
+        k = IDX[i]
+        n0, n1, n2, n3, tp, sv, sf = _accel_p(Ln[k], Ln[B + k], Ln[2 * B + k], Ln[3 * B + k], Ln[4 * B + k],
+                                              Ln[5 * B + k], Ln[6 * B + k], Ln[7 * B + k],
+                                              e0, e1, e2, e3, e4, e5, e6, _prm(PL, k), lim)
+        _put_first(Ln, k, n0, n1, n2, n3, tp, sv, sf)
+    return False
+
+
+@njit(**_BIG)
+def _pass_full(m, L, Ln, PL, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, e2, e3, e4, e5, e6):
+    """:func:`_pass` with the full functions only, in one pass over the runs with the whole
+    step in registers (the three stages, the update and the first stage at the new state):
+    for blocks with many runs outside the small-argument ranges, where it is faster than one
+    pass per stage (the same operations, so the same bits).
     """
     hh = 0.5 * h
     h4 = 0.25 * h * h
@@ -421,6 +693,7 @@ def _run_steps(lo, hi, Wa, Wb, C, j0, nsteps, P, h, lim, ST):
     m = hi - lo
     B = BLOCK
     La, Lb, PL = np.empty(15 * B), np.empty(15 * B), np.empty(15 * B)
+    K, OK, IDX = np.empty(12 * B), np.empty(B, dtype=np.bool_), np.empty(B, dtype=np.int64)
     SL = np.empty(4 * B)
     for r in range(15):
         for k in range(m):
@@ -429,13 +702,18 @@ def _run_steps(lo, hi, Wa, Wb, C, j0, nsteps, P, h, lim, ST):
     for k in range(m):
         SL[k], SL[B + k], SL[2 * B + k], SL[3 * B + k] = 0.0, 0.0, np.inf, 0.0
     g = nsteps
+    wait = 0                                     # steps left without the small-argument pass
     for s in range(nsteps):
         jm = j0 + 2 * s + 1
         je = jm + 1
         src, dst = (La, Lb) if s % 2 == 0 else (Lb, La)
-        _pass(m, src, dst, PL, h, lim, C[jm, 0, 0], C[jm, 1, 0], C[jm, 2, 0], C[jm, 3, 0], C[jm, 4, 0],
-              C[jm, 5, 0], C[jm, 6, 0], C[je, 0, 0], C[je, 1, 0], C[je, 2, 0], C[je, 3, 0], C[je, 4, 0],
-              C[je, 5, 0], C[je, 6, 0])
+        cm = (C[jm, 0, 0], C[jm, 1, 0], C[jm, 2, 0], C[jm, 3, 0], C[jm, 4, 0], C[jm, 5, 0], C[jm, 6, 0])
+        ce = (C[je, 0, 0], C[je, 1, 0], C[je, 2, 0], C[je, 3, 0], C[je, 4, 0], C[je, 5, 0], C[je, 6, 0])
+        if wait > 0:
+            _pass_full(m, src, dst, PL, h, lim, *cm, *ce)
+            wait -= 1
+        elif _pass(m, src, dst, PL, K, OK, IDX, h, lim, *cm, *ce):
+            wait = _FULL_STEPS
         if s + 1 == nsteps:
             break
         ev = False                               # a taut -> slack candidate: Python's event path
