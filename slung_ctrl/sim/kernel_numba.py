@@ -285,6 +285,14 @@ def _accel_p(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, pr
     return a0, a1, a2, a3, tp, sv, sf
 
 
+@njit(**_NB)
+def _accel_call(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, prm, lim):
+    """:func:`_accel_p` as a called (not inlined) function: the scalar fix-ups of
+    :func:`_stage` and :func:`_pass` (inlining the full functions at every fix-up site
+    multiplies numba's compile time)."""
+    return _accel_p(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, prm, lim)
+
+
 @njit(**_INL)
 def _accel_g(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, prm, lim, fast):
     """:func:`_accel_p`, and ok. With ``fast`` (a constant: compiled away) the functions take
@@ -502,9 +510,9 @@ def _stage(j, m, L, K, PL, OK, IDX, h, lim, c0, c1, c2, c3, c4, c5, c6):
     """Stage j (2, 3, 4) of the m runs of a block into K rows 4 (j - 2) .. 4 (j - 2) + 3.
 
     One vectorised pass with the small-argument functions (``_accel_g(fast=True)``), then the
-    runs where they do not apply again with the full ones: scalar over those runs, or (more
-    than a quarter of the block) a vectorised full pass over all (then True is returned).
-    Either way every run gets the full functions' bits.
+    runs where they do not apply again with the full ones (scalar, over those runs only), so
+    every run gets the full functions' bits. True when they were more than a quarter of the
+    block.
     """
     B = BLOCK
     o = 4 * (j - 2) * B
@@ -518,9 +526,6 @@ def _stage(j, m, L, K, PL, OK, IDX, h, lim, c0, c1, c2, c3, c4, c5, c6):
         nbad += np.int64(0 if ok else 1)
     if nbad == 0:
         return False
-    if 4 * nbad > m:
-        _stage_full(j, m, L, K, PL, h, lim, c0, c1, c2, c3, c4, c5, c6)
-        return True
     n = 0
     for k in range(m):
         if not OK[k]:
@@ -529,22 +534,10 @@ def _stage(j, m, L, K, PL, OK, IDX, h, lim, c0, c1, c2, c3, c4, c5, c6):
     for i in range(n):
         k = IDX[i]
         x0, x1, x2, x3, y0, y1, y2, y3 = _stage_in(j, L, K, k, h)
-        a0, a1, a2, a3, _, _, _ = _accel_p(x0, x1, x2, x3, y0, y1, y2, y3, c0, c1, c2, c3, c4, c5, c6,
-                                           _prm(PL, k), lim)
+        a0, a1, a2, a3, _, _, _ = _accel_call(x0, x1, x2, x3, y0, y1, y2, y3, c0, c1, c2, c3, c4, c5, c6,
+                                              _prm(PL, k), lim)
         K[o + k], K[o + B + k], K[o + 2 * B + k], K[o + 3 * B + k] = a0, a1, a2, a3
-    return False
-
-
-@njit(**_INL)
-def _stage_full(j, m, L, K, PL, h, lim, c0, c1, c2, c3, c4, c5, c6):
-    """Stage j of :func:`_stage` with the full functions only (one vectorised pass)."""
-    B = BLOCK
-    o = 4 * (j - 2) * B
-    for k in range(m):
-        x0, x1, x2, x3, y0, y1, y2, y3 = _stage_in(j, L, K, k, h)
-        a0, a1, a2, a3, _, _, _ = _accel_p(x0, x1, x2, x3, y0, y1, y2, y3, c0, c1, c2, c3, c4, c5, c6,
-                                           _prm(PL, k), lim)
-        K[o + k], K[o + B + k], K[o + 2 * B + k], K[o + 3 * B + k] = a0, a1, a2, a3
+    return 4 * nbad > m
 
 
 @njit(**_INL)
@@ -607,13 +600,6 @@ def _pass(m, L, Ln, PL, K, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, 
         nbad += np.int64(0 if ok else 1)
     if nbad == 0:
         return full
-    if 4 * nbad > m:
-        for k in range(m):
-            n0, n1, n2, n3, tp, sv, sf = _accel_p(Ln[k], Ln[B + k], Ln[2 * B + k], Ln[3 * B + k], Ln[4 * B + k],
-                                                  Ln[5 * B + k], Ln[6 * B + k], Ln[7 * B + k],
-                                                  e0, e1, e2, e3, e4, e5, e6, _prm(PL, k), lim)
-            _put_first(Ln, k, n0, n1, n2, n3, tp, sv, sf)
-        return True
     n = 0
     for k in range(m):
         if not OK[k]:
@@ -621,11 +607,11 @@ def _pass(m, L, Ln, PL, K, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, 
             n += 1
     for i in range(n):
         k = IDX[i]
-        n0, n1, n2, n3, tp, sv, sf = _accel_p(Ln[k], Ln[B + k], Ln[2 * B + k], Ln[3 * B + k], Ln[4 * B + k],
-                                              Ln[5 * B + k], Ln[6 * B + k], Ln[7 * B + k],
-                                              e0, e1, e2, e3, e4, e5, e6, _prm(PL, k), lim)
+        n0, n1, n2, n3, tp, sv, sf = _accel_call(Ln[k], Ln[B + k], Ln[2 * B + k], Ln[3 * B + k], Ln[4 * B + k],
+                                                 Ln[5 * B + k], Ln[6 * B + k], Ln[7 * B + k],
+                                                 e0, e1, e2, e3, e4, e5, e6, _prm(PL, k), lim)
         _put_first(Ln, k, n0, n1, n2, n3, tp, sv, sf)
-    return False
+    return full or 4 * nbad > m
 
 
 @njit(**_BIG)
