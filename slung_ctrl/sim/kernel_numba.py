@@ -8,18 +8,20 @@ of the next one (accelerations, tension and saturation flags) at the new state.
 
 * :func:`steps` (shared stage constants, the hot path) compiles the time loop: it advances
   blocks of BLOCK runs, copied into block-local flat buffers, over up to ``nsteps`` steps (the
-  caller's next divergence check or record), one vectorised pass per step with the whole
-  step in registers, and accumulates the per-step statistics in the kernel. It stops every
-  run at the first step start where some run's tension reaches 0 (the Python event path then
-  takes over at exactly that step).
+  caller's next divergence check or record), one vectorised pass per RK4 stage (:func:`_pass`),
+  and accumulates the per-step statistics in the kernel. It stops every run at the first step
+  start where some run's tension reaches 0 (the Python event path then takes over at exactly
+  that step).
 * :func:`step` / :func:`step_per_run` advance one step (per-run stage constants: a batched
   controller model or gains), :func:`accel_cols` evaluates the first stage of given runs.
 * :func:`slack_step` is the classical RK4 step of slack runs (the event path's step).
 
 Runs are independent, so ``prange`` over runs or blocks gives the same bits whatever the
-thread count or block. No fastmath and no FMA contraction: reassociation would make a run's
-bits depend on whether it fell in a vectorised loop body or its remainder (i.e. on the
-chunking), and the verify JSON has to be byte-identical across thread and worker counts.
+thread count or block. No fastmath and no FMA contraction by the compiler: reassociation
+would make a run's bits depend on whether it fell in a vectorised loop body or its remainder
+(i.e. on the chunking), and the verify JSON has to be byte-identical across thread and worker
+counts. Fused multiply-adds are written out (:func:`fma`, llvm.fma: the same single rounding
+in the vector body and the scalar remainder) where the CPU has them.
 
 Scalar libm (sin, cos, atan2, asin: ~130 ns per stage together) would bound this kernel at
 numpy's speed, and libm calls stop LLVM from vectorising the loop over runs. So sin/cos,
@@ -28,7 +30,12 @@ polynomials and rational functions, Cody-Waite reduction by pi/2): they are with
 of libm (``tests/sim/test_kernel_numba.py`` checks 1e-15 absolute) and are inlined, branch-free,
 into the pass over the runs, which LLVM vectorises (AVX2: 4 runs at a time). The reduction
 is exact for |angle| < 8e8 rad (the rate bound of the divergence check keeps angles far below
-that). The two kernels agree to rounding; ``tests/sim/test_kernel_numba.py`` holds their final
+that). Most evaluations have small arguments (|phi| <= SMALL_ANGLE, the tracking-error angle
+within ATAN_SMALL, |v| <= ASIN_SMALL): each stage pass first evaluates those branches only
+(no reduction, quadrant, octant or sqrt: about 30% less work), which give the full functions'
+values bit for bit where they apply, and recomputes the other runs with the full functions;
+a block where many runs fall outside takes the fused full pass (:func:`_pass_full`) a while.
+The two kernels agree to rounding; ``tests/sim/test_kernel_numba.py`` holds their final
 states equal to 1e-9 over 10 s. Speed: analysis/bench/bench_kernel.py (and the README).
 
 Only imported when numba is installed (``simulate_batch(kernel=...)`` chooses); ``cache=True`` keeps the

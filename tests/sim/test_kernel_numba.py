@@ -175,3 +175,17 @@ def test_event_stops_do_not_change_the_other_runs_bits(vehicle):
     np.testing.assert_array_equal(both.min_tension[3:], quiet.min_tension)
     np.testing.assert_array_equal(both.asin_saturated_steps, np.concatenate([events.asin_saturated_steps,
                                                                              quiet.asin_saturated_steps]))
+
+
+def test_small_argument_branches_are_the_full_functions_bit_for_bit():
+    # the stage passes evaluate these branches first and keep their values where they apply:
+    # they must be the full functions' bits there (else a run's bits would depend on its block)
+    rng = np.random.default_rng(1)
+    x = np.concatenate([rng.uniform(-KN.SMALL_ANGLE, KN.SMALL_ANGLE, 5000), [0.0, -0.0, KN.SMALL_ANGLE,
+                                                                          -KN.SMALL_ANGLE]])
+    assert all(KN._sc_poly(v) == KN.sincos(v) for v in x)
+    den = rng.uniform(1e-3, 10.0, 5000)
+    num = den * rng.uniform(-KN.ATAN_SMALL, KN.ATAN_SMALL, 5000)
+    assert all(np.copysign(KN._atan_poly(abs(a) / b), a) == KN.atan2(a, b) for a, b in zip(num, den))
+    v = np.concatenate([rng.uniform(-KN.ASIN_SMALL, KN.ASIN_SMALL, 5000), [KN.ASIN_SMALL, -KN.ASIN_SMALL]])
+    assert all(np.copysign(KN._asin_small(abs(a)), a) == KN.asin(a) for a in v)
