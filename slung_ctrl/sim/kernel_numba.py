@@ -138,7 +138,7 @@ def _host_has_fma() -> bool:
     try:
         import llvmlite.binding as ll
         feats = ll.get_host_cpu_features()
-    except Exception:  # noqa: BLE001 - no feature list (some platforms): take the portable path
+    except (ImportError, AttributeError, RuntimeError, OSError):   # no feature list: the portable path
         return False
     return bool(feats.get("fma", False) or feats.get("neon", False) or feats.get("vsx", False))
 
