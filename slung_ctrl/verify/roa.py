@@ -94,7 +94,7 @@ from . import interval as iv
 from .closed_loop import HOVER, Nominal, PlantParams, hover_closed_loop, hover_quantities
 from .linear import hover_state_matrix
 
-__all__ = ["RoaCertificate", "interval_jacobian", "box_assumptions", "certify_hover", "recheck",
+__all__ = ["RoaCertificate", "interval_jacobian", "jacobian_hull", "box_assumptions", "certify_hover", "recheck",
            "region_vertices", "STATE_NAMES", "disturbance", "recheck_vertices", "shifted_region_factor", "plant_vertices",
            "pair_theta"]
 
@@ -328,14 +328,33 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
         [dataclasses.replace(plant, inertia_ratio=r) for r in plant.inertia_vertices]
     for pl, th in itertools.product(plants, (theta.lo, theta.hi)):
         ops = _IntervalOps.with_theta(iv.Interval(th, th))
-        rows = hover_closed_loop(xs, vehicle, gains, ops, split, ref, pl)
-        Jlo = np.zeros((8, 8))
-        Jhi = np.zeros((8, 8))
-        for i, r in enumerate(rows):
-            if isinstance(r, iv.IDual):
-                Jlo[i], Jhi[i] = r.g.lo, r.g.hi
-        out.append((0.5 * (Jlo + Jhi), iv.round_up(0.5 * (Jhi - Jlo))))
+        out.append(jacobian_hull(hover_closed_loop(xs, vehicle, gains, ops, split, ref, pl), 8))
     return out
+
+
+def jacobian_hull(rows: list, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Centre and radius of the interval Jacobian carried by the gradients of interval duals.
+
+    Parameters
+    ----------
+    rows : list
+        One component of the vector field per row: an :class:`.interval.IDual` whose gradient
+        ``g`` encloses the row's partial derivatives, or a constant (a row of zeros).
+    n : int
+        Number of variables (columns).
+
+    Returns
+    -------
+    centre : (len(rows), n) array
+        Midpoints of the entries.
+    radius : (len(rows), n) array
+        Half-widths, rounded up, so that [centre - radius, centre + radius] holds each enclosure.
+    """
+    lo, hi = np.zeros((len(rows), n)), np.zeros((len(rows), n))
+    for i, r in enumerate(rows):
+        if isinstance(r, iv.IDual):
+            lo[i], hi[i] = r.g.lo, r.g.hi
+    return 0.5 * (lo + hi), iv.round_up(0.5 * (hi - lo))
 
 
 def box_assumptions(b: np.ndarray, vehicle: Vehicle, gains: Gains, *, thrust_max: float | None = None,

@@ -89,7 +89,7 @@ import numpy as np
 from ..params import ControllerTiming, Gains, Region, Vehicle
 from . import interval as iv
 from .closed_loop import NUMPY_OPS, hover_quantities
-from .roa import (RECHECK_REL_MARGIN, UNCERTAIN_ROWS, EllipsoidSet, asin_sector, box_assumptions, box_shape,
+from .roa import (RECHECK_REL_MARGIN, UNCERTAIN_ROWS, EllipsoidSet, jacobian_hull, asin_sector, box_assumptions, box_shape,
                   box_variables, interval_ops, largest_valid_scale, region_vertices, search_scale)
 
 __all__ = ["SampledCertificate", "sampled_closed_loop", "sampled_jacobian", "sampled_assumptions",
@@ -200,12 +200,8 @@ def sampled_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str) 
     theta = asin_sector(hover_quantities(ed, vehicle, gains, interval_ops(), split).v)
     out = []
     for th in (theta.lo, theta.hi):
-        rows = sampled_closed_loop(e, ed, vehicle, gains, interval_ops(iv.Interval(th, th)), split)
-        Jlo, Jhi = np.zeros((8, 16)), np.zeros((8, 16))
-        for i, r in enumerate(rows):
-            if isinstance(r, iv.IDual):
-                Jlo[i], Jhi[i] = r.g.lo, r.g.hi
-        out.append((0.5 * (Jlo + Jhi), iv.round_up(0.5 * (Jhi - Jlo))))
+        out.append(jacobian_hull(sampled_closed_loop(e, ed, vehicle, gains, interval_ops(iv.Interval(th, th)), split),
+                                 16))
     return out
 
 
