@@ -162,7 +162,8 @@ def sample_blocks(n: int, seed: int, stream: str, *, size: int = BLOCK_SIZE) -> 
 class Executor(Protocol):
     """``map(fn, items, labels=..., on_done=...)`` -> results in item order; raises :class:`ShardError`.
 
-    A :class:`typing.Protocol`: :class:`SerialExecutor` and :class:`DaskExecutor` satisfy it.
+    A :class:`typing.Protocol`: :class:`SerialExecutor` and :class:`DaskExecutor` implement it
+    (they subclass it, so its ``map`` documents their arguments once).
 
     Attributes
     ----------
@@ -207,7 +208,7 @@ class Executor(Protocol):
 
 
 @dataclass(frozen=True, slots=True)
-class SerialExecutor:
+class SerialExecutor(Executor):
     """Every task in this process, in order (the default).
 
     Attributes
@@ -219,30 +220,7 @@ class SerialExecutor:
     workers: int = 1
 
     def map(self, fn, items, *, labels, on_done=None) -> list:
-        """Run ``fn(item)`` for every item; the results in item order.
-
-        Parameters
-        ----------
-        fn : callable
-            ``fn(item)``, the task (picklable for a cluster).
-        items : sequence
-            One task input each (e.g. the :class:`SampleBlock` of a stage).
-        labels : sequence of str
-            One name per item, for the error message of a failed task.
-        on_done : callable, optional
-            ``on_done(i, result)`` as task ``i`` finishes (in item order).
-
-        Returns
-        -------
-        list
-            ``[fn(item) for item in items]``.
-
-        Raises
-        ------
-        ShardError
-            A task raised (on a cluster after its retries); the message names it by its label and
-            carries the cause.
-        """
+        """Every task in this process, in item order; ``on_done`` is called in item order too."""
         out = []
         for i, item in enumerate(items):
             try:
@@ -258,7 +236,7 @@ class SerialExecutor:
 _counter = itertools.count()
 
 
-class DaskExecutor:
+class DaskExecutor(Executor):
     """Tasks on a ``distributed`` cluster, through ``client`` (or, on a worker, a ``worker_client``).
 
     Parameters
@@ -292,32 +270,10 @@ class DaskExecutor:
             yield c
 
     def map(self, fn, items, *, labels, on_done=None) -> list:
-        """Submit ``fn(item)`` of every item to the cluster; the results in item order.
+        """Submit every task to the cluster; the results in item order, ``on_done`` in completion order.
 
         Each task has a unique key (never cached), ``retries`` and ``priority``; an interrupt or a
         failed task cancels the tasks still queued.
-
-        Parameters
-        ----------
-        fn : callable
-            ``fn(item)``, the task (picklable for a cluster).
-        items : sequence
-            One task input each (e.g. the :class:`SampleBlock` of a stage).
-        labels : sequence of str
-            One name per item, for the error message of a failed task.
-        on_done : callable, optional
-            ``on_done(i, result)`` as task ``i`` finishes (in completion order on a cluster).
-
-        Returns
-        -------
-        list
-            ``[fn(item) for item in items]``.
-
-        Raises
-        ------
-        ShardError
-            A task raised (on a cluster after its retries); the message names it by its label and
-            carries the cause.
         """
         from distributed import as_completed
 
