@@ -101,6 +101,12 @@ __all__ = ["RoaCertificate", "interval_jacobian", "jacobian_hull", "box_assumpti
 STATE_NAMES = ("e_x", "e_z", "e_L", "e_Q", "edot_x", "edot_z", "edot_L", "edot_Q")
 UNCERTAIN_ROWS = (4, 5, 6, 7)       # rows 0-3 are the exact kinematics e' = edot
 RECHECK_REL_MARGIN = 1e-8           # re-check margin relative to the matrix norm (rounding ~1e-15)
+#: Clarabel's settings for the certificates' SDPs, set explicitly: these are Clarabel 0.11's
+#: defaults, pinned so that a release with other defaults cannot move a certificate. The LMIs are
+#: posed strictly by 1e-6 of the LDI's norm (``eps``), 100 x above tol_feas, so an accepted point
+#: normally clears the re-check's RECHECK_REL_MARGIN; the re-check, not the solver, decides.
+CLARABEL_SETTINGS = dict(tol_gap_abs=1e-8, tol_gap_rel=1e-8, tol_feas=1e-8, tol_infeas_abs=1e-8,
+                         tol_infeas_rel=1e-8, tol_ktratio=1e-6, max_iter=200)
 
 
 class EllipsoidSet:
@@ -697,7 +703,7 @@ class _Sdp:
         with warnings.catch_warnings():  # "solution may be inaccurate": the re-check decides
             warnings.simplefilter("ignore")
             try:
-                self.prob.solve(solver=cp.CLARABEL)
+                self.prob.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
             except cp.error.SolverError:
                 solver = "SCS"
                 try:

@@ -89,8 +89,9 @@ import numpy as np
 from ..params import ControllerTiming, Gains, Region, Vehicle
 from . import interval as iv
 from .closed_loop import NUMPY_OPS, hover_quantities
-from .roa import (RECHECK_REL_MARGIN, UNCERTAIN_ROWS, EllipsoidSet, jacobian_hull, asin_sector, box_assumptions, box_shape,
-                  box_variables, interval_ops, largest_valid_scale, region_vertices, search_scale)
+from .roa import (CLARABEL_SETTINGS, RECHECK_REL_MARGIN, UNCERTAIN_ROWS, EllipsoidSet, asin_sector, box_assumptions,
+                  box_shape, box_variables, interval_ops, jacobian_hull, largest_valid_scale, region_vertices,
+                  search_scale)
 
 __all__ = ["SampledCertificate", "sampled_closed_loop", "sampled_jacobian", "sampled_assumptions",
            "certify_sampled", "recheck_sampled", "start_bound", "linear_sampled_radius", "METHOD",
@@ -529,7 +530,7 @@ class _SampledSdp:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:      # (SCS as a fallback took ~40 s per SDP here and never passed the re-check)
-                self.prob.solve(solver=cp.CLARABEL)
+                self.prob.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
             except cp.error.SolverError:
                 return None, None, solver, "solver_error"
         status = self.prob.status

@@ -58,6 +58,7 @@ from ..params import Gains, Vehicle
 from . import interval as iv
 from .closed_loop import HOVER, Nominal, hover_closed_loop, hover_quantities
 from .linear import hover_state_matrix
+from .roa import CLARABEL_SETTINGS
 
 __all__ = ["ShellCertificate", "certify_shell", "recheck", "shell_coordinates", "cell_bounds", "DERIVATIVE_OPS"]
 
@@ -1381,7 +1382,7 @@ def ldi_inner(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, *, ste
             taus.append(tau)
         prob = cp.Problem(cp.Minimize(0), cons)
         try:
-            prob.solve(solver=cp.CLARABEL)
+            prob.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
         except cp.error.SolverError:
             return None
         if prob.status not in ("optimal", "optimal_inaccurate"):
