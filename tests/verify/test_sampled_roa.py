@@ -9,7 +9,7 @@ from slung_ctrl import config
 from slung_ctrl.control import cascade
 from slung_ctrl.models import planar
 from slung_ctrl.params import ControllerTiming
-from slung_ctrl.verify import checks, sampled_roa
+from slung_ctrl.verify import checks, roa, sampled_roa
 from slung_ctrl.verify.closed_loop import hover_closed_loop_array
 from slung_ctrl.verify.linear import hover_state_matrix
 
@@ -155,3 +155,26 @@ def test_the_continuous_certificate_is_never_reported_as_the_sampled_one(example
     _, rows, region = checks._roa_checks(moving, ml, fl, quick=True)
     assert "continuous-time loop only" in region["sampled_controller"] and "timing" not in region
     assert rows and all(r.status == "inconclusive" for r in rows if r.id.startswith("roa."))
+
+
+def test_recheck_rejects_a_tampered_functional(example, cert500):
+    """The numpy re-check can fail: the SDP's solution on the certified box passes it, and the
+    same matrices fail it when the decay rate is raised beyond what the sampled linearisation
+    allows, or when the Jensen weight R1 (which pays for the held input's lag) is dropped."""
+    cfg, loop = example
+    c = cert500
+    hm, T = 0.003, 1.0 / 500.0
+    hM = hm + T
+    b = np.asarray(c.box_halfwidths, float)
+    bb = np.concatenate([b, b])
+    ldi_z = [((Ac * bb[None, :]) / b[:, None], (R * bb[None, :]) / b[:, None])
+             for Ac, R in sampled_roa.sampled_jacobian(b, loop.vehicle, loop.gains, loop.split)]
+    vz = roa.region_vertices(cfg.requirements.region) / b
+    mats, taus, _, status = sampled_roa._SampledSdp(hm, hM, T).solve(ldi_z, c.rate, vz)
+    assert mats is not None, status
+    ok = sampled_roa.recheck_sampled(mats, taus, ldi_z, c.rate, hm, hM, T, vz)
+    assert ok["ok"], ok
+    fast = c.timing["linearisation"]["rate"] * 10.0
+    assert not sampled_roa.recheck_sampled(mats, taus, ldi_z, fast, hm, hM, T, vz)["ok"]
+    no_r1 = {**mats, "R1": np.zeros((8, 8))}
+    assert not sampled_roa.recheck_sampled(no_r1, taus, ldi_z, c.rate, hm, hM, T, vz)["ok"]
