@@ -91,8 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--report", metavar="DIR", type=Path, help="write HTML/PDF reports into DIR")
     p.add_argument("--quick", action="store_true", help="fewer Monte-Carlo runs and a coarser region search")
     p.add_argument("--roa-budget", type=_seconds, metavar="SECONDS", default=None,
-                   help="full mode: time budget of the shell region certificate's search when the LDI's set "
-                        "misses requirements.region (default 180; its re-check comes on top)")
+                   help="full mode: budget of the shell region certificate's search when the LDI's set misses "
+                        "requirements.region, counted as work (cells) so the result is the same on any machine "
+                        "(default 180; its re-check comes on top)")
     p.add_argument("--certificate-out", metavar="FILE", type=Path,
                    help="write the region proof (shell certificate and the gains file's sha256) as JSON "
                         "(one gains file; full mode)")

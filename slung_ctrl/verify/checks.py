@@ -51,9 +51,10 @@ MC_DT = 2e-3  # [s] RK4 step of the Monte-Carlo runs (the sim accuracy test's st
 REFERENCE_DT = 0.01        # [s] sampling of the reference's nominal over the horizon
 PROBE_HORIZON = 15.0       # [s] horizon of the runs beyond the certified set (convergence only)
 PROBE_SHELL_SAMPLES = 100  # runs per shell beyond the certified set
-#: Wall-clock budget [s] of the shell certificate's search in full mode when the LDI's set misses
-#: ``requirements.region`` (CLI ``--roa-budget``); the independent re-check of a proof that
-#: reaches the region comes on top of it.
+#: Budget [s] of the shell certificate's search in full mode when the LDI's set misses
+#: ``requirements.region`` (CLI ``--roa-budget``), counted as work (:data:`.shell.CELLS_PER_SECOND`)
+#: so the level is the same on any machine; the independent re-check of a proof that reaches the
+#: region comes on top of it.
 ROA_BUDGET = 180.0
 #: The shell search's largest target: this multiple of the required region (the gate needs t > 1).
 SHELL_REGION_MARGIN = 1.01

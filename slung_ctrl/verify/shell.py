@@ -34,7 +34,8 @@ cells, so quadratic terms keep their size:
    along the coordinate whose first-order term contributes most. A cell that is still
    undecided below a minimum relative size, or any cell left when the budget runs out, lowers
    the level to the smallest |z|^2 it reaches (the shell below that is covered by proved
-   cells), never a pass beyond what was proved.
+   cells), never a pass beyond what was proved. The budget counts evaluated cells
+   (:class:`Work`), not seconds, so the level is the same on any machine and at any load.
 5. Re-check (:func:`recheck`): the proof is the cell tree (per bisection round: which cells
    are claimed proved, the split axis of the others). The re-check replays the tree from the
    root box with the shell recomputed from the claimed levels and margins, so every point of
@@ -60,7 +61,7 @@ from .closed_loop import HOVER, Nominal, hover_closed_loop, hover_quantities
 from .linear import hover_state_matrix
 from .roa import CLARABEL_SETTINGS
 
-__all__ = ["ShellCertificate", "certify_shell", "recheck", "shell_coordinates", "cell_bounds", "DERIVATIVE_OPS"]
+__all__ = ["ShellCertificate", "Work", "certify_shell", "recheck", "shell_coordinates", "cell_bounds", "DERIVATIVE_OPS"]
 
 EPS = np.finfo(float).eps
 MIN_REL_HALFWIDTH = 1.0 / 64.0  # a cell below this half-width (relative to the root box) is not split further
@@ -69,6 +70,15 @@ PROVE_MARGIN = 0.0              # W upper bound must be < -PROVE_MARGIN * |z|^2_
 LEVEL_SAFETY = 1.0 - 1e-9       # the certified level is this factor below the proved one
 INNER_REL_MARGIN = 1e-8         # inner LDI margin relative to the matrices' norms (rounding ~1e-15)
 CHUNK = 4096                    # cells evaluated per vectorised batch
+#: The search's budget is work, not time: ``budget`` seconds with ``workers`` processes buy
+#: ``budget x workers x CELLS_PER_SECOND`` evaluated cells, so the level it reaches depends on
+#: the inputs alone, not on the machine's speed or load (same file, same level). Calibrated on
+#: the 2-core machine, quiet (2026-12-18: 3.7 million cells evaluated by 2 workers in a 180 s
+#: search of hummingbird-certified.yaml's gains).
+CELLS_PER_SECOND = 10_000
+#: A search on a much slower machine stops at this multiple of its budget's seconds; the level
+#: it reaches then depends on timing, and the detail says so.
+WALL_CAP = 2.0
 
 
 def _ex(i: iv.Interval) -> iv.Interval:
@@ -843,7 +853,74 @@ def _split(z0, r, j):
     return np.concatenate([za, zb]), np.concatenate([rn, rn])
 
 
-def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=None, tick=None):
+@dataclass
+class Work:
+    """The shell search's budget: evaluated cells (deterministic), with a wall-clock cap.
+
+    Parameters
+    ----------
+    cells : int
+        Cells that may be evaluated.
+    deadline : float
+        ``time.perf_counter()`` at which the search stops whatever its cells (the cap).
+    used : int
+        Cells evaluated so far.
+    capped : bool
+        Whether the cap stopped the search.
+    """
+
+    cells: int
+    deadline: float
+    used: int = 0
+    capped: bool = False
+
+    @classmethod
+    def of(cls, seconds: float, workers: int = 1) -> "Work":
+        """The work of a budget of ``seconds`` for ``workers`` processes (``CELLS_PER_SECOND``
+        each), capped at ``WALL_CAP`` x ``seconds``.
+
+        Parameters
+        ----------
+        seconds : float
+            The budget [s] on the calibration machine.
+        workers : int
+            Processes evaluating the cells.
+
+        Returns
+        -------
+        Work
+            Its cells, and a deadline ``WALL_CAP x seconds`` from now.
+        """
+        seconds = max(seconds, 0.0)
+        return cls(int(seconds * max(workers, 1) * CELLS_PER_SECOND), time.perf_counter() + WALL_CAP * seconds)
+
+    def out(self) -> str:
+        """Why the search must stop.
+
+        Returns
+        -------
+        str
+            "budget" (the cells are spent), "wall-clock cap", or "" while work is left.
+        """
+        if self.used >= self.cells:
+            return "budget"
+        if time.perf_counter() > self.deadline:
+            self.capped = True
+            return "wall-clock cap"
+        return ""
+
+    def fraction(self) -> float:
+        """The fraction of the cells spent.
+
+        Returns
+        -------
+        float
+            In [0, 1].
+        """
+        return min(1.0, self.used / max(self.cells, 1))
+
+
+def _prove_layer(a2, b2, coords, vehicle, gains, kw, work, max_cells, pool=None, tick=None):
     """Branch and bound on the z-shell a2 <= |z|^2 <= b2 from the root box [-sqrt(b2), sqrt(b2)]^8.
 
     Returns the |z|^2 bound reached (b2 if the whole layer is proved), the per-cell decisions
@@ -861,8 +938,9 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
         z0, r, m2 = z0[keep], r[keep], m2[keep]
         if not len(z0):
             break
-        if time.perf_counter() > deadline or len(z0) > max_cells:
-            why = "budget" if time.perf_counter() > deadline else "cell limit"
+        stop = work.out()
+        if stop or len(z0) > max_cells:
+            why = stop or "cell limit"
             counts["undecided"] += len(z0)
             cur = min(cur, float(m2.min()))
             break
@@ -874,9 +952,10 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
         step = CHUNK * 8
         parts = []
         for i in range(0, len(z0), step):
-            if parts and time.perf_counter() > deadline:
+            if parts and work.out():
                 break
             parts.append(_evaluate(z0[i:i + step], r[i:i + step], coords, vehicle, gains, kw, pool))
+            work.used += len(parts[-1]["W"])
             if tick is not None:
                 tick()
         ev = {k: np.concatenate([o[k] for o in parts]) for k in parts[0]}
@@ -892,7 +971,7 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
             counts["proved"] += int(good.sum())
             counts["undecided"] += int((~good).sum())
             cur = min(cur, float(m2[~good].min()))
-            why = "budget"
+            why = work.out() or "budget"
             break
         # the smallest half-width: MIN_REL_HALFWIDTH of the root box, finer near the inner set
         M2 = np.sum(np.maximum((z0 - r) ** 2, (z0 + r) ** 2), axis=1)
@@ -1098,7 +1177,8 @@ def inner_level(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, **kw
 def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gains: Gains, *,
                   split: str, thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER,
                   inner: float | None = None, inner_tau=None, inner_box=None, budget: float = 180.0,
-                  max_cells: int = 1_000_000, workers: int = 1, progress=None, layers=None) -> ShellCertificate:
+                  max_cells: int = 1_000_000, workers: int = 1, progress=None, layers=None,
+                  work: Work | None = None) -> ShellCertificate:
     """Branch and bound of the module docstring on the shell {inner <= V <= level}.
 
     Parameters
@@ -1128,7 +1208,9 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     inner_tau, inner_box : optional
         The LDI certificate's multipliers and box.
     budget : float
-        Wall-clock budget [s] of the search; what is undecided when it runs out lowers the level.
+        Budget [s] of the search, as work (:meth:`Work.of`: ``CELLS_PER_SECOND`` cells a second,
+        so the level is the same on any machine); what is undecided when it runs out lowers
+        the level.
     max_cells : int
         Largest number of active cells per round (memory); beyond it the level is lowered.
     workers : int
@@ -1139,6 +1221,9 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     layers : sequence of float, optional
         Intermediate levels (below ``level``): the shell is proved layer by layer, each a tree of
         its own, so that a budget that runs out keeps every layer proved so far.
+    work : Work, optional
+        The budget shared with other searches (:func:`search_levels`); default
+        ``Work.of(budget, workers)``.
 
     Returns
     -------
@@ -1146,6 +1231,7 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
         Certified at the largest level proved (and re-checked), or why not.
     """
     t0 = time.perf_counter()
+    work = Work.of(budget, workers) if work is None else work
     P = 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
     kw = dict(split=split, ref=ref, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
     if np.linalg.eigvalsh(P).min() <= 0.0:
@@ -1166,12 +1252,11 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     pool = _pool(workers)
     counts = {"proved": 0, "split": 0, "undecided": 0, "dropped": 0}
     done, lo, why = [], c_in, ""
-    tick = None if progress is None else (
-        lambda: progress("roa: shell proof", min(1.0, (time.perf_counter() - t0) / max(budget, 1e-9))))
+    tick = None if progress is None else (lambda: progress("roa: shell proof", work.fraction()))
     try:
         for hi in tops:
             a2, b2 = lo / (1.0 + delta), hi / (1.0 - delta)
-            cur, dec, cnt, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, t0 + budget, max_cells, pool, tick)
+            cur, dec, cnt, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, work, max_cells, pool, tick)
             for k in counts:
                 counts[k] += cnt[k]
             reached = hi if cur >= b2 else cur * (1.0 - delta) * LEVEL_SAFETY
@@ -1192,6 +1277,9 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     detail = (f"V-dot bounded by branch and bound on the shell {c_in:.4g} <= V <= {reached:.4g} "
               f"({len(done)} layer{'s' if len(done) > 1 else ''}, {counts['proved']} cells proved, {counts['split']} splits")
     detail += f"; level lowered: {why})" if reached < level and why else ")"
+    if work.capped:
+        detail += (f"; stopped by the wall-clock cap ({WALL_CAP:g} x the budget) before its work budget "
+                   f"was spent, so this level depends on the machine's speed")
     return ShellCertificate("certified", P=P, level=float(reached), inner_level=float(c_in), rate=float(rate),
                             T=coords["T"], cells=counts, rounds=(), root=float(done[-1][2]), layers=tuple(done),
                             inner_tau=None if inner_tau is None else tuple(np.asarray(t, float) for t in inner_tau),
@@ -1433,7 +1521,7 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
     gains : Gains
         The cascade's gains.
     budget : float
-        Total wall-clock budget [s] (default 180).
+        Total budget [s] (default 180), as work shared by the attempts (:meth:`Work.of`).
     progress : callable, optional
         ``progress(stage, fraction)``, the fraction of the whole budget spent.
     layered : bool
@@ -1449,8 +1537,8 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
         none); ``proof_time`` is the whole search.
     """
     t0 = time.perf_counter()
-    if progress is not None:
-        kw["progress"] = lambda stage, f: progress(stage, min(1.0, (time.perf_counter() - t0) / max(budget, 1e-9)))
+    work = Work.of(budget, kw.get("workers", 1))      # one budget of cells for every attempt
+    kw.update(progress=progress, work=work)
     best, last = None, None
     levels = sorted(levels)
     if layered and levels:
@@ -1463,10 +1551,9 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
 
         return dataclasses.replace(cert, proof_time=time.perf_counter() - t0)
     for c in levels:
-        left = budget - (time.perf_counter() - t0)
-        if left <= 0:
+        if work.out():
             break
-        cert = certify_shell(P, c, rate, vehicle, gains, budget=left, **kw)
+        cert = certify_shell(P, c, rate, vehicle, gains, **kw)
         last = cert
         if cert.certified and (best is None or cert.level > best.level):
             best = cert

@@ -3,6 +3,7 @@
 certified set decays at the certified rate, the re-check rejects wrong claims, and unstable
 gains are never certified."""
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -207,6 +208,21 @@ def test_out_of_budget_lowers_the_level_and_the_lowered_proof_rechecks(ldi, cfg)
         assert chk["ok"], chk["why"]
     else:
         assert c.level == c.inner_level
+
+
+def test_the_budget_is_work_so_the_level_does_not_depend_on_the_machine(ldi, cfg):
+    """A budget that runs out: two searches with the same inputs reach the same level through the
+    same cells, whatever the machine's load (the budget counts evaluated cells, not seconds), and
+    the cells evaluated stay within the budget's cells plus the one slice in flight."""
+    vmax = float(np.max(np.einsum("ki,ij,kj->k", roa.region_vertices(REGION), ldi.P, roa.region_vertices(REGION))))
+    works = [shell.Work(cells=15_000, deadline=math.inf) for _ in range(2)]
+    a, b = (shell.certify_shell(ldi.P, vmax, ldi.rate, cfg.vehicle, cfg.gains, split=cfg.split,
+                                thrust_max=cfg.thrust_max, inner=1.0, inner_tau=ldi.tau, inner_box=ldi.box_halfwidths,
+                                work=w) for w in works)
+    assert a.level < vmax and "budget" in a.detail
+    assert a.level == b.level and a.cells == b.cells and a.status == b.status
+    assert works[0].used == works[1].used and 15_000 <= works[0].used <= 15_000 + 8 * shell.CHUNK
+    assert shell.Work.of(1.5, 2).cells == 3 * shell.CELLS_PER_SECOND
 
 
 def test_fully_proved_target_keeps_a_root_box_containing_its_shell(cert):
