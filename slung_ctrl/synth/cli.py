@@ -3,7 +3,7 @@
 ::
 
     slung-verify synth GAINS.yaml -o TUNED.yaml [--quick] [--seed N] [--budget-linear N]
-                       [--budget-roa N] [--no-progress] [--workers N | --scheduler ADDRESS]
+                       [--budget-roa N] [--budget-shell N] [--no-progress] [--workers N | --scheduler ADDRESS]
 
 With ``--workers N`` or ``--scheduler ADDRESS`` the certificates the search may ask for next are
 computed ahead in parallel on a Dask cluster (:meth:`.search.Problem.prefetch`), and the gate's
@@ -61,6 +61,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=lambda s: _count(s, 0), metavar="N", help="search seed (default: synthesis.seed)")
     p.add_argument("--budget-linear", type=lambda s: _count(s, 1), metavar="N", help="linear evaluations")
     p.add_argument("--budget-roa", type=lambda s: _count(s, 0), metavar="N", help="region certificates")
+    p.add_argument("--budget-shell", type=lambda s: _count(s, 0), metavar="N",
+                   help="finalists scored with the gate's shell certificate (full mode; up to 180 s each)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (there is none unless stderr is a TTY)")
     p.add_argument("--workers", type=lambda s: _count(s, 1), metavar="N", default=1,
                    help="compute candidates' certificates ahead and the gate's Monte Carlo on a local Dask cluster of "
@@ -98,7 +100,8 @@ def unreachable_message(result) -> str:
 
 
 def synth_file(input_path: str | Path, output_path: str | Path, *, quick: bool = False, seed: int | None = None,
-               budget_linear: int | None = None, budget_roa: int | None = None, progress=None, executor=None):
+               budget_linear: int | None = None, budget_roa: int | None = None, budget_shell: int | None = None,
+               progress=None, executor=None):
     """Synthesise from a gains file and write the tuned file; returns the :class:`SynthesisResult`.
 
     Parameters
@@ -111,7 +114,7 @@ def synth_file(input_path: str | Path, output_path: str | Path, *, quick: bool =
         Certificates and final verification as ``slung-verify --quick`` (default False).
     seed : int, optional
         Overrides ``synthesis.seed``.
-    budget_linear, budget_roa : int, optional
+    budget_linear, budget_roa, budget_shell : int, optional
         Override ``synthesis.budget``.
     progress : callable, optional
         ``progress(stage, fraction)``.
@@ -141,8 +144,8 @@ def synth_file(input_path: str | Path, output_path: str | Path, *, quick: bool =
     check_output_path(output_path, source=str(src))
     text = read_text(input_path)        # size-checked before reading, UTF-8 (slung_ctrl.config)
     cfg, st = _settings.loads(text, source=str(input_path))
-    over = {k: v for k, v in (("seed", seed), ("budget_linear", budget_linear), ("budget_roa", budget_roa))
-            if v is not None}
+    over = {k: v for k, v in (("seed", seed), ("budget_linear", budget_linear), ("budget_roa", budget_roa),
+                              ("budget_shell", budget_shell)) if v is not None}
     if over:
         st = dataclasses.replace(st, **over)
     if st.objective != "margins":
@@ -230,8 +233,8 @@ def main(argv: list[str] | None = None) -> int:
                 n = args.workers if scheduler == "local" else max(1, len(client.scheduler_info()["workers"]))
                 executor = parallel.DaskExecutor(client, workers=n)
             result = synth_file(args.input, args.output, quick=args.quick, seed=args.seed,
-                                budget_linear=args.budget_linear, budget_roa=args.budget_roa, progress=bar,
-                                executor=executor)
+                                budget_linear=args.budget_linear, budget_roa=args.budget_roa,
+                                budget_shell=args.budget_shell, progress=bar, executor=executor)
     except ConfigError as exc:
         if bar:
             bar.close()

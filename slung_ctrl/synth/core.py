@@ -174,7 +174,8 @@ class SynthesisResult:
 
 
 def synthesise(config, settings: SynthesisSettings, *, quick: bool = False, verify: bool = True,
-               progress: Callable[[str, float], None] | None = None, executor=None) -> SynthesisResult:
+               progress: Callable[[str, float], None] | None = None, executor=None,
+               roa_budget: float | None = None) -> SynthesisResult:
     """Search gains for ``config`` and verify them against the start.
 
     Parameters
@@ -192,6 +193,9 @@ def synthesise(config, settings: SynthesisSettings, *, quick: bool = False, veri
     executor : slung_ctrl.parallel executor, optional
         Where candidates' certificates (:meth:`.search.Problem.prefetch`) and the gate's
         Monte-Carlo blocks run; the result does not depend on it.
+    roa_budget : float, optional
+        The shell certificate's budget [s] in the search's shell stage and in the gate's runs
+        (default :data:`slung_ctrl.verify.checks.ROA_BUDGET`, as ``slung-verify``'s).
 
     Returns
     -------
@@ -199,7 +203,7 @@ def synthesise(config, settings: SynthesisSettings, *, quick: bool = False, veri
     """
     import warnings
 
-    problem = Problem(config, settings, quick=quick, executor=executor)
+    problem = Problem(config, settings, quick=quick, executor=executor, roa_budget=roa_budget)
     res = optimise(problem, progress=progress)
     gains = res.best.gains
     # A negative search score is a failed gate check (computed as the gate computes it: the same
@@ -214,7 +218,8 @@ def synthesise(config, settings: SynthesisSettings, *, quick: bool = False, veri
             progress(stage, 0.0)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            rep = checks.run(cfg, quick=quick, **({} if executor is None else {"executor": executor}))
+            rep = checks.run(cfg, quick=quick, roa_budget=problem.roa_budget,
+                             **({} if executor is None else {"executor": executor}))
         if progress:
             progress(stage, 1.0)
         return rep

@@ -45,6 +45,15 @@ over log-gains, mapped onto the unit cube of the bounds. A derivative-free, two-
    score does not beat the incumbent is rejected without an SDP: the expensive certificate is
    only computed where it can matter. ``budget.roa`` certificates at most; the polls' linear
    screening uses the last third of ``budget.linear`` (at most 16 per searched gain).
+3. **Shell stage** (full mode only; up to the gate's ``--roa-budget``, 180 s, per finalist):
+   the LDI certificate is capped at millimetres, so where the region margin binds, the
+   ``budget.shell`` distinct certified candidates whose other margins could beat the incumbent
+   and that promise most (ranked by their score if the shell reached ``SHELL_REACH`` x the LDI's
+   region factor) are scored with the gate's own region evidence: the LDI certificate with the gate's rate
+   search, grown by the shell certificate (:func:`slung_ctrl.verify.checks.shell_region`) within
+   the gate's budget. Its budget is work, not time, so the gate's final run reaches the same
+   level: a finalist that passes here passes there. ``--quick``'s gate has no shell stage, so
+   neither has a quick search.
 
 Every candidate is rounded to 4 significant digits before it is evaluated, so the gains that
 are written are exactly the gains that were scored. With the same seed, bounds and budget the
@@ -83,6 +92,10 @@ MARGIN_CAP = 100.0
 SHORTLIST = 3
 #: Two shortlisted points are distinct when they differ by more than this in the unit cube.
 DISTINCT = 0.08
+#: Shell stage: the finalists are ranked by their score if the shell certificate reached this
+#: multiple of the LDI's region factor (measured 5.3x on hummingbird-certified.yaml's gains, 5x on
+#: hummingbird-robust.yaml's, 20x on fail-mass-error.yaml's: analysis/bench/bench_roa_shell.py).
+SHELL_REACH = 5.0
 #: Compass search: first step (fraction of each log-bound range) and the step it stops at.
 STEP0, STEP_MIN = 0.125, 1.0 / 256
 
@@ -273,9 +286,10 @@ class Evaluation:
         ``min_k w_k m_k``; the binding margin is ``binding``.
     binding : str
         Id of the margin that attains ``score``.
-    stage : "linear" or "roa"
-        Whether the certificate was computed (``roa``) or only the linear part (``linear``).
-    certificate : RoaCertificate or None
+    stage : "linear", "roa" or "shell"
+        Whether the certificate was computed (``roa``), grown by the shell certificate as the
+        gate grows it (``shell``), or only the linear part (``linear``).
+    certificate : RoaCertificate, ShellRegion or None
     """
 
     gains: Gains
@@ -354,9 +368,13 @@ class Problem:
         Without it, or with one worker, nothing is computed ahead. The search is the same
         either way: a certificate computed ahead is only used, and counted against
         ``budget.roa``, when the serial search asks for it.
+    roa_budget : float, optional
+        The shell stage's budget per finalist [s] (default the gate's,
+        :data:`slung_ctrl.verify.checks.ROA_BUDGET`); the final verification must use the same.
     """
 
-    def __init__(self, config, settings: SynthesisSettings, *, quick: bool = False, executor=None):
+    def __init__(self, config, settings: SynthesisSettings, *, quick: bool = False, executor=None,
+                 roa_budget: float | None = None):
         if config.reference.kind != "hover":
             raise ConfigError(f"{config.source}: synthesis needs `reference.kind: hover`, got "
                               f"{config.reference.kind!r}: the region-of-attraction certificate covers hover only.")
@@ -379,6 +397,10 @@ class Problem:
         self.linear_budget = settings.budget_linear
         self.n_linear = 0
         self.n_roa = 0
+        self.n_shell = 0
+        from ..verify.checks import ROA_BUDGET
+
+        self.roa_budget = ROA_BUDGET if roa_budget is None else float(roa_budget)
 
     # -- coordinates
     def to_unit(self, logk: np.ndarray) -> np.ndarray:
@@ -486,6 +508,44 @@ class Problem:
         self._cache[tuple(float(v) for v in k)] = full
         return full
 
+
+    def shell(self, ev: Evaluation) -> Evaluation:
+        """The gate's own region evidence for a certified candidate: the LDI certificate with the
+        gate's rate search, grown by the shell certificate when its set misses the region
+        (:func:`slung_ctrl.verify.checks.shell_region`, budget ``roa_budget``), so the region
+        margin is what the gate's final run finds. Not cached (one call per finalist).
+
+        Parameters
+        ----------
+        ev : Evaluation
+            A stage ``"roa"`` evaluation.
+
+        Returns
+        -------
+        Evaluation
+            Stage ``"shell"``: its margins with the region margin of the grown certificate (the
+            shell's certified reach when it falls short of the region).
+        """
+        import dataclasses
+
+        from ..verify import checks
+        from ..verify.closed_loop import HOVER
+
+        self.n_shell += 1
+        cfg = dataclasses.replace(self.config, gains=ev.gains)
+        loop = self.loop.with_gains(ev.gains)
+        req = cfg.requirements
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            cert = checks.certify(loop, req.region, req.decay_rate, **checks.roa_settings(False))
+            m = dict(ev.margins)
+            m.update(region_margins(cert, req, ev.score))
+            if cert.certified and checks.shell_applies(cfg, loop, cert):
+                cert, attempt = checks.shell_region(loop, cert, req, HOVER, self.roa_budget)
+                reach = max(float(cert.region_factor), float(attempt["region_factor"]))
+                m["roa.contains_region"] = reach - 1.0
+        s, b = score_of(m, self.settings.weights)
+        return Evaluation(ev.gains, MappingProxyType(m), s, b, "shell", cert)
 
     def _job(self, gains: Gains) -> tuple:
         cfg = self.config
@@ -715,4 +775,40 @@ def optimise(problem: Problem, *, progress: Callable[[str, float], None] | None 
     start_ev = problem._cache[tuple(float(v) for v in start_vec)]   # certified if it was competitive
     if incumbent is None:
         incumbent = start_ev
+    incumbent = _shell_stage(problem, incumbent, history, tick)
     return SearchResult(incumbent, start_ev, problem.n_linear, problem.n_roa, tuple(history))
+
+
+def _shell_stage(problem: Problem, incumbent: Evaluation, history: list, tick) -> Evaluation:
+    """Stage 3 of the module docstring: the best ``budget.shell`` distinct certified candidates
+    whose region margin binds and whose other margins beat the incumbent, scored by
+    :meth:`Problem.shell`; the best of them and the incumbent."""
+    st = problem.settings
+    if problem.quick or st.budget_shell == 0:
+        return incumbent
+
+    def ceiling(e):     # the score with the region margin out: what a larger region can give
+        return score_of({k: v for k, v in e.margins.items() if not k.startswith("roa.")}, st.weights)[0]
+
+    def promise(e):     # the score if the shell reaches SHELL_REACH x the LDI's region factor
+        reach = SHELL_REACH * (1.0 + e.margins["roa.contains_region"]) - 1.0
+        return min(ceiling(e), st.weights.get("region", 1.0) * reach)
+
+    cands = sorted((e for e in problem._cache.values() if e.stage == "roa" and e.binding.startswith("roa.")
+                    and e.certificate is not None and e.certificate.certified), key=lambda e: (-promise(e), -e.score))
+    picked, units = [], []
+    for e in cands:
+        if len(picked) >= st.budget_shell:
+            break
+        u = problem.to_unit(np.log(e.vector))
+        if ceiling(e) > incumbent.score and all(np.max(np.abs(u - v)) > DISTINCT for v in units):
+            picked.append(e)
+            units.append(u)
+    for j, e in enumerate(picked):
+        tick("synth: shell certificate", j / len(picked))
+        ev = problem.shell(e)
+        if ev.score > incumbent.score:
+            incumbent = ev
+            history.append(("shell", ev.score))
+    tick("synth: shell certificate", 1.0)
+    return incumbent

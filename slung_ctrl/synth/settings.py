@@ -10,7 +10,8 @@ Schema (every key optional; SI units, gains in the units of :class:`slung_ctrl.p
     synthesis:
       objective: margins          # margins | tracking (see slung_ctrl.synth.search)
       seed: 0                     # default: simulation.seed
-      budget: {linear: 600, roa: 40}   # evaluations of the cheap linear objective / of the ROA certificate
+      budget: {linear: 600, roa: 40, shell: 2}   # evaluations of the cheap linear objective / of the LDI ROA
+                                  # certificate / finalists scored with the shell certificate (full mode)
       bounds:                     # per gain [low, high] with 0 < low < high (searched in log space),
         quad_attitude: {kp: [90, 9000], kd: [6, 600]}     # or a number (held fixed);
         load_attitude: {kp: [0.55, 55], kd: [0.125, 12.5]}  # default: start / 10 .. start * 10
@@ -53,7 +54,7 @@ OBJECTIVES = ("margins", "tracking")
 #: Default bound factors around the starting gains (low, high): tier 3 may need to get much
 #: softer (its horizontal loop acts on m_L only, erratum P3-5), the others a decade either way.
 DEFAULT_SPREAD = {"quad_attitude": (10.0, 10.0), "load_attitude": (10.0, 10.0), "load_position": (100.0, 10.0)}
-DEFAULT_BUDGET = {"linear": 600, "roa": 40}
+DEFAULT_BUDGET = {"linear": 600, "roa": 40, "shell": 2}
 DEFAULT_INNER_BANDWIDTH_MAX = 100.0  # [rad/s]
 
 
@@ -163,6 +164,8 @@ class SynthesisSettings:
         Seed of the quasi-random starting points; same seed, same result.
     budget_linear, budget_roa : int
         Evaluations of the cheap linear objective and of the region-of-attraction certificate.
+    budget_shell : int
+        Finalists scored with the gate's shell certificate (full mode only; 0: none).
     objective : "margins" or "tracking"
     tracking : TrackingSpec
         Chirp of the tracking objective.
@@ -174,6 +177,7 @@ class SynthesisSettings:
     seed: int = 0
     budget_linear: int = DEFAULT_BUDGET["linear"]
     budget_roa: int = DEFAULT_BUDGET["roa"]
+    budget_shell: int = DEFAULT_BUDGET["shell"]
     objective: str = "margins"
     tracking: TrackingSpec = field(default_factory=TrackingSpec)
 
@@ -199,7 +203,7 @@ class SynthesisSettings:
             if isinstance(x, bool) or not isinstance(x, (int, float)) or not (math.isfinite(x) and x > 0):
                 raise ConfigError(f"`weights.{k}` must be a finite number > 0, got {x!r}.")
         object.__setattr__(self, "weights", MappingProxyType({k: float(w.get(k, 1.0)) for k in WEIGHT_KEYS}))
-        for name, lo in (("seed", 0), ("budget_linear", 1), ("budget_roa", 0)):
+        for name, lo in (("seed", 0), ("budget_linear", 1), ("budget_roa", 0), ("budget_shell", 0)):
             x = getattr(self, name)
             if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or x < lo:
                 raise ConfigError(f"`{name}` must be an integer >= {lo}, got {x!r}.")
@@ -251,7 +255,8 @@ class SynthesisSettings:
             tier, k = name.split(".")
             b.setdefault(tier, {})[k] = lo if lo == hi else [lo, hi]
         return {"objective": self.objective, "seed": self.seed,
-                "budget": {"linear": self.budget_linear, "roa": self.budget_roa}, "bounds": b,
+                "budget": {"linear": self.budget_linear, "roa": self.budget_roa, "shell": self.budget_shell},
+                "bounds": b,
                 "inner_bandwidth_max": self.inner_bandwidth_max, "weights": dict(self.weights)}
 
 
@@ -348,11 +353,14 @@ def loads(text: str, source: str = "<string>") -> tuple:
                                                    f"got {_config.format_value(syn['objective'])}.")
         kw["objective"] = syn["objective"]
     kw["seed"] = _config.parse_int(doc, syn["seed"], "synthesis.seed", 0) if "seed" in syn else cfg.simulation.seed
-    bud = _config.parse_mapping(doc, syn.get("budget"), "synthesis.budget", {"linear": False, "roa": False})
+    bud = _config.parse_mapping(doc, syn.get("budget"), "synthesis.budget", {"linear": False, "roa": False,
+                                                                             "shell": False})
     if "linear" in bud:
         kw["budget_linear"] = _config.parse_int(doc, bud["linear"], "synthesis.budget.linear", 1)
     if "roa" in bud:
         kw["budget_roa"] = _config.parse_int(doc, bud["roa"], "synthesis.budget.roa", 0)
+    if "shell" in bud:
+        kw["budget_shell"] = _config.parse_int(doc, bud["shell"], "synthesis.budget.shell", 0)
     # bounds: defaults around the start, overridden per gain
     try:
         bounds = list(default_bounds(cfg.gains))

@@ -208,6 +208,14 @@ def test_bad_synthesis_keys(extra, key):
         settings.loads(failing_text() + extra, source="g.yaml")
 
 
+@pytest.mark.parametrize("value", ["-1", "1.5", "many"])
+def test_bad_shell_budget(value):
+    text = failing_text().replace("roa: 2}", f"roa: 2, shell: {value}}}")
+    assert f"shell: {value}" in text
+    with pytest.raises(ConfigError, match=r"synthesis\.budget\.shell"):
+        settings.loads(text, source="g.yaml")
+
+
 def test_errors_outside_the_section_keep_their_line():
     text = failing_text().replace("cable_length: 1.0", "cable_length: -1.0")
     with pytest.raises(ConfigError) as e:
@@ -410,3 +418,49 @@ def test_actuator_margins_come_from_the_spec():
         f = np.asarray(hover_quantities([V[:, i] for i in range(8)], HUMMINGBIRD, g, NUMPY_OPS, split).f)
         assert m["synth.thrust_max"] == pytest.approx((6.0 - f.max()) / 6.0, rel=1e-12)
         assert "synth.moment_max" in m and "synth.thrust_min" not in m
+
+
+# --------------------------------------------------------------------------- the shell stage (issue 11)
+
+def _beyond_ldi_text(shell: int) -> str:
+    """hummingbird-certified.yaml asking for 9 mm / mm/s / mrad: beyond its LDI certificate's
+    6.6 mm at any gains near it, within the shell certificate's reach (0.35 x the 0.1 box)."""
+    text = (ROOT / "examples" / "hummingbird-certified.yaml").read_text()
+    for key in ("load_position", "load_velocity", "load_angle", "quad_angle"):
+        text, n = __import__("re").subn(rf"({key}): 0\.006\b", r"\1: 0.009", text)
+        assert n == 1, key
+    return text + f"synthesis:\n  budget: {{linear: 12, roa: 2, shell: {shell}}}\n"
+
+
+def test_shell_stage_scores_finalists_with_the_gates_shell_certificate():
+    """A region beyond the LDI certificate's reach: the LDI stage's best score is < 0 (its region
+    margin binds: no candidate passes), and the shell stage's finalist passes it with the gate's
+    own evidence, a shell certificate that contains the region and passed its independent
+    re-check."""
+    from slung_ctrl.verify.checks import ShellRegion
+
+    cfg, st = settings.loads(_beyond_ldi_text(1), source="certified-9mm.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = core.synthesise(cfg, st, quick=False, verify=False, roa_budget=30.0).search
+    ldi_stage = [score for stage, score in res.history if stage == "roa"]
+    assert ldi_stage and max(ldi_stage) < 0
+    best = res.best
+    assert best.stage == "shell" and best.score >= 0.0 and res.history[-1] == ("shell", best.score)
+    assert isinstance(best.certificate, ShellRegion) and best.certificate.recheck["ok"]
+    assert best.margins["roa.contains_region"] == pytest.approx(best.certificate.region_factor - 1.0)
+    assert best.certificate.region_factor > 1.0
+
+
+@pytest.mark.slow
+def test_shell_stage_finalist_passes_the_gates_final_run():
+    """The gate's final (full) run of the shell stage's winner reaches the same region: the shell
+    budget is work, so the same search gives the same level, and the gate passes."""
+    cfg, st = settings.loads(_beyond_ldi_text(1), source="certified-9mm.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = core.synthesise(cfg, st, quick=False, roa_budget=30.0)
+    assert res.passed
+    region = res.after.region
+    assert region.method == "shell"
+    assert region.region_factor == pytest.approx(res.search.best.certificate.region_factor, rel=1e-12)
