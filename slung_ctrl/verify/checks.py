@@ -1106,11 +1106,8 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     VerifyReport
         Checks, verdict, region, Monte-Carlo and linear records, certificates and timings.
     """
-    # cvxpy takes ~1 s to import; start it now so it overlaps the reference and linear stages
-    # (the import lock makes the certificate stage wait for it if it is not done)
     import threading
 
-    threading.Thread(target=_import_solvers, daemon=True).start()
     timings: dict[str, float] = {}
     seed = cfg.simulation.seed if seed is None else int(seed)
 
@@ -1133,10 +1130,37 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
         return loop, flat.flag(loop.reference.flat(t), loop.vehicle, t=t)
 
     loop, flag = stage("reference", ref_stage)
-    lin_checks, lin = stage("linear", _linear_checks, cfg, loop, flag, quick)
-    cond_checks, cond = stage("conditions", _condition_checks, cfg, loop, flag, quick)
-    cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick, roa_budget, certificate,
-                                     certificate_only, progress)
+    # full mode: the linear and conditions stages in a forked child, concurrently with the region
+    # certificate (:mod:`.forked`: the same results, or computed here when the child gives none);
+    # their timings are then the child's, and "concurrent (wait)" the time this run spent forking
+    # and waiting for it
+    t0 = time.perf_counter()
+    child = _fork_concurrent(cfg, loop, flag, quick)
+    try:
+        # cvxpy takes ~1 s to import; start it now so it overlaps the linear stage when that runs
+        # here (the import lock makes the certificate stage wait for it if it is not done)
+        threading.Thread(target=_import_solvers, daemon=True).start()
+        if child is None:
+            lin_checks, lin = stage("linear", _linear_checks, cfg, loop, flag, quick)
+            cond_checks, cond = stage("conditions", _condition_checks, cfg, loop, flag, quick)
+        else:
+            timings.update({"linear": float("nan"), "conditions": float("nan")})   # the stages' order
+            wait = time.perf_counter() - t0
+        cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick, roa_budget, certificate,
+                                         certificate_only, progress)
+        if child is not None:
+            t0 = time.perf_counter()
+            got = child.result()
+            if got is None:
+                lin_checks, lin = stage("linear", _linear_checks, cfg, loop, flag, quick)
+                cond_checks, cond = stage("conditions", _condition_checks, cfg, loop, flag, quick)
+            else:
+                (lin_checks, lin), (cond_checks, cond), own = got
+                timings.update(own)
+            timings["concurrent (wait)"] = wait + time.perf_counter() - t0
+    finally:
+        if child is not None:
+            child.cancel()
     mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, loop, quick, seed, progress, executor)
     checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)
     certificates = dict(cond["certificates"])
@@ -1176,6 +1200,30 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
                         region=RegionResult.from_mapping(region), monte_carlo=MonteCarloResult.from_mapping(mc),
                         linear=LinearResult.from_mapping(lin), certificates=certificates,
                         settings=RunSettings.from_mapping(settings), timings=timings, versions=versions)
+
+
+def _concurrent_stages(cfg: VerifyConfig, loop, flag, quick: bool) -> tuple:
+    """The linear and conditions stages, and their times [s] (what the forked child computes)."""
+    t0 = time.perf_counter()
+    lin = _linear_checks(cfg, loop, flag, quick)
+    t1 = time.perf_counter()
+    cond = _condition_checks(cfg, loop, flag, quick)
+    return lin, cond, {"linear": t1 - t0, "conditions": time.perf_counter() - t1}
+
+
+def _fork_concurrent(cfg: VerifyConfig, loop, flag, quick: bool):
+    """:func:`_concurrent_stages` started in a forked child (:class:`.forked.Forked`), or None:
+    in --quick (the numpy backend, no python-control, no rate certificates: cheap), where forking
+    is not safe (:func:`.forked.fork_safe`), or when python-control is already imported (then the
+    stages are cheap here)."""
+    import sys
+
+    from . import forked
+
+    if quick or "control" in sys.modules or not forked.fork_safe():
+        return None
+    child = forked.Forked(_concurrent_stages, cfg, loop, flag, quick)
+    return child if child.pid is not None else None
 
 
 def _import_solvers() -> None:
