@@ -109,9 +109,12 @@ class Interval:
 
     def __init__(self, lo, hi=None):
         lo = np.asarray(lo, dtype=float)
-        hi = lo if hi is None else np.asarray(hi, dtype=float)
-        if np.any(lo > hi):
-            raise ValueError("interval with lo > hi")
+        if hi is None:
+            hi = lo
+        else:
+            hi = np.asarray(hi, dtype=float)
+            if (lo > hi).any():   # the method, not np.any: this runs ~30,000 times per certificate
+                raise ValueError("interval with lo > hi")
         self.lo, self.hi = lo, hi
 
     # -- helpers
@@ -194,7 +197,7 @@ class Interval:
         a, b, c, d = self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi
         lo = np.minimum(np.minimum(a, b), np.minimum(c, d))
         hi = np.maximum(np.maximum(a, b), np.maximum(c, d))
-        chk = np.sum(lo) + np.sum(hi)                 # NaN if some product is NaN (or inf - inf)
+        chk = lo.sum() + hi.sum()                     # NaN if some product is NaN (or inf - inf)
         if chk != chk and (np.isnan(lo).any() or np.isnan(hi).any()):   # 0 * inf in an interval product is 0
             p = np.stack(np.broadcast_arrays(a, b, c, d))
             p = np.where(np.isnan(p), 0.0, p)
