@@ -1132,20 +1132,21 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
     loop, flag = stage("reference", ref_stage)
     # full mode: the linear and conditions stages in a forked child, concurrently with the region
     # certificate (:mod:`.forked`: the same results, or computed here when the child gives none);
-    # their timings are then the child's, and "concurrent (wait)" the time this run spent forking
-    # and waiting for it
+    # their timings are then the child's, and "concurrent (wait)" the time this run spent on them:
+    # importing cvxpy before the fork (so that the child shares it), forking, and waiting for the
+    # child's result
     t0 = time.perf_counter()
     child = _fork_concurrent(cfg, loop, flag, quick)
+    wait = time.perf_counter() - t0
     try:
-        # cvxpy takes ~1 s to import; start it now so it overlaps the linear stage when that runs
-        # here (the import lock makes the certificate stage wait for it if it is not done)
-        threading.Thread(target=_import_solvers, daemon=True).start()
         if child is None:
+            # cvxpy takes ~1 s to import; start it now so it overlaps the linear stage (the import
+            # lock makes the certificate stage wait for it if it is not done)
+            threading.Thread(target=_import_solvers, daemon=True).start()
             lin_checks, lin = stage("linear", _linear_checks, cfg, loop, flag, quick)
             cond_checks, cond = stage("conditions", _condition_checks, cfg, loop, flag, quick)
         else:
             timings.update({"linear": float("nan"), "conditions": float("nan")})   # the stages' order
-            wait = time.perf_counter() - t0
         cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick, roa_budget, certificate,
                                          certificate_only, progress)
         if child is not None:
@@ -1222,6 +1223,7 @@ def _fork_concurrent(cfg: VerifyConfig, loop, flag, quick: bool):
 
     if quick or "control" in sys.modules or not forked.fork_safe():
         return None
+    _import_solvers()   # both need cvxpy: imported once, before the fork (else each imports it)
     child = forked.Forked(_concurrent_stages, cfg, loop, flag, quick)
     return child if child.pid is not None else None
 
