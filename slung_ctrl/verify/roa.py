@@ -334,7 +334,10 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
         [dataclasses.replace(plant, inertia_ratio=r) for r in plant.inertia_vertices]
     for pl, th in itertools.product(plants, (theta.lo, theta.hi)):
         ops = _IntervalOps.with_theta(iv.Interval(th, th))
-        out.append(jacobian_hull(hover_closed_loop(xs, vehicle, gains, ops, split, ref, pl), 8))
+        # of the controller internals only w = asin(sat(v)) depends on the sector (hover_quantities
+        # computes it last from v, as here), and none on the inertia ratio: evaluated once, w per vertex
+        qv = dataclasses.replace(q, w=ops.asin_sat(q.v, 0.0 if ref.is_hover else ops.sin(ref.phq - ref.phl)))
+        out.append(jacobian_hull(hover_closed_loop(xs, vehicle, gains, ops, split, ref, pl, quantities=qv), 8))
     return out
 
 
