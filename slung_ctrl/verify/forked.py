@@ -13,9 +13,8 @@ returns ``None`` and the caller computes the stage in its own process as it woul
 without the child; an exception then comes from there, as before. The child is forked only
 where that is safe (:func:`fork_safe`): on Linux, with no other Python thread alive (so that no
 lock can be held by a thread that does not exist in the child), and unless
-``SLUNG_CTRL_FORK=0``. Once it has written its result it kills itself (as ``os._exit`` would
-end it): no atexit handler, no flush of buffers copied from the parent, no ``finally`` of the
-parent's stack.
+``SLUNG_CTRL_FORK=0``. Once it has written its result it leaves by ``os._exit``: no atexit
+handler, no flush of buffers copied from the parent, no ``finally`` of the parent's stack.
 """
 
 from __future__ import annotations
@@ -86,9 +85,9 @@ class Forked:
                     view = memoryview(payload)
                     while view:
                         view = view[os.write(w, view):]
-                finally:   # leave at once, as os._exit would: no atexit handler, no flush of
-                    # the parent's buffers, no finally block of the parent's stack
-                    os.kill(os.getpid(), signal.SIGKILL)
+                finally:   # leave at once: no atexit handler, no flush of the parent's
+                    # buffers, no finally block of the parent's stack
+                    os._exit(0)
         os.close(w)
         self.pid, self._fd = pid, r
 

@@ -9,6 +9,10 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[2] / "slung_ctrl"
 
 
+#: Standard-library names that look private but are documented public API.
+PUBLIC_UNDERSCORE = {("os", "_exit")}
+
+
 def _private(name: str) -> bool:
     return name.startswith("_") and not name.startswith("__")
 
@@ -30,7 +34,7 @@ def private_crossings(path: Path) -> list[str]:
                 imported.add(alias.asname or alias.name.split(".")[0])
     for node in ast.walk(tree):
         if (isinstance(node, ast.Attribute) and _private(node.attr) and isinstance(node.value, ast.Name)
-                and node.value.id in imported):
+                and node.value.id in imported and (node.value.id, node.attr) not in PUBLIC_UNDERSCORE):
             found.append(f"{path.name}:{node.lineno}: {node.value.id}.{node.attr}")
     return found
 
