@@ -390,9 +390,12 @@ def _engine(args) -> tuple[str | None, str | None]:
     return parallel.engine(args.workers, args.scheduler)
 
 
-def _verify_on_worker(config, quick: bool, seed: int | None, options: dict, index: int, workers: int, debug: bool):
-    """The task of one gain file on a cluster worker: :func:`_verify` with the Monte-Carlo sample
-    blocks as sub-tasks of the same cluster, progress sent to the client; ``(report, wall)``."""
+def _verify_on_worker(config, quick: bool, seed: int | None, options: dict, index: int, workers: int, debug: bool,
+                      shard: bool = True):
+    """The task of one gain file on a cluster worker: :func:`_verify`, progress sent to the
+    client; ``(report, wall)``. With ``shard`` the Monte-Carlo sample blocks are sub-tasks of the
+    same cluster (the task secedes while they run), else they run here, block by block (the same
+    blocks and numbers: :mod:`slung_ctrl.parallel`)."""
     from . import parallel
 
     def progress(stage, fraction, *, runs=None):
@@ -404,8 +407,19 @@ def _verify_on_worker(config, quick: bool, seed: int | None, options: dict, inde
         if not debug:           # solver chatter; every certificate is re-checked anyway
             warnings.simplefilter("ignore")
         report = _verify(config, quick=quick, seed=seed, progress=progress,
-                         executor=parallel.worker_executor(workers), **options)
+                         executor=parallel.worker_executor(workers) if shard else None, **options)
     return report, time.perf_counter() - t0
+
+
+def _file_work(config, quick: bool) -> float:
+    """A file's relative cost on a cluster, to run the longest first: its Monte-Carlo runs times
+    their steps (most of a run; the box of plants doubles the runs), as :mod:`.verify.checks` sets them."""
+    from .verify.checks import MC_DT, QUICK
+
+    sim = config.simulation
+    n = QUICK["mc_samples"] if quick else sim.samples
+    horizon = min(sim.horizon, QUICK["mc_horizon"]) if quick else sim.horizon
+    return float(n) * (1.0 if getattr(config, "plant", None) is None else 2.0) * horizon / MC_DT
 
 
 def _run_distributed(args, targets, multi: bool, scheduler: str, show_progress: bool) -> int:
@@ -444,13 +458,16 @@ def _run_distributed(args, targets, multi: bool, scheduler: str, show_progress: 
                 client.subscribe_topic(parallel.PROGRESS_TOPIC, on_event)
             try:
                 opts = _run_options(args)
-                for index, (config, failed) in enumerate(loaded):
-                    futures.append(None if config is None else client.submit(
-                        _verify_on_worker, config, args.quick, args.seed, opts, index, workers, _debug(),
-                        key=f"slung-verify-{index}-{os.getpid()}-{time.time_ns()}", pure=False,
-                        retries=parallel.TASK_RETRIES))
-                    if bar and futures[-1] is not None:     # files count as they finish, in any order
-                        futures[-1].add_done_callback(lambda _f, i=index: bar.finish_file(i))
+                rank, shard = parallel.file_plan([None if c is None else _file_work(c, args.quick)
+                                                  for c, _ in loaded], workers)
+                futures = [None] * len(loaded)
+                for index in sorted(rank, key=rank.get):    # submitted (and run) longest first
+                    futures[index] = client.submit(
+                        _verify_on_worker, loaded[index][0], args.quick, args.seed, opts, index, workers, _debug(),
+                        index in shard, key=f"slung-verify-{index}-{os.getpid()}-{time.time_ns()}", pure=False,
+                        retries=parallel.TASK_RETRIES, priority=-rank[index])
+                    if bar:                                 # files count as they finish, in any order
+                        futures[index].add_done_callback(lambda _f, i=index: bar.finish_file(i))
                 for index, ((config, failed), fut) in enumerate(zip(loaded, futures)):
                     path = targets[index][0]
                     if failed is not None:

@@ -40,7 +40,7 @@ import numpy as np
 
 __all__ = ["BLOCK_SIZE", "TASK_RETRIES", "SCHEDULER_ENV", "STREAMS", "SampleBlock", "sample_blocks", "ShardError",
            "Executor", "SerialExecutor", "DaskExecutor", "dask_available", "cluster_unavailable", "local_cluster",
-           "connect", "engine", "worker_executor", "emit"]
+           "connect", "engine", "worker_executor", "emit", "file_plan"]
 
 #: Runs per Monte-Carlo sample block (the unit of seeding and of distribution); fixed, so the
 #: samples never depend on the number of workers. Each block is one simulate call, whose time
@@ -431,6 +431,40 @@ def connect(address: str) -> Iterator[Any]:
         yield client
     finally:
         client.close()
+
+
+def file_plan(works: Sequence[float | None], workers: int) -> tuple[dict[int, int], frozenset[int]]:
+    """How the files of a run go to a cluster of ``workers``: in which order, and which shard
+    their Monte Carlo.
+
+    A file is one task. While at least as many files wait as there are workers, a file runs its
+    Monte-Carlo blocks in its own worker, one after the other: each worker then holds one file at
+    a time (a task that waits on sub-tasks secedes from its worker's thread, and a second file
+    started in that slot would share the process, its interpreter lock, with the first). The last
+    ``workers - 1`` files (all of them when there are fewer files than workers) shard their
+    blocks over the cluster instead, so that workers freed at the end of the run take the last
+    files' blocks rather than wait. The files run longest first (LPT), ties in input order, so the
+    run does not end on a long file alone. The numbers do not change: the same blocks, the same
+    seeds, reassembled in block order.
+
+    Parameters
+    ----------
+    works : sequence of float or None
+        Each file's relative cost (None: not verified, e.g. it failed to load).
+    workers : int
+        Worker processes of the cluster.
+
+    Returns
+    -------
+    rank : dict of int to int
+        File index -> its place in the run order (0 first), for the verified files only.
+    shard : frozenset of int
+        The file indices whose Monte-Carlo blocks are sub-tasks of the cluster.
+    """
+    order = sorted((i for i, w in enumerate(works) if w is not None), key=lambda i: (-float(works[i]), i))
+    rank = {i: r for r, i in enumerate(order)}
+    tail = max(0, int(workers) - 1)
+    return rank, frozenset(order[len(order) - tail:] if tail else ())
 
 
 def worker_executor(workers: int = 1) -> DaskExecutor:

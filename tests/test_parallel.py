@@ -151,6 +151,30 @@ def test_without_dask_workers_is_a_usage_error_and_serial_runs(monkeypatch, caps
     assert "--workers needs Dask" in capsys.readouterr().err and not (tmp_path / "t.yaml").exists()
 
 
+# --------------------------------------------------------------------------- files on a cluster
+
+def test_file_plan_runs_the_longest_first_and_shards_only_the_last_files():
+    rank, shard = parallel.file_plan([1.0, None, 3.0, 3.0, 2.0], workers=2)
+    assert rank == {2: 0, 3: 1, 4: 2, 0: 3}                 # longest first, ties in input order; None not run
+    assert shard == {0}                                      # the last workers - 1 files shard their blocks
+    assert parallel.file_plan([5.0, 4.0, 3.0], workers=3)[1] == {1, 2}
+    assert parallel.file_plan([1.0], workers=2) == ({0: 0}, {0})   # fewer files than workers: all shard
+    assert parallel.file_plan([1.0, 2.0], workers=1)[1] == set()   # one worker: nobody to shard to
+    assert parallel.file_plan([None, None], workers=2) == ({}, set())
+
+
+def test_file_work_counts_monte_carlo_runs_and_steps():
+    import dataclasses
+
+    from slung_ctrl.params import PlantRange
+
+    certified = load(EXAMPLES / "hummingbird-certified.yaml")
+    boxed = dataclasses.replace(certified, plant=PlantRange.exact(certified.vehicle))   # mc.range runs as well
+    assert cli._file_work(certified, quick=False) == certified.simulation.samples * certified.simulation.horizon / checks.MC_DT
+    assert cli._file_work(certified, quick=True) == checks.QUICK["mc_samples"] * checks.QUICK["mc_horizon"] / checks.MC_DT
+    assert cli._file_work(boxed, quick=False) == 2.0 * cli._file_work(certified, quick=False)
+
+
 # --------------------------------------------------------------------------- progress
 
 class _Tty(io.StringIO):
