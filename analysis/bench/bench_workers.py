@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -48,19 +49,51 @@ def write_files(folder: Path, n: int) -> list[Path]:
     return out
 
 
-def run_cli(folder: Path, out: Path, quick: bool, workers: int) -> tuple[float, int]:
-    """Wall time [s] and exit code of one ``slung-verify`` process."""
+def _children_cpu() -> float:
+    """CPU seconds (user + system) of the finished child processes of this one (the CLI and, as
+    its children, the cluster's worker processes)."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _spin(seconds: float, q) -> None:
+    t0, c0 = time.perf_counter(), time.process_time()
+    while time.perf_counter() - t0 < seconds:
+        pass
+    q.put(time.process_time() - c0)
+
+
+def capacity(seconds: float = 1.5) -> float:
+    """Cores that 2 busy processes got together, divided by what 1 got, each for ``seconds``:
+    the most that 2 workers can gain on this machine now (2.0 on an idle one)."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    got = []
+    for n in (1, 2):
+        q = ctx.Queue()
+        ps = [ctx.Process(target=_spin, args=(seconds, q)) for _ in range(n)]
+        for p in ps:
+            p.start()
+        got.append(sum(q.get() for _ in ps))
+        for p in ps:
+            p.join()
+    return got[1] / max(got[0], 1e-9)
+
+
+def run_cli(folder: Path, out: Path, quick: bool, workers: int) -> tuple[float, int, float]:
+    """Wall time [s], exit code and CPU time [s] (with the workers') of one ``slung-verify`` process."""
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     env.pop("DASK_SCHEDULER_ADDRESS", None)
     argv = [sys.executable, "-c", CODE, str(folder), "--json", str(out), "--no-progress"]
     argv += ["--quick"] if quick else []
     argv += ["--workers", str(workers)] if workers > 1 else []
-    t0 = time.perf_counter()
+    c0, t0 = _children_cpu(), time.perf_counter()
     done = subprocess.run(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
     if done.returncode not in (0, 1):
         raise SystemExit(f"slung-verify exited {done.returncode}: {done.stderr.strip()[-500:]}")
-    return wall, done.returncode
+    return wall, done.returncode, cpu
 
 
 def bench(mode: str, repeats: int, workers: int, n_files: int) -> dict:
@@ -69,20 +102,30 @@ def bench(mode: str, repeats: int, workers: int, n_files: int) -> dict:
         folder = Path(tmp) / "gains"
         folder.mkdir()
         write_files(folder, n_files)
-        serial, cluster, same = [], [], True
+        serial, cluster, cpu_s, cpu_c, caps, same = [], [], [], [], [], True
         load0 = os.getloadavg()
         for r in range(repeats):
             s_out, c_out = Path(tmp) / f"serial{r}.json", Path(tmp) / f"cluster{r}.json"
-            ts, code_s = run_cli(folder, s_out, quick, 1)
-            tc, code_c = run_cli(folder, c_out, quick, workers)
+            caps.append(capacity())
+            runs = [(s_out, 1), (c_out, workers)]
+            got = {}
+            for out, w in (runs if r % 2 == 0 else runs[::-1]):     # alternate which goes first
+                got[w] = run_cli(folder, out, quick, w)
+            (ts, code_s, cs), (tc, code_c, cc) = got[1], got[workers]
             serial.append(ts)
             cluster.append(tc)
+            cpu_s.append(cs)
+            cpu_c.append(cc)
             same &= s_out.read_bytes() == c_out.read_bytes() and code_s == code_c
         load1 = os.getloadavg()
     ts, tc = statistics.median(serial), statistics.median(cluster)
     return {"mode": mode, "files": n_files, "workers": workers, "serial_s": ts, "cluster_s": tc, "ratio": ts / tc,
-            "identical_json": same, "exit_code": code_s, "load_before": load0, "load_after": load1,
-            "serial_all": serial, "cluster_all": cluster}
+            "ratios": [a / b for a, b in zip(serial, cluster)], "identical_json": same, "exit_code": code_s,
+            "load_before": load0, "load_after": load1, "serial_all": serial, "cluster_all": cluster,
+            "cores_serial": statistics.median(c / t for c, t in zip(cpu_s, serial)),
+            "cores_cluster": statistics.median(c / t for c, t in zip(cpu_c, cluster)),
+            "cpu_serial": statistics.median(cpu_s), "cpu_cluster": statistics.median(cpu_c),
+            "capacity": statistics.median(caps)}
 
 
 def main(argv=None) -> int:
@@ -101,7 +144,10 @@ def main(argv=None) -> int:
               f"{r['cluster_s']:.1f} s: ratio {r['ratio']:.2f}x (bar >= {TARGET_RATIO}x: "
               f"{'met' if r['ratio'] >= TARGET_RATIO else 'NOT met'}); JSON byte-identical: {r['identical_json']}; "
               f"exit code {r['exit_code']}; load average before {lb}, after {la}; "
-              f"all serial {[round(x, 1) for x in r['serial_all']]}, all cluster {[round(x, 1) for x in r['cluster_all']]}")
+              f"all serial {[round(x, 1) for x in r['serial_all']]}, all cluster {[round(x, 1) for x in r['cluster_all']]}, "
+              f"ratios {[round(x, 2) for x in r['ratios']]}; CPU serial {r['cpu_serial']:.1f} s "
+              f"({r['cores_serial']:.2f} cores), cluster {r['cpu_cluster']:.1f} s ({r['cores_cluster']:.2f} cores); "
+              f"2 busy processes got {r['capacity']:.2f}x the CPU of 1 just before")
         ok &= r["identical_json"]
     return 0 if ok else 1
 
