@@ -10,7 +10,8 @@
 
 With ``--workers N`` (N > 1) or ``--scheduler ADDRESS`` (or ``$DASK_SCHEDULER_ADDRESS``) the
 files are verified as tasks of a Dask cluster (:mod:`slung_ctrl.parallel`; a local cluster of
-N processes, or the given scheduler's), each file's Monte-Carlo sample blocks as sub-tasks;
+N processes, or the given scheduler's), longest first, one file per worker at a time; the last
+N - 1 files' Monte-Carlo sample blocks are sub-tasks (:func:`slung_ctrl.parallel.file_plan`);
 the outputs and exit code are those of the serial run, byte for byte.
 
 Exit codes: 0 every required check passes, 1 a required check fails, 2 bad input or usage,

@@ -17,6 +17,10 @@ existing scheduler). The results do not depend on the executor:
    (never "all samples in one batch"), so serial and cluster compute the same floating-point
    operations on the same inputs, and the results are reassembled in block order.
 
+Files: on a cluster, each file of a run is one task, and a worker holds one file at a time
+(:func:`file_plan`): the files run longest first, their Monte-Carlo blocks in their own worker,
+except the last ``workers - 1`` files', which are sub-tasks for the workers that fall idle.
+
 Failures: a task that raises is retried :data:`TASK_RETRIES` times on the cluster (a worker
 that dies is replaced by its nanny and its tasks rerun); one that still fails raises
 :class:`ShardError` naming the task, which the Monte-Carlo checks turn into an *inconclusive*
