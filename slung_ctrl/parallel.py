@@ -376,6 +376,17 @@ def engine(workers: int, scheduler: str | None, environ: dict | None = None) -> 
     return (address or "local"), None
 
 
+#: Dask settings of the local cluster: its event loops' housekeeping at 1-2 s instead of 20 ms
+#: (loop tick), 0.5 s (system monitor) and 0.1 s (memory monitor). A worker's loop thread wakes
+#: for each and waits for the interpreter lock, which a compiled Monte-Carlo block holds for
+#: seconds; a full run of one file in a worker took 8.0 and 7.9 CPU-s with these, 8.1 and 9.1
+#: with the defaults, 7.9 and 7.4 in a plain process (2026-12-18, load average ~9 on 2 cores).
+#: Only diagnostics depend on them (the unresponsive-loop warning, memory figures; the memory
+#: limit is checked once a second).
+QUIET_MONITORS = {"distributed.admin.tick.interval": "1s", "distributed.admin.system-monitor.interval": "2s",
+                  "distributed.worker.memory.monitor-interval": "1s"}
+
+
 @contextlib.contextmanager
 def local_cluster(workers: int) -> Iterator[Any]:
     """A :class:`distributed.Client` of a fresh ``LocalCluster`` of ``workers`` processes
@@ -398,7 +409,7 @@ def local_cluster(workers: int) -> Iterator[Any]:
     from distributed import Client, LocalCluster
 
     with dask.config.set({"distributed.worker.daemon": False, "distributed.admin.system-monitor.gil.enabled": False,
-                          "logging.distributed": "error"}):
+                          "logging.distributed": "error", **QUIET_MONITORS}):
         # one worker process per core: the compiled kernel and BLAS stay single-threaded inside
         # each (numba's default would start a thread per core in every worker)
         cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True, host="127.0.0.1",
