@@ -8,11 +8,35 @@ Setup: 8 gain files, copies of the three passing examples (hummingbird-certified
 at seed 3), written to a temporary folder. Each mode runs ``slung-verify FOLDER --json OUT
 [--quick]`` in a fresh Python process (so both pay the same imports; the cluster run also
 pays the start of its cluster and its workers' imports), serially then with ``--workers 2``,
-``--repeats`` times each, alternating; the median wall times, their ratio, the JSON check and
-the load average are printed. The machine's other load spoils the ratio: compare runs at the
-same load.
+``--repeats`` times each, alternating (and alternating which goes first); the median wall
+times, their ratio, the JSON check, the load average, the CPU time of each run (with its
+workers') and the cores it got are printed, and, before each pair, what a second busy process
+gains on the machine (:func:`capacity`: 2.0 on an idle machine; the ceiling of any 2-worker
+speedup at that moment). The machine's other load spoils the ratio: compare runs at the same
+load, and read the ratio against that capacity.
 
     python analysis/bench/bench_workers.py [--mode full|quick|both] [--repeats 1] [--workers 2] [--files 8]
+
+Measured 2026-12-18, 2 cores shared with 4 other sessions (shared machine), ``--mode both
+--repeats 3``, medians, load average 4.7-7.0 during the run: full: serial 89.7 s, ``--workers 2``
+95.6 s, ratio 0.94x (per pair 1.01, 0.85, 1.04); CPU serial 59.9 s (0.63 cores), cluster 70.4 s
+(0.75 cores). quick: serial 22.0 s, cluster 29.7 s, 0.74x; CPU 14.7 s and 20.0 s (0.67 cores
+each). JSON byte-identical; a second busy process got 1.00-1.01x the CPU of one before every
+pair, so no parallel speedup was to be had then: the bar (>= 1.6x) is NOT met on this machine.
+Earlier the same day: 0.72x (full) before files were one per worker (a file waiting on its
+sub-tasks let a second file into its worker process, sharing its interpreter lock), 1.22x after
+(load ~5), 1.34x in the session before (#13).
+
+Where the time goes (serial, full mode, the same 8 files at load ~3: 62 s): per file linear
+0.03 s, conditions 0.24 s, roa 2.35 s (single-threaded: F ~ 2.6 s) and Monte Carlo 3.7-4.5 s
+on 2 numba threads (M2), plus ~3 s of imports (python-control alone 1.6 s in the first file's
+linear stage). One file with NUMBA_NUM_THREADS=1 vs 2 (load ~4): Monte Carlo 5.0 and 4.8 s vs
+4.2 and 6.6 s, 8.7 CPU-s either way, so a worker's single-threaded Monte Carlo M1 ~ 4.5-5 s.
+The cluster adds ~1.5-3.5 s of start-up and each worker's imports (~2.5 CPU-s: distributed,
+cvxpy, python-control, the numba cache), in parallel. Ceiling with 2 free cores: serial
+8 (F + M2) + 3 ~ 56 s against 4 (F + M1) + ~4 ~ 32-34 s, about 1.7x; were the serial run's
+second Monte-Carlo thread worth its full 1.7x (a quiet machine, M2 ~ 2.7 s), 45 s against
+32 s, about 1.4x. The files' data are small (a config 0.6 kB, a full report 22 kB pickled).
 """
 
 from __future__ import annotations
