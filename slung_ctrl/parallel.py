@@ -17,6 +17,10 @@ existing scheduler). The results do not depend on the executor:
    (never "all samples in one batch"), so serial and cluster compute the same floating-point
    operations on the same inputs, and the results are reassembled in block order.
 
+Files: on a cluster, each file of a run is one task, and a worker holds one file at a time
+(:func:`file_plan`): the files run longest first, their Monte-Carlo blocks in their own worker,
+except the last ``workers - 1`` files', which are sub-tasks for the workers that fall idle.
+
 Failures: a task that raises is retried :data:`TASK_RETRIES` times on the cluster (a worker
 that dies is replaced by its nanny and its tasks rerun); one that still fails raises
 :class:`ShardError` naming the task, which the Monte-Carlo checks turn into an *inconclusive*
@@ -40,7 +44,7 @@ import numpy as np
 
 __all__ = ["BLOCK_SIZE", "TASK_RETRIES", "SCHEDULER_ENV", "STREAMS", "SampleBlock", "sample_blocks", "ShardError",
            "Executor", "SerialExecutor", "DaskExecutor", "dask_available", "cluster_unavailable", "local_cluster",
-           "connect", "engine", "worker_executor", "emit"]
+           "connect", "engine", "worker_executor", "emit", "file_plan"]
 
 #: Runs per Monte-Carlo sample block (the unit of seeding and of distribution); fixed, so the
 #: samples never depend on the number of workers. Each block is one simulate call, whose time
@@ -372,6 +376,17 @@ def engine(workers: int, scheduler: str | None, environ: dict | None = None) -> 
     return (address or "local"), None
 
 
+#: Dask settings of the local cluster: its event loops' housekeeping at 1-2 s instead of 20 ms
+#: (loop tick), 0.5 s (system monitor) and 0.1 s (memory monitor). A worker's loop thread wakes
+#: for each and waits for the interpreter lock, which a compiled Monte-Carlo block holds for
+#: seconds; a full run of one file in a worker took 8.0 and 7.9 CPU-s with these, 8.1 and 9.1
+#: with the defaults, 7.9 and 7.4 in a plain process (2026-12-18, load average ~9 on 2 cores).
+#: Only diagnostics depend on them (the unresponsive-loop warning, memory figures; the memory
+#: limit is checked once a second).
+QUIET_MONITORS = {"distributed.admin.tick.interval": "1s", "distributed.admin.system-monitor.interval": "2s",
+                  "distributed.worker.memory.monitor-interval": "1s"}
+
+
 @contextlib.contextmanager
 def local_cluster(workers: int) -> Iterator[Any]:
     """A :class:`distributed.Client` of a fresh ``LocalCluster`` of ``workers`` processes
@@ -394,7 +409,7 @@ def local_cluster(workers: int) -> Iterator[Any]:
     from distributed import Client, LocalCluster
 
     with dask.config.set({"distributed.worker.daemon": False, "distributed.admin.system-monitor.gil.enabled": False,
-                          "logging.distributed": "error"}):
+                          "logging.distributed": "error", **QUIET_MONITORS}):
         # one worker process per core: the compiled kernel and BLAS stay single-threaded inside
         # each (numba's default would start a thread per core in every worker)
         cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True, host="127.0.0.1",
@@ -431,6 +446,40 @@ def connect(address: str) -> Iterator[Any]:
         yield client
     finally:
         client.close()
+
+
+def file_plan(works: Sequence[float | None], workers: int) -> tuple[dict[int, int], frozenset[int]]:
+    """How the files of a run go to a cluster of ``workers``: in which order, and which shard
+    their Monte Carlo.
+
+    A file is one task. While at least as many files wait as there are workers, a file runs its
+    Monte-Carlo blocks in its own worker, one after the other: each worker then holds one file at
+    a time (a task that waits on sub-tasks secedes from its worker's thread, and a second file
+    started in that slot would share the process, its interpreter lock, with the first). The last
+    ``workers - 1`` files (all of them when there are fewer files than workers) shard their
+    blocks over the cluster instead, so that workers freed at the end of the run take the last
+    files' blocks rather than wait. The files run longest first (LPT), ties in input order, so the
+    run does not end on a long file alone. The numbers do not change: the same blocks, the same
+    seeds, reassembled in block order.
+
+    Parameters
+    ----------
+    works : sequence of float or None
+        Each file's relative cost (None: not verified, e.g. it failed to load).
+    workers : int
+        Worker processes of the cluster.
+
+    Returns
+    -------
+    rank : dict of int to int
+        File index -> its place in the run order (0 first), for the verified files only.
+    shard : frozenset of int
+        The file indices whose Monte-Carlo blocks are sub-tasks of the cluster.
+    """
+    order = sorted((i for i, w in enumerate(works) if w is not None), key=lambda i: (-float(works[i]), i))
+    rank = {i: r for r, i in enumerate(order)}
+    tail = max(0, int(workers) - 1)
+    return rank, frozenset(order[len(order) - tail:] if tail else ())
 
 
 def worker_executor(workers: int = 1) -> DaskExecutor:
