@@ -95,6 +95,11 @@ KERNEL_ENV = "SLUNG_CTRL_KERNEL"
 AUTO_MIN_WORK = 200_000
 #: Runs per chunk of the compiled kernel at least (its state is in registers, not in cache).
 COMPILED_CHUNK = 65536
+#: Steps per call of the compiled time loop (:func:`kernel_span.span`) at most, and at first:
+#: a taut -> slack candidate in one block makes the chunk's other blocks redo the steps they
+#: went further, so the spans start short and double while no run stops them.
+SPAN_STEPS = 512
+SPAN_MIN_STEPS = 16
 _CT_KEYS = ("cS0", "cS1", "cA0", "cA1", "cv", "cvd", "cM")
 #: Relative tolerance for a latency to count as a whole number of RK4 steps (sampled controller).
 _DELAY_STEP_RTOL = 1e-9
@@ -434,6 +439,9 @@ class _Setup:
         The nominal shared by the batch (controller not batched): per stage, and all stages.
     consts, ctable : list, ndarray or None
         Fused kernel: per-stage constants, and their table for the compiled kernel.
+    nominal_xl, nominal_state : ndarray or None
+        Compiled kernel with shared stage constants: the nominal load position (stages, 2) and
+        state (stages, 8, NaN as 0) per stage, for the divergence checks of :mod:`.kernel_span`.
     """
 
     plant: Vehicle
@@ -466,6 +474,8 @@ class _Setup:
     ff_all: Any = None
     consts: list | None = None
     ctable: np.ndarray | None = None
+    nominal_xl: np.ndarray | None = None
+    nominal_state: np.ndarray | None = None
 
 
 class _Chunk:
@@ -748,7 +758,7 @@ class _Chunk:
             # shared stage constants: the multi-step kernel (the time loop compiled, up to the
             # next step where this loop has work: a check, a record, the end or an event)
             multi = not self.per_run_consts
-            W0, ST = np.empty((15, n)), np.empty((4, n))
+            W0 = np.empty((15, n))
             Wa[:8] = S.x0[lo:hi].T
             Xa, Xb = Wa[:8], Wb[:8]
             W_of = {id(Xa): Wa, id(Xb): Wb}
@@ -758,10 +768,11 @@ class _Chunk:
         A, Bf, C = (np.empty((4, n)) for _ in range(3))
         Qs, Vs, QhV = (np.empty((4, n)) for _ in range(3))
         diag = _Diag(tp=np.empty(n), sat_v=np.zeros(n, dtype=bool), sat_f=np.zeros(n, dtype=bool))
-        n_asin = np.zeros(n, dtype=np.int64)
-        n_act = np.zeros(n, dtype=np.int64)
-        tp_min = np.full(n, np.inf)
-        swing = np.zeros(n)
+        CNT = np.zeros((2, n), dtype=np.int64)         # rows: n_asin, n_act (kernel_span.span's layout)
+        FL = np.empty((2, n))                           # rows: tp_min, swing
+        n_asin, n_act, tp_min, swing = CNT[0], CNT[1], FL[0], FL[1]
+        tp_min.fill(np.inf)
+        swing.fill(0.0)
         absbuf = np.empty(n)
         slack = np.zeros(n, dtype=bool)
         xs_store = np.zeros((n, _model.N_XS))
@@ -769,6 +780,7 @@ class _Chunk:
         frozen = np.zeros(n, dtype=bool)
         x_frozen = np.zeros((n, _model.N_X))
         snap = {}                                       # counters at the freeze
+        NS, nfrz = np.zeros((4, n)), np.zeros(n, dtype=bool)   # the same, of runs frozen in kernel_span
         last_good = Xa.copy()
         st = out["events"]
         rec_pos = 0
@@ -777,6 +789,11 @@ class _Chunk:
         X, Xprev = Xa, Xb
         halves = {id(Xa): (Xa[:4], Xa[4:]), id(Xb): (Xb[:4], Xb[4:])}   # fixed views: the kernel caches rows
         nb, lim = S.nb, S.limits is not None
+        if S.compiled and multi:
+            from . import kernel_span as _kspan
+            bnd = np.array([S.bounds["position"], S.bounds["velocity"], S.bounds["rate"]], dtype=float)
+            dtime, zeno = out["diverged_time"][lo:hi], out["events"]["zeno"][lo:hi]
+            span = SPAN_MIN_STEPS
         pending: deque = deque()                        # sampled controller: (apply step, u, sat_v, sat_f)
         if S.timing is not None:                        # before the first command: the nominal input
             ff0 = self.ff_at(0)
@@ -867,22 +884,20 @@ class _Chunk:
             # A = a1 (+ a2 + a3), Bf = a2 (+ a3), C = a3 then a4; no other temporaries.
             jm, je = 2 * k + 1, 2 * k + 2
             if S.compiled and multi:
-                # steps k -> k + g, ping-pong between W and Xprev's buffer (see nb.steps);
-                # more than one only while no run is slack, up to the next check or record
-                k1 = N
-                if not slack.any():
-                    k1 = min(N, (k // S.check_every + 1) * S.check_every)
-                    if rec_pos < rec_steps.size:
-                        k1 = min(k1, int(rec_steps[rec_pos]))
+                # steps k -> k + g, ping-pong between W and Xprev's buffer, with the
+                # statistics, checks and records of the step starts k+1 .. k+g-1 compiled too
+                # (kernel_span.span); more than one only while no run is slack, in spans that
+                # double from SPAN_MIN_STEPS after a start, an event or a slack stretch
+                if slack.any():
+                    k1, span = k + 1, SPAN_MIN_STEPS
                 else:
-                    k1 = k + 1
-                g = int(nb.steps(W, W_of[id(Xprev)], W0, S.ctable, 2 * k, k1 - k, self.P, h, lim, ST))
-                if g > 1:       # the statistics of the step starts k+1 .. k+g-1
-                    np.add(n_asin, ST[0].astype(np.int64), out=n_asin)
-                    if S.limits is not None:
-                        np.add(n_act, ST[1].astype(np.int64), out=n_act)
-                    np.fmin(tp_min, ST[2], out=tp_min)
-                    np.fmax(swing, ST[3], out=swing)
+                    k1 = min(N, k + span)
+                g = int(_kspan.span(W, W_of[id(Xprev)], W0, S.ctable, 2 * k, k1 - k, self.P, h, lim, k, S.t0,
+                                    S.nominal_xl, S.nominal_state, bnd, S.check_every, rec_steps, rec_pos,
+                                    out["x"][lo:hi], CNT, FL, frozen, x_frozen, last_good, dtime, zeno, NS, nfrz))
+                if g > 1:
+                    rec_pos = int(np.searchsorted(rec_steps, k + g))
+                span = min(2 * span, SPAN_STEPS) if g == k1 - k else SPAN_MIN_STEPS
                 k += g - 1
                 tk = S.t0 + k * h
                 if g % 2 == 0:                  # the new state is back in W (swapped back below)
@@ -938,12 +953,14 @@ class _Chunk:
         xsf[slack & ~frozen] = xs_store[slack & ~frozen]
         out["xs_final"][lo:hi] = xsf
         out["slack_final"][lo:hi] = slack & ~frozen
-        for key, arr in (("n_asin", n_asin), ("n_act", n_act), ("tp_min", tp_min), ("swing", swing)):
+        for r, (key, arr) in enumerate((("n_asin", n_asin), ("n_act", n_act), ("tp_min", tp_min), ("swing", swing))):
+            arr = arr.copy()
             if key in snap:
                 idx, vals = snap[key]
-                arr = arr.copy()
                 arr[idx] = vals
+            arr[nfrz] = NS[r][nfrz]
             out[key][lo:hi] = arr
+        self._errors(out)
         out["tension_min"][lo:hi] = np.where(np.isfinite(out["tp_min"][lo:hi]),
                                              out["tp_min"][lo:hi] * tp_scale, np.nan)
 
@@ -1008,32 +1025,36 @@ class _Chunk:
         last_good[...] = X
 
     def _record(self, r, k, X, frozen, x_frozen, slack, out):
-        S, lo, hi = self.S, self.lo, self.hi
+        lo, hi = self.lo, self.hi
         x = X.T.copy()
         x[frozen] = x_frozen[frozen]
         out["x"][lo:hi, r] = x
         out["slack_hist"][lo:hi, r] = slack & ~frozen
-        ff = self.ff_at(2 * k)
-        st = np.broadcast_to(np.asarray(ff.state), (self.n, _model.N_X))
-        if self.per_run_ff:
-            out["x_ref"][lo:hi, r] = st
-        elif lo == 0:
-            out["x_ref"][r] = st[0]
+        if self.per_run_ff:      # (the shared nominal is in x_ref already: simulate_batch)
+            ff = self.ff_at(2 * k)
+            out["x_ref"][lo:hi, r] = np.broadcast_to(np.asarray(ff.state), (self.n, _model.N_X))
+
+    def _errors(self, out):
+        """Tracking errors of the chunk's recorded history, all records at once (error: of
+        the flight mode, derr: the norm of [e, edot] of the decay-rate fit)."""
+        S, lo, hi = self.S, self.lo, self.hi
+        x = out["x"][lo:hi]                                             # (n, T, 8)
+        st = out["x_ref"][lo:hi] if self.per_run_ff else out["x_ref"][None]
         if S.mode == "load_position":
-            e = x[:, 0:2] - st[:, 0:2]
-            ev = x[:, 4:6] - st[:, 4:6]
-            err = np.hypot(e[:, 0], e[:, 1])
-            derr = np.sqrt(np.sum(e * e + ev * ev, axis=1))
+            e = x[..., 0:2] - st[..., 0:2]
+            ev = x[..., 4:6] - st[..., 4:6]
+            err = np.hypot(e[..., 0], e[..., 1])
+            derr = np.sqrt(np.sum(e * e + ev * ev, axis=-1))
         elif S.mode == "quad_attitude":
-            e = x[:, _model.PHI_Q] - st[:, _model.PHI_Q]
-            ev = x[:, _model.DPHI_Q] - st[:, _model.DPHI_Q]
+            e = x[..., _model.PHI_Q] - st[..., _model.PHI_Q]
+            ev = x[..., _model.DPHI_Q] - st[..., _model.DPHI_Q]
             err, derr = np.abs(e), np.hypot(e, ev)
         else:
-            e = _cascade.wrap_angle(x[:, _model.PHI_L] - st[:, _model.PHI_L])
-            ev = x[:, _model.DPHI_L] - st[:, _model.DPHI_L]
+            e = _cascade.wrap_angle(x[..., _model.PHI_L] - st[..., _model.PHI_L])
+            ev = x[..., _model.DPHI_L] - st[..., _model.DPHI_L]
             err, derr = np.abs(e), np.hypot(e, ev)
-        out["error"][lo:hi, r] = err
-        out["derr"][lo:hi, r] = derr
+        out["error"][lo:hi] = err
+        out["derr"][lo:hi] = derr
 
 
 class _HeldInput:
@@ -1282,6 +1303,9 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
             shared["consts"] = list(zip(cS, cA, cd["cv"].tolist(), cd["cvd"].tolist(), cd["cM"].tolist()))
             if compiled:
                 shared["ctable"] = np.ascontiguousarray(np.stack([cd[k] for k in _CT_KEYS], axis=1)[:, :, None])
+                shared["nominal_xl"] = np.ascontiguousarray(np.broadcast_to(ff_all.x_l, (n_stages, 2)), dtype=float)
+                shared["nominal_state"] = np.ascontiguousarray(
+                    np.nan_to_num(np.broadcast_to(ff_all.state, (n_stages, _model.N_X)), nan=0.0), dtype=float)
     S = _Setup(plant=plant, ctrl=ctrl, gains=gains, reference=reference, limits=limits, split=split,
                x0=x0a, h=h, n_steps=n_steps, n_stages=n_stages, t0=t0, restitution=e, mode=mode,
                fused=fused, compiled=compiled, nb=nb, bounds=bounds, rec_steps=rec_steps, ctrl_batched=ctrl_batched,
@@ -1309,6 +1333,8 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
                    "first_slack_time": np.full(B, np.nan), "first_retaut_time": np.full(B, np.nan),
                    "zeno": np.zeros(B, dtype=bool)},
     }
+    if not ctrl_batched:     # the shared nominal at the recorded steps (what _Chunk._record wrote)
+        out["x_ref"][...] = np.broadcast_to(ff_all.state, (n_stages, _model.N_X))[2 * rec_steps]
     # balanced chunks of at most chunk_size runs, a multiple of `threads` of them
     n_chunks = -(-B // chunk_size)
     if threads is None:
