@@ -189,3 +189,21 @@ def test_small_argument_branches_are_the_full_functions_bit_for_bit():
     assert all(np.copysign(KN._atan_poly(abs(a) / b), a) == KN.atan2(a, b) for a, b in zip(num, den))
     v = np.concatenate([rng.uniform(-KN.ASIN_SMALL, KN.ASIN_SMALL, 5000), [KN.ASIN_SMALL, -KN.ASIN_SMALL]])
     assert all(np.copysign(KN._asin_small(abs(a)), a) == KN.asin(a) for a in v)
+
+
+def test_compiled_kernel_matches_numpy_through_divergence_checks(vehicle):
+    # runs leave a tight position bound at checks (every 20 steps) and records (every 25)
+    # that fall inside the compiled spans of kernel_span (16, 32, 64, ... steps from the start):
+    # frozen states, diverged times, histories and counters as the numpy kernel's
+    rng = np.random.default_rng(0)
+    x0 = np.zeros((40, 8))
+    x0[:, [P.XL, P.ZL, P.PHI_L]] = rng.uniform(-0.3, 0.3, (40, 3))
+    x0[:4, P.VXL] = [1.0, -1.0, 0.5, 2.0]
+    a, b = _both(vehicle, GAINS, R.hover(), x0, 4.0, 2e-3, split="paper", record_dt=0.05,
+                 divergence_bounds={"position": 0.45})
+    _assert_same(a, b)
+    np.testing.assert_array_equal(b.diverged_time, a.diverged_time)
+    assert a.diverged[:4].all() and not a.diverged[4:].all()
+    steps = np.rint(a.diverged_time[:4] / a.dt).astype(int)
+    assert np.all((steps != 16) & (steps != 48) & (steps != 112))   # not at a span's end (Python's step)
+    np.testing.assert_allclose(b.max_swing, a.max_swing, rtol=0, atol=KERNEL_ATOL)
