@@ -499,11 +499,14 @@ class _Chunk:
                 pl = self.plant
                 self.SP = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in
                                     (pl.quad_mass, pl.cable_length, pl.gravity, pl.planar_inertia)])
+                self.TS = np.ascontiguousarray(np.broadcast_to(np.asarray(pl.load_mass / pl.total_mass, dtype=float),
+                                                               (n,)))
         else:
             self.kernel = _kernel.Generic(n, self.plant, self.ctrl, self.gains, S.limits, S.split)
         # shared stage constants: the compiled multi-step kernel, and the compiled slack step
         self.multi = S.compiled and S.fused and not self.per_run_consts
         self._block = (None, None, None)
+        self._c3_cache: dict = {}
 
     # ---------------------------------------------------------------- feedforward access
     def _block_for(self, j: int) -> tuple:
@@ -611,8 +614,8 @@ class _Chunk:
     def _step_mode(self, slack: bool, x, h, ff3, sub, cols=None):
         """One RK4 step of per-run length h (m,) with the stage feedforward ff3 (chunk
         columns ``cols``: slack runs take the compiled step when the kernel is compiled)."""
-        if slack and cols is not None and self.multi:
-            return self._slack_compiled(x, h, ff3, cols)
+        if cols is not None and self.multi:
+            return self._slack_compiled(x, h, ff3, cols) if slack else self._taut_compiled(x, h, ff3, cols)[0]
         f = self._f_slack if slack else self._f_taut
         hh = h[:, None]
         k1 = f(x, ff3[0], sub)
@@ -621,15 +624,42 @@ class _Chunk:
         k4 = f(x + hh * k3, ff3[2], sub)
         return x + (hh / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
+    def _c3(self, ff3, m):
+        """(3, 7, m) stage constants of the compiled event-path steps at the feedforward ff3;
+        those of a shared (scalar) record are kept (the stage grid's records are reused)."""
+        C3 = np.empty((3, len(_CT_KEYS), m))
+        for j, ff in enumerate(ff3):
+            hit = self._c3_cache.get(id(ff))
+            if hit is not None and hit[0] is ff:
+                C3[j] = hit[1][:, None]
+                continue
+            cd = _kernel.stage_constants(ff, self.gains, self.ctrl, self.S.split)
+            for r, key in enumerate(_CT_KEYS):
+                C3[j, r] = cd[key]
+            if ff.shape == ():
+                if len(self._c3_cache) > 64:
+                    self._c3_cache.clear()
+                self._c3_cache[id(ff)] = (ff, C3[j, :, 0].copy())
+        return C3
+
+    def _taut_compiled(self, x, h, ff3, cols):
+        """:meth:`_step_mode` of taut runs and the guard -T at both ends (:meth:`_guard`) by
+        :func:`kernel_span.taut_step` (the readable functions' operations, to rounding).
+        Returns (new states (m, 8), guard at the start (m,), at the end (m,))."""
+        from . import kernel_span
+        m = x.shape[0]
+        out, G = np.empty((m, _model.N_X)), np.empty((m, 2))
+        kernel_span.taut_step(np.ascontiguousarray(x, dtype=float),
+                              np.ascontiguousarray(np.broadcast_to(h, (m,)), dtype=float), self._c3(ff3, m),
+                              np.ascontiguousarray(cols, dtype=np.int64), self.P, self.TS, self.S.limits is not None,
+                              out, G)
+        return out, G[:, 0], G[:, 1]
+
     def _slack_compiled(self, x, h, ff3, cols):
         """:meth:`_step_mode` of slack runs by :func:`kernel_numba.slack_step` (the same
         operations as the readable functions, to rounding)."""
         S, m = self.S, x.shape[0]
-        C3 = np.empty((3, len(_CT_KEYS), m))
-        for j, ff in enumerate(ff3):
-            cd = _kernel.stage_constants(ff, self.gains, self.ctrl, S.split)
-            for r, key in enumerate(_CT_KEYS):
-                C3[j, r] = cd[key]
+        C3 = self._c3(ff3, m)
         out, G = np.empty((m, _model.N_XS)), np.empty((m, 2))
         S.nb.slack_step(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(np.broadcast_to(h, (m,)), dtype=float),
                         C3, np.ascontiguousarray(cols, dtype=np.int64), self.P, self.SP, S.limits is not None, out, G)
@@ -662,7 +692,10 @@ class _Chunk:
             s = np.where((s > lo[a]) & (s < hi[a]), s, 0.5 * (lo[a] + hi[a]))
             sub = self._sub(cols[a])
             ff3 = self.ff3(t[a], s, cols[a])
-            fs = self._guard(slack, self._step_mode(slack, x[a], s, ff3, sub, cols[a]), ff3[2], sub)
+            if not slack and self.multi:       # the compiled step gives the guard too
+                fs = self._taut_compiled(x[a], s, ff3, cols[a])[2]
+            else:
+                fs = self._guard(slack, self._step_mode(slack, x[a], s, ff3, sub, cols[a]), ff3[2], sub)
             up = fs >= 0.0
             ia, ib = a[up], a[~up]
             hi[ia], fhi[ia] = s[up], fs[up]
@@ -697,9 +730,12 @@ class _Chunk:
                 y = xs[r] if mode_slack else x[r]
                 h = t_b - t_a[r]
                 ff3 = self.ff3(t_a[r], h, c)
-                y1 = self._step_mode(mode_slack, y, h, ff3, sub, c)
-                g0 = self._guard(mode_slack, y, ff3[0], sub)
-                g1 = self._guard(mode_slack, y1, ff3[2], sub)
+                if not mode_slack and self.multi:
+                    y1, g0, g1 = self._taut_compiled(y, h, ff3, c)
+                else:
+                    y1 = self._step_mode(mode_slack, y, h, ff3, sub, c)
+                    g0 = self._guard(mode_slack, y, ff3[0], sub)
+                    g1 = self._guard(mode_slack, y1, ff3[2], sub)
                 crossed = (g0 < 0.0) & (g1 >= 0.0)
                 done = r[~crossed]
                 if mode_slack:

@@ -22,6 +22,11 @@ the thread count, nor on the block, nor on where the Python loop took over. A pa
 and counters are the frozen ones); its first stage is evaluated here by the compiled
 functions.
 
+:func:`taut_step` is the classical RK4 step of taut runs of the event path (the arrangement
+of ``_Chunk._step_mode``, as :func:`kernel_numba.slack_step` for slack runs) with the guard
+-T at both ends, from the fused accelerations (the readable functions' operations, to
+rounding).
+
 Kept out of :mod:`.kernel_numba` so that its machine code cache (keyed by source file)
 stays valid when this loop changes; the stage passes are called, not inlined.
 """
@@ -33,7 +38,7 @@ from numba import njit, prange
 
 from .kernel_numba import BLOCK, _FULL_STEPS, _accel_call, _pass, _pass_full, _prm, _put_first
 
-__all__ = ["span"]
+__all__ = ["span", "taut_step"]
 
 _NB = dict(cache=True, error_model="numpy")
 
@@ -173,8 +178,15 @@ def span(Wa, Wb, W0, C, j0, nsteps, P, h, lim, k0, t0, XLR, XST, bnd, check_ever
     n = Wa.shape[1]
     nblk = (n + BLOCK - 1) // BLOCK
     W0[...] = Wa
-    s_cnt, s_fl, s_fr, s_xf, s_lg = CNT.copy(), FL.copy(), frozen.copy(), x_frozen.copy(), last_good.copy()
-    s_dt, s_ns, s_nf = dtime.copy(), NS.copy(), nfrz.copy()
+    redo = nsteps > 1             # (one step: no step start inside, nothing to redo)
+    s_cnt = CNT.copy() if redo else CNT
+    s_fl = FL.copy() if redo else FL
+    s_fr = frozen.copy() if redo else frozen
+    s_xf = x_frozen.copy() if redo else x_frozen
+    s_lg = last_good.copy() if redo else last_good
+    s_dt = dtime.copy() if redo else dtime
+    s_ns = NS.copy() if redo else NS
+    s_nf = nfrz.copy() if redo else nfrz
     got = np.empty(nblk, dtype=np.int64)
     for b in prange(nblk):
         got[b] = _span_block(b * BLOCK, min(n, (b + 1) * BLOCK), Wa, Wb, C, j0, nsteps, P, h, lim, k0, t0, XLR,
@@ -197,3 +209,53 @@ def span(Wa, Wb, W0, C, j0, nsteps, P, h, lim, k0, t0, XLR, XST, bnd, check_ever
                 _span_block(lo, hi, Wa, Wb, C, j0, g, P, h, lim, k0, t0, XLR, XST, bnd, check_every, rec_steps,
                             rec_pos, XR, CNT, FL, frozen, x_frozen, last_good, dtime, zeno, NS, nfrz)
     return g
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _acc(y, c, prm, lim):
+    """The fused accelerations, tp and flags at the taut state y (8-tuple), stage constants c."""
+    return _accel_call(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], c[0], c[1], c[2], c[3], c[4], c[5], c[6],
+                       prm, lim)
+
+
+@njit(**_NB)
+def taut_step(X, hv, C3, cols, P, TS, lim, OUT, G):
+    """One classical RK4 step (the arrangement of ``_Chunk._step_mode``) of taut runs.
+
+    X (m, 8) taut states of the chunk columns ``cols`` (m,), hv (m,) step lengths, C3 (3, 7, m)
+    the stage constants at t, t + h/2 and t + h; P the (15, n) parameter table, TS (n,) the
+    plant's m_L / (m_Q + m_L). Writes the new states into OUT (m, 8) and the guard -T (the
+    cable tension T of ``planar.tension`` under the cascade) at the start and the end into
+    G (m, 2).
+    """
+    for k in range(X.shape[0]):
+        i = np.int64(cols[k])
+        prm = (P[0, i], P[1, i], P[2, i], P[3, i], P[4, i], P[5, i], P[6, i], P[7, i], P[8, i], P[9, i],
+               P[10, i], P[11, i], P[12, i], P[13, i], P[14, i])
+        h = hv[k]
+        hh = 0.5 * h
+        c1 = (C3[0, 0, k], C3[0, 1, k], C3[0, 2, k], C3[0, 3, k], C3[0, 4, k], C3[0, 5, k], C3[0, 6, k])
+        c2 = (C3[1, 0, k], C3[1, 1, k], C3[1, 2, k], C3[1, 3, k], C3[1, 4, k], C3[1, 5, k], C3[1, 6, k])
+        c3 = (C3[2, 0, k], C3[2, 1, k], C3[2, 2, k], C3[2, 3, k], C3[2, 4, k], C3[2, 5, k], C3[2, 6, k])
+        y = (X[k, 0], X[k, 1], X[k, 2], X[k, 3], X[k, 4], X[k, 5], X[k, 6], X[k, 7])
+        a0, a1, a2, a3, tp0, _, _ = _acc(y, c1, prm, lim)
+        k1 = (y[4], y[5], y[6], y[7], a0, a1, a2, a3)
+        y2 = (y[0] + hh * k1[0], y[1] + hh * k1[1], y[2] + hh * k1[2], y[3] + hh * k1[3], y[4] + hh * k1[4],
+              y[5] + hh * k1[5], y[6] + hh * k1[6], y[7] + hh * k1[7])
+        a0, a1, a2, a3, _, _, _ = _acc(y2, c2, prm, lim)
+        k2 = (y2[4], y2[5], y2[6], y2[7], a0, a1, a2, a3)
+        y3 = (y[0] + hh * k2[0], y[1] + hh * k2[1], y[2] + hh * k2[2], y[3] + hh * k2[3], y[4] + hh * k2[4],
+              y[5] + hh * k2[5], y[6] + hh * k2[6], y[7] + hh * k2[7])
+        a0, a1, a2, a3, _, _, _ = _acc(y3, c2, prm, lim)
+        k3 = (y3[4], y3[5], y3[6], y3[7], a0, a1, a2, a3)
+        y4 = (y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2], y[3] + h * k3[3], y[4] + h * k3[4],
+              y[5] + h * k3[5], y[6] + h * k3[6], y[7] + h * k3[7])
+        a0, a1, a2, a3, _, _, _ = _acc(y4, c3, prm, lim)
+        k4 = (y4[4], y4[5], y4[6], y4[7], a0, a1, a2, a3)
+        h6 = h / 6.0
+        for j in range(8):
+            OUT[k, j] = y[j] + h6 * (((k1[j] + 2.0 * k2[j]) + 2.0 * k3[j]) + k4[j])
+        _, _, _, _, tp1, _, _ = _acc((OUT[k, 0], OUT[k, 1], OUT[k, 2], OUT[k, 3], OUT[k, 4], OUT[k, 5],
+                                      OUT[k, 6], OUT[k, 7]), c3, prm, lim)
+        G[k, 0] = -(tp0 * TS[i])
+        G[k, 1] = -(tp1 * TS[i])
