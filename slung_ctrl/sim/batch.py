@@ -584,6 +584,17 @@ class _Chunk:
             return plant, ctrl, gains, self.kernel.u[cols].copy()
         return plant, ctrl, gains
 
+    def _ff_grid(self, tt: float, m: int, cols: np.ndarray) -> _cascade.Feedforward:
+        """:meth:`ff_times` at the time tt of every one of m runs (the scalar test of its
+        stage-grid shortcut when the nominal is shared, without building the arrays)."""
+        S = self.S
+        if not self.per_run_ff:
+            jf = (tt - S.t0) / (0.5 * S.h)
+            jr = np.rint(jf)
+            if abs(jf - jr) < 1e-9 and 0 <= jr < S.n_stages:
+                return S.ff_list(int(jr))
+        return self.ff_times(np.full(m, tt), cols)
+
     def ff3(self, t: np.ndarray, h: np.ndarray, cols: np.ndarray) -> tuple:
         """Feedforward at t, t + h/2 and t + h (per run) from one nominal evaluation."""
         m, S = t.size, self.S
@@ -591,7 +602,7 @@ class _Chunk:
             j = np.array([t[0], t[0] + 0.5 * h[0], t[0] + h[0]]) - S.t0
             j /= 0.5 * S.h
             if np.all(np.abs(j - np.rint(j)) < 1e-9):  # a full step on the stage grid
-                return tuple(self.ff_times(np.full(m, S.t0 + 0.5 * S.h * jj), cols) for jj in np.rint(j))
+                return tuple(self._ff_grid(S.t0 + 0.5 * S.h * jj, m, cols) for jj in np.rint(j))
         ff = self.ff_times(np.concatenate([t, t + 0.5 * h, t + h]), np.concatenate([cols, cols, cols]))
         if ff.shape == ():  # every time within 1e-9 of one grid stage (h ~ 0)
             return ff, ff, ff
