@@ -1210,8 +1210,9 @@ def simulate_batch(vehicle: Vehicle, gains: Gains, reference: Any, x0: np.ndarra
         numpy kernel: chunks simulated in parallel threads (numpy releases the GIL in its
         kernels; default 1); compiled kernel: numba threads over the runs of a chunk (default
         and at most NUMBA_NUM_THREADS, fewer for small batches), whose results do not depend
-        on it. The compiled kernel synchronises its threads at every step where the Python loop
-        has work (checks, records, events: every 20 steps or more often); its idle threads
+        on it. The compiled kernel synchronises its threads at the end of each compiled span
+        (up to :data:`SPAN_STEPS` steps, with the checks and records in it) and at every step
+        while some run is slack (the event path is Python's); its idle threads
         sleep (OMP_WAIT_POLICY=PASSIVE, :mod:`.kernel_numba`), so other processes on the cores
         cost it little; set NUMBA_NUM_THREADS=1 in processes that run one per core.
     kernel : "auto", "numpy" or "numba"

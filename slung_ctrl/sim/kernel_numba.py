@@ -6,12 +6,12 @@ same operation order, evaluated per run with the state in locals (the Nystrom ar
 classical RK4, as in :mod:`slung_ctrl.sim.batch`); every step also evaluates the first stage
 of the next one (accelerations, tension and saturation flags) at the new state.
 
-* :func:`steps` (shared stage constants, the hot path) compiles the time loop: it advances
-  blocks of BLOCK runs, copied into block-local flat buffers, over up to ``nsteps`` steps (the
-  caller's next divergence check or record), one vectorised pass per RK4 stage (:func:`_pass`),
-  and accumulates the per-step statistics in the kernel. It stops every run at the first step
-  start where some run's tension reaches 0 (the Python event path then takes over at exactly
-  that step).
+* :func:`_pass` / :func:`_pass_full` (shared stage constants, the hot path) advance the runs
+  of a block, copied into block-local flat buffers, by one step, one vectorised pass per RK4
+  stage; :func:`slung_ctrl.sim.kernel_span.span` runs them in the compiled time loop (with the
+  statistics, divergence checks and records of the step starts), stopping every run at the
+  first step start where some run's tension reaches 0 (the Python event path then takes over
+  at exactly that step).
 * :func:`step` / :func:`step_per_run` advance one step (per-run stage constants: a batched
   controller model or gains), :func:`accel_cols` evaluates the first stage of given runs.
 * :func:`slack_step` is the classical RK4 step of slack runs (the event path's step).
@@ -60,7 +60,7 @@ from numba import njit, prange  # noqa: E402
 
 from ..control.cascade import F_FLOOR
 
-__all__ = ["P_ROWS", "pack_params", "steps", "step", "step_per_run", "accel_cols", "slack_step", "sincos", "atan2",
+__all__ = ["P_ROWS", "pack_params", "step", "step_per_run", "accel_cols", "slack_step", "sincos", "atan2",
            "asin"]
 
 #: Rows of the per-run parameter table (``pack_params``).
@@ -672,92 +672,6 @@ def _pass_full(m, L, Ln, PL, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, e2, e3,
         Ln[12 * B + k] = tp
         Ln[13 * B + k] = 1.0 if sv else 0.0
         Ln[14 * B + k] = 1.0 if sf else 0.0
-
-
-@njit(**_BIG)
-def _run_steps(lo, hi, Wa, Wb, C, j0, nsteps, P, h, lim, ST):
-    """Up to ``nsteps`` RK4 steps of runs [lo, hi) (at most BLOCK) from Wa (the state of step
-    k0, stage row j0 = 2 k0 of C): after g steps the state is in Wa for even g, in Wb for odd
-    g, the one before in the other (the ping-pong of single steps). At each new step start
-    before the last the per-step statistics of ``_Chunk.run`` are accumulated into ST (rows:
-    asin-saturated steps, actuator-saturated steps, min tp, max |phi_L|), unless some run has
-    tp <= 0 there (a taut -> slack candidate): then the block stops at that step. Returns g.
-    """
-    m = hi - lo
-    B = BLOCK
-    La, Lb, PL = np.empty(15 * B), np.empty(15 * B), np.empty(15 * B)
-    K, OK, IDX = np.empty(12 * B), np.empty(B, dtype=np.bool_), np.empty(B, dtype=np.int64)
-    SL = np.empty(4 * B)
-    for r in range(15):
-        for k in range(m):
-            La[r * B + k] = Wa[r, lo + k]
-            PL[r * B + k] = P[r, lo + k]
-    for k in range(m):
-        SL[k], SL[B + k], SL[2 * B + k], SL[3 * B + k] = 0.0, 0.0, np.inf, 0.0
-    g = nsteps
-    wait = 0                                     # steps left without the small-argument pass
-    for s in range(nsteps):
-        jm = j0 + 2 * s + 1
-        je = jm + 1
-        src, dst = (La, Lb) if s % 2 == 0 else (Lb, La)
-        cm = (C[jm, 0, 0], C[jm, 1, 0], C[jm, 2, 0], C[jm, 3, 0], C[jm, 4, 0], C[jm, 5, 0], C[jm, 6, 0])
-        ce = (C[je, 0, 0], C[je, 1, 0], C[je, 2, 0], C[je, 3, 0], C[je, 4, 0], C[je, 5, 0], C[je, 6, 0])
-        if wait > 0:
-            _pass_full(m, src, dst, PL, h, lim, *cm, *ce)
-            wait -= 1
-        elif _pass(m, src, dst, PL, K, OK, IDX, h, lim, *cm, *ce):
-            wait = _FULL_STEPS
-        if s + 1 == nsteps:
-            break
-        ev = False                               # a taut -> slack candidate: Python's event path
-        for k in range(m):
-            ev = ev | (dst[12 * B + k] <= 0.0)
-        if ev:
-            g = s + 1
-            break
-        for k in range(m):                       # the statistics of the new step start
-            SL[k] += dst[13 * B + k]
-            SL[B + k] += dst[14 * B + k]
-            tp = dst[12 * B + k]
-            SL[2 * B + k] = tp if tp < SL[2 * B + k] else SL[2 * B + k]      # np.fmin (NaN never taken)
-            a = abs(dst[2 * B + k])
-            SL[3 * B + k] = a if a > SL[3 * B + k] else SL[3 * B + k]        # np.fmax
-    last, prev = (La, Lb) if g % 2 == 0 else (Lb, La)
-    Wl, Wo = (Wa, Wb) if g % 2 == 0 else (Wb, Wa)
-    for r in range(15):
-        for k in range(m):
-            Wl[r, lo + k] = last[r * B + k]
-            Wo[r, lo + k] = prev[r * B + k]
-    for r in range(4):
-        for k in range(m):
-            ST[r, lo + k] = SL[r * B + k]
-    return g
-
-
-@njit(parallel=True, **_NB)
-def steps(Wa, Wb, W0, C, j0, nsteps, P, h, lim, ST):
-    """Up to ``nsteps`` RK4 steps of every run from Wa (15, n) at stage row j0 (layout in
-    :func:`_block`; C the (stages, 7, 1) shared stage constants), ping-pong with Wb (see
-    :func:`_run_steps`: after g steps the state is in Wa for even g, in Wb for odd g). Stops
-    at the first step start (before the last) where some run has tp <= 0, for every run alike
-    (blocks that went further are redone from the entry state, kept in W0). ST (4, n) gets
-    the statistics of the step starts strictly between. Returns g >= 1. Bits do not depend
-    on the thread count or on BLOCK.
-    """
-    n = Wa.shape[1]
-    nblk = (n + BLOCK - 1) // BLOCK
-    W0[...] = Wa
-    got = np.empty(nblk, dtype=np.int64)
-    for b in prange(nblk):
-        got[b] = _run_steps(b * BLOCK, min(n, (b + 1) * BLOCK), Wa, Wb, C, j0, nsteps, P, h, lim, ST)
-    g = got.min()
-    if g < nsteps:
-        for b in prange(nblk):
-            if got[b] != g:
-                lo, hi = b * BLOCK, min(n, (b + 1) * BLOCK)
-                Wa[:, lo:hi] = W0[:, lo:hi]
-                _run_steps(lo, hi, Wa, Wb, C, j0, g, P, h, lim, ST)
-    return g
 
 
 @njit(**_INL)

@@ -13,7 +13,7 @@ operations and order:
 3. at every recorded step: the state (a frozen run's frozen state) into the history.
 
 The RK4 steps are :func:`kernel_numba._pass` / :func:`kernel_numba._pass_full` (the same
-passes as :func:`kernel_numba.steps`, so the same bits). A block stops at the first step
+passes, so the same bits, as the compiled loop before it). A block stops at the first step
 start where one of its runs has tp <= 0 (a taut -> slack candidate: Python's event path),
 and every run stops at the first such step of the chunk (blocks that went further are redone
 from the entry state, every per-run array restored), so the bits of a run depend neither on
@@ -143,7 +143,7 @@ def span(Wa, Wb, W0, C, j0, nsteps, P, h, lim, k0, t0, XLR, XST, bnd, check_ever
     Wa, Wb, W0 : (15, n) arrays
         The state at step k0 with its first stage (layout of :func:`kernel_numba._block`) in Wa;
         after g steps the state is in Wa for even g, in Wb for odd g, the one before in the other
-        (the ping-pong of :func:`kernel_numba.steps`). W0 is scratch (the entry state).
+        (a ping-pong of single steps). W0 is scratch (the entry state).
     C : (stages, 7, 1) array
         The shared stage constants; j0 = 2 k0 the stage row of step k0.
     nsteps : int
