@@ -100,6 +100,8 @@ COMPILED_CHUNK = 65536
 #: went further, so the spans start short and double while no run stops them.
 SPAN_STEPS = 512
 SPAN_MIN_STEPS = 16
+#: Recorded samples (runs x times) per slice of the tracking-error pass over the history.
+_ERROR_ROWS = 1 << 18
 _CT_KEYS = ("cS0", "cS1", "cA0", "cA1", "cv", "cvd", "cM")
 #: Relative tolerance for a latency to count as a whole number of RK4 steps (sampled controller).
 _DELAY_STEP_RTOL = 1e-9
@@ -1084,8 +1086,15 @@ class _Chunk:
     def _errors(self, out):
         """Tracking errors of the chunk's recorded history, all records at once (error: of
         the flight mode, derr: the norm of [e, edot] of the decay-rate fit)."""
-        S, lo, hi = self.S, self.lo, self.hi
-        x = out["x"][lo:hi]                                             # (n, T, 8)
+        T = out["x"].shape[1]
+        step = max(1, _ERROR_ROWS // T)                 # runs per slice (bounded temporaries)
+        for a in range(self.lo, self.hi, step):
+            self._errors_of(out, a, min(a + step, self.hi))
+
+    def _errors_of(self, out, lo, hi):
+        """:meth:`_errors` of the runs [lo, hi)."""
+        S = self.S
+        x = out["x"][lo:hi]                                             # (m, T, 8)
         st = out["x_ref"][lo:hi] if self.per_run_ff else out["x_ref"][None]
         if S.mode == "load_position":
             e = x[..., 0:2] - st[..., 0:2]
