@@ -13,6 +13,14 @@ Setup as analysis/bench/bench_sim.py: HUMMINGBIRD, the example gains, the refere
 every 0.1 s, the paper split, no limits (``--limits`` adds thrust/moment limits).
 
     python analysis/bench/bench_kernel.py [--batch 4096] [--horizon 2] [--repeats 3] [--limits]
+
+Measured 2026-12-18, shared machine (2 cores, AMD EPYC Zen 2; other sessions running: load
+average 3.5 to 8), with the compiled time loop (``kernel_span.span``: statistics, checks and
+records in the loop, spans of up to 512 steps): numba 1 thread 15.1-16.3 M trajectory-steps/s
+per busy core against numpy's 2.8-3.2 M/s, 5.1x, 5.4x and 5.5x per busy core in three runs
+(before it, 4.5x); the wall ratios of those runs (4.2x, 7.2x, 4.5x) and the 2-thread ratios
+(0.9-1.1x) follow the load of the other sessions, the second core being busy throughout, and
+are not a measurement of the kernel.
 """
 
 from __future__ import annotations

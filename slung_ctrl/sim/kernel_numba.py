@@ -757,3 +757,14 @@ def slack_step(XS, hv, C3, cols, P, SP, lim, OUT, G):
         G[k, 0] = math.sqrt(r0 * r0 + r1 * r1) - l
         r0, r1 = OUT[k, 0] - OUT[k, 2], OUT[k, 1] - OUT[k, 3]
         G[k, 1] = math.sqrt(r0 * r0 + r1 * r1) - l
+
+
+# The pieces the compiled time loop of :mod:`.kernel_span` is made of, by public names (the
+# same dispatchers: their machine code and bits).
+#: Steps a block takes with :func:`step_pass_full` after a step with many large arguments.
+FULL_STEPS = _FULL_STEPS
+step_pass = _pass
+step_pass_full = _pass_full
+accel_call = _accel_call
+put_first = _put_first
+block_params = _prm

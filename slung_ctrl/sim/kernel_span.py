@@ -12,7 +12,7 @@ operations and order:
    counters snapshotted, and parked on the nominal; ``last_good`` takes the state;
 3. at every recorded step: the state (a frozen run's frozen state) into the history.
 
-The RK4 steps are :func:`kernel_numba._pass` / :func:`kernel_numba._pass_full` (the same
+The RK4 steps are :func:`kernel_numba.step_pass` / :func:`kernel_numba.step_pass_full` (the same
 passes, so the same bits, as the compiled loop before it). A block stops at the first step
 start where one of its runs has tp <= 0 (a taut -> slack candidate: Python's event path),
 and every run stops at the first such step of the chunk (blocks that went further are redone
@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .kernel_numba import BLOCK, _FULL_STEPS, _accel_call, _pass, _pass_full, _prm, _put_first
+from .kernel_numba import BLOCK, FULL_STEPS, accel_call, block_params, put_first, step_pass, step_pass_full
 
 __all__ = ["span", "taut_step"]
 
@@ -67,10 +67,10 @@ def _span_block(lo, hi, Wa, Wb, C, j0, nsteps, P, h, lim, k0, t0, XLR, XST, bnd,
         cm = (C[jm, 0, 0], C[jm, 1, 0], C[jm, 2, 0], C[jm, 3, 0], C[jm, 4, 0], C[jm, 5, 0], C[jm, 6, 0])
         ce = (C[je, 0, 0], C[je, 1, 0], C[je, 2, 0], C[je, 3, 0], C[je, 4, 0], C[je, 5, 0], C[je, 6, 0])
         if wait > 0:
-            _pass_full(m, src, dst, PL, h, lim, *cm, *ce)
+            step_pass_full(m, src, dst, PL, h, lim, *cm, *ce)
             wait -= 1
-        elif _pass(m, src, dst, PL, K, OK, IDX, h, lim, *cm, *ce):
-            wait = _FULL_STEPS
+        elif step_pass(m, src, dst, PL, K, OK, IDX, h, lim, *cm, *ce):
+            wait = FULL_STEPS
         if s + 1 == nsteps:                      # the last step start is the caller's
             break
         ev = False                               # a taut -> slack candidate: Python's event path
@@ -111,11 +111,11 @@ def _span_block(lo, hi, Wa, Wb, C, j0, nsteps, P, h, lim, k0, t0, XLR, XST, bnd,
                         nfrz[i] = True
                         for r in range(8):               # parked on the nominal, first stage again
                             dst[r * B + k] = XST[je, r]
-                        n0, n1, n2, n3, tp, sv, sf = _accel_call(
+                        n0, n1, n2, n3, tp, sv, sf = accel_call(
                             dst[k], dst[B + k], dst[2 * B + k], dst[3 * B + k], dst[4 * B + k], dst[5 * B + k],
                             dst[6 * B + k], dst[7 * B + k], ce[0], ce[1], ce[2], ce[3], ce[4], ce[5], ce[6],
-                            _prm(PL, k), lim)
-                        _put_first(dst, k, n0, n1, n2, n3, tp, sv, sf)
+                            block_params(PL, k), lim)
+                        put_first(dst, k, n0, n1, n2, n3, tp, sv, sf)
                 for r in range(8):
                     last_good[r, i] = dst[r * B + k]
         if is_rec:                               # 3. the record (_Chunk._record's state)
@@ -214,7 +214,7 @@ def span(Wa, Wb, W0, C, j0, nsteps, P, h, lim, k0, t0, XLR, XST, bnd, check_ever
 @njit(cache=True, error_model="numpy", inline="always")
 def _acc(y, c, prm, lim):
     """The fused accelerations, tp and flags at the taut state y (8-tuple), stage constants c."""
-    return _accel_call(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], c[0], c[1], c[2], c[3], c[4], c[5], c[6],
+    return accel_call(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], c[0], c[1], c[2], c[3], c[4], c[5], c[6],
                        prm, lim)
 
 
