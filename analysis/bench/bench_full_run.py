@@ -17,6 +17,16 @@ main in the same run; goal < 5 s on 2 cores with 10,000 Monte-Carlo samples (``-
 
     python analysis/bench/bench_full_run.py [FILE] [--repeats 3] [--main /work/main] [--samples N]
         [--variants numpy,fast,main]
+
+Measured 2026-12-18, shared machine (2 cores; other sessions running, load average 4.7-5.3
+during the runs), ``--repeats 3 --variants fast,main --main /work/main`` (main = 44da214), after
+the compiled time loop and event path (kernel_span): monte_carlo 4.62 s -> 3.94 s (1.17x),
+total 9.33 s -> 8.97 s (1.04x), process CPU 10.16 s -> 9.26 s (1.10x). An earlier run at a
+load average of 5.2-5.8 gave monte_carlo 6.49 s -> 6.06 s: at such loads the wall times
+measure the other sessions more than this code. The issue's 3x on the whole run is not met:
+linear and roa (2.0 s and 2.6 s here) are untouched by the kernel, and the Monte Carlo keeps
+the numba start-up (~0.45 s per process) and the kernel's own arithmetic (~1.3 CPU-s for the
+2000 x 10,000 steps inside the set).
 """
 
 from __future__ import annotations
