@@ -71,10 +71,6 @@ INNER_REL_MARGIN = 1e-8         # inner LDI margin relative to the matrices' nor
 CHUNK = 4096                    # cells evaluated per vectorised batch
 
 
-def _ex(i: iv.Interval) -> iv.Interval:
-    return iv.Interval(i.lo[..., None], i.hi[..., None])
-
-
 def _scale(i: iv.Interval, k: float) -> iv.Interval:
     """[lo, hi] x k for a float k (two products instead of four), rounded outward."""
     if k == 0.0:        # (0 x inf is 0 in an interval product)
@@ -84,19 +80,96 @@ def _scale(i: iv.Interval, k: float) -> iv.Interval:
     return iv.Interval(iv.round_down(a), iv.round_up(b))
 
 
+_TINY = np.finfo(float).tiny    # smallest normal: covers an underflow's absolute error (< 2^-1074)
+
+
+# -- midpoint-radius gradients. A gradient enclosure is a pair (m, r) of float arrays, the set
+# m +- r (r >= 0). Each operation below returns a pair that contains the exact real result of
+# the operation on every member of its arguments' sets, whatever the rounding (round to nearest,
+# u = EPS / 2 the unit roundoff, eta = 2^-1075 an underflow's absolute error, TINY >> eta):
+# - a sum m1 + m2: the computed midpoint m~ is off by at most u |m1 + m2| <= EPS |m~| / 2 (a sum
+#   does not underflow); the radius (2 EPS |m~| + r1 + r2) (1 + 4 EPS), each of its four steps
+#   rounded by at most a factor (1 - u), stays above r1 + r2 + EPS |m~|;
+# - a product (gm +- gr) x (vm +- vr) of a gradient by a value's enclosure: its exact hull is
+#   mid = gm vm + sign(gm vm) mu, rad = |gm| vr + gr |vm| + gr vr - mu with
+#   mu = min(|gm| vr, gr |vm|, gr vr) (both enclosures away from 0: mu = gr vr; one of them about
+#   0: rad = gr vr + max(|gm| vr, gr |vm|); the same as the four products of the inf-sup form,
+#   so no enclosure is wider than that form's). The computed midpoint is off by at most
+#   EPS (|gm| |vm| + mu) (1 + u) + 3 eta <= EPS |gm| (|vm| + vr) (1 + u) + 3 eta (mu <= |gm| vr);
+#   the radius is computed as |gm| a + gr b - mu + TINY with a = (vr + EPS (|vm| + vr)) c + TINY,
+#   b = (|vm| + vr) c + TINY and c = 1 + 16 EPS: since mu is at most half of X = |gm| a + gr b,
+#   the at most eight roundings (each a factor 1 +- u) cost at most 9 u X, less than the 32 u X
+#   that c adds, so it bounds the exact radius plus the midpoint's error.
+# One such operation is 6-11 passes over the (N, 8) arrays instead of the 20 of an inf-sup
+# product (four products, six min/max, two outward roundings, a NaN test). A NaN (an undefined
+# operation on some cell) propagates to that cell's bound (numpy's min/max propagate NaN), so
+# the cell comes out undecided.
+
+def _mr(i: iv.Interval):
+    """(mid, rad) of an interval with [lo, hi] inside [mid - rad, mid + rad]: mid = fl((lo + hi) / 2)
+    lies in [lo, hi] (rounding is monotone and 2 lo, 2 hi are floats), fl(hi - mid) is off by at
+    most u of itself, so max(hi - mid, mid - lo) (1 + 2 EPS) + TINY bounds both distances."""
+    lo, hi = np.asarray(i.lo, float), np.asarray(i.hi, float)
+    m = 0.5 * (lo + hi)
+    return m, np.maximum(hi - m, m - lo) * (1.0 + 2.0 * EPS) + _TINY
+
+
+def _gadd(m1, r1, m2, r2, sub: bool = False):
+    """(m1 +- r1) + (m2 +- r2), or minus when ``sub`` (see the rounding note above); each radius
+    broadcasts to its midpoint's shape."""
+    m = m1 - m2 if sub else m1 + m2
+    r = np.abs(m)
+    r *= 2.0 * EPS
+    r += r1
+    r += r2
+    r *= 1.0 + 4.0 * EPS
+    r += _TINY
+    return m, r
+
+
+def _gmul(gm, gr, vm, vr):
+    """(gm +- gr) x (vm +- vr), the value pair (...) broadcast over the gradient's last axis: the
+    exact hull of the product in midpoint-radius form (see the rounding note above)."""
+    avm = np.abs(vm)
+    c = 1.0 + 16.0 * EPS
+    a = np.asarray((vr + EPS * (avm + vr)) * c + _TINY)[..., None]
+    vm = np.asarray(vm)[..., None]
+    m = gm * vm
+    agm = np.abs(gm)
+    r = agm * a
+    if not np.ndim(gr) and gr == 0.0:       # a point gradient: mu = 0
+        r += _TINY
+        return m, r
+    vr_ = np.asarray(vr)[..., None]
+    mu = gr * np.asarray(np.minimum(avm, vr))[..., None]
+    np.minimum(mu, agm * vr_, out=mu)                  # mu = min(|gm| vr, gr |vm|, gr vr)
+    r += gr * np.asarray((avm + vr) * c + _TINY)[..., None]
+    r -= mu
+    m += np.copysign(mu, m)
+    r += _TINY
+    return m, r
+
+
+def _gmul_iv(gm, gr, i: iv.Interval):
+    """(gm +- gr) x the interval ``i`` (broadcast over the gradient's last axis)."""
+    vm, vr = _mr(i)
+    return _gmul(gm, gr, vm, vr)
+
+
 class CDual:
     """A centred interval jet over a cell z0 +- r: the value enclosure ``v``, the gradient
-    enclosure ``g`` (..., n) with respect to z over the cell, and a point enclosure ``c`` of the
-    value at z0. After every operation ``v`` is intersected with its mean-value form
-    c + g [-r, r], so the correlations between the coordinates of e = T z (which the interval
-    hull of e loses) are kept at every node; ``g`` then uses the tighter ranges.
+    enclosure with respect to z over the cell in midpoint-radius form ``gm`` +- ``gr`` (..., n),
+    and a point enclosure ``c`` of the value at z0. After every operation ``v`` is intersected
+    with its mean-value form c + g [-r, r], so the correlations between the coordinates of
+    e = T z (which the interval hull of e loses) are kept at every node; ``g`` then uses the
+    tighter ranges.
 
     Parameters
     ----------
     v : Interval
         Value enclosure over the cell, shape (...).
-    g : Interval
-        Gradient enclosure with respect to z, shape (..., n).
+    gm, gr : arrays (..., n)
+        Gradient enclosure with respect to z: the set gm +- gr (gr >= 0).
     c : Interval
         Enclosure of the value at the centre z0.
     r : (..., n) array
@@ -107,40 +180,49 @@ class CDual:
         out undecided.
     """
 
-    __slots__ = ("v", "g", "c", "r", "bad")
+    __slots__ = ("v", "gm", "gr", "c", "r", "bad")
     __array_priority__ = 1002
 
-    def __init__(self, v, g, c, r, bad=None):
-        spread = iv.round_up(np.sum(np.maximum(np.abs(g.lo), np.abs(g.hi)) * r, axis=-1) * (1 + 16 * EPS))
+    def __init__(self, v, gm, gr, c, r, bad=None):
+        # sum_k (|gm_k| + gr_k) r_k: the fused sum's rounding (8 terms, gamma_8 < 5 EPS) and the
+        # rounded |gm| + gr (u) are covered by the factor 1 + 16 EPS and round_up
+        mag = np.abs(gm) + gr
+        spread = iv.round_up(np.einsum("...k,...k->...", mag, r) * (1 + 16 * EPS))
         lo = np.maximum(v.lo, iv.round_down(c.lo - spread))
         hi = np.minimum(v.hi, iv.round_up(c.hi + spread))
-        self.v, self.g, self.c, self.r = iv.Interval(lo, np.maximum(lo, hi)), g, c, r
+        self.v, self.gm, self.gr, self.c, self.r = iv.Interval(lo, np.maximum(lo, hi)), gm, gr, c, r
         #: cells (mask over the batch, or None) on which this jet is not an enclosure (an
         #: operation was undefined there: asin of |v| >= 1, a division by an interval about 0);
         #: their values are placeholders and the cells come out undecided
         self.bad = bad
 
+    @property
+    def g(self) -> iv.Interval:
+        """The gradient enclosure as an interval [gm - gr, gm + gr], rounded outward.
+        """
+        return iv.Interval(iv.round_down(self.gm - self.gr), iv.round_up(self.gm + self.gr))
+
     @classmethod
-    def _raw(cls, v, g, c, r, bad):
+    def _raw(cls, v, gm, gr, c, r, bad):
         """A jet as it is (no intersection with its mean-value form): for results that are as
         tight as that form already (a constant added, a scaling by a float)."""
         out = object.__new__(cls)
-        out.v, out.g, out.c, out.r, out.bad = v, g, c, r, bad
+        out.v, out.gm, out.gr, out.c, out.r, out.bad = v, gm, gr, c, r, bad
         return out
 
     def _lift(self, o) -> "CDual":
         if isinstance(o, CDual):
             return o
         o = iv.Interval.of(o)
-        z = np.zeros(self.g.lo.shape)
-        return CDual(o, iv.Interval(z, z), o, self.r)
+        z = np.zeros(np.shape(self.gm))
+        return CDual(o, z, z, o, self.r)
 
     def _bad(self, o=None):
         b, ob = self.bad, None if o is None else o.bad
         return ob if b is None else (b if ob is None else b | ob)
 
     def _chain(self, v, c, dv) -> "CDual":
-        return CDual(v, self.g * _ex(dv), c, self.r, self.bad)
+        return CDual(v, *_gmul_iv(self.gm, self.gr, dv), c, self.r, self.bad)
 
     def masked(self, bad) -> "CDual":
         """This jet with the cells ``bad`` replaced by 0 (and marked), so that an operation
@@ -158,26 +240,27 @@ class CDual:
         """
         bad = np.broadcast_to(bad, self.v.lo.shape)
         z = lambda i, m: iv.Interval(np.where(m, 0.0, i.lo), np.where(m, 0.0, i.hi))  # noqa: E731
-        out = CDual(z(self.v, bad), z(self.g, bad[..., None]), z(self.c, bad), self.r)
+        out = CDual(z(self.v, bad), np.where(bad[..., None], 0.0, self.gm), np.where(bad[..., None], 0.0, self.gr),
+                    z(self.c, bad), self.r)
         out.bad = bad.copy() if self.bad is None else (self.bad | bad)
         return out
 
     def __add__(self, o):
         if not isinstance(o, CDual):      # a constant: the gradient is unchanged
             o = iv.Interval.of(o)
-            return CDual._raw(self.v + o, self.g, self.c + o, self.r, self.bad)
-        return CDual(self.v + o.v, self.g + o.g, self.c + o.c, self.r, self._bad(o))
+            return CDual._raw(self.v + o, self.gm, self.gr, self.c + o, self.r, self.bad)
+        return CDual(self.v + o.v, *_gadd(self.gm, self.gr, o.gm, o.gr), self.c + o.c, self.r, self._bad(o))
 
     __radd__ = __add__
 
     def __neg__(self):
-        return CDual._raw(-self.v, -self.g, -self.c, self.r, self.bad)
+        return CDual._raw(-self.v, -self.gm, self.gr, -self.c, self.r, self.bad)
 
     def __sub__(self, o):
         if not isinstance(o, CDual):
             o = iv.Interval.of(o)
-            return CDual._raw(self.v - o, self.g, self.c - o, self.r, self.bad)
-        return CDual(self.v - o.v, self.g - o.g, self.c - o.c, self.r, self._bad(o))
+            return CDual._raw(self.v - o, self.gm, self.gr, self.c - o, self.r, self.bad)
+        return CDual(self.v - o.v, *_gadd(self.gm, self.gr, o.gm, o.gr, sub=True), self.c - o.c, self.r, self._bad(o))
 
     def __rsub__(self, o):
         return (-self) + o
@@ -185,12 +268,15 @@ class CDual:
     def __mul__(self, o):
         if not isinstance(o, CDual):
             if isinstance(o, (float, int, np.floating)) and not isinstance(o, bool):
-                # a float constant: every part scaled exactly as an interval product would
+                # a float constant: every part scaled as an interval product would
                 k = float(o)
-                return CDual._raw(_scale(self.v, k), _scale(self.g, k), _scale(self.c, k), self.r, self.bad)
+                return CDual._raw(_scale(self.v, k), *_gmul(self.gm, self.gr, k, 0.0), _scale(self.c, k), self.r,
+                                  self.bad)
             o = iv.Interval.of(o)         # an interval constant: zero gradient
-            return CDual(self.v * o, self.g * _ex(o), self.c * o, self.r, self.bad)
-        return CDual(self.v * o.v, self.g * _ex(o.v) + _ex(self.v) * o.g, self.c * o.c, self.r, self._bad(o))
+            return CDual(self.v * o, *_gmul_iv(self.gm, self.gr, o), self.c * o, self.r, self.bad)
+        a = _gmul_iv(self.gm, self.gr, o.v)
+        b = _gmul_iv(o.gm, o.gr, self.v)
+        return CDual(self.v * o.v, *_gadd(*a, *b), self.c * o.c, self.r, self._bad(o))
 
     __rmul__ = __mul__
 
@@ -200,10 +286,12 @@ class CDual:
         if np.any(zero):
             ov = iv.Interval(np.where(zero, 1.0, o.v.lo), np.where(zero, 1.0, o.v.hi))
             oc = iv.Interval(np.where(zero, 1.0, o.c.lo), np.where(zero, 1.0, o.c.hi))
-            og = iv.Interval(np.where(zero[..., None], 0.0, o.g.lo), np.where(zero[..., None], 0.0, o.g.hi))
-            o = CDual(ov, og, oc, o.r, zero if o.bad is None else (o.bad | zero))
+            o = CDual(ov, np.where(zero[..., None], 0.0, o.gm), np.where(zero[..., None], 0.0, o.gr), oc, o.r,
+                      zero if o.bad is None else (o.bad | zero))
         q = self.v / o.v
-        return CDual(q, (self.g - _ex(q) * o.g) * _ex(o.v.reciprocal()), self.c / o.c, self.r, self._bad(o))
+        # (g - q o.g) / o.v
+        num = _gadd(self.gm, self.gr, *_gmul_iv(o.gm, o.gr, q), sub=True)
+        return CDual(q, *_gmul_iv(*num, o.v.reciprocal()), self.c / o.c, self.r, self._bad(o))
 
     def __rtruediv__(self, o):
         return self._lift(o) / self
@@ -216,7 +304,8 @@ class CDual:
         CDual
             Value squared, gradient 2 v g and centre value squared (same mask).
         """
-        return CDual(self.v.square(), 2.0 * _ex(self.v) * self.g, self.c.square(), self.r, self.bad)
+        return CDual(self.v.square(), *_gmul_iv(self.gm, self.gr, _scale(self.v, 2.0)), self.c.square(), self.r,
+                     self.bad)
 
     def __pow__(self, k):
         if k != 2:
@@ -595,13 +684,10 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     e0 = z0 @ T.T
     pad = _gamma(8) * (np.abs(z0) @ np.abs(T).T) + 1e-300
     erad = (r @ np.abs(T).T) * (1 + 16 * EPS) + pad
-    out_W = np.full(N, np.nan)
-    contrib = np.zeros((N, 8))
-    ok_assume = np.zeros(N, bool)
     try:
-        # interval derivative over the cell (gradients with respect to z)
-        Tg = T[None, :, :]      # gradients (1, 8): shared by the cells until a product makes them per cell
-        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), iv.Interval(Tg[:, k, :], Tg[:, k, :]),
+        # interval derivative over the cell (gradients with respect to z): de_k/dz = T[k] exactly,
+        # shared by the cells (shape (1, 8), radius 0) until a product makes them per cell
+        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), T[None, k, :], 0.0,
                     iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), r) for k in range(8)]
         qs = hover_quantities(xs, vehicle, gains, _CenteredOps, split, ref)
         rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref, quantities=qs)
@@ -610,22 +696,19 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
             if isinstance(v, CDual) and v.bad is not None:
                 bad |= np.broadcast_to(v.bad, (N,))
         qs = qs.map(lambda v: v.v if isinstance(v, CDual) else v)
-        rows_c = [rw.c for rw in rows]
     except (_Undecided, ZeroDivisionError, ValueError):
         return _cell_bounds_split(z0, r, coords, vehicle, gains, split=split, ref=ref, thrust_max=thrust_max,
                                   thrust_min=thrust_min, moment_max=moment_max)
 
-    def stack(vals, shape_last=None):
-        lo = np.stack([np.broadcast_to(_iv(v).lo, (N,) if shape_last is None else (N, shape_last)) for v in vals], axis=1)
-        hi = np.stack([np.broadcast_to(_iv(v).hi, (N,) if shape_last is None else (N, shape_last)) for v in vals], axis=1)
-        return iv.Interval(lo, hi)
-
-    def _iv(v):
-        return v if isinstance(v, iv.Interval) else iv.Interval.of(v)
+    def stack(vals):
+        vals = [v if isinstance(v, iv.Interval) else iv.Interval.of(v) for v in vals]
+        return iv.Interval(np.stack([np.broadcast_to(v.lo, (N,)) for v in vals], axis=1),
+                           np.stack([np.broadcast_to(v.hi, (N,)) for v in vals], axis=1))
 
     fval = stack([rw.v for rw in rows])            # (N, 8)
-    fjac = stack([rw.g for rw in rows], 8)         # (N, 8, 8)
-    fc = stack(rows_c)
+    fc = stack([rw.c for rw in rows])
+    # the Jacobian of f transposed, (N, col j, row i) = d f_i / d z_j, midpoint-radius
+    fjm, fjr = _stack_jacobian_t(rows, N)
     # g = f - A e over the cell (value), at the centre, and its z-Jacobian J_f - A T
     A, AT, ATr = coords["A"], coords["AT"], coords["ATr"]
     ecell = iv.Interval(e0 - erad, e0 + erad)
@@ -633,15 +716,14 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     Z8 = np.zeros((8, 8))
     gval = fval - _ivec_matmul(A, Z8, ecell)
     gc = fc - _ivec_matmul(A, Z8, ecen)
-    ATi = iv.Interval(AT - ATr, AT + ATr)
-    gjac = fjac - iv.Interval(ATi.lo[None], ATi.hi[None])
+    gjm, gjr = _gadd(fjm, fjr, AT.T[None], ATr.T[None], sub=True)     # J_g^T (N, j, k)
     M, Mr = coords["M"], coords["Mr"]
     G_direct = _ivec_matmul(M, Mr, gval)
     Gc = _ivec_matmul(M, Mr, gc)
-    # J_G = M J_g: apply to each column (transpose to (N, 8cols, 8rows))
-    gjt = iv.Interval(np.swapaxes(gjac.lo, 1, 2), np.swapaxes(gjac.hi, 1, 2))
-    JG = _ivec_matmul(M, Mr, gjt)                                  # (N, col j, row i)
-    JGabs = np.maximum(np.abs(JG.lo), np.abs(JG.hi))               # |dG_i/dz_j|
+    # J_G = M J_g, transposed: (N, col j, row i)
+    JGm, JGr = _mr_matmul(M, Mr, gjm, gjr)
+    JGabs = np.abs(JGm)
+    JGabs += JGr                                                   # |dG_i/dz_j| (N, j, i)
     # G over the cell, mean-value form: Gc + J_G (z - z0), |z - z0| <= r
     spread = np.einsum("nji,nj->ni", JGabs, r) * (1 + 16 * EPS)
     G_mv = iv.Interval(iv.round_down(Gc.lo - spread), iv.round_up(Gc.hi + spread))
@@ -653,14 +735,20 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     z0i = iv.Interval(z0)
     h0 = (z0i * Gc).hi.sum(axis=1)
     Gcabs = np.maximum(np.abs(Gc.lo), np.abs(Gc.hi))
-    zJ_lo = np.einsum("nji,ni->nj", np.where(z0[:, None, :] >= 0, JG.lo, JG.hi), z0)   # (z0^T J)_j lower
-    zJ_hi = np.einsum("nji,ni->nj", np.where(z0[:, None, :] >= 0, JG.hi, JG.lo), z0)
-    zJabs = np.maximum(np.abs(zJ_lo), np.abs(zJ_hi)) * (1 + 16 * EPS) + 8 * EPS * np.einsum("nji,ni->nj", JGabs, np.abs(z0))
+    # (z0^T J)_j = sum_i J_ij z0_i over J in JGm +- JGr: the midpoint's sum plus sum_i JGr_ij |z0_i|,
+    # exactly the inf-sup range; the sums' rounding (gamma_8 of the sum of the terms' sizes,
+    # zJ_size) and the radius's own are padded
+    az0 = np.abs(z0)
+    zJ_size = np.einsum("nji,ni->nj", JGabs, az0)
+    zJm = np.einsum("nji,ni->nj", JGm, z0)
+    zJr = (np.einsum("nji,ni->nj", JGr, az0) + _gamma(8) * zJ_size) * (1 + _gamma(8)) + 1e-300
+    zJ_lo, zJ_hi = iv.round_down(zJm - zJr), iv.round_up(zJm + zJr)
+    zJabs = np.maximum(-zJ_lo, zJ_hi)
     h_cent = 2.0 * (h0 + np.sum(r * Gcabs, axis=1) + np.sum(r * zJabs, axis=1)
                     + np.einsum("nj,nji,ni->n", r, JGabs, r))
     # the sums above are rounded to nearest: pad each by 32 eps times the sum of its terms' sizes
     pad_direct = 2.0 * np.sum(np.maximum(np.abs(hsum.lo), np.abs(hsum.hi)), axis=1)
-    pad_cent = 2.0 * np.sum(np.abs(z0) * Gcabs, axis=1) + (h_cent - 2.0 * h0)   # h_cent - 2 h0 >= 0
+    pad_cent = 2.0 * np.sum(az0 * Gcabs, axis=1) + (h_cent - 2.0 * h0)   # h_cent - 2 h0 >= 0
     h_ub = np.minimum(h_direct + 32 * EPS * pad_direct, h_cent + 32 * EPS * np.abs(pad_cent)) + 1e-300
     if not ref.is_hover:
         # a moving reference: the nominal quantities are independent intervals, so the forms
@@ -679,15 +767,19 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     out_W = out_W + 4 * EPS * (np.abs(quad_ub) + np.abs(h_ub))
     W_sep = out_W
     # the same coefficient as w^T J_g with w = M^T z0 (G(z) = M g(z0) + M J_g d, J_g with rows
-    # in the interval Jacobian of g): M's mixing of J_g's rows is then not hulled first
+    # in the interval Jacobian of g): M's mixing of J_g's rows is then not hulled first.
+    # (w^T J_g)_j = sum_k w_k J_g[k, j] with w in wm +- wr and J_g in gjm +- gjr: within
+    # sum_k wm_k gjm_kj +- sum_k (gjr_kj (|wm_k| + wr_k) + |gjm_kj| wr_k), plus the rounding of
+    # the midpoint's sum, gamma_8 sum_k |wm_k| |gjm_kj|
     wm = z0 @ M
-    wr = (np.abs(z0) @ Mr + _gamma(8) * (np.abs(z0) @ np.abs(M))) * (1 + 16 * EPS) + 1e-300
-    w = iv.Interval(iv.round_down(wm - wr), iv.round_up(wm + wr))
-    wJ = iv.Interval(w.lo[:, :, None], w.hi[:, :, None]) * gjac                 # (N, k, j)
-    wJ_size = np.sum(np.maximum(np.abs(wJ.lo), np.abs(wJ.hi)), axis=1)
-    zJ_lo = np.maximum(zJ_lo, np.sum(wJ.lo, axis=1) - 16 * EPS * wJ_size - 1e-300)
-    zJ_hi = np.minimum(zJ_hi, np.sum(wJ.hi, axis=1) + 16 * EPS * wJ_size + 1e-300)
-    W_joint, _ = _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax)
+    wr = (az0 @ Mr + _gamma(8) * (az0 @ np.abs(M))) * (1 + 16 * EPS) + 1e-300
+    awm = np.abs(wm)
+    wJm = np.einsum("njk,nk->nj", gjm, wm)
+    wJr = np.einsum("njk,nk->nj", gjr, awm + wr) + np.einsum("njk,nk->nj", np.abs(gjm), wr + _gamma(8) * awm)
+    wJr = wJr * (1 + _gamma(8)) + 1e-300
+    zJ_lo = np.maximum(zJ_lo, iv.round_down(wJm - wJr))
+    zJ_hi = np.minimum(zJ_hi, iv.round_up(wJm + wJr))
+    W_joint, _ = _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGm, JGr, zJ_size, sqmax)
     out_W = np.minimum(out_W, W_joint)
     # split score: first-order terms of the bound per coordinate
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
@@ -695,7 +787,7 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     # the joint form's own terms r_j (A_j + 2 sum_i |J_ji| r_i) 6.6x more cells; without the
     # |G| term 19x; without the q term 1.9x; with r_j^2 in place of r_j 1.4x; |G| weighted 2x or
     # the q term weighted 0.5x or 1x within 8 %)
-    contrib = r * (2.0 * Gabs + 2.0 * np.einsum("nji,ni->nj", JGabs, np.abs(z0) + r) + 2.0 * np.abs(q)[None, :] * np.abs(z0))
+    contrib = r * (2.0 * Gabs + 2.0 * (zJ_size + np.einsum("nji,ni->nj", JGabs, r)) + 2.0 * np.abs(q)[None, :] * az0)
     ok_assume = _assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
     out_W = np.where(bad, np.nan, out_W)
     ok_assume &= ~bad
@@ -704,12 +796,43 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
             "W_separate": np.where(bad, np.nan, W_sep), "W_joint": np.where(bad, np.nan, W_joint)}
 
 
-def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax):
+def _stack_jacobian_t(rows, N):
+    """The rows' gradients stacked as the transposed Jacobian (N, col j, row i), midpoint and radius."""
+    gm = np.empty((N, 8, len(rows)))
+    gr = np.empty((N, 8, len(rows)))
+    for i, rw in enumerate(rows):
+        if isinstance(rw, CDual):
+            gm[:, :, i], gr[:, :, i] = rw.gm, rw.gr
+        else:       # a constant row
+            gm[:, :, i], gr[:, :, i] = 0.0, 0.0
+    return gm, gr
+
+
+def _mr_matmul(M, Mr, xm, xr):
+    """[M +- Mr] applied to the midpoint-radius vectors xm +- xr along their last axis (..., n):
+    (mid, rad) (..., m) of the products. Real bound: M xm +- ((|M| + Mr) xr + Mr |xm|); the
+    midpoint's rounding is at most gamma_n |M| |xm|, the radius's own rounding is covered by
+    the factor 1 + 1e-12 (as :func:`_ivec_matmul`)."""
+    n = M.shape[1]
+    aM = np.abs(M)
+    # (stacked (N, 8, 8) @ (8, 8): numpy's loop of small products; one (N * 8, 8) gemm would be
+    # handed to the threaded BLAS, which is 5-10x slower at this size on a loaded machine)
+    c = xm @ M.T
+    rad = np.abs(xm) @ (Mr + _gamma(n) * aM).T
+    rad += xr @ (aM + Mr).T
+    rad += np.abs(c) * (4 * EPS)
+    rad += 1e-300
+    rad *= 1.0 + 1e-12
+    return c, rad
+
+
+def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGm, JGr, zJ_size, sqmax):
     """Upper bound of W on the cells z0 +- r with the first-order terms of h and of the quadratic
     part taken together per coordinate (they partly cancel where the nonlinearity erodes the
     linear decay, which the separate bounds of :func:`cell_bounds` lose).
 
-    With z = z0 + d, |d_j| <= r_j, and G(z) = G(z0) + J d (J in the cell's interval Jacobian):
+    With z = z0 + d, |d_j| <= r_j, and G(z) = G(z0) + J d (J in the cell's interval Jacobian
+    JGm +- JGr, transposed: (N, col j, row i)):
     W <= -sum q_j z_j^2 + eta |z|^2 + 2 z^T G(z)
        = [2 z0^T G(z0) - sum q_j z0_j^2] + sum_j (a_j d_j - q_j d_j^2) + 2 d^T J d + eta |z|^2,
     a_j = 2 G_j(z0) + 2 (z0^T J)_j - 2 q_j z0_j in an interval [alo, ahi]. Each term of the sum
@@ -718,21 +841,26 @@ def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax):
     2 d^T J d = 2 sum_j J_jj d_j^2 + 2 sum_{i<j} (J_ij + J_ji) d_i d_j; the diagonal joins the
     quadratic, q'_j = q_j - 2 max J_jj (rounded down: g decreases in q), and the pairs are at
     most sum_{i != j} |J_ij + J_ji| r_i r_j (the symmetric sums, which cancel where J's
-    antisymmetric part is large). Both are never above the plain 2 r^T |J| r. The caller passes
-    (z0^T J)_j intersected with (w^T J_g)_j, w = M^T z0 (the same coefficient when the mean
-    value is taken per row of g: G(z) = M g(z0) + M J_g d), which does not hull M J_g first."""
-    jd_hi = np.diagonal(JG.hi, axis1=1, axis2=2)                               # (N, 8): max J_jj
+    antisymmetric part is large; over the midpoint-radius box of J the largest |J_ij + J_ji| is
+    |JGm_ij + JGm_ji| + JGr_ij + JGr_ji). Both are never above the plain 2 r^T |J| r. The caller
+    passes (z0^T J)_j intersected with (w^T J_g)_j, w = M^T z0 (the same coefficient when the
+    mean value is taken per row of g: G(z) = M g(z0) + M J_g d), which does not hull M J_g
+    first, and zJ_size = sum_i |J_ji| |z0_i| (the size of those sums, for their rounding)."""
+    jd_hi = np.diagonal(JGm, axis1=1, axis2=2) + np.diagonal(JGr, axis1=1, axis2=2)   # (N, 8): max J_jj
     qd = q[None, :] - 2.0 * jd_hi                                               # q'
     qd = qd - 4 * EPS * (np.abs(qd) + 2.0 * np.abs(jd_hi)) - 1e-300
-    S = np.maximum(np.abs(JG.lo + np.swapaxes(JG.lo, 1, 2)), np.abs(JG.hi + np.swapaxes(JG.hi, 1, 2)))
-    S = S * (1 + 4 * EPS) + 1e-300
+    S = JGm + np.swapaxes(JGm, 1, 2)
+    np.abs(S, out=S)
+    S += JGr
+    S += np.swapaxes(JGr, 1, 2)
+    S *= 1 + 4 * EPS
+    S += 1e-300
     idx = np.arange(8)
     S[:, idx, idx] = 0.0
     two_q_z0 = 2.0 * q[None, :] * z0
     alo = 2.0 * Gc.lo + 2.0 * zJ_lo - two_q_z0
     ahi = 2.0 * Gc.hi + 2.0 * zJ_hi - two_q_z0
     # zJ's sums were rounded: their error is relative to sum_i |J_ij| |z0_i|, not to the sum
-    zJ_size = np.einsum("nji,ni->nj", JGabs, np.abs(z0))
     size = 2.0 * (np.abs(Gc.lo) + np.abs(Gc.hi) + np.abs(zJ_lo) + np.abs(zJ_hi) + 2.0 * zJ_size) + np.abs(two_q_z0)
     A = np.maximum(np.abs(alo), np.abs(ahi)) + 16 * EPS * size + 1e-300      # rounded sums padded
     qq = qd
@@ -758,9 +886,8 @@ def _origin_form(z0, r, coords, vehicle, gains, split, ref):
     e0 = zh @ T.T
     pad = _gamma(8) * (np.abs(zh) @ np.abs(T).T) + 1e-300
     erad = (rh @ np.abs(T).T) * (1 + 16 * EPS) + pad
-    Tg = np.broadcast_to(T[None, :, :], (N, 8, 8))
     try:
-        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), iv.Interval(Tg[:, k, :], Tg[:, k, :]),
+        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), T[None, k, :], 0.0,
                     iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), rh) for k in range(8)]
         rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref)
     except (_Undecided, ZeroDivisionError, ValueError):
@@ -769,12 +896,10 @@ def _origin_form(z0, r, coords, vehicle, gains, split, ref):
     for v in rows:
         if isinstance(v, CDual) and v.bad is not None:
             bad |= np.broadcast_to(v.bad, (N,))
-    glo = np.stack([np.broadcast_to(v.g.lo, (N, 8)) for v in rows], axis=1)     # (N, row i, col j)
-    ghi = np.stack([np.broadcast_to(v.g.hi, (N, 8)) for v in rows], axis=1)
-    ATi_lo, ATi_hi = coords["AT"] - coords["ATr"], coords["AT"] + coords["ATr"]
-    gj = iv.Interval(glo, ghi) - iv.Interval(ATi_lo[None], ATi_hi[None])          # J_g = J_f - A T
-    gjt = iv.Interval(np.swapaxes(gj.lo, 1, 2), np.swapaxes(gj.hi, 1, 2))
-    JG = _ivec_matmul(coords["M"], coords["Mr"], gjt)                              # (N, col j, row i)
+    fjm, fjr = _stack_jacobian_t(rows, N)
+    gjm, gjr = _gadd(fjm, fjr, coords["AT"].T[None], coords["ATr"].T[None], sub=True)   # J_g = J_f - A T
+    JGm, JGr = _mr_matmul(coords["M"], coords["Mr"], gjm, gjr)                      # (N, col j, row i)
+    JG = iv.Interval(iv.round_down(JGm - JGr), iv.round_up(JGm + JGr))
     zc = iv.Interval(z0 - r, z0 + r)
     zz = iv.Interval(zc.lo[:, :, None], zc.hi[:, :, None]) * iv.Interval(zc.lo[:, None, :], zc.hi[:, None, :])  # z_j z_i
     terms = (zz * JG).hi                                                           # (N, j, i): z_j J_ij z_i

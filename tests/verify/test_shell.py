@@ -20,6 +20,7 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 REGION = Region(load_position=0.1, load_velocity=0.1, load_angle=0.1, quad_angle=0.1)
 TARGET_FACTOR = 0.07        # of the 0.1 box: a level the search reaches in a few seconds
 SAMPLE_TOL = 1e-12          # relative rounding allowance of the sampled V-dot
+EPS = np.finfo(float).eps
 
 
 @pytest.fixture(scope="module")
@@ -284,3 +285,42 @@ def test_sampled_factor_bounds_the_proof_from_above(cert, cfg):
     s = shell.sampled_factor(cert.P, vert, cert.rate, cfg.vehicle, cfg.gains, split=cfg.split,
                              thrust_max=cfg.thrust_max)
     assert s >= cert.region_factor(vert)
+
+
+def test_midpoint_radius_gradient_product_and_sum_enclose_exactly_and_are_tight():
+    """The jets' gradients are midpoint-radius pairs (shell._gmul, shell._gadd): checked in exact
+    rational arithmetic, every product g v of g in gm +- gr and v in vm +- vr (the hull of the four
+    corner products) and every sum lies in the computed pair, whatever the rounding, and the
+    product's radius is the exact hull's up to rounding (never the wider plain midpoint-radius
+    product |gm| vr + gr |vm| + gr vr when an enclosure is about 0)."""
+    from fractions import Fraction as Fr
+
+    rng = np.random.default_rng(0)
+    n = 4000
+    scale = 10.0 ** rng.uniform(-8, 8, (4, n))
+    gm, vm = rng.standard_normal(n) * scale[0], rng.standard_normal(n) * scale[1]
+    gr, vr = np.abs(rng.standard_normal(n)) * scale[2], np.abs(rng.standard_normal(n)) * scale[3]
+    # edge cases: point enclosures, zero midpoints, radius equal to |mid|, tiny numbers
+    gr[:200], vr[200:400], gm[400:500], vm[500:600] = 0.0, 0.0, 0.0, 0.0
+    gr[600:700], vr[700:800] = np.abs(gm[600:700]), np.abs(vm[700:800])
+    gm[800:900] *= 1e-300
+    vr[800:900] *= 1e-300
+    m, r = shell._gmul(gm[:, None], gr[:, None], vm, vr)
+    m, r = m[:, 0], r[:, 0]
+    sm, sr = shell._gadd(gm, gr, vm, vr)
+    loose = 0
+    for k in range(n):
+        g0, g1 = Fr(gm[k]) - Fr(gr[k]), Fr(gm[k]) + Fr(gr[k])
+        v0, v1 = Fr(vm[k]) - Fr(vr[k]), Fr(vm[k]) + Fr(vr[k])
+        corners = [g0 * v0, g0 * v1, g1 * v0, g1 * v1]
+        lo, hi = min(corners), max(corners)
+        assert Fr(m[k]) - Fr(r[k]) <= lo and hi <= Fr(m[k]) + Fr(r[k]), k
+        assert Fr(sm[k]) - Fr(sr[k]) <= g0 + v0 and g1 + v1 <= Fr(sm[k]) + Fr(sr[k]), k
+        exact_rad = float((hi - lo) / 2)
+        # (the radius also carries the midpoint's rounding, a few ulps of |gm| (|vm| + vr))
+        loose += r[k] > exact_rad * (1 + 1e-13) + 4 * EPS * abs(gm[k]) * (abs(vm[k]) + vr[k]) + 1e-290
+    assert loose == 0
+    # the plain midpoint-radius product would be wider where an enclosure contains 0
+    about0 = (np.abs(gm) < gr) | (np.abs(vm) < vr)
+    plain = np.abs(gm) * vr + gr * np.abs(vm) + gr * vr
+    assert np.any(about0 & (plain > 1.01 * r))
