@@ -115,6 +115,15 @@ class Interval:
         self.lo, self.hi = lo, hi
 
     # -- helpers
+    @classmethod
+    def _new(cls, lo, hi) -> "Interval":
+        """An interval from ends that an operation below computed, so lo <= hi holds already (or
+        a NaN marks an undefined result): no check, no conversion beyond numpy's own."""
+        out = object.__new__(cls)
+        out.lo = lo if isinstance(lo, np.ndarray) else np.asarray(lo, dtype=float)
+        out.hi = hi if isinstance(hi, np.ndarray) else np.asarray(hi, dtype=float)
+        return out
+
     @staticmethod
     def of(x) -> "Interval":
         """An interval as it is, anything else as the point interval [x, x].
@@ -169,18 +178,18 @@ class Interval:
         if _defers(o):
             return NotImplemented
         o = Interval.of(o)
-        return Interval(round_down(self.lo + o.lo), round_up(self.hi + o.hi))
+        return Interval._new(round_down(self.lo + o.lo), round_up(self.hi + o.hi))
 
     __radd__ = __add__
 
     def __neg__(self):
-        return Interval(-self.hi, -self.lo)
+        return Interval._new(-self.hi, -self.lo)
 
     def __sub__(self, o):
         if _defers(o):
             return NotImplemented
         o = Interval.of(o)
-        return Interval(round_down(self.lo - o.hi), round_up(self.hi - o.lo))
+        return Interval._new(round_down(self.lo - o.hi), round_up(self.hi - o.lo))
 
     def __rsub__(self, o):
         if _defers(o):
@@ -199,7 +208,7 @@ class Interval:
             p = np.stack(np.broadcast_arrays(a, b, c, d))
             p = np.where(np.isnan(p), 0.0, p)
             lo, hi = p.min(axis=0), p.max(axis=0)
-        return Interval(round_down(lo), round_up(hi))
+        return Interval._new(round_down(lo), round_up(hi))
 
     __rmul__ = __mul__
 
@@ -218,7 +227,7 @@ class Interval:
         """
         if np.any((self.lo <= 0.0) & (self.hi >= 0.0)):
             raise ZeroDivisionError("interval division by an interval containing 0")
-        return Interval(round_down(1.0 / self.hi), round_up(1.0 / self.lo))
+        return Interval._new(round_down(1.0 / self.hi), round_up(1.0 / self.lo))
 
     def __truediv__(self, o):
         if _defers(o):
@@ -240,7 +249,7 @@ class Interval:
         """
         a, b = np.abs(self.lo), np.abs(self.hi)
         lo = np.where((self.lo <= 0) & (self.hi >= 0), 0.0, round_down(np.minimum(a, b) ** 2))
-        return Interval(lo, round_up(np.maximum(a, b) ** 2))
+        return Interval._new(lo, round_up(np.maximum(a, b) ** 2))
 
     def __pow__(self, k):
         if k != 2:
@@ -265,7 +274,7 @@ class Interval:
 
 
 def _isin(x, lo, hi):
-    return Interval(round_down(lo, 4), round_up(hi, 4))
+    return Interval._new(round_down(lo, 4), round_up(hi, 4))
 
 
 def sin(a):
@@ -292,7 +301,7 @@ def sin(a):
     wide = (a.hi - a.lo) >= 2 * np.pi
     hi = np.where(has_max | wide, 1.0, np.minimum(hi, 1.0))
     lo = np.where(has_min | wide, -1.0, np.maximum(lo, -1.0))
-    return Interval(lo, hi)
+    return Interval._new(lo, hi)
 
 
 def cos(a):
@@ -315,7 +324,7 @@ def cos(a):
     # absolute margin of a few ulps of |x| + pi/2, since x + pi/2 itself may be tiny
     d_lo = 4 * np.finfo(float).eps * (np.abs(a.lo) + np.pi / 2)
     d_hi = 4 * np.finfo(float).eps * (np.abs(a.hi) + np.pi / 2)
-    return sin(Interval(a.lo + np.pi / 2 - d_lo, a.hi + np.pi / 2 + d_hi))
+    return sin(Interval._new(a.lo + np.pi / 2 - d_lo, a.hi + np.pi / 2 + d_hi))
 
 
 def asin(a):
@@ -341,7 +350,7 @@ def asin(a):
     a = Interval.of(a)
     if np.any((a.lo < -1.0) | (a.hi > 1.0)):
         raise ValueError("asin of an interval outside [-1, 1]")
-    return Interval(np.maximum(round_down(np.arcsin(a.lo), 4), -np.pi / 2), np.minimum(round_up(np.arcsin(a.hi), 4), np.pi / 2))
+    return Interval._new(np.maximum(round_down(np.arcsin(a.lo), 4), -np.pi / 2), np.minimum(round_up(np.arcsin(a.hi), 4), np.pi / 2))
 
 
 def atan(a):
@@ -360,7 +369,7 @@ def atan(a):
     if isinstance(a, IDual):
         return a._chain(atan(a.v), 1.0 / (1.0 + a.v.square()))
     a = Interval.of(a)
-    return Interval(round_down(np.arctan(a.lo), 4), round_up(np.arctan(a.hi), 4))
+    return Interval._new(round_down(np.arctan(a.lo), 4), round_up(np.arctan(a.hi), 4))
 
 
 def sqrt(a):
@@ -387,7 +396,7 @@ def sqrt(a):
     a = Interval.of(a)
     if np.any(a.lo < 0.0):
         raise ValueError("sqrt of an interval with negative values")
-    return Interval(round_down(np.sqrt(a.lo)), round_up(np.sqrt(a.hi)))
+    return Interval._new(round_down(np.sqrt(a.lo)), round_up(np.sqrt(a.hi)))
 
 
 def sat(a, limit: float = 1.0):

@@ -68,7 +68,7 @@ INNER_REFINE = 1.0              # near the inner set the smallest half-width is 
 PROVE_MARGIN = 0.0              # W upper bound must be < -PROVE_MARGIN * |z|^2_min (strict)
 LEVEL_SAFETY = 1.0 - 1e-9       # the certified level is this factor below the proved one
 INNER_REL_MARGIN = 1e-8         # inner LDI margin relative to the matrices' norms (rounding ~1e-15)
-CHUNK = 4096                    # cells evaluated per vectorised batch
+CHUNK = 8192                    # cells evaluated per vectorised batch
 
 
 def _scale(i: iv.Interval, k: float) -> iv.Interval:
@@ -77,7 +77,7 @@ def _scale(i: iv.Interval, k: float) -> iv.Interval:
         z = np.zeros(np.shape(i.lo))
         return iv.Interval(z, z)
     a, b = (i.lo * k, i.hi * k) if k > 0.0 else (i.hi * k, i.lo * k)
-    return iv.Interval(iv.round_down(a), iv.round_up(b))
+    return iv.Interval._new(iv.round_down(a), iv.round_up(b))
 
 
 _TINY = np.finfo(float).tiny    # smallest normal: covers an underflow's absolute error (< 2^-1074)
@@ -128,37 +128,48 @@ def _gadd(m1, r1, m2, r2, sub: bool = False):
 
 
 def _gmul(gm, gr, vm, vr):
-    """(gm +- gr) x (vm +- vr), the value pair (...) broadcast over the gradient's last axis: the
-    exact hull of the product in midpoint-radius form (see the rounding note above)."""
+    """(gm +- gr) x (vm +- vr): the gradient pair (n, ...) (gradient index first), the value pair
+    (...) broadcast over it; the exact hull of the product in midpoint-radius form (see the
+    rounding note above)."""
     avm = np.abs(vm)
     c = 1.0 + 16.0 * EPS
-    a = np.asarray((vr + EPS * (avm + vr)) * c + _TINY)[..., None]
-    vm = np.asarray(vm)[..., None]
+    a = (vr + EPS * (avm + vr)) * c + _TINY
     m = gm * vm
     agm = np.abs(gm)
     r = agm * a
     if not np.ndim(gr) and gr == 0.0:       # a point gradient: mu = 0
         r += _TINY
         return m, r
-    vr_ = np.asarray(vr)[..., None]
-    mu = gr * np.asarray(np.minimum(avm, vr))[..., None]
-    np.minimum(mu, agm * vr_, out=mu)                  # mu = min(|gm| vr, gr |vm|, gr vr)
-    r += gr * np.asarray((avm + vr) * c + _TINY)[..., None]
+    mu = gr * np.minimum(avm, vr)
+    np.minimum(mu, agm * vr, out=mu)                   # mu = min(|gm| vr, gr |vm|, gr vr)
+    r += gr * ((avm + vr) * c + _TINY)
     r -= mu
     m += np.copysign(mu, m)
     r += _TINY
     return m, r
 
 
+def _gscale(gm, gr, k: float):
+    """(gm +- gr) x the float k: the product above with vm = k, vr = 0 (so mu = 0):
+    mid fl(gm k), radius |gm| EPS |k| c + gr |k| c + TINY."""
+    ak = abs(k) * (1.0 + 16.0 * EPS)
+    m = gm * k
+    r = np.abs(gm)
+    r *= EPS * ak
+    r = r + gr * ak
+    r += _TINY
+    return m, r
+
+
 def _gmul_iv(gm, gr, i: iv.Interval):
-    """(gm +- gr) x the interval ``i`` (broadcast over the gradient's last axis)."""
+    """(gm +- gr) x the interval ``i`` (broadcast over the gradient's leading axis)."""
     vm, vr = _mr(i)
     return _gmul(gm, gr, vm, vr)
 
 
 class CDual:
     """A centred interval jet over a cell z0 +- r: the value enclosure ``v``, the gradient
-    enclosure with respect to z over the cell in midpoint-radius form ``gm`` +- ``gr`` (..., n),
+    enclosure with respect to z over the cell in midpoint-radius form ``gm`` +- ``gr`` (n, ...),
     and a point enclosure ``c`` of the value at z0. After every operation ``v`` is intersected
     with its mean-value form c + g [-r, r], so the correlations between the coordinates of
     e = T z (which the interval hull of e loses) are kept at every node; ``g`` then uses the
@@ -168,12 +179,14 @@ class CDual:
     ----------
     v : Interval
         Value enclosure over the cell, shape (...).
-    gm, gr : arrays (..., n)
-        Gradient enclosure with respect to z: the set gm +- gr (gr >= 0).
+    gm, gr : arrays (n, ...)
+        Gradient enclosure with respect to z: the set gm +- gr (gr >= 0); the gradient index
+        leads, so that a value (...) broadcasts over the contiguous cell axis (numpy's inner
+        loops then run over the cells, not over 8 entries: 1.7-2x faster per operation).
     c : Interval
         Enclosure of the value at the centre z0.
-    r : (..., n) array
-        The cell's half-widths.
+    r : (n, ...) array
+        The cell's half-widths (index first, as the gradient).
     bad : bool array or None
         Cells of the batch on which the jet is not an enclosure (an operation was undefined
         there: asin of |v| >= 1, a division by an interval about 0); None: none. Such cells come
@@ -187,10 +200,10 @@ class CDual:
         # sum_k (|gm_k| + gr_k) r_k: the fused sum's rounding (8 terms, gamma_8 < 5 EPS) and the
         # rounded |gm| + gr (u) are covered by the factor 1 + 16 EPS and round_up
         mag = np.abs(gm) + gr
-        spread = iv.round_up(np.einsum("...k,...k->...", mag, r) * (1 + 16 * EPS))
+        spread = iv.round_up(np.einsum("k...,k...->...", mag, r) * (1 + 16 * EPS))
         lo = np.maximum(v.lo, iv.round_down(c.lo - spread))
         hi = np.minimum(v.hi, iv.round_up(c.hi + spread))
-        self.v, self.gm, self.gr, self.c, self.r = iv.Interval(lo, np.maximum(lo, hi)), gm, gr, c, r
+        self.v, self.gm, self.gr, self.c, self.r = iv.Interval._new(lo, np.maximum(lo, hi)), gm, gr, c, r
         #: cells (mask over the batch, or None) on which this jet is not an enclosure (an
         #: operation was undefined there: asin of |v| >= 1, a division by an interval about 0);
         #: their values are placeholders and the cells come out undecided
@@ -200,7 +213,8 @@ class CDual:
     def g(self) -> iv.Interval:
         """The gradient enclosure as an interval [gm - gr, gm + gr], rounded outward.
         """
-        return iv.Interval(iv.round_down(self.gm - self.gr), iv.round_up(self.gm + self.gr))
+        lo, hi = iv.round_down(self.gm - self.gr), iv.round_up(self.gm + self.gr)
+        return iv.Interval(np.moveaxis(lo, 0, -1), np.moveaxis(hi, 0, -1))
 
     @classmethod
     def _raw(cls, v, gm, gr, c, r, bad):
@@ -240,7 +254,7 @@ class CDual:
         """
         bad = np.broadcast_to(bad, self.v.lo.shape)
         z = lambda i, m: iv.Interval(np.where(m, 0.0, i.lo), np.where(m, 0.0, i.hi))  # noqa: E731
-        out = CDual(z(self.v, bad), np.where(bad[..., None], 0.0, self.gm), np.where(bad[..., None], 0.0, self.gr),
+        out = CDual(z(self.v, bad), np.where(bad, 0.0, self.gm), np.where(bad, 0.0, self.gr),
                     z(self.c, bad), self.r)
         out.bad = bad.copy() if self.bad is None else (self.bad | bad)
         return out
@@ -270,7 +284,7 @@ class CDual:
             if isinstance(o, (float, int, np.floating)) and not isinstance(o, bool):
                 # a float constant: every part scaled as an interval product would
                 k = float(o)
-                return CDual._raw(_scale(self.v, k), *_gmul(self.gm, self.gr, k, 0.0), _scale(self.c, k), self.r,
+                return CDual._raw(_scale(self.v, k), *_gscale(self.gm, self.gr, k), _scale(self.c, k), self.r,
                                   self.bad)
             o = iv.Interval.of(o)         # an interval constant: zero gradient
             return CDual(self.v * o, *_gmul_iv(self.gm, self.gr, o), self.c * o, self.r, self.bad)
@@ -286,7 +300,7 @@ class CDual:
         if np.any(zero):
             ov = iv.Interval(np.where(zero, 1.0, o.v.lo), np.where(zero, 1.0, o.v.hi))
             oc = iv.Interval(np.where(zero, 1.0, o.c.lo), np.where(zero, 1.0, o.c.hi))
-            o = CDual(ov, np.where(zero[..., None], 0.0, o.gm), np.where(zero[..., None], 0.0, o.gr), oc, o.r,
+            o = CDual(ov, np.where(zero, 0.0, o.gm), np.where(zero, 0.0, o.gr), oc, o.r,
                       zero if o.bad is None else (o.bad | zero))
         q = self.v / o.v
         # (g - q o.g) / o.v
@@ -633,11 +647,24 @@ def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray |
     return {"T": T, "q": q, "delta": delta, "eta": eta, "M": M, "Mr": Mr, "AT": AT, "ATr": ATr, "A": A}
 
 
+MM_ROWS = 2048      # rows per float product of :func:`_mm`
+
+
+def _mm(x, B):
+    """x @ B for x (N, k) and a small B (k, m), in blocks of MM_ROWS rows: OpenBLAS hands a gemm
+    with m n k >= 4 x 65536 to its threads (4096 cells x 8 x 8 is just that), whose start-up and
+    spinning cost 10-50x the product itself at this size, and more on a loaded machine."""
+    n = x.shape[0]
+    if n <= MM_ROWS:
+        return x @ B
+    return np.concatenate([x[i:i + MM_ROWS] @ B for i in range(0, n, MM_ROWS)])
+
+
 def _ivec_matmul(M, Mr, x: iv.Interval):
     """[M +- Mr] @ x for x an interval array (..., n): returns (..., m) interval."""
     xm, xr = x.mid, x.rad
-    c = xm @ M.T
-    r = np.abs(xm) @ Mr.T + xr @ (np.abs(M) + Mr).T + _gamma(M.shape[1]) * (np.abs(xm) @ np.abs(M).T)
+    c = _mm(xm, M.T)
+    r = _mm(np.abs(xm), (Mr + _gamma(M.shape[1]) * np.abs(M)).T) + _mm(xr, (np.abs(M) + Mr).T)
     r = (r + np.abs(c) * 4 * EPS + 1e-300) * (1.0 + 1e-12)
     return iv.Interval(c - r, c + r)
 
@@ -681,14 +708,15 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     N = z0.shape[0]
     T, q, eta = coords["T"], coords["q"], coords["eta"]
     # e = T z: the centre e0 (rounding padded) and the cell's hull
-    e0 = z0 @ T.T
-    pad = _gamma(8) * (np.abs(z0) @ np.abs(T).T) + 1e-300
-    erad = (r @ np.abs(T).T) * (1 + 16 * EPS) + pad
+    e0 = _mm(z0, T.T)
+    pad = _gamma(8) * _mm(np.abs(z0), np.abs(T).T) + 1e-300
+    erad = _mm(r, np.abs(T).T) * (1 + 16 * EPS) + pad
     try:
         # interval derivative over the cell (gradients with respect to z): de_k/dz = T[k] exactly,
         # shared by the cells (shape (1, 8), radius 0) until a product makes them per cell
-        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), T[None, k, :], 0.0,
-                    iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), r) for k in range(8)]
+        rT = np.ascontiguousarray(r.T)
+        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), T[k][:, None], 0.0,
+                    iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), rT) for k in range(8)]
         qs = hover_quantities(xs, vehicle, gains, _CenteredOps, split, ref)
         rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref, quantities=qs)
         bad = np.zeros(N, bool)
@@ -707,7 +735,8 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
 
     fval = stack([rw.v for rw in rows])            # (N, 8)
     fc = stack([rw.c for rw in rows])
-    # the Jacobian of f transposed, (N, col j, row i) = d f_i / d z_j, midpoint-radius
+    # the Jacobian of f transposed, (col j, row i, N) = d f_i / d z_j, midpoint-radius (the cells
+    # last, so that the products and sums below run over them in numpy's inner loops)
     fjm, fjr = _stack_jacobian_t(rows, N)
     # g = f - A e over the cell (value), at the centre, and its z-Jacobian J_f - A T
     A, AT, ATr = coords["A"], coords["AT"], coords["ATr"]
@@ -716,16 +745,18 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     Z8 = np.zeros((8, 8))
     gval = fval - _ivec_matmul(A, Z8, ecell)
     gc = fc - _ivec_matmul(A, Z8, ecen)
-    gjm, gjr = _gadd(fjm, fjr, AT.T[None], ATr.T[None], sub=True)     # J_g^T (N, j, k)
+    gjm, gjr = _gadd(fjm, fjr, AT.T[:, :, None], ATr.T[:, :, None], sub=True)     # J_g^T (j, k, N)
     M, Mr = coords["M"], coords["Mr"]
     G_direct = _ivec_matmul(M, Mr, gval)
     Gc = _ivec_matmul(M, Mr, gc)
-    # J_G = M J_g, transposed: (N, col j, row i)
+    # J_G = M J_g, transposed: (col j, row i, N)
     JGm, JGr = _mr_matmul(M, Mr, gjm, gjr)
     JGabs = np.abs(JGm)
-    JGabs += JGr                                                   # |dG_i/dz_j| (N, j, i)
+    JGabs += JGr                                                   # |dG_i/dz_j| (j, i, N)
+    rT, z0T = np.ascontiguousarray(r.T), np.ascontiguousarray(z0.T)
+    az0T = np.abs(z0T)
     # G over the cell, mean-value form: Gc + J_G (z - z0), |z - z0| <= r
-    spread = np.einsum("nji,nj->ni", JGabs, r) * (1 + 16 * EPS)
+    spread = np.einsum("jin,jn->ni", JGabs, rT) * (1 + 16 * EPS)
     G_mv = iv.Interval(iv.round_down(Gc.lo - spread), iv.round_up(Gc.hi + spread))
     G = iv.Interval(np.maximum(G_mv.lo, G_direct.lo), np.minimum(G_mv.hi, G_direct.hi))
     zc = iv.Interval(z0 - r, z0 + r)
@@ -739,13 +770,13 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     # exactly the inf-sup range; the sums' rounding (gamma_8 of the sum of the terms' sizes,
     # zJ_size) and the radius's own are padded
     az0 = np.abs(z0)
-    zJ_size = np.einsum("nji,ni->nj", JGabs, az0)
-    zJm = np.einsum("nji,ni->nj", JGm, z0)
-    zJr = (np.einsum("nji,ni->nj", JGr, az0) + _gamma(8) * zJ_size) * (1 + _gamma(8)) + 1e-300
+    zJ_size = np.einsum("jin,in->nj", JGabs, az0T)
+    zJm = np.einsum("jin,in->nj", JGm, z0T)
+    zJr = (np.einsum("jin,in->nj", JGr, az0T) + _gamma(8) * zJ_size) * (1 + _gamma(8)) + 1e-300
     zJ_lo, zJ_hi = iv.round_down(zJm - zJr), iv.round_up(zJm + zJr)
     zJabs = np.maximum(-zJ_lo, zJ_hi)
     h_cent = 2.0 * (h0 + np.sum(r * Gcabs, axis=1) + np.sum(r * zJabs, axis=1)
-                    + np.einsum("nj,nji,ni->n", r, JGabs, r))
+                    + np.einsum("jn,jin,in->n", rT, JGabs, rT))
     # the sums above are rounded to nearest: pad each by 32 eps times the sum of its terms' sizes
     pad_direct = 2.0 * np.sum(np.maximum(np.abs(hsum.lo), np.abs(hsum.hi)), axis=1)
     pad_cent = 2.0 * np.sum(az0 * Gcabs, axis=1) + (h_cent - 2.0 * h0)   # h_cent - 2 h0 >= 0
@@ -771,15 +802,16 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     # (w^T J_g)_j = sum_k w_k J_g[k, j] with w in wm +- wr and J_g in gjm +- gjr: within
     # sum_k wm_k gjm_kj +- sum_k (gjr_kj (|wm_k| + wr_k) + |gjm_kj| wr_k), plus the rounding of
     # the midpoint's sum, gamma_8 sum_k |wm_k| |gjm_kj|
-    wm = z0 @ M
-    wr = (az0 @ Mr + _gamma(8) * (az0 @ np.abs(M))) * (1 + 16 * EPS) + 1e-300
-    awm = np.abs(wm)
-    wJm = np.einsum("njk,nk->nj", gjm, wm)
-    wJr = np.einsum("njk,nk->nj", gjr, awm + wr) + np.einsum("njk,nk->nj", np.abs(gjm), wr + _gamma(8) * awm)
+    wm = _mm(z0, M)
+    wr = _mm(az0, Mr + _gamma(8) * np.abs(M)) * (1 + 16 * EPS) + 1e-300
+    wmT, wrT = np.ascontiguousarray(wm.T), np.ascontiguousarray(wr.T)
+    awmT = np.abs(wmT)
+    wJm = np.einsum("jkn,kn->nj", gjm, wmT)
+    wJr = np.einsum("jkn,kn->nj", gjr, awmT + wrT) + np.einsum("jkn,kn->nj", np.abs(gjm), wrT + _gamma(8) * awmT)
     wJr = wJr * (1 + _gamma(8)) + 1e-300
     zJ_lo = np.maximum(zJ_lo, iv.round_down(wJm - wJr))
     zJ_hi = np.minimum(zJ_hi, iv.round_up(wJm + wJr))
-    W_joint, _ = _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGm, JGr, zJ_size, sqmax)
+    W_joint, _ = _joint_form(z0, r, rT, q, eta, Gc, zJ_lo, zJ_hi, JGm, JGr, zJ_size, sqmax)
     out_W = np.minimum(out_W, W_joint)
     # split score: first-order terms of the bound per coordinate
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
@@ -787,7 +819,7 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     # the joint form's own terms r_j (A_j + 2 sum_i |J_ji| r_i) 6.6x more cells; without the
     # |G| term 19x; without the q term 1.9x; with r_j^2 in place of r_j 1.4x; |G| weighted 2x or
     # the q term weighted 0.5x or 1x within 8 %)
-    contrib = r * (2.0 * Gabs + 2.0 * (zJ_size + np.einsum("nji,ni->nj", JGabs, r)) + 2.0 * np.abs(q)[None, :] * az0)
+    contrib = r * (2.0 * Gabs + 2.0 * (zJ_size + np.einsum("jin,in->nj", JGabs, rT)) + 2.0 * np.abs(q)[None, :] * az0)
     ok_assume = _assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
     out_W = np.where(bad, np.nan, out_W)
     ok_assume &= ~bad
@@ -797,42 +829,42 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
 
 
 def _stack_jacobian_t(rows, N):
-    """The rows' gradients stacked as the transposed Jacobian (N, col j, row i), midpoint and radius."""
-    gm = np.empty((N, 8, len(rows)))
-    gr = np.empty((N, 8, len(rows)))
+    """The rows' gradients stacked as the transposed Jacobian (col j, row i, N), midpoint and radius."""
+    gm = np.empty((8, len(rows), N))
+    gr = np.empty((8, len(rows), N))
     for i, rw in enumerate(rows):
         if isinstance(rw, CDual):
-            gm[:, :, i], gr[:, :, i] = rw.gm, rw.gr
+            gm[:, i, :], gr[:, i, :] = rw.gm, rw.gr
         else:       # a constant row
-            gm[:, :, i], gr[:, :, i] = 0.0, 0.0
+            gm[:, i, :], gr[:, i, :] = 0.0, 0.0
     return gm, gr
 
 
 def _mr_matmul(M, Mr, xm, xr):
-    """[M +- Mr] applied to the midpoint-radius vectors xm +- xr along their last axis (..., n):
-    (mid, rad) (..., m) of the products. Real bound: M xm +- ((|M| + Mr) xr + Mr |xm|); the
-    midpoint's rounding is at most gamma_n |M| |xm|, the radius's own rounding is covered by
-    the factor 1 + 1e-12 (as :func:`_ivec_matmul`)."""
+    """[M +- Mr] applied to the midpoint-radius vectors xm +- xr along their middle axis
+    (j, n, N) -> (j, m, N): out[j, i] = sum_k M[i, k] x[j, k]. Real bound: M xm +- ((|M| + Mr) xr
+    + Mr |xm|); the midpoint's rounding is at most gamma_n |M| |xm| (for any order of the sum),
+    the radius's own rounding is covered by the factor 1 + 1e-12 (as :func:`_ivec_matmul`).
+    (einsum runs over the contiguous cell axis; a matmul would be a gemm that OpenBLAS hands to
+    its threads at this size, see :func:`_mm`.)"""
     n = M.shape[1]
     aM = np.abs(M)
-    # (stacked (N, 8, 8) @ (8, 8): numpy's loop of small products; one (N * 8, 8) gemm would be
-    # handed to the threaded BLAS, which is 5-10x slower at this size on a loaded machine)
-    c = xm @ M.T
-    rad = np.abs(xm) @ (Mr + _gamma(n) * aM).T
-    rad += xr @ (aM + Mr).T
+    c = np.einsum("ik,jkn->jin", M, xm)
+    rad = np.einsum("ik,jkn->jin", Mr + _gamma(n) * aM, np.abs(xm))
+    rad += np.einsum("ik,jkn->jin", aM + Mr, xr)
     rad += np.abs(c) * (4 * EPS)
     rad += 1e-300
     rad *= 1.0 + 1e-12
     return c, rad
 
 
-def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGm, JGr, zJ_size, sqmax):
+def _joint_form(z0, r, rT, q, eta, Gc, zJ_lo, zJ_hi, JGm, JGr, zJ_size, sqmax):
     """Upper bound of W on the cells z0 +- r with the first-order terms of h and of the quadratic
     part taken together per coordinate (they partly cancel where the nonlinearity erodes the
     linear decay, which the separate bounds of :func:`cell_bounds` lose).
 
     With z = z0 + d, |d_j| <= r_j, and G(z) = G(z0) + J d (J in the cell's interval Jacobian
-    JGm +- JGr, transposed: (N, col j, row i)):
+    JGm +- JGr, transposed: (col j, row i, N); rT = r transposed (8, N)):
     W <= -sum q_j z_j^2 + eta |z|^2 + 2 z^T G(z)
        = [2 z0^T G(z0) - sum q_j z0_j^2] + sum_j (a_j d_j - q_j d_j^2) + 2 d^T J d + eta |z|^2,
     a_j = 2 G_j(z0) + 2 (z0^T J)_j - 2 q_j z0_j in an interval [alo, ahi]. Each term of the sum
@@ -846,17 +878,17 @@ def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGm, JGr, zJ_size, sqmax):
     passes (z0^T J)_j intersected with (w^T J_g)_j, w = M^T z0 (the same coefficient when the
     mean value is taken per row of g: G(z) = M g(z0) + M J_g d), which does not hull M J_g
     first, and zJ_size = sum_i |J_ji| |z0_i| (the size of those sums, for their rounding)."""
-    jd_hi = np.diagonal(JGm, axis1=1, axis2=2) + np.diagonal(JGr, axis1=1, axis2=2)   # (N, 8): max J_jj
+    jd_hi = np.diagonal(JGm, axis1=0, axis2=1) + np.diagonal(JGr, axis1=0, axis2=1)   # (N, 8): max J_jj
     qd = q[None, :] - 2.0 * jd_hi                                               # q'
     qd = qd - 4 * EPS * (np.abs(qd) + 2.0 * np.abs(jd_hi)) - 1e-300
-    S = JGm + np.swapaxes(JGm, 1, 2)
+    S = JGm + np.swapaxes(JGm, 0, 1)
     np.abs(S, out=S)
     S += JGr
-    S += np.swapaxes(JGr, 1, 2)
+    S += np.swapaxes(JGr, 0, 1)
     S *= 1 + 4 * EPS
     S += 1e-300
     idx = np.arange(8)
-    S[:, idx, idx] = 0.0
+    S[idx, idx, :] = 0.0
     two_q_z0 = 2.0 * q[None, :] * z0
     alo = 2.0 * Gc.lo + 2.0 * zJ_lo - two_q_z0
     ahi = 2.0 * Gc.hi + 2.0 * zJ_hi - two_q_z0
@@ -869,7 +901,7 @@ def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JGm, JGr, zJ_size, sqmax):
     g = g + 8 * EPS * (A * r + np.abs(qq) * r * r)                           # each g_j's rounding
     const = 2.0 * np.sum(z0 * Gc.mid, axis=1) + 2.0 * np.sum(np.abs(z0) * Gc.rad, axis=1) - np.sum(q[None, :] * z0 * z0, axis=1)
     const_size = 2.0 * np.sum(np.abs(z0) * (np.abs(Gc.lo) + np.abs(Gc.hi)), axis=1) + np.sum(np.abs(q)[None, :] * z0 * z0, axis=1)
-    second = np.einsum("nj,nji,ni->n", r, S, r)
+    second = np.einsum("jn,jin,in->n", rT, S, rT)
     out = const + np.sum(g, axis=1) + second + eta * np.sum(sqmax, axis=1)
     size = const_size + np.sum(np.abs(g), axis=1) + second + eta * np.sum(sqmax, axis=1)
     return out + 64 * EPS * size + 1e-300, A
@@ -883,12 +915,13 @@ def _origin_form(z0, r, coords, vehicle, gains, split, ref):
     T = coords["T"]
     lo, hi = np.minimum(z0 - r, 0.0), np.maximum(z0 + r, 0.0)
     zh, rh = 0.5 * (lo + hi), iv.round_up(0.5 * (hi - lo))
-    e0 = zh @ T.T
-    pad = _gamma(8) * (np.abs(zh) @ np.abs(T).T) + 1e-300
-    erad = (rh @ np.abs(T).T) * (1 + 16 * EPS) + pad
+    e0 = _mm(zh, T.T)
+    pad = _gamma(8) * _mm(np.abs(zh), np.abs(T).T) + 1e-300
+    erad = _mm(rh, np.abs(T).T) * (1 + 16 * EPS) + pad
     try:
-        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), T[None, k, :], 0.0,
-                    iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), rh) for k in range(8)]
+        rhT = np.ascontiguousarray(rh.T)
+        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), T[k][:, None], 0.0,
+                    iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), rhT) for k in range(8)]
         rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref)
     except (_Undecided, ZeroDivisionError, ValueError):
         return np.full(N, np.inf), np.ones(N, bool)
@@ -897,8 +930,9 @@ def _origin_form(z0, r, coords, vehicle, gains, split, ref):
         if isinstance(v, CDual) and v.bad is not None:
             bad |= np.broadcast_to(v.bad, (N,))
     fjm, fjr = _stack_jacobian_t(rows, N)
-    gjm, gjr = _gadd(fjm, fjr, coords["AT"].T[None], coords["ATr"].T[None], sub=True)   # J_g = J_f - A T
-    JGm, JGr = _mr_matmul(coords["M"], coords["Mr"], gjm, gjr)                      # (N, col j, row i)
+    gjm, gjr = _gadd(fjm, fjr, coords["AT"].T[:, :, None], coords["ATr"].T[:, :, None], sub=True)   # J_g = J_f - A T
+    JGm, JGr = _mr_matmul(coords["M"], coords["Mr"], gjm, gjr)                      # (col j, row i, N)
+    JGm, JGr = np.moveaxis(JGm, -1, 0), np.moveaxis(JGr, -1, 0)                     # (N, col j, row i)
     JG = iv.Interval(iv.round_down(JGm - JGr), iv.round_up(JGm + JGr))
     zc = iv.Interval(z0 - r, z0 + r)
     zz = iv.Interval(zc.lo[:, :, None], zc.hi[:, :, None]) * iv.Interval(zc.lo[:, None, :], zc.hi[:, None, :])  # z_j z_i

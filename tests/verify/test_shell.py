@@ -305,8 +305,8 @@ def test_midpoint_radius_gradient_product_and_sum_enclose_exactly_and_are_tight(
     gr[600:700], vr[700:800] = np.abs(gm[600:700]), np.abs(vm[700:800])
     gm[800:900] *= 1e-300
     vr[800:900] *= 1e-300
-    m, r = shell._gmul(gm[:, None], gr[:, None], vm, vr)
-    m, r = m[:, 0], r[:, 0]
+    m, r = shell._gmul(gm[None, :], gr[None, :], vm, vr)     # (gradient index, cells)
+    m, r = m[0], r[0]
     sm, sr = shell._gadd(gm, gr, vm, vr)
     loose = 0
     for k in range(n):
