@@ -68,7 +68,12 @@ INNER_REFINE = 1.0              # near the inner set the smallest half-width is 
 PROVE_MARGIN = 0.0              # W upper bound must be < -PROVE_MARGIN * |z|^2_min (strict)
 LEVEL_SAFETY = 1.0 - 1e-9       # the certified level is this factor below the proved one
 INNER_REL_MARGIN = 1e-8         # inner LDI margin relative to the matrices' norms (rounding ~1e-15)
-CHUNK = 8192                    # cells evaluated per vectorised batch
+CHUNK = 8192                    # cells per vectorised batch (12 % more cells per CPU-second than 4096)
+#: the error coordinates that the x-reflection (x_L -> -x_L, phi -> -phi) flips: e_x, e_L, e_Q
+#: and their rates; e_z and edot_z stay (see :func:`mirror_matrix`)
+MIRROR_ODD = (0, 2, 3, 4, 6, 7)
+MIRROR_EVEN = (1, 5)
+MIRROR_REL_TOL = 1e-12          # P's reflection-odd entries up to this (relative) are set to 0
 
 
 def _scale(i: iv.Interval, k: float) -> iv.Interval:
@@ -595,7 +600,44 @@ def _imatmul(A, Ar, B, Br):
     return C, R * (1.0 + 4 * n * EPS)
 
 
-def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray | None = None) -> dict:
+def mirror_matrix() -> np.ndarray:
+    """S = diag(+-1), the x-reflection of the error state (e_x, e_L, e_Q and their rates flip).
+
+    At hover the closed loop is equivariant, f(S e) = S f(e), for both splits: in (35)-(38) and
+    (29), (25) the horizontal feedback A_1, B_1, phi_L^d, v, asin(sat(v)), d = phi_Q - phi_L and
+    the moment are odd in the flipped coordinates, A_2, B_2, f, cos d, the tension and
+    phidot_L^2 even, so the rows of x, phi_L, phi_Q are odd and the vertical row even
+    (``tests/verify/test_shell.py`` checks it on the simulator's model). Hence when S P S = P,
+    V and V-dot + 2 lambda V take the same value at e and S e, and the model's assumptions
+    (tension, A_2, thrust, |moment|) hold at both or neither.
+
+    Returns
+    -------
+    (8, 8) array
+        S.
+    """
+    s = np.ones(8)
+    s[list(MIRROR_ODD)] = -1.0
+    return np.diag(s)
+
+
+def _mirror_invariant(P: np.ndarray) -> bool:
+    """S P S == P exactly (P's entries coupling flipped and kept coordinates are 0)."""
+    return bool(np.all(P[np.ix_(MIRROR_EVEN, MIRROR_ODD)] == 0.0) and np.all(P[np.ix_(MIRROR_ODD, MIRROR_EVEN)] == 0.0))
+
+
+def _mirror_axis(T: np.ndarray):
+    """An odd column of T when every column of T is odd or even under S with exact zeros (then
+    T S_z = S T exactly for S_z = diag(+-1), the sign flipping the odd columns); else None."""
+    odd = np.all(T[list(MIRROR_EVEN), :] == 0.0, axis=0)
+    even = np.all(T[list(MIRROR_ODD), :] == 0.0, axis=0)
+    if not np.all(odd | even) or not odd.any():
+        return None
+    return int(np.flatnonzero(odd)[0])
+
+
+def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray | None = None,
+                      mirror: bool = False) -> dict:
     """T, q and the margins delta (|z^T (T^T P T - I) z| <= delta |z|^2) and eta
     (z^T T^T Q T z >= sum q_i z_i^2 - eta |z|^2), and M = T^T P with its error radius.
 
@@ -612,6 +654,10 @@ def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray |
         Decay rate lambda [1/s] (V-dot <= -2 lambda V).
     T : (8, 8) array, optional
         Given coordinates (a re-check); None: computed.
+    mirror : bool
+        Compute T block by block over the reflection's flipped and kept coordinates
+        (:func:`mirror_matrix`; P and A must not couple them), so that each column of T is odd or
+        even under S with exact zeros (default False).
 
     Returns
     -------
@@ -623,7 +669,15 @@ def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray |
     P = 0.5 * (P + P.T)
     Q = -(A.T @ P + P @ A + 2.0 * rate * P)
     Q = 0.5 * (Q + Q.T)
-    if T is None:
+    if T is None and mirror:
+        T, q, col = np.zeros((8, 8)), np.zeros(8), 0
+        for block in (MIRROR_ODD, MIRROR_EVEN):
+            b = list(block)
+            qb, Tb = eigh(Q[np.ix_(b, b)], P[np.ix_(b, b)])
+            T[np.ix_(b, range(col, col + len(b)))] = Tb
+            q[col:col + len(b)] = qb
+            col += len(b)
+    elif T is None:
         q, T = eigh(Q, P)
     else:
         T = np.asarray(T, float)
@@ -1002,7 +1056,15 @@ def _split(z0, r, j):
     return np.concatenate([za, zb]), np.concatenate([rn, rn])
 
 
-def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=None, tick=None):
+def _mirror_keep(z0, r, axis):
+    """The cells not inside z_axis <= 0 (those are covered by their reflections: see
+    :func:`certify_shell`); all when ``axis`` is None. Dyadic cells: z0 + r is exact."""
+    if axis is None:
+        return np.ones(len(z0), bool)
+    return z0[:, axis] + r[:, axis] > 0.0
+
+
+def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=None, tick=None, mirror_axis=None):
     """Branch and bound on the z-shell a2 <= |z|^2 <= b2 from the root box [-sqrt(b2), sqrt(b2)]^8.
 
     Returns the |z|^2 bound reached (b2 if the whole layer is proved), the per-cell decisions
@@ -1016,6 +1078,7 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
     why = ""
     while len(z0):
         keep, m2 = _meets(z0, r, a2, cur)
+        keep &= _mirror_keep(z0, r, mirror_axis)
         counts["dropped"] += int((~keep).sum())
         z0, r, m2 = z0[keep], r[keep], m2[keep]
         if not len(z0):
@@ -1080,7 +1143,7 @@ def _root(b2: float) -> float:
     return float(np.sqrt(b2) * (1.0 + 1e-12))
 
 
-def _replay(a2, b2, decisions, R):
+def _replay(a2, b2, decisions, R, mirror_axis=None):
     """The tree from the root box [-R, R]^8 at the final bound b2 (<= R^2), from the search's
     per-cell decisions: per round (proved mask over the cells that meet the shell, split axes
     of the others)."""
@@ -1088,6 +1151,7 @@ def _replay(a2, b2, decisions, R):
     rounds = []
     while len(z0):
         keep, _ = _meets(z0, r, a2, b2)
+        keep &= _mirror_keep(z0, r, mirror_axis)
         z0, r = z0[keep], r[keep]
         if not len(z0):
             break
@@ -1257,7 +1321,8 @@ def inner_level(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, **kw
 def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, gains: Gains, *,
                   split: str, thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER,
                   inner: float | None = None, inner_tau=None, inner_box=None, budget: float = 180.0,
-                  max_cells: int = 1_000_000, workers: int = 1, progress=None, layers=None) -> ShellCertificate:
+                  max_cells: int = 1_000_000, workers: int = 1, progress=None, layers=None,
+                  mirror: bool = True) -> ShellCertificate:
     """Branch and bound of the module docstring on the shell {inner <= V <= level}.
 
     Parameters
@@ -1298,6 +1363,12 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     layers : sequence of float, optional
         Intermediate levels (below ``level``): the shell is proved layer by layer, each a tree of
         its own, so that a budget that runs out keeps every layer proved so far.
+    mirror : bool
+        Use the x-reflection (:func:`mirror_matrix`) where it applies: at hover, with P's
+        entries coupling flipped and kept coordinates at most ``MIRROR_REL_TOL`` of P's largest
+        (they are then set to 0, and the certificate's P is that one). Only the half z_j >= 0 of
+        the shell is then covered by cells, for a flipped coordinate j of z; the other half is its
+        reflection (default True; it halves the cells).
 
     Returns
     -------
@@ -1307,6 +1378,14 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     t0 = time.perf_counter()
     P = 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
     kw = dict(split=split, ref=ref, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
+    A = hover_state_matrix(vehicle, gains, split)
+    odd, even = list(MIRROR_ODD), list(MIRROR_EVEN)
+    mirror = bool(mirror and ref.is_hover and np.all(A[np.ix_(odd, even)] == 0.0) and np.all(A[np.ix_(even, odd)] == 0.0)
+                  and np.max(np.abs(P[np.ix_(odd, even)])) <= MIRROR_REL_TOL * np.max(np.abs(P)))
+    if mirror:      # an SDP's P couples them by rounding only
+        P = P.copy()
+        P[np.ix_(odd, even)] = 0.0
+        P[np.ix_(even, odd)] = 0.0
     if np.linalg.eigvalsh(P).min() <= 0.0:
         return ShellCertificate("not_certified", P=P, rate=rate, detail="P is not positive definite")
     c_in = inner_level(P, rate, vehicle, gains, **kw) if inner is None else float(inner)
@@ -1318,8 +1397,8 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
         return ShellCertificate("not_certified", P=P, rate=rate, proof_time=time.perf_counter() - t0,
                                 detail="no inner set: the interval LDI with this P fails on every box tried "
                                        "(the linearisation does not decay at the rate in V's metric)")
-    A = hover_state_matrix(vehicle, gains, split)
-    coords = shell_coordinates(P, A, rate)
+    coords = shell_coordinates(P, A, rate, mirror=mirror)
+    mirror_axis = _mirror_axis(coords["T"]) if mirror else None
     delta = coords["delta"]
     tops = sorted({float(c) for c in (layers or ()) if c_in < c < level} | {float(level)})
     pool = _pool(workers)
@@ -1330,12 +1409,14 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     try:
         for hi in tops:
             a2, b2 = lo / (1.0 + delta), hi / (1.0 - delta)
-            cur, dec, cnt, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, t0 + budget, max_cells, pool, tick)
+            cur, dec, cnt, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, t0 + budget, max_cells, pool, tick,
+                                              mirror_axis)
             for k in counts:
                 counts[k] += cnt[k]
             reached = hi if cur >= b2 else cur * (1.0 - delta) * LEVEL_SAFETY
             if reached > lo:
-                done.append((lo, reached, _root(b2), tuple(_replay(a2, reached / (1.0 - delta), dec, _root(b2)))))
+                done.append((lo, reached, _root(b2), tuple(_replay(a2, reached / (1.0 - delta), dec, _root(b2),
+                                                                   mirror_axis))))
                 lo = reached
             if reached < hi:
                 break
@@ -1356,6 +1437,7 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
                             inner_tau=None if inner_tau is None else tuple(np.asarray(t, float) for t in inner_tau),
                             inner_box=None if inner_box is None else np.asarray(inner_box, float),
                             margins={"delta": delta, "eta": coords["eta"], "q_min": float(coords["q"].min()),
+                                     **({} if mirror_axis is None else {"mirror_axis": mirror_axis}),
                                      "inner_margin": inner_rec["margin"]},
                             proof_time=elapsed, detail=detail)
 
@@ -1435,6 +1517,22 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
     A = hover_state_matrix(vehicle, gains, split)
     coords = shell_coordinates(P, A, cert.rate, T=cert.T)
     delta = coords["delta"]
+    # the reflection claim (certify_shell's mirror): hover, S P S = P and S A S = A exactly, and
+    # the claimed axis an odd column of T (every column odd or even with exact zeros)
+    mirror_axis = cert.margins.get("mirror_axis")
+    if mirror_axis is not None:
+        odd, even = list(MIRROR_ODD), list(MIRROR_EVEN)
+        if not (ref.is_hover and _mirror_invariant(P) and np.all(A[np.ix_(odd, even)] == 0.0)
+                and np.all(A[np.ix_(even, odd)] == 0.0)):
+            out["why"] = ("the reflection symmetry claimed by the proof does not hold (P or A couples flipped and "
+                          "kept coordinates, or the reference is not hover)")
+            return out
+        mirror_axis = int(mirror_axis)
+        odd_cols = np.all(np.asarray(cert.T)[even, :] == 0.0, axis=0)
+        even_cols = np.all(np.asarray(cert.T)[odd, :] == 0.0, axis=0)
+        if not (0 <= mirror_axis < 8 and np.all(odd_cols | even_cols) and odd_cols[mirror_axis]):
+            out["why"] = "the proof's reflection axis is not a flipped coordinate of T"
+            return out
     if not delta < 0.5:
         out["why"] = "T does not map the unit ball onto V's sets (delta >= 0.5)"
         return out
@@ -1463,6 +1561,7 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
         z0, r = np.zeros((1, 8)), np.full((1, 8), R)
         for prov, axes in rounds:
             keep, _ = _meets(z0, r, a2, b2)
+            keep &= _mirror_keep(z0, r, mirror_axis)
             z0, r = z0[keep], r[keep]
             if len(z0) != len(prov) or int((~prov).sum()) != len(axes):
                 out["why"] = "the cell tree does not match the shell of the claimed level"
@@ -1471,6 +1570,7 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
             claimed_r.append(r[prov])
             z0, r = _split(z0[~prov], r[~prov], axes.astype(int))
         keep, _ = _meets(z0, r, a2, b2)
+        keep &= _mirror_keep(z0, r, mirror_axis)
         if keep.any():
             out["why"] = f"{int(keep.sum())} cells of the shell are not covered by the proof"
             return out

@@ -324,3 +324,54 @@ def test_midpoint_radius_gradient_product_and_sum_enclose_exactly_and_are_tight(
     about0 = (np.abs(gm) < gr) | (np.abs(vm) < vr)
     plain = np.abs(gm) * vr + gr * np.abs(vm) + gr * vr
     assert np.any(about0 & (plain > 1.01 * r))
+
+
+@pytest.mark.parametrize("name", ["fail-mass-error", "hummingbird-certified"])   # both splits
+def test_true_closed_loop_is_equivariant_under_the_x_reflection(name, rng):
+    """The lemma behind the shell proof's reflection (shell.mirror_matrix): at hover the simulator's
+    model under the cascade satisfies f(S e) = S f(e), with the same tension, for both splits."""
+    c = config.load(EXAMPLES / f"{name}.yaml")
+    S = shell.mirror_matrix()
+    E = rng.uniform(-1.0, 1.0, (2000, 8)) * np.array([0.5, 0.5, 0.6, 0.6, 1.0, 1.0, 3.0, 10.0])
+    ff = cascade.nominal(references.hover(), np.array([0.0]), c.vehicle).take(0)
+    u, _ = cascade.control(E, ff, c.gains, c.vehicle, split=c.split)
+    uS, _ = cascade.control(E @ S, ff, c.gains, c.vehicle, split=c.split)
+    F, FS = planar.rhs(E, u, c.vehicle), planar.rhs(E @ S, uS, c.vehicle)
+    assert np.allclose(FS, F @ S, rtol=1e-12, atol=1e-12 * np.abs(F).max())
+    assert np.allclose(planar.tension(E @ S, uS, c.vehicle), planar.tension(E, u, c.vehicle), rtol=1e-12)
+    # and the expression the proof evaluates
+    from slung_ctrl.verify.closed_loop import hover_closed_loop_array
+
+    G = hover_closed_loop_array(E, c.vehicle, c.gains, c.split)
+    assert np.allclose(hover_closed_loop_array(E @ S, c.vehicle, c.gains, c.split), G @ S, rtol=1e-12,
+                       atol=1e-12 * np.abs(G).max())
+
+
+def test_recheck_rejects_a_reflection_claim_that_does_not_hold(cert, cfg, rng):
+    """The proof covers half the shell and claims the other by the reflection: without the claim
+    the tree leaves half the shell uncovered; a P or T that breaks the symmetry, or an axis that
+    the reflection does not flip, is rejected; a 1 % error of P that keeps the symmetry is
+    rejected by the cells' fresh enclosures."""
+    import dataclasses
+
+    kw = dict(split=cfg.split, thrust_max=cfg.thrust_max)
+    assert "mirror_axis" in cert.margins and shell._mirror_invariant(cert.P)
+    S = shell.mirror_matrix()
+    assert np.array_equal(S @ cert.P @ S, cert.P)
+    nomirror = {k: v for k, v in cert.margins.items() if k != "mirror_axis"}
+    chk = shell.recheck(dataclasses.replace(cert, margins=nomirror), cfg.vehicle, cfg.gains, **kw)
+    assert not chk["ok"] and "match" in chk["why"]
+    P = cert.P.copy()
+    P[0, 1] = P[1, 0] = 1e-9 * np.abs(P).max()
+    chk = shell.recheck(cert, cfg.vehicle, cfg.gains, P=P, **kw)
+    assert not chk["ok"] and "reflection" in chk["why"]
+    even_col = int(np.flatnonzero(np.all(cert.T[list(shell.MIRROR_ODD), :] == 0.0, axis=0))[0])
+    bad_axis = dict(cert.margins, mirror_axis=even_col)
+    chk = shell.recheck(dataclasses.replace(cert, margins=bad_axis), cfg.vehicle, cfg.gains, **kw)
+    assert not chk["ok"] and "axis" in chk["why"]
+    bad = cert.P * (1 + 0.01 * rng.standard_normal((8, 8)))
+    bad = 0.5 * (bad + bad.T)
+    bad[np.ix_(shell.MIRROR_ODD, shell.MIRROR_EVEN)] = 0.0
+    bad[np.ix_(shell.MIRROR_EVEN, shell.MIRROR_ODD)] = 0.0
+    chk = shell.recheck(cert, cfg.vehicle, cfg.gains, P=bad, **kw)
+    assert not chk["ok"] and "reflection" not in chk["why"]
