@@ -40,6 +40,7 @@ so well under 2 cores), budget 180 s, 2 workers (``python analysis/bench/bench_r
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -67,6 +68,13 @@ def true_margin(P, level, rate, cfg, n, rng):
     return float(np.max(W / V)), bool(np.all(planar.tension(E, u, cfg.vehicle) > 0))
 
 
+def cpu_seconds() -> float:
+    """CPU time of this process and of its finished children (the cell workers) [s]: unlike the
+    wall clock, it does not grow with other jobs on a shared machine."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("gains")
@@ -91,10 +99,13 @@ def main(argv=None) -> dict:
         return {"ldi": ldi}
     vmax = float(np.max(np.einsum("ki,ij,kj->k", vert, ldi.P, vert)))
     levels = [f * f * vmax for f in FACTORS if f * f * vmax > 1.0 and f >= args.start]
+    c0 = cpu_seconds()
     cert = shell.search_levels(ldi.P, levels, rate, cfg.vehicle, cfg.gains, budget=args.budget, inner=1.0,
                                inner_tau=ldi.tau, inner_box=ldi.box_halfwidths, workers=args.workers, **lim)
+    search_cpu = cpu_seconds() - c0
     print(f"shell: {cert.status}, level {cert.level:.4g} (inner {cert.inner_level:.4g}), "
-          f"search {cert.proof_time:.1f} s, cells {cert.cells}")
+          f"search {cert.proof_time:.1f} s ({search_cpu:.1f} CPU-s), cells {cert.cells}, "
+          f"reflection {'used' if 'mirror_axis' in cert.margins else 'not used'}")
     print(f"  {cert.detail}")
     out = {"ldi": ldi, "shell": cert}
     if not cert.certified:
@@ -107,8 +118,12 @@ def main(argv=None) -> dict:
     names = roa.STATE_NAMES
     print("  axis extent (alone): " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.axis_extent())))
     print("  projection extent:   " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.projection_extent())))
+    c0 = cpu_seconds()
     chk = shell.recheck(cert, cfg.vehicle, cfg.gains, workers=args.workers, **lim)
-    print(f"  re-check: ok={chk['ok']} {chk.get('why', '')} in {chk.get('time', float('nan')):.1f} s")
+    chk_cpu = cpu_seconds() - c0
+    print(f"  re-check: ok={chk['ok']} {chk.get('why', '')} in {chk.get('time', float('nan')):.1f} s, "
+          f"{chk_cpu:.1f} CPU-s ({chk_cpu / args.workers:.1f} s on {args.workers} idle cores), "
+          f"{chk.get('cells', 0) / max(chk_cpu, 1e-9):.0f} cells per CPU-second")
     rng = np.random.default_rng(0)
     worst, taut = true_margin(cert.P, cert.level, cert.rate, cfg, args.samples, rng)
     print(f"  sampled (true loop, {args.samples} states): max (V-dot + 2 rate V)/V = {worst:.4g}  taut: {taut}")
@@ -120,7 +135,7 @@ def main(argv=None) -> dict:
     bad_worst, _ = true_margin(bad, cert.level, cert.rate, cfg, args.samples, rng)
     bad_chk = shell.recheck(cert, cfg.vehicle, cfg.gains, P=bad, workers=args.workers, **lim)
     print(f"  P perturbed 1 %: re-check ok={bad_chk['ok']} ({bad_chk['why']}); sampled max {bad_worst:.4g}")
-    out.update(fraction=frac, recheck=chk, sampled_worst=worst)
+    out.update(fraction=frac, recheck=chk, sampled_worst=worst, search_cpu=search_cpu, recheck_cpu=chk_cpu)
     cons_max = None
     if args.probe:
         from slung_ctrl.verify import checks
@@ -142,8 +157,8 @@ def main(argv=None) -> dict:
     print(f"  wrong claims rejected where the samples say false: level +5 % "
           f"{'rejected' if not hi_chk['ok'] else 'accepted'} (sampled {'false' if hi_worst >= 0 else 'true'}), "
           f"P 1 % {'rejected' if not bad_chk['ok'] else 'accepted'} (sampled {'false' if bad_worst >= 0 else 'true'})")
-    print(f"  search {cert.proof_time:.1f} s (budget {args.budget:g} s, bar 180 s); re-check {chk.get('time', float('nan')):.1f} s "
-          f"(bar < 10 s)")
+    print(f"  search {cert.proof_time:.1f} s (budget {args.budget:g} s, bar 180 s); re-check {chk.get('time', float('nan')):.1f} s, "
+          f"{chk_cpu:.1f} CPU-s = {chk_cpu / args.workers:.1f} s on {args.workers} idle cores (bar < 10 s)")
     return out
 
 

@@ -19,7 +19,9 @@ cells, so quadratic terms keep their size:
    cell (forward-mode interval derivatives through :func:`.closed_loop.hover_closed_loop`,
    the one expression of the closed loop, over centred jets :class:`CDual`: every node's
    value range is intersected with its own mean-value form, which keeps the correlations of
-   e = T z that the interval hull of a cell loses). The mean-value form keeps the enclosure of
+   e = T z that the interval hull of a cell loses; the gradients are midpoint-radius pairs
+   with the exact hull of each product, see the rounding note at :func:`_gadd`). The mean-value
+   form keeps the enclosure of
    h O(|z|^2 r) wide, so cells may be a sizeable fraction of their distance to 0. A second
    bound (:func:`_joint_form`) takes the first-order terms of h and of the quadratic part
    together per coordinate (they cancel partly where the nonlinearity erodes the linear decay)
@@ -35,11 +37,19 @@ cells, so quadratic terms keep their size:
    undecided below a minimum relative size, or any cell left when the budget runs out, lowers
    the level to the smallest |z|^2 it reaches (the shell below that is covered by proved
    cells), never a pass beyond what was proved.
+   The x-reflection S (:func:`mirror_matrix`; e_x, e_L, e_Q and their rates flip) maps the hover
+   closed loop onto itself. When S P S = P (an SDP's P up to rounding, set exactly), T is built
+   per block of flipped and kept coordinates, so S acts on z as a sign flip of some of its
+   coordinates; the cells then cover only the half z_j >= 0 of the shell for one flipped
+   coordinate j, and every point of the other half is the reflection of a point of this one,
+   with the same V, V-dot and assumptions (half the cells).
 5. Re-check (:func:`recheck`): the proof is the cell tree (per bisection round: which cells
    are claimed proved, the split axis of the others). The re-check replays the tree from the
    root box with the shell recomputed from the claimed levels and margins, so every point of
    the shell lies in a claimed cell (the replayed cells partition the root box at every round
-   and none may be left at the end), re-evaluates every claimed cell with fresh enclosures and
+   and none may be left at the end; with the reflection, the cells inside z_j <= 0 are left
+   out of the tree, after the re-check has verified S P S = P, S A S = A, hover and that j is a
+   flipped column of T, all exactly), re-evaluates every claimed cell with fresh enclosures and
    re-proves the inner set; it needs no search and no solver.
 
 The inner set: the LDI certificate's {V <= 1} (re-checked from its multipliers,
@@ -1450,7 +1460,9 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
     The inner set is re-proved (:func:`inner_check`); the coordinates' margins are recomputed
     from P and the stored T; the dyadic tree is replayed from the stored per-round decisions
     with the shell recomputed from the levels (so every point of the shell lies in a cell the
-    proof claims), and every claimed cell is re-evaluated with fresh enclosures. ``P`` and
+    proof claims; a proof that claims the reflection, ``margins["mirror_axis"]``, covers the
+    half z_j >= 0 and the symmetry is verified exactly first), and every claimed cell is
+    re-evaluated with fresh enclosures. ``P`` and
     ``level`` override the certificate's (to test that a wrong claim is rejected); ``workers``
     processes evaluate the cells. ``ok`` only if everything holds.
 
