@@ -1119,8 +1119,7 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
         if n_ev < len(z0):
             # out of budget within the round: keep what was proved, and every other cell of the
             # round (and so its children, whose |z| is no smaller) lies beyond the lowered level
-            for zz, rr in zip(z0[good], r[good]):
-                decisions[zz.tobytes() + rr.tobytes()] = -1
+            decisions.update(dict.fromkeys(_keys(z0[good], r[good]), -1))
             counts["proved"] += int(good.sum())
             counts["undecided"] += int((~good).sum())
             cur = min(cur, float(m2[~good].min()))
@@ -1134,18 +1133,22 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, deadline, max_cells, pool=N
             cur = min(cur, float(m2[small].min()))
             why = why or "a cell at the minimum size could not be proved"
             counts["undecided"] += int(small.sum())
-        for zz, rr in zip(z0[good], r[good]):
-            decisions[zz.tobytes() + rr.tobytes()] = -1
+        decisions.update(dict.fromkeys(_keys(z0[good], r[good]), -1))
         counts["proved"] += int(good.sum())
         rest = ~good & ~small
         z0, r, contrib = z0[rest], r[rest], ev["contrib"][rest]
         contrib = np.where(np.isfinite(contrib), contrib, r)
         j = np.argmax(np.where(r > min_rc[rest][:, None] * 0.999, contrib, -1.0), axis=1)
-        for zz, rr, jj in zip(z0, r, j):
-            decisions[zz.tobytes() + rr.tobytes()] = int(jj)
+        decisions.update(zip(_keys(z0, r), j.tolist()))
         counts["split"] += len(z0)
         z0, r = _split(z0, r, j)
     return cur, decisions, counts, why
+
+
+def _keys(z0, r) -> list:
+    """One key per cell, the bytes of its centre and half-widths (z0 row then r row)."""
+    zr = np.ascontiguousarray(np.concatenate([z0, r], axis=1), dtype=float)
+    return zr.view(np.dtype((np.void, zr.shape[1] * zr.itemsize))).ravel().tolist()
 
 
 def _root(b2: float) -> float:
@@ -1165,7 +1168,7 @@ def _replay(a2, b2, decisions, R, mirror_axis=None):
         z0, r = z0[keep], r[keep]
         if not len(z0):
             break
-        d = np.array([decisions.get(zz.tobytes() + rr.tobytes(), -2) for zz, rr in zip(z0, r)], int)
+        d = np.array([decisions.get(k, -2) for k in _keys(z0, r)], int)
         if np.any(d == -2):
             raise RuntimeError("shell replay: a cell inside the reached level has no decision")
         prov = d == -1
