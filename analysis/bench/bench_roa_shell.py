@@ -12,7 +12,33 @@ Prints the certified box fraction (t such that t x the 0.1 box lies in the certi
 the per-axis extents (each axis alone, and the projection of the set), the time of the search
 and of the re-check, and the conservatism (empirical extent over certified) with --probe.
 
-Measured 2026-12-18 04:00-04:20 UTC on the shared 2-core machine (load average 4-5 from other jobs,
+Measured 2026-12-18 06:33-06:57 UTC on the SHARED 2-core machine (load average 6-11 from the
+other helpers' jobs: the search got 39-98 CPU-s of its wall budget, an eighth to a quarter of
+two idle cores, so the wall times below are not the code's), budget 180 s, 2 workers, after
+the cell evaluation was made 2x faster and the x-reflection halved the cells
+(:func:`slung_ctrl.verify.shell.mirror_matrix`; the search and re-check times are now also
+printed in CPU seconds, which the other jobs do not inflate):
+
+- hummingbird-certified.yaml ``--start 0.35 --probe``: shell 0.35 (level 27.82, 820,324 cells,
+  half of the quiet-machine run's 1,639,172 before these changes; search 182 s wall = 39.1 CPU-s).
+  Re-check 34.3 s wall at load 9 = 14.3 CPU-s, i.e. 7.2 s on two idle cores (an estimate from the
+  CPU time; the quiet-machine run before measured 18.7 s). Sampled max -0.6215; level +5 % and
+  P 1 % rejected; conservatism e_L 16, edot_L 8 (the same set as before, the others capped).
+- ``--start 0.1 --probe``: 0.30 (407,344 cells; 811,858 without the reflection) in 48.2 CPU-s;
+  the 0.35 target did not finish in the starved budget. Re-check 5.8 CPU-s.
+- ``--start 0.4 --budget 500``: 0.4 reaches the search's cell limit (1,000,000 active cells in a
+  round) after 98 CPU-s, with nothing certified: one tree cannot reach 0.4 with this P (its
+  sampled reach is 0.569), whatever the budget.
+- Cells per CPU-second of :func:`slung_ctrl.verify.shell.cell_bounds` on a fixed set of 40,960
+  cells of a 0.2 x proof (``time.process_time``, one process, back-to-back pairs at load 3-9):
+  41-54k before (44da214), 91-106k after, 2.0-2.2x; the bounds agree to 2e-9 relative and the
+  same cells are proved. The gains:
+  midpoint-radius gradients with the exact hull of each product (fewer array passes), the
+  gradient index first and the Jacobian in (col, row, cell) layout (numpy's inner loops over the
+  cells), and no (4096, 8) x (8, 8) product handed to OpenBLAS's threads (which cost 10-50x the
+  product on a loaded machine).
+
+History. Measured 2026-12-18 04:00-04:20 UTC on the shared 2-core machine (load average 4-5 from other jobs,
 so well under 2 cores), budget 180 s, 2 workers (``python analysis/bench/bench_roa_shell.py FILE
 --probe ...``), with the joint cell bound (:func:`slung_ctrl.verify.shell._joint_form`):
 

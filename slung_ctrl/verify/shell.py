@@ -146,6 +146,8 @@ def _gmul(gm, gr, vm, vr):
     """(gm +- gr) x (vm +- vr): the gradient pair (n, ...) (gradient index first), the value pair
     (...) broadcast over it; the exact hull of the product in midpoint-radius form (see the
     rounding note above)."""
+    if np.ndim(gr) and np.shape(gr) != np.shape(gm):     # (the in-place steps need gm's shape to hold gr's)
+        gm = np.broadcast_to(gm, np.broadcast_shapes(np.shape(gm), np.shape(gr)))
     avm = np.abs(vm)
     c = 1.0 + 16.0 * EPS
     a = (vr + EPS * (avm + vr)) * c + _TINY
@@ -452,7 +454,9 @@ class ShellCertificate:
     inner_tau, inner_box : tuple of arrays, array or None
         Multipliers and box of the inner LDI certificate (None: proved by :func:`inner_check`).
     margins : dict
-        The coordinate margins (delta, eta) and related numbers.
+        The coordinate margins (delta, eta) and related numbers; ``mirror_axis`` (an int) when
+        the proof covers the half z_j >= 0 of the shell and claims the rest by the x-reflection
+        (:func:`mirror_matrix`).
     assumptions : dict
         The model's assumptions over the set.
     proof_time : float
