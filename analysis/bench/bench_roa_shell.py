@@ -12,7 +12,33 @@ Prints the certified box fraction (t such that t x the 0.1 box lies in the certi
 the per-axis extents (each axis alone, and the projection of the set), the time of the search
 and of the re-check, and the conservatism (empirical extent over certified) with --probe.
 
-Measured 2026-12-18 04:00-04:20 UTC on the shared 2-core machine (load average 4-5 from other jobs,
+Measured 2026-12-18 06:33-06:57 UTC on the SHARED 2-core machine (load average 6-11 from the
+other helpers' jobs: the search got 39-98 CPU-s of its wall budget, an eighth to a quarter of
+two idle cores, so the wall times below are not the code's), budget 180 s, 2 workers, after
+the cell evaluation was made 2x faster and the x-reflection halved the cells
+(:func:`slung_ctrl.verify.shell.mirror_matrix`; the search and re-check times are now also
+printed in CPU seconds, which the other jobs do not inflate):
+
+- hummingbird-certified.yaml ``--start 0.35 --probe``: shell 0.35 (level 27.82, 820,324 cells,
+  half of the quiet-machine run's 1,639,172 before these changes; search 182 s wall = 39.1 CPU-s).
+  Re-check 34.3 s wall at load 9 = 14.3 CPU-s, i.e. 7.2 s on two idle cores (an estimate from the
+  CPU time; the quiet-machine run before measured 18.7 s). Sampled max -0.6215; level +5 % and
+  P 1 % rejected; conservatism e_L 16, edot_L 8 (the same set as before, the others capped).
+- ``--start 0.1 --probe``: 0.30 (407,344 cells; 811,858 without the reflection) in 48.2 CPU-s;
+  the 0.35 target did not finish in the starved budget. Re-check 5.8 CPU-s.
+- ``--start 0.4 --budget 500``: 0.4 reaches the search's cell limit (1,000,000 active cells in a
+  round) after 98 CPU-s, with nothing certified: one tree cannot reach 0.4 with this P (its
+  sampled reach is 0.569), whatever the budget.
+- Cells per CPU-second of :func:`slung_ctrl.verify.shell.cell_bounds` on a fixed set of 40,960
+  cells of a 0.2 x proof (``time.process_time``, one process, back-to-back pairs at load 3-9):
+  41-54k before (44da214), 91-106k after, 2.0-2.2x; the bounds agree to 2e-9 relative and the
+  same cells are proved. The gains:
+  midpoint-radius gradients with the exact hull of each product (fewer array passes), the
+  gradient index first and the Jacobian in (col, row, cell) layout (numpy's inner loops over the
+  cells), and no (4096, 8) x (8, 8) product handed to OpenBLAS's threads (which cost 10-50x the
+  product on a loaded machine).
+
+History. Measured 2026-12-18 04:00-04:20 UTC on the shared 2-core machine (load average 4-5 from other jobs,
 so well under 2 cores), budget 180 s, 2 workers (``python analysis/bench/bench_roa_shell.py FILE
 --probe ...``), with the joint cell bound (:func:`slung_ctrl.verify.shell._joint_form`):
 
@@ -40,6 +66,7 @@ so well under 2 cores), budget 180 s, 2 workers (``python analysis/bench/bench_r
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -67,6 +94,13 @@ def true_margin(P, level, rate, cfg, n, rng):
     return float(np.max(W / V)), bool(np.all(planar.tension(E, u, cfg.vehicle) > 0))
 
 
+def cpu_seconds() -> float:
+    """CPU time of this process and of its finished children (the cell workers) [s]: unlike the
+    wall clock, it does not grow with other jobs on a shared machine."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("gains")
@@ -91,10 +125,13 @@ def main(argv=None) -> dict:
         return {"ldi": ldi}
     vmax = float(np.max(np.einsum("ki,ij,kj->k", vert, ldi.P, vert)))
     levels = [f * f * vmax for f in FACTORS if f * f * vmax > 1.0 and f >= args.start]
+    c0 = cpu_seconds()
     cert = shell.search_levels(ldi.P, levels, rate, cfg.vehicle, cfg.gains, budget=args.budget, inner=1.0,
                                inner_tau=ldi.tau, inner_box=ldi.box_halfwidths, workers=args.workers, **lim)
+    search_cpu = cpu_seconds() - c0
     print(f"shell: {cert.status}, level {cert.level:.4g} (inner {cert.inner_level:.4g}), "
-          f"search {cert.proof_time:.1f} s, cells {cert.cells}")
+          f"search {cert.proof_time:.1f} s ({search_cpu:.1f} CPU-s), cells {cert.cells}, "
+          f"reflection {'used' if 'mirror_axis' in cert.margins else 'not used'}")
     print(f"  {cert.detail}")
     out = {"ldi": ldi, "shell": cert}
     if not cert.certified:
@@ -107,8 +144,12 @@ def main(argv=None) -> dict:
     names = roa.STATE_NAMES
     print("  axis extent (alone): " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.axis_extent())))
     print("  projection extent:   " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.projection_extent())))
+    c0 = cpu_seconds()
     chk = shell.recheck(cert, cfg.vehicle, cfg.gains, workers=args.workers, **lim)
-    print(f"  re-check: ok={chk['ok']} {chk.get('why', '')} in {chk.get('time', float('nan')):.1f} s")
+    chk_cpu = cpu_seconds() - c0
+    print(f"  re-check: ok={chk['ok']} {chk.get('why', '')} in {chk.get('time', float('nan')):.1f} s, "
+          f"{chk_cpu:.1f} CPU-s ({chk_cpu / args.workers:.1f} s on {args.workers} idle cores), "
+          f"{chk.get('cells', 0) / max(chk_cpu, 1e-9):.0f} cells per CPU-second")
     rng = np.random.default_rng(0)
     worst, taut = true_margin(cert.P, cert.level, cert.rate, cfg, args.samples, rng)
     print(f"  sampled (true loop, {args.samples} states): max (V-dot + 2 rate V)/V = {worst:.4g}  taut: {taut}")
@@ -120,7 +161,7 @@ def main(argv=None) -> dict:
     bad_worst, _ = true_margin(bad, cert.level, cert.rate, cfg, args.samples, rng)
     bad_chk = shell.recheck(cert, cfg.vehicle, cfg.gains, P=bad, workers=args.workers, **lim)
     print(f"  P perturbed 1 %: re-check ok={bad_chk['ok']} ({bad_chk['why']}); sampled max {bad_worst:.4g}")
-    out.update(fraction=frac, recheck=chk, sampled_worst=worst)
+    out.update(fraction=frac, recheck=chk, sampled_worst=worst, search_cpu=search_cpu, recheck_cpu=chk_cpu)
     cons_max = None
     if args.probe:
         from slung_ctrl.verify import checks
@@ -142,8 +183,8 @@ def main(argv=None) -> dict:
     print(f"  wrong claims rejected where the samples say false: level +5 % "
           f"{'rejected' if not hi_chk['ok'] else 'accepted'} (sampled {'false' if hi_worst >= 0 else 'true'}), "
           f"P 1 % {'rejected' if not bad_chk['ok'] else 'accepted'} (sampled {'false' if bad_worst >= 0 else 'true'})")
-    print(f"  search {cert.proof_time:.1f} s (budget {args.budget:g} s, bar 180 s); re-check {chk.get('time', float('nan')):.1f} s "
-          f"(bar < 10 s)")
+    print(f"  search {cert.proof_time:.1f} s (budget {args.budget:g} s, bar 180 s); re-check {chk.get('time', float('nan')):.1f} s, "
+          f"{chk_cpu:.1f} CPU-s = {chk_cpu / args.workers:.1f} s on {args.workers} idle cores (bar < 10 s)")
     return out
 
 

@@ -19,7 +19,9 @@ cells, so quadratic terms keep their size:
    cell (forward-mode interval derivatives through :func:`.closed_loop.hover_closed_loop`,
    the one expression of the closed loop, over centred jets :class:`CDual`: every node's
    value range is intersected with its own mean-value form, which keeps the correlations of
-   e = T z that the interval hull of a cell loses). The mean-value form keeps the enclosure of
+   e = T z that the interval hull of a cell loses; the gradients are midpoint-radius pairs
+   with the exact hull of each product, see the rounding note at :func:`_gadd`). The mean-value
+   form keeps the enclosure of
    h O(|z|^2 r) wide, so cells may be a sizeable fraction of their distance to 0. A second
    bound (:func:`_joint_form`) takes the first-order terms of h and of the quadratic part
    together per coordinate (they cancel partly where the nonlinearity erodes the linear decay)
@@ -36,11 +38,19 @@ cells, so quadratic terms keep their size:
    the level to the smallest |z|^2 it reaches (the shell below that is covered by proved
    cells), never a pass beyond what was proved. The budget counts evaluated cells
    (:class:`Work`), not seconds, so the level is the same on any machine and at any load.
+   The x-reflection S (:func:`mirror_matrix`; e_x, e_L, e_Q and their rates flip) maps the hover
+   closed loop onto itself. When S P S = P (an SDP's P up to rounding, set exactly), T is built
+   per block of flipped and kept coordinates, so S acts on z as a sign flip of some of its
+   coordinates; the cells then cover only the half z_j >= 0 of the shell for one flipped
+   coordinate j, and every point of the other half is the reflection of a point of this one,
+   with the same V, V-dot and assumptions (half the cells).
 5. Re-check (:func:`recheck`): the proof is the cell tree (per bisection round: which cells
    are claimed proved, the split axis of the others). The re-check replays the tree from the
    root box with the shell recomputed from the claimed levels and margins, so every point of
    the shell lies in a claimed cell (the replayed cells partition the root box at every round
-   and none may be left at the end), re-evaluates every claimed cell with fresh enclosures and
+   and none may be left at the end; with the reflection, the cells inside z_j <= 0 are left
+   out of the tree, after the re-check has verified S P S = P, S A S = A, hover and that j is a
+   flipped column of T, all exactly), re-evaluates every claimed cell with fresh enclosures and
    re-proves the inner set; it needs no search and no solver.
 
 The inner set: the LDI certificate's {V <= 1} (re-checked from its multipliers,
@@ -69,7 +79,12 @@ INNER_REFINE = 1.0              # near the inner set the smallest half-width is 
 PROVE_MARGIN = 0.0              # W upper bound must be < -PROVE_MARGIN * |z|^2_min (strict)
 LEVEL_SAFETY = 1.0 - 1e-9       # the certified level is this factor below the proved one
 INNER_REL_MARGIN = 1e-8         # inner LDI margin relative to the matrices' norms (rounding ~1e-15)
-CHUNK = 4096                    # cells evaluated per vectorised batch
+CHUNK = 8192                    # cells per vectorised batch (12 % more cells per CPU-second than 4096)
+#: the error coordinates that the x-reflection (x_L -> -x_L, phi -> -phi) flips: e_x, e_L, e_Q
+#: and their rates; e_z and edot_z stay (see :func:`mirror_matrix`)
+MIRROR_ODD = (0, 2, 3, 4, 6, 7)
+MIRROR_EVEN = (1, 5)
+MIRROR_REL_TOL = 1e-12          # P's reflection-odd entries up to this (relative) are set to 0
 #: The search's budget is work, not time: ``budget`` seconds with ``workers`` processes buy
 #: ``budget x workers x CELLS_PER_SECOND`` evaluated cells, so the level it reaches depends on
 #: the inputs alone, not on the machine's speed or load (same file, same level). Calibrated on
@@ -81,76 +96,174 @@ CELLS_PER_SECOND = 10_000
 WALL_CAP = 2.0
 
 
-def _ex(i: iv.Interval) -> iv.Interval:
-    return iv.Interval(i.lo[..., None], i.hi[..., None])
-
-
 def _scale(i: iv.Interval, k: float) -> iv.Interval:
     """[lo, hi] x k for a float k (two products instead of four), rounded outward."""
     if k == 0.0:        # (0 x inf is 0 in an interval product)
         z = np.zeros(np.shape(i.lo))
         return iv.Interval(z, z)
     a, b = (i.lo * k, i.hi * k) if k > 0.0 else (i.hi * k, i.lo * k)
-    return iv.Interval(iv.round_down(a), iv.round_up(b))
+    return iv.Interval._new(iv.round_down(a), iv.round_up(b))
+
+
+_TINY = np.finfo(float).tiny    # smallest normal: covers an underflow's absolute error (< 2^-1074)
+
+
+# -- midpoint-radius gradients. A gradient enclosure is a pair (m, r) of float arrays, the set
+# m +- r (r >= 0). Each operation below returns a pair that contains the exact real result of
+# the operation on every member of its arguments' sets, whatever the rounding (round to nearest,
+# u = EPS / 2 the unit roundoff, eta = 2^-1075 an underflow's absolute error, TINY >> eta):
+# - a sum m1 + m2: the computed midpoint m~ is off by at most u |m1 + m2| <= EPS |m~| / 2 (a sum
+#   does not underflow); the radius (2 EPS |m~| + r1 + r2) (1 + 4 EPS), each of its four steps
+#   rounded by at most a factor (1 - u), stays above r1 + r2 + EPS |m~|;
+# - a product (gm +- gr) x (vm +- vr) of a gradient by a value's enclosure: its exact hull is
+#   mid = gm vm + sign(gm vm) mu, rad = |gm| vr + gr |vm| + gr vr - mu with
+#   mu = min(|gm| vr, gr |vm|, gr vr) (both enclosures away from 0: mu = gr vr; one of them about
+#   0: rad = gr vr + max(|gm| vr, gr |vm|); the same as the four products of the inf-sup form,
+#   so no enclosure is wider than that form's). The computed midpoint is off by at most
+#   EPS (|gm| |vm| + mu) (1 + u) + 3 eta <= EPS |gm| (|vm| + vr) (1 + u) + 3 eta (mu <= |gm| vr);
+#   the radius is computed as |gm| a + gr b - mu + TINY with a = (vr + EPS (|vm| + vr)) c + TINY,
+#   b = (|vm| + vr) c + TINY and c = 1 + 16 EPS: since mu is at most half of X = |gm| a + gr b,
+#   the at most eight roundings (each a factor 1 +- u) cost at most 9 u X, less than the 32 u X
+#   that c adds, so it bounds the exact radius plus the midpoint's error.
+# One such operation is 6-11 passes over the (N, 8) arrays instead of the 20 of an inf-sup
+# product (four products, six min/max, two outward roundings, a NaN test). A NaN (an undefined
+# operation on some cell) propagates to that cell's bound (numpy's min/max propagate NaN), so
+# the cell comes out undecided.
+
+def _mr(i: iv.Interval):
+    """(mid, rad) of an interval with [lo, hi] inside [mid - rad, mid + rad]: mid = fl((lo + hi) / 2)
+    lies in [lo, hi] (rounding is monotone and 2 lo, 2 hi are floats), fl(hi - mid) is off by at
+    most u of itself, so max(hi - mid, mid - lo) (1 + 2 EPS) + TINY bounds both distances."""
+    lo, hi = np.asarray(i.lo, float), np.asarray(i.hi, float)
+    m = 0.5 * (lo + hi)
+    return m, np.maximum(hi - m, m - lo) * (1.0 + 2.0 * EPS) + _TINY
+
+
+def _gadd(m1, r1, m2, r2, sub: bool = False):
+    """(m1 +- r1) + (m2 +- r2), or minus when ``sub`` (see the rounding note above); each radius
+    broadcasts to its midpoint's shape."""
+    m = m1 - m2 if sub else m1 + m2
+    r = np.abs(m)
+    r *= 2.0 * EPS
+    r += r1
+    r += r2
+    r *= 1.0 + 4.0 * EPS
+    r += _TINY
+    return m, r
+
+
+def _gmul(gm, gr, vm, vr):
+    """(gm +- gr) x (vm +- vr): the gradient pair (n, ...) (gradient index first), the value pair
+    (...) broadcast over it; the exact hull of the product in midpoint-radius form (see the
+    rounding note above)."""
+    if np.ndim(gr) and np.shape(gr) != np.shape(gm):     # (the in-place steps need gm's shape to hold gr's)
+        gm = np.broadcast_to(gm, np.broadcast_shapes(np.shape(gm), np.shape(gr)))
+    avm = np.abs(vm)
+    c = 1.0 + 16.0 * EPS
+    a = (vr + EPS * (avm + vr)) * c + _TINY
+    m = gm * vm
+    agm = np.abs(gm)
+    r = agm * a
+    if not np.ndim(gr) and gr == 0.0:       # a point gradient: mu = 0
+        r += _TINY
+        return m, r
+    mu = gr * np.minimum(avm, vr)
+    np.minimum(mu, agm * vr, out=mu)                   # mu = min(|gm| vr, gr |vm|, gr vr)
+    r += gr * ((avm + vr) * c + _TINY)
+    r -= mu
+    m += np.copysign(mu, m)
+    r += _TINY
+    return m, r
+
+
+def _gscale(gm, gr, k: float):
+    """(gm +- gr) x the float k: the product above with vm = k, vr = 0 (so mu = 0):
+    mid fl(gm k), radius |gm| EPS |k| c + gr |k| c + TINY."""
+    ak = abs(k) * (1.0 + 16.0 * EPS)
+    m = gm * k
+    r = np.abs(gm)
+    r *= EPS * ak
+    r = r + gr * ak
+    r += _TINY
+    return m, r
+
+
+def _gmul_iv(gm, gr, i: iv.Interval):
+    """(gm +- gr) x the interval ``i`` (broadcast over the gradient's leading axis)."""
+    vm, vr = _mr(i)
+    return _gmul(gm, gr, vm, vr)
 
 
 class CDual:
     """A centred interval jet over a cell z0 +- r: the value enclosure ``v``, the gradient
-    enclosure ``g`` (..., n) with respect to z over the cell, and a point enclosure ``c`` of the
-    value at z0. After every operation ``v`` is intersected with its mean-value form
-    c + g [-r, r], so the correlations between the coordinates of e = T z (which the interval
-    hull of e loses) are kept at every node; ``g`` then uses the tighter ranges.
+    enclosure with respect to z over the cell in midpoint-radius form ``gm`` +- ``gr`` (n, ...),
+    and a point enclosure ``c`` of the value at z0. After every operation ``v`` is intersected
+    with its mean-value form c + g [-r, r], so the correlations between the coordinates of
+    e = T z (which the interval hull of e loses) are kept at every node; ``g`` then uses the
+    tighter ranges.
 
     Parameters
     ----------
     v : Interval
         Value enclosure over the cell, shape (...).
-    g : Interval
-        Gradient enclosure with respect to z, shape (..., n).
+    gm, gr : arrays (n, ...)
+        Gradient enclosure with respect to z: the set gm +- gr (gr >= 0); the gradient index
+        leads, so that a value (...) broadcasts over the contiguous cell axis (numpy's inner
+        loops then run over the cells, not over 8 entries: 1.7-2x faster per operation).
     c : Interval
         Enclosure of the value at the centre z0.
-    r : (..., n) array
-        The cell's half-widths.
+    r : (n, ...) array
+        The cell's half-widths (index first, as the gradient).
     bad : bool array or None
         Cells of the batch on which the jet is not an enclosure (an operation was undefined
         there: asin of |v| >= 1, a division by an interval about 0); None: none. Such cells come
         out undecided.
     """
 
-    __slots__ = ("v", "g", "c", "r", "bad")
+    __slots__ = ("v", "gm", "gr", "c", "r", "bad")
     __array_priority__ = 1002
 
-    def __init__(self, v, g, c, r, bad=None):
-        spread = iv.round_up(np.sum(np.maximum(np.abs(g.lo), np.abs(g.hi)) * r, axis=-1) * (1 + 16 * EPS))
+    def __init__(self, v, gm, gr, c, r, bad=None):
+        # sum_k (|gm_k| + gr_k) r_k: the fused sum's rounding (8 terms, gamma_8 < 5 EPS) and the
+        # rounded |gm| + gr (u) are covered by the factor 1 + 16 EPS and round_up
+        mag = np.abs(gm) + gr
+        spread = iv.round_up(np.einsum("k...,k...->...", mag, r) * (1 + 16 * EPS))
         lo = np.maximum(v.lo, iv.round_down(c.lo - spread))
         hi = np.minimum(v.hi, iv.round_up(c.hi + spread))
-        self.v, self.g, self.c, self.r = iv.Interval(lo, np.maximum(lo, hi)), g, c, r
+        self.v, self.gm, self.gr, self.c, self.r = iv.Interval._new(lo, np.maximum(lo, hi)), gm, gr, c, r
         #: cells (mask over the batch, or None) on which this jet is not an enclosure (an
         #: operation was undefined there: asin of |v| >= 1, a division by an interval about 0);
         #: their values are placeholders and the cells come out undecided
         self.bad = bad
 
+    @property
+    def g(self) -> iv.Interval:
+        """The gradient enclosure as an interval [gm - gr, gm + gr], rounded outward.
+        """
+        lo, hi = iv.round_down(self.gm - self.gr), iv.round_up(self.gm + self.gr)
+        return iv.Interval(np.moveaxis(lo, 0, -1), np.moveaxis(hi, 0, -1))
+
     @classmethod
-    def _raw(cls, v, g, c, r, bad):
+    def _raw(cls, v, gm, gr, c, r, bad):
         """A jet as it is (no intersection with its mean-value form): for results that are as
         tight as that form already (a constant added, a scaling by a float)."""
         out = object.__new__(cls)
-        out.v, out.g, out.c, out.r, out.bad = v, g, c, r, bad
+        out.v, out.gm, out.gr, out.c, out.r, out.bad = v, gm, gr, c, r, bad
         return out
 
     def _lift(self, o) -> "CDual":
         if isinstance(o, CDual):
             return o
         o = iv.Interval.of(o)
-        z = np.zeros(self.g.lo.shape)
-        return CDual(o, iv.Interval(z, z), o, self.r)
+        z = np.zeros(np.shape(self.gm))
+        return CDual(o, z, z, o, self.r)
 
     def _bad(self, o=None):
         b, ob = self.bad, None if o is None else o.bad
         return ob if b is None else (b if ob is None else b | ob)
 
     def _chain(self, v, c, dv) -> "CDual":
-        return CDual(v, self.g * _ex(dv), c, self.r, self.bad)
+        return CDual(v, *_gmul_iv(self.gm, self.gr, dv), c, self.r, self.bad)
 
     def masked(self, bad) -> "CDual":
         """This jet with the cells ``bad`` replaced by 0 (and marked), so that an operation
@@ -168,26 +281,27 @@ class CDual:
         """
         bad = np.broadcast_to(bad, self.v.lo.shape)
         z = lambda i, m: iv.Interval(np.where(m, 0.0, i.lo), np.where(m, 0.0, i.hi))  # noqa: E731
-        out = CDual(z(self.v, bad), z(self.g, bad[..., None]), z(self.c, bad), self.r)
+        out = CDual(z(self.v, bad), np.where(bad, 0.0, self.gm), np.where(bad, 0.0, self.gr),
+                    z(self.c, bad), self.r)
         out.bad = bad.copy() if self.bad is None else (self.bad | bad)
         return out
 
     def __add__(self, o):
         if not isinstance(o, CDual):      # a constant: the gradient is unchanged
             o = iv.Interval.of(o)
-            return CDual._raw(self.v + o, self.g, self.c + o, self.r, self.bad)
-        return CDual(self.v + o.v, self.g + o.g, self.c + o.c, self.r, self._bad(o))
+            return CDual._raw(self.v + o, self.gm, self.gr, self.c + o, self.r, self.bad)
+        return CDual(self.v + o.v, *_gadd(self.gm, self.gr, o.gm, o.gr), self.c + o.c, self.r, self._bad(o))
 
     __radd__ = __add__
 
     def __neg__(self):
-        return CDual._raw(-self.v, -self.g, -self.c, self.r, self.bad)
+        return CDual._raw(-self.v, -self.gm, self.gr, -self.c, self.r, self.bad)
 
     def __sub__(self, o):
         if not isinstance(o, CDual):
             o = iv.Interval.of(o)
-            return CDual._raw(self.v - o, self.g, self.c - o, self.r, self.bad)
-        return CDual(self.v - o.v, self.g - o.g, self.c - o.c, self.r, self._bad(o))
+            return CDual._raw(self.v - o, self.gm, self.gr, self.c - o, self.r, self.bad)
+        return CDual(self.v - o.v, *_gadd(self.gm, self.gr, o.gm, o.gr, sub=True), self.c - o.c, self.r, self._bad(o))
 
     def __rsub__(self, o):
         return (-self) + o
@@ -195,12 +309,15 @@ class CDual:
     def __mul__(self, o):
         if not isinstance(o, CDual):
             if isinstance(o, (float, int, np.floating)) and not isinstance(o, bool):
-                # a float constant: every part scaled exactly as an interval product would
+                # a float constant: every part scaled as an interval product would
                 k = float(o)
-                return CDual._raw(_scale(self.v, k), _scale(self.g, k), _scale(self.c, k), self.r, self.bad)
+                return CDual._raw(_scale(self.v, k), *_gscale(self.gm, self.gr, k), _scale(self.c, k), self.r,
+                                  self.bad)
             o = iv.Interval.of(o)         # an interval constant: zero gradient
-            return CDual(self.v * o, self.g * _ex(o), self.c * o, self.r, self.bad)
-        return CDual(self.v * o.v, self.g * _ex(o.v) + _ex(self.v) * o.g, self.c * o.c, self.r, self._bad(o))
+            return CDual(self.v * o, *_gmul_iv(self.gm, self.gr, o), self.c * o, self.r, self.bad)
+        a = _gmul_iv(self.gm, self.gr, o.v)
+        b = _gmul_iv(o.gm, o.gr, self.v)
+        return CDual(self.v * o.v, *_gadd(*a, *b), self.c * o.c, self.r, self._bad(o))
 
     __rmul__ = __mul__
 
@@ -210,10 +327,12 @@ class CDual:
         if np.any(zero):
             ov = iv.Interval(np.where(zero, 1.0, o.v.lo), np.where(zero, 1.0, o.v.hi))
             oc = iv.Interval(np.where(zero, 1.0, o.c.lo), np.where(zero, 1.0, o.c.hi))
-            og = iv.Interval(np.where(zero[..., None], 0.0, o.g.lo), np.where(zero[..., None], 0.0, o.g.hi))
-            o = CDual(ov, og, oc, o.r, zero if o.bad is None else (o.bad | zero))
+            o = CDual(ov, np.where(zero, 0.0, o.gm), np.where(zero, 0.0, o.gr), oc, o.r,
+                      zero if o.bad is None else (o.bad | zero))
         q = self.v / o.v
-        return CDual(q, (self.g - _ex(q) * o.g) * _ex(o.v.reciprocal()), self.c / o.c, self.r, self._bad(o))
+        # (g - q o.g) / o.v
+        num = _gadd(self.gm, self.gr, *_gmul_iv(o.gm, o.gr, q), sub=True)
+        return CDual(q, *_gmul_iv(*num, o.v.reciprocal()), self.c / o.c, self.r, self._bad(o))
 
     def __rtruediv__(self, o):
         return self._lift(o) / self
@@ -226,7 +345,8 @@ class CDual:
         CDual
             Value squared, gradient 2 v g and centre value squared (same mask).
         """
-        return CDual(self.v.square(), 2.0 * _ex(self.v) * self.g, self.c.square(), self.r, self.bad)
+        return CDual(self.v.square(), *_gmul_iv(self.gm, self.gr, _scale(self.v, 2.0)), self.c.square(), self.r,
+                     self.bad)
 
     def __pow__(self, k):
         if k != 2:
@@ -344,7 +464,9 @@ class ShellCertificate:
     inner_tau, inner_box : tuple of arrays, array or None
         Multipliers and box of the inner LDI certificate (None: proved by :func:`inner_check`).
     margins : dict
-        The coordinate margins (delta, eta) and related numbers.
+        The coordinate margins (delta, eta) and related numbers; ``mirror_axis`` (an int) when
+        the proof covers the half z_j >= 0 of the shell and claims the rest by the x-reflection
+        (:func:`mirror_matrix`).
     assumptions : dict
         The model's assumptions over the set.
     proof_time : float
@@ -502,7 +624,44 @@ def _imatmul(A, Ar, B, Br):
     return C, R * (1.0 + 4 * n * EPS)
 
 
-def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray | None = None) -> dict:
+def mirror_matrix() -> np.ndarray:
+    """S = diag(+-1), the x-reflection of the error state (e_x, e_L, e_Q and their rates flip).
+
+    At hover the closed loop is equivariant, f(S e) = S f(e), for both splits: in (35)-(38) and
+    (29), (25) the horizontal feedback A_1, B_1, phi_L^d, v, asin(sat(v)), d = phi_Q - phi_L and
+    the moment are odd in the flipped coordinates, A_2, B_2, f, cos d, the tension and
+    phidot_L^2 even, so the rows of x, phi_L, phi_Q are odd and the vertical row even
+    (``tests/verify/test_shell.py`` checks it on the simulator's model). Hence when S P S = P,
+    V and V-dot + 2 lambda V take the same value at e and S e, and the model's assumptions
+    (tension, A_2, thrust, |moment|) hold at both or neither.
+
+    Returns
+    -------
+    (8, 8) array
+        S.
+    """
+    s = np.ones(8)
+    s[list(MIRROR_ODD)] = -1.0
+    return np.diag(s)
+
+
+def _mirror_invariant(P: np.ndarray) -> bool:
+    """S P S == P exactly (P's entries coupling flipped and kept coordinates are 0)."""
+    return bool(np.all(P[np.ix_(MIRROR_EVEN, MIRROR_ODD)] == 0.0) and np.all(P[np.ix_(MIRROR_ODD, MIRROR_EVEN)] == 0.0))
+
+
+def _mirror_axis(T: np.ndarray):
+    """An odd column of T when every column of T is odd or even under S with exact zeros (then
+    T S_z = S T exactly for S_z = diag(+-1), the sign flipping the odd columns); else None."""
+    odd = np.all(T[list(MIRROR_EVEN), :] == 0.0, axis=0)
+    even = np.all(T[list(MIRROR_ODD), :] == 0.0, axis=0)
+    if not np.all(odd | even) or not odd.any():
+        return None
+    return int(np.flatnonzero(odd)[0])
+
+
+def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray | None = None,
+                      mirror: bool = False) -> dict:
     """T, q and the margins delta (|z^T (T^T P T - I) z| <= delta |z|^2) and eta
     (z^T T^T Q T z >= sum q_i z_i^2 - eta |z|^2), and M = T^T P with its error radius.
 
@@ -519,6 +678,10 @@ def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray |
         Decay rate lambda [1/s] (V-dot <= -2 lambda V).
     T : (8, 8) array, optional
         Given coordinates (a re-check); None: computed.
+    mirror : bool
+        Compute T block by block over the reflection's flipped and kept coordinates
+        (:func:`mirror_matrix`; P and A must not couple them), so that each column of T is odd or
+        even under S with exact zeros (default False).
 
     Returns
     -------
@@ -530,7 +693,15 @@ def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray |
     P = 0.5 * (P + P.T)
     Q = -(A.T @ P + P @ A + 2.0 * rate * P)
     Q = 0.5 * (Q + Q.T)
-    if T is None:
+    if T is None and mirror:
+        T, q, col = np.zeros((8, 8)), np.zeros(8), 0
+        for block in (MIRROR_ODD, MIRROR_EVEN):
+            b = list(block)
+            qb, Tb = eigh(Q[np.ix_(b, b)], P[np.ix_(b, b)])
+            T[np.ix_(b, range(col, col + len(b)))] = Tb
+            q[col:col + len(b)] = qb
+            col += len(b)
+    elif T is None:
         q, T = eigh(Q, P)
     else:
         T = np.asarray(T, float)
@@ -554,11 +725,24 @@ def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray |
     return {"T": T, "q": q, "delta": delta, "eta": eta, "M": M, "Mr": Mr, "AT": AT, "ATr": ATr, "A": A}
 
 
+MM_ROWS = 2048      # rows per float product of :func:`_mm`
+
+
+def _mm(x, B):
+    """x @ B for x (N, k) and a small B (k, m), in blocks of MM_ROWS rows: OpenBLAS hands a gemm
+    with m n k >= 4 x 65536 to its threads (4096 cells x 8 x 8 is just that), whose start-up and
+    spinning cost 10-50x the product itself at this size, and more on a loaded machine."""
+    n = x.shape[0]
+    if n <= MM_ROWS:
+        return x @ B
+    return np.concatenate([x[i:i + MM_ROWS] @ B for i in range(0, n, MM_ROWS)])
+
+
 def _ivec_matmul(M, Mr, x: iv.Interval):
     """[M +- Mr] @ x for x an interval array (..., n): returns (..., m) interval."""
     xm, xr = x.mid, x.rad
-    c = xm @ M.T
-    r = np.abs(xm) @ Mr.T + xr @ (np.abs(M) + Mr).T + _gamma(M.shape[1]) * (np.abs(xm) @ np.abs(M).T)
+    c = _mm(xm, M.T)
+    r = _mm(np.abs(xm), (Mr + _gamma(M.shape[1]) * np.abs(M)).T) + _mm(xr, (np.abs(M) + Mr).T)
     r = (r + np.abs(c) * 4 * EPS + 1e-300) * (1.0 + 1e-12)
     return iv.Interval(c - r, c + r)
 
@@ -602,17 +786,15 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     N = z0.shape[0]
     T, q, eta = coords["T"], coords["q"], coords["eta"]
     # e = T z: the centre e0 (rounding padded) and the cell's hull
-    e0 = z0 @ T.T
-    pad = _gamma(8) * (np.abs(z0) @ np.abs(T).T) + 1e-300
-    erad = (r @ np.abs(T).T) * (1 + 16 * EPS) + pad
-    out_W = np.full(N, np.nan)
-    contrib = np.zeros((N, 8))
-    ok_assume = np.zeros(N, bool)
+    e0 = _mm(z0, T.T)
+    pad = _gamma(8) * _mm(np.abs(z0), np.abs(T).T) + 1e-300
+    erad = _mm(r, np.abs(T).T) * (1 + 16 * EPS) + pad
     try:
-        # interval derivative over the cell (gradients with respect to z)
-        Tg = T[None, :, :]      # gradients (1, 8): shared by the cells until a product makes them per cell
-        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), iv.Interval(Tg[:, k, :], Tg[:, k, :]),
-                    iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), r) for k in range(8)]
+        # interval derivative over the cell (gradients with respect to z): de_k/dz = T[k] exactly,
+        # shared by the cells (shape (1, 8), radius 0) until a product makes them per cell
+        rT = np.ascontiguousarray(r.T)
+        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), T[k][:, None], 0.0,
+                    iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), rT) for k in range(8)]
         qs = hover_quantities(xs, vehicle, gains, _CenteredOps, split, ref)
         rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref, quantities=qs)
         bad = np.zeros(N, bool)
@@ -620,22 +802,20 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
             if isinstance(v, CDual) and v.bad is not None:
                 bad |= np.broadcast_to(v.bad, (N,))
         qs = qs.map(lambda v: v.v if isinstance(v, CDual) else v)
-        rows_c = [rw.c for rw in rows]
     except (_Undecided, ZeroDivisionError, ValueError):
         return _cell_bounds_split(z0, r, coords, vehicle, gains, split=split, ref=ref, thrust_max=thrust_max,
                                   thrust_min=thrust_min, moment_max=moment_max)
 
-    def stack(vals, shape_last=None):
-        lo = np.stack([np.broadcast_to(_iv(v).lo, (N,) if shape_last is None else (N, shape_last)) for v in vals], axis=1)
-        hi = np.stack([np.broadcast_to(_iv(v).hi, (N,) if shape_last is None else (N, shape_last)) for v in vals], axis=1)
-        return iv.Interval(lo, hi)
-
-    def _iv(v):
-        return v if isinstance(v, iv.Interval) else iv.Interval.of(v)
+    def stack(vals):
+        vals = [v if isinstance(v, iv.Interval) else iv.Interval.of(v) for v in vals]
+        return iv.Interval(np.stack([np.broadcast_to(v.lo, (N,)) for v in vals], axis=1),
+                           np.stack([np.broadcast_to(v.hi, (N,)) for v in vals], axis=1))
 
     fval = stack([rw.v for rw in rows])            # (N, 8)
-    fjac = stack([rw.g for rw in rows], 8)         # (N, 8, 8)
-    fc = stack(rows_c)
+    fc = stack([rw.c for rw in rows])
+    # the Jacobian of f transposed, (col j, row i, N) = d f_i / d z_j, midpoint-radius (the cells
+    # last, so that the products and sums below run over them in numpy's inner loops)
+    fjm, fjr = _stack_jacobian_t(rows, N)
     # g = f - A e over the cell (value), at the centre, and its z-Jacobian J_f - A T
     A, AT, ATr = coords["A"], coords["AT"], coords["ATr"]
     ecell = iv.Interval(e0 - erad, e0 + erad)
@@ -643,17 +823,18 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     Z8 = np.zeros((8, 8))
     gval = fval - _ivec_matmul(A, Z8, ecell)
     gc = fc - _ivec_matmul(A, Z8, ecen)
-    ATi = iv.Interval(AT - ATr, AT + ATr)
-    gjac = fjac - iv.Interval(ATi.lo[None], ATi.hi[None])
+    gjm, gjr = _gadd(fjm, fjr, AT.T[:, :, None], ATr.T[:, :, None], sub=True)     # J_g^T (j, k, N)
     M, Mr = coords["M"], coords["Mr"]
     G_direct = _ivec_matmul(M, Mr, gval)
     Gc = _ivec_matmul(M, Mr, gc)
-    # J_G = M J_g: apply to each column (transpose to (N, 8cols, 8rows))
-    gjt = iv.Interval(np.swapaxes(gjac.lo, 1, 2), np.swapaxes(gjac.hi, 1, 2))
-    JG = _ivec_matmul(M, Mr, gjt)                                  # (N, col j, row i)
-    JGabs = np.maximum(np.abs(JG.lo), np.abs(JG.hi))               # |dG_i/dz_j|
+    # J_G = M J_g, transposed: (col j, row i, N)
+    JGm, JGr = _mr_matmul(M, Mr, gjm, gjr)
+    JGabs = np.abs(JGm)
+    JGabs += JGr                                                   # |dG_i/dz_j| (j, i, N)
+    rT, z0T = np.ascontiguousarray(r.T), np.ascontiguousarray(z0.T)
+    az0T = np.abs(z0T)
     # G over the cell, mean-value form: Gc + J_G (z - z0), |z - z0| <= r
-    spread = np.einsum("nji,nj->ni", JGabs, r) * (1 + 16 * EPS)
+    spread = np.einsum("jin,jn->ni", JGabs, rT) * (1 + 16 * EPS)
     G_mv = iv.Interval(iv.round_down(Gc.lo - spread), iv.round_up(Gc.hi + spread))
     G = iv.Interval(np.maximum(G_mv.lo, G_direct.lo), np.minimum(G_mv.hi, G_direct.hi))
     zc = iv.Interval(z0 - r, z0 + r)
@@ -663,14 +844,20 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     z0i = iv.Interval(z0)
     h0 = (z0i * Gc).hi.sum(axis=1)
     Gcabs = np.maximum(np.abs(Gc.lo), np.abs(Gc.hi))
-    zJ_lo = np.einsum("nji,ni->nj", np.where(z0[:, None, :] >= 0, JG.lo, JG.hi), z0)   # (z0^T J)_j lower
-    zJ_hi = np.einsum("nji,ni->nj", np.where(z0[:, None, :] >= 0, JG.hi, JG.lo), z0)
-    zJabs = np.maximum(np.abs(zJ_lo), np.abs(zJ_hi)) * (1 + 16 * EPS) + 8 * EPS * np.einsum("nji,ni->nj", JGabs, np.abs(z0))
+    # (z0^T J)_j = sum_i J_ij z0_i over J in JGm +- JGr: the midpoint's sum plus sum_i JGr_ij |z0_i|,
+    # exactly the inf-sup range; the sums' rounding (gamma_8 of the sum of the terms' sizes,
+    # zJ_size) and the radius's own are padded
+    az0 = np.abs(z0)
+    zJ_size = np.einsum("jin,in->nj", JGabs, az0T)
+    zJm = np.einsum("jin,in->nj", JGm, z0T)
+    zJr = (np.einsum("jin,in->nj", JGr, az0T) + _gamma(8) * zJ_size) * (1 + _gamma(8)) + 1e-300
+    zJ_lo, zJ_hi = iv.round_down(zJm - zJr), iv.round_up(zJm + zJr)
+    zJabs = np.maximum(-zJ_lo, zJ_hi)
     h_cent = 2.0 * (h0 + np.sum(r * Gcabs, axis=1) + np.sum(r * zJabs, axis=1)
-                    + np.einsum("nj,nji,ni->n", r, JGabs, r))
+                    + np.einsum("jn,jin,in->n", rT, JGabs, rT))
     # the sums above are rounded to nearest: pad each by 32 eps times the sum of its terms' sizes
     pad_direct = 2.0 * np.sum(np.maximum(np.abs(hsum.lo), np.abs(hsum.hi)), axis=1)
-    pad_cent = 2.0 * np.sum(np.abs(z0) * Gcabs, axis=1) + (h_cent - 2.0 * h0)   # h_cent - 2 h0 >= 0
+    pad_cent = 2.0 * np.sum(az0 * Gcabs, axis=1) + (h_cent - 2.0 * h0)   # h_cent - 2 h0 >= 0
     h_ub = np.minimum(h_direct + 32 * EPS * pad_direct, h_cent + 32 * EPS * np.abs(pad_cent)) + 1e-300
     if not ref.is_hover:
         # a moving reference: the nominal quantities are independent intervals, so the forms
@@ -689,15 +876,20 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     out_W = out_W + 4 * EPS * (np.abs(quad_ub) + np.abs(h_ub))
     W_sep = out_W
     # the same coefficient as w^T J_g with w = M^T z0 (G(z) = M g(z0) + M J_g d, J_g with rows
-    # in the interval Jacobian of g): M's mixing of J_g's rows is then not hulled first
-    wm = z0 @ M
-    wr = (np.abs(z0) @ Mr + _gamma(8) * (np.abs(z0) @ np.abs(M))) * (1 + 16 * EPS) + 1e-300
-    w = iv.Interval(iv.round_down(wm - wr), iv.round_up(wm + wr))
-    wJ = iv.Interval(w.lo[:, :, None], w.hi[:, :, None]) * gjac                 # (N, k, j)
-    wJ_size = np.sum(np.maximum(np.abs(wJ.lo), np.abs(wJ.hi)), axis=1)
-    zJ_lo = np.maximum(zJ_lo, np.sum(wJ.lo, axis=1) - 16 * EPS * wJ_size - 1e-300)
-    zJ_hi = np.minimum(zJ_hi, np.sum(wJ.hi, axis=1) + 16 * EPS * wJ_size + 1e-300)
-    W_joint, _ = _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax)
+    # in the interval Jacobian of g): M's mixing of J_g's rows is then not hulled first.
+    # (w^T J_g)_j = sum_k w_k J_g[k, j] with w in wm +- wr and J_g in gjm +- gjr: within
+    # sum_k wm_k gjm_kj +- sum_k (gjr_kj (|wm_k| + wr_k) + |gjm_kj| wr_k), plus the rounding of
+    # the midpoint's sum, gamma_8 sum_k |wm_k| |gjm_kj|
+    wm = _mm(z0, M)
+    wr = _mm(az0, Mr + _gamma(8) * np.abs(M)) * (1 + 16 * EPS) + 1e-300
+    wmT, wrT = np.ascontiguousarray(wm.T), np.ascontiguousarray(wr.T)
+    awmT = np.abs(wmT)
+    wJm = np.einsum("jkn,kn->nj", gjm, wmT)
+    wJr = np.einsum("jkn,kn->nj", gjr, awmT + wrT) + np.einsum("jkn,kn->nj", np.abs(gjm), wrT + _gamma(8) * awmT)
+    wJr = wJr * (1 + _gamma(8)) + 1e-300
+    zJ_lo = np.maximum(zJ_lo, iv.round_down(wJm - wJr))
+    zJ_hi = np.minimum(zJ_hi, iv.round_up(wJm + wJr))
+    W_joint, _ = _joint_form(z0, r, rT, q, eta, Gc, zJ_lo, zJ_hi, JGm, JGr, zJ_size, sqmax)
     out_W = np.minimum(out_W, W_joint)
     # split score: first-order terms of the bound per coordinate
     Gabs = np.maximum(np.abs(G.lo), np.abs(G.hi))
@@ -705,7 +897,7 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     # the joint form's own terms r_j (A_j + 2 sum_i |J_ji| r_i) 6.6x more cells; without the
     # |G| term 19x; without the q term 1.9x; with r_j^2 in place of r_j 1.4x; |G| weighted 2x or
     # the q term weighted 0.5x or 1x within 8 %)
-    contrib = r * (2.0 * Gabs + 2.0 * np.einsum("nji,ni->nj", JGabs, np.abs(z0) + r) + 2.0 * np.abs(q)[None, :] * np.abs(z0))
+    contrib = r * (2.0 * Gabs + 2.0 * (zJ_size + np.einsum("jin,in->nj", JGabs, rT)) + 2.0 * np.abs(q)[None, :] * az0)
     ok_assume = _assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
     out_W = np.where(bad, np.nan, out_W)
     ok_assume &= ~bad
@@ -714,12 +906,43 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
             "W_separate": np.where(bad, np.nan, W_sep), "W_joint": np.where(bad, np.nan, W_joint)}
 
 
-def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax):
+def _stack_jacobian_t(rows, N):
+    """The rows' gradients stacked as the transposed Jacobian (col j, row i, N), midpoint and radius."""
+    gm = np.empty((8, len(rows), N))
+    gr = np.empty((8, len(rows), N))
+    for i, rw in enumerate(rows):
+        if isinstance(rw, CDual):
+            gm[:, i, :], gr[:, i, :] = rw.gm, rw.gr
+        else:       # a constant row
+            gm[:, i, :], gr[:, i, :] = 0.0, 0.0
+    return gm, gr
+
+
+def _mr_matmul(M, Mr, xm, xr):
+    """[M +- Mr] applied to the midpoint-radius vectors xm +- xr along their middle axis
+    (j, n, N) -> (j, m, N): out[j, i] = sum_k M[i, k] x[j, k]. Real bound: M xm +- ((|M| + Mr) xr
+    + Mr |xm|); the midpoint's rounding is at most gamma_n |M| |xm| (for any order of the sum),
+    the radius's own rounding is covered by the factor 1 + 1e-12 (as :func:`_ivec_matmul`).
+    (einsum runs over the contiguous cell axis; a matmul would be a gemm that OpenBLAS hands to
+    its threads at this size, see :func:`_mm`.)"""
+    n = M.shape[1]
+    aM = np.abs(M)
+    c = np.einsum("ik,jkn->jin", M, xm)
+    rad = np.einsum("ik,jkn->jin", Mr + _gamma(n) * aM, np.abs(xm))
+    rad += np.einsum("ik,jkn->jin", aM + Mr, xr)
+    rad += np.abs(c) * (4 * EPS)
+    rad += 1e-300
+    rad *= 1.0 + 1e-12
+    return c, rad
+
+
+def _joint_form(z0, r, rT, q, eta, Gc, zJ_lo, zJ_hi, JGm, JGr, zJ_size, sqmax):
     """Upper bound of W on the cells z0 +- r with the first-order terms of h and of the quadratic
     part taken together per coordinate (they partly cancel where the nonlinearity erodes the
     linear decay, which the separate bounds of :func:`cell_bounds` lose).
 
-    With z = z0 + d, |d_j| <= r_j, and G(z) = G(z0) + J d (J in the cell's interval Jacobian):
+    With z = z0 + d, |d_j| <= r_j, and G(z) = G(z0) + J d (J in the cell's interval Jacobian
+    JGm +- JGr, transposed: (col j, row i, N); rT = r transposed (8, N)):
     W <= -sum q_j z_j^2 + eta |z|^2 + 2 z^T G(z)
        = [2 z0^T G(z0) - sum q_j z0_j^2] + sum_j (a_j d_j - q_j d_j^2) + 2 d^T J d + eta |z|^2,
     a_j = 2 G_j(z0) + 2 (z0^T J)_j - 2 q_j z0_j in an interval [alo, ahi]. Each term of the sum
@@ -728,21 +951,26 @@ def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax):
     2 d^T J d = 2 sum_j J_jj d_j^2 + 2 sum_{i<j} (J_ij + J_ji) d_i d_j; the diagonal joins the
     quadratic, q'_j = q_j - 2 max J_jj (rounded down: g decreases in q), and the pairs are at
     most sum_{i != j} |J_ij + J_ji| r_i r_j (the symmetric sums, which cancel where J's
-    antisymmetric part is large). Both are never above the plain 2 r^T |J| r. The caller passes
-    (z0^T J)_j intersected with (w^T J_g)_j, w = M^T z0 (the same coefficient when the mean
-    value is taken per row of g: G(z) = M g(z0) + M J_g d), which does not hull M J_g first."""
-    jd_hi = np.diagonal(JG.hi, axis1=1, axis2=2)                               # (N, 8): max J_jj
+    antisymmetric part is large; over the midpoint-radius box of J the largest |J_ij + J_ji| is
+    |JGm_ij + JGm_ji| + JGr_ij + JGr_ji). Both are never above the plain 2 r^T |J| r. The caller
+    passes (z0^T J)_j intersected with (w^T J_g)_j, w = M^T z0 (the same coefficient when the
+    mean value is taken per row of g: G(z) = M g(z0) + M J_g d), which does not hull M J_g
+    first, and zJ_size = sum_i |J_ji| |z0_i| (the size of those sums, for their rounding)."""
+    jd_hi = np.diagonal(JGm, axis1=0, axis2=1) + np.diagonal(JGr, axis1=0, axis2=1)   # (N, 8): max J_jj
     qd = q[None, :] - 2.0 * jd_hi                                               # q'
     qd = qd - 4 * EPS * (np.abs(qd) + 2.0 * np.abs(jd_hi)) - 1e-300
-    S = np.maximum(np.abs(JG.lo + np.swapaxes(JG.lo, 1, 2)), np.abs(JG.hi + np.swapaxes(JG.hi, 1, 2)))
-    S = S * (1 + 4 * EPS) + 1e-300
+    S = JGm + np.swapaxes(JGm, 0, 1)
+    np.abs(S, out=S)
+    S += JGr
+    S += np.swapaxes(JGr, 0, 1)
+    S *= 1 + 4 * EPS
+    S += 1e-300
     idx = np.arange(8)
-    S[:, idx, idx] = 0.0
+    S[idx, idx, :] = 0.0
     two_q_z0 = 2.0 * q[None, :] * z0
     alo = 2.0 * Gc.lo + 2.0 * zJ_lo - two_q_z0
     ahi = 2.0 * Gc.hi + 2.0 * zJ_hi - two_q_z0
     # zJ's sums were rounded: their error is relative to sum_i |J_ij| |z0_i|, not to the sum
-    zJ_size = np.einsum("nji,ni->nj", JGabs, np.abs(z0))
     size = 2.0 * (np.abs(Gc.lo) + np.abs(Gc.hi) + np.abs(zJ_lo) + np.abs(zJ_hi) + 2.0 * zJ_size) + np.abs(two_q_z0)
     A = np.maximum(np.abs(alo), np.abs(ahi)) + 16 * EPS * size + 1e-300      # rounded sums padded
     qq = qd
@@ -751,7 +979,7 @@ def _joint_form(z0, r, q, eta, Gc, zJ_lo, zJ_hi, JG, JGabs, sqmax):
     g = g + 8 * EPS * (A * r + np.abs(qq) * r * r)                           # each g_j's rounding
     const = 2.0 * np.sum(z0 * Gc.mid, axis=1) + 2.0 * np.sum(np.abs(z0) * Gc.rad, axis=1) - np.sum(q[None, :] * z0 * z0, axis=1)
     const_size = 2.0 * np.sum(np.abs(z0) * (np.abs(Gc.lo) + np.abs(Gc.hi)), axis=1) + np.sum(np.abs(q)[None, :] * z0 * z0, axis=1)
-    second = np.einsum("nj,nji,ni->n", r, S, r)
+    second = np.einsum("jn,jin,in->n", rT, S, rT)
     out = const + np.sum(g, axis=1) + second + eta * np.sum(sqmax, axis=1)
     size = const_size + np.sum(np.abs(g), axis=1) + second + eta * np.sum(sqmax, axis=1)
     return out + 64 * EPS * size + 1e-300, A
@@ -765,13 +993,13 @@ def _origin_form(z0, r, coords, vehicle, gains, split, ref):
     T = coords["T"]
     lo, hi = np.minimum(z0 - r, 0.0), np.maximum(z0 + r, 0.0)
     zh, rh = 0.5 * (lo + hi), iv.round_up(0.5 * (hi - lo))
-    e0 = zh @ T.T
-    pad = _gamma(8) * (np.abs(zh) @ np.abs(T).T) + 1e-300
-    erad = (rh @ np.abs(T).T) * (1 + 16 * EPS) + pad
-    Tg = np.broadcast_to(T[None, :, :], (N, 8, 8))
+    e0 = _mm(zh, T.T)
+    pad = _gamma(8) * _mm(np.abs(zh), np.abs(T).T) + 1e-300
+    erad = _mm(rh, np.abs(T).T) * (1 + 16 * EPS) + pad
     try:
-        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), iv.Interval(Tg[:, k, :], Tg[:, k, :]),
-                    iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), rh) for k in range(8)]
+        rhT = np.ascontiguousarray(rh.T)
+        xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), T[k][:, None], 0.0,
+                    iv.Interval(e0[:, k] - pad[:, k], e0[:, k] + pad[:, k]), rhT) for k in range(8)]
         rows = hover_closed_loop(xs, vehicle, gains, _CenteredOps, split, ref)
     except (_Undecided, ZeroDivisionError, ValueError):
         return np.full(N, np.inf), np.ones(N, bool)
@@ -779,12 +1007,11 @@ def _origin_form(z0, r, coords, vehicle, gains, split, ref):
     for v in rows:
         if isinstance(v, CDual) and v.bad is not None:
             bad |= np.broadcast_to(v.bad, (N,))
-    glo = np.stack([np.broadcast_to(v.g.lo, (N, 8)) for v in rows], axis=1)     # (N, row i, col j)
-    ghi = np.stack([np.broadcast_to(v.g.hi, (N, 8)) for v in rows], axis=1)
-    ATi_lo, ATi_hi = coords["AT"] - coords["ATr"], coords["AT"] + coords["ATr"]
-    gj = iv.Interval(glo, ghi) - iv.Interval(ATi_lo[None], ATi_hi[None])          # J_g = J_f - A T
-    gjt = iv.Interval(np.swapaxes(gj.lo, 1, 2), np.swapaxes(gj.hi, 1, 2))
-    JG = _ivec_matmul(coords["M"], coords["Mr"], gjt)                              # (N, col j, row i)
+    fjm, fjr = _stack_jacobian_t(rows, N)
+    gjm, gjr = _gadd(fjm, fjr, coords["AT"].T[:, :, None], coords["ATr"].T[:, :, None], sub=True)   # J_g = J_f - A T
+    JGm, JGr = _mr_matmul(coords["M"], coords["Mr"], gjm, gjr)                      # (col j, row i, N)
+    JGm, JGr = np.moveaxis(JGm, -1, 0), np.moveaxis(JGr, -1, 0)                     # (N, col j, row i)
+    JG = iv.Interval(iv.round_down(JGm - JGr), iv.round_up(JGm + JGr))
     zc = iv.Interval(z0 - r, z0 + r)
     zz = iv.Interval(zc.lo[:, :, None], zc.hi[:, :, None]) * iv.Interval(zc.lo[:, None, :], zc.hi[:, None, :])  # z_j z_i
     terms = (zz * JG).hi                                                           # (N, j, i): z_j J_ij z_i
@@ -920,7 +1147,15 @@ class Work:
         return min(1.0, self.used / max(self.cells, 1))
 
 
-def _prove_layer(a2, b2, coords, vehicle, gains, kw, work, max_cells, pool=None, tick=None):
+def _mirror_keep(z0, r, axis):
+    """The cells not inside z_axis <= 0 (those are covered by their reflections: see
+    :func:`certify_shell`); all when ``axis`` is None. Dyadic cells: z0 + r is exact."""
+    if axis is None:
+        return np.ones(len(z0), bool)
+    return z0[:, axis] + r[:, axis] > 0.0
+
+
+def _prove_layer(a2, b2, coords, vehicle, gains, kw, work, max_cells, pool=None, tick=None, mirror_axis=None):
     """Branch and bound on the z-shell a2 <= |z|^2 <= b2 from the root box [-sqrt(b2), sqrt(b2)]^8.
 
     Returns the |z|^2 bound reached (b2 if the whole layer is proved), the per-cell decisions
@@ -934,6 +1169,7 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, work, max_cells, pool=None,
     why = ""
     while len(z0):
         keep, m2 = _meets(z0, r, a2, cur)
+        keep &= _mirror_keep(z0, r, mirror_axis)
         counts["dropped"] += int((~keep).sum())
         z0, r, m2 = z0[keep], r[keep], m2[keep]
         if not len(z0):
@@ -966,8 +1202,7 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, work, max_cells, pool=None,
         if n_ev < len(z0):
             # out of budget within the round: keep what was proved, and every other cell of the
             # round (and so its children, whose |z| is no smaller) lies beyond the lowered level
-            for zz, rr in zip(z0[good], r[good]):
-                decisions[zz.tobytes() + rr.tobytes()] = -1
+            decisions.update(dict.fromkeys(_keys(z0[good], r[good]), -1))
             counts["proved"] += int(good.sum())
             counts["undecided"] += int((~good).sum())
             cur = min(cur, float(m2[~good].min()))
@@ -981,18 +1216,22 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, work, max_cells, pool=None,
             cur = min(cur, float(m2[small].min()))
             why = why or "a cell at the minimum size could not be proved"
             counts["undecided"] += int(small.sum())
-        for zz, rr in zip(z0[good], r[good]):
-            decisions[zz.tobytes() + rr.tobytes()] = -1
+        decisions.update(dict.fromkeys(_keys(z0[good], r[good]), -1))
         counts["proved"] += int(good.sum())
         rest = ~good & ~small
         z0, r, contrib = z0[rest], r[rest], ev["contrib"][rest]
         contrib = np.where(np.isfinite(contrib), contrib, r)
         j = np.argmax(np.where(r > min_rc[rest][:, None] * 0.999, contrib, -1.0), axis=1)
-        for zz, rr, jj in zip(z0, r, j):
-            decisions[zz.tobytes() + rr.tobytes()] = int(jj)
+        decisions.update(zip(_keys(z0, r), j.tolist()))
         counts["split"] += len(z0)
         z0, r = _split(z0, r, j)
     return cur, decisions, counts, why
+
+
+def _keys(z0, r) -> list:
+    """One key per cell, the bytes of its centre and half-widths (z0 row then r row)."""
+    zr = np.ascontiguousarray(np.concatenate([z0, r], axis=1), dtype=float)
+    return zr.view(np.dtype((np.void, zr.shape[1] * zr.itemsize))).ravel().tolist()
 
 
 def _root(b2: float) -> float:
@@ -1000,7 +1239,7 @@ def _root(b2: float) -> float:
     return float(np.sqrt(b2) * (1.0 + 1e-12))
 
 
-def _replay(a2, b2, decisions, R):
+def _replay(a2, b2, decisions, R, mirror_axis=None):
     """The tree from the root box [-R, R]^8 at the final bound b2 (<= R^2), from the search's
     per-cell decisions: per round (proved mask over the cells that meet the shell, split axes
     of the others)."""
@@ -1008,10 +1247,11 @@ def _replay(a2, b2, decisions, R):
     rounds = []
     while len(z0):
         keep, _ = _meets(z0, r, a2, b2)
+        keep &= _mirror_keep(z0, r, mirror_axis)
         z0, r = z0[keep], r[keep]
         if not len(z0):
             break
-        d = np.array([decisions.get(zz.tobytes() + rr.tobytes(), -2) for zz, rr in zip(z0, r)], int)
+        d = np.array([decisions.get(k, -2) for k in _keys(z0, r)], int)
         if np.any(d == -2):
             raise RuntimeError("shell replay: a cell inside the reached level has no decision")
         prov = d == -1
@@ -1178,7 +1418,7 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
                   split: str, thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER,
                   inner: float | None = None, inner_tau=None, inner_box=None, budget: float = 180.0,
                   max_cells: int = 1_000_000, workers: int = 1, progress=None, layers=None,
-                  work: Work | None = None) -> ShellCertificate:
+                  work: Work | None = None, mirror: bool = True) -> ShellCertificate:
     """Branch and bound of the module docstring on the shell {inner <= V <= level}.
 
     Parameters
@@ -1224,6 +1464,12 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     work : Work, optional
         The budget shared with other searches (:func:`search_levels`); default
         ``Work.of(budget, workers)``.
+    mirror : bool
+        Use the x-reflection (:func:`mirror_matrix`) where it applies: at hover, with P's
+        entries coupling flipped and kept coordinates at most ``MIRROR_REL_TOL`` of P's largest
+        (they are then set to 0, and the certificate's P is that one). Only the half z_j >= 0 of
+        the shell is then covered by cells, for a flipped coordinate j of z; the other half is its
+        reflection (default True; it halves the cells).
 
     Returns
     -------
@@ -1234,6 +1480,14 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     work = Work.of(budget, workers) if work is None else work
     P = 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
     kw = dict(split=split, ref=ref, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
+    A = hover_state_matrix(vehicle, gains, split)
+    odd, even = list(MIRROR_ODD), list(MIRROR_EVEN)
+    mirror = bool(mirror and ref.is_hover and np.all(A[np.ix_(odd, even)] == 0.0) and np.all(A[np.ix_(even, odd)] == 0.0)
+                  and np.max(np.abs(P[np.ix_(odd, even)])) <= MIRROR_REL_TOL * np.max(np.abs(P)))
+    if mirror:      # an SDP's P couples them by rounding only
+        P = P.copy()
+        P[np.ix_(odd, even)] = 0.0
+        P[np.ix_(even, odd)] = 0.0
     if np.linalg.eigvalsh(P).min() <= 0.0:
         return ShellCertificate("not_certified", P=P, rate=rate, detail="P is not positive definite")
     c_in = inner_level(P, rate, vehicle, gains, **kw) if inner is None else float(inner)
@@ -1245,8 +1499,8 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
         return ShellCertificate("not_certified", P=P, rate=rate, proof_time=time.perf_counter() - t0,
                                 detail="no inner set: the interval LDI with this P fails on every box tried "
                                        "(the linearisation does not decay at the rate in V's metric)")
-    A = hover_state_matrix(vehicle, gains, split)
-    coords = shell_coordinates(P, A, rate)
+    coords = shell_coordinates(P, A, rate, mirror=mirror)
+    mirror_axis = _mirror_axis(coords["T"]) if mirror else None
     delta = coords["delta"]
     tops = sorted({float(c) for c in (layers or ()) if c_in < c < level} | {float(level)})
     pool = _pool(workers)
@@ -1256,12 +1510,14 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     try:
         for hi in tops:
             a2, b2 = lo / (1.0 + delta), hi / (1.0 - delta)
-            cur, dec, cnt, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, work, max_cells, pool, tick)
+            cur, dec, cnt, why = _prove_layer(a2, b2, coords, vehicle, gains, kw, work, max_cells, pool, tick,
+                                              mirror_axis)
             for k in counts:
                 counts[k] += cnt[k]
             reached = hi if cur >= b2 else cur * (1.0 - delta) * LEVEL_SAFETY
             if reached > lo:
-                done.append((lo, reached, _root(b2), tuple(_replay(a2, reached / (1.0 - delta), dec, _root(b2)))))
+                done.append((lo, reached, _root(b2), tuple(_replay(a2, reached / (1.0 - delta), dec, _root(b2),
+                                                                   mirror_axis))))
                 lo = reached
             if reached < hi:
                 break
@@ -1285,6 +1541,7 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
                             inner_tau=None if inner_tau is None else tuple(np.asarray(t, float) for t in inner_tau),
                             inner_box=None if inner_box is None else np.asarray(inner_box, float),
                             margins={"delta": delta, "eta": coords["eta"], "q_min": float(coords["q"].min()),
+                                     **({} if mirror_axis is None else {"mirror_axis": mirror_axis}),
                                      "inner_margin": inner_rec["margin"]},
                             proof_time=elapsed, detail=detail)
 
@@ -1297,7 +1554,9 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
     The inner set is re-proved (:func:`inner_check`); the coordinates' margins are recomputed
     from P and the stored T; the dyadic tree is replayed from the stored per-round decisions
     with the shell recomputed from the levels (so every point of the shell lies in a cell the
-    proof claims), and every claimed cell is re-evaluated with fresh enclosures. ``P`` and
+    proof claims; a proof that claims the reflection, ``margins["mirror_axis"]``, covers the
+    half z_j >= 0 and the symmetry is verified exactly first), and every claimed cell is
+    re-evaluated with fresh enclosures. ``P`` and
     ``level`` override the certificate's (to test that a wrong claim is rejected); ``workers``
     processes evaluate the cells. ``ok`` only if everything holds.
 
@@ -1364,6 +1623,22 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
     A = hover_state_matrix(vehicle, gains, split)
     coords = shell_coordinates(P, A, cert.rate, T=cert.T)
     delta = coords["delta"]
+    # the reflection claim (certify_shell's mirror): hover, S P S = P and S A S = A exactly, and
+    # the claimed axis an odd column of T (every column odd or even with exact zeros)
+    mirror_axis = cert.margins.get("mirror_axis")
+    if mirror_axis is not None:
+        odd, even = list(MIRROR_ODD), list(MIRROR_EVEN)
+        if not (ref.is_hover and _mirror_invariant(P) and np.all(A[np.ix_(odd, even)] == 0.0)
+                and np.all(A[np.ix_(even, odd)] == 0.0)):
+            out["why"] = ("the reflection symmetry claimed by the proof does not hold (P or A couples flipped and "
+                          "kept coordinates, or the reference is not hover)")
+            return out
+        mirror_axis = int(mirror_axis)
+        odd_cols = np.all(np.asarray(cert.T)[even, :] == 0.0, axis=0)
+        even_cols = np.all(np.asarray(cert.T)[odd, :] == 0.0, axis=0)
+        if not (0 <= mirror_axis < 8 and np.all(odd_cols | even_cols) and odd_cols[mirror_axis]):
+            out["why"] = "the proof's reflection axis is not a flipped coordinate of T"
+            return out
     if not delta < 0.5:
         out["why"] = "T does not map the unit ball onto V's sets (delta >= 0.5)"
         return out
@@ -1392,6 +1667,7 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
         z0, r = np.zeros((1, 8)), np.full((1, 8), R)
         for prov, axes in rounds:
             keep, _ = _meets(z0, r, a2, b2)
+            keep &= _mirror_keep(z0, r, mirror_axis)
             z0, r = z0[keep], r[keep]
             if len(z0) != len(prov) or int((~prov).sum()) != len(axes):
                 out["why"] = "the cell tree does not match the shell of the claimed level"
@@ -1400,6 +1676,7 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
             claimed_r.append(r[prov])
             z0, r = _split(z0[~prov], r[~prov], axes.astype(int))
         keep, _ = _meets(z0, r, a2, b2)
+        keep &= _mirror_keep(z0, r, mirror_axis)
         if keep.any():
             out["why"] = f"{int(keep.sum())} cells of the shell are not covered by the proof"
             return out
