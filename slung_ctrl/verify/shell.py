@@ -88,9 +88,10 @@ MIRROR_REL_TOL = 1e-12          # P's reflection-odd entries up to this (relativ
 #: The search's budget is work, not time: ``budget`` seconds with ``workers`` processes buy
 #: ``budget x workers x CELLS_PER_SECOND`` evaluated cells, so the level it reaches depends on
 #: the inputs alone, not on the machine's speed or load (same file, same level). Calibrated on
-#: the 2-core machine, quiet (2026-12-18: 3.7 million cells evaluated by 2 workers in a 180 s
-#: search of hummingbird-certified.yaml's gains).
-CELLS_PER_SECOND = 10_000
+#: the 2-core machine, quiet, 2 workers (2026-12-18, midpoint-radius jets and the reflection:
+#: 96,600 and 121,800 cells a second in searches of hummingbird-certified.yaml's gains, 0.3 and
+#: 0.45 x the 0.1 box, 0.88 and 1.55 million cells).
+CELLS_PER_SECOND = 50_000
 #: A search on a much slower machine stops at this multiple of its budget's seconds; the level
 #: it reaches then depends on timing, and the detail says so.
 WALL_CAP = 2.0
