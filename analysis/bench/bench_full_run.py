@@ -18,6 +18,16 @@ main in the same run; goal < 5 s on 2 cores with 10,000 Monte-Carlo samples (``-
     python analysis/bench/bench_full_run.py [FILE] [--repeats 3] [--main /work/main] [--samples N]
         [--variants numpy,fast,main]
 
+Measured 2026-12-18 07:30 UTC on the QUIET machine (2 cores, load average median 0.93 during
+the runs), main df8aaaa against the issue's baseline 4d307b3 (``git archive 4d307b3`` into a
+folder, its own example file), ``--repeats 5 --variants fast,main --main BASELINE``, medians:
+process wall 5.55 s against 12.97 s (2.34x; bar 3x NOT met), CPU 7.99 s against 13.21 s;
+stages (fast / baseline): linear 1.05 / 1.45 s (in the forked child, overlapping roa),
+conditions 0.23 / 0.23, roa 1.84 / 2.17, concurrent (wait) 0.50 / -, monte_carlo 2.57 / 8.34
+(3.25x). What is left on the critical path: start-up and the cvxpy import (~1 s), the region
+certificate's 28 Clarabel solves (~1.3 s of its 1.84 s), numba's start-up (~0.45 s) and the
+Monte Carlo's own work (~1.7 s on two threads).
+
 Measured 2026-12-18, shared machine (2 cores; other sessions running, load average 4.7-5.3
 during the runs), ``--repeats 3 --variants fast,main --main /work/main`` (main = 44da214), after
 the compiled time loop and event path (kernel_span): monte_carlo 4.62 s -> 3.94 s (1.17x),

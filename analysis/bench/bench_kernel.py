@@ -14,6 +14,11 @@ every 0.1 s, the paper split, no limits (``--limits`` adds thrust/moment limits)
 
     python analysis/bench/bench_kernel.py [--batch 4096] [--horizon 2] [--repeats 3] [--limits]
 
+Measured 2026-12-18 07:31 UTC on the QUIET machine (load average 0.74), main df8aaaa: numpy 1
+thread 3.22 M trajectory-steps/s, numba 1 thread 14.95 M/s (4.64x: bar 5x NOT met), numba 2
+threads 26.12 M/s (1.75x one thread: bar 1.7x met; 8.10x numpy); final states agree with
+numpy to 9.4e-15.
+
 Measured 2026-12-18, shared machine (2 cores, AMD EPYC Zen 2; other sessions running: load
 average 3.5 to 8), with the compiled time loop (``kernel_span.span``: statistics, checks and
 records in the loop, spans of up to 512 steps): numba 1 thread 15.1-16.3 M trajectory-steps/s

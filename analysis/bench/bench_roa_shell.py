@@ -12,6 +12,14 @@ Prints the certified box fraction (t such that t x the 0.1 box lies in the certi
 the per-axis extents (each axis alone, and the projection of the set), the time of the search
 and of the re-check, and the conservatism (empirical extent over certified) with --probe.
 
+Measured 2026-12-18 07:23-07:29 UTC on the QUIET machine (load average below 1), main df8aaaa
+(midpoint-radius jets, the reflection, the work budget), ``hummingbird-certified.yaml --start
+0.1 --probe``: certified 0.350 x the 0.1 box (level 27.82; 820,324 cells proved, 1,049,849
+splits), search 92.0 s (148.0 CPU-s: it stops when the next target, 0.4 x, reaches the
+1,000,000 active-cell limit of a round); re-check ok in 6.3 s wall (11.3 CPU-s, 72,531 cells per
+CPU-second: bar < 10 s met); 100,000 sampled states max (V-dot + 2 lambda V)/V = -0.6215, taut;
+level +5 % and P 1 % rejected; conservatism e_L 16, edot_L 8 (the others capped by the probes).
+
 Measured 2026-12-18 06:33-06:57 UTC on the SHARED 2-core machine (load average 6-11 from the
 other helpers' jobs: the search got 39-98 CPU-s of its wall budget, an eighth to a quarter of
 two idle cores, so the wall times below are not the code's), budget 180 s, 2 workers, after

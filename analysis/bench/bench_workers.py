@@ -17,6 +17,16 @@ load, and read the ratio against that capacity.
 
     python analysis/bench/bench_workers.py [--mode full|quick|both] [--repeats 1] [--workers 2] [--files 8]
 
+Measured 2026-12-18 07:32 UTC on the QUIET machine (load average 0.6 before), at main df8aaaa
+(with the forked linear/conditions stages of full mode and the compiled time loop), ``--mode full
+--repeats 1``: serial 33.8 s, ``--workers 2`` 26.3 s, ratio 1.29x (bar >= 1.6x: NOT met); JSON
+byte-identical; CPU serial 52.6 s (1.56 cores), cluster 50.1 s (1.91 cores); two busy processes
+got 2.00x the CPU of one just before. The serial run itself now keeps 1.56 cores busy (the
+forked child overlaps linear and conditions with the region certificate, numba's two threads run
+Monte Carlo), so a 2-worker cluster can gain at most 1.91 / 1.56 x (CPU ratio 52.6 / 50.1) ~
+1.29x over it here: the measured ratio is that ceiling. The figures below are from the shared
+machine earlier that day, before the fork.
+
 Measured 2026-12-18, 2 cores shared with 4 other sessions (shared machine), ``--mode both
 --repeats 3``, medians, load average 4.7-7.0 during the run: full: serial 89.7 s, ``--workers 2``
 95.6 s, ratio 0.94x (per pair 1.01, 0.85, 1.04); CPU serial 59.9 s (0.63 cores), cluster 70.4 s
