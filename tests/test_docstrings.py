@@ -50,7 +50,7 @@ import slung_ctrl
 #: section headers this check reads, as numpydoc spells them (underlined with dashes)
 _SECTION_RE = re.compile(r"^(?P<name>[A-Z][A-Za-z ]+)\n-{3,}\s*$", re.MULTILINE)
 #: modules whose import needs an optional dependency; skipped when that dependency is absent
-OPTIONAL_MODULES = {"slung_ctrl.sim.kernel_numba": "numba"}
+OPTIONAL_MODULES = {"slung_ctrl.sim.kernel_numba": "numba", "slung_ctrl.sim.kernel_span": "numba"}
 
 
 def sections(doc: str | None) -> dict[str, str]:
