@@ -218,6 +218,13 @@ def _acc(y, c, prm, lim):
                        prm, lim)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _stage(y, a, k):
+    """The RK4 stage state y + a k of 8-tuples (each entry as y[j] + a * k[j], no contraction)."""
+    return (y[0] + a * k[0], y[1] + a * k[1], y[2] + a * k[2], y[3] + a * k[3], y[4] + a * k[4],
+            y[5] + a * k[5], y[6] + a * k[6], y[7] + a * k[7])
+
+
 @njit(**_NB)
 def taut_step(X, hv, C3, cols, P, TS, lim, OUT, G):
     """One classical RK4 step (the arrangement of ``_Chunk._step_mode``) of taut runs.
@@ -240,16 +247,13 @@ def taut_step(X, hv, C3, cols, P, TS, lim, OUT, G):
         y = (X[k, 0], X[k, 1], X[k, 2], X[k, 3], X[k, 4], X[k, 5], X[k, 6], X[k, 7])
         a0, a1, a2, a3, tp0, _, _ = _acc(y, c1, prm, lim)
         k1 = (y[4], y[5], y[6], y[7], a0, a1, a2, a3)
-        y2 = (y[0] + hh * k1[0], y[1] + hh * k1[1], y[2] + hh * k1[2], y[3] + hh * k1[3], y[4] + hh * k1[4],
-              y[5] + hh * k1[5], y[6] + hh * k1[6], y[7] + hh * k1[7])
+        y2 = _stage(y, hh, k1)
         a0, a1, a2, a3, _, _, _ = _acc(y2, c2, prm, lim)
         k2 = (y2[4], y2[5], y2[6], y2[7], a0, a1, a2, a3)
-        y3 = (y[0] + hh * k2[0], y[1] + hh * k2[1], y[2] + hh * k2[2], y[3] + hh * k2[3], y[4] + hh * k2[4],
-              y[5] + hh * k2[5], y[6] + hh * k2[6], y[7] + hh * k2[7])
+        y3 = _stage(y, hh, k2)
         a0, a1, a2, a3, _, _, _ = _acc(y3, c2, prm, lim)
         k3 = (y3[4], y3[5], y3[6], y3[7], a0, a1, a2, a3)
-        y4 = (y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2], y[3] + h * k3[3], y[4] + h * k3[4],
-              y[5] + h * k3[5], y[6] + h * k3[6], y[7] + h * k3[7])
+        y4 = _stage(y, h, k3)
         a0, a1, a2, a3, _, _, _ = _acc(y4, c3, prm, lim)
         k4 = (y4[4], y4[5], y4[6], y4[7], a0, a1, a2, a3)
         h6 = h / 6.0
