@@ -3,8 +3,9 @@
 # 90 g load): stable, but the load-position loops have phase margins below 45 deg and the load
 # attitude loop is not 3x faster than the position loop, so the gate fails.
 # Region: it keeps the default 0.1 region (0.1 m, 0.1 m/s, 0.1 rad). The LDI certificate covers
-# 0.003 x of it (0.3 mm); the shell certificate of full mode reached no level beyond that in its
-# 180 s budget (measured on 2 shared cores, targets from 0.01 x up), so roa.contains_region fails too.
+# 0.003 x of it (0.3 mm); full mode's shell certificate reaches 0.03 x (3 mm: level 20.2, 473,581
+# cells proved, 55 s on 2 cores, 2026-12-18; its budget is work, so the same on any machine), so
+# roa.contains_region fails too.
 name: hummingbird-nominal
 vehicle:
   quad_mass: 0.5          # m_Q [kg]
