@@ -96,11 +96,12 @@ from .linear import hover_state_matrix
 
 __all__ = ["RoaCertificate", "interval_jacobian", "jacobian_hull", "box_assumptions", "certify_hover", "recheck",
            "region_vertices", "STATE_NAMES", "disturbance", "recheck_vertices", "shifted_region_factor", "plant_vertices",
-           "pair_theta"]
+           "pair_theta", "load_ldi", "SDP_STRICT"]
 
 STATE_NAMES = ("e_x", "e_z", "e_L", "e_Q", "edot_x", "edot_z", "edot_L", "edot_Q")
 UNCERTAIN_ROWS = (4, 5, 6, 7)       # rows 0-3 are the exact kinematics e' = edot
 RECHECK_REL_MARGIN = 1e-8           # re-check margin relative to the matrix norm (rounding ~1e-15)
+SDP_STRICT = 1e-6                   # strictness of the SDPs' LMIs, relative to the LDI's norm
 #: Clarabel's settings for the certificates' SDPs, set explicitly: these are Clarabel 0.11's
 #: defaults, pinned so that a release with other defaults cannot move a certificate. The LMIs are
 #: posed strictly by 1e-6 of the LDI's norm (``eps``), 100 x above tol_feas, so an accepted point
@@ -693,13 +694,8 @@ class _Sdp:
             dz[:len(dist_z)] = dist_z
             self.DD.value = np.einsum("ki,kj->kij", dz, dz).reshape(self.n_dist, -1)
             self.lam2.value = lam * lam * (1.0 - 1e-6)
-        for (Acz, Rz), pa, pd in zip(ldi_z, self.Ac, self.D):
-            pa.value = Acz
-            rho = Rz.sum(axis=1)
-            for j, i in enumerate(UNCERTAIN_ROWS):
-                pd[j].value = rho[i] * Rz[i]
         self.lam.value = lam
-        self.eps.value = 1e-6 * max(1.0, max(np.linalg.norm(Acz, 2) for Acz, _ in ldi_z))
+        self.eps.value = load_ldi(ldi_z, self.Ac, self.D)
         vz = vertices_z
         self.VV.value = np.einsum("ki,kj->kij", vz, vz).reshape(len(vz), -1)
         solver = "CLARABEL"
@@ -1069,6 +1065,34 @@ def _search_scale(f, s_max: float, n_grid: int, golden_steps: int = 5) -> None:
 
 # The search's building blocks, public for the sampled loop's certificate (:mod:`.sampled_roa`),
 # which poses another LMI on the same boxes, enclosures and search (hover, the nominal plant).
+
+def load_ldi(ldi_z, centres, radii) -> float:
+    """Set an SDP's LDI parameters: per sector vertex (Ac, R) of ``ldi_z`` the centre Ac, and per
+    uncertain row i the scaled radius row rho_i R_i (rho_i = sum_j R_ij: the multiplier bound of
+    the row's uncertainty, module docstring); returns the strictness ``eps`` of the LMIs,
+    ``SDP_STRICT`` x max(1, max ||Ac||_2). Shared by this LDI and the sampled loop's functional.
+
+    Parameters
+    ----------
+    ldi_z : list of (Ac, R)
+        Centre and radius of the interval Jacobian per sector vertex (in the SDP's coordinates).
+    centres : list of cvxpy.Parameter
+        One Ac parameter per vertex.
+    radii : list of list of cvxpy.Parameter
+        Per vertex, one parameter per row of ``UNCERTAIN_ROWS``.
+
+    Returns
+    -------
+    float
+        The LMIs' strictness.
+    """
+    for (Acz, Rz), pa, pd in zip(ldi_z, centres, radii):
+        pa.value = Acz
+        rho = Rz.sum(axis=1)
+        for j, i in enumerate(UNCERTAIN_ROWS):
+            pd[j].value = rho[i] * Rz[i]
+    return SDP_STRICT * max(1.0, max(np.linalg.norm(Acz, 2) for Acz, _ in ldi_z))
+
 
 def box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray, split: str) -> np.ndarray | None:
     """The box shape of :func:`certify_hover`'s first round: the bounding box of the linear

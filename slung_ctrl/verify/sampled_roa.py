@@ -90,15 +90,14 @@ from ..params import ControllerTiming, Gains, Region, Vehicle
 from . import interval as iv
 from .closed_loop import NUMPY_OPS, hover_quantities
 from .roa import (CLARABEL_SETTINGS, RECHECK_REL_MARGIN, UNCERTAIN_ROWS, EllipsoidSet, asin_sector, box_assumptions,
-                  box_shape, box_variables, interval_ops, jacobian_hull, largest_valid_scale, region_vertices,
-                  search_scale)
+                  box_shape, box_variables, interval_ops, jacobian_hull, largest_valid_scale, load_ldi,
+                  region_vertices, search_scale)
 
 __all__ = ["SampledCertificate", "sampled_closed_loop", "sampled_jacobian", "sampled_assumptions",
            "certify_sampled", "recheck_sampled", "start_bound", "linear_sampled_radius", "METHOD",
            "sampled_closed_loop_array"]
 
 METHOD = "sampled_lkf"           # region.method of this certificate
-SDP_STRICT = 1e-6                # strictness of the SDP's LMIs, relative to the LDI's norm (as .roa)
 PSD_FLOOR = 1e-9                 # the functional's weights S0, S1, R0, R1 >= PSD_FLOOR I in the SDP
 #: re-check margin of the LMI's largest eigenvalue, relative to the norm of the Jacobi-scaled matrix:
 #: eigvalsh's backward error is ~ n eps ||M|| ~ 1e-14 (n = 44) and forming M costs at most a few
@@ -515,14 +514,9 @@ class _SampledSdp:
     def solve(self, ldi_z, lam, vertices_z):
         """(mats, taus, solver, status); mats None when there is no solution."""
         cp = self.cp
-        for (Acz, Rz), pa, pd in zip(ldi_z, self.Ac, self.D):
-            # columns 0-7 act on e, 8-15 on e(t - h): F = Ac[:, :8] e + Ac[:, 8:] e_h - e'
-            pa.value = Acz
-            rho = Rz.sum(axis=1)
-            for j, i in enumerate(UNCERTAIN_ROWS):
-                pd[j].value = rho[i] * Rz[i]
+        # columns 0-7 act on e, 8-15 on e(t - h): F = Ac[:, :8] e + Ac[:, 8:] e_h - e'
+        self.eps.value = load_ldi(ldi_z, self.Ac, self.D)
         self.lam.value = lam
-        self.eps.value = SDP_STRICT * max(1.0, max(np.linalg.norm(Acz, 2) for Acz, _ in ldi_z))
         self.em.value = float(np.exp(-2 * lam * self.hm))
         self.eM.value = float(np.exp(-2 * lam * self.hM))
         self.VV.value = np.einsum("ki,kj->kij", vertices_z, vertices_z).reshape(len(vertices_z), -1)
