@@ -486,6 +486,17 @@ def _prm(PL, k):
 
 
 @njit(**_INL)
+def _failed(OK, m, IDX):
+    """The runs k < m whose small-argument pass failed (not OK[k]) into IDX[:n], in order; n."""
+    n = 0
+    for k in range(m):
+        if not OK[k]:
+            IDX[n] = k
+            n += 1
+    return n
+
+
+@njit(**_INL)
 def _stage_in(j, L, K, k, h):
     """The state (q, v) at which stage j (2, 3, 4) of run k is evaluated (Nystrom RK4: a2 at
     (Q + h/2 V, V + h/2 a1), a3 at (Q + h/2 V + h^2/4 a1, V + h/2 a2), a4 at
@@ -533,11 +544,7 @@ def _stage(j, m, L, K, PL, OK, IDX, h, lim, c0, c1, c2, c3, c4, c5, c6):
         nbad += np.int64(0 if ok else 1)
     if nbad == 0:
         return False
-    n = 0
-    for k in range(m):
-        if not OK[k]:
-            IDX[n] = k
-            n += 1
+    n = _failed(OK, m, IDX)
     for i in range(n):
         k = IDX[i]
         x0, x1, x2, x3, y0, y1, y2, y3 = _stage_in(j, L, K, k, h)
@@ -607,11 +614,7 @@ def _pass(m, L, Ln, PL, K, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, 
         nbad += np.int64(0 if ok else 1)
     if nbad == 0:
         return full
-    n = 0
-    for k in range(m):
-        if not OK[k]:
-            IDX[n] = k
-            n += 1
+    n = _failed(OK, m, IDX)
     for i in range(n):
         k = IDX[i]
         n0, n1, n2, n3, tp, sv, sf = _accel_call(Ln[k], Ln[B + k], Ln[2 * B + k], Ln[3 * B + k], Ln[4 * B + k],
