@@ -510,10 +510,11 @@ class Problem:
 
 
     def shell(self, ev: Evaluation) -> Evaluation:
-        """The gate's own region evidence for a certified candidate: the LDI certificate with the
-        gate's rate search, grown by the shell certificate when its set misses the region
-        (:func:`slung_ctrl.verify.checks.shell_region`, budget ``roa_budget``), so the region
-        margin is what the gate's final run finds. Not cached (one call per finalist).
+        """The gate's own region evidence for a certified candidate
+        (:func:`slung_ctrl.verify.checks.region_evidence`, full mode, budget ``roa_budget``): the
+        LDI certificate with the gate's rate search, grown by the shell certificate when its set
+        misses the region, so the region margin is what the gate's final run finds. Not cached
+        (one call per finalist).
 
         Parameters
         ----------
@@ -529,21 +530,18 @@ class Problem:
         import dataclasses
 
         from ..verify import checks
-        from ..verify.closed_loop import HOVER
 
         self.n_shell += 1
         cfg = dataclasses.replace(self.config, gains=ev.gains)
-        loop = self.loop.with_gains(ev.gains)
-        req = cfg.requirements
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            cert = checks.certify(loop, req.region, req.decay_rate, **checks.roa_settings(False))
-            m = dict(ev.margins)
-            m.update(region_margins(cert, req, ev.score))
-            if cert.certified and checks.shell_applies(cfg, loop, cert):
-                cert, attempt = checks.shell_region(loop, cert, req, HOVER, self.roa_budget)
-                reach = max(float(cert.region_factor), float(attempt["region_factor"]))
-                m["roa.contains_region"] = reach - 1.0
+            cert, region = checks.region_evidence(cfg, self.loop.with_gains(ev.gains), quick=False,
+                                                  roa_budget=self.roa_budget)
+        m = dict(ev.margins)
+        m.update(region_margins(cert, cfg.requirements, ev.score))
+        attempt = region.get("shell_attempt")
+        if cert.certified and attempt is not None:   # the shell's certified reach, short of the region too
+            m["roa.contains_region"] = max(float(cert.region_factor), float(attempt["region_factor"])) - 1.0
         s, b = score_of(m, self.settings.weights)
         return Evaluation(ev.gains, MappingProxyType(m), s, b, "shell", cert)
 

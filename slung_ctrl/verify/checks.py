@@ -35,11 +35,12 @@ import numpy as np
 
 from .. import __version__
 from ..config import VerifyConfig
+from ..errors import ConfigError
 from .results import CheckResult, LinearResult, MonteCarloResult, RegionResult, RunSettings, VerifyReport, verdict_of
 from .roa import EllipsoidSet
 
 __all__ = ["run", "build_reference", "build_closed_loop", "certify", "roa_settings", "roa_checks_from", "QUICK",
-           "ROA_BUDGET", "ShellRegion", "shell_region", "shell_applies"]
+           "ROA_BUDGET", "ShellRegion", "shell_region", "shell_applies", "region_evidence"]
 
 # --quick: what is cut (documented in the README)
 # (and the Prop. 1-2 rate certificates, which are reported but never gate, are skipped)
@@ -571,6 +572,36 @@ def _roa_checks(cfg: VerifyConfig, loop, flag, quick: bool, roa_budget: float = 
         checks = _not_over_range(checks, loop, ranged)
         region["over_range"] = {"status": ranged.status, "detail": ranged.detail, **dict(ranged.over_range)}
     return cert, checks, region
+
+
+def region_evidence(cfg: VerifyConfig, loop, *, quick: bool, roa_budget: float = ROA_BUDGET) -> tuple:
+    """The gate's region stage of ``cfg`` for the closed loop ``loop`` (hover reference): the
+    certificate it counts (the LDI's, grown by the shell certificate in full mode, or the sampled
+    loop's) and its region record, as :func:`run` finds them. For synthesis, which scores a
+    candidate with exactly the gate's evidence.
+
+    Parameters
+    ----------
+    cfg : VerifyConfig
+        The configuration (its requirements and reference, which must be hover).
+    loop : Cascade
+        The closed-loop spec (e.g. ``build_closed_loop(cfg)`` with other gains).
+    quick : bool
+        The ``--quick`` search.
+    roa_budget : float
+        The shell search's budget [s] (default ``ROA_BUDGET``).
+
+    Returns
+    -------
+    certificate : RoaCertificate, ShellRegion or SampledCertificate
+        What the gate's region checks are computed from.
+    region : dict
+        The gate's region record (``region_factor``; ``shell_attempt`` when the shell ran).
+    """
+    if cfg.reference.kind != "hover":
+        raise ConfigError(f"{cfg.source}: region_evidence needs `reference.kind: hover`, got {cfg.reference.kind!r}.")
+    cert, _, region = _roa_checks(cfg, loop, None, quick, roa_budget)
+    return cert, region
 
 
 def _sampled_roa_checks(cfg: VerifyConfig, loop, quick: bool, given, given_only: bool):
