@@ -1,10 +1,15 @@
 """Compiled (numba) RK4 steps of the fused load-position kernel (internal, optional).
 
 The physics is that of :class:`slung_ctrl.sim.kernel.FusedLoadPosition` (the cascade in
-load-position mode, actuator limits optional, followed by the corrected taut dynamics), in the
-same operation order, evaluated per run with the state in locals (the Nystrom arrangement of
-classical RK4, as in :mod:`slung_ctrl.sim.batch`); every step also evaluates the first stage
-of the next one (accelerations, tension and saturation flags) at the new state.
+load-position mode, actuator limits optional, followed by the corrected taut dynamics), in
+its operation order up to three rearrangements that shorten the dependency chain of an
+evaluation (equal to rounding): e_L = atan2(A_0, A_1) + phi_L wrapped to [-pi, pi] (the
+angle of A from the load direction, so the atan2 does not wait for sincos(phi_L)), v =
+(v' - kdl phidot_L + cvd) - kpl e_L and phiddot_Q = (cM - kdQ phidot_Q) - kpQ e_Q (the terms
+known early summed first). Evaluated per run with the state in locals (the Nystrom
+arrangement of classical RK4, as in :mod:`slung_ctrl.sim.batch`); every step also evaluates
+the first stage of the next one (accelerations, tension and saturation flags) at the new
+state.
 
 * :func:`_pass` / :func:`_pass_full` (shared stage constants, the hot path) advance the runs
   of a block, copied into block-local flat buffers, by one step, one vectorised pass per RK4
@@ -131,6 +136,7 @@ _MOREBITS = 6.123233995736765886130e-17    # pi/2 - fl(pi/2)
 _PIO4 = 7.85398163397448309616e-1
 _PIO2 = 1.57079632679489661923
 _PI = 3.14159265358979323846
+_TWO_PI = 6.28318530717958647692
 
 
 def _host_has_fma() -> bool:
@@ -174,11 +180,20 @@ else:
 
 @njit(**_INL)
 def _sc_poly(z):
-    """(sin z, cos z) on |z| <= pi/4 (Cephes' minimax polynomials)."""
+    """(sin z, cos z) on |z| <= pi/4 (Cephes' minimax polynomials).
+
+    The polynomials, here and in :func:`_atan_poly` and :func:`_asin_small`, are evaluated
+    by Estrin's scheme (pairs, then powers z^2, z^4), not Horner's: a shorter dependency
+    chain (3 instead of 5 dependent fused multiply-adds for degree 5) at one more
+    multiplication; the terms do not cancel on these ranges, the values stay within the
+    1e-15 of libm that the tests hold.
+    """
     zz = z * z
-    ps = fma(fma(fma(fma(fma(_S5, zz, _S4), zz, _S3), zz, _S2), zz, _S1), zz, _S0)
-    pc = fma(fma(fma(fma(fma(_C5, zz, _C4), zz, _C3), zz, _C2), zz, _C1), zz, _C0)
-    return fma(z * zz, ps, z), fma(zz * zz, pc, fma(-0.5, zz, 1.0))
+    z2 = zz * zz
+    z4 = z2 * z2
+    ps = fma(z4, fma(_S5, zz, _S4), fma(z2, fma(_S3, zz, _S2), fma(_S1, zz, _S0)))
+    pc = fma(z4, fma(_C5, zz, _C4), fma(z2, fma(_C3, zz, _C2), fma(_C1, zz, _C0)))
+    return fma(z * zz, ps, z), fma(z2, pc, fma(-0.5, zz, 1.0))
 
 
 @njit(**_INL)
@@ -213,9 +228,10 @@ ASIN_SMALL = 0.625
 def _atan_poly(xr):
     """atan xr for |xr| <= 0.66 (Cephes atan.c's rational function)."""
     z = xr * xr
-    p = fma(fma(fma(fma(_P0, z, _P1), z, _P2), z, _P3), z, _P4)
-    qq = fma(fma(fma(fma(z + _Q0, z, _Q1), z, _Q2), z, _Q3), z, _Q4)
-    return fma(xr, z * p / qq, xr)
+    z2 = z * z
+    p = fma(z2, fma(z2, _P0, fma(_P1, z, _P2)), fma(_P3, z, _P4))
+    qq = fma(z2 * z2, z + _Q0, fma(z2, fma(_Q1, z, _Q2), fma(_Q3, z, _Q4)))
+    return fma(xr * z, p / qq, xr)
 
 
 @njit(**_INL)
@@ -242,37 +258,29 @@ def atan2(y, x):
 def _asin_small(a):
     """asin a for 0 <= a <= ASIN_SMALL: a + a u P(u) / Q(u), u = a^2 (Cephes asin.c)."""
     u = a * a
-    n = fma(fma(fma(fma(fma(_A0, u, _A1), u, _A2), u, _A3), u, _A4), u, _A5)
-    d = fma(fma(fma(fma(u + _B0, u, _B1), u, _B2), u, _B3), u, _B4)
-    return fma(a, u * n / d, a)
+    u2 = u * u
+    u4 = u2 * u2
+    n = fma(u4, fma(_A0, u, _A1), fma(u2, fma(_A2, u, _A3), fma(_A4, u, _A5)))
+    d = fma(u4, u + _B0, fma(u2, fma(_B1, u, _B2), fma(_B3, u, _B4)))
+    return fma(a * u, n / d, a)
 
 
 @njit(**_INL)
 def asin(v):
     """asin v for |v| <= 1 (Cephes asin.c: rational on |v| <= 0.625, else via sqrt(2 (1 - |v|))).
 
-    Branch-free: the two rational functions share one Horner pass with selected coefficients
-    and one division (the leading terms start as exact 0 and 1, so each branch's value has
-    the bits of its own Horner scheme, i.e. of ``_asin_small`` for |v| <= ASIN_SMALL) instead
-    of both being evaluated and one dropped.
+    Branch-free: both branches are evaluated and one is selected, the small one by
+    ``_asin_small`` itself (its bits for |v| <= ASIN_SMALL).
     """
     a = abs(v)
     big = a > ASIN_SMALL
-    u = 1.0 - a if big else a * a
-    n = 0.0 if big else _A0
-    n = fma(n, u, _R0 if big else _A1)
-    n = fma(n, u, _R1 if big else _A2)
-    n = fma(n, u, _R2 if big else _A3)
-    n = fma(n, u, _R3 if big else _A4)
-    n = fma(n, u, _R4 if big else _A5)
-    d = 1.0 if big else u + _B0
-    d = fma(d, u, _T0 if big else _B1)
-    d = fma(d, u, _T1 if big else _B2)
-    d = fma(d, u, _T2 if big else _B3)
-    d = fma(d, u, _T3 if big else _B4)
+    u = 1.0 - a
+    n = fma(fma(fma(fma(_R0, u, _R1), u, _R2), u, _R3), u, _R4)
+    d = fma(fma(fma(u + _T0, u, _T1), u, _T2), u, _T3)
     p = u * n / d
     s = math.sqrt(u + u)
-    z = (((_PIO4 - s) - fma(s, p, -_MOREBITS)) + _PIO4) if big else fma(a, p, a)
+    zb = ((_PIO4 - s) - fma(s, p, -_MOREBITS)) + _PIO4
+    z = zb if big else _asin_small(a)
     return -z if v < 0.0 else z
 
 
@@ -306,7 +314,18 @@ def _accel_g(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, pr
     their small-argument branches only (no range reduction, quadrants, octants or sqrt):
     where ok (every argument in its small range) the values are those of the full functions
     bit for bit, elsewhere they are wrong and the caller recomputes the run with fast=False.
+    (:func:`_acc1` then :func:`_acc2`: the stage passes run them in two loops.)
     """
+    a0, a1, a2, tpm, vv, d32, pre, satf, ok = _acc1(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd,
+                                                   cM, prm, lim, fast)
+    aq, satv, satf2, ok2 = _acc2(vv, d32, pre, prm, lim, fast)
+    return a0, a1, a2, aq, tpm, satv, satf | satf2, ok & ok2
+
+
+@njit(**_INL)
+def _acc1(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, prm, lim, fast):
+    """The first part of :func:`_accel_g`: a0, a1, a2, tp, the asin argument vv, q3 - q2,
+    cM - kdq v3, the thrust's saturation and ok (so far)."""
     kp, kd, kpl, kdl, kpq, kdq, inv_mql, mql, neg_mql_m, neg_g, jc, jp, jr, fmax, mmax = prm
     if fast:
         sL, cL = _sc_poly(q2)
@@ -324,46 +343,55 @@ def _accel_g(q0, q1, q2, q3, v0, v1, v2, v3, cS0, cS1, cA0, cA1, cv, cvd, cM, pr
         satf = (F < 0.0) | (F > fmax)
         F = 0.0 if F < 0.0 else F                # NaN passes, as np.clip
         F = fmax if F > fmax else F
-    ey = fma(sL, A1, cL * A0)
-    ex = fma(cL, A1, -(sL * A0))
+    # e_L = atan2(ey, ex) with (ex, ey) the vector (A1, A0) rotated by phi_L, i.e.
+    # atan2(A0, A1) + phi_L wrapped to [-pi, pi]: the atan2 does not wait for sincos(phi_L)
     if fast:
-        ay = abs(ey)
-        ok = (abs(q2) <= SMALL_ANGLE) & (abs(q3) <= SMALL_ANGLE) & (ex > 0.0) & (ay <= ATAN_SMALL * ex)
-        r = _atan_poly(ay / ex)
-        el = -r if ey < 0.0 else r
+        ay = abs(A0)
+        ok = (abs(q2) <= SMALL_ANGLE) & (abs(q3) <= SMALL_ANGLE) & (A1 > 0.0) & (ay <= ATAN_SMALL * A1)
+        r = _atan_poly(ay / A1)
+        el = (-r if A0 < 0.0 else r) + q2        # |el| < pi: no wrap
     else:
         ok = True
-        el = atan2(ey, ex)
+        el = atan2(A0, A1) + q2
+        el = el - _TWO_PI if el > _PI else el
+        el = el + _TWO_PI if el < -_PI else el
     Ff = F_FLOOR if F < F_FLOOR else F
-    vv = fma(el, -kpl, cv / Ff)
-    vv = fma(v2, -kdl, vv)
-    vv = vv + cvd
-    vc = -1.0 if vv < -1.0 else vv
-    vc = 1.0 if vc > 1.0 else vc
-    satv = vv != vc                              # NaN counts as saturated, as np.not_equal
-    if fast:
-        avc = abs(vc)
-        ok = ok & (avc <= ASIN_SMALL)
-        z = _asin_small(avc)
-        eq = (q3 - q2) - (-z if vc < 0.0 else z)
-    else:
-        eq = (q3 - q2) - asin(vc)
-    aq = cM - fma(eq, kpq, v3 * kdq)
-    if lim:
-        M = aq * jc
-        satf = satf | (abs(M) > mmax)
-        M = -mmax if M < -mmax else M
-        M = mmax if M > mmax else M
-        aq = M / jp
-    else:
-        aq = aq * jr
+    vv = fma(el, -kpl, fma(v2, -kdl, cv / Ff) + cvd)
     sd = fma(sQ, cL, -(cQ * sL))
     cd = fma(cQ, cL, sQ * sL)
     Fm = F * inv_mql
     a2 = Fm * sd
     TP = fma(Fm, cd, v2 * v2)
     ap = TP * neg_mql_m
-    return ap * sL, neg_g - ap * cL, a2, aq, TP * mql, satv, satf, ok
+    return ap * sL, neg_g - ap * cL, a2, TP * mql, vv, q3 - q2, cM - v3 * kdq, satf, ok
+
+
+@njit(**_INL)
+def _acc2(vv, d32, pre, prm, lim, fast):
+    """The second part of :func:`_accel_g`: a3, the asin saturation, the moment's, ok."""
+    kp, kd, kpl, kdl, kpq, kdq, inv_mql, mql, neg_mql_m, neg_g, jc, jp, jr, fmax, mmax = prm
+    vc = -1.0 if vv < -1.0 else vv
+    vc = 1.0 if vc > 1.0 else vc
+    satv = vv != vc                              # NaN counts as saturated, as np.not_equal
+    if fast:
+        avc = abs(vc)
+        ok = avc <= ASIN_SMALL
+        z = _asin_small(avc)
+        eq = d32 - (-z if vc < 0.0 else z)
+    else:
+        ok = True
+        eq = d32 - asin(vc)
+    aq = fma(eq, -kpq, pre)
+    satf = False
+    if lim:
+        M = aq * jc
+        satf = abs(M) > mmax
+        M = -mmax if M < -mmax else M
+        M = mmax if M > mmax else M
+        aq = M / jp
+    else:
+        aq = aq * jr
+    return aq, satv, satf, ok
 
 
 @njit(**_BIG)
@@ -534,12 +562,18 @@ def _stage(j, m, L, K, PL, OK, IDX, h, lim, c0, c1, c2, c3, c4, c5, c6):
     """
     B = BLOCK
     o = 4 * (j - 2) * B
-    nbad = 0
-    for k in range(m):
+    for k in range(m):                           # part 1 (a0, a1, a2; vv, q3 - q2, pre into K rows 12-14)
         x0, x1, x2, x3, y0, y1, y2, y3 = _stage_in(j, L, K, k, h)
-        a0, a1, a2, a3, _, _, _, ok = _accel_g(x0, x1, x2, x3, y0, y1, y2, y3, c0, c1, c2, c3, c4, c5, c6,
-                                               _prm(PL, k), lim, True)
-        K[o + k], K[o + B + k], K[o + 2 * B + k], K[o + 3 * B + k] = a0, a1, a2, a3
+        a0, a1, a2, _, vv, d32, pre, _, ok = _acc1(x0, x1, x2, x3, y0, y1, y2, y3, c0, c1, c2, c3, c4, c5, c6,
+                                                   _prm(PL, k), lim, True)
+        K[o + k], K[o + B + k], K[o + 2 * B + k] = a0, a1, a2
+        K[12 * B + k], K[13 * B + k], K[14 * B + k] = vv, d32, pre
+        OK[k] = ok
+    nbad = 0
+    for k in range(m):                           # part 2 (a3)
+        aq, _, _, ok = _acc2(K[12 * B + k], K[13 * B + k], K[14 * B + k], _prm(PL, k), lim, True)
+        K[o + 3 * B + k] = aq
+        ok = ok & OK[k]
         OK[k] = ok
         nbad += np.int64(0 if ok else 1)
     if nbad == 0:
@@ -573,9 +607,13 @@ def _pass(m, L, Ln, PL, K, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, 
     :func:`_block` rows, and P_ROWS for PL): with a compile-time row stride LLVM sees each
     array as one contiguous group, needs few run-time alias checks and vectorises the loops
     (with the rows of (15, n) arrays, whose stride is a run-time value, it gives up). K
-    (12 BLOCK), OK (BLOCK, bool) and IDX (BLOCK, int) are scratch. One pass per stage: a
-    loop body with the four dependent evaluations of a step in it is one long dependency
-    chain that the out-of-order core cannot overlap with the next run's (latency-bound).
+    (15 BLOCK: rows 0-11 a2, a3, a4, rows 12-14 the values :func:`_acc1` hands to :func:`_acc2`),
+    OK (BLOCK, bool) and IDX (BLOCK, int) are scratch. Two passes per stage (:func:`_acc1`,
+    then :func:`_acc2`): a loop body with one long dependency chain in it (sincos, atan, the
+    divisions, asin) is latency-bound, the out-of-order window (~224 instructions on Zen 2,
+    about one iteration) overlapping little of the next run's; shorter chains in shorter
+    bodies overlap (two passes: 1.12-1.16x over one, measured with the four evaluations of a
+    step in four passes, which in turn beat one pass with the whole step in it).
 
     Each evaluation first takes the small-argument functions (:func:`_stage`). Returns True
     when some evaluation found more than a quarter of the block outside the small ranges
@@ -587,7 +625,6 @@ def _pass(m, L, Ln, PL, K, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, 
     full = _stage(2, m, L, K, PL, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6)
     full |= _stage(3, m, L, K, PL, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6)
     full |= _stage(4, m, L, K, PL, OK, IDX, h, lim, e0, e1, e2, e3, e4, e5, e6)
-    nbad = 0
     for k in range(m):                           # the update, then a1 of the next step
         x0, x1, x2, x3 = L[k], L[B + k], L[2 * B + k], L[3 * B + k]
         w0, w1, w2, w3 = L[4 * B + k], L[5 * B + k], L[6 * B + k], L[7 * B + k]
@@ -607,9 +644,20 @@ def _pass(m, L, Ln, PL, K, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, 
         v3 = ((b3 + c3) + t3 + K[11 * B + k]) * hs + w3
         Ln[k], Ln[B + k], Ln[2 * B + k], Ln[3 * B + k] = q0, q1, q2, q3
         Ln[4 * B + k], Ln[5 * B + k], Ln[6 * B + k], Ln[7 * B + k] = v0, v1, v2, v3
-        n0, n1, n2, n3, tp, sv, sf, ok = _accel_g(q0, q1, q2, q3, v0, v1, v2, v3, e0, e1, e2, e3, e4, e5, e6,
-                                                  _prm(PL, k), lim, True)
-        _put_first(Ln, k, n0, n1, n2, n3, tp, sv, sf)
+        n0, n1, n2, tp, vv, d32, pre, sf, ok = _acc1(q0, q1, q2, q3, v0, v1, v2, v3, e0, e1, e2, e3, e4, e5, e6,
+                                                     _prm(PL, k), lim, True)
+        Ln[8 * B + k], Ln[9 * B + k], Ln[10 * B + k], Ln[12 * B + k] = n0, n1, n2, tp
+        Ln[14 * B + k] = 1.0 if sf else 0.0
+        K[12 * B + k], K[13 * B + k], K[14 * B + k] = vv, d32, pre
+        OK[k] = ok
+    nbad = 0
+    for k in range(m):                           # part 2 of the first stage (a3, the flags)
+        aq, sv, sf, ok = _acc2(K[12 * B + k], K[13 * B + k], K[14 * B + k], _prm(PL, k), lim, True)
+        Ln[11 * B + k] = aq
+        Ln[13 * B + k] = 1.0 if sv else 0.0
+        if lim:
+            Ln[14 * B + k] = 1.0 if sf | (Ln[14 * B + k] != 0.0) else 0.0
+        ok = ok & OK[k]
         OK[k] = ok
         nbad += np.int64(0 if ok else 1)
     if nbad == 0:
@@ -771,3 +819,4 @@ step_pass_full = _pass_full
 accel_call = _accel_call
 put_first = _put_first
 block_params = _prm
+
