@@ -515,10 +515,10 @@ def _prm(PL, k):
 
 @njit(**_INL)
 def _failed(OK, m, IDX):
-    """The runs k < m whose small-argument pass failed (not OK[k]) into IDX[:n], in order; n."""
+    """The runs k < m whose small-argument pass failed (OK[k] == 0.0) into IDX[:n], in order; n."""
     n = 0
     for k in range(m):
-        if not OK[k]:
+        if OK[k] == 0.0:
             IDX[n] = k
             n += 1
     return n
@@ -568,13 +568,13 @@ def _stage(j, m, L, K, PL, OK, IDX, h, lim, c0, c1, c2, c3, c4, c5, c6):
                                                    _prm(PL, k), lim, True)
         K[o + k], K[o + B + k], K[o + 2 * B + k] = a0, a1, a2
         K[12 * B + k], K[13 * B + k], K[14 * B + k] = vv, d32, pre
-        OK[k] = ok
+        OK[k] = 1.0 if ok else 0.0
     nbad = 0
     for k in range(m):                           # part 2 (a3)
         aq, _, _, ok = _acc2(K[12 * B + k], K[13 * B + k], K[14 * B + k], _prm(PL, k), lim, True)
         K[o + 3 * B + k] = aq
-        ok = ok & OK[k]
-        OK[k] = ok
+        ok = ok & (OK[k] != 0.0)
+        OK[k] = 1.0 if ok else 0.0
         nbad += np.int64(0 if ok else 1)
     if nbad == 0:
         return False
@@ -608,7 +608,8 @@ def _pass(m, L, Ln, PL, K, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, 
     array as one contiguous group, needs few run-time alias checks and vectorises the loops
     (with the rows of (15, n) arrays, whose stride is a run-time value, it gives up). K
     (15 BLOCK: rows 0-11 a2, a3, a4, rows 12-14 the values :func:`_acc1` hands to :func:`_acc2`),
-    OK (BLOCK, bool) and IDX (BLOCK, int) are scratch. Two passes per stage (:func:`_acc1`,
+    OK (BLOCK, 1.0 / 0.0: float, not bool, so that the vectorised passes read and write it
+    in ymm lanes instead of byte by byte) and IDX (BLOCK, int) are scratch. Two passes per stage (:func:`_acc1`,
     then :func:`_acc2`): a loop body with one long dependency chain in it (sincos, atan, the
     divisions, asin) is latency-bound, the out-of-order window (~224 instructions on Zen 2,
     about one iteration) overlapping little of the next run's; shorter chains in shorter
@@ -649,7 +650,7 @@ def _pass(m, L, Ln, PL, K, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, 
         Ln[8 * B + k], Ln[9 * B + k], Ln[10 * B + k], Ln[12 * B + k] = n0, n1, n2, tp
         Ln[14 * B + k] = 1.0 if sf else 0.0
         K[12 * B + k], K[13 * B + k], K[14 * B + k] = vv, d32, pre
-        OK[k] = ok
+        OK[k] = 1.0 if ok else 0.0
     nbad = 0
     for k in range(m):                           # part 2 of the first stage (a3, the flags)
         aq, sv, sf, ok = _acc2(K[12 * B + k], K[13 * B + k], K[14 * B + k], _prm(PL, k), lim, True)
@@ -657,8 +658,8 @@ def _pass(m, L, Ln, PL, K, OK, IDX, h, lim, m0, m1, m2, m3, m4, m5, m6, e0, e1, 
         Ln[13 * B + k] = 1.0 if sv else 0.0
         if lim:
             Ln[14 * B + k] = 1.0 if sf | (Ln[14 * B + k] != 0.0) else 0.0
-        ok = ok & OK[k]
-        OK[k] = ok
+        ok = ok & (OK[k] != 0.0)
+        OK[k] = 1.0 if ok else 0.0
         nbad += np.int64(0 if ok else 1)
     if nbad == 0:
         return full

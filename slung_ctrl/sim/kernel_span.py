@@ -50,7 +50,7 @@ def _span_block(lo, hi, Wa, Wb, C, j0, nsteps, P, h, lim, k0, t0, XLR, XST, bnd,
     m = hi - lo
     B = BLOCK
     La, Lb, PL = np.empty(15 * B), np.empty(15 * B), np.empty(15 * B)
-    K, OK, IDX = np.empty(15 * B), np.empty(B, dtype=np.bool_), np.empty(B, dtype=np.int64)
+    K, OK, IDX = np.empty(15 * B), np.empty(B), np.empty(B, dtype=np.int64)
     for r in range(15):
         for k in range(m):
             La[r * B + k] = Wa[r, lo + k]
