@@ -207,3 +207,25 @@ def test_compiled_kernel_matches_numpy_through_divergence_checks(vehicle):
     steps = np.rint(a.diverged_time[:4] / a.dt).astype(int)
     assert np.all((steps != 16) & (steps != 48) & (steps != 112))   # not at a span's end (Python's step)
     np.testing.assert_allclose(b.max_swing, a.max_swing, rtol=0, atol=KERNEL_ATOL)
+
+
+def test_small_argument_evaluation_is_the_full_one_bit_for_bit():
+    # the whole fast evaluation (small-argument branches, e_L = atan2(A0, A1) + phi_L without
+    # the wrap) where it reports ok must give the full evaluation's bits (else a run's bits
+    # would depend on its block); these states take both paths
+    rng = np.random.default_rng(2)
+    prm = (0.36, 0.33, 5.5, 1.25, 900.0, 60.0, 1.3, 0.77, -0.5, -9.81, 0.01, 0.01, 1.0, 12.0, 0.2)
+    n_ok = 0
+    for lim in (False, True):
+        for _ in range(3000):
+            q = rng.uniform(-0.9, 0.9, 4)
+            v = rng.uniform(-3.0, 3.0, 4)
+            c = (rng.uniform(-1.0, 1.0), rng.uniform(5.0, 15.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0),
+                 rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3), rng.uniform(-50.0, 50.0))
+            fast = KN._accel_g(*q, *v, *c, prm, lim, True)
+            full = KN._accel_g(*q, *v, *c, prm, lim, False)
+            assert full[7]
+            if fast[7]:
+                n_ok += 1
+                assert fast[:7] == full[:7], (q, v, c, lim)
+    assert 300 < n_ok < 5700
