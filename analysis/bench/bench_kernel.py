@@ -14,7 +14,21 @@ every 0.1 s, the paper split, no limits (``--limits`` adds thrust/moment limits)
 
     python analysis/bench/bench_kernel.py [--batch 4096] [--horizon 2] [--repeats 3] [--limits]
 
-Measured 2026-12-18 07:31 UTC on the QUIET machine (load average 0.74), main df8aaaa: numpy 1
+Measured 2026-12-18 09:15 UTC, commit 0328007 (branch kernel3), ``python
+analysis/bench/bench_kernel.py`` three times (load average 4.4, 4.3, 3.8 at the starts: two
+other sessions on the 2 cores, which were free during the last two runs, where wall equals
+per busy core): numpy 1 thread 3.22-3.40 M trajectory-steps/s, numba 1 thread 22.0-22.5 M/s
+per busy core; numba 1 thread / numpy: 6.97x, 6.76x, 6.61x wall (median 6.76x; per busy core
+6.83x, 6.52x, 6.61x): bar 5x met, goal 10x not; numba 2 threads / 1 thread: 1.07x (the
+second core busy with another session), 1.83x, 1.82x (quiet runs): bar 1.7x met; 2 threads
+12.0-12.4x numpy. Final states agree with numpy to 9.4e-15. What made the stage passes alone
+1.34x (no limits) and 1.40x (limits) faster than main's (timed interleaved in one process;
+``kernel_numba``'s docstrings): each evaluation in two loops
+(shorter dependency chains per loop body), e_L = atan2(A0, A1) + phi_L (the atan2 not
+waiting for sincos(phi_L)), the early terms of v and phiddot_Q summed first, Estrin
+polynomials, and the small-argument flags as floats (vector lanes, not bytes).
+
+Before, 2026-12-18 07:31 UTC on the QUIET machine (load average 0.74), main df8aaaa: numpy 1
 thread 3.22 M trajectory-steps/s, numba 1 thread 14.95 M/s (4.64x: bar 5x NOT met), numba 2
 threads 26.12 M/s (1.75x one thread: bar 1.7x met; 8.10x numpy); final states agree with
 numpy to 9.4e-15.

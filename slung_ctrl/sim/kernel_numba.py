@@ -35,8 +35,9 @@ polynomials and rational functions, Cody-Waite reduction by pi/2): they are with
 of libm (``tests/sim/test_kernel_numba.py`` checks 1e-15 absolute) and are inlined, branch-free,
 into the pass over the runs, which LLVM vectorises (AVX2: 4 runs at a time). The reduction
 is exact for |angle| < 8e8 rad (the rate bound of the divergence check keeps angles far below
-that). Most evaluations have small arguments (|phi| <= SMALL_ANGLE, the tracking-error angle
-within ATAN_SMALL, |v| <= ASIN_SMALL): each stage pass first evaluates those branches only
+that). Most evaluations have small arguments (|phi| <= SMALL_ANGLE, A_1 > 0 and |A_0| <=
+ATAN_SMALL A_1, i.e. the commanded load angle within atan(ATAN_SMALL) = 33 deg, |v| <=
+ASIN_SMALL): each stage pass first evaluates those branches only
 (no reduction, quadrant, octant or sqrt: about 30% less work), which give the full functions'
 values bit for bit where they apply, and recomputes the other runs with the full functions;
 a block where many runs fall outside takes the fused full pass (:func:`_pass_full`) a while.
