@@ -556,8 +556,9 @@ def _stage_in(j, L, K, k, h):
 def _stage(j, m, L, K, PL, OK, IDX, h, lim, c0, c1, c2, c3, c4, c5, c6):
     """Stage j (2, 3, 4) of the m runs of a block into K rows 4 (j - 2) .. 4 (j - 2) + 3.
 
-    One vectorised pass with the small-argument functions (``_accel_g(fast=True)``), then the
-    runs where they do not apply again with the full ones (scalar, over those runs only), so
+    Two vectorised passes with the small-argument functions (``_acc1``, then ``_acc2``: the
+    operations of ``_accel_g(fast=True)``), then the runs where they do not apply again with
+    the full ones (scalar, over those runs only), so
     every run gets the full functions' bits. True when they were more than a quarter of the
     block.
     """
