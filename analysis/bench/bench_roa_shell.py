@@ -117,6 +117,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--samples", type=int, default=100_000)
     ap.add_argument("--probe", action="store_true")
     ap.add_argument("--start", type=float, default=0.0, help="smallest target factor of the 0.1 box tried")
+    ap.add_argument("--no-nest", action="store_true", help="the LDI's P only (no nested proof with a P of its own)")
     ap.add_argument("--ldi-rate", type=float, default=None,
                     help="rate of the LDI certificate that supplies P and the inner set (default: the required "
                          "decay rate); a higher one leaves V a larger linear decay margin on the shell")
@@ -131,15 +132,17 @@ def main(argv=None) -> dict:
     print(f"{cfg.name}: LDI {ldi.status}, box fraction {ldi.region_factor:.4f} of the 0.1 box, {t_ldi:.1f} s")
     if not ldi.certified:
         return {"ldi": ldi}
-    vmax = float(np.max(np.einsum("ki,ij,kj->k", vert, ldi.P, vert)))
-    levels = [f * f * vmax for f in FACTORS if f * f * vmax > 1.0 and f >= args.start]
     c0 = cpu_seconds()
-    cert = shell.search_levels(ldi.P, levels, rate, cfg.vehicle, cfg.gains, budget=args.budget, inner=1.0,
-                               inner_tau=ldi.tau, inner_box=ldi.box_halfwidths, workers=args.workers, **lim)
+    cert = shell.certify_region(ldi, REGION, rate, cfg.vehicle, cfg.gains, budget=args.budget, workers=args.workers,
+                                factors=[f for f in FACTORS if f >= args.start], nest=not args.no_nest, **lim)
     search_cpu = cpu_seconds() - c0
     print(f"shell: {cert.status}, level {cert.level:.4g} (inner {cert.inner_level:.4g}), "
           f"search {cert.proof_time:.1f} s ({search_cpu:.1f} CPU-s), cells {cert.cells}, "
           f"reflection {'used' if 'mirror_axis' in cert.margins else 'not used'}")
+    if cert.inner_cert is not None:
+        ic = cert.inner_cert
+        print(f"  nested: inner set V <= {cert.inner_level:.4g} inside the first proof's set (LDI's P, level "
+              f"{ic.level:.4g}, {ic.region_factor(vert):.3f} x the 0.1 box, {ic.cells.get('proved', 0)} cells)")
     print(f"  {cert.detail}")
     out = {"ldi": ldi, "shell": cert}
     if not cert.certified:

@@ -95,6 +95,13 @@ CELLS_PER_SECOND = 50_000
 #: A search on a much slower machine stops at this multiple of its budget's seconds; the level
 #: it reaches then depends on timing, and the detail says so.
 WALL_CAP = 2.0
+#: Nested proofs (:func:`nested_check`): a proof's inner set inside another proof's set. The
+#: containment P / c_in - P_1 / c_1 >= 0 must hold with this margin relative to the matrices'
+#: norms (the rounding of forming it and of the eigenvalues is below 1e-13 of them), the inner
+#: level is chosen this factor below the largest one, and a proof nests at most NEST_DEPTH others.
+NEST_MARGIN = 1e-9
+NEST_SAFETY = 1.0 - 1e-6
+NEST_DEPTH = 2
 
 
 def _scale(i: iv.Interval, k: float) -> iv.Interval:
@@ -464,6 +471,11 @@ class ShellCertificate:
         :meth:`tree`); empty when the proof is one tree (``rounds`` and ``root``).
     inner_tau, inner_box : tuple of arrays, array or None
         Multipliers and box of the inner LDI certificate (None: proved by :func:`inner_check`).
+    inner_cert : ShellCertificate or None
+        A nested proof (:func:`nested_check`): the inner set {e^T P e <= inner_level} lies inside
+        this certificate's own set {e^T P_1 e <= level_1}, which it proves a region of attraction
+        (V_1 decays at ``rate`` there, its own inner set by the LDI); None when the inner set is
+        proved by an LDI for this P.
     margins : dict
         The coordinate margins (delta, eta) and related numbers; ``mirror_axis`` (an int) when
         the proof covers the half z_j >= 0 of the shell and claims the rest by the x-reflection
@@ -493,6 +505,7 @@ class ShellCertificate:
     assumptions: dict = field(default_factory=dict)
     proof_time: float = 0.0
     detail: str = ""
+    inner_cert: "ShellCertificate | None" = None
 
     @property
     def certified(self) -> bool:
@@ -563,10 +576,10 @@ class ShellCertificate:
                 "inner": None if self.inner_tau is None else {"tau": [np.asarray(t).tolist() for t in self.inner_tau],
                                                               "box": np.asarray(self.inner_box).tolist()},
                 "layers": layers, "margins": dict(self.margins), "proof_time": float(self.proof_time),
-                "detail": self.detail}
+                "detail": self.detail, "inner_cert": None if self.inner_cert is None else self.inner_cert.to_dict()}
 
     @staticmethod
-    def from_dict(d: dict) -> "ShellCertificate":
+    def from_dict(d: dict, _depth: int = 0) -> "ShellCertificate":
         """Inverse of :meth:`to_dict` (a proof read back, to be re-checked before it counts).
 
         Parameters
@@ -590,6 +603,9 @@ class ShellCertificate:
         rounds = unpack(d.get("rounds", []))
         layers = tuple((float(x["lo"]), float(x["hi"]), float(x["root"]), unpack(x["rounds"])) for x in d.get("layers", []))
         inner = d.get("inner")
+        nested = d.get("inner_cert")
+        if nested is not None and _depth >= NEST_DEPTH:     # a hostile file's recursion is bounded
+            raise ValueError(f"proofs nested deeper than {NEST_DEPTH}")
         return ShellCertificate(d["status"], method=d.get("method", "shell"), P=np.asarray(d["P"], float),
                                 level=float(d["level"]), inner_level=float(d["inner_level"]), rate=float(d["rate"]),
                                 T=None if d.get("T") is None else np.asarray(d["T"], float), cells=dict(d.get("cells", {})),
@@ -597,7 +613,8 @@ class ShellCertificate:
                                 inner_tau=None if inner is None else tuple(np.asarray(t, float) for t in inner["tau"]),
                                 inner_box=None if inner is None else np.asarray(inner["box"], float),
                                 margins=dict(d.get("margins", {})), proof_time=float(d.get("proof_time", 0.0)),
-                                detail=d.get("detail", ""))
+                                detail=d.get("detail", ""),
+                                inner_cert=None if nested is None else ShellCertificate.from_dict(nested, _depth + 1))
 
     def projection_extent(self) -> np.ndarray:
         """Largest |e_k| anywhere in the set: sqrt(level (P^-1)_kk).
@@ -1381,6 +1398,65 @@ def inner_check_ldi(P: np.ndarray, level: float, rate: float, tau, box, vehicle:
             "level": float(level), "box": b.tolist()}
 
 
+def nested_level(P: np.ndarray, P1: np.ndarray, level1: float) -> float:
+    """The inner level of a nested proof: the largest c such that {e^T P e <= c} lies inside
+    {e^T P_1 e <= level_1}, c = 1 / lambda_max(L^-1 (P_1 / level_1) L^-T) with P = L L^T, times
+    ``NEST_SAFETY`` (or its 10th, ..., 10^5th power, the first that :func:`nested_check` accepts:
+    its margin is relative to the norms, so an ill-conditioned P needs more room).
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        The outer proof's V = e^T P e (positive definite).
+    P1 : (8, 8) array
+        The inner proof's V_1 = e^T P_1 e.
+    level1 : float
+        The inner proof's certified level.
+
+    Returns
+    -------
+    float
+        c, to be proved by :func:`nested_check`.
+    """
+    Li = np.linalg.inv(np.linalg.cholesky(P))
+    M = Li @ (np.asarray(P1, float) / level1) @ Li.T
+    c = 1.0 / float(np.linalg.eigvalsh(0.5 * (M + M.T)).max())
+    # the check's margin is relative to the norms, so an ill-conditioned P needs more room
+    for k in range(6):
+        if nested_check(P, c * NEST_SAFETY ** (10 ** k), P1, level1)["ok"]:
+            break
+    return float(c * NEST_SAFETY ** (10 ** k))
+
+
+def nested_check(P: np.ndarray, level: float, P1: np.ndarray, level1: float) -> dict:
+    """Whether {e^T P e <= level} lies inside {e^T P_1 e <= level_1}: it does iff
+    P / level - P_1 / level_1 >= 0, checked as its smallest eigenvalue >= ``NEST_MARGIN`` x
+    (|P| / level + |P_1| / level_1) (spectral norms). The rounding of forming the difference
+    (entrywise 3u of that scale) and of the symmetric eigensolver (backward stable, p(8) u of
+    it) stays below 1e-13 of the scale, so a margin of 1e-9 makes the float test a proof.
+
+    Parameters
+    ----------
+    P, P1 : (8, 8) arrays
+        The two quadratic forms.
+    level, level1 : float
+        Their levels.
+
+    Returns
+    -------
+    dict
+        ``ok`` and ``margin`` (the smallest eigenvalue over the scale).
+    """
+    P, P1 = np.asarray(P, float), np.asarray(P1, float)
+    if not (level > 0.0 and level1 > 0.0 and P.shape == P1.shape == (8, 8)
+            and np.all(np.isfinite(P)) and np.all(np.isfinite(P1))):
+        return {"ok": False, "margin": -np.inf}
+    M = P / level - P1 / level1
+    scale = float(np.linalg.norm(P, 2) / level + np.linalg.norm(P1, 2) / level1)
+    margin = float(np.linalg.eigvalsh(0.5 * (M + M.T)).min()) / scale
+    return {"ok": bool(margin >= NEST_MARGIN), "margin": margin, "kind": "nested"}
+
+
 def inner_level(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, **kw) -> float:
     """Largest level (bisection on a log scale) that :func:`inner_check` proves; 0 if none.
 
@@ -1419,7 +1495,7 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
                   split: str, thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER,
                   inner: float | None = None, inner_tau=None, inner_box=None, budget: float = 180.0,
                   max_cells: int = 1_000_000, workers: int = 1, progress=None, layers=None,
-                  work: Work | None = None, mirror: bool = True) -> ShellCertificate:
+                  work: Work | None = None, mirror: bool = True, inner_cert=None) -> ShellCertificate:
     """Branch and bound of the module docstring on the shell {inner <= V <= level}.
 
     Parameters
@@ -1471,6 +1547,10 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
         (they are then set to 0, and the certificate's P is that one). Only the half z_j >= 0 of
         the shell is then covered by cells, for a flipped coordinate j of z; the other half is its
         reflection (default True; it halves the cells).
+    inner_cert : ShellCertificate, optional
+        A certified proof (for another P_1, at a rate >= ``rate``) whose set contains the inner
+        set: a nested proof (:func:`nested_check`). ``inner`` is then by default the largest
+        level it contains (:func:`nested_level`); ``inner_tau`` is not used.
 
     Returns
     -------
@@ -1491,15 +1571,23 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
         P[np.ix_(even, odd)] = 0.0
     if np.linalg.eigvalsh(P).min() <= 0.0:
         return ShellCertificate("not_certified", P=P, rate=rate, detail="P is not positive definite")
-    c_in = inner_level(P, rate, vehicle, gains, **kw) if inner is None else float(inner)
-    if inner_tau is not None:
-        inner_rec = inner_check_ldi(P, c_in, rate, inner_tau, inner_box, vehicle, gains, **kw)
+    if inner_cert is not None:      # nested: the inner set inside another proof's set
+        c_in = nested_level(P, inner_cert.P, inner_cert.level) if inner is None else float(inner)
+        inner_rec = (nested_check(P, c_in, inner_cert.P, inner_cert.level)
+                     if inner_cert.certified and inner_cert.rate >= rate else {"ok": False})
+        inner_tau = inner_box = None
     else:
-        inner_rec = inner_check(P, c_in, rate, vehicle, gains, **kw) if c_in > 0 else {"ok": False}
+        c_in = inner_level(P, rate, vehicle, gains, **kw) if inner is None else float(inner)
+        if inner_tau is not None:
+            inner_rec = inner_check_ldi(P, c_in, rate, inner_tau, inner_box, vehicle, gains, **kw)
+        else:
+            inner_rec = inner_check(P, c_in, rate, vehicle, gains, **kw) if c_in > 0 else {"ok": False}
     if not inner_rec["ok"]:
+        why = ("the nested inner proof does not contain the inner set, or is not certified at this rate"
+               if inner_cert is not None else "the interval LDI with this P fails on every box tried (the "
+               "linearisation does not decay at the rate in V's metric)")
         return ShellCertificate("not_certified", P=P, rate=rate, proof_time=time.perf_counter() - t0,
-                                detail="no inner set: the interval LDI with this P fails on every box tried "
-                                       "(the linearisation does not decay at the rate in V's metric)")
+                                detail=f"no inner set: {why}")
     coords = shell_coordinates(P, A, rate, mirror=mirror)
     mirror_axis = _mirror_axis(coords["T"]) if mirror else None
     delta = coords["delta"]
@@ -1544,7 +1632,7 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
                             margins={"delta": delta, "eta": coords["eta"], "q_min": float(coords["q"].min()),
                                      **({} if mirror_axis is None else {"mirror_axis": mirror_axis}),
                                      "inner_margin": inner_rec["margin"]},
-                            proof_time=elapsed, detail=detail)
+                            proof_time=elapsed, detail=detail, inner_cert=inner_cert)
 
 
 def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: str, ref: Nominal = HOVER,
@@ -1608,18 +1696,36 @@ def _pool(workers: int):
     return ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"))
 
 
-def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, P, level, pool) -> dict:
+def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, P, level, pool, depth=0) -> dict:
     t0 = time.perf_counter()
     P = cert.P if P is None else 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
     level = cert.level if level is None else float(level)
     kw = dict(split=split, ref=ref, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
     out = {"ok": False, "why": ""}
-    if cert.inner_tau is not None:
+    nested_cells = 0
+    if cert.inner_cert is not None:
+        # a nested proof: its inner set inside a proof of its own, re-checked first, whole
+        sub = cert.inner_cert
+        if depth >= NEST_DEPTH:
+            out["why"] = f"the proof nests more than {NEST_DEPTH} proofs"
+            return out
+        sub_chk = _recheck(sub, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, None, None, pool,
+                           depth + 1)
+        if not sub_chk["ok"]:
+            out["why"] = f"its nested inner proof fails the re-check ({sub_chk['why']})"
+            return out
+        if not sub.rate >= cert.rate:
+            out["why"] = "its nested inner proof decays at a lower rate"
+            return out
+        nested_cells = sub_chk["cells"]
+        inner_rec = nested_check(P, cert.inner_level, sub.P, sub.level)
+    elif cert.inner_tau is not None:
         inner_rec = inner_check_ldi(P, cert.inner_level, cert.rate, cert.inner_tau, cert.inner_box, vehicle, gains, **kw)
     else:
         inner_rec = inner_check(P, cert.inner_level, cert.rate, vehicle, gains, T=cert.T, **kw)
     if not inner_rec["ok"]:
-        out["why"] = "the inner set is not proved"
+        out["why"] = ("the inner set is not inside its nested proof's set" if cert.inner_cert is not None
+                      else "the inner set is not proved")
         return out
     A = hover_state_matrix(vehicle, gains, split)
     coords = shell_coordinates(P, A, cert.rate, T=cert.T)
@@ -1688,7 +1794,7 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
     if not good.all():
         out["why"] = f"{int((~good).sum())} claimed cells fail the fresh enclosure"
         return out
-    n_proved = len(good)
+    n_proved = len(good) + nested_cells
     out.update(ok=True, cells=n_proved, delta=delta, eta=coords["eta"], inner_margin=inner_rec["margin"],
                time=time.perf_counter() - t0)
     return out
@@ -1806,7 +1912,8 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
         One proof layer by layer up the targets (:func:`certify_shell`'s ``layers``) instead of
         one tree per target, restarted (default False).
     **kw
-        Options of :func:`certify_shell` (``split``, ``thrust_max``, ``inner_tau``, ...).
+        Options of :func:`certify_shell` (``split``, ``thrust_max``, ``inner_tau``, ``inner_cert``,
+        ...); ``work``, a :class:`Work` to spend instead of ``budget``'s.
 
     Returns
     -------
@@ -1815,7 +1922,7 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
         none); ``proof_time`` is the whole search.
     """
     t0 = time.perf_counter()
-    work = Work.of(budget, kw.get("workers", 1))      # one budget of cells for every attempt
+    work = kw.pop("work", None) or Work.of(budget, kw.get("workers", 1))      # one budget of cells for every attempt
     kw.update(progress=progress, work=work)
     best, last = None, None
     levels = sorted(levels)
@@ -1852,11 +1959,18 @@ REGION_FACTORS = (0.05, 0.07, 0.1, 0.125, 0.15, 0.175, 0.2, 0.25, 0.3, 0.35, 0.4
 
 def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, split: str,
                    thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER, budget: float = 180.0,
-                   workers: int = 2, factors=REGION_FACTORS, progress=None) -> ShellCertificate:
+                   workers: int = 2, factors=REGION_FACTORS, progress=None, nest: bool = True) -> ShellCertificate:
     """The shell certificate grown from an LDI certificate of :mod:`.roa` (``ldi``, certified):
     its P, its set {e^T P e <= 1} as the inner set (re-checked with its multipliers), and target
     levels at which ``factors`` x ``region`` (a :class:`slung_ctrl.params.Region`) fits, tried in
     increasing order within ``budget`` seconds. Only targets beyond the LDI's own are tried.
+
+    With ``nest``, that first proof gets ``NEST_SHARE`` of the budget's work, and the rest goes
+    to a nested proof: a P_2 chosen for the larger set on samples of the true closed loop
+    (:func:`shape_nested`), whose shell starts inside the first proof's set (:func:`nested_check`).
+    The LDI's P is the best P for the LDI's small box, not for a large set: on
+    hummingbird-certified.yaml's gains its sampled reach is 0.57 x the 0.1 box, P_2's 0.81 x.
+    The certificate with the larger region factor is returned.
 
     Parameters
     ----------
@@ -1879,30 +1993,55 @@ def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, 
     ref : Nominal
         The nominal (default ``HOVER``).
     budget : float
-        Wall-clock budget [s] (default 180).
+        Budget [s] (default 180), as work (:meth:`Work.of`).
     workers : int
         Processes evaluating the cells (default 2).
     factors : sequence of float
         Region scale factors to target (default ``REGION_FACTORS``).
     progress : callable, optional
         ``progress(stage, fraction)``, passed to :func:`search_levels`.
+    nest : bool
+        Try a nested proof with a P chosen for the larger set (default True).
 
     Returns
     -------
     ShellCertificate
         From :func:`search_levels`, or not certified when the LDI already covers every target.
     """
+    import dataclasses
+
     from . import roa
 
+    t0 = time.perf_counter()
     vert = roa.region_vertices(region)
     vmax = float(np.max(np.einsum("ki,ij,kj->k", vert, ldi.P, vert)))
     levels = [f * f * vmax for f in factors if f * f * vmax > 1.0]
     if not levels:
         return ShellCertificate("not_certified", P=ldi.P, level=1.0, inner_level=1.0, rate=rate,
                                 detail="the LDI certificate already covers every target")
-    return search_levels(ldi.P, levels, rate, vehicle, gains, budget=budget, split=split, thrust_max=thrust_max,
-                         thrust_min=thrust_min, moment_max=moment_max, ref=ref, inner=1.0, inner_tau=ldi.tau,
-                         inner_box=ldi.box_halfwidths, workers=workers, progress=progress)
+    lim = dict(split=split, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max, ref=ref)
+    work = Work.of(budget, workers)
+    first = Work(int(work.cells * (NEST_SHARE if nest else 1.0)), work.deadline)
+    cert = search_levels(ldi.P, levels, rate, vehicle, gains, budget=budget, inner=1.0, inner_tau=ldi.tau,
+                         inner_box=ldi.box_halfwidths, workers=workers, progress=progress, work=first, **lim)
+    work.used += first.used
+    t1 = cert.region_factor(vert) if cert.certified else 0.0
+    rest = sorted(f for f in factors if f > t1 * (1.0 + 1e-9))
+    if not (nest and cert.certified and rest and not work.out()):
+        return cert
+    target = min(rest[-1], NEST_STRETCH * t1)
+    P2 = shape_nested(cert, vert, target, rate, vehicle, gains, **lim)
+    if P2 is None:
+        return dataclasses.replace(cert, detail=f"{cert.detail}; no nested P: its SDP failed")
+    vmax2 = float(np.max(np.einsum("ki,ij,kj->k", vert, P2, vert)))
+    second = Work(work.cells - work.used, work.deadline)
+    cert2 = search_levels(P2, [f * f * vmax2 for f in rest if f <= target * (1.0 + 1e-9)], rate, vehicle, gains,
+                          budget=budget, inner_cert=cert, workers=workers, progress=progress, work=second, **lim)
+    elapsed = time.perf_counter() - t0
+    if cert2.certified and cert2.region_factor(vert) > t1:
+        return dataclasses.replace(cert2, proof_time=elapsed)
+    return dataclasses.replace(cert, proof_time=elapsed,
+                               detail=f"{cert.detail}; the nested proof reached no more ({cert2.detail})")
 
 
 def region_fields(cert: ShellCertificate, region) -> dict:
@@ -1950,6 +2089,16 @@ def region_fields(cert: ShellCertificate, region) -> dict:
 
 SHAPE_RAYS = 2000            # rays of the sampled level
 SHAPE_RADII = 60             # radii per ray (geometric)
+SHAPE_ROUNDS = 5             # SDP rounds of :func:`shape_nested`
+SHAPE_SAMPLES = 6000         # sampled states per round
+SHAPE_KEEP = 1000            # worst states kept for the next round
+SHAPE_LINEAR_MARGIN = 0.05   # P_2's linear decay exceeds the rate by this [1/s] (cells near its inner set)
+#: nested proofs (:func:`certify_region`): the first proof's share of the budget's work, the
+#: multiple of its region factor the nested P is chosen for, and where the nested shell starts
+#: (this fraction of the first proof's region factor)
+NEST_SHARE = 0.4
+NEST_STRETCH = 1.7
+NEST_INNER = 0.85
 
 
 def _sampled_W(E, P, rate, vehicle, gains, split, ref, thrust_max):
@@ -2016,3 +2165,109 @@ def sampled_factor(P, vertices, rate, vehicle, gains, *, split, ref: Nominal = H
         W, V, bad = _sampled_W(D * si, P, rate, vehicle, gains, split, ref, thrust_max)
         first = np.where(np.isinf(first) & ((W >= 0) | bad), si, first)
     return float(min(first.min(), s[-1]) / np.sqrt(vmax))
+
+
+def shape_nested(inner_cert: ShellCertificate, vertices, target: float, rate: float, vehicle: Vehicle,
+                 gains: Gains, *, split: str, ref: Nominal = HOVER, thrust_max=None, thrust_min=None,
+                 moment_max=None, rounds: int = SHAPE_ROUNDS, samples: int = SHAPE_SAMPLES) -> np.ndarray | None:
+    """A P_2 for a nested proof around ``inner_cert``'s set, chosen on samples of the true closed
+    loop (simulation-aided, after Topcu, Packard and Seiler): alternately sample states in and
+    just beyond the current set and solve the SDP (in states scaled by the set's extents)
+
+        max gamma  s.t.  2 e_k^T P f(e_k) + 2 rate e_k^T P e_k <= -gamma V_old(e_k)  (sampled states)
+                         e_k^T P e_k >= 1.02  (sampled states where the model's assumptions fail)
+                         v^T P v <= 1  (target x vertices),   P >= rho P_1 / c_1,
+                         A^T P + P A + 2 (rate + SHAPE_LINEAR_MARGIN) P <= 0,   S P S = P,
+
+    with rho = (NEST_INNER t_1 / target)^2, so that the level rho of V_2 lies inside the inner
+    proof's set {V_1 <= c_1} (region factor t_1) and its shell starts at NEST_INNER x t_1, and
+    S the x-reflection (:func:`mirror_matrix`: the proof covers half the shell). Keeps the round
+    whose sampled reach (:func:`sampled_factor`) is largest. Only a candidate: the shell proof
+    decides. Deterministic (seeded samples).
+
+    Parameters
+    ----------
+    inner_cert : ShellCertificate
+        The certified proof whose set contains the nested one's inner set.
+    vertices : (k, 8) array
+        The region's vertices (error states).
+    target : float
+        The region factor the set {V_2 <= 1} is chosen for (> the inner proof's).
+    rate : float
+        Decay rate lambda [1/s].
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    ref : Nominal
+        The nominal (hover: the reflection needs it; default ``HOVER``).
+    thrust_max, thrust_min, moment_max : float, optional
+        Limits (only ``thrust_max`` enters the sampled assumptions; the proof checks them all).
+    rounds : int
+        SDP rounds (default ``SHAPE_ROUNDS``).
+    samples : int
+        Sampled states per round (default ``SHAPE_SAMPLES``).
+
+    Returns
+    -------
+    (8, 8) array or None
+        P_2, scaled so that the target x vertices have V_2 <= 1, with S P_2 S = P_2 exactly; None
+        when no round's SDP is solved.
+    """
+    import warnings
+
+    import cvxpy as cp
+
+    from .closed_loop import hover_closed_loop_array
+    from .montecarlo import sample_ellipsoid
+
+    rng = np.random.default_rng(0)
+    vert = np.asarray(vertices, float)
+    A = hover_state_matrix(vehicle, gains, split)
+    odd, even = list(MIRROR_ODD), list(MIRROR_EVEN)
+    P1 = np.asarray(inner_cert.P, float) / float(inner_cert.level)
+    t1 = inner_cert.region_factor(vert)
+    rho = (NEST_INNER * t1 / target) ** 2
+    V0 = target * vert
+    Pc = P1 / float(np.max(np.einsum("ki,ij,kj->k", V0, P1, V0)))
+    S = np.sqrt(np.diag(np.linalg.inv(Pc)))        # the scaling: unit extents of the first set
+    Ay, VY, P1y = (A * S[None, :]) / S[:, None], V0 / S, P1 * S[:, None] * S[None, :]
+    keep, best = np.zeros((0, 8)), (None, -np.inf)
+    for _ in range(rounds):
+        E = np.concatenate([sample_ellipsoid(Pc, samples // 2, rng),
+                            sample_ellipsoid(Pc, samples // 2, rng, boundary=True)
+                            * rng.uniform(1.0, 1.15, (samples // 2, 1)), keep])
+        W, V, bad = _sampled_W(E, Pc, rate, vehicle, gains, split, ref, thrust_max)
+        Y, FY = E / S, hover_closed_loop_array(E, vehicle, gains, split, ref) / S
+        Sk = np.einsum("ki,kj->kij", Y, FY)
+        Cw = (Sk + np.swapaxes(Sk, 1, 2) + 2.0 * rate * np.einsum("ki,kj->kij", Y, Y)).reshape(len(E), 64)
+        Py, g = cp.Variable((8, 8), symmetric=True), cp.Variable()
+        vp = cp.vec(Py, order="F")
+        cons = [Cw[~bad] @ vp <= -g * V[~bad], Py >> rho * P1y, Py[np.ix_(odd, even)] == 0,
+                Ay.T @ Py + Py @ Ay + 2.0 * (rate + SHAPE_LINEAR_MARGIN) * Py << 0]
+        if bad.any():
+            cons.append(np.einsum("ki,kj->kij", Y, Y).reshape(len(E), 64)[bad] @ vp >= 1.02)
+        cons += [cp.sum(cp.multiply(Py, np.outer(v, v))) <= 1.0 for v in VY]
+        prob = cp.Problem(cp.Maximize(g), cons)
+        try:
+            with warnings.catch_warnings():     # "solution may be inaccurate": a candidate only
+                warnings.simplefilter("ignore")
+                prob.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
+        except cp.error.SolverError:
+            break
+        if prob.status not in ("optimal", "optimal_inaccurate") or Py.value is None:
+            break
+        Pn = 0.5 * (Py.value + Py.value.T) / S[:, None] / S[None, :]
+        Pn[np.ix_(odd, even)] = 0.0
+        Pn[np.ix_(even, odd)] = 0.0
+        if np.linalg.eigvalsh(Pn).min() <= 0.0:
+            break
+        Pc = Pn / float(np.max(np.einsum("ki,ij,kj->k", V0, Pn, V0)))
+        Wn, Vn, _ = _sampled_W(E, Pc, rate, vehicle, gains, split, ref, thrust_max)
+        keep = E[np.argsort(Wn / Vn)[-SHAPE_KEEP:]]
+        reach = sampled_factor(Pc, vert, rate, vehicle, gains, split=split, ref=ref, thrust_max=thrust_max)
+        if reach > best[1]:
+            best = (Pc, reach)
+    return best[0]

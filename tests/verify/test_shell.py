@@ -391,3 +391,91 @@ def test_recheck_rejects_a_reflection_claim_that_does_not_hold(cert, cfg, rng):
     bad[np.ix_(shell.MIRROR_EVEN, shell.MIRROR_ODD)] = 0.0
     chk = shell.recheck(cert, cfg.vehicle, cfg.gains, P=bad, **kw)
     assert not chk["ok"] and "reflection" not in chk["why"]
+
+
+# -- nested proofs: a P_2 chosen for a larger set, its shell starting inside the first proof's set
+
+NEST_TARGET = 0.12          # of the 0.1 box: the set the nested P is shaped for
+NEST_FACTOR = 0.1           # the nested proof's target (the first proof reaches TARGET_FACTOR)
+
+
+@pytest.fixture(scope="module")
+def nested(cert, cfg):
+    vert = roa.region_vertices(REGION)
+    P2 = shell.shape_nested(cert, vert, NEST_TARGET, cert.rate, cfg.vehicle, cfg.gains, split=cfg.split,
+                            thrust_max=cfg.thrust_max)
+    vmax2 = float(np.max(np.einsum("ki,ij,kj->k", vert, P2, vert)))
+    return shell.certify_shell(P2, NEST_FACTOR ** 2 * vmax2, cert.rate, cfg.vehicle, cfg.gains, split=cfg.split,
+                               thrust_max=cfg.thrust_max, inner_cert=cert, budget=60.0)
+
+
+def test_nested_containment_has_the_closed_form():
+    """{x^T x <= c} lies inside {x^T diag(4, 1, ..) x <= 4} iff c <= 1: nested_level is 1 (a
+    factor NEST_SAFETY below), and nested_check accepts 0.999 and rejects 1.001."""
+    P1 = np.diag([4.0] + [1.0] * 7)
+    c = shell.nested_level(np.eye(8), P1, 4.0)
+    assert c == pytest.approx(1.0, rel=2e-6) and c < 1.0
+    assert shell.nested_check(np.eye(8), 0.999, P1, 4.0)["ok"]
+    assert not shell.nested_check(np.eye(8), 1.001, P1, 4.0)["ok"]
+    assert not shell.nested_check(np.eye(8), 1.0, P1, 4.0)["ok"]      # on the boundary: no margin
+    assert not shell.nested_check(np.eye(8), 0.5, P1 * np.nan, 4.0)["ok"]
+
+
+def test_nested_proof_reaches_beyond_the_first_and_rechecks(nested, cert, cfg):
+    vert = roa.region_vertices(REGION)
+    assert nested.certified and nested.inner_cert is cert
+    assert nested.region_factor(vert) >= NEST_FACTOR * (1 - 1e-6) > cert.region_factor(vert)
+    # the P is its own: not a multiple of the first proof's
+    assert not np.allclose(nested.P / nested.P[0, 0], cert.P / cert.P[0, 0], rtol=0.05)
+    assert shell.nested_check(nested.P, nested.inner_level, cert.P, cert.level)["ok"]
+    chk = shell.recheck(nested, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max)
+    assert chk["ok"], chk["why"]
+    assert chk["cells"] > nested.cells["proved"]        # its own cells and the inner proof's
+
+
+def test_nested_set_decays_for_the_true_dynamics(nested, cfg, rng):
+    """100,000 states of the nested set, half on its boundary: V_2-dot <= -2 rate V_2 and a taut
+    cable (on the shell that is the proof's claim; inside, where the first proof's V_1 is the
+    certificate, V_2 is sampled to decrease too), and the inner set lies in the first one's."""
+    P = nested.P / nested.level
+    E = np.concatenate([sample_ellipsoid(P, 50_000, rng), sample_ellipsoid(P, 50_000, rng, boundary=True)])
+    W, V, u = _true_W(E, nested.P, nested.rate, cfg)
+    assert np.all(W <= SAMPLE_TOL * V.max())
+    assert np.all(planar.tension(E, u, cfg.vehicle) > 0)
+    inner = E[V <= nested.inner_level]
+    assert len(inner) > 0
+    V1 = np.einsum("ki,ij,kj->k", inner, nested.inner_cert.P, inner)
+    assert np.all(V1 <= nested.inner_cert.level)
+
+
+def test_recheck_rejects_a_nested_proof_with_a_false_inner_claim(nested, cfg):
+    import dataclasses
+
+    kw = dict(split=cfg.split, thrust_max=cfg.thrust_max)
+    ic = nested.inner_cert
+    # the inner proof's level raised by 5 %: its own re-check fails
+    why = shell.recheck(dataclasses.replace(nested, inner_cert=dataclasses.replace(ic, level=1.05 * ic.level)),
+                        cfg.vehicle, cfg.gains, **kw)
+    assert not why["ok"] and "nested inner proof" in why["why"]
+    # an inner level 1 % above the largest the first proof's set contains
+    big = 1.01 * nested.inner_level / shell.NEST_SAFETY
+    why = shell.recheck(dataclasses.replace(nested, inner_level=big), cfg.vehicle, cfg.gains, **kw)
+    assert not why["ok"] and "not inside" in why["why"]
+    # an inner proof at a lower rate than the claim
+    assert not shell.recheck(dataclasses.replace(nested, rate=ic.rate + 0.01), cfg.vehicle, cfg.gains, **kw)["ok"]
+    # the outer level 5 % higher
+    assert not shell.recheck(nested, cfg.vehicle, cfg.gains, level=1.05 * nested.level, **kw)["ok"]
+
+
+def test_nested_proof_round_trips_through_json_and_bounds_its_depth(nested, cfg):
+    import json
+
+    d = json.loads(json.dumps(nested.to_dict()))
+    back = shell.ShellCertificate.from_dict(d)
+    assert back.inner_cert is not None and back.inner_cert.level == nested.inner_cert.level
+    assert shell.recheck(back, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max)["ok"]
+    deep = d
+    for _ in range(shell.NEST_DEPTH):        # a hostile file nesting proofs without end
+        deep = dict(d, inner_cert=deep)
+    with pytest.raises(ValueError, match="nested deeper"):
+        shell.ShellCertificate.from_dict(deep)
