@@ -74,6 +74,7 @@ so well under 2 cores), budget 180 s, 2 workers (``python analysis/bench/bench_r
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
 
@@ -117,6 +118,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--samples", type=int, default=100_000)
     ap.add_argument("--probe", action="store_true")
     ap.add_argument("--start", type=float, default=0.0, help="smallest target factor of the 0.1 box tried")
+    ap.add_argument("--save", default=None, help="write the proof (ShellCertificate.to_dict) to this JSON file")
+    ap.add_argument("--load", default=None, help="re-check a proof saved with --save instead of searching")
     ap.add_argument("--no-nest", action="store_true", help="the LDI's P only (no nested proof with a P of its own)")
     ap.add_argument("--ldi-rate", type=float, default=None,
                     help="rate of the LDI certificate that supplies P and the inner set (default: the required "
@@ -133,8 +136,16 @@ def main(argv=None) -> dict:
     if not ldi.certified:
         return {"ldi": ldi}
     c0 = cpu_seconds()
-    cert = shell.certify_region(ldi, REGION, rate, cfg.vehicle, cfg.gains, budget=args.budget, workers=args.workers,
-                                factors=[f for f in FACTORS if f >= args.start], nest=not args.no_nest, **lim)
+    if args.load:
+        with open(args.load) as fh:
+            cert = shell.ShellCertificate.from_dict(json.load(fh))
+    else:
+        cert = shell.certify_region(ldi, REGION, rate, cfg.vehicle, cfg.gains, budget=args.budget,
+                                    workers=args.workers, factors=[f for f in FACTORS if f >= args.start],
+                                    nest=not args.no_nest, **lim)
+    if args.save:
+        with open(args.save, "w") as fh:
+            json.dump(cert.to_dict(), fh)
     search_cpu = cpu_seconds() - c0
     print(f"shell: {cert.status}, level {cert.level:.4g} (inner {cert.inner_level:.4g}), "
           f"search {cert.proof_time:.1f} s ({search_cpu:.1f} CPU-s), cells {cert.cells}, "

@@ -879,8 +879,11 @@ def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = Non
     if not chk["ok"]:
         attempt["detail"] = f"{cert.detail}; its independent re-check FAILED ({chk['why']}): not counted"
         return ldi, attempt
+    around = ("the LDI's set V <= 1" if cert.inner_cert is None else
+              f"a nested set inside the first proof's (the LDI's P, its shell to level {cert.inner_cert.level:.4g}, "
+              f"{cert.inner_cert.cells.get('proved', 0)} cells)")
     detail = (f"shell certificate (V-dot bounded by branch and bound on the shell {cert.inner_level:.4g} <= V <= "
-              f"{cert.level:.4g} around the LDI's set V <= 1; {cert.cells.get('proved', 0)} cells proved, "
+              f"{cert.level:.4g} around {around}; {cert.cells.get('proved', 0)} cells proved, "
               f"search {attempt['search_time']:.1f} s of a {budget:g} s budget, independent re-check of "
               f"{chk['cells']} cells ok in {chk['time']:.1f} s)")
     out = ShellRegion(shell=cert, ldi=ldi, region_factor=float(t), recheck=attempt["recheck"], detail=detail)

@@ -381,6 +381,10 @@ class RegionResult(_Section):
         Shell certificate: proved, split and undecided cells.
     proof_time : float, optional
         Shell certificate: time of its proof [s].
+    nested : mapping, optional
+        Shell certificate with a nested proof: the first proof (the LDI's P, grown by its own
+        shell) whose set contains the inner set {e^T P e <= inner_level}: its ``P``, ``level``,
+        ``inner_level``, ``region_factor`` and ``cells``.
     shell_attempt : mapping, optional
         Full mode: how far a shell proof got (also when it does not count).
     sampled_controller : str, optional
@@ -423,6 +427,7 @@ class RegionResult(_Section):
     inner_level: float | None = None
     cells: Mapping | None = None
     proof_time: float | None = None
+    nested: Mapping | None = None
     shell_attempt: Mapping | None = None
     sampled_controller: str | None = None
     over_range: Mapping | None = None

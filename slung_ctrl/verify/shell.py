@@ -1080,6 +1080,52 @@ def _evaluate(z0, r, coords, vehicle, gains, kw, pool=None):
     return {k: np.concatenate([o[k] for o in outs]) for k in outs[0]}
 
 
+def _failed_chunk(args) -> int:
+    """The cells of a chunk whose fresh enclosure does not prove W < 0 or the assumptions."""
+    z0, r, coords, vehicle, gains, kw = args
+    ev = cell_bounds(z0, r, coords, vehicle, gains, **kw)
+    _, m2 = _meets(z0, r, 0.0, np.inf)
+    good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
+    return int((~good).sum())
+
+
+class _Claims:
+    """The re-check's claimed cells, evaluated while the trees are replayed: chunks of CHUNK cells
+    go to the pool as they come (the replay of a large tree is seconds of one process that the
+    workers would otherwise wait for), per proof (its coordinates); :meth:`failed` waits."""
+
+    def __init__(self, vehicle, gains, kw, pool):
+        self.vehicle, self.gains, self.kw, self.pool = vehicle, gains, kw, pool
+        self.jobs, self.count, self.buf = [], {}, {}
+
+    def add(self, key, coords, z0, r):
+        zs, rs, _ = self.buf.setdefault(key, ([], [], coords))
+        zs.append(z0)
+        rs.append(r)
+        self.count[key] = self.count.get(key, 0) + len(z0)
+        if sum(map(len, zs)) >= CHUNK:
+            self._submit(key, final=False)
+
+    def _submit(self, key, final):
+        zs, rs, coords = self.buf[key]
+        z, r = np.concatenate(zs), np.concatenate(rs)
+        k = len(z) if final else len(z) - len(z) % CHUNK
+        for i in range(0, k, CHUNK):
+            args = (z[i:i + CHUNK], r[i:i + CHUNK], coords, self.vehicle, self.gains, self.kw)
+            self.jobs.append((key, self.pool.submit(_failed_chunk, args) if self.pool is not None
+                              else _failed_chunk(args)))
+        self.buf[key] = ([z[k:]], [r[k:]], coords)
+
+    def failed(self) -> dict:
+        """Cells that fail, per proof key (waits for every chunk)."""
+        for key in self.buf:
+            self._submit(key, final=True)
+        out = dict.fromkeys(self.count, 0)
+        for key, job in self.jobs:
+            out[key] += job if isinstance(job, int) else job.result()
+        return out
+
+
 def _meets(z0, r, lo2, hi2):
     """Whether the cells z0 +- r meet the shell lo2 <= |z|^2 <= hi2 (exact min/max of |z|^2 on a box)."""
     lo, hi = z0 - r, z0 + r
@@ -1679,7 +1725,20 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
     """
     pool = _pool(workers)
     try:
-        return _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, P, level, pool)
+        t0 = time.perf_counter()
+        claims = _Claims(vehicle, gains, dict(split=split, ref=ref, thrust_max=thrust_max, thrust_min=thrust_min,
+                                              moment_max=moment_max), pool)
+        out = _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, P, level, claims)
+        if not out["ok"]:
+            return out
+        failed = claims.failed()
+        if failed[0]:
+            return {"ok": False, "why": f"{failed[0]} claimed cells fail the fresh enclosure"}
+        if any(failed.values()):
+            return {"ok": False, "why": f"its nested inner proof fails the re-check ({sum(failed.values())} claimed "
+                                        f"cells fail the fresh enclosure)"}
+        out.update(cells=sum(claims.count.values()), time=time.perf_counter() - t0)
+        return out
     finally:
         if pool is not None:
             pool.shutdown()
@@ -1696,20 +1755,20 @@ def _pool(workers: int):
     return ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"))
 
 
-def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, P, level, pool, depth=0) -> dict:
-    t0 = time.perf_counter()
+def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, P, level, claims, depth=0) -> dict:
+    """The structure of the proof (inner set, coordinates, reflection, the replayed trees); its
+    claimed cells go to ``claims`` (key ``depth``), whose evaluation :func:`recheck` awaits."""
     P = cert.P if P is None else 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
     level = cert.level if level is None else float(level)
     kw = dict(split=split, ref=ref, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
     out = {"ok": False, "why": ""}
-    nested_cells = 0
     if cert.inner_cert is not None:
         # a nested proof: its inner set inside a proof of its own, re-checked first, whole
         sub = cert.inner_cert
         if depth >= NEST_DEPTH:
             out["why"] = f"the proof nests more than {NEST_DEPTH} proofs"
             return out
-        sub_chk = _recheck(sub, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, None, None, pool,
+        sub_chk = _recheck(sub, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, None, None, claims,
                            depth + 1)
         if not sub_chk["ok"]:
             out["why"] = f"its nested inner proof fails the re-check ({sub_chk['why']})"
@@ -1717,7 +1776,6 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
         if not sub.rate >= cert.rate:
             out["why"] = "its nested inner proof decays at a lower rate"
             return out
-        nested_cells = sub_chk["cells"]
         inner_rec = nested_check(P, cert.inner_level, sub.P, sub.level)
     elif cert.inner_tau is not None:
         inner_rec = inner_check_ldi(P, cert.inner_level, cert.rate, cert.inner_tau, cert.inner_box, vehicle, gains, **kw)
@@ -1758,9 +1816,7 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
     if tree[0][0] != cert.inner_level or any(tree[k + 1][0] != tree[k][1] for k in range(len(tree) - 1)):
         out["why"] = "the layers of the proof do not chain from the inner level"
         return out
-    # replay every layer's tree first (cheap), collecting the claimed cells; then evaluate them
-    # all in one pass (one batch over the workers instead of one per round)
-    claimed_z, claimed_r = [], []
+    # replay every layer's tree; the claimed cells are evaluated as they come (see _Claims)
     for k, (lo, hi, R, rounds) in enumerate(tree):
         hi = level if k == len(tree) - 1 else hi
         if not hi > lo:
@@ -1779,24 +1835,14 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
             if len(z0) != len(prov) or int((~prov).sum()) != len(axes):
                 out["why"] = "the cell tree does not match the shell of the claimed level"
                 return out
-            claimed_z.append(z0[prov])
-            claimed_r.append(r[prov])
+            claims.add(depth, coords, z0[prov], r[prov])
             z0, r = _split(z0[~prov], r[~prov], axes.astype(int))
         keep, _ = _meets(z0, r, a2, b2)
         keep &= _mirror_keep(z0, r, mirror_axis)
         if keep.any():
             out["why"] = f"{int(keep.sum())} cells of the shell are not covered by the proof"
             return out
-    z0, r = np.concatenate(claimed_z), np.concatenate(claimed_r)
-    ev = _evaluate(z0, r, coords, vehicle, gains, kw, pool)
-    _, m2 = _meets(z0, r, 0.0, np.inf)
-    good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
-    if not good.all():
-        out["why"] = f"{int((~good).sum())} claimed cells fail the fresh enclosure"
-        return out
-    n_proved = len(good) + nested_cells
-    out.update(ok=True, cells=n_proved, delta=delta, eta=coords["eta"], inner_margin=inner_rec["margin"],
-               time=time.perf_counter() - t0)
+    out.update(ok=True, delta=delta, eta=coords["eta"], inner_margin=inner_rec["margin"])
     return out
 
 
@@ -1887,7 +1933,7 @@ def ldi_inner(P: np.ndarray, rate: float, vehicle: Vehicle, gains: Gains, *, ste
 
 
 def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: Gains, *, budget: float = 180.0,
-                  progress=None, layered: bool = False, **kw) -> ShellCertificate:
+                  progress=None, layered: bool = False, attempts: list | None = None, **kw) -> ShellCertificate:
     """Shell proofs for increasing target ``levels`` while the budget lasts: the best certified
     one (the largest level), else the last attempt. Each attempt gets the budget that is left.
     ``progress(stage, fraction)``: the fraction of the whole budget spent.
@@ -1911,6 +1957,8 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
     layered : bool
         One proof layer by layer up the targets (:func:`certify_shell`'s ``layers``) instead of
         one tree per target, restarted (default False).
+    attempts : list, optional
+        Receives every certified attempt (one tree per target), in increasing order.
     **kw
         Options of :func:`certify_shell` (``split``, ``thrust_max``, ``inner_tau``, ``inner_cert``,
         ...); ``work``, a :class:`Work` to spend instead of ``budget``'s.
@@ -1940,6 +1988,8 @@ def search_levels(P: np.ndarray, levels, rate: float, vehicle: Vehicle, gains: G
             break
         cert = certify_shell(P, c, rate, vehicle, gains, **kw)
         last = cert
+        if cert.certified and attempts is not None:
+            attempts.append(cert)
         if cert.certified and (best is None or cert.level > best.level):
             best = cert
         if not cert.certified or cert.level < c:
@@ -1959,7 +2009,8 @@ REGION_FACTORS = (0.05, 0.07, 0.1, 0.125, 0.15, 0.175, 0.2, 0.25, 0.3, 0.35, 0.4
 
 def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, split: str,
                    thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER, budget: float = 180.0,
-                   workers: int = 2, factors=REGION_FACTORS, progress=None, nest: bool = True) -> ShellCertificate:
+                   workers: int = 2, factors=REGION_FACTORS, progress=None, nest: bool = True,
+                   work: Work | None = None) -> ShellCertificate:
     """The shell certificate grown from an LDI certificate of :mod:`.roa` (``ldi``, certified):
     its P, its set {e^T P e <= 1} as the inner set (re-checked with its multipliers), and target
     levels at which ``factors`` x ``region`` (a :class:`slung_ctrl.params.Region`) fits, tried in
@@ -2002,6 +2053,8 @@ def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, 
         ``progress(stage, fraction)``, passed to :func:`search_levels`.
     nest : bool
         Try a nested proof with a P chosen for the larger set (default True).
+    work : Work, optional
+        The cells to spend (default ``Work.of(budget, workers)``).
 
     Returns
     -------
@@ -2020,33 +2073,51 @@ def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, 
         return ShellCertificate("not_certified", P=ldi.P, level=1.0, inner_level=1.0, rate=rate,
                                 detail="the LDI certificate already covers every target")
     lim = dict(split=split, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max, ref=ref)
-    work = Work.of(budget, workers)
+    work = Work.of(budget, workers) if work is None else work
     first = Work(int(work.cells * (NEST_SHARE if nest else 1.0)), work.deadline)
+    tried = []
     cert = search_levels(ldi.P, levels, rate, vehicle, gains, budget=budget, inner=1.0, inner_tau=ldi.tau,
-                         inner_box=ldi.box_halfwidths, workers=workers, progress=progress, work=first, **lim)
+                         inner_box=ldi.box_halfwidths, workers=workers, progress=progress, work=first, attempts=tried,
+                         **lim)
     work.used += first.used
+    work.capped = first.capped
     t1 = cert.region_factor(vert) if cert.certified else 0.0
     rest = sorted(f for f in factors if f > t1 * (1.0 + 1e-9))
     if not (nest and cert.certified and rest and not work.out()):
         return cert
+    # the nested shell starts inside the smallest first proof that reaches NEST_FROM x the best:
+    # its cells are the fewest to re-check, and the nested shell's extra thickness near its inner
+    # set costs few cells (the linear decay dominates there)
+    inner = min((a for a in tried if a.region_factor(vert) >= NEST_FROM * t1), key=lambda a: a.level)
     target = min(rest[-1], NEST_STRETCH * t1)
-    P2 = shape_nested(cert, vert, target, rate, vehicle, gains, **lim)
-    if P2 is None:
-        return dataclasses.replace(cert, detail=f"{cert.detail}; no nested P: its SDP failed")
-    vmax2 = float(np.max(np.einsum("ki,ij,kj->k", vert, P2, vert)))
+    shaped = shape_nested(inner, vert, target, rate, vehicle, gains, **lim)
+    reach1 = sampled_factor(ldi.P, vert, rate, vehicle, gains, split=split, ref=ref, thrust_max=thrust_max)
     second = Work(work.cells - work.used, work.deadline)
-    cert2 = search_levels(P2, [f * f * vmax2 for f in rest if f <= target * (1.0 + 1e-9)], rate, vehicle, gains,
-                          budget=budget, inner_cert=cert, workers=workers, progress=progress, work=second, **lim)
+    if shaped is not None and shaped[1] >= NEST_GAIN * reach1:
+        P2 = shaped[0]
+        vmax2 = float(np.max(np.einsum("ki,ij,kj->k", vert, P2, vert)))
+        cert2 = search_levels(P2, [f * f * vmax2 for f in rest if f <= target * (1.0 + 1e-9)], rate, vehicle, gains,
+                              budget=budget, inner_cert=inner, workers=workers, progress=progress, work=second, **lim)
+        why = "the nested proof reached no more"
+    else:   # no P better for the large set than the LDI's: its search goes on with the rest
+        cert2 = search_levels(ldi.P, [f * f * vmax for f in rest], rate, vehicle, gains, budget=budget, inner=1.0,
+                              inner_tau=ldi.tau, inner_box=ldi.box_halfwidths, workers=workers, progress=progress,
+                              work=second, **lim)
+        why = (f"no nested P: its sampled reach {0.0 if shaped is None else shaped[1]:.3g} is not {NEST_GAIN:g} x "
+               f"the LDI P's {reach1:.3g}; the LDI P's search went on and reached no more")
+    work.used += second.used
+    work.capped = first.capped or second.capped
     elapsed = time.perf_counter() - t0
     if cert2.certified and cert2.region_factor(vert) > t1:
         return dataclasses.replace(cert2, proof_time=elapsed)
-    return dataclasses.replace(cert, proof_time=elapsed,
-                               detail=f"{cert.detail}; the nested proof reached no more ({cert2.detail})")
+    return dataclasses.replace(cert, proof_time=elapsed, detail=f"{cert.detail}; {why} ({cert2.detail})")
 
 
 def region_fields(cert: ShellCertificate, region) -> dict:
     """The gate's ``region`` record fields of a shell certificate (P, level, rate, box and the
     shell's own: method, inner_level, cells, proof_time), for :func:`.checks.roa_checks_from`.
+    A nested proof adds ``nested``: the first proof whose set contains the inner set (its P,
+    level, region factor and cells); ``cells`` then counts both proofs' cells.
 
     Parameters
     ----------
@@ -2059,33 +2130,38 @@ def region_fields(cert: ShellCertificate, region) -> dict:
     -------
     dict
         ``method``, ``P``, ``level``, ``inner_level``, ``rate``, ``region_factor``, ``box``,
-        ``cells``, ``proof_time``, ``axis_extent``, ``projection_extent``, ``detail``.
+        ``cells``, ``proof_time``, ``axis_extent``, ``projection_extent``, ``detail``, ``nested``
+        (None without a nested proof).
     """
     from . import roa
 
-    t = cert.region_factor(roa.region_vertices(region)) if cert.certified else 0.0
+    vert = roa.region_vertices(region)
+    t = cert.region_factor(vert) if cert.certified else 0.0
     reg = region.as_dict()
+    keys = ("proved", "split", "undecided")
+    nested, cells = None, {k: int(cert.cells.get(k, 0)) for k in keys}
+    ic = cert.inner_cert
+    if ic is not None:
+        nested = {"P": np.asarray(ic.P).tolist(), "level": float(ic.level), "inner_level": float(ic.inner_level),
+                  "region_factor": float(ic.region_factor(vert)), "cells": {k: int(ic.cells.get(k, 0)) for k in keys}}
+        cells = {k: cells[k] + nested["cells"][k] for k in keys}
     return {"method": "shell", "P": np.asarray(cert.P).tolist(), "level": float(cert.level),
             "inner_level": float(cert.inner_level), "rate": float(cert.rate), "region_factor": float(t),
-            "box": {k: float(t * v) for k, v in reg.items()},
-            "cells": {k: int(cert.cells.get(k, 0)) for k in ("proved", "split", "undecided")},
+            "box": {k: float(t * v) for k, v in reg.items()}, "cells": cells,
             "proof_time": float(cert.proof_time),
             "axis_extent": dict(zip(roa.STATE_NAMES, cert.axis_extent().tolist())),
             "projection_extent": dict(zip(roa.STATE_NAMES, cert.projection_extent().tolist())),
-            "detail": cert.detail}
+            "detail": cert.detail, "nested": nested}
 
 
 # -- the sampled (optimistic) reach of a P: evidence for choosing P and a bound on what a proof
-# with it can reach (issue 11, part 2). A simulation-aided P (Topcu, Packard and Seiler:
-# alternating an SDP on sampled and worst-found states with the sampling) raised this bound on
-# hummingbird-certified.yaml's gains from 0.45 to 0.79 x the 0.1 box, but its fixed-P inner set
-# (ldi_inner) was 0.02 x, and the shell proof from there reached nothing in 100 s, so the gate
-# keeps the LDI certificate's P (measured 2026-12-18; see analysis/bench/bench_roa_shell.py).
-# Tried again with the inner set kept from the LDI's own P1 through nested level sets (the shell
-# of V2 from the largest c with {V2 <= c} inside {V1 <= 1}, P2 - c P1 >= 0 posed in the SDP with
-# c = 0.008, a linear margin of rate + 0.1, four sampled rounds at 0.6 x the 0.1 box): sampled
-# reach 0.57-0.82 x, but that shell spans a radius ratio of 11 and the proof reached no level in
-# 90 s (2.4 million splits, the cells at the inner boundary undecided when the budget ran out).
+# with it can reach (issue 11, part 2), and the nested proof's P. A simulation-aided P (Topcu,
+# Packard and Seiler: alternating an SDP on sampled and worst-found states with the sampling)
+# raised this bound on hummingbird-certified.yaml's gains from 0.57 to 0.81 x the 0.1 box. Its
+# own fixed-P inner set (ldi_inner) was 0.02 x and a shell from there reached nothing in 100 s;
+# nested inside the LDI's {V_1 <= 1} (a radius ratio of 11) nothing in 90 s either. Nested
+# inside the first shell proof's set instead (0.35 x), its shell spans a radius ratio of 2 and
+# is proved (shape_nested, certify_region).
 
 SHAPE_RAYS = 2000            # rays of the sampled level
 SHAPE_RADII = 60             # radii per ray (geometric)
@@ -2094,11 +2170,14 @@ SHAPE_SAMPLES = 6000         # sampled states per round
 SHAPE_KEEP = 1000            # worst states kept for the next round
 SHAPE_LINEAR_MARGIN = 0.05   # P_2's linear decay exceeds the rate by this [1/s] (cells near its inner set)
 #: nested proofs (:func:`certify_region`): the first proof's share of the budget's work, the
-#: multiple of its region factor the nested P is chosen for, and where the nested shell starts
-#: (this fraction of the first proof's region factor)
+#: multiple of its region factor the nested P is chosen for, where the nested shell starts (this
+#: fraction of the inner proof's region factor), and the smallest inner proof used (this fraction
+#: of the first proof's best region factor)
 NEST_SHARE = 0.4
-NEST_STRETCH = 1.7
+NEST_STRETCH = 1.6
 NEST_INNER = 0.85
+NEST_FROM = 0.7
+NEST_GAIN = 1.2     # a nested P is used when its sampled reach is this multiple of the LDI P's
 
 
 def _sampled_W(E, P, rate, vehicle, gains, split, ref, thrust_max):
@@ -2169,7 +2248,7 @@ def sampled_factor(P, vertices, rate, vehicle, gains, *, split, ref: Nominal = H
 
 def shape_nested(inner_cert: ShellCertificate, vertices, target: float, rate: float, vehicle: Vehicle,
                  gains: Gains, *, split: str, ref: Nominal = HOVER, thrust_max=None, thrust_min=None,
-                 moment_max=None, rounds: int = SHAPE_ROUNDS, samples: int = SHAPE_SAMPLES) -> np.ndarray | None:
+                 moment_max=None, rounds: int = SHAPE_ROUNDS, samples: int = SHAPE_SAMPLES) -> tuple | None:
     """A P_2 for a nested proof around ``inner_cert``'s set, chosen on samples of the true closed
     loop (simulation-aided, after Topcu, Packard and Seiler): alternately sample states in and
     just beyond the current set and solve the SDP (in states scaled by the set's extents)
@@ -2212,9 +2291,9 @@ def shape_nested(inner_cert: ShellCertificate, vertices, target: float, rate: fl
 
     Returns
     -------
-    (8, 8) array or None
-        P_2, scaled so that the target x vertices have V_2 <= 1, with S P_2 S = P_2 exactly; None
-        when no round's SDP is solved.
+    tuple or None
+        (P_2, its sampled reach): P_2 scaled so that the target x vertices have V_2 <= 1, with
+        S P_2 S = P_2 exactly; None when no round's SDP is solved.
     """
     import warnings
 
@@ -2270,4 +2349,4 @@ def shape_nested(inner_cert: ShellCertificate, vertices, target: float, rate: fl
         reach = sampled_factor(Pc, vert, rate, vehicle, gains, split=split, ref=ref, thrust_max=thrust_max)
         if reach > best[1]:
             best = (Pc, reach)
-    return best[0]
+    return None if best[0] is None else best

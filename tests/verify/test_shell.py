@@ -402,8 +402,8 @@ NEST_FACTOR = 0.1           # the nested proof's target (the first proof reaches
 @pytest.fixture(scope="module")
 def nested(cert, cfg):
     vert = roa.region_vertices(REGION)
-    P2 = shell.shape_nested(cert, vert, NEST_TARGET, cert.rate, cfg.vehicle, cfg.gains, split=cfg.split,
-                            thrust_max=cfg.thrust_max)
+    P2, _ = shell.shape_nested(cert, vert, NEST_TARGET, cert.rate, cfg.vehicle, cfg.gains, split=cfg.split,
+                               thrust_max=cfg.thrust_max)
     vmax2 = float(np.max(np.einsum("ki,ij,kj->k", vert, P2, vert)))
     return shell.certify_shell(P2, NEST_FACTOR ** 2 * vmax2, cert.rate, cfg.vehicle, cfg.gains, split=cfg.split,
                                thrust_max=cfg.thrust_max, inner_cert=cert, budget=60.0)
@@ -479,3 +479,27 @@ def test_nested_proof_round_trips_through_json_and_bounds_its_depth(nested, cfg)
         deep = dict(d, inner_cert=deep)
     with pytest.raises(ValueError, match="nested deeper"):
         shell.ShellCertificate.from_dict(deep)
+
+
+@pytest.mark.slow
+def test_certify_region_nests_a_shaped_P_and_reaches_half_the_box():
+    """hummingbird-certified.yaml's gains (slow: ~3 min): the LDI's P is exhausted at 0.35 x the
+    0.1 box (its sampled reach is 0.57); the nested proof with a P of its own reaches 0.5 x,
+    re-checks, and the true closed loop decays on 50,000 states of its set."""
+    cfg = config.load(EXAMPLES / "hummingbird-certified.yaml")
+    lim = dict(split=cfg.split, thrust_max=cfg.thrust_max)
+    rate = cfg.requirements.decay_rate
+    ldi = roa.certify_hover(cfg.vehicle, cfg.gains, REGION, rate, rate_steps=0, **lim)
+    c = shell.certify_region(ldi, REGION, rate, cfg.vehicle, cfg.gains, budget=180.0, workers=2,
+                             factors=(0.25, 0.3, 0.35, 0.4, 0.5, 0.6), **lim)
+    vert = roa.region_vertices(REGION)
+    assert c.certified and c.inner_cert is not None and c.region_factor(vert) >= 0.5 * (1 - 1e-6)
+    assert shell.recheck(c, cfg.vehicle, cfg.gains, workers=2, **lim)["ok"]
+    f = shell.region_fields(c, REGION)
+    assert f["nested"]["level"] == c.inner_cert.level
+    assert f["cells"]["proved"] == c.cells["proved"] + c.inner_cert.cells["proved"]
+    rng = np.random.default_rng(1)
+    P = c.P / c.level
+    E = np.concatenate([sample_ellipsoid(P, 25_000, rng), sample_ellipsoid(P, 25_000, rng, boundary=True)])
+    W, V, u = _true_W(E, c.P, c.rate, cfg)
+    assert np.all(W <= SAMPLE_TOL * V.max())
