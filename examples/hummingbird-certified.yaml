@@ -31,8 +31,9 @@ requirements:
 simulation: {samples: 2000, horizon: 20.0, seed: 0}
 controller: {split: mass_weighted}  # erratum P3-5
 # Region (issue 11): 6 mm, 6 mm/s, 6 mrad, which --quick's LDI certificate covers (6.4 mm) as well as
-# full mode's (6.6 mm). Full mode's shell certificate reaches further: 0.30 x the 0.1 box (3 cm) in
-# its 180 s budget (analysis/bench/bench_roa_shell.py, 2 shared cores, 2026-12-18), and a 2 cm region
+# full mode's (6.6 mm). Full mode's shell certificate reaches further: 0.50 x the 0.1 box (5 cm) in
+# its 180 s budget, with a nested proof (the LDI's P alone stops at 0.35 x; bench
+# analysis/bench/bench_roa_shell.py, 2 shared cores, 2026-12-18), and a 2 cm region
 # passes in full mode (shell level 9.27, 241,480 cells, search 62 s; the proof re-checks with
 # --certificate in 5.6 CPU-s, 11.7 s wall at load 4.5) but not in --quick, so the region stays at
 # what both prove.

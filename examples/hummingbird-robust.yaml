@@ -32,6 +32,6 @@ requirements:
   mass_error: {load_fraction: 0.1, max_offset: 0.1}  # [-], [m]
 simulation: {samples: 2000, horizon: 20.0, seed: 0}
 # Region (issue 11): 2.5 mm (--quick's LDI certificate covers 2.8 mm, full mode's 3.9 mm; the shell
-# certificate of full mode reached 0.20 x the 0.1 box, 2 cm, in 180 s on 2 shared cores (bench
-# analysis/bench/bench_roa_shell.py, 2026-12-18; 0.10 x before the joint cell bound), which --quick
-# cannot prove).
+# certificate of full mode reaches 0.30 x the 0.1 box, 3 cm, within 180 s on 2 shared cores, with a
+# nested proof (0.20 x with the LDI's P alone; bench analysis/bench/bench_roa_shell.py, 2026-12-18),
+# which --quick cannot prove).

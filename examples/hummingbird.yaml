@@ -3,9 +3,9 @@
 # 90 g load): stable, but the load-position loops have phase margins below 45 deg and the load
 # attitude loop is not 3x faster than the position loop, so the gate fails.
 # Region: it keeps the default 0.1 region (0.1 m, 0.1 m/s, 0.1 rad). The LDI certificate covers
-# 0.003 x of it (0.3 mm); full mode's shell certificate reaches 0.03 x (3 mm: level 20.2, 473,581
-# cells proved, 55 s on 2 cores, 2026-12-18; its budget is work, so the same on any machine), so
-# roa.contains_region fails too.
+# 0.007 x of it (0.7 mm); full mode's shell certificate reaches 0.05 x (5 mm: the LDI's P to 0.03 x,
+# then a nested proof with a P of its own, 133,743 cells, search 155 s on 2 shared cores,
+# 2026-12-18; its budget is work, so the same level on any machine), so roa.contains_region fails too.
 name: hummingbird-nominal
 vehicle:
   quad_mass: 0.5          # m_Q [kg]

@@ -12,6 +12,30 @@ Prints the certified box fraction (t such that t x the 0.1 box lies in the certi
 the per-axis extents (each axis alone, and the projection of the set), the time of the search
 and of the re-check, and the conservatism (empirical extent over certified) with --probe.
 
+With nested proofs (:func:`slung_ctrl.verify.shell.certify_region`: the first proof with the
+LDI's P gets 40 % of the budget's work, then a P_2 shaped on samples of the true loop is proved
+on a shell that starts inside a first proof's set). Measured 2026-12-18 09:11-09:22 UTC, main
+8031fd5 + branch nested, on the shared machine (load average 3-7 from two helpers' benchmarks:
+the wall times below are inflated; the levels are not, the budget being work), ``--start 0.1
+--probe`` (``--start 0.05`` for the robust file):
+
+- hummingbird-certified.yaml: certified 0.500 x the 0.1 box (bar 0.5 x met; the LDI's P alone
+  stops at 0.35 x, sampled reach 0.569; P_2's sampled reach 0.745). The nested shell 0.0887 <=
+  V_2 <= 0.768 (1,034,477 cells proved) inside the first proof at 0.200 x (121,921 cells).
+  Search 194 s wall at load 4-7, 151.5 CPU-s. Re-check ok, 12.3 CPU-s (15.2 s wall at load 5).
+  100,000 sampled states max (V-dot + 2 lambda V)/V = -0.747, taut; level +5 % and P 1 %
+  rejected. Conservatism on the uncapped axes: e_L 12, edot_L 6 (bar <= 10 NOT met on e_L: the
+  probe's 12 x ray along e_L, 0.91 rad, converges; a P_2 whose set reaches 1.6 x the box along
+  e_L alone had a sampled reach of 0.03 x, so no ellipsoid that holds the half box reaches
+  much further along the load's swing).
+- hummingbird-robust.yaml: certified 0.300 x (bar 0.15 x met, goal 0.3 x met; 0.20 x with the
+  LDI's P alone). Nested shell 865,124 cells inside the first proof at 0.125 x (68,071 cells).
+  Search 152 s wall (120 CPU-s); re-check 4.8 s wall, 9.5 CPU-s; sampled max -0.873; level
+  +5 % and P 1 % rejected; conservatism e_L 16, edot_x 24, edot_L 6.
+- The nested proof's cells depend on the target P_2 is shaped for (a multiple NEST_STRETCH of
+  the first proof's best factor, here 0.57 x): measured 1.04, 1.13, 1.69, 1.83 million cells for
+  targets 0.57, 0.55, 0.53, 0.6 x (the re-check's cost), all proving 0.5 x.
+
 Measured 2026-12-18 07:23-07:29 UTC on the QUIET machine (load average below 1), main df8aaaa
 (midpoint-radius jets, the reflection, the work budget), ``hummingbird-certified.yaml --start
 0.1 --probe``: certified 0.350 x the 0.1 box (level 27.82; 820,324 cells proved, 1,049,849

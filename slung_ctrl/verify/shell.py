@@ -53,9 +53,20 @@ cells, so quadratic terms keep their size:
    flipped column of T, all exactly), re-evaluates every claimed cell with fresh enclosures and
    re-proves the inner set; it needs no search and no solver.
 
+6. Nested proofs. The LDI certificate's P is the best P for the LDI's small box, not for a large
+   set: on hummingbird-certified.yaml's gains no proof with it gets past 0.35 x the 0.1 box (its
+   sampled reach is 0.57). :func:`certify_region` then chooses a P_2 for the larger set on
+   samples of the true closed loop (:func:`shape_nested`) and proves its shell from an inner
+   level c_in at which {V_2 <= c_in} lies inside a first proof's set {V_1 <= c_1}
+   (:func:`nested_check`: P_2 / c_in - P_1 / c_1 >= 0 with a margin over the rounding). A state
+   of {V_2 <= c} then converges: V_2 decays on the shell until it is in {V_2 <= c_in}, inside
+   {V_1 <= c_1}, whose own proof keeps it there and makes V_1 decay at the rate. The re-check
+   re-checks the first proof whole as well (``inner_cert``).
+
 The inner set: the LDI certificate's {V <= 1} (re-checked from its multipliers,
-:func:`inner_check_ldi`), or for any other P the fixed-P interval LDI (:func:`ldi_inner`, an SDP
-in the multipliers only, or :func:`inner_check` without multipliers).
+:func:`inner_check_ldi`), a first proof's set (nested, ``inner_cert``), or for any other P the
+fixed-P interval LDI (:func:`ldi_inner`, an SDP in the multipliers only, or :func:`inner_check`
+without multipliers).
 """
 
 from __future__ import annotations
@@ -586,6 +597,9 @@ class ShellCertificate:
         ----------
         d : dict
             A record of :meth:`to_dict`.
+        _depth : int
+            How deep this record is nested in another's ``inner_cert`` (internal: beyond
+            ``NEST_DEPTH`` a ValueError, so a hostile file's recursion is bounded).
 
         Returns
         -------
@@ -766,7 +780,10 @@ def _ivec_matmul(M, Mr, x: iv.Interval):
 
 
 def _sq_min(lo, hi):
-    return np.where((lo <= 0) & (hi >= 0), 0.0, np.minimum(lo * lo, hi * hi))
+    # min of x^2 over [lo, hi]: 0 when it holds 0, else the square of the end nearer 0 (the same
+    # floats as min(lo^2, hi^2) there: rounding is monotone)
+    m = np.maximum(np.maximum(lo, -hi), 0.0)
+    return m * m
 
 
 def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, gains: Gains, *, split: str,
@@ -1130,7 +1147,8 @@ def _meets(z0, r, lo2, hi2):
     """Whether the cells z0 +- r meet the shell lo2 <= |z|^2 <= hi2 (exact min/max of |z|^2 on a box)."""
     lo, hi = z0 - r, z0 + r
     m2 = np.sum(_sq_min(lo, hi), axis=1) * (1 - 32 * EPS)    # rounded sums: bounds padded outward
-    M2 = np.sum(np.maximum(lo * lo, hi * hi), axis=1) * (1 + 32 * EPS)
+    M = np.maximum(np.abs(lo), np.abs(hi))
+    M2 = np.sum(M * M, axis=1) * (1 + 32 * EPS)
     return (m2 < hi2) & (M2 > lo2), m2
 
 
@@ -2089,7 +2107,7 @@ def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, 
     # its cells are the fewest to re-check, and the nested shell's extra thickness near its inner
     # set costs few cells (the linear decay dominates there)
     inner = min((a for a in tried if a.region_factor(vert) >= NEST_FROM * t1), key=lambda a: a.level)
-    target = min(rest[-1], NEST_STRETCH * t1)
+    target = max(rest[0], min(rest[-1], NEST_STRETCH * t1))      # at least the next target
     shaped = shape_nested(inner, vert, target, rate, vehicle, gains, **lim)
     reach1 = sampled_factor(ldi.P, vert, rate, vehicle, gains, split=split, ref=ref, thrust_max=thrust_max)
     second = Work(work.cells - work.used, work.deadline)
@@ -2174,9 +2192,9 @@ SHAPE_LINEAR_MARGIN = 0.05   # P_2's linear decay exceeds the rate by this [1/s]
 #: fraction of the inner proof's region factor), and the smallest inner proof used (this fraction
 #: of the first proof's best region factor)
 NEST_SHARE = 0.4
-NEST_STRETCH = 1.6
+NEST_STRETCH = 1.63
 NEST_INNER = 0.85
-NEST_FROM = 0.7
+NEST_FROM = 0.55
 NEST_GAIN = 1.2     # a nested P is used when its sampled reach is this multiple of the LDI P's
 
 
