@@ -12,6 +12,30 @@ Prints the certified box fraction (t such that t x the 0.1 box lies in the certi
 the per-axis extents (each axis alone, and the projection of the set), the time of the search
 and of the re-check, and the conservatism (empirical extent over certified) with --probe.
 
+With nested proofs (:func:`slung_ctrl.verify.shell.certify_region`: the first proof with the
+LDI's P gets 40 % of the budget's work, then a P_2 shaped on samples of the true loop is proved
+on a shell that starts inside a first proof's set). Measured 2026-12-18 09:11-09:22 UTC, main
+8031fd5 + branch nested, on the shared machine (load average 3-7 from two helpers' benchmarks:
+the wall times below are inflated; the levels are not, the budget being work), ``--start 0.1
+--probe`` (``--start 0.05`` for the robust file):
+
+- hummingbird-certified.yaml: certified 0.500 x the 0.1 box (bar 0.5 x met; the LDI's P alone
+  stops at 0.35 x, sampled reach 0.569; P_2's sampled reach 0.745). The nested shell 0.0887 <=
+  V_2 <= 0.768 (1,034,477 cells proved) inside the first proof at 0.200 x (121,921 cells).
+  Search 194 s wall at load 4-7, 151.5 CPU-s. Re-check ok, 12.3 CPU-s (15.2 s wall at load 5).
+  100,000 sampled states max (V-dot + 2 lambda V)/V = -0.747, taut; level +5 % and P 1 %
+  rejected. Conservatism on the uncapped axes: e_L 12, edot_L 6 (bar <= 10 NOT met on e_L: the
+  probe's 12 x ray along e_L, 0.91 rad, converges; a P_2 whose set reaches 1.6 x the box along
+  e_L alone had a sampled reach of 0.03 x, so no ellipsoid that holds the half box reaches
+  much further along the load's swing).
+- hummingbird-robust.yaml: certified 0.300 x (bar 0.15 x met, goal 0.3 x met; 0.20 x with the
+  LDI's P alone). Nested shell 865,124 cells inside the first proof at 0.125 x (68,071 cells).
+  Search 152 s wall (120 CPU-s); re-check 4.8 s wall, 9.5 CPU-s; sampled max -0.873; level
+  +5 % and P 1 % rejected; conservatism e_L 16, edot_x 24, edot_L 6.
+- The nested proof's cells depend on the target P_2 is shaped for (a multiple NEST_STRETCH of
+  the first proof's best factor, here 0.57 x): measured 1.04, 1.13, 1.69, 1.83 million cells for
+  targets 0.57, 0.55, 0.53, 0.6 x (the re-check's cost), all proving 0.5 x.
+
 Measured 2026-12-18 07:23-07:29 UTC on the QUIET machine (load average below 1), main df8aaaa
 (midpoint-radius jets, the reflection, the work budget), ``hummingbird-certified.yaml --start
 0.1 --probe``: certified 0.350 x the 0.1 box (level 27.82; 820,324 cells proved, 1,049,849
@@ -74,6 +98,7 @@ so well under 2 cores), budget 180 s, 2 workers (``python analysis/bench/bench_r
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
 
@@ -117,6 +142,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--samples", type=int, default=100_000)
     ap.add_argument("--probe", action="store_true")
     ap.add_argument("--start", type=float, default=0.0, help="smallest target factor of the 0.1 box tried")
+    ap.add_argument("--save", default=None, help="write the proof (ShellCertificate.to_dict) to this JSON file")
+    ap.add_argument("--load", default=None, help="re-check a proof saved with --save instead of searching")
+    ap.add_argument("--no-nest", action="store_true", help="the LDI's P only (no nested proof with a P of its own)")
     ap.add_argument("--ldi-rate", type=float, default=None,
                     help="rate of the LDI certificate that supplies P and the inner set (default: the required "
                          "decay rate); a higher one leaves V a larger linear decay margin on the shell")
@@ -131,15 +159,25 @@ def main(argv=None) -> dict:
     print(f"{cfg.name}: LDI {ldi.status}, box fraction {ldi.region_factor:.4f} of the 0.1 box, {t_ldi:.1f} s")
     if not ldi.certified:
         return {"ldi": ldi}
-    vmax = float(np.max(np.einsum("ki,ij,kj->k", vert, ldi.P, vert)))
-    levels = [f * f * vmax for f in FACTORS if f * f * vmax > 1.0 and f >= args.start]
     c0 = cpu_seconds()
-    cert = shell.search_levels(ldi.P, levels, rate, cfg.vehicle, cfg.gains, budget=args.budget, inner=1.0,
-                               inner_tau=ldi.tau, inner_box=ldi.box_halfwidths, workers=args.workers, **lim)
+    if args.load:
+        with open(args.load) as fh:
+            cert = shell.ShellCertificate.from_dict(json.load(fh))
+    else:
+        cert = shell.certify_region(ldi, REGION, rate, cfg.vehicle, cfg.gains, budget=args.budget,
+                                    workers=args.workers, factors=[f for f in FACTORS if f >= args.start],
+                                    nest=not args.no_nest, **lim)
+    if args.save:
+        with open(args.save, "w") as fh:
+            json.dump(cert.to_dict(), fh)
     search_cpu = cpu_seconds() - c0
     print(f"shell: {cert.status}, level {cert.level:.4g} (inner {cert.inner_level:.4g}), "
           f"search {cert.proof_time:.1f} s ({search_cpu:.1f} CPU-s), cells {cert.cells}, "
           f"reflection {'used' if 'mirror_axis' in cert.margins else 'not used'}")
+    if cert.inner_cert is not None:
+        ic = cert.inner_cert
+        print(f"  nested: inner set V <= {cert.inner_level:.4g} inside the first proof's set (LDI's P, level "
+              f"{ic.level:.4g}, {ic.region_factor(vert):.3f} x the 0.1 box, {ic.cells.get('proved', 0)} cells)")
     print(f"  {cert.detail}")
     out = {"ldi": ldi, "shell": cert}
     if not cert.certified:
