@@ -1162,15 +1162,20 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
         return loop, flat.flag(loop.reference.flat(t), loop.vehicle, t=t)
 
     loop, flag = stage("reference", ref_stage)
-    # full mode: the linear and conditions stages in a forked child, concurrently with the region
-    # certificate (:mod:`.forked`: the same results, or computed here when the child gives none);
-    # their timings are then the child's, and "concurrent (wait)" the time this run spent on them:
-    # importing cvxpy before the fork (so that the child shares it), forking, and waiting for the
-    # child's result
-    t0 = time.perf_counter()
-    child = _fork_concurrent(cfg, loop, flag, quick)
-    wait = time.perf_counter() - t0
+    # full mode: the Monte Carlo in a forked child that loads the compiled kernel while the region
+    # is certified, then simulates from the certified set it is sent (:func:`_fork_monte_carlo`);
+    # forked first, so that its loading also overlaps the cvxpy import below
+    mc_child = _fork_monte_carlo(cfg, loop, quick, seed, executor, progress is not None)
+    child = None
     try:
+        # full mode: the linear and conditions stages in a forked child, concurrently with the region
+        # certificate (:mod:`.forked`: the same results, or computed here when the child gives none);
+        # their timings are then the child's, and "concurrent (wait)" the time this run spent on them:
+        # importing cvxpy before the fork (so that the child shares it), forking, and waiting for the
+        # child's result
+        t0 = time.perf_counter()
+        child = _fork_concurrent(cfg, loop, flag, quick)
+        wait = time.perf_counter() - t0
         if child is None:
             # cvxpy takes ~1 s to import; start it now so it overlaps the linear stage (the import
             # lock makes the certificate stage wait for it if it is not done)
@@ -1191,10 +1196,12 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
                 (lin_checks, lin), (cond_checks, cond), own = got
                 timings.update(own)
             timings["concurrent (wait)"] = wait + time.perf_counter() - t0
+        mc_checks, mc = stage("monte_carlo", _monte_carlo_via, mc_child, cfg, cert, loop, quick, seed, progress,
+                              executor)
     finally:
-        if child is not None:
-            child.cancel()
-    mc_checks, mc = stage("monte_carlo", _monte_carlo, cfg, cert, loop, quick, seed, progress, executor)
+        for c in (child, mc_child):
+            if c is not None:
+                c.cancel()
     checks = tuple(lin_checks + cond_checks + roa_checks + mc_checks)
     certificates = dict(cond["certificates"])
     certificates["roa"] = {k: v for k, v in region.items() if k in ("status", "certified", "P", "rate", "level", "detail",
@@ -1257,6 +1264,52 @@ def _fork_concurrent(cfg: VerifyConfig, loop, flag, quick: bool):
         return None
     _import_solvers()   # both need cvxpy: imported once, before the fork (else each imports it)
     child = forked.Forked(_concurrent_stages, cfg, loop, flag, quick)
+    return child if child.pid is not None else None
+
+
+def _monte_carlo_via(child, cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress,
+                     executor=None) -> tuple[list, dict]:
+    """:func:`_monte_carlo` computed by the forked child of :func:`_fork_monte_carlo` (sent
+    ``cert``; its progress forwarded to ``progress``), or here when there is no child or it
+    gives no result: the same checks and record either way."""
+    if child is not None and child.send(cert):
+        got = child.result(on_message=None if progress is None else (lambda m: progress(m[0], m[1], **m[2])))
+        if got is not None:
+            return got
+    return _monte_carlo(cfg, cert, loop, quick, seed, progress, executor)
+
+
+def _monte_carlo_child(channel, cfg: VerifyConfig, loop, quick: bool, seed: int, report_progress: bool):
+    """The forked child of :func:`_fork_monte_carlo`: load the compiled kernel, wait for the
+    certified set, then :func:`_monte_carlo` (progress sent to the parent as messages)."""
+    from . import montecarlo
+
+    montecarlo.warm_up(loop)
+    cert = channel.recv()
+    if cert is None:
+        return None
+    progress = (lambda stage, frac, **kw: channel.emit((stage, frac, kw))) if report_progress else None
+    return _monte_carlo(cfg, cert, loop, quick, seed, progress, None)
+
+
+def _fork_monte_carlo(cfg: VerifyConfig, loop, quick: bool, seed: int, executor, report_progress: bool):
+    """:func:`_monte_carlo_child` started in a forked child (:class:`.forked.Forked`, ``inbox``),
+    or None: in --quick (its short runs take the numpy kernel), with an executor (the sample
+    blocks go there), where forking is not safe (:func:`.forked.fork_safe`), when the compiled
+    kernel would not be used (numba not installed, ``SLUNG_CTRL_KERNEL=numpy``), or when it is
+    already loaded here (nothing to overlap; and an OpenMP runtime that has started is not
+    safe to fork)."""
+    import importlib.util
+    import os
+    import sys
+
+    from . import forked
+
+    if (quick or executor is not None or not forked.fork_safe() or "numba" in sys.modules
+            or os.environ.get("SLUNG_CTRL_KERNEL", "").strip().lower() == "numpy"
+            or importlib.util.find_spec("numba") is None):
+        return None
+    child = forked.Forked(_monte_carlo_child, cfg, loop, quick, seed, report_progress, inbox=True)
     return child if child.pid is not None else None
 
 

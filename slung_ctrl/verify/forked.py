@@ -15,6 +15,13 @@ where that is safe (:func:`fork_safe`): on Linux, with no other Python thread al
 lock can be held by a thread that does not exist in the child), and unless
 ``SLUNG_CTRL_FORK=0``. Once it has written its result it leaves by ``os._exit``: no atexit
 handler, no flush of buffers copied from the parent, no ``finally`` of the parent's stack.
+
+A child can also be started before its input exists (``inbox=True``): it prepares what does
+not depend on the input (the Monte-Carlo stage loads the compiled kernel's machine code while
+the run certifies the region), then waits for the one object the parent sends
+(:meth:`Forked.send`); meanwhile it may send messages back (:meth:`Channel.emit`, e.g.
+progress), which :meth:`Forked.result` hands to a callback as they arrive. Child to parent,
+everything goes as length-prefixed pickled frames on one pipe.
 """
 
 from __future__ import annotations
@@ -22,16 +29,72 @@ from __future__ import annotations
 import os
 import pickle
 import signal
+import struct
 import sys
 import threading
 import time
 from typing import Any, Callable
 
-__all__ = ["Forked", "fork_safe", "FORK_ENV"]
+__all__ = ["Forked", "Channel", "fork_safe", "FORK_ENV"]
 
 #: Environment variable: ``0`` (or ``false``, ``no``) computes every stage in the run's own process.
 FORK_ENV = "SLUNG_CTRL_FORK"
-_NO_RESULT = pickle.dumps((False, 0.0, None))
+_LEN = struct.Struct("<Q")          # the length prefix of a frame
+#: The parent's ends of the pipes of the children alive: a child forked later closes them, so
+#: that a pipe sees its end of file when the process it belongs to closes it.
+_PARENT_FDS: set[int] = set()
+
+
+def _frame(obj) -> bytes:
+    data = pickle.dumps(obj, pickle.HIGHEST_PROTOCOL)
+    return _LEN.pack(len(data)) + data
+
+
+_NO_RESULT = _frame(("r", False, 0.0, None))
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def _read_exactly(fd: int, n: int) -> bytes | None:
+    chunks, got = [], 0
+    while got < n:
+        b = os.read(fd, min(n - got, 1 << 20))
+        if not b:
+            return None
+        chunks.append(b)
+        got += len(b)
+    return b"".join(chunks)
+
+
+class Channel:
+    """The child's side of an ``inbox=True`` child: :meth:`recv` the parent's object, :meth:`emit` messages."""
+
+    __slots__ = ("_in", "_out")
+
+    def __init__(self, fd_in: int, fd_out: int):
+        self._in, self._out = fd_in, fd_out
+
+    def recv(self):
+        """The object the parent sends (:meth:`Forked.send`); blocks until it comes.
+
+        Returns
+        -------
+        object or None
+            None when the parent closed the pipe without sending (or it broke).
+        """
+        head = _read_exactly(self._in, _LEN.size)
+        data = None if head is None else _read_exactly(self._in, _LEN.unpack(head)[0])
+        os.close(self._in)
+        return None if data is None else pickle.loads(data)
+
+    def emit(self, obj) -> None:
+        """Send ``obj`` to the parent now (picklable), before the result: :meth:`Forked.result`'s
+        ``on_message`` gets it."""
+        _write_all(self._out, _frame(("m", obj)))
 
 
 def fork_safe() -> bool:
@@ -59,42 +122,93 @@ class Forked:
         when there is no result).
     *args
         Its arguments (the child sees the parent's memory as it was at the fork).
+    inbox : bool
+        Call ``fn(channel, *args)`` with a :class:`Channel`: the child may wait for an object
+        from the parent (:meth:`send`) and emit messages (default False: ``fn(*args)``).
     """
 
-    def __init__(self, fn: Callable[..., Any], *args):
+    def __init__(self, fn: Callable[..., Any], *args, inbox: bool = False):
         self.pid: int | None = None
         self.elapsed = float("nan")       # the child's own time on the stage [s], once collected
         self._fd: int | None = None
+        self._inbox: int | None = None
         r, w = os.pipe()
+        r_in, w_in = os.pipe() if inbox else (None, None)
+        for f in (sys.stdout, sys.stderr):   # nothing of the parent's left in a buffer the child copies
+            try:
+                f.flush()
+            except (AttributeError, OSError, ValueError):
+                pass
         try:
             pid = os.fork()
         except OSError:
-            os.close(r)
-            os.close(w)
+            for fd in (r, w, r_in, w_in):
+                if fd is not None:
+                    os.close(fd)
             return
         if pid == 0:                      # the child: compute, send, leave without cleanup
             payload = _NO_RESULT          # unless fn returns: an exception ends in the finally
             try:
                 os.close(r)
+                for fd in _PARENT_FDS:    # the other children's pipes are not this one's
+                    os.close(fd)
                 signal.signal(signal.SIGINT, signal.SIG_DFL)   # Ctrl-C ends it at once
                 t0 = time.perf_counter()
-                out = fn(*args)
-                payload = pickle.dumps((True, time.perf_counter() - t0, out), pickle.HIGHEST_PROTOCOL)
+                if inbox:
+                    os.close(w_in)
+                    out = fn(Channel(r_in, w), *args)
+                else:
+                    out = fn(*args)
+                payload = _frame(("r", True, time.perf_counter() - t0, out))
             finally:
                 try:
-                    view = memoryview(payload)
-                    while view:
-                        view = view[os.write(w, view):]
+                    _write_all(w, payload)
                 finally:   # leave at once: no atexit handler, no flush of the parent's
                     # buffers, no finally block of the parent's stack
                     os._exit(0)
         os.close(w)
         self.pid, self._fd = pid, r
+        _PARENT_FDS.add(r)
+        if inbox:
+            os.close(r_in)
+            self._inbox = w_in
+            _PARENT_FDS.add(w_in)
 
-    def result(self):
+    def send(self, obj) -> bool:
+        """Send the ``inbox=True`` child its object (once; :meth:`Channel.recv` gets it).
+
+        Parameters
+        ----------
+        obj : object
+            Picklable.
+
+        Returns
+        -------
+        bool
+            False when it could not be sent (no child or no inbox, already sent, ``obj`` does
+            not pickle, the child is gone): the caller then computes the stage itself.
+        """
+        if self.pid is None or self._inbox is None:
+            return False
+        fd, self._inbox = self._inbox, None
+        _PARENT_FDS.discard(fd)
+        try:
+            _write_all(fd, _frame(obj))
+        except (OSError, pickle.PicklingError, TypeError, AttributeError, RecursionError):
+            return False
+        finally:
+            os.close(fd)
+        return True
+
+    def result(self, on_message: Callable[[Any], None] | None = None):
         """The child's return value, or None when there is none (no child, it died or raised).
 
         Waits for the child and reaps it.
+
+        Parameters
+        ----------
+        on_message : callable, optional
+            Called with each object the child emits (:meth:`Channel.emit`), as it arrives.
 
         Returns
         -------
@@ -103,23 +217,27 @@ class Forked:
         """
         if self.pid is None:
             return None
-        chunks = []
         try:
             while True:
-                b = os.read(self._fd, 1 << 20)
-                if not b:
-                    break
-                chunks.append(b)
+                head = _read_exactly(self._fd, _LEN.size)
+                data = None if head is None else _read_exactly(self._fd, _LEN.unpack(head)[0])
+                if data is None:          # truncated: the child died
+                    return None
+                try:
+                    frame = pickle.loads(data)
+                except (pickle.UnpicklingError, EOFError, ValueError, AttributeError, ImportError):
+                    return None
+                if frame[0] == "m":
+                    if on_message is not None:
+                        on_message(frame[1])
+                    continue
+                _, ok, elapsed, out = frame
+                if not ok:
+                    return None
+                self.elapsed = float(elapsed)
+                return out
         finally:
             self._close()
-        try:
-            ok, elapsed, out = pickle.loads(b"".join(chunks))
-        except (pickle.UnpicklingError, EOFError, ValueError):   # truncated: the child died
-            return None
-        if not ok:
-            return None
-        self.elapsed = float(elapsed)
-        return out
 
     def cancel(self) -> None:
         """Kill the child (if still there) and reap it."""
@@ -132,9 +250,12 @@ class Forked:
         self._close()
 
     def _close(self) -> None:
-        if self._fd is not None:
-            os.close(self._fd)
-            self._fd = None
+        for name in ("_inbox", "_fd"):
+            fd = getattr(self, name)
+            if fd is not None:
+                _PARENT_FDS.discard(fd)
+                os.close(fd)
+                setattr(self, name, None)
         if self.pid is not None:
             try:
                 os.waitpid(self.pid, 0)

@@ -30,7 +30,7 @@ from ..parallel import BLOCK_SIZE, Executor, SampleBlock, SerialExecutor, sample
 from .roa import STATE_NAMES, RoaCertificate
 
 __all__ = ["sample_ellipsoid", "inside_check", "inside_range_check", "probe_beyond", "probe_runs", "AXIS_CAPS",
-           "SHELLS", "plant_batch"]
+           "SHELLS", "plant_batch", "warm_up"]
 
 SHELLS = (1.25, 1.5, 2.0, 3.0, 4.0, 6.0)
 RAY_MULTIPLES = (1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0, 64.0, 96.0, 128.0, 192.0,
@@ -45,6 +45,11 @@ V_ABS_TOL = 1e-12   # and absolute, for runs that have converged to rounding lev
 #: 3 digits the report is the same bytes with either kernel (unless a value sits within ~1e-9
 #: relative of a rounding boundary).
 MAX_V_DIGITS = 3
+#: :func:`warm_up`'s runs: errors along e_L (rad) and edot_z (m/s), most of which make the cable
+#: go slack, so that the compiled event path is loaded as well as the taut time loop.
+WARM_UP_ERRORS = np.array([[0.0, 0.0, a, 0.0, 0.0, v, 0.0, 0.0]
+                           for a, v in zip(np.linspace(-1.0, 1.0, 8), np.linspace(-4.0, 4.0, 8))])
+WARM_UP_HORIZON = 0.5   # [s]
 
 
 def sample_ellipsoid(P: np.ndarray, n: int, rng: np.random.Generator, *, boundary: bool = False) -> np.ndarray:
@@ -79,6 +84,33 @@ def _simulate(loop, E0, horizon, dt, record_dt):
 
     x_ref0 = loop.reference.feedforward(np.array([0.0]), loop.vehicle).state[0]
     return simulate_loop(loop, x_ref0[None, :] + E0, horizon, dt, record_dt=record_dt)
+
+
+def warm_up(loop, dt: float = 2e-3) -> None:
+    """Load the compiled kernel (numba's import and its on-disk machine code, ~0.5 s) by
+    simulating :data:`WARM_UP_ERRORS` for :data:`WARM_UP_HORIZON` under ``loop``: what a process
+    does before it is given the certified set to sample (the forked Monte Carlo of
+    :func:`slung_ctrl.verify.checks.run`). Nothing it computes is kept, and it changes no
+    result: the runs after it take the same kernel and give the same bits.
+
+    Best effort: where the compiled kernel does not apply (numba missing, the sampled
+    controller) or anything else fails, it does nothing; the Monte Carlo itself then chooses
+    its kernel, and raises what it raises, as it would have without the warm-up.
+
+    Parameters
+    ----------
+    loop : Cascade
+        The closed-loop spec the Monte Carlo will simulate.
+    dt : float
+        RK4 step [s] (default 2e-3; the machine code does not depend on it).
+    """
+    from ..sim import simulate_loop
+
+    try:
+        x_ref0 = loop.reference.feedforward(np.array([0.0]), loop.vehicle).state[0]
+        simulate_loop(loop, x_ref0[None, :] + WARM_UP_ERRORS, WARM_UP_HORIZON, dt, record_dt=0.05, kernel="numba")
+    except Exception:  # noqa: BLE001 - best effort, see above: nothing depends on it
+        pass
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

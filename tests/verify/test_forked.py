@@ -112,3 +112,81 @@ def test_the_run_gives_the_same_report_with_a_child_or_without(monkeypatch, fn):
     got = checks.run(cfg, quick=True)
     assert _json(got) == _json(want)
     assert "concurrent (wait)" in got.timings and list(got.timings)[:4] == ["reference", "linear", "conditions", "roa"]
+
+
+def _echo_twice(channel, k):
+    """An inbox child: emits two messages, then returns what it was sent, times k."""
+    channel.emit(("started", k))
+    got = channel.recv()
+    channel.emit(("got", got))
+    return None if got is None else [k * v for v in got]
+
+
+def test_an_inbox_child_gets_the_sent_object_and_its_messages_arrive_in_order():
+    child = forked.Forked(_echo_twice, 3, inbox=True)
+    assert child.send([1.5, 2.0])
+    assert not child.send([0.0])                           # once only
+    seen = []
+    assert child.result(on_message=seen.append) == [4.5, 6.0]
+    assert seen == [("started", 3), ("got", [1.5, 2.0])]
+    assert child.pid is None
+
+
+def _close_inbox(child) -> None:
+    """What the parent's exit does to the pipe: the child's recv() then sees its end of file."""
+    fd, child._inbox = child._inbox, None
+    forked._PARENT_FDS.discard(fd)
+    os.close(fd)
+
+
+def test_an_inbox_child_that_is_never_sent_anything_ends_when_cancelled_or_closed():
+    child = forked.Forked(_echo_twice, 2, inbox=True)
+    child.cancel()
+    assert child.pid is None and not child.send([1.0]) and child.result() is None
+    child = forked.Forked(_echo_twice, 2, inbox=True)
+    _close_inbox(child)
+    assert child.result() is None                          # it ended: recv() gave None
+
+
+def test_a_later_child_does_not_hold_an_earlier_childs_inbox_open():
+    """The first child sees its end of file although a second one was forked after it."""
+    import time
+
+    first = forked.Forked(_echo_twice, 1, inbox=True)
+    second = forked.Forked(time.sleep, 0.0)
+    _close_inbox(first)
+    assert first.result() is None                          # would hang if `second` held the pipe
+    second.result()
+
+
+def test_an_unpicklable_object_is_not_sent_and_the_child_ends():
+    child = forked.Forked(_echo_twice, 1, inbox=True)
+    assert not child.send(lambda: 0)
+    assert child.result() is None
+
+
+def _openmp_started() -> bool:
+    """Whether numba's threads run in this process (GNU OpenMP then ends a forked child that uses them)."""
+    par = sys.modules.get("numba.np.ufunc.parallel")
+    return bool(getattr(par, "_is_initialized", False))
+
+
+def test_the_forked_monte_carlo_gives_the_in_process_checks():
+    """The full mode's Monte Carlo from its forked child (warmed up, then sent the certificate),
+    with its progress forwarded: the in-process checks and record, to the byte."""
+    pytest.importorskip("numba")
+    cfg, loop, _ = _stages()
+    cert = checks.certify(loop, cfg.requirements.region, cfg.requirements.decay_rate)
+    seed = cfg.simulation.seed
+    from_child_possible = not _openmp_started()
+    child = forked.Forked(checks._monte_carlo_child, cfg, loop, False, seed, True, inbox=True)
+    assert child.pid is not None
+    events = []
+    got = checks._monte_carlo_via(child, cfg, cert, loop, False, seed,
+                                  lambda stage, frac, **kw: events.append((stage, frac, kw)))
+    want = checks._monte_carlo(cfg, cert, loop, False, seed, None)
+    assert pickle.dumps(got) == pickle.dumps(want)
+    if not from_child_possible:
+        pytest.skip("numba's OpenMP threads ran in this process before: the child could only fall back")
+    assert child.elapsed >= 0.0                            # the child's result, not the fallback
+    assert events and events[-1][1] == 1.0 and all(e[0] == "monte_carlo" and "runs" in e[2] for e in events)
