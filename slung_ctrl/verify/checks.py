@@ -1262,7 +1262,13 @@ def _fork_concurrent(cfg: VerifyConfig, loop, flag, quick: bool):
 
     if quick or "control" in sys.modules or not forked.fork_safe():
         return None
-    _import_solvers()   # both need cvxpy: imported once, before the fork (else each imports it)
+    from .roa import sdp_replay_ready
+
+    if not sdp_replay_ready():
+        # both need cvxpy: imported once, before the fork (else each imports it); where the
+        # region certificate's SDP is replayed without cvxpy (:mod:`.conic_replay`), only the
+        # child imports it, concurrently with the certificate
+        _import_solvers()
     child = forked.Forked(_concurrent_stages, cfg, loop, flag, quick)
     return child if child.pid is not None else None
 

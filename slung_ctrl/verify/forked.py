@@ -71,7 +71,15 @@ def _read_exactly(fd: int, n: int) -> bytes | None:
 
 
 class Channel:
-    """The child's side of an ``inbox=True`` child: :meth:`recv` the parent's object, :meth:`emit` messages."""
+    """The child's side of an ``inbox=True`` child: :meth:`recv` the parent's object, :meth:`emit` messages.
+
+    Parameters
+    ----------
+    fd_in : int
+        The read end of the parent's pipe to the child.
+    fd_out : int
+        The write end of the child's pipe to the parent.
+    """
 
     __slots__ = ("_in", "_out")
 
@@ -92,8 +100,14 @@ class Channel:
         return None if data is None else pickle.loads(data)
 
     def emit(self, obj) -> None:
-        """Send ``obj`` to the parent now (picklable), before the result: :meth:`Forked.result`'s
-        ``on_message`` gets it."""
+        """Send ``obj`` to the parent now, before the result: :meth:`Forked.result`'s
+        ``on_message`` gets it.
+
+        Parameters
+        ----------
+        obj : object
+            Picklable.
+        """
         _write_all(self._out, _frame(("m", obj)))
 
 

@@ -93,9 +93,8 @@ def warm_up(loop, dt: float = 2e-3) -> None:
     :func:`slung_ctrl.verify.checks.run`). Nothing it computes is kept, and it changes no
     result: the runs after it take the same kernel and give the same bits.
 
-    Best effort: where the compiled kernel does not apply (numba missing, the sampled
-    controller) or anything else fails, it does nothing; the Monte Carlo itself then chooses
-    its kernel, and raises what it raises, as it would have without the warm-up.
+    Where the compiled kernel does not apply (numba missing, the sampled controller) it does
+    nothing; the Monte Carlo itself then chooses its kernel, as it would have without it.
 
     Parameters
     ----------
@@ -104,12 +103,13 @@ def warm_up(loop, dt: float = 2e-3) -> None:
     dt : float
         RK4 step [s] (default 2e-3; the machine code does not depend on it).
     """
+    from ..errors import ConfigError
     from ..sim import simulate_loop
 
+    x_ref0 = loop.reference.feedforward(np.array([0.0]), loop.vehicle).state[0]
     try:
-        x_ref0 = loop.reference.feedforward(np.array([0.0]), loop.vehicle).state[0]
         simulate_loop(loop, x_ref0[None, :] + WARM_UP_ERRORS, WARM_UP_HORIZON, dt, record_dt=0.05, kernel="numba")
-    except Exception:  # noqa: BLE001 - best effort, see above: nothing depends on it
+    except (ConfigError, ImportError):   # no compiled kernel here: the Monte Carlo takes numpy's
         pass
 
 

@@ -86,6 +86,7 @@ import itertools
 import time
 import warnings
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -108,6 +109,8 @@ SDP_STRICT = 1e-6                   # strictness of the SDPs' LMIs, relative to 
 #: normally clears the re-check's RECHECK_REL_MARGIN; the re-check, not the solver, decides.
 CLARABEL_SETTINGS = dict(tol_gap_abs=1e-8, tol_gap_rel=1e-8, tol_feas=1e-8, tol_infeas_abs=1e-8,
                          tol_infeas_rel=1e-8, tol_ktratio=1e-6, max_iter=200)
+#: Solves of a run that may try to capture the SDP's replay (:class:`_Sdp`, :mod:`.conic_replay`).
+SDP_CAPTURE_TRIES = 3
 
 
 class EllipsoidSet:
@@ -645,18 +648,88 @@ def recheck(P, taus, ldi, lam, b, vertices, t, dist=None, centre=None) -> dict:
     return out
 
 
+class _Slot:
+    """A parameter's value where the SDP is solved without cvxpy (:mod:`.conic_replay`)."""
+
+    __slots__ = ("value",)
+
+    def __init__(self):
+        self.value = None
+
+
+def _sdp_key(n_vertices: int, n_dist: int) -> str:
+    """The :func:`.conic_replay.cache_key` of :class:`_Sdp` (this module's source builds it)."""
+    from . import conic_replay
+
+    return conic_replay.cache_key("roa-ldi", (Path(__file__),), (n_vertices, n_dist))
+
+
+def sdp_replay_ready(n_vertices: int = 2, n_dist: int = 0) -> bool:
+    """Whether :class:`_Sdp` (of the nominal plant by default) will be solved without
+    importing cvxpy: its replay is stored (:mod:`.conic_replay`).
+
+    Parameters
+    ----------
+    n_vertices, n_dist : int
+        The SDP's sector vertices and disturbance vertices.
+
+    Returns
+    -------
+    bool
+    """
+    from . import conic_replay
+
+    return conic_replay.load(_sdp_key(n_vertices, n_dist)) is not None
+
+
 class _Sdp:
     """The LMIs of the module docstring as one parametrised (DPP) cvxpy problem.
 
     Solved in box-normalised coordinates z = e / b (the box becomes the unit box), which keeps
     P well scaled whatever the box size; results are mapped back to e coordinates.
+
+    Where cvxpy's compiled problem is stored (:mod:`.conic_replay`: the same data and the same
+    Clarabel solves, checked bit for bit when it was captured), the solves skip cvxpy (its
+    import and its Python around each solve); the cvxpy problem is then built only if a solve
+    needs cvxpy (a status cvxpy raises on, which falls back to SCS). The first cvxpy solve of
+    a run without one captures and stores it.
     """
 
     def __init__(self, n_vertices: int, n_dist: int = 0):
+        from . import conic_replay
+
+        self.n_vertices, self.n_dist = n_vertices, n_dist
+        self.prob = None
+        self._key = _sdp_key(n_vertices, n_dist)
+        self.replay = conic_replay.load(self._key)
+        self._captures = 0 if self.replay is None else None   # capture attempts left to make
+        k = len(UNCERTAIN_ROWS)
+        if self.replay is None:
+            self._build()
+        else:
+            self.Ac = [_Slot() for _ in range(n_vertices)]
+            self.D = [[_Slot() for _ in range(k)] for _ in range(n_vertices)]
+            self.lam, self.VV, self.eps = _Slot(), _Slot(), _Slot()
+            if n_dist:
+                self.DD, self.lam2 = _Slot(), _Slot()
+
+    def _params(self) -> dict:
+        """name -> parameter (cvxpy's or a :class:`_Slot`), every parameter of the problem."""
+        out = {"lam": self.lam, "VV": self.VV, "eps": self.eps}
+        for i, (Ac, D) in enumerate(zip(self.Ac, self.D)):
+            out[f"Ac{i}"] = Ac
+            out.update({f"D{i}_{j}": d for j, d in enumerate(D)})
+        if self.n_dist:
+            out.update(DD=self.DD, lam2=self.lam2)
+        return out
+
+    def _build(self) -> None:
         import cvxpy as cp
 
+        slots = self._params() if self.prob is None and hasattr(self, "lam") else None
         self.cp = cp
         n, k = 8, len(UNCERTAIN_ROWS)
+        n_vertices, n_dist = self.n_vertices, self.n_dist
         self.P = cp.Variable((n, n), symmetric=True)
         self.taus = [cp.Variable(k, nonneg=True) for _ in range(n_vertices)]
         self.s = cp.Variable()  # s = 1 / t^2: region vertices satisfy v^T P v <= s
@@ -678,17 +751,19 @@ class _Sdp:
             ej[j] = 1.0
             # strict containment in the unit box (1 - 1e-6), so that solver tolerance cannot breach it
             cons.append(cp.bmat([[P, ej], [ej.T, (1.0 - 1e-6) * np.ones((1, 1))]]) >> 0)
-        self.n_dist = n_dist
         if n_dist:
             # invariance over a box of plants: d^T P d <= lam^2 (1 - 1e-6) at the disturbance vertices
             self.DD = cp.Parameter((n_dist, n * n))
             self.lam2 = cp.Parameter(nonneg=True)
             cons.append(self.DD @ cp.vec(P, order="C") <= self.lam2)
         self.prob = cp.Problem(cp.Minimize(self.s), cons)
+        if slots is not None:     # the values set so far (on the slots of a replay)
+            for name, p in self._params().items():
+                if slots[name].value is not None:
+                    p.value = slots[name].value
 
     def solve(self, ldi_z, lam, vertices_z, dist_z=None):
         """Solve in box-normalised coordinates; returns (Pz, taus, s, solver, status)."""
-        cp = self.cp
         if self.n_dist:
             dz = np.zeros((self.n_dist, 8))
             dz[:len(dist_z)] = dist_z
@@ -699,6 +774,17 @@ class _Sdp:
         vz = vertices_z
         self.VV.value = np.einsum("ki,kj->kij", vz, vz).reshape(len(vz), -1)
         solver = "CLARABEL"
+        if self.prob is None:     # the stored replay: cvxpy's solve without cvxpy
+            got = self.replay.solve({name: p.value for name, p in self._params().items()})
+            if got is not None:
+                status, vals = got
+                if status not in ("optimal", "optimal_inaccurate") or vals is None:
+                    return None, None, None, solver, status
+                Pv = vals["P"]
+                return (0.5 * (Pv + Pv.T), [vals[f"tau{i}"].copy() for i in range(self.n_vertices)],
+                        float(vals["s"]), solver, status)
+            self._build()         # cvxpy raises or falls back here: let it, as without a replay
+        cp = self.cp
         with warnings.catch_warnings():  # "solution may be inaccurate": the re-check decides
             warnings.simplefilter("ignore")
             try:
@@ -712,8 +798,21 @@ class _Sdp:
         status = self.prob.status
         if status not in ("optimal", "optimal_inaccurate") or self.P.value is None:
             return None, None, None, solver, status
+        if solver == "CLARABEL" and self._captures is not None and self._captures < SDP_CAPTURE_TRIES:
+            self._capture()
         Pz = 0.5 * (self.P.value + self.P.value.T)
         return Pz, [tau.value.copy() for tau in self.taus], float(self.s.value), solver, status
+
+    def _capture(self) -> None:
+        """Store the replay of the problem just solved (:mod:`.conic_replay`), for later runs."""
+        from . import conic_replay
+
+        self._captures += 1
+        variables = {"P": self.P, "s": self.s, **{f"tau{i}": t for i, t in enumerate(self.taus)}}
+        rep = conic_replay.Replay.capture(self._key, self.prob, self._params(), variables, CLARABEL_SETTINGS)
+        if rep is not None:
+            conic_replay.save(rep)
+            self._captures = None
 
 
 def _box_shape(vehicle: Vehicle, gains: Gains, vertices: np.ndarray, split: str) -> np.ndarray | None:
