@@ -1186,6 +1186,10 @@ def run(cfg: VerifyConfig, *, quick: bool = False, seed: int | None = None,
             timings.update({"linear": float("nan"), "conditions": float("nan")})   # the stages' order
         cert, roa_checks, region = stage("roa", _roa_checks, cfg, loop, flag, quick, roa_budget, certificate,
                                          certificate_only, progress)
+        # the Monte-Carlo child starts on the certified set now, while the linear child finishes
+        if mc_child is not None and not mc_child.send(cert):
+            mc_child.cancel()
+            mc_child = None
         if child is not None:
             t0 = time.perf_counter()
             got = child.result()
@@ -1275,10 +1279,10 @@ def _fork_concurrent(cfg: VerifyConfig, loop, flag, quick: bool):
 
 def _monte_carlo_via(child, cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress,
                      executor=None) -> tuple[list, dict]:
-    """:func:`_monte_carlo` computed by the forked child of :func:`_fork_monte_carlo` (sent
-    ``cert``; its progress forwarded to ``progress``), or here when there is no child or it
-    gives no result: the same checks and record either way."""
-    if child is not None and child.send(cert):
+    """:func:`_monte_carlo` computed by the forked child of :func:`_fork_monte_carlo` (already
+    sent ``cert``, :meth:`.forked.Forked.send`; its progress forwarded to ``progress``), or here
+    when there is no child or it gives no result: the same checks and record either way."""
+    if child is not None:
         got = child.result(on_message=None if progress is None else (lambda m: progress(m[0], m[1], **m[2])))
         if got is not None:
             return got

@@ -182,6 +182,7 @@ def test_the_forked_monte_carlo_gives_the_in_process_checks():
     child = forked.Forked(checks._monte_carlo_child, cfg, loop, False, seed, True, inbox=True)
     assert child.pid is not None
     events = []
+    assert child.send(cert)
     got = checks._monte_carlo_via(child, cfg, cert, loop, False, seed,
                                   lambda stage, frac, **kw: events.append((stage, frac, kw)))
     want = checks._monte_carlo(cfg, cert, loop, False, seed, None)
