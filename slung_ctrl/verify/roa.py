@@ -911,28 +911,43 @@ def certify_hover(vehicle: Vehicle, gains: Gains, region: Region, rate: float, *
         cz = centre / b
         return ldi_z, vz, vz - cz[None, :], cz, dist / b[None, :]
 
-    def attempt(s, shape):
-        nonlocal best
+    def evaluate(s, shape):
+        """(t, the best-so-far candidate) of the box s * shape, or (-inf, None); no side effect on best."""
         b = s * shape
         ldi_z, vz, v_sdp, cz, dz = scaled(b)
         Pz, tau, sv, solver, status = sdp.solve(ldi_z, rate, v_sdp, dz)
         statuses.append((solver, status))
         if Pz is None or sv is None or sv <= 0:
-            return -np.inf
+            return -np.inf, None
         t = factor(Pz, sv, vz, cz)
         chk = recheck(Pz, tau, ldi_z, rate, np.ones(8), vz, t, dz, cz)
         if not chk["ok"]:
             statuses.append((solver, "recheck_failed"))
-            return -np.inf
-        if best is None or t > best[0]:
-            best = (t, (Pz / b[None, :]) / b[:, None], tau, b, solver, status, chk)
+            return -np.inf, None
+        return t, (t, (Pz / b[None, :]) / b[:, None], tau, b, solver, status, chk)
+
+    def commit(t, cand):
+        nonlocal best
+        if cand is not None and (best is None or t > best[0]):
+            best = cand
+
+    def attempt(s, shape):
+        t, cand = evaluate(s, shape)
+        commit(t, cand)
         return t
+
+    def bound(s, shape):
+        """A region factor no re-checked certificate on the box s * shape reaches (:func:`_pruned_grid`)."""
+        if centre is not None:
+            return np.inf
+        return 1.0 / float(np.max(np.abs(vertices / (s * shape))))
 
     for _ in range(rounds):
         s_max = _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_max, split, ref, pp, centre)
         if s_max is None:
             break
-        _search_scale(lambda s: attempt(s, shape), s_max, n_grid, golden_steps)
+        _search_scale(lambda s: attempt(s, shape), s_max, n_grid, golden_steps,
+                      grid=(lambda s: evaluate(s, shape), commit, lambda s: bound(s, shape)))
         if best is None:
             break
         # reshape: the bounding box of the best level set, in units of its own scale
@@ -1139,10 +1154,43 @@ def _largest_valid_scale(shape, vehicle, gains, thrust_max, thrust_min, moment_m
         plant=plant, centre=centre)["ok"])
 
 
-def _search_scale(f, s_max: float, n_grid: int, golden_steps: int = 5) -> None:
-    """Maximise f(s) over (0, s_max]: a log grid, then golden section around its best point."""
+#: :func:`_pruned_grid` skips a box whose region-factor bound, times this, is below the best
+#: factor of the larger boxes (the re-check's rounding is ~1e-12 relative: far inside it).
+GRID_BOUND_MARGIN = 1.01
+
+
+def _pruned_grid(scales: np.ndarray, evaluate, commit, bound) -> list:
+    """``[f(s) for s in scales]`` of :func:`_search_scale` (f = evaluate, then commit), without
+    the SDPs that cannot change its outcome.
+
+    The boxes are solved from the largest down; a box is skipped (its value -inf) when
+    ``bound(s)`` x :data:`GRID_BOUND_MARGIN` is below the best value t of the larger boxes
+    solved: every re-checked certificate on the box has a smaller t (the level set lies in the
+    box, ``box_margin`` > 0, and holds t x the region's vertices, ``region_level`` <= 1, so
+    t |v_k / b_k| < 1 on every axis: t < bound = 1 / max |v_k / b_k|). Such a box is then
+    neither the grid's argmax nor the best certificate after the grid (a larger box with a
+    larger t is committed after it). The candidates are committed in increasing s, as the
+    plain grid commits them, so the certificate is the plain grid's (and ties resolve alike);
+    only fewer SDPs are solved (the statuses of the skipped ones are not recorded).
+    """
+    out = [None] * len(scales)
+    top = -np.inf
+    for k in range(len(scales) - 1, -1, -1):
+        if bound(scales[k]) * GRID_BOUND_MARGIN < top:
+            out[k] = (-np.inf, None)
+            continue
+        out[k] = evaluate(scales[k])
+        top = max(top, out[k][0])
+    for t, cand in out:
+        commit(t, cand)
+    return [t for t, _ in out]
+
+
+def _search_scale(f, s_max: float, n_grid: int, golden_steps: int = 5, grid=None) -> None:
+    """Maximise f(s) over (0, s_max]: a log grid, then golden section around its best point;
+    ``grid = (evaluate, commit, bound)`` prunes the grid's SDPs (:func:`_pruned_grid`)."""
     scales = s_max * np.logspace(-3.0, 0.0, n_grid)
-    vals = [f(s) for s in scales]
+    vals = [f(s) for s in scales] if grid is None else _pruned_grid(scales, *grid)
     i = int(np.argmax(vals))
     if not np.isfinite(vals[i]):
         return

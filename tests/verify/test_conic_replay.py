@@ -133,3 +133,51 @@ def test_a_run_with_the_replay_does_not_import_cvxpy(store):
                          env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["certified", "False"]
+
+
+def _plain_grid(scales, evaluate, commit, bound):
+    """The grid of :func:`roa._search_scale` without pruning: every box solved, in increasing s."""
+    vals = []
+    for s in scales:
+        t, cand = evaluate(s)
+        commit(t, cand)
+        vals.append(t)
+    return vals
+
+
+@pytest.mark.parametrize("quick", [False, True], ids=["full", "quick"])
+def test_the_pruned_grid_certifies_what_the_plain_grid_does_with_fewer_sdps(monkeypatch, quick):
+    """The region certificate's box search skips boxes whose factor bound is below a larger box's
+    factor: the same certificate (every field but the SDP count), fewer SDPs."""
+    cfg = load(EXAMPLE)
+    loop = checks.build_closed_loop(cfg)
+
+    def certify():
+        return checks.certify(loop, cfg.requirements.region, cfg.requirements.decay_rate,
+                              **checks.roa_settings(quick))
+
+    pruned = certify()
+    monkeypatch.setattr(roa, "_pruned_grid", _plain_grid)
+    plain = certify()
+    keys = ("status", "P", "tau", "rate", "region_factor", "box_halfwidths", "recheck", "solver", "solver_status",
+            "assumptions")
+    assert pickle.dumps([getattr(pruned, k) for k in keys]) == pickle.dumps([getattr(plain, k) for k in keys])
+    n = [int(c.detail.split(" SDPs")[0].split()[-1]) for c in (pruned, plain)]
+    assert n[0] < n[1]
+
+
+def test_the_pruned_grid_skips_only_boxes_below_a_larger_ones_value_and_commits_in_order():
+    scales = np.array([1.0, 2.0, 4.0, 8.0, 16.0])
+    true_t = {1.0: 0.1, 2.0: 0.2, 4.0: 0.45, 8.0: -np.inf, 16.0: -np.inf}
+    solved, committed = [], []
+
+    def evaluate(s):
+        solved.append(s)
+        return true_t[s], ("cand", s)
+
+    vals = roa._pruned_grid(scales, evaluate, lambda t, c: committed.append(c), lambda s: 0.11 * s)
+    # bounds 0.11, 0.22, 0.44, ...: 2 and 1 are below 0.45 / 1.01, 4 is not skipped (nothing larger is finite)
+    assert solved == [16.0, 8.0, 4.0]
+    assert vals == [-np.inf, -np.inf, 0.45, -np.inf, -np.inf]
+    assert committed == [None, None, ("cand", 4.0), ("cand", 8.0), ("cand", 16.0)]
+    assert int(np.argmax(vals)) == int(np.argmax([true_t[s] for s in scales]))
