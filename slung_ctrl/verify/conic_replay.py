@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io import umask_mode
+
 __all__ = ["Replay", "load", "save", "cache_key", "CACHE_ENV", "CVXPY_STATUS"]
 
 #: Environment variable: ``0`` (or ``false``, ``no``) never uses (nor writes) a stored replay.
@@ -125,6 +127,7 @@ def save(replay: Replay) -> None:
         fd, tmp = tempfile.mkstemp(dir=_DIR, prefix=f".{replay.key}.", suffix=".tmp")
         with os.fdopen(fd, "wb") as f:
             pickle.dump(replay, f, pickle.HIGHEST_PROTOCOL)
+        os.chmod(tmp, umask_mode(0o666))   # as an ordinary file (mkstemp makes it 0600)
         os.replace(tmp, _DIR / f"{replay.key}.pkl")
         tmp = None
     except OSError:
