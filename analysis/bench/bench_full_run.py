@@ -18,6 +18,26 @@ main in the same run; goal < 5 s on 2 cores with 10,000 Monte-Carlo samples (``-
     python analysis/bench/bench_full_run.py [FILE] [--repeats 3] [--main /work/main] [--samples N]
         [--variants numpy,fast,main]
 
+Measured 2026-12-18 09:27 UTC, branch fullrun at 31b3142 (the Monte Carlo in a forked child
+that loads the compiled kernel while the region is certified; the LDI's SDP solved without
+cvxpy from its stored compiled problem, verify/conic_replay.py; the box grid pruned, 23 SDPs
+instead of 28), on the SHARED machine (2 cores, load average median 5.43, max 5.67: another
+session's test suite), ``--repeats 5 --variants fast,main --main BASELINE`` (4d307b3), medians:
+process wall 11.11 s against 19.52 s (1.76x; bar 3x NOT met at this load), CPU 7.27 s against
+12.92 s (1.78x); monte_carlo 3.90 / 12.48 s. Earlier runs of the branch the same morning: load
+median 3.45, wall 7.35 / 13.26 s (1.81x), CPU 7.23 / 12.78 s; load 3.80, 11.56 / 20.06 s
+(1.73x), CPU 7.42 / 13.19 s. Against main 8031fd5 (``--main`` a ``git archive`` of it,
+``--repeats 3``, load 4.41): wall 11.37 / 11.94 s (1.05x), CPU 7.46 / 7.78 s (1.04x). At these
+loads the wall time follows the CPU time: the kernel shares the CPU between sessions
+(``/proc/sys/kernel/sched_autogroup_enabled`` = 1), so a run's forked children split one
+session's share instead of using the second core, and only less CPU makes a run faster. The
+CPU of a run: the run's own process ~1.7 s (start-up and imports ~0.4, the region certificate
+~1.2: 23 Clarabel solves ~1.0 s), the linear child ~2 s (python-control's and cvxpy's imports
+~1.5 s), the Monte-Carlo child ~3.5 s (the kernel ~2.9 s on one 1024-run block at a time,
+numba's start-up ~0.6 s). On a quieter machine (one run at a load average of 2.4) the stages
+overlapped as intended: roa 1.84 s, then the Monte Carlo 1.90 s after it, total 4.26 s; the
+quiet 3x (<= 4.3 s of process wall) needs a quiet measurement to confirm.
+
 Measured 2026-12-18 07:30 UTC on the QUIET machine (2 cores, load average median 0.93 during
 the runs), main df8aaaa against the issue's baseline 4d307b3 (``git archive 4d307b3`` into a
 folder, its own example file), ``--repeats 5 --variants fast,main --main BASELINE``, medians:
