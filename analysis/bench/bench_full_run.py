@@ -18,6 +18,16 @@ main in the same run; goal < 5 s on 2 cores with 10,000 Monte-Carlo samples (``-
     python analysis/bench/bench_full_run.py [FILE] [--repeats 3] [--main /work/main] [--samples N]
         [--variants numpy,fast,main]
 
+Measured 2026-12-18 09:48-09:50 UTC on the QUIET machine (load average median 1.54 during the
+runs), the merged tree (the kernel3, fullrun and nested branches) against the issue's baseline
+4d307b3, ``--repeats 5 --variants fast,main --main BASELINE``, medians: process wall 5.00 s
+against 12.63 s, 2.53x (bar 3x NOT met; df8aaaa was 2.34x); CPU 7.77 s against 12.86 s;
+stages (fast / baseline): linear 1.49 / 1.49 (forked child), conditions 0.33 / 0.22, roa 1.72 /
+2.14, concurrent (wait) 0.28, monte_carlo 2.59 / 8.10 (3.12x). The Monte Carlo is what is left:
+profiled in one process (SLUNG_CTRL_FORK=0), 4.0 s of it are the probes beyond the set 2.3 s and
+the inside check 1.7 s, of which the compiled spans are 1.0 s and the rest the Python event path
+of the runs that go slack (advance, the feed-forward, event location).
+
 Measured 2026-12-18 09:27 UTC, branch fullrun at 31b3142 (the Monte Carlo in a forked child
 that loads the compiled kernel while the region is certified; the LDI's SDP solved without
 cvxpy from its stored compiled problem, verify/conic_replay.py; the box grid pruned, 23 SDPs

@@ -14,6 +14,12 @@ every 0.1 s, the paper split, no limits (``--limits`` adds thrust/moment limits)
 
     python analysis/bench/bench_kernel.py [--batch 4096] [--horizon 2] [--repeats 3] [--limits]
 
+Measured 2026-12-18 09:48 UTC on the QUIET machine (load average 2.3 falling: the helpers had
+stopped), the merged tree (kernel3 + fullrun + nested), medians of 3: numpy 1 thread 3.33 M
+trajectory-steps/s, numba 1 thread 20.51 M/s: 6.16x (bar 5x met; goal 10x not); numba 2 threads
+40.97 M/s, 2.00x one thread (bar 1.7x met), 12.3x numpy; final states agree with numpy to
+9.4e-15.
+
 Measured 2026-12-18 09:15 UTC, commit 0328007 (branch kernel3), ``python
 analysis/bench/bench_kernel.py`` three times (load average 4.4, 4.3, 3.8 at the starts: two
 other sessions on the 2 cores, which were free during the last two runs, where wall equals

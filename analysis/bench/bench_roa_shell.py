@@ -12,6 +12,12 @@ Prints the certified box fraction (t such that t x the 0.1 box lies in the certi
 the per-axis extents (each axis alone, and the projection of the set), the time of the search
 and of the re-check, and the conservatism (empirical extent over certified) with --probe.
 
+Measured 2026-12-18 09:50 UTC on the QUIET machine (load average 1.4), the merged tree,
+``hummingbird-certified.yaml --start 0.1 --samples 20000``: certified 0.500 x the 0.1 box with
+the nested proof (the same proof as below: same levels and cells, the budget being work); search
+85.8 s (bar 180 s met); re-check ok in 5.4 s wall, 10.7 CPU-s, 107,772 cells per CPU-second (bar
+< 10 s met); level +5 % and P 1 % rejected; sampled max (V-dot + 2 lambda V)/V = -0.816.
+
 With nested proofs (:func:`slung_ctrl.verify.shell.certify_region`: the first proof with the
 LDI's P gets 40 % of the budget's work, then a P_2 shaped on samples of the true loop is proved
 on a shell that starts inside a first proof's set). Measured 2026-12-18 09:11-09:22 UTC, main

@@ -17,6 +17,14 @@ load, and read the ratio against that capacity.
 
     python analysis/bench/bench_workers.py [--mode full|quick|both] [--repeats 1] [--workers 2] [--files 8]
 
+Measured 2026-12-18 09:52 UTC on the QUIET machine (load average 1.5 before), the merged tree
+(Monte Carlo in its own forked child, the faster kernel), ``--mode full --repeats 1``: serial
+37.1 s, ``--workers 2`` 25.7 s, ratio 1.45x (bar >= 1.6x: NOT met); JSON byte-identical; CPU
+serial 56.8 s (1.53 cores), cluster 49.0 s (1.91 cores); two busy processes got 1.99x the CPU of
+one just before. The serial run keeps 1.53 cores busy on its own (forked linear and Monte-Carlo
+children, numba's threads), so the cluster's gain is bounded by its better packing of the
+files, not by a second core.
+
 Measured 2026-12-18 07:32 UTC on the QUIET machine (load average 0.6 before), at main df8aaaa
 (with the forked linear/conditions stages of full mode and the compiled time loop), ``--mode full
 --repeats 1``: serial 33.8 s, ``--workers 2`` 26.3 s, ratio 1.29x (bar >= 1.6x: NOT met); JSON
