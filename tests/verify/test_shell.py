@@ -503,3 +503,22 @@ def test_certify_region_nests_a_shaped_P_and_reaches_half_the_box():
     E = np.concatenate([sample_ellipsoid(P, 25_000, rng), sample_ellipsoid(P, 25_000, rng, boundary=True)])
     W, V, u = _true_W(E, c.P, c.rate, cfg)
     assert np.all(W <= SAMPLE_TOL * V.max())
+
+
+def test_certify_region_goes_on_with_the_ldi_P_when_no_shaped_P_beats_it(ldi, cfg):
+    """fail-mass-error.yaml's gains, 60,000 cells: the first proof (its NEST_SHARE of them) reaches
+    0.07 x; the P shaped for the next targets has a smaller sampled reach than the LDI's P (these
+    gains' P reaches 0.60 x in 180 s), so the LDI P's search goes on with the rest of the cells and
+    gets further than the first proof alone; the result re-checks and the cells spent stay within
+    the budget plus the slice in flight."""
+    kw = dict(split=cfg.split, thrust_max=cfg.thrust_max, workers=1, factors=(0.05, 0.07, 0.1, 0.125, 0.15, 0.2))
+    rate = cfg.requirements.decay_rate
+    w = shell.Work(cells=60_000, deadline=math.inf)
+    c = shell.certify_region(ldi, REGION, rate, cfg.vehicle, cfg.gains, work=w, **kw)
+    alone = shell.certify_region(ldi, REGION, rate, cfg.vehicle, cfg.gains, nest=False,
+                                 work=shell.Work(cells=int(60_000 * shell.NEST_SHARE), deadline=math.inf), **kw)
+    vert = roa.region_vertices(REGION)
+    assert c.certified and c.inner_cert is None and np.array_equal(c.P, alone.P)
+    assert c.region_factor(vert) > alone.region_factor(vert) >= 0.07 * (1 - 1e-9)
+    assert w.used <= 60_000 + 8 * shell.CHUNK
+    assert shell.recheck(c, cfg.vehicle, cfg.gains, split=cfg.split, thrust_max=cfg.thrust_max)["ok"]
