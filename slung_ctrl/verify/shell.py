@@ -1704,12 +1704,13 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
             level: float | None = None, workers: int = 1) -> dict:
     """Re-verify a shell proof independently of the search that produced it.
 
-    The inner set is re-proved (:func:`inner_check`); the coordinates' margins are recomputed
-    from P and the stored T; the dyadic tree is replayed from the stored per-round decisions
+    The inner set is re-proved (:func:`inner_check`; for a nested proof, its inner proof is
+    re-checked whole and the containment verified, :func:`nested_check`); the coordinates'
+    margins are recomputed from P and the stored T; the dyadic tree is replayed from the stored per-round decisions
     with the shell recomputed from the levels (so every point of the shell lies in a cell the
     proof claims; a proof that claims the reflection, ``margins["mirror_axis"]``, covers the
     half z_j >= 0 and the symmetry is verified exactly first), and every claimed cell is
-    re-evaluated with fresh enclosures. ``P`` and
+    re-evaluated with fresh enclosures (while the trees are replayed). ``P`` and
     ``level`` override the certificate's (to test that a wrong claim is rejected); ``workers``
     processes evaluate the cells. ``ok`` only if everything holds.
 
