@@ -100,7 +100,7 @@ def pack_params(fused, n: int) -> np.ndarray:
     return P
 
 
-_NB = dict(cache=True, error_model="numpy")
+_NB = dict(cache=True, error_model="numpy", nogil=True)   # nogil: a second Python thread runs beside it
 # LLVM does not inline across numba's functions here, and a call left in a loop body stops
 # the vectoriser: the math helpers and _accel are inlined in numba's IR (inline="always").
 _INL = dict(cache=True, error_model="numpy", inline="always")

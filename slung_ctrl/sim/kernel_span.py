@@ -40,7 +40,7 @@ from .kernel_numba import BLOCK, FULL_STEPS, accel_call, block_params, put_first
 
 __all__ = ["span", "taut_step"]
 
-_NB = dict(cache=True, error_model="numpy")
+_NB = dict(cache=True, error_model="numpy", nogil=True)   # nogil: a second Python thread runs beside it
 
 
 @njit(**_NB)

@@ -28,7 +28,9 @@ Verdict (:func:`.results.verdict_of`): any required check "fail" -> fail; else a
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
 
 import numpy as np
@@ -1050,27 +1052,38 @@ def _monte_carlo(cfg: VerifyConfig, cert, loop, quick: bool, seed: int, progress
     total = (n * ((1 if nominal_runs else 0) + (1 if loop.plant is not None else 0))
              + (montecarlo.probe_runs(PROBE_SHELL_SAMPLES) if nominal_runs and not quick else 0))
     done = 0
+    lock = threading.Lock()     # ticks come from the probes' thread too
 
     def tick(runs: int) -> None:
         nonlocal done
-        done += runs
-        if progress:
-            progress("monte_carlo", done / max(total, 1), runs=(done, total))
+        with lock:
+            done += runs
+            if progress:
+                progress("monte_carlo", done / max(total, 1), runs=(done, total))
 
     kw = dict(dt=MC_DT, executor=executor, on_done=tick)
+    probe_kw = dict(horizon=min(horizon, PROBE_HORIZON), seed=seed, shell_samples=PROBE_SHELL_SAMPLES, **kw)
+    # the probes beyond the set in a second thread, beside the inside check (not with an executor,
+    # whose workers take the blocks): many of their runs go slack, and the Python event path then
+    # leaves a core idle that the other thread's compiled spans (nogil) fill. The runs are
+    # independent, so the results are the same bits either way
+    pool = ThreadPoolExecutor(1) if nominal_runs and not quick and executor is None else None
+    probe_thread = None if pool is None else pool.submit(montecarlo.probe_beyond, cert, loop, **probe_kw)
     try:
         inside = (montecarlo.inside_check(cert, loop, samples=n, horizon=horizon, seed=seed, **kw)
                   if nominal_runs else None)
         rr = (montecarlo.inside_range_check(cert, loop, samples=n, horizon=horizon, seed=seed,
                                             hover=cfg.reference.kind == "hover", **kw)
               if loop.plant is not None else None)
-        probe = ({} if quick or not nominal_runs else
-                 montecarlo.probe_beyond(cert, loop, horizon=min(horizon, PROBE_HORIZON), seed=seed,
-                                         shell_samples=PROBE_SHELL_SAMPLES, **kw))
+        probe = ({} if quick or not nominal_runs else probe_thread.result() if probe_thread is not None else
+                 montecarlo.probe_beyond(cert, loop, **probe_kw))
     except ShardError as exc:   # a lost or failing task: nothing was confirmed, never a pass
         msg = " ".join(str(exc).split())
         return [_check("mc.inside", "inconclusive", float("nan"), 0.0, float("nan"), "runs",
                        f"Monte Carlo did not complete: {msg}")], {"inside": {"samples": n, "failures": None, "error": msg}}
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
     if inside is None:
         checks = [_check("mc.inside", "info", 0.0, 0.0, float("nan"), "",
                          "not run: the certificate is over the box of plants, which does not hold the nominal plant "
