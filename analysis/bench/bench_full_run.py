@@ -18,6 +18,15 @@ main in the same run; goal < 5 s on 2 cores with 10,000 Monte-Carlo samples (``-
     python analysis/bench/bench_full_run.py [FILE] [--repeats 3] [--main /work/main] [--samples N]
         [--variants numpy,fast,main]
 
+Measured 2026-12-18 10:12 UTC on the QUIET machine (load average median 1.31 during the runs),
+with the probes beyond the set in a second thread beside the inside check (nogil kernel entry
+points), against 4d307b3, ``--repeats 5 --variants fast,main --main BASELINE``, medians: process
+wall 4.32 s against 12.66 s, 2.93x (the run's own total 4.07 s against 12.07 s, 2.97x; bar 3x
+NOT met, by 0.1 s); CPU 7.73 s against 12.91 s; monte_carlo 1.91 / 8.14 s (4.27x), roa 1.71 /
+2.09, linear 1.53 (forked child), concurrent (wait) 0.37. The JSON is the same bits (compared
+without the timings against the tree before: equal). Setting numba's thread count to 1 in the
+probes' thread (3 threads on 2 cores, not 4) measured no better (4.40-4.47 s) and was dropped.
+
 Measured 2026-12-18 09:48-09:50 UTC on the QUIET machine (load average median 1.54 during the
 runs), the merged tree (the kernel3, fullrun and nested branches) against the issue's baseline
 4d307b3, ``--repeats 5 --variants fast,main --main BASELINE``, medians: process wall 5.00 s
