@@ -17,6 +17,12 @@ load, and read the ratio against that capacity.
 
     python analysis/bench/bench_workers.py [--mode full|quick|both] [--repeats 1] [--workers 2] [--files 8]
 
+Measured 2026-12-18 10:21 UTC on the QUIET machine (load average 1.2 before), main 2527e70 (the
+probes beyond the set in a second thread as well), ``--mode full --repeats 1``: serial 32.0 s,
+``--workers 2`` 26.4 s, ratio 1.21x (bar >= 1.6x: NOT met); JSON byte-identical; CPU serial
+56.6 s (1.77 cores), cluster 50.4 s (1.91 cores). Every gain inside one run (the forked
+children, the probes' thread) is a gain of the serial run too, and takes from this ratio.
+
 Measured 2026-12-18 09:52 UTC on the QUIET machine (load average 1.5 before), the merged tree
 (Monte Carlo in its own forked child, the faster kernel), ``--mode full --repeats 1``: serial
 37.1 s, ``--workers 2`` 25.7 s, ratio 1.45x (bar >= 1.6x: NOT met); JSON byte-identical; CPU
