@@ -552,7 +552,7 @@ class ShellCertificate:
         float
             t (inf when every vertex is 0).
         """
-        vmax = float(np.max(np.einsum("ki,ij,kj->k", vertices, self.P, vertices)))
+        vmax = vertex_level(self.P, vertices)
         return float(np.sqrt(self.level / vmax)) if vmax > 0 else np.inf
 
     def axis_extent(self) -> np.ndarray:
@@ -642,6 +642,25 @@ class ShellCertificate:
 
 
 # -- rigorous matrix products (midpoint-radius, rounding bounded by gamma_n |A||B|)
+
+def vertex_level(P: np.ndarray, vertices: np.ndarray) -> float:
+    """The largest V = v^T P v over the region's vertices: the level of the smallest set
+    {e^T P e <= c} that holds them (t x the vertices lie in {V <= c} iff t^2 x it <= c).
+
+    Parameters
+    ----------
+    P : (8, 8) array
+        V = e^T P e.
+    vertices : (k, 8) array
+        The region's vertices (:func:`.roa.region_vertices`).
+
+    Returns
+    -------
+    float
+        max_k v_k^T P v_k.
+    """
+    return float(np.max(np.einsum("ki,ij,kj->k", vertices, P, vertices)))
+
 
 def _gamma(n: int) -> float:
     return 2.0 * (n + 2) * EPS
@@ -1097,13 +1116,18 @@ def _evaluate(z0, r, coords, vehicle, gains, kw, pool=None):
     return {k: np.concatenate([o[k] for o in outs]) for k in outs[0]}
 
 
+def _proved(W, assume, m2) -> np.ndarray:
+    """The proof's criterion on a cell, for the search and the re-check alike: a finite upper
+    bound W < -PROVE_MARGIN |z|^2_min (``m2``) and the model's assumptions hold."""
+    return np.isfinite(W) & (W < -PROVE_MARGIN * m2) & assume
+
+
 def _failed_chunk(args) -> int:
     """The cells of a chunk whose fresh enclosure does not prove W < 0 or the assumptions."""
     z0, r, coords, vehicle, gains, kw = args
     ev = cell_bounds(z0, r, coords, vehicle, gains, **kw)
     _, m2 = _meets(z0, r, 0.0, np.inf)
-    good = np.isfinite(ev["W"]) & (ev["W"] < -PROVE_MARGIN * m2) & ev["assume"]
-    return int((~good).sum())
+    return int((~_proved(ev["W"], ev["assume"], m2)).sum())
 
 
 class _Claims:
@@ -1280,7 +1304,7 @@ def _prove_layer(a2, b2, coords, vehicle, gains, kw, work, max_cells, pool=None,
         n_ev = len(ev["W"])
         W, ok = ev["W"], ev["assume"]
         good = np.zeros(len(z0), bool)
-        good[:n_ev] = np.isfinite(W) & (W < -PROVE_MARGIN * m2[:n_ev]) & ok
+        good[:n_ev] = _proved(W, ok, m2[:n_ev])
         if n_ev < len(z0):
             # out of budget within the round: keep what was proved, and every other cell of the
             # round (and so its children, whose |z| is no smaller) lies beyond the lowered level
@@ -1462,6 +1486,28 @@ def inner_check_ldi(P: np.ndarray, level: float, rate: float, tau, box, vehicle:
             "level": float(level), "box": b.tolist()}
 
 
+def _inner_proved(P, c_in, rate, vehicle, gains, *, inner_tau=None, inner_box=None, inner_cert=None, T=None,
+                  **kw) -> dict:
+    """The inner set {e^T P e <= c_in} proved, one way for the search and the re-check: inside a
+    nested proof's set, certified at a rate no lower (:func:`nested_check`; the re-check has
+    re-checked that proof whole first), else by the LDI's multipliers (:func:`inner_check_ldi`),
+    else by :func:`inner_check`. The record has ``why`` when it is not ok."""
+    if inner_cert is not None:
+        if not (inner_cert.certified and inner_cert.rate >= rate):
+            return {"ok": False, "margin": -np.inf,
+                    "why": "its nested inner proof is not certified at this rate"}
+        rec = nested_check(P, c_in, inner_cert.P, inner_cert.level)
+        return rec if rec["ok"] else {**rec, "why": "the inner set is not inside its nested proof's set"}
+    if not c_in > 0:
+        rec = {"ok": False, "margin": -np.inf}
+    elif inner_tau is not None:
+        rec = inner_check_ldi(P, c_in, rate, inner_tau, inner_box, vehicle, gains, **kw)
+    else:
+        rec = inner_check(P, c_in, rate, vehicle, gains, T=T, **kw)
+    return rec if rec["ok"] else {**rec, "why": "the inner set is not proved: the interval LDI with this P fails "
+                                                "(the linearisation does not decay at the rate in V's metric)"}
+
+
 def nested_level(P: np.ndarray, P1: np.ndarray, level1: float) -> float:
     """The inner level of a nested proof: the largest c such that {e^T P e <= c} lies inside
     {e^T P_1 e <= level_1}, c = 1 / lambda_max(L^-1 (P_1 / level_1) L^-T) with P = L L^T, times
@@ -1637,21 +1683,14 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
         return ShellCertificate("not_certified", P=P, rate=rate, detail="P is not positive definite")
     if inner_cert is not None:      # nested: the inner set inside another proof's set
         c_in = nested_level(P, inner_cert.P, inner_cert.level) if inner is None else float(inner)
-        inner_rec = (nested_check(P, c_in, inner_cert.P, inner_cert.level)
-                     if inner_cert.certified and inner_cert.rate >= rate else {"ok": False})
         inner_tau = inner_box = None
     else:
         c_in = inner_level(P, rate, vehicle, gains, **kw) if inner is None else float(inner)
-        if inner_tau is not None:
-            inner_rec = inner_check_ldi(P, c_in, rate, inner_tau, inner_box, vehicle, gains, **kw)
-        else:
-            inner_rec = inner_check(P, c_in, rate, vehicle, gains, **kw) if c_in > 0 else {"ok": False}
+    inner_rec = _inner_proved(P, c_in, rate, vehicle, gains, inner_tau=inner_tau, inner_box=inner_box,
+                              inner_cert=inner_cert, **kw)
     if not inner_rec["ok"]:
-        why = ("the nested inner proof does not contain the inner set, or is not certified at this rate"
-               if inner_cert is not None else "the interval LDI with this P fails on every box tried (the "
-               "linearisation does not decay at the rate in V's metric)")
         return ShellCertificate("not_certified", P=P, rate=rate, proof_time=time.perf_counter() - t0,
-                                detail=f"no inner set: {why}")
+                                detail=f"no inner set: {inner_rec['why']}")
     coords = shell_coordinates(P, A, rate, mirror=mirror)
     mirror_axis = _mirror_axis(coords["T"]) if mirror else None
     delta = coords["delta"]
@@ -1792,17 +1831,10 @@ def _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_ma
         if not sub_chk["ok"]:
             out["why"] = f"its nested inner proof fails the re-check ({sub_chk['why']})"
             return out
-        if not sub.rate >= cert.rate:
-            out["why"] = "its nested inner proof decays at a lower rate"
-            return out
-        inner_rec = nested_check(P, cert.inner_level, sub.P, sub.level)
-    elif cert.inner_tau is not None:
-        inner_rec = inner_check_ldi(P, cert.inner_level, cert.rate, cert.inner_tau, cert.inner_box, vehicle, gains, **kw)
-    else:
-        inner_rec = inner_check(P, cert.inner_level, cert.rate, vehicle, gains, T=cert.T, **kw)
+    inner_rec = _inner_proved(P, cert.inner_level, cert.rate, vehicle, gains, inner_tau=cert.inner_tau,
+                              inner_box=cert.inner_box, inner_cert=cert.inner_cert, T=cert.T, **kw)
     if not inner_rec["ok"]:
-        out["why"] = ("the inner set is not inside its nested proof's set" if cert.inner_cert is not None
-                      else "the inner set is not proved")
+        out["why"] = inner_rec["why"]
         return out
     A = hover_state_matrix(vehicle, gains, split)
     coords = shell_coordinates(P, A, cert.rate, T=cert.T)
@@ -2086,7 +2118,7 @@ def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, 
 
     t0 = time.perf_counter()
     vert = roa.region_vertices(region)
-    vmax = float(np.max(np.einsum("ki,ij,kj->k", vert, ldi.P, vert)))
+    vmax = vertex_level(ldi.P, vert)
     levels = [f * f * vmax for f in factors if f * f * vmax > 1.0]
     if not levels:
         return ShellCertificate("not_certified", P=ldi.P, level=1.0, inner_level=1.0, rate=rate,
@@ -2114,7 +2146,7 @@ def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, 
     second = Work(work.cells - work.used, work.deadline)
     if shaped is not None and shaped[1] >= NEST_GAIN * reach1:
         P2 = shaped[0]
-        vmax2 = float(np.max(np.einsum("ki,ij,kj->k", vert, P2, vert)))
+        vmax2 = vertex_level(P2, vert)
         cert2 = search_levels(P2, [f * f * vmax2 for f in rest if f <= target * (1.0 + 1e-9)], rate, vehicle, gains,
                               budget=budget, inner_cert=inner, workers=workers, progress=progress, work=second, **lim)
         why = "the nested proof reached no more"
@@ -2199,19 +2231,24 @@ NEST_FROM = 0.55
 NEST_GAIN = 1.2     # a nested P is used when its sampled reach is this multiple of the LDI P's
 
 
-def _sampled_W(E, P, rate, vehicle, gains, split, ref, thrust_max):
-    """(V-dot + 2 rate V, V, whether the model's assumptions fail) at states E (n, 8), from the
-    closed-loop expression in floats (sampled: evidence for choosing P, never a proof)."""
+def _sampled_field(E, vehicle, gains, split, ref, thrust_max):
+    """(e-dot, whether the model's assumptions fail) at states E (n, 8), from the closed-loop
+    expression in floats (sampled: evidence for choosing P, never a proof); the closed loop is
+    evaluated once however many P are then scored on the states (:func:`_sampled_W`)."""
     from .closed_loop import NUMPY_OPS, hover_closed_loop_array
 
     F = hover_closed_loop_array(E, vehicle, gains, split, ref)
-    V = np.einsum("ki,ij,kj->k", E, P, E)
-    W = 2.0 * np.einsum("ki,ij,kj->k", E, P, F) + 2.0 * rate * V
     q = hover_quantities([E[:, i] for i in range(8)], vehicle, gains, NUMPY_OPS, split, ref)
     bad = (np.abs(q.v) >= 0.98) | (q.tension <= 0) | (q.A2 <= 0)
     if thrust_max is not None:
         bad |= q.f >= thrust_max
-    return W, V, bad
+    return F, bad
+
+
+def _sampled_W(E, F, P, rate):
+    """(V-dot + 2 rate V, V) at states E with e-dot F (:func:`_sampled_field`)."""
+    V = np.einsum("ki,ij,kj->k", E, P, E)
+    return 2.0 * np.einsum("ki,ij,kj->k", E, P, F) + 2.0 * rate * V, V
 
 
 def sampled_factor(P, vertices, rate, vehicle, gains, *, split, ref: Nominal = HOVER, thrust_max=None,
@@ -2256,11 +2293,12 @@ def sampled_factor(P, vertices, rate, vehicle, gains, *, split, ref: Nominal = H
     U = rng.standard_normal((rays, 8))
     U /= np.linalg.norm(U, axis=1, keepdims=True)
     D = np.linalg.solve(L.T, U.T).T                     # V(D) = 1
-    vmax = float(np.max(np.einsum("ki,ij,kj->k", vertices, P, vertices)))
+    vmax = vertex_level(P, vertices)
     s = np.sqrt(vmax) * np.geomspace(0.01, 2.0, radii)
     first = np.full(rays, np.inf)
     for si in s:
-        W, V, bad = _sampled_W(D * si, P, rate, vehicle, gains, split, ref, thrust_max)
+        F, bad = _sampled_field(D * si, vehicle, gains, split, ref, thrust_max)
+        W, V = _sampled_W(D * si, F, P, rate)
         first = np.where(np.isinf(first) & ((W >= 0) | bad), si, first)
     return float(min(first.min(), s[-1]) / np.sqrt(vmax))
 
@@ -2318,7 +2356,6 @@ def shape_nested(inner_cert: ShellCertificate, vertices, target: float, rate: fl
 
     import cvxpy as cp
 
-    from .closed_loop import hover_closed_loop_array
     from .montecarlo import sample_ellipsoid
 
     rng = np.random.default_rng(0)
@@ -2329,7 +2366,7 @@ def shape_nested(inner_cert: ShellCertificate, vertices, target: float, rate: fl
     t1 = inner_cert.region_factor(vert)
     rho = (NEST_INNER * t1 / target) ** 2
     V0 = target * vert
-    Pc = P1 / float(np.max(np.einsum("ki,ij,kj->k", V0, P1, V0)))
+    Pc = P1 / vertex_level(P1, V0)
     S = np.sqrt(np.diag(np.linalg.inv(Pc)))        # the scaling: unit extents of the first set
     Ay, VY, P1y = (A * S[None, :]) / S[:, None], V0 / S, P1 * S[:, None] * S[None, :]
     keep, best = np.zeros((0, 8)), (None, -np.inf)
@@ -2337,8 +2374,9 @@ def shape_nested(inner_cert: ShellCertificate, vertices, target: float, rate: fl
         E = np.concatenate([sample_ellipsoid(Pc, samples // 2, rng),
                             sample_ellipsoid(Pc, samples // 2, rng, boundary=True)
                             * rng.uniform(1.0, 1.15, (samples // 2, 1)), keep])
-        W, V, bad = _sampled_W(E, Pc, rate, vehicle, gains, split, ref, thrust_max)
-        Y, FY = E / S, hover_closed_loop_array(E, vehicle, gains, split, ref) / S
+        F, bad = _sampled_field(E, vehicle, gains, split, ref, thrust_max)
+        V = np.einsum("ki,ij,kj->k", E, Pc, E)
+        Y, FY = E / S, F / S
         Sk = np.einsum("ki,kj->kij", Y, FY)
         Cw = (Sk + np.swapaxes(Sk, 1, 2) + 2.0 * rate * np.einsum("ki,kj->kij", Y, Y)).reshape(len(E), 64)
         Py, g = cp.Variable((8, 8), symmetric=True), cp.Variable()
@@ -2362,8 +2400,8 @@ def shape_nested(inner_cert: ShellCertificate, vertices, target: float, rate: fl
         Pn[np.ix_(even, odd)] = 0.0
         if np.linalg.eigvalsh(Pn).min() <= 0.0:
             break
-        Pc = Pn / float(np.max(np.einsum("ki,ij,kj->k", V0, Pn, V0)))
-        Wn, Vn, _ = _sampled_W(E, Pc, rate, vehicle, gains, split, ref, thrust_max)
+        Pc = Pn / vertex_level(Pn, V0)
+        Wn, Vn = _sampled_W(E, F, Pc, rate)
         keep = E[np.argsort(Wn / Vn)[-SHAPE_KEEP:]]
         reach = sampled_factor(Pc, vert, rate, vehicle, gains, split=split, ref=ref, thrust_max=thrust_max)
         if reach > best[1]:
