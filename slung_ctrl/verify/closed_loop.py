@@ -267,6 +267,28 @@ class PlantParams:
                            inv_mql=1.0 / (mq * l), inertia_ratio=float(controller.planar_inertia) / J)
 
 
+def sector_w(v, ops, ref: Nominal):
+    """w = asin(sat(v)) of (29) about the nominal (its offset sin(phi_Q* - phi_L*), 0 at hover):
+    the only controller internal that depends on the asin's sector, so :func:`.roa.interval_jacobian`
+    re-evaluates it alone per sector vertex with its own ``ops``.
+
+    Parameters
+    ----------
+    v : value
+        The load-attitude command v of (29) (float, array or an ``ops`` value).
+    ops : Ops
+        The arithmetic (floats, intervals, duals).
+    ref : Nominal
+        The nominal.
+
+    Returns
+    -------
+    value
+        ``ops.asin_sat(v, offset)``.
+    """
+    return ops.asin_sat(v, 0.0 if ref.is_hover else ops.sin(ref.phq - ref.phl))
+
+
 def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops, split: str,
                      ref: Nominal = HOVER, plant: PlantParams | None = None) -> HoverQuantities:
     """Controller internals along the error state ``e`` (a sequence of 8 components) about the
@@ -319,7 +341,7 @@ def hover_quantities(e, vehicle: Vehicle, gains: Gains, ops, split: str,
     v = -kpL * (phl - phld) - kdL * del_
     if not ref.is_hover:
         v = v + ref.ddphl * (mq * l) / f
-    w = ops.asin_sat(v, 0.0 if ref.is_hover else ops.sin(ref.phq - ref.phl))
+    w = sector_w(v, ops, ref)
     d = phq - phl
     cd = ops.cos(d)
     if plant is None:

@@ -92,7 +92,7 @@ import numpy as np
 
 from ..params import Gains, Region, Vehicle
 from . import interval as iv
-from .closed_loop import HOVER, Nominal, PlantParams, hover_closed_loop, hover_quantities
+from .closed_loop import HOVER, Nominal, PlantParams, hover_closed_loop, hover_quantities, sector_w
 from .linear import hover_state_matrix
 
 __all__ = ["RoaCertificate", "interval_jacobian", "jacobian_hull", "box_assumptions", "certify_hover", "recheck",
@@ -340,7 +340,7 @@ def interval_jacobian(b: np.ndarray, vehicle: Vehicle, gains: Gains, split: str,
         ops = _IntervalOps.with_theta(iv.Interval(th, th))
         # of the controller internals only w = asin(sat(v)) depends on the sector (hover_quantities
         # computes it last from v, as here), and none on the inertia ratio: evaluated once, w per vertex
-        qv = dataclasses.replace(q, w=ops.asin_sat(q.v, 0.0 if ref.is_hover else ops.sin(ref.phq - ref.phl)))
+        qv = dataclasses.replace(q, w=sector_w(q.v, ops, ref))
         out.append(jacobian_hull(hover_closed_loop(xs, vehicle, gains, ops, split, ref, pl, quantities=qv), 8))
     return out
 

@@ -191,10 +191,24 @@ def test_small_argument_branches_are_the_full_functions_bit_for_bit():
     assert all(np.copysign(KN._asin_small(abs(a)), a) == KN.asin(a) for a in v)
 
 
-def test_compiled_kernel_matches_numpy_through_divergence_checks(vehicle):
+def test_compiled_kernel_matches_numpy_through_divergence_checks(vehicle, monkeypatch):
     # runs leave a tight position bound at checks (every 20 steps) and records (every 25)
     # that fall inside the compiled spans of kernel_span (16, 32, 64, ... steps from the start):
     # frozen states, diverged times, histories and counters as the numpy kernel's
+    from slung_ctrl.sim import batch
+
+    # which runs Python's own check freezes, per kernel: on the compiled path the four runs that
+    # leave the bound must be frozen inside kernel_span's loop, not by this check
+    froze = {"numpy": [], "numba": []}
+    orig = batch._Chunk._check
+
+    def spy(self, k, X, last_good, frozen, *rest):
+        before = frozen.copy()
+        out = orig(self, k, X, last_good, frozen, *rest)
+        froze["numba" if self.S.compiled else "numpy"].append(np.flatnonzero(frozen & ~before) + self.lo)
+        return out
+
+    monkeypatch.setattr(batch._Chunk, "_check", spy)
     rng = np.random.default_rng(0)
     x0 = np.zeros((40, 8))
     x0[:, [P.XL, P.ZL, P.PHI_L]] = rng.uniform(-0.3, 0.3, (40, 3))
@@ -204,8 +218,9 @@ def test_compiled_kernel_matches_numpy_through_divergence_checks(vehicle):
     _assert_same(a, b)
     np.testing.assert_array_equal(b.diverged_time, a.diverged_time)
     assert a.diverged[:4].all() and not a.diverged[4:].all()
-    steps = np.rint(a.diverged_time[:4] / a.dt).astype(int)
-    assert np.all((steps != 16) & (steps != 48) & (steps != 112))   # not at a span's end (Python's step)
+    python_froze = set(np.concatenate(froze["numba"] or [np.zeros(0, int)]).tolist())
+    assert not python_froze & {0, 1, 2, 3}
+    assert {0, 1, 2, 3} <= set(np.concatenate(froze["numpy"]).tolist())     # the spy sees the numpy kernel's
     np.testing.assert_allclose(b.max_swing, a.max_swing, rtol=0, atol=KERNEL_ATOL)
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import subprocess
 import sys
 import threading
 from pathlib import Path
@@ -183,11 +184,22 @@ def test_the_forked_monte_carlo_gives_the_in_process_checks():
     assert child.pid is not None
     events = []
     assert child.send(cert)
+    if not from_child_possible:
+        # numba's OpenMP threads ran in this process before (another test file on this worker):
+        # the child could only fall back, so the test runs in a fresh interpreter instead
+        child.cancel()
+        if os.environ.get("SLUNG_CTRL_TEST_FRESH"):
+            pytest.fail("numba's threads started in a fresh interpreter before the fork")
+        r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-n", "0", "-p", "no:cacheprovider",
+                            f"{__file__}::test_the_forked_monte_carlo_gives_the_in_process_checks"],
+                           env={**os.environ, "SLUNG_CTRL_TEST_FRESH": "1"}, capture_output=True, text=True,
+                           timeout=600)
+        # one run that passed (".", not "s": the project's pytest settings print no summary line)
+        assert r.returncode == 0 and r.stdout.lstrip().startswith(". "), r.stdout[-2000:] + r.stderr[-2000:]
+        return
     got = checks._monte_carlo_via(child, cfg, cert, loop, False, seed,
                                   lambda stage, frac, **kw: events.append((stage, frac, kw)))
     want = checks._monte_carlo(cfg, cert, loop, False, seed, None)
     assert pickle.dumps(got) == pickle.dumps(want)
-    if not from_child_possible:
-        pytest.skip("numba's OpenMP threads ran in this process before: the child could only fall back")
     assert child.elapsed >= 0.0                            # the child's result, not the fallback
     assert events and events[-1][1] == 1.0 and all(e[0] == "monte_carlo" and "runs" in e[2] for e in events)
