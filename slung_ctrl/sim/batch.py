@@ -600,6 +600,9 @@ class _Chunk:
     def ff3(self, t: np.ndarray, h: np.ndarray, cols: np.ndarray) -> tuple:
         """Feedforward at t, t + h/2 and t + h (per run) from one nominal evaluation."""
         m, S = t.size, self.S
+        if not self.per_run_ff and isinstance(S.reference, _references.Hover):
+            ff = S.ff_list(0)   # the nominal does not depend on t: one record (bit for bit), whose
+            return ff, ff, ff   # stage constants _c3 keeps (the event path's steps of a hover)
         if m and np.all(t == t[0]) and np.all(h == h[0]):
             j = np.array([t[0], t[0] + 0.5 * h[0], t[0] + h[0]]) - S.t0
             j /= 0.5 * S.h
@@ -628,7 +631,7 @@ class _Chunk:
         """One RK4 step of per-run length h (m,) with the stage feedforward ff3 (chunk
         columns ``cols``: slack runs take the compiled step when the kernel is compiled)."""
         if cols is not None and self.multi:
-            return self._slack_compiled(x, h, ff3, cols) if slack else self._taut_compiled(x, h, ff3, cols)[0]
+            return (self._slack_compiled(x, h, ff3, cols) if slack else self._taut_compiled(x, h, ff3, cols))[0]
         f = self._f_slack if slack else self._f_taut
         hh = h[:, None]
         k1 = f(x, ff3[0], sub)
@@ -669,14 +672,16 @@ class _Chunk:
         return out, G[:, 0], G[:, 1]
 
     def _slack_compiled(self, x, h, ff3, cols):
-        """:meth:`_step_mode` of slack runs by :func:`kernel_numba.slack_step` (the same
-        operations as the readable functions, to rounding)."""
+        """:meth:`_step_mode` of slack runs and the guard (the cable gap, :meth:`_guard`) at both
+        ends by :func:`kernel_numba.slack_step` (the same operations as the readable functions,
+        to rounding; the gap's the same bits). Returns (new states (m, 10), guard at the start
+        (m,), at the end (m,))."""
         S, m = self.S, x.shape[0]
         C3 = self._c3(ff3, m)
         out, G = np.empty((m, _model.N_XS)), np.empty((m, 2))
         S.nb.slack_step(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(np.broadcast_to(h, (m,)), dtype=float),
                         C3, np.ascontiguousarray(cols, dtype=np.int64), self.P, self.SP, S.limits is not None, out, G)
-        return out
+        return out, G[:, 0], G[:, 1]
 
     def _guard(self, slack: bool, x, ff, sub):
         """phi >= 0 once the guard has crossed: -T (taut) or the cable gap (slack)."""
@@ -705,8 +710,8 @@ class _Chunk:
             s = np.where((s > lo[a]) & (s < hi[a]), s, 0.5 * (lo[a] + hi[a]))
             sub = self._sub(cols[a])
             ff3 = self.ff3(t[a], s, cols[a])
-            if not slack and self.multi:       # the compiled step gives the guard too
-                fs = self._taut_compiled(x[a], s, ff3, cols[a])[2]
+            if self.multi:                     # the compiled step gives the guard too
+                fs = (self._slack_compiled if slack else self._taut_compiled)(x[a], s, ff3, cols[a])[2]
             else:
                 fs = self._guard(slack, self._step_mode(slack, x[a], s, ff3, sub, cols[a]), ff3[2], sub)
             up = fs >= 0.0
@@ -743,8 +748,8 @@ class _Chunk:
                 y = xs[r] if mode_slack else x[r]
                 h = t_b - t_a[r]
                 ff3 = self.ff3(t_a[r], h, c)
-                if not mode_slack and self.multi:
-                    y1, g0, g1 = self._taut_compiled(y, h, ff3, c)
+                if self.multi:
+                    y1, g0, g1 = (self._slack_compiled if mode_slack else self._taut_compiled)(y, h, ff3, c)
                 else:
                     y1 = self._step_mode(mode_slack, y, h, ff3, sub, c)
                     g0 = self._guard(mode_slack, y, ff3[0], sub)
