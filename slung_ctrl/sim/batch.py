@@ -679,7 +679,8 @@ class _Chunk:
         S, m = self.S, x.shape[0]
         C3 = self._c3(ff3, m)
         out, G = np.empty((m, _model.N_XS)), np.empty((m, 2))
-        S.nb.slack_step(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(np.broadcast_to(h, (m,)), dtype=float),
+        hv = h if np.shape(h) == (m,) else np.broadcast_to(h, (m,))
+        S.nb.slack_step(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(hv, dtype=float),
                         C3, np.ascontiguousarray(cols, dtype=np.int64), self.P, self.SP, S.limits is not None, out, G)
         return out, G[:, 0], G[:, 1]
 
@@ -733,6 +734,13 @@ class _Chunk:
         Returns the updated (x, xs, slack); slack states also get their taut chart in x.
         """
         S = self.S
+        if self.multi and slack.all() and np.all((t_b - t_a) > EVENT_XTOL):
+            # every run slack (the step of the slack runs): one compiled step; without an
+            # event, the loop below would do just this (the same bits, its bookkeeping saved)
+            h = t_b - t_a
+            y1, g0, g1 = self._slack_compiled(xs, h, self.ff3(t_a, h, cols), cols)
+            if not np.any((g0 < 0.0) & (g1 >= 0.0)):
+                return _model.slack_to_taut(y1, self._sub(cols)[0]), y1, slack.copy()
         x, xs, slack, t_a = x.copy(), xs.copy(), slack.copy(), t_a.astype(float).copy()
         todo = np.ones(cols.size, dtype=bool)
         for _ in range(MAX_EVENTS_PER_STEP + 1):
