@@ -133,6 +133,33 @@ def true_margin(P, level, rate, cfg, n, rng):
     return float(np.max(W / V)), bool(np.all(planar.tension(E, u, cfg.vehicle) > 0))
 
 
+def segment_entry(seg, P, level, cfg, n, rng, dt=5e-4):
+    """The TRUE loop (planar.rhs under cascade.control, RK4 with ``dt``) from n states of an axis
+    segment (half uniform on its integrated part, half in its outer 5 %, random signs) up to 1.5 x
+    the proof's entry time: max V(x(T)) / level (< 1: all inside the set) and min tension."""
+    a, s0 = seg.extent, seg.start
+    mag = np.concatenate([rng.uniform(s0, a, n - n // 2), rng.uniform(0.95 * a, a, n // 2)])
+    E = np.zeros((n, 8))
+    E[:, seg.axis] = mag * rng.choice([-1.0, 1.0], n)
+    ff = cascade.nominal(references.hover(), np.array([0.0]), cfg.vehicle).take(0)
+
+    def f(X):
+        u, _ = cascade.control(X, ff, cfg.gains, cfg.vehicle, split=cfg.split)
+        return planar.rhs(X, u, cfg.vehicle), float(np.min(planar.tension(X, u, cfg.vehicle)))
+
+    T = 1.5 * max(seg.margins.get("entry_time", 0.0), seg.step)
+    tmin = np.inf
+    for _ in range(int(np.ceil(T / dt))):
+        k1, t1 = f(E)
+        k2, _ = f(E + 0.5 * dt * k1)
+        k3, _ = f(E + 0.5 * dt * k2)
+        k4, _ = f(E + dt * k3)
+        E = E + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        tmin = min(tmin, t1)
+    V = np.einsum("ki,ij,kj->k", E, P, E) / level
+    return float(V.max()), tmin, T
+
+
 def cpu_seconds() -> float:
     """CPU time of this process and of its finished children (the cell workers) [s]: unlike the
     wall clock, it does not grow with other jobs on a shared machine."""
@@ -151,6 +178,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--save", default=None, help="write the proof (ShellCertificate.to_dict) to this JSON file")
     ap.add_argument("--load", default=None, help="re-check a proof saved with --save instead of searching")
     ap.add_argument("--no-nest", action="store_true", help="the LDI's P only (no nested proof with a P of its own)")
+    ap.add_argument("--no-segments", action="store_true", help="no axis segments (the set alone)")
     ap.add_argument("--ldi-rate", type=float, default=None,
                     help="rate of the LDI certificate that supplies P and the inner set (default: the required "
                          "decay rate); a higher one leaves V a larger linear decay margin on the shell")
@@ -169,10 +197,20 @@ def main(argv=None) -> dict:
     if args.load:
         with open(args.load) as fh:
             cert = shell.ShellCertificate.from_dict(json.load(fh))
+        if cert.certified and not cert.axis_sets and not args.no_segments:
+            import dataclasses
+
+            from slung_ctrl.verify import segment
+
+            t_seg = time.perf_counter()
+            segs = segment.certify_segments(cert, segment.SEGMENT_AXES, cfg.vehicle, cfg.gains,
+                                            workers=args.workers, **lim)
+            cert = dataclasses.replace(cert, axis_sets=segs)
+            print(f"  (loaded proof without axis segments: searched them, {time.perf_counter() - t_seg:.1f} s)")
     else:
         cert = shell.certify_region(ldi, REGION, rate, cfg.vehicle, cfg.gains, budget=args.budget,
                                     workers=args.workers, factors=[f for f in FACTORS if f >= args.start],
-                                    nest=not args.no_nest, **lim)
+                                    nest=not args.no_nest, segment_axes=() if args.no_segments else None, **lim)
     if args.save:
         with open(args.save, "w") as fh:
             json.dump(cert.to_dict(), fh)
@@ -195,16 +233,30 @@ def main(argv=None) -> dict:
     print(f"  certified box fraction: {frac:.4f} of the 0.1 box ({frac / ldi.region_factor:.1f}x the LDI's)")
     names = roa.STATE_NAMES
     print("  axis extent (alone): " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.axis_extent())))
+    for a in cert.axis_sets:
+        print(f"  axis set: segment on {names[a.axis]}, |e| <= {a.extent:.4g} (the set alone {cert.axis_extent()[a.axis]:.4g}), "
+              f"{2 * a.pieces} pieces, {len(a.tube)} steps of {a.step:g} s, entry by {a.margins['entry_time']:.3g} s, "
+              f"log-norm bound <= {a.margins['mu_max']:.3g} 1/s, tube <= {a.margins['eps_max']:.3g}, "
+              f"{a.margins['boxes']:.0f} boxes, {a.proof_time:.1f} s")
+    if cert.axis_sets:
+        print("  union axis extent:   " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.union_axis_extent())))
     print("  projection extent:   " + ", ".join(f"{n} {v:.4g}" for n, v in zip(names, cert.projection_extent())))
     c0 = cpu_seconds()
     chk = shell.recheck(cert, cfg.vehicle, cfg.gains, workers=args.workers, **lim)
     chk_cpu = cpu_seconds() - c0
-    print(f"  re-check: ok={chk['ok']} {chk.get('why', '')} in {chk.get('time', float('nan')):.1f} s, "
+    print(f"  re-check: ok={chk['ok']} {chk.get('why', '')} in {chk.get('time', float('nan')):.1f} s "
+          f"({chk.get('segment_boxes', 0)} segment boxes), "
           f"{chk_cpu:.1f} CPU-s ({chk_cpu / args.workers:.1f} s on {args.workers} idle cores), "
           f"{chk.get('cells', 0) / max(chk_cpu, 1e-9):.0f} cells per CPU-second")
     rng = np.random.default_rng(0)
     worst, taut = true_margin(cert.P, cert.level, cert.rate, cfg, args.samples, rng)
     print(f"  sampled (true loop, {args.samples} states): max (V-dot + 2 rate V)/V = {worst:.4g}  taut: {taut}")
+    seg_worst = []
+    for a in cert.axis_sets:
+        vmax, tmin, T = segment_entry(a, cert.P, cert.level, cfg, args.samples, rng)
+        seg_worst.append(vmax)
+        print(f"  sampled axis set {names[a.axis]} (true loop, {args.samples} states, half in its outer 5 %): after {T:.3g} s "
+              f"max V / level = {vmax:.4g} (< 1: inside the set), min tension {tmin:.3g} N")
     hi_worst, _ = true_margin(cert.P, 1.05 * cert.level, cert.rate, cfg, args.samples, rng)
     hi_chk = shell.recheck(cert, cfg.vehicle, cfg.gains, level=1.05 * cert.level, **lim)
     print(f"  level +5 %: re-check ok={hi_chk['ok']} ({hi_chk['why']}); sampled max {hi_worst:.4g}")
@@ -213,15 +265,21 @@ def main(argv=None) -> dict:
     bad_worst, _ = true_margin(bad, cert.level, cert.rate, cfg, args.samples, rng)
     bad_chk = shell.recheck(cert, cfg.vehicle, cfg.gains, P=bad, workers=args.workers, **lim)
     print(f"  P perturbed 1 %: re-check ok={bad_chk['ok']} ({bad_chk['why']}); sampled max {bad_worst:.4g}")
-    out.update(fraction=frac, recheck=chk, sampled_worst=worst, search_cpu=search_cpu, recheck_cpu=chk_cpu)
+    out.update(fraction=frac, recheck=chk, sampled_worst=worst, search_cpu=search_cpu, recheck_cpu=chk_cpu,
+               segment_worst=seg_worst)
     cons_max = None
     if args.probe:
         from slung_ctrl.verify import checks
 
-        rc = roa.RoaCertificate("certified", P=cert.P / cert.level, rate=cert.rate)
+        # the union's extents start the rays (checks.ShellRegion, as the gate); the shells scale the set
+        rc = checks.ShellRegion(shell=cert, ldi=ldi, region_factor=float(frac), recheck=chk, detail="")
         pr = montecarlo.probe_beyond(rc, checks.build_closed_loop(cfg), horizon=15.0, seed=0, shell_samples=100)
-        print("  conservatism (empirical / certified axis extent; * = capped by the probes): " + ", ".join(
+        print("  conservatism (empirical / certified axis extent of the union; * = capped by the probes): " + ", ".join(
             f"{n} {pr['conservatism'][n]:.3g}{'*' if pr['empirical_extent_capped'][n] else ''}" for n in names))
+        if cert.axis_sets:
+            emp = np.array([pr["empirical_axis_extent"][n] for n in names])
+            print("  the same empirical extents over the set alone's: " + ", ".join(
+                f"{n} {v:.3g}" for n, v in zip(names, emp / cert.axis_extent())))
         unc = [pr["conservatism"][n] for n in names if not pr["empirical_extent_capped"][n]]
         cons_max = max(unc) if unc else None
         out["probe"] = pr
@@ -232,6 +290,9 @@ def main(argv=None) -> dict:
     print(f"  conservatism on the uncapped axes: max {'not probed' if cons_max is None else f'{cons_max:.3g}'} (bar <= 10, goal <= 3)")
     print(f"  soundness: {args.samples} sampled states, max (V-dot + 2 lambda V)/V = {worst:.4g} (bar < 0): "
           f"{'met' if worst < 0 and taut else 'NOT met'}")
+    for a, v in zip(cert.axis_sets, seg_worst):
+        print(f"  soundness of the axis set on {names[a.axis]}: {args.samples} sampled states, max V / level at 1.5 x its "
+              f"entry time = {v:.4g} (bar < 1): {'met' if v < 1 else 'NOT met'}")
     print(f"  wrong claims rejected where the samples say false: level +5 % "
           f"{'rejected' if not hi_chk['ok'] else 'accepted'} (sampled {'false' if hi_worst >= 0 else 'true'}), "
           f"P 1 % {'rejected' if not bad_chk['ok'] else 'accepted'} (sampled {'false' if bad_worst >= 0 else 'true'})")

@@ -805,6 +805,18 @@ class ShellRegion(EllipsoidSet):
         """
         return dict(self.shell.assumptions)
 
+    def axis_extent(self) -> np.ndarray:
+        """Largest |e_k| on each axis alone inside the certified region: the set's, or an axis
+        segment's where larger (:meth:`.shell.ShellCertificate.union_axis_extent`), so that the
+        probes' rays and the conservatism start from the union.
+
+        Returns
+        -------
+        (8,) array
+            The union's extent per axis.
+        """
+        return self.shell.union_axis_extent()
+
     solver = "branch and bound (no solver)"
     solver_status = "re-checked"
 

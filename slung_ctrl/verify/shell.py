@@ -63,6 +63,13 @@ cells, so quadratic terms keep their size:
    {V_1 <= c_1}, whose own proof keeps it there and makes V_1 decay at the rate. The re-check
    re-checks the first proof whole as well (``inner_cert``).
 
+7. Axis segments (:mod:`.segment`). Along the load angle no ellipsoid reaches much beyond the
+   set (the sampled reach of any quadratic V stays below 0.15 rad on e_L; the loop recovers
+   from 0.95 rad), so :func:`certify_region` adds, with the work left, segments {s e_k : |s| <= a}
+   whose states provably enter the set (validated integration, re-checked from their stored tube
+   radii by :func:`recheck`): the certified region is the union (``axis_sets``,
+   :meth:`ShellCertificate.union_axis_extent`).
+
 The inner set: the LDI certificate's {V <= 1} (re-checked from its multipliers,
 :func:`inner_check_ldi`), a first proof's set (nested, ``inner_cert``), or for any other P the
 fixed-P interval LDI (:func:`ldi_inner`, an SDP in the multipliers only, or :func:`inner_check`
@@ -497,6 +504,10 @@ class ShellCertificate:
         Wall-clock time of the search [s].
     detail : str
         Why it is (not) certified.
+    axis_sets : tuple of AxisSegment
+        Axis segments (:mod:`.segment`): states on one axis that enter this set, proved by
+        validated integration; the certified region is the union of the set and its segments
+        (:meth:`union_axis_extent`). Empty for a nested inner proof.
     """
 
     status: str
@@ -517,6 +528,7 @@ class ShellCertificate:
     proof_time: float = 0.0
     detail: str = ""
     inner_cert: "ShellCertificate | None" = None
+    axis_sets: tuple = ()
 
     @property
     def certified(self) -> bool:
@@ -565,6 +577,20 @@ class ShellCertificate:
         """
         return np.sqrt(self.level / np.diag(self.P))
 
+    def union_axis_extent(self) -> np.ndarray:
+        """Largest |e_k| on each axis alone inside the certified region: the set's own
+        (:meth:`axis_extent`) or an axis segment's (:attr:`axis_sets`), whichever is larger.
+
+        Returns
+        -------
+        (8,) array
+            The union's extent per axis.
+        """
+        ext = self.axis_extent().copy()
+        for a in self.axis_sets:
+            ext[a.axis] = max(ext[a.axis], a.extent)
+        return ext
+
     def to_dict(self) -> dict:
         """JSON-able record holding everything :func:`recheck` needs (the proof): P, the levels,
         the rate, T, the inner LDI multipliers and box, and the cell tree (per round: the proved
@@ -587,7 +613,8 @@ class ShellCertificate:
                 "inner": None if self.inner_tau is None else {"tau": [np.asarray(t).tolist() for t in self.inner_tau],
                                                               "box": np.asarray(self.inner_box).tolist()},
                 "layers": layers, "margins": dict(self.margins), "proof_time": float(self.proof_time),
-                "detail": self.detail, "inner_cert": None if self.inner_cert is None else self.inner_cert.to_dict()}
+                "detail": self.detail, "inner_cert": None if self.inner_cert is None else self.inner_cert.to_dict(),
+                "axis_sets": [a.to_dict() for a in self.axis_sets]}
 
     @staticmethod
     def from_dict(d: dict, _depth: int = 0) -> "ShellCertificate":
@@ -620,6 +647,11 @@ class ShellCertificate:
         nested = d.get("inner_cert")
         if nested is not None and _depth >= NEST_DEPTH:     # a hostile file's recursion is bounded
             raise ValueError(f"proofs nested deeper than {NEST_DEPTH}")
+        from .segment import SEGMENT_MAX, AxisSegment
+
+        axis_sets = d.get("axis_sets") or []
+        if not isinstance(axis_sets, list) or len(axis_sets) > SEGMENT_MAX or (axis_sets and _depth > 0):
+            raise ValueError(f"axis_sets must be a list of at most {SEGMENT_MAX} segments, on the outer proof only")
         return ShellCertificate(d["status"], method=d.get("method", "shell"), P=np.asarray(d["P"], float),
                                 level=float(d["level"]), inner_level=float(d["inner_level"]), rate=float(d["rate"]),
                                 T=None if d.get("T") is None else np.asarray(d["T"], float), cells=dict(d.get("cells", {})),
@@ -628,7 +660,8 @@ class ShellCertificate:
                                 inner_box=None if inner is None else np.asarray(inner["box"], float),
                                 margins=dict(d.get("margins", {})), proof_time=float(d.get("proof_time", 0.0)),
                                 detail=d.get("detail", ""),
-                                inner_cert=None if nested is None else ShellCertificate.from_dict(nested, _depth + 1))
+                                inner_cert=None if nested is None else ShellCertificate.from_dict(nested, _depth + 1),
+                                axis_sets=tuple(AxisSegment.from_dict(a) for a in axis_sets))
 
     def projection_extent(self) -> np.ndarray:
         """Largest |e_k| anywhere in the set: sqrt(level (P^-1)_kk).
@@ -1751,7 +1784,9 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
     half z_j >= 0 and the symmetry is verified exactly first), and every claimed cell is
     re-evaluated with fresh enclosures (while the trees are replayed). ``P`` and
     ``level`` override the certificate's (to test that a wrong claim is rejected); ``workers``
-    processes evaluate the cells. ``ok`` only if everything holds.
+    processes evaluate the cells. The axis segments (``cert.axis_sets``) are proved again from
+    their stored tube radii (:meth:`.segment.AxisSegment.recheck`), into the set re-checked here.
+    ``ok`` only if everything holds.
 
     Parameters
     ----------
@@ -1789,13 +1824,28 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
         out = _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, P, level, claims)
         if not out["ok"]:
             return out
+        # the axis segments, each into the set re-checked here (the claimed P and level), while the
+        # workers evaluate the claimed cells (the segments' boxes queue behind them)
+        Ps = cert.P if P is None else 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
+        ls = cert.level if level is None else float(level)
+        boxes, seg_why = 0, ""
+        for a in cert.axis_sets:
+            rec = a.recheck(Ps, ls, vehicle, gains, pool=pool, split=split, ref=ref, thrust_max=thrust_max,
+                            thrust_min=thrust_min, moment_max=moment_max)
+            boxes += rec.get("boxes", 0)
+            if not rec["ok"]:
+                seg_why = (f"its axis segment on axis {a.axis} (|e| <= {a.extent:.4g}) fails the re-check "
+                           f"({rec['why']})")
+                break
         failed = claims.failed()
         if failed[0]:
             return {"ok": False, "why": f"{failed[0]} claimed cells fail the fresh enclosure"}
         if any(failed.values()):
             return {"ok": False, "why": f"its nested inner proof fails the re-check ({sum(failed.values())} claimed "
                                         f"cells fail the fresh enclosure)"}
-        out.update(cells=sum(claims.count.values()), time=time.perf_counter() - t0)
+        if seg_why:
+            return {"ok": False, "why": seg_why}
+        out.update(cells=sum(claims.count.values()), segment_boxes=int(boxes), time=time.perf_counter() - t0)
         return out
     finally:
         if pool is not None:
@@ -2061,8 +2111,94 @@ REGION_FACTORS = (0.05, 0.07, 0.1, 0.125, 0.15, 0.175, 0.2, 0.25, 0.3, 0.35, 0.4
 def certify_region(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, split: str,
                    thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER, budget: float = 180.0,
                    workers: int = 2, factors=REGION_FACTORS, progress=None, nest: bool = True,
-                   work: Work | None = None) -> ShellCertificate:
+                   work: Work | None = None, segment_axes=None) -> ShellCertificate:
     """The shell certificate grown from an LDI certificate of :mod:`.roa` (``ldi``, certified):
+    its P, its set {e^T P e <= 1} as the inner set (re-checked with its multipliers), and target
+    levels at which ``factors`` x ``region`` (a :class:`slung_ctrl.params.Region`) fits, tried in
+    increasing order within ``budget`` seconds. Only targets beyond the LDI's own are tried.
+
+    With ``nest``, that first proof gets ``NEST_SHARE`` of the budget's work, and the rest goes
+    to a nested proof: a P_2 chosen for the larger set on samples of the true closed loop
+    (:func:`shape_nested`), whose shell starts inside the first proof's set (:func:`nested_check`).
+    The LDI's P is the best P for the LDI's small box, not for a large set: on
+    hummingbird-certified.yaml's gains its sampled reach is 0.57 x the 0.1 box, P_2's 0.81 x.
+    The certificate with the larger region factor is returned.
+
+    With the work that is left, axis segments (:func:`.segment.certify_segments`) extend the
+    certified region along ``segment_axes`` beyond the set (at hover): the region is then the
+    union of the set and its segments (``axis_sets``; on hummingbird-certified.yaml's gains the
+    load angle's extent goes from 0.076 to 0.103 rad in 15 s). When the work is out, none.
+
+    Parameters
+    ----------
+    ldi : RoaCertificate
+        A certified LDI certificate.
+    region : Region
+        The required region.
+    rate : float
+        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    split : str
+        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
+    thrust_max, thrust_min : float, optional
+        Thrust limits [N] the model's assumptions must respect.
+    moment_max : float, optional
+        Moment limit [N m].
+    ref : Nominal
+        The nominal (default ``HOVER``).
+    budget : float
+        Budget [s] (default 180), as work (:meth:`Work.of`).
+    workers : int
+        Processes evaluating the cells (default 2).
+    factors : sequence of float
+        Region scale factors to target (default ``REGION_FACTORS``).
+    progress : callable, optional
+        ``progress(stage, fraction)``, passed to :func:`search_levels`.
+    nest : bool
+        Try a nested proof with a P chosen for the larger set (default True).
+    work : Work, optional
+        The cells to spend (default ``Work.of(budget, workers)``).
+    segment_axes : iterable of int, optional
+        The axes of the segments (default :data:`.segment.SEGMENT_AXES`; ``()``: none).
+
+    Returns
+    -------
+    ShellCertificate
+        From :func:`search_levels`, or not certified when the LDI already covers every target.
+    """
+    import dataclasses
+
+    from .segment import SEGMENT_AXES, certify_segments
+
+    t0 = time.perf_counter()
+    work = Work.of(budget, workers) if work is None else work
+    cert = _certify_main(ldi, region, rate, vehicle, gains, split=split, thrust_max=thrust_max,
+                         thrust_min=thrust_min, moment_max=moment_max, ref=ref, budget=budget, workers=workers,
+                         factors=factors, progress=progress, nest=nest, work=work)
+    axes = SEGMENT_AXES if segment_axes is None else tuple(segment_axes)
+    if not (cert.certified and axes and ref.is_hover) or work.out():
+        return cert
+    if progress is not None:
+        progress("roa: axis segments", work.fraction())
+    segs = certify_segments(cert, axes, vehicle, gains, split=split, ref=ref, thrust_max=thrust_max,
+                            thrust_min=thrust_min, moment_max=moment_max, work=work, workers=workers)
+    if not segs:
+        return cert
+    names = ("e_x", "e_z", "e_L", "e_Q", "edot_x", "edot_z", "edot_L", "edot_Q")
+    return dataclasses.replace(cert, axis_sets=segs, proof_time=time.perf_counter() - t0,
+                               detail=cert.detail + "; axis segments " + ", ".join(
+                                   f"{names[a.axis]} to {a.extent:.4g} ({a.pieces * 2} pieces)" for a in segs))
+
+
+def _certify_main(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, split: str,
+                  thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER, budget: float = 180.0,
+                  workers: int = 2, factors=REGION_FACTORS, progress=None, nest: bool = True,
+                  work: Work | None = None) -> ShellCertificate:
+    """:func:`certify_region` without the axis segments. The shell certificate grown from an LDI
+    certificate of :mod:`.roa` (``ldi``, certified):
     its P, its set {e^T P e <= 1} as the inner set (re-checked with its multipliers), and target
     levels at which ``factors`` x ``region`` (a :class:`slung_ctrl.params.Region`) fits, tried in
     increasing order within ``budget`` seconds. Only targets beyond the LDI's own are tried.
@@ -2168,7 +2304,10 @@ def region_fields(cert: ShellCertificate, region) -> dict:
     """The gate's ``region`` record fields of a shell certificate (P, level, rate, box and the
     shell's own: method, inner_level, cells, proof_time), for :func:`.checks.roa_checks_from`.
     A nested proof adds ``nested``: the first proof whose set contains the inner set (its P,
-    level, region factor and cells); ``cells`` then counts both proofs' cells.
+    level, region factor and cells); ``cells`` then counts both proofs' cells. ``axis_extent`` is
+    the certified region's (the set's, or an axis segment's where larger: ``axis_sets``, one
+    record per segment: axis name, extent, the set's own extent there, pieces, steps, entry time,
+    boxes, proof time).
 
     Parameters
     ----------
@@ -2182,7 +2321,7 @@ def region_fields(cert: ShellCertificate, region) -> dict:
     dict
         ``method``, ``P``, ``level``, ``inner_level``, ``rate``, ``region_factor``, ``box``,
         ``cells``, ``proof_time``, ``axis_extent``, ``projection_extent``, ``detail``, ``nested``
-        (None without a nested proof).
+        (None without a nested proof), ``axis_sets`` (a list, empty without segments).
     """
     from . import roa
 
@@ -2200,9 +2339,14 @@ def region_fields(cert: ShellCertificate, region) -> dict:
             "inner_level": float(cert.inner_level), "rate": float(cert.rate), "region_factor": float(t),
             "box": {k: float(t * v) for k, v in reg.items()}, "cells": cells,
             "proof_time": float(cert.proof_time),
-            "axis_extent": dict(zip(roa.STATE_NAMES, cert.axis_extent().tolist())),
+            "axis_extent": dict(zip(roa.STATE_NAMES, cert.union_axis_extent().tolist())),
             "projection_extent": dict(zip(roa.STATE_NAMES, cert.projection_extent().tolist())),
-            "detail": cert.detail, "nested": nested}
+            "detail": cert.detail, "nested": nested,
+            "axis_sets": [{"kind": "segment", "axis": roa.STATE_NAMES[a.axis], "extent": float(a.extent),
+                           "set_extent": float(cert.axis_extent()[a.axis]), "pieces": int(2 * a.pieces),
+                           "steps": int(len(a.tube)), "entry_time": float(a.margins.get("entry_time", np.nan)),
+                           "boxes": int(a.margins.get("boxes", 0)), "proof_time": float(a.proof_time)}
+                          for a in cert.axis_sets]}
 
 
 # -- the sampled (optimistic) reach of a P: evidence for choosing P and a bound on what a proof
