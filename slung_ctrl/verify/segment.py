@@ -50,6 +50,12 @@ from ..params import Gains, Vehicle
 from . import interval as iv
 from .closed_loop import HOVER, Nominal, hover_closed_loop, hover_closed_loop_array, hover_quantities
 
+
+def _mm(x, B):
+    from .shell import _mm as mm
+
+    return mm(x, B)
+
 __all__ = ["AxisSegment", "prove_segment", "certify_segments", "SEGMENT_MAX", "SEGMENT_AXES"]
 
 EPS = np.finfo(float).eps
@@ -62,7 +68,7 @@ SEGMENT_HORIZON = 1.5
 #: the reference trajectories are integrated until every one has |G y| below this
 SEGMENT_ENTER = 0.85
 #: each piece's initial error eps_0 = Delta |G e_k| is about this (sets the number of pieces)
-SEGMENT_EPS0 = 0.004
+SEGMENT_EPS0 = 0.008
 #: tube passes (the guessed radii raised by SEGMENT_GROW x the bound each time)
 SEGMENT_PASSES = 6
 SEGMENT_GROW = 1.3
@@ -76,6 +82,7 @@ NORM_INFLATE = 1e-12
 SEGMENT_MAX = 8
 MAX_PIECES = 400
 MAX_STEPS = 40_000
+MAX_RECHECK_BOXES = 2_000_000       # boxes of one segment's re-check (about a minute)
 #: extents tried by :func:`certify_segments`: these multiples of the set's own axis extent
 SEGMENT_LADDER = (1.35, 1.5, 2.0, 3.0)
 #: the axes tried by default: the load angle, along which the shell's ellipsoids are the most
@@ -192,6 +199,9 @@ class AxisSegment:
         tube = np.asarray(d["tube"], float)
         if not (tube.ndim == 1 and 1 <= len(tube) <= MAX_STEPS and np.all(np.isfinite(tube))):
             raise ValueError(f"an axis segment's tube must be a list of 1..{MAX_STEPS} finite radii")
+        if 2 * pieces * len(tube) > MAX_RECHECK_BOXES:
+            raise ValueError(f"an axis segment's re-check would evaluate {2 * pieces * len(tube)} boxes "
+                             f"(at most {MAX_RECHECK_BOXES})")
         return AxisSegment(axis, extent, start, pieces, step, horizon, status=str(d.get("status", "")),
                            proof_time=float(d.get("proof_time", 0.0)), detail=str(d.get("detail", "")),
                            margins={k: float(v) for k, v in dict(d.get("margins", {})).items()}, tube=tube)
@@ -250,8 +260,8 @@ def _metric(P: np.ndarray, level: float) -> dict:
 
 def _g_norm(m: dict, v: np.ndarray) -> np.ndarray:
     """Upper bound of |G v| for float vectors v (n, 8)."""
-    Gv = v @ m["G"].T
-    err = 2.0 * 10 * EPS * (np.abs(v) @ m["aG"].T)
+    Gv = _mm(v, m["G"].T)
+    err = 2.0 * 10 * EPS * _mm(np.abs(v), m["aG"].T)
     return _up(np.linalg.norm(np.abs(Gv) + err, axis=-1) * (1 + NORM_INFLATE))
 
 
@@ -331,17 +341,24 @@ def _chunk(args):
     Jm, Jr, ok = _box_eval(B_lo, B_hi, vehicle, gains, split, ref, limits)
     mu = _log_norm(m, Jm, Jr)
     dj = _up(np.einsum("nij,nj->ni", np.abs(Jm) + Jr, off) * (1 + NORM_INFLATE))
-    dG = _up(np.linalg.norm(_up(d0 + dj) @ m["aG"].T, axis=1) * (1 + NORM_INFLATE))
+    dG = _up(np.linalg.norm(_mm(_up(d0 + dj), m["aG"].T), axis=1) * (1 + NORM_INFLATE))
     return mu, dG, ok
 
 
 def _log_norm(m: dict, Jm, Jr):
     """Upper bound of the logarithmic 2-norm of G J G^-1 for every J in [Jm +- Jr] (stacks)."""
-    from .shell import _imatmul
-
-    z = np.zeros((8, 8))
-    A, Ar = _imatmul(m["G"], z, Jm, Jr)
-    K, Kr = _imatmul(A, Ar, m["Gi"], z)
+    # midpoint-radius products as :func:`.shell._imatmul` (rounding gamma_n (|A||B| + |C|)), in
+    # einsum loops: a stacked matmul would go to OpenBLAS's threads, which cost 10-50x the product
+    # at this size (see :func:`.shell._mm`)
+    gam = 2.0 * 10 * EPS
+    G, Gi, aG = m["G"], m["Gi"], m["aG"]
+    A = np.einsum("ij,njk->nik", G, Jm)
+    Ar = (np.einsum("ij,njk->nik", aG, Jr) + gam * (np.einsum("ij,njk->nik", aG, np.abs(Jm)) + np.abs(A)) + 1e-300)
+    Ar *= 1.0 + 64 * EPS
+    K = np.einsum("nij,jk->nik", A, Gi)
+    aGi = np.abs(Gi)
+    Kr = (np.einsum("nij,jk->nik", Ar, aGi) + gam * (np.einsum("nij,jk->nik", np.abs(A), aGi) + np.abs(K)) + 1e-300)
+    Kr *= 1.0 + 64 * EPS
     # lambda_max(sym K + S) <= lambda_max(sym K) + rho(Sr) for |S| <= Sr = sym(Kr) entrywise,
     # the spectral radius of the nonnegative Sr being its largest eigenvalue (Perron), at most its
     # largest row sum (the eigensolver's error is below 1e-15 of the norms: NORM_INFLATE covers it)
@@ -493,7 +510,11 @@ def prove_segment(P: np.ndarray, level: float, axis: int, extent: float, start: 
     off = np.maximum(_up(H_hi - mid), _up(mid - H_lo))
     dlo = iv.round_down(iv.round_down(Y[1:] - Y[:-1]) / step)
     dhi = iv.round_up(iv.round_up(Y[1:] - Y[:-1]) / step)
-    flo, fhi = _point_field(mid.reshape(-1, 8), vehicle, gains, split, ref)
+    try:
+        flo, fhi = _point_field(mid.reshape(-1, 8), vehicle, gains, split, ref)
+    except (ArithmeticError, ValueError, _Undecided) as exc:
+        out["why"] = f"the closed loop has no enclosure on the reference trajectories ({exc})"
+        return out
     flo, fhi = flo.reshape(mid.shape), fhi.reshape(mid.shape)
     d0 = np.maximum(np.abs(iv.round_down(dlo - fhi)), np.abs(_up(dhi - flo)))     # |y' - f(y_mid)|
     ebar = tube.copy() if given else np.full(n_steps, SEGMENT_TUBE0)

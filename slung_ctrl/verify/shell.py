@@ -1819,13 +1819,8 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
     pool = _pool(workers)
     try:
         t0 = time.perf_counter()
-        claims = _Claims(vehicle, gains, dict(split=split, ref=ref, thrust_max=thrust_max, thrust_min=thrust_min,
-                                              moment_max=moment_max), pool)
-        out = _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, P, level, claims)
-        if not out["ok"]:
-            return out
-        # the axis segments, each into the set re-checked here (the claimed P and level), while the
-        # workers evaluate the claimed cells (the segments' boxes queue behind them)
+        # the axis segments, each into the set re-checked below (the claimed P and level); first,
+        # on their own: overlapping their serial part with the cells' workers cost more than it saved
         Ps = cert.P if P is None else 0.5 * (np.asarray(P, float) + np.asarray(P, float).T)
         ls = cert.level if level is None else float(level)
         boxes, seg_why = 0, ""
@@ -1837,6 +1832,11 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
                 seg_why = (f"its axis segment on axis {a.axis} (|e| <= {a.extent:.4g}) fails the re-check "
                            f"({rec['why']})")
                 break
+        claims = _Claims(vehicle, gains, dict(split=split, ref=ref, thrust_max=thrust_max, thrust_min=thrust_min,
+                                              moment_max=moment_max), pool)
+        out = _recheck(cert, vehicle, gains, split, ref, thrust_max, thrust_min, moment_max, P, level, claims)
+        if not out["ok"]:
+            return out
         failed = claims.failed()
         if failed[0]:
             return {"ok": False, "why": f"{failed[0]} claimed cells fail the fresh enclosure"}

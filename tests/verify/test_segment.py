@@ -137,6 +137,9 @@ def test_hostile_axis_sets_get_a_clear_error(seg, cert):
         bad = dict(d, axis_sets=[dict(d["axis_sets"][0], **{key: value})])
         with pytest.raises(ValueError, match=match):
             shell.ShellCertificate.from_dict(bad)
+    costly = dict(d["axis_sets"][0], pieces=399, tube=[0.02] * 3000)      # 2.4 million boxes to re-check
+    with pytest.raises(ValueError, match="boxes"):
+        shell.ShellCertificate.from_dict(dict(d, axis_sets=[costly]))
     with pytest.raises(ValueError, match="axis_sets"):
         shell.ShellCertificate.from_dict(dict(d, axis_sets="segment"))
     # segments on a nested inner proof are refused (the union is the outer proof's)
