@@ -900,6 +900,10 @@ def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = Non
               f"{cert.level:.4g} around {around}; {cert.cells.get('proved', 0)} cells proved, "
               f"search {attempt['search_time']:.1f} s of a {budget:g} s budget, independent re-check of "
               f"{chk['cells']} cells ok in {chk['time']:.1f} s)")
+    if cert.axis_sets:
+        names = roa.STATE_NAMES
+        detail += "; axis segments (validated integration into the set): " + ", ".join(
+            f"{names[a.axis]} to {a.extent:.4g} (the set alone {cert.axis_extent()[a.axis]:.4g})" for a in cert.axis_sets)
     out = ShellRegion(shell=cert, ldi=ldi, region_factor=float(t), recheck=attempt["recheck"], detail=detail)
     return out, attempt
 

@@ -385,6 +385,10 @@ class RegionResult(_Section):
         Shell certificate with a nested proof: the first proof (the LDI's P, grown by its own
         shell) whose set contains the inner set {e^T P e <= inner_level}: its ``P``, ``level``,
         ``inner_level``, ``region_factor`` and ``cells``.
+    axis_sets : sequence of mappings, optional
+        Shell certificate with axis segments (:mod:`.segment`): per segment its axis, extent,
+        the set's own extent there, pieces, steps, entry time, boxes and proof time; the certified
+        region is the union, and ``axis_extent`` is the union's.
     shell_attempt : mapping, optional
         Full mode: how far a shell proof got (also when it does not count).
     sampled_controller : str, optional
@@ -428,6 +432,7 @@ class RegionResult(_Section):
     cells: Mapping | None = None
     proof_time: float | None = None
     nested: Mapping | None = None
+    axis_sets: Any = None
     shell_attempt: Mapping | None = None
     sampled_controller: str | None = None
     over_range: Mapping | None = None

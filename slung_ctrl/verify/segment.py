@@ -94,7 +94,7 @@ SEGMENT_AXES = (2,)
 SEGMENT_BOX_COST = 3
 #: box evaluations of one attempt at most (the search), and of a kept segment's re-check
 SEGMENT_ATTEMPT_BOXES = 2_000_000
-SEGMENT_RECHECK_BOXES = 150_000
+SEGMENT_RECHECK_BOXES = 100_000
 #: chunk of boxes per interval evaluation (memory)
 BOX_CHUNK = 16_384
 

@@ -2321,7 +2321,7 @@ def region_fields(cert: ShellCertificate, region) -> dict:
     dict
         ``method``, ``P``, ``level``, ``inner_level``, ``rate``, ``region_factor``, ``box``,
         ``cells``, ``proof_time``, ``axis_extent``, ``projection_extent``, ``detail``, ``nested``
-        (None without a nested proof), ``axis_sets`` (a list, empty without segments).
+        (None without a nested proof), ``axis_sets`` (a list; None without segments).
     """
     from . import roa
 
@@ -2346,7 +2346,7 @@ def region_fields(cert: ShellCertificate, region) -> dict:
                            "set_extent": float(cert.axis_extent()[a.axis]), "pieces": int(2 * a.pieces),
                            "steps": int(len(a.tube)), "entry_time": float(a.margins.get("entry_time", np.nan)),
                            "boxes": int(a.margins.get("boxes", 0)), "proof_time": float(a.proof_time)}
-                          for a in cert.axis_sets]}
+                          for a in cert.axis_sets] or None}
 
 
 # -- the sampled (optimistic) reach of a P: evidence for choosing P and a bound on what a proof

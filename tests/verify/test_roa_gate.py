@@ -77,7 +77,10 @@ def test_monte_carlo_samples_the_certified_shell_set(grown, rng):
     E = sample_ellipsoid(cert.P, 2000, rng, boundary=True)
     V = np.einsum("ki,ij,kj->k", E, cert.shell.P, E)
     np.testing.assert_allclose(V, cert.shell.level, rtol=1e-6)
-    np.testing.assert_allclose(cert.axis_extent(), cert.shell.axis_extent(), rtol=1e-12)
+    # the axis extents (the probes' rays) are the certified region's: the set's, or an axis
+    # segment's where one reaches further (verify.segment)
+    np.testing.assert_allclose(cert.axis_extent(), cert.shell.union_axis_extent(), rtol=1e-12)
+    assert np.all(cert.axis_extent() >= cert.shell.axis_extent())
     assert cert.rate == cert.shell.rate
 
 

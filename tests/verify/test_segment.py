@@ -34,9 +34,13 @@ def lim(cfg):
 
 
 @pytest.fixture(scope="module")
-def cert(cfg):
-    ldi = roa.certify_hover(cfg.vehicle, cfg.gains, REGION, cfg.requirements.decay_rate, split=cfg.split,
-                            thrust_max=cfg.thrust_max)
+def ldi(cfg):
+    return roa.certify_hover(cfg.vehicle, cfg.gains, REGION, cfg.requirements.decay_rate, split=cfg.split,
+                             thrust_max=cfg.thrust_max)
+
+
+@pytest.fixture(scope="module")
+def cert(cfg, ldi):
     vmax = shell.vertex_level(ldi.P, roa.region_vertices(REGION))
     return shell.certify_shell(ldi.P, TARGET_FACTOR ** 2 * vmax, ldi.rate, cfg.vehicle, cfg.gains, split=cfg.split,
                                thrust_max=cfg.thrust_max, inner=1.0, inner_tau=ldi.tau, inner_box=ldi.box_halfwidths,
@@ -102,7 +106,7 @@ def test_segment_recheck_and_wrong_claims(seg, cert, cfg, lim):
         cert.P, cert.level, cfg.vehicle, cfg.gains, **lim)["ok"]
 
 
-def test_union_reaches_the_certificate_json_recheck_and_probes(seg, cert, cfg, lim):
+def test_union_reaches_the_certificate_json_recheck_and_probes(seg, cert, ldi, cfg, lim):
     c = dataclasses.replace(cert, axis_sets=(seg,))
     ext = c.union_axis_extent()
     assert ext[2] == seg.extent > cert.axis_extent()[2] and np.array_equal(np.delete(ext, 2),
@@ -115,12 +119,19 @@ def test_union_reaches_the_certificate_json_recheck_and_probes(seg, cert, cfg, l
     bad = dataclasses.replace(back, axis_sets=(dataclasses.replace(seg, extent=1.5 * seg.extent),))
     chk = shell.recheck(bad, cfg.vehicle, cfg.gains, **lim)
     assert not chk["ok"] and "axis segment" in chk["why"]
+    assert shell.region_fields(cert, REGION)["axis_sets"] is None
     f = shell.region_fields(back, REGION)
     assert f["axis_extent"]["e_L"] == seg.extent and f["axis_sets"][0]["axis"] == "e_L"
     assert f["axis_sets"][0]["set_extent"] == cert.axis_extent()[2]
-    # the probes' rays start from the union's extent
-    region = checks.ShellRegion(shell=back, ldi=None, region_factor=1.0, recheck=chk, detail="")
+    # the gate's region record (RegionResult) carries the union and the segments
+    region = checks.ShellRegion(shell=back, ldi=ldi, region_factor=1.0, recheck={"ok": True}, detail="shell")
     assert region.axis_extent()[2] == seg.extent
+    from slung_ctrl.verify.results import RegionResult
+
+    _, rec = checks.roa_checks_from(region, cfg.requirements)
+    res = RegionResult.from_mapping(rec)
+    assert res.axis_extent["e_L"] == seg.extent and res.axis_sets[0]["extent"] == seg.extent
+    # the probes' rays start from the union's extent
     job = montecarlo._probe_job(region, None, 1.0, 1e-3, 1, (1.25,))
     rays = job.rays.reshape(8, len(montecarlo.RAY_MULTIPLES), 2, 8)
     assert rays[2, 0, 0, 2] == seg.extent and rays[0, 0, 0, 0] == cert.axis_extent()[0]
