@@ -9,8 +9,35 @@ and optionally the Monte-Carlo probes beyond the set for the conservatism per ax
     python analysis/bench/bench_roa_shell.py examples/fail-mass-error.yaml [--budget 180] [--workers 2] [--probe]
 
 Prints the certified box fraction (t such that t x the 0.1 box lies in the certified set),
-the per-axis extents (each axis alone, and the projection of the set), the time of the search
-and of the re-check, and the conservatism (empirical extent over certified) with --probe.
+the per-axis extents (each axis alone, and the projection of the set), each axis segment (its
+axis, extent, pieces, steps, entry time, boxes) and the union's extents, the time of the search
+and of the re-check, the TRUE loop's sampled check of each segment (100,000 states, half in its
+outer 5 %: inside the set at 1.5 x the proof's entry time), and the conservatism (empirical extent
+over the union's certified extent, and over the set alone's) with --probe. ``--load FILE`` of a
+proof without segments searches them; ``--no-segments`` leaves them out.
+
+Axis segments (:mod:`slung_ctrl.verify.segment`, issue 11's conservatism bar). Measured 2026-12-18
+11:33-11:36 UTC on the quiet machine (load average 0.6-1.2), branch axisset,
+``hummingbird-certified.yaml --start 0.1 --probe``: the set as before (0.500 x the 0.1 box, the same
+levels and cells), then with the work left an axis segment on e_L: every state s e_L with
+|s| <= 0.1027 rad (1.35 x the set's own 0.0761) enters the set within 0.073 s, proved by
+validated integration of 44 pieces (1456 steps of 50 us, log-norm bound <= 16.5 1/s, tube radius
+<= 0.039 in V's metric; 245,124 boxes over the search's passes, 4.1 s; the 1.2 x rung before it,
+the 1.5 x one skipped: its re-check would exceed 100,000 boxes). Search 92.9 s in all (144.6
+CPU-s; bar 180 s). Re-check (cells and the segment, 64,064 boxes) ok in 8.3 s wall, 16.1 CPU-s
+(bar < 10 s; 5.9-6.2 s without the segment). Sampled: max (V-dot + 2 lambda V)/V = -0.747 on
+100,000 states of the set; the TRUE loop from 100,000 states of the segment (half in its outer
+5 %) is inside the set at 1.5 x the entry time, max V / level 0.777, tension >= 0.55 N. Level
++5 % and P 1 % rejected. Conservatism on the uncapped axes (probes' rays from the union's
+extents): e_L 8 (it was 12; the true ratio is below 1.0 / 0.1027 = 9.7: the loop recovers along
+e_L alone from 0.95 rad, not from 1.0), edot_L 6: bar <= 10 met. The same empirical extents over
+the set alone's: e_L 10.8.
+Why segments, not ellipsoids (measured the same morning on main's saved proof): one P_2 whose set
+holds the 0.5 x box and +-0.105 rad on e_L has a sampled reach of 0.475 x (below the 0.5 x it must
+prove); an axis ellipsoid nested around the set (inner level inside it) reaches 0.14 rad sampled
+at best, and its shell's first layer alone (0.0749 -> 0.0822 rad) took 3.44 million proved cells
+(the re-check would be ~30 s); thinner ones have no sampled decay at all (the load's swing needs
+the whole energy ellipse). The robust example: see its line below.
 
 Measured 2026-12-18 09:50 UTC on the QUIET machine (load average 1.4), the merged tree,
 ``hummingbird-certified.yaml --start 0.1 --samples 20000``: certified 0.500 x the 0.1 box with

@@ -1,17 +1,19 @@
 """Axis segments: the states on one error axis that reach a certified set, by validated integration.
 
-A shell certificate (:mod:`.shell`) proves an ellipsoid {e^T P e <= c} =: M a region of attraction
-(every state in it converges, and M is forward invariant). Along some axes the true region is
-far larger than M (hummingbird-certified.yaml's load angle: M reaches 0.076 rad on e_L alone, the
-simulated loop recovers from 0.95 rad), and no ellipsoid reaches much further: the sampled reach
-of any quadratic V along e_L stays below 0.15 rad, and a shell proof that extends M along e_L by
-10 % costs millions of cells. The claim "every state s e_k with |s| <= a converges" is one-
-dimensional, though, and the loop carries such states into M within a fraction of a second. So:
+A shell certificate (:mod:`.shell`) proves an ellipsoid {e^T P e <= c} =: M a region of
+attraction: every state in it converges, so does every state that enters it, which is all a
+segment needs. Along some axes the true region is far larger than M (hummingbird-certified.yaml's
+load angle: M reaches 0.076 rad on e_L alone, the simulated loop recovers from 0.95 rad), and no
+ellipsoid reaches much further: the sampled reach of any quadratic V along e_L stays below
+0.15 rad, and a shell proof that extends M along e_L by 10 % costs millions of cells. The claim
+"every state s e_k with |s| <= a converges" is one-dimensional, though, and the loop carries
+such states into M within a fraction of a second. So:
 
 1. Pieces. [start, a] (and its mirror [-a, -start]) is cut into ``pieces`` intervals of
    half-width Delta around centres s_i; [-start, start] lies inside M (checked).
-2. A reference trajectory y_i(t) from s_i e_k, by RK4 in floats (not trusted: any y would do),
-   made continuous by linear interpolation between its nodes t_n = n h.
+2. A reference trajectory y_i(t) from s_i e_k, in floats (RK4 with cubic Hermite nodes in
+   between; not trusted: any y would do), made continuous by linear interpolation between its
+   nodes t_n = n h.
 3. The error x(t) - y(t) of any true solution from the piece obeys
    d/dt |x - y|_G <= mu(t) |x - y|_G + |delta(t)|_G, with |v|_G = |G v|_2 (G^T G ~ P / c), mu
    an upper bound of the logarithmic norm of G J G^-1 over the Jacobians J of the closed loop on a
@@ -21,7 +23,8 @@ dimensional, though, and the loop carries such states into M within a fraction o
    - J over B_n by forward-mode interval derivatives (:mod:`.interval`, outward rounding) through
      :func:`.closed_loop.hover_closed_loop`, the one expression of the closed loop; mu_n from
      the midpoint-radius product G [J] G^-1 (rounding bounded, :func:`.shell._imatmul`; the
-     float inverse's residual enters as a margin) as lambda_max(sym(K_mid)) + |K_rad|_F;
+     float inverse's residual enters as a margin) as lambda_max(sym(K_mid)) + rho(sym(K_rad))
+     (the spectral radius of the nonnegative radius matrix, at most its largest row sum);
    - |delta| <= |(y_n+1 - y_n)/h - f(y_mid)| + (|J_mid| + J_rad) |y - y_mid| (mean-value form
      over the step's hull), in intervals;
    - eps_n+1 = exp(mu_n h) eps_n + h |delta_n|_G exp(max(mu_n, 0) h), eps_0 = Delta |G e_k|, and
@@ -34,7 +37,9 @@ dimensional, though, and the loop carries such states into M within a fraction o
    P / c - G^T G), every solution from the piece lies inside M, whose own proof takes over.
 
 The re-check repeats the computation from the stored parameters (axis, extent, start, pieces,
-step, horizon): no search, no solver. Every bound is computed with outward rounding or with
+step) and the tube radii eps_bar_n of the proof, in one pass: no search, no solver; what it
+trusts of the stored proof is nothing (wrong radii fail the in-step test, a wrong extent or
+set the coverage, start or entry tests). Every bound is computed with outward rounding or with
 explicit rounding margins (midpoint-radius products; norms inflated by 1e-12, far above the
 rounding of sums of 64 terms).
 """
@@ -50,11 +55,6 @@ from ..params import Gains, Vehicle
 from . import interval as iv
 from .closed_loop import HOVER, Nominal, hover_closed_loop, hover_closed_loop_array, hover_quantities
 
-
-def _mm(x, B):
-    from .shell import _mm as mm
-
-    return mm(x, B)
 
 __all__ = ["AxisSegment", "prove_segment", "certify_segments", "SEGMENT_MAX", "SEGMENT_AXES"]
 
@@ -84,7 +84,7 @@ MAX_PIECES = 400
 MAX_STEPS = 40_000
 MAX_RECHECK_BOXES = 2_000_000       # boxes of one segment's re-check (about a minute)
 #: extents tried by :func:`certify_segments`: these multiples of the set's own axis extent
-SEGMENT_LADDER = (1.35, 1.5, 2.0, 3.0)
+SEGMENT_LADDER = (1.2, 1.35, 1.5, 2.0, 3.0)
 #: the axes tried by default: the load angle, along which the shell's ellipsoids are the most
 #: conservative (conservatism 12 and 16 on the two hummingbird examples; no quadratic V's sampled
 #: reach gets past 0.15 rad there, the loop recovers from 0.95 rad)
@@ -234,6 +234,13 @@ class AxisSegment:
             return {"ok": False, "why": "the segment is not claimed certified", "boxes": 0}
         return prove_segment(P, level, self.axis, self.extent, self.start, self.pieces, vehicle, gains,
                              step=self.step, horizon=self.horizon, tube=self.tube, pool=pool, **kw)
+
+
+def _mm(x, B):
+    """x @ B in blocks (:func:`.shell._mm`: no OpenBLAS threads)."""
+    from .shell import _mm as mm
+
+    return mm(x, B)
 
 
 def _up(x):

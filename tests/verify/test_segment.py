@@ -68,7 +68,8 @@ def test_segment_states_enter_the_set_for_the_true_loop(seg, cert, cfg, rng):
     entry time: every one is inside the certified set then, with the cable taut all the way."""
     assert seg.extent == pytest.approx(LADDER[0] * cert.axis_extent()[2])
     n = 4000
-    mag = np.concatenate([rng.uniform(seg.start, seg.extent, n // 2), rng.uniform(0.95 * seg.extent, seg.extent, n // 2)])
+    mag = np.concatenate([rng.uniform(seg.start, seg.extent, n // 2),
+                          rng.uniform(0.95 * seg.extent, seg.extent, n // 2)])
     E = np.zeros((n, 8))
     E[:, 2] = mag * rng.choice([-1.0, 1.0], n)
     f = _true_rhs(cfg)
