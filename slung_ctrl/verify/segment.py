@@ -22,7 +22,7 @@ such states into M within a fraction of a second. So:
      eps_bar_n (half-widths eps_bar_n |row_k(G^-1)|);
    - J over B_n by forward-mode interval derivatives (:mod:`.interval`, outward rounding) through
      :func:`.closed_loop.hover_closed_loop`, the one expression of the closed loop; mu_n from
-     the midpoint-radius product G [J] G^-1 (rounding bounded, :func:`.shell._imatmul`; the
+     the midpoint-radius product G [J] G^-1 (rounding bounded as in the shell's products; the
      float inverse's residual enters as a margin) as lambda_max(sym(K_mid)) + rho(sym(K_rad))
      (the spectral radius of the nonnegative radius matrix, at most its largest row sum);
    - |delta| <= |(y_n+1 - y_n)/h - f(y_mid)| + (|J_mid| + J_rad) |y - y_mid| (mean-value form
@@ -236,11 +236,28 @@ class AxisSegment:
                              step=self.step, horizon=self.horizon, tube=self.tube, pool=pool, **kw)
 
 
-def _mm(x, B):
-    """x @ B in blocks (:func:`.shell._mm`: no OpenBLAS threads)."""
-    from .shell import _mm as mm
+MM_ROWS = 2048      # rows per float product of :func:`_mm`
 
-    return mm(x, B)
+
+def _mm(x, B):
+    """x @ B for x (N, k) and a small B, in blocks of MM_ROWS rows: OpenBLAS hands larger gemms to
+    its threads, whose start-up costs 10-50x the product at this size (as in :mod:`.shell`)."""
+    n = x.shape[0]
+    if n <= MM_ROWS:
+        return x @ B
+    return np.concatenate([x[i:i + MM_ROWS] @ B for i in range(0, n, MM_ROWS)])
+
+
+def _pool(workers: int):
+    """A fork pool of ``workers`` processes, or None (one worker, or inside a daemonic process,
+    which may not start children)."""
+    import multiprocessing as mp
+
+    if workers <= 1 or mp.current_process().daemon:
+        return None
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"))
 
 
 def _up(x):
@@ -310,7 +327,7 @@ def _box_eval(lo, hi, vehicle, gains, split, ref, limits):
     """Over boxes [lo, hi] (n, 8): the interval Jacobian (mid, rad) and whether the model's
     assumptions hold, |v| < 1 in (29) among them (raises when an enclosure fails otherwise:
     A_2 or f straddling 0)."""
-    from .shell import _assumptions_ok
+    from .shell import assumptions_ok
 
     ops = _masked_ops()
     xs = _dual_box(lo, hi)
@@ -322,7 +339,7 @@ def _box_eval(lo, hi, vehicle, gains, split, ref, limits):
             Jlo[:, i, :], Jhi[:, i, :] = np.broadcast_to(r.g.lo, (n, 8)), np.broadcast_to(r.g.hi, (n, 8))
     xi = [iv.Interval(lo[:, i], hi[:, i]) for i in range(8)]
     q = hover_quantities(xi, vehicle, gains, ops, split, ref)
-    ok = _assumptions_ok(q, xi, vehicle, gains, limits.get("thrust_max"), limits.get("thrust_min"),
+    ok = assumptions_ok(q, xi, vehicle, gains, limits.get("thrust_max"), limits.get("thrust_min"),
                          limits.get("moment_max"), ref)
     for b in ops.bad:
         ok &= ~np.broadcast_to(b, ok.shape)
@@ -330,11 +347,13 @@ def _box_eval(lo, hi, vehicle, gains, split, ref, limits):
 
 
 def _point_field(Y, vehicle, gains, split, ref):
-    """Interval enclosure (lo, hi) of the closed loop at the float points Y (n, 8)."""
-    from .shell import DERIVATIVE_OPS
-
+    """Interval enclosure (lo, hi) of the closed loop at the float points Y (n, 8); ValueError
+    when the asin argument of (29) may reach +-1 at one of them."""
+    ops = _masked_ops()
     xi = [iv.Interval(Y[:, i]) for i in range(8)]
-    rows = hover_closed_loop(xi, vehicle, gains, DERIVATIVE_OPS, split, ref)
+    rows = hover_closed_loop(xi, vehicle, gains, ops, split, ref)
+    if any(np.any(b) for b in ops.bad):
+        raise ValueError("the asin argument of (29) may reach +-1")
     lo, hi = np.zeros_like(Y), np.zeros_like(Y)
     for i, r in enumerate(rows):
         r = iv.Interval.of(r)
@@ -354,9 +373,8 @@ def _chunk(args):
 
 def _log_norm(m: dict, Jm, Jr):
     """Upper bound of the logarithmic 2-norm of G J G^-1 for every J in [Jm +- Jr] (stacks)."""
-    # midpoint-radius products as :func:`.shell._imatmul` (rounding gamma_n (|A||B| + |C|)), in
-    # einsum loops: a stacked matmul would go to OpenBLAS's threads, which cost 10-50x the product
-    # at this size (see :func:`.shell._mm`)
+    # midpoint-radius products as the shell's (rounding gamma_n (|A||B| + |C|)), in einsum loops: a
+    # stacked matmul would go to OpenBLAS's threads, which cost 10-50x the product at this size
     gam = 2.0 * 10 * EPS
     G, Gi, aG = m["G"], m["Gi"], m["aG"]
     A = np.einsum("ij,njk->nik", G, Jm)
@@ -450,7 +468,7 @@ def prove_segment(P: np.ndarray, level: float, axis: int, extent: float, start: 
         The tube radii eps_bar_n of a proof (its ``tube``): one pass with them over n steps (the
         re-check); None: searched (a few passes).
     pool : Executor, optional
-        Processes evaluating the boxes (:func:`.shell._pool`).
+        Processes evaluating the boxes (:func:`_pool`).
     max_boxes : int, optional
         Stop the search (not proved) when a further pass would exceed this many box evaluations.
 
@@ -460,8 +478,6 @@ def prove_segment(P: np.ndarray, level: float, axis: int, extent: float, start: 
         ``ok``, ``why`` (when not ok), ``mu_max``, ``eps_max``, ``entry_time``, ``entry_level``,
         ``boxes`` and ``tube`` (the radii that hold, when ok).
     """
-    from .shell import _Undecided
-
     out = {"ok": False, "why": "", "boxes": 0}
     limits = dict(thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)
     if not ref.is_hover:
@@ -519,7 +535,7 @@ def prove_segment(P: np.ndarray, level: float, axis: int, extent: float, start: 
     dhi = iv.round_up(iv.round_up(Y[1:] - Y[:-1]) / step)
     try:
         flo, fhi = _point_field(mid.reshape(-1, 8), vehicle, gains, split, ref)
-    except (ArithmeticError, ValueError, _Undecided) as exc:
+    except (ArithmeticError, ValueError) as exc:
         out["why"] = f"the closed loop has no enclosure on the reference trajectories ({exc})"
         return out
     flo, fhi = flo.reshape(mid.shape), fhi.reshape(mid.shape)
@@ -543,7 +559,7 @@ def prove_segment(P: np.ndarray, level: float, axis: int, extent: float, start: 
             res = [pool.submit(_chunk, a) for _, a in jobs] if pool is not None else None
             for q, (sl, a) in enumerate(jobs):
                 mu[sl], dG[sl], ok[sl] = res[q].result() if res is not None else _chunk(a)
-        except (ArithmeticError, ValueError, _Undecided) as exc:      # A_2 or f straddling 0
+        except (ArithmeticError, ValueError) as exc:      # A_2 or f straddling 0
             out["boxes"] += len(B_lo)
             out["why"] = f"the closed loop has no enclosure on the tube ({exc})"
             return out
@@ -624,8 +640,6 @@ def certify_segments(cert, axes, vehicle: Vehicle, gains: Gains, *, split: str, 
     tuple of AxisSegment
         The certified segments (at most one per axis).
     """
-    from .shell import _pool
-
     if not (cert.certified and ref.is_hover):
         return ()
     lim = dict(split=split, ref=ref, thrust_max=thrust_max, thrust_min=thrust_min, moment_max=moment_max)

@@ -1119,6 +1119,37 @@ def _assumptions_ok(qs, xs, vehicle, gains, thrust_max, thrust_min, moment_max, 
     return np.broadcast_to(ok, np.shape(xs[0].lo)).copy()
 
 
+def assumptions_ok(qs, xs, vehicle: Vehicle, gains: Gains, thrust_max=None, thrust_min=None, moment_max=None,
+                   ref: Nominal = HOVER) -> np.ndarray:
+    """Whether the model's assumptions hold on boxes, from interval controller internals: tension
+    and A_2 positive, thrust strictly inside its limits (above 0 without a lower one), |M| below
+    ``moment_max``; the one criterion of the cells and of :mod:`.segment`'s tubes.
+
+    Parameters
+    ----------
+    qs : HoverQuantities
+        :func:`.closed_loop.hover_quantities` over the boxes (intervals).
+    xs : sequence of 8 Interval
+        The boxes' error states.
+    vehicle : Vehicle
+        The plant and controller model.
+    gains : Gains
+        The cascade's gains.
+    thrust_max, thrust_min : float, optional
+        Thrust limits [N].
+    moment_max : float, optional
+        Moment limit [N m].
+    ref : Nominal
+        The nominal (default ``HOVER``).
+
+    Returns
+    -------
+    array of bool
+        Per box.
+    """
+    return _assumptions_ok(qs, xs, vehicle, gains, thrust_max, thrust_min, moment_max, ref)
+
+
 def _cell_bounds_split(z0, r, coords, vehicle, gains, **kw):
     """A batch raised (some cell has |v| >= 1 or A_2 / f straddling 0): evaluate the cells one
     by one in halves of the batch so that only the offending cells come out undecided."""
