@@ -37,7 +37,15 @@ holds the 0.5 x box and +-0.105 rad on e_L has a sampled reach of 0.475 x (below
 prove); an axis ellipsoid nested around the set (inner level inside it) reaches 0.14 rad sampled
 at best, and its shell's first layer alone (0.0749 -> 0.0822 rad) took 3.44 million proved cells
 (the re-check would be ~30 s); thinner ones have no sampled decay at all (the load's swing needs
-the whole energy ellipse). The robust example: see its line below.
+the whole energy ellipse).
+- ``hummingbird-robust.yaml --start 0.05 --probe`` (11:36-11:40 UTC, load 0.6-1): the set as
+  before (0.300 x), an e_L segment to 0.0551 rad (1.2 x the set's 0.0459; 26 pieces, 771 steps,
+  entry by 0.039 s, 69,316 boxes, 1.4 s; the 1.35 x rung fails: a tube box there has no enclosure,
+  A_2 or f straddling 0). Search 86.1 s (136.8 CPU-s), re-check 6.5 s (12.4 CPU-s, 20,046 segment
+  boxes); sampled max -0.873; the true loop from 100,000 segment states inside the set at 1.5 x
+  the entry time (max V / level 0.745). Conservatism e_L 16 (19.2 over the set alone), edot_x 24,
+  edot_L 6: the robust example's bar is NOT met (e_L would need 1.6 x, edot_x 2.4 x; no segment is
+  tried on edot_x, whose rays the certified example's probes cap).
 
 Measured 2026-12-18 09:50 UTC on the QUIET machine (load average 1.4), the merged tree,
 ``hummingbird-certified.yaml --start 0.1 --samples 20000``: certified 0.500 x the 0.1 box with
