@@ -32,6 +32,14 @@ CPU-s; bar 180 s). Re-check (cells and the segment, 64,064 boxes) ok in 8.3 s wa
 extents): e_L 8 (it was 12; the true ratio is below 1.0 / 0.1027 = 9.7: the loop recovers along
 e_L alone from 0.95 rad, not from 1.0), edot_L 6: bar <= 10 met. The same empirical extents over
 the set alone's: e_L 10.8.
+The gate (11:53-11:58 UTC, quiet): hummingbird-certified.yaml with its region raised to 0.033 (a
+copy in /tmp) passes in full mode with the shell set (level 25.23, the LDI's P) and an e_L segment
+to 0.0763 rad (the set alone 0.0509; 64 pieces, 1308 steps), search 37.1 s; the JSON's
+``region.axis_sets`` lists it and ``monte_carlo.certified_axis_extent`` is the union's. Its
+``--certificate-out`` proof (1.9 MB) re-checks with ``--certificate --certificate-only`` in 6.1 s
+(618,392 cells and 83,712 segment boxes; the roa stage 7.7 s); with the segment's extent raised
+1.5 x the given proof FAILS its re-check ("its axis segment on axis 2 ... fails the re-check"),
+with 9 segments it is malformed ("axis_sets must be a list of at most 8 segments").
 Why segments, not ellipsoids (measured the same morning on main's saved proof): one P_2 whose set
 holds the 0.5 x box and +-0.105 rad on e_L has a sampled reach of 0.475 x (below the 0.5 x it must
 prove); an axis ellipsoid nested around the set (inner level inside it) reaches 0.14 rad sampled
