@@ -805,6 +805,18 @@ class ShellRegion(EllipsoidSet):
         """
         return dict(self.shell.assumptions)
 
+    def axis_extent(self) -> np.ndarray:
+        """Largest |e_k| on each axis alone inside the certified region: the set's, or an axis
+        segment's where larger (:meth:`.shell.ShellCertificate.union_axis_extent`), so that the
+        probes' rays and the conservatism start from the union.
+
+        Returns
+        -------
+        (8,) array
+            The union's extent per axis.
+        """
+        return self.shell.union_axis_extent()
+
     solver = "branch and bound (no solver)"
     solver_status = "re-checked"
 
@@ -888,6 +900,10 @@ def shell_region(loop, ldi, req, ref, budget: float, *, given: dict | None = Non
               f"{cert.level:.4g} around {around}; {cert.cells.get('proved', 0)} cells proved, "
               f"search {attempt['search_time']:.1f} s of a {budget:g} s budget, independent re-check of "
               f"{chk['cells']} cells ok in {chk['time']:.1f} s)")
+    if cert.axis_sets:
+        names = roa.STATE_NAMES
+        detail += "; axis segments (validated integration into the set): " + ", ".join(
+            f"{names[a.axis]} to {a.extent:.4g} (the set alone {cert.axis_extent()[a.axis]:.4g})" for a in cert.axis_sets)
     out = ShellRegion(shell=cert, ldi=ldi, region_factor=float(t), recheck=attempt["recheck"], detail=detail)
     return out, attempt
 
