@@ -18,6 +18,20 @@ main in the same run; goal < 5 s on 2 cores with 10,000 Monte-Carlo samples (``-
     python analysis/bench/bench_full_run.py [FILE] [--repeats 3] [--main /work/main] [--samples N]
         [--variants numpy,fast,main]
 
+Measured 2026-12-18 12:12-12:14 UTC (load average median 1.43 during the runs, max 1.71), main
+07e3ceb (the compiled event path takes the cable gap from the slack step, a hover's feedforward
+is one record whose stage constants are kept, and the slack runs' step is one compiled call
+when none of them re-tensions), against 4d307b3, ``--repeats 5 --variants fast,main --main
+BASELINE``, medians: process wall 4.02 s against 13.47 s, **3.35x (bar 3x met)**; the run's own
+total 3.75 s against 12.82 s (3.42x); CPU 7.63 s against 13.74 s; monte_carlo 1.40 / 8.63 s
+(6.17x), roa 1.83 / 2.24, linear 1.61 (forked child), conditions 0.41, concurrent (wait) 0.39.
+The probes beyond the set, the Monte Carlo's longer thread, took 2.0 s and now 1.75 s beside
+the inside check's 1.4 s (the two threads timed in one process); the JSON is
+the same bits (compared without the timings for the certified, robust and mass-weighted
+examples against the tree before). A lower priority for the forked linear child (os.nice 4 or
+10, so that the region certificate gets a core of its own) measured no better at load 2: the
+child then ends last. Goal (< 5 s with 10,000 samples): 11.6 s at load 2.4, not met.
+
 Measured 2026-12-18 10:12 UTC on the QUIET machine (load average median 1.31 during the runs),
 with the probes beyond the set in a second thread beside the inside check (nogil kernel entry
 points), against 4d307b3, ``--repeats 5 --variants fast,main --main BASELINE``, medians: process

@@ -17,6 +17,15 @@ load, and read the ratio against that capacity.
 
     python analysis/bench/bench_workers.py [--mode full|quick|both] [--repeats 1] [--workers 2] [--files 8]
 
+Measured 2026-12-18 12:15-12:16 UTC (load average 1.15 before), main 07e3ceb (the compiled
+event path), ``--mode full --repeats 2``: serial 28.4 s, ``--workers 2`` 24.4 s, ratio 1.16x
+both times (bar >= 1.6x: NOT met); JSON byte-identical; CPU serial 54.1 s (1.91 cores),
+cluster 46.1 s (1.89 cores); two busy processes got 2.00x the CPU of one just before. The
+serial run keeps 1.91 of the 2 cores busy, so a 2-process cluster can only gain by doing less
+work (46.1 against 54.1 CPU-s: each file's forked children re-import python-control and
+numba in the serial run, once per worker in the cluster): about 2 / 1.91 x 54.1 / 46.1 = 1.23x
+at most here.
+
 Measured 2026-12-18 10:21 UTC on the QUIET machine (load average 1.2 before), main 2527e70 (the
 probes beyond the set in a second thread as well), ``--mode full --repeats 1``: serial 32.0 s,
 ``--workers 2`` 26.4 s, ratio 1.21x (bar >= 1.6x: NOT met); JSON byte-identical; CPU serial
