@@ -549,14 +549,20 @@ def _region_section(report: VerifyReport, figs, study_builder) -> list:
         bw = list(reg.box_halfwidths or [])
         emp = dict(mc.empirical_axis_extent or {}) if mc is not None else {}
         cons = dict(mc.conservatism or {}) if mc is not None else {}
-        rows = tuple((n, _f(ax.get(n)), _f(pr.get(n)), _f(bw[k]) if k < len(bw) else "",
-                      _f(emp.get(n)) if emp else "not run", _f(cons.get(n)) if cons else "not run")
+        un = dict(reg.union_axis_extent or {})
+        rows = tuple((n, _f(ax.get(n)), _f(pr.get(n)), _f(bw[k]) if k < len(bw) else "")
+                     + ((_f(un.get(n)),) if un else ())
+                     + (_f(emp.get(n)) if emp else "not run", _f(cons.get(n)) if cons else "not run")
                      for k, n in enumerate(STATE_NAMES))
-        out.append(Table(("error", "axis extent", "projection extent", "interval box half-width",
-                          "empirical axis extent", "conservatism (emp./cert.)"), rows,
+        head = (("error", "axis extent", "projection extent", "interval box half-width")
+                + (("with axis segments",) if un else ()) + ("empirical axis extent", "conservatism (emp./cert.)"))
+        seg = (" \"with axis segments\" is the certified region's extent on each axis alone, the set's or an axis "
+               "segment's (states proved to enter the set by validated integration); the conservatism is over it."
+               if un else "")
+        out.append(Table(head, rows,
                          caption="Extent of the certified set {e^T P e <= 1} per error coordinate (SI units); the "
-                                 "empirical extents come from the probes beyond the set (full runs only).",
-                         numeric=(1, 2, 3, 4, 5)))
+                                 "empirical extents come from the probes beyond the set (full runs only)." + seg,
+                         numeric=tuple(range(1, len(head)))))
     if reg is not None and reg.assumptions:
         out.append(Table(("assumption on the box", "value"), _kv(reg.assumptions),
                          caption="What the interval model assumes on the box, checked.", wide_col=1))

@@ -388,7 +388,10 @@ class RegionResult(_Section):
     axis_sets : sequence of mappings, optional
         Shell certificate with axis segments (:mod:`.segment`): per segment its axis, extent,
         the set's own extent there, pieces, steps, entry time, boxes and proof time; the certified
-        region is the union, and ``axis_extent`` is the union's.
+        region is the union of the set and its segments.
+    union_axis_extent : mapping of str to float, optional
+        With axis segments: the certified region's largest extent on each axis alone (the set's
+        ``axis_extent``, or a segment's where larger), from which the probes start.
     shell_attempt : mapping, optional
         Full mode: how far a shell proof got (also when it does not count).
     sampled_controller : str, optional
@@ -433,6 +436,7 @@ class RegionResult(_Section):
     proof_time: float | None = None
     nested: Mapping | None = None
     axis_sets: Any = None
+    union_axis_extent: Mapping | None = None
     shell_attempt: Mapping | None = None
     sampled_controller: str | None = None
     over_range: Mapping | None = None

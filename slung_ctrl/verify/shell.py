@@ -2336,9 +2336,10 @@ def region_fields(cert: ShellCertificate, region) -> dict:
     shell's own: method, inner_level, cells, proof_time), for :func:`.checks.roa_checks_from`.
     A nested proof adds ``nested``: the first proof whose set contains the inner set (its P,
     level, region factor and cells); ``cells`` then counts both proofs' cells. ``axis_extent`` is
-    the certified region's (the set's, or an axis segment's where larger: ``axis_sets``, one
-    record per segment: axis name, extent, the set's own extent there, pieces, steps, entry time,
-    boxes, proof time).
+    the set's {e^T P e <= level} (each axis alone); with axis segments (``axis_sets``, one record
+    per segment: axis name, extent, the set's own extent there, pieces, steps, entry time, boxes,
+    proof time) ``union_axis_extent`` is the certified region's, the set's or a segment's where
+    larger (what the probes and the conservatism start from).
 
     Parameters
     ----------
@@ -2352,7 +2353,8 @@ def region_fields(cert: ShellCertificate, region) -> dict:
     dict
         ``method``, ``P``, ``level``, ``inner_level``, ``rate``, ``region_factor``, ``box``,
         ``cells``, ``proof_time``, ``axis_extent``, ``projection_extent``, ``detail``, ``nested``
-        (None without a nested proof), ``axis_sets`` (a list; None without segments).
+        (None without a nested proof), ``axis_sets`` (a list) and ``union_axis_extent`` (None
+        without segments).
     """
     from . import roa
 
@@ -2370,7 +2372,9 @@ def region_fields(cert: ShellCertificate, region) -> dict:
             "inner_level": float(cert.inner_level), "rate": float(cert.rate), "region_factor": float(t),
             "box": {k: float(t * v) for k, v in reg.items()}, "cells": cells,
             "proof_time": float(cert.proof_time),
-            "axis_extent": dict(zip(roa.STATE_NAMES, cert.union_axis_extent().tolist())),
+            "axis_extent": dict(zip(roa.STATE_NAMES, cert.axis_extent().tolist())),
+            "union_axis_extent": (dict(zip(roa.STATE_NAMES, cert.union_axis_extent().tolist()))
+                                  if cert.axis_sets else None),
             "projection_extent": dict(zip(roa.STATE_NAMES, cert.projection_extent().tolist())),
             "detail": cert.detail, "nested": nested,
             "axis_sets": [{"kind": "segment", "axis": roa.STATE_NAMES[a.axis], "extent": float(a.extent),

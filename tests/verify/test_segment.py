@@ -122,7 +122,8 @@ def test_union_reaches_the_certificate_json_recheck_and_probes(seg, cert, ldi, c
     assert not chk["ok"] and "axis segment" in chk["why"]
     assert shell.region_fields(cert, REGION)["axis_sets"] is None
     f = shell.region_fields(back, REGION)
-    assert f["axis_extent"]["e_L"] == seg.extent and f["axis_sets"][0]["axis"] == "e_L"
+    assert f["union_axis_extent"]["e_L"] == seg.extent and f["axis_sets"][0]["axis"] == "e_L"
+    assert f["axis_extent"]["e_L"] == cert.axis_extent()[2] and shell.region_fields(cert, REGION)["union_axis_extent"] is None
     assert f["axis_sets"][0]["set_extent"] == cert.axis_extent()[2]
     # the gate's region record (RegionResult) carries the union and the segments
     region = checks.ShellRegion(shell=back, ldi=ldi, region_factor=1.0, recheck={"ok": True}, detail="shell")
@@ -131,7 +132,8 @@ def test_union_reaches_the_certificate_json_recheck_and_probes(seg, cert, ldi, c
 
     _, rec = checks.roa_checks_from(region, cfg.requirements)
     res = RegionResult.from_mapping(rec)
-    assert res.axis_extent["e_L"] == seg.extent and res.axis_sets[0]["extent"] == seg.extent
+    assert res.union_axis_extent["e_L"] == seg.extent and res.axis_sets[0]["extent"] == seg.extent
+    assert res.axis_extent["e_L"] == cert.axis_extent()[2]   # the set's own: its points have V <= level
     # the probes' rays start from the union's extent
     job = montecarlo._probe_job(region, None, 1.0, 1e-3, 1, (1.25,))
     rays = job.rays.reshape(8, len(montecarlo.RAY_MULTIPLES), 2, 8)
