@@ -2241,43 +2241,7 @@ def _certify_main(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, s
     hummingbird-certified.yaml's gains its sampled reach is 0.57 x the 0.1 box, P_2's 0.81 x.
     The certificate with the larger region factor is returned.
 
-    Parameters
-    ----------
-    ldi : RoaCertificate
-        A certified LDI certificate.
-    region : Region
-        The required region.
-    rate : float
-        Decay rate lambda [1/s] (V-dot <= -2 lambda V).
-    vehicle : Vehicle
-        The plant and controller model.
-    gains : Gains
-        The cascade's gains.
-    split : str
-        ``"paper"`` or ``"mass_weighted"`` tier-3 law.
-    thrust_max, thrust_min : float, optional
-        Thrust limits [N] the model's assumptions must respect.
-    moment_max : float, optional
-        Moment limit [N m].
-    ref : Nominal
-        The nominal (default ``HOVER``).
-    budget : float
-        Budget [s] (default 180), as work (:meth:`Work.of`).
-    workers : int
-        Processes evaluating the cells (default 2).
-    factors : sequence of float
-        Region scale factors to target (default ``REGION_FACTORS``).
-    progress : callable, optional
-        ``progress(stage, fraction)``, passed to :func:`search_levels`.
-    nest : bool
-        Try a nested proof with a P chosen for the larger set (default True).
-    work : Work, optional
-        The cells to spend (default ``Work.of(budget, workers)``).
-
-    Returns
-    -------
-    ShellCertificate
-        From :func:`search_levels`, or not certified when the LDI already covers every target.
+    Parameters and result as :func:`certify_region`'s (without ``segment_axes``).
     """
     import dataclasses
 
