@@ -24,7 +24,13 @@ cluster 46.1 s (1.89 cores); two busy processes got 2.00x the CPU of one just be
 serial run keeps 1.91 of the 2 cores busy, so a 2-process cluster can only gain by doing less
 work (46.1 against 54.1 CPU-s: each file's forked children re-import python-control and
 numba in the serial run, once per worker in the cluster): about 2 / 1.91 x 54.1 / 46.1 = 1.23x
-at most here.
+at most here. A third arm the same minute (12:29, the same 8 files, one run each): serial with
+``SLUNG_CTRL_FORK=0 NUMBA_NUM_THREADS=1`` (no forked children, one numba thread) 30.0 s, 40.9
+CPU-s, still 1.36 cores (the probes' thread beside the inside check); default serial 31.0 s
+(58.7 CPU-s, 1.90 cores); ``--workers 2`` 26.6 s (49.5 CPU-s, 1.86 cores): 1.13x and 1.16x, the
+JSON the same bytes in all three. The cluster spends ~9 CPU-s more than the fork-free serial run
+(each worker imports python-control, cvxpy and numba's cache once, and the scheduler, nannies
+and workers start), so even a serial run on one core would leave it ~1.4x at best here.
 
 Measured 2026-12-18 10:21 UTC on the QUIET machine (load average 1.2 before), main 2527e70 (the
 probes beyond the set in a second thread as well), ``--mode full --repeats 1``: serial 32.0 s,
