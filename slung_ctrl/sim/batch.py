@@ -509,6 +509,10 @@ class _Chunk:
         self.multi = S.compiled and S.fused and not self.per_run_consts
         self._block = (None, None, None)
         self._c3_cache: dict = {}
+        # a hover's shared nominal does not depend on t: one record (bit for bit) for every time,
+        # so that the event path's stage constants (_c3) are computed once
+        self.ff_fixed = (S.ff_list(0) if not self.per_run_ff and isinstance(S.reference, _references.Hover)
+                         else None)
 
     # ---------------------------------------------------------------- feedforward access
     def _block_for(self, j: int) -> tuple:
@@ -553,6 +557,8 @@ class _Chunk:
     def ff_at(self, j: int) -> _cascade.Feedforward:
         """Feedforward at stage index j: shared (scalar record) or per run (n,)."""
         S = self.S
+        if self.ff_fixed is not None:
+            return self.ff_fixed
         if not self.per_run_ff:
             return S.ff_list(j)
         start, ff, _ = self._block_for(j)
@@ -561,6 +567,8 @@ class _Chunk:
     def ff_times(self, t: np.ndarray, cols: np.ndarray) -> _cascade.Feedforward:
         """Feedforward at per-run times t (m,) for the chunk columns cols (event path)."""
         S = self.S
+        if self.ff_fixed is not None:
+            return self.ff_fixed
         # On the stage grid t0 + j h/2 (every full step of the slack runs) reuse the
         # precomputed nominal; only located fractional steps need fresh evaluations.
         jf = (t - S.t0) / (0.5 * S.h)
@@ -573,8 +581,6 @@ class _Chunk:
             return ff.take(jj - start).take(cols)
         if self.per_run_ff:
             return _cascade.nominal(S.reference, t, _take_vehicle(self.ctrl, cols), elementwise=True)
-        if isinstance(S.reference, _references.Hover):   # the nominal does not depend on t:
-            return S.ff_list(0)                          # the same record (bit for bit)
         return _cascade.nominal(S.reference, t, self.ctrl)
 
     # -------------------------------------------------------------------- event path
@@ -600,9 +606,8 @@ class _Chunk:
     def ff3(self, t: np.ndarray, h: np.ndarray, cols: np.ndarray) -> tuple:
         """Feedforward at t, t + h/2 and t + h (per run) from one nominal evaluation."""
         m, S = t.size, self.S
-        if not self.per_run_ff and isinstance(S.reference, _references.Hover):
-            ff = S.ff_list(0)   # the nominal does not depend on t: one record (bit for bit), whose
-            return ff, ff, ff   # stage constants _c3 keeps (the event path's steps of a hover)
+        if self.ff_fixed is not None:
+            return self.ff_fixed, self.ff_fixed, self.ff_fixed
         if m and np.all(t == t[0]) and np.all(h == h[0]):
             j = np.array([t[0], t[0] + 0.5 * h[0], t[0] + h[0]]) - S.t0
             j /= 0.5 * S.h

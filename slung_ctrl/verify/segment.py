@@ -54,6 +54,7 @@ import numpy as np
 from ..params import Gains, Vehicle
 from . import interval as iv
 from .closed_loop import HOVER, Nominal, hover_closed_loop, hover_closed_loop_array, hover_quantities
+from .shell import assumptions_ok, blocked_matmul, process_pool
 
 
 __all__ = ["AxisSegment", "prove_segment", "certify_segments", "SEGMENT_MAX", "SEGMENT_AXES"]
@@ -236,30 +237,6 @@ class AxisSegment:
                              step=self.step, horizon=self.horizon, tube=self.tube, pool=pool, **kw)
 
 
-MM_ROWS = 2048      # rows per float product of :func:`_mm`
-
-
-def _mm(x, B):
-    """x @ B for x (N, k) and a small B, in blocks of MM_ROWS rows: OpenBLAS hands larger gemms to
-    its threads, whose start-up costs 10-50x the product at this size (as in :mod:`.shell`)."""
-    n = x.shape[0]
-    if n <= MM_ROWS:
-        return x @ B
-    return np.concatenate([x[i:i + MM_ROWS] @ B for i in range(0, n, MM_ROWS)])
-
-
-def _pool(workers: int):
-    """A fork pool of ``workers`` processes, or None (one worker, or inside a daemonic process,
-    which may not start children)."""
-    import multiprocessing as mp
-
-    if workers <= 1 or mp.current_process().daemon:
-        return None
-    from concurrent.futures import ProcessPoolExecutor
-
-    return ProcessPoolExecutor(workers, mp_context=mp.get_context("fork"))
-
-
 def _up(x):
     return iv.round_up(np.asarray(x, float))
 
@@ -284,8 +261,8 @@ def _metric(P: np.ndarray, level: float) -> dict:
 
 def _g_norm(m: dict, v: np.ndarray) -> np.ndarray:
     """Upper bound of |G v| for float vectors v (n, 8)."""
-    Gv = _mm(v, m["G"].T)
-    err = 2.0 * 10 * EPS * _mm(np.abs(v), m["aG"].T)
+    Gv = blocked_matmul(v, m["G"].T)
+    err = 2.0 * 10 * EPS * blocked_matmul(np.abs(v), m["aG"].T)
     return _up(np.linalg.norm(np.abs(Gv) + err, axis=-1) * (1 + NORM_INFLATE))
 
 
@@ -327,8 +304,6 @@ def _box_eval(lo, hi, vehicle, gains, split, ref, limits):
     """Over boxes [lo, hi] (n, 8): the interval Jacobian (mid, rad) and whether the model's
     assumptions hold, |v| < 1 in (29) among them (raises when an enclosure fails otherwise:
     A_2 or f straddling 0)."""
-    from .shell import assumptions_ok
-
     ops = _masked_ops()
     xs = _dual_box(lo, hi)
     rows = hover_closed_loop(xs, vehicle, gains, ops, split, ref)
@@ -367,7 +342,7 @@ def _chunk(args):
     Jm, Jr, ok = _box_eval(B_lo, B_hi, vehicle, gains, split, ref, limits)
     mu = _log_norm(m, Jm, Jr)
     dj = _up(np.einsum("nij,nj->ni", np.abs(Jm) + Jr, off) * (1 + NORM_INFLATE))
-    dG = _up(np.linalg.norm(_mm(_up(d0 + dj), m["aG"].T), axis=1) * (1 + NORM_INFLATE))
+    dG = _up(np.linalg.norm(blocked_matmul(_up(d0 + dj), m["aG"].T), axis=1) * (1 + NORM_INFLATE))
     return mu, dG, ok
 
 
@@ -468,7 +443,7 @@ def prove_segment(P: np.ndarray, level: float, axis: int, extent: float, start: 
         The tube radii eps_bar_n of a proof (its ``tube``): one pass with them over n steps (the
         re-check); None: searched (a few passes).
     pool : Executor, optional
-        Processes evaluating the boxes (:func:`_pool`).
+        Processes evaluating the boxes (:func:`.shell.process_pool`).
     max_boxes : int, optional
         Stop the search (not proved) when a further pass would exceed this many box evaluations.
 
@@ -646,7 +621,7 @@ def certify_segments(cert, axes, vehicle: Vehicle, gains: Gains, *, split: str, 
     ext = cert.axis_extent()
     gcol = np.linalg.norm(_metric(cert.P, cert.level)["G"], axis=0)
     out = []
-    pool = _pool(workers)
+    pool = process_pool(workers)
     try:
         for k in axes:
             best = None

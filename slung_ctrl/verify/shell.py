@@ -809,13 +809,26 @@ def shell_coordinates(P: np.ndarray, A: np.ndarray, rate: float, T: np.ndarray |
     return {"T": T, "q": q, "delta": delta, "eta": eta, "M": M, "Mr": Mr, "AT": AT, "ATr": ATr, "A": A}
 
 
-MM_ROWS = 2048      # rows per float product of :func:`_mm`
+MM_ROWS = 2048      # rows per float product of :func:`blocked_matmul`
 
 
-def _mm(x, B):
+def blocked_matmul(x, B):
     """x @ B for x (N, k) and a small B (k, m), in blocks of MM_ROWS rows: OpenBLAS hands a gemm
     with m n k >= 4 x 65536 to its threads (4096 cells x 8 x 8 is just that), whose start-up and
-    spinning cost 10-50x the product itself at this size, and more on a loaded machine."""
+    spinning cost 10-50x the product itself at this size, and more on a loaded machine.
+
+    Parameters
+    ----------
+    x : (N, k) array
+        The rows (cells, boxes or states).
+    B : (k, m) array
+        The small matrix.
+
+    Returns
+    -------
+    (N, m) array
+        x @ B (each block's product is numpy's, so the same bits as one product of that block).
+    """
     n = x.shape[0]
     if n <= MM_ROWS:
         return x @ B
@@ -825,8 +838,8 @@ def _mm(x, B):
 def _ivec_matmul(M, Mr, x: iv.Interval):
     """[M +- Mr] @ x for x an interval array (..., n): returns (..., m) interval."""
     xm, xr = x.mid, x.rad
-    c = _mm(xm, M.T)
-    r = _mm(np.abs(xm), (Mr + _gamma(M.shape[1]) * np.abs(M)).T) + _mm(xr, (np.abs(M) + Mr).T)
+    c = blocked_matmul(xm, M.T)
+    r = blocked_matmul(np.abs(xm), (Mr + _gamma(M.shape[1]) * np.abs(M)).T) + blocked_matmul(xr, (np.abs(M) + Mr).T)
     r = (r + np.abs(c) * 4 * EPS + 1e-300) * (1.0 + 1e-12)
     return iv.Interval(c - r, c + r)
 
@@ -873,9 +886,9 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     N = z0.shape[0]
     T, q, eta = coords["T"], coords["q"], coords["eta"]
     # e = T z: the centre e0 (rounding padded) and the cell's hull
-    e0 = _mm(z0, T.T)
-    pad = _gamma(8) * _mm(np.abs(z0), np.abs(T).T) + 1e-300
-    erad = _mm(r, np.abs(T).T) * (1 + 16 * EPS) + pad
+    e0 = blocked_matmul(z0, T.T)
+    pad = _gamma(8) * blocked_matmul(np.abs(z0), np.abs(T).T) + 1e-300
+    erad = blocked_matmul(r, np.abs(T).T) * (1 + 16 * EPS) + pad
     try:
         # interval derivative over the cell (gradients with respect to z): de_k/dz = T[k] exactly,
         # shared by the cells (shape (1, 8), radius 0) until a product makes them per cell
@@ -967,8 +980,8 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     # (w^T J_g)_j = sum_k w_k J_g[k, j] with w in wm +- wr and J_g in gjm +- gjr: within
     # sum_k wm_k gjm_kj +- sum_k (gjr_kj (|wm_k| + wr_k) + |gjm_kj| wr_k), plus the rounding of
     # the midpoint's sum, gamma_8 sum_k |wm_k| |gjm_kj|
-    wm = _mm(z0, M)
-    wr = _mm(az0, Mr + _gamma(8) * np.abs(M)) * (1 + 16 * EPS) + 1e-300
+    wm = blocked_matmul(z0, M)
+    wr = blocked_matmul(az0, Mr + _gamma(8) * np.abs(M)) * (1 + 16 * EPS) + 1e-300
     wmT, wrT = np.ascontiguousarray(wm.T), np.ascontiguousarray(wr.T)
     awmT = np.abs(wmT)
     wJm = np.einsum("jkn,kn->nj", gjm, wmT)
@@ -985,7 +998,7 @@ def cell_bounds(z0: np.ndarray, r: np.ndarray, coords: dict, vehicle: Vehicle, g
     # |G| term 19x; without the q term 1.9x; with r_j^2 in place of r_j 1.4x; |G| weighted 2x or
     # the q term weighted 0.5x or 1x within 8 %)
     contrib = r * (2.0 * Gabs + 2.0 * (zJ_size + np.einsum("jin,in->nj", JGabs, rT)) + 2.0 * np.abs(q)[None, :] * az0)
-    ok_assume = _assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
+    ok_assume = assumptions_ok(qs, [x.v for x in xs], vehicle, gains, thrust_max, thrust_min, moment_max, ref)
     out_W = np.where(bad, np.nan, out_W)
     ok_assume &= ~bad
     contrib = np.where(bad[:, None], r, contrib)
@@ -1011,7 +1024,7 @@ def _mr_matmul(M, Mr, xm, xr):
     + Mr |xm|); the midpoint's rounding is at most gamma_n |M| |xm| (for any order of the sum),
     the radius's own rounding is covered by the factor 1 + 1e-12 (as :func:`_ivec_matmul`).
     (einsum runs over the contiguous cell axis; a matmul would be a gemm that OpenBLAS hands to
-    its threads at this size, see :func:`_mm`.)"""
+    its threads at this size, see :func:`blocked_matmul`.)"""
     n = M.shape[1]
     aM = np.abs(M)
     c = np.einsum("ik,jkn->jin", M, xm)
@@ -1080,9 +1093,9 @@ def _origin_form(z0, r, coords, vehicle, gains, split, ref):
     T = coords["T"]
     lo, hi = np.minimum(z0 - r, 0.0), np.maximum(z0 + r, 0.0)
     zh, rh = 0.5 * (lo + hi), iv.round_up(0.5 * (hi - lo))
-    e0 = _mm(zh, T.T)
-    pad = _gamma(8) * _mm(np.abs(zh), np.abs(T).T) + 1e-300
-    erad = _mm(rh, np.abs(T).T) * (1 + 16 * EPS) + pad
+    e0 = blocked_matmul(zh, T.T)
+    pad = _gamma(8) * blocked_matmul(np.abs(zh), np.abs(T).T) + 1e-300
+    erad = blocked_matmul(rh, np.abs(T).T) * (1 + 16 * EPS) + pad
     try:
         rhT = np.ascontiguousarray(rh.T)
         xs = [CDual(iv.Interval(e0[:, k] - erad[:, k], e0[:, k] + erad[:, k]), T[k][:, None], 0.0,
@@ -1105,18 +1118,6 @@ def _origin_form(z0, r, coords, vehicle, gains, split, ref):
     h = 2.0 * np.sum(terms, axis=(1, 2))
     h = h + 2.0 * 64 * EPS * np.sum(np.abs(terms), axis=(1, 2)) + 1e-300
     return np.where(bad, np.inf, h), bad
-
-
-def _assumptions_ok(qs, xs, vehicle, gains, thrust_max, thrust_min, moment_max, ref):
-    kpQ, kdQ = gains.quad_attitude
-    ok = (np.asarray(qs.tension.lo) > 0.0) & (np.asarray(qs.A2.lo) > 0.0)
-    ok &= np.asarray(qs.f.lo) > (thrust_min or 0.0)
-    if thrust_max is not None:
-        ok &= np.asarray(qs.f.hi) < thrust_max
-    if moment_max is not None:
-        M = vehicle.planar_inertia * (-kpQ * (qs.d - qs.w) - kdQ * xs[7] + ref.ddphq)
-        ok &= np.maximum(np.abs(M.lo), np.abs(M.hi)) < moment_max
-    return np.broadcast_to(ok, np.shape(xs[0].lo)).copy()
 
 
 def assumptions_ok(qs, xs, vehicle: Vehicle, gains: Gains, thrust_max=None, thrust_min=None, moment_max=None,
@@ -1147,7 +1148,15 @@ def assumptions_ok(qs, xs, vehicle: Vehicle, gains: Gains, thrust_max=None, thru
     array of bool
         Per box.
     """
-    return _assumptions_ok(qs, xs, vehicle, gains, thrust_max, thrust_min, moment_max, ref)
+    kpQ, kdQ = gains.quad_attitude
+    ok = (np.asarray(qs.tension.lo) > 0.0) & (np.asarray(qs.A2.lo) > 0.0)
+    ok &= np.asarray(qs.f.lo) > (thrust_min or 0.0)
+    if thrust_max is not None:
+        ok &= np.asarray(qs.f.hi) < thrust_max
+    if moment_max is not None:
+        M = vehicle.planar_inertia * (-kpQ * (qs.d - qs.w) - kdQ * xs[7] + ref.ddphq)
+        ok &= np.maximum(np.abs(M.lo), np.abs(M.hi)) < moment_max
+    return np.broadcast_to(ok, np.shape(xs[0].lo)).copy()
 
 
 def _cell_bounds_split(z0, r, coords, vehicle, gains, **kw):
@@ -1759,7 +1768,7 @@ def certify_shell(P: np.ndarray, level: float, rate: float, vehicle: Vehicle, ga
     mirror_axis = _mirror_axis(coords["T"]) if mirror else None
     delta = coords["delta"]
     tops = sorted({float(c) for c in (layers or ()) if c_in < c < level} | {float(level)})
-    pool = _pool(workers)
+    pool = process_pool(workers)
     counts = {"proved": 0, "split": 0, "undecided": 0, "dropped": 0}
     done, lo, why = [], c_in, ""
     tick = None if progress is None else (lambda: progress("roa: shell proof", work.fraction()))
@@ -1847,7 +1856,7 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
     dict
         ``ok``, ``why`` (when not ok) and the counts and times of the re-check.
     """
-    pool = _pool(workers)
+    pool = process_pool(workers)
     try:
         t0 = time.perf_counter()
         # the axis segments, each into the set re-checked below (the claimed P and level); first,
@@ -1883,7 +1892,19 @@ def recheck(cert: ShellCertificate, vehicle: Vehicle, gains: Gains, *, split: st
             pool.shutdown()
 
 
-def _pool(workers: int):
+def process_pool(workers: int):
+    """A fork pool of ``workers`` processes for the cells (and :mod:`.segment`'s boxes).
+
+    Parameters
+    ----------
+    workers : int
+        Processes.
+
+    Returns
+    -------
+    ProcessPoolExecutor or None
+        None with one worker, or inside a daemonic process (which may not start children).
+    """
     import multiprocessing as mp
 
     # a daemonic process (a Dask worker by default) may not start children: cells in-process
@@ -2228,21 +2249,7 @@ def _certify_main(ldi, region, rate: float, vehicle: Vehicle, gains: Gains, *, s
                   thrust_max=None, thrust_min=None, moment_max=None, ref: Nominal = HOVER, budget: float = 180.0,
                   workers: int = 2, factors=REGION_FACTORS, progress=None, nest: bool = True,
                   work: Work | None = None) -> ShellCertificate:
-    """:func:`certify_region` without the axis segments. The shell certificate grown from an LDI
-    certificate of :mod:`.roa` (``ldi``, certified):
-    its P, its set {e^T P e <= 1} as the inner set (re-checked with its multipliers), and target
-    levels at which ``factors`` x ``region`` (a :class:`slung_ctrl.params.Region`) fits, tried in
-    increasing order within ``budget`` seconds. Only targets beyond the LDI's own are tried.
-
-    With ``nest``, that first proof gets ``NEST_SHARE`` of the budget's work, and the rest goes
-    to a nested proof: a P_2 chosen for the larger set on samples of the true closed loop
-    (:func:`shape_nested`), whose shell starts inside the first proof's set (:func:`nested_check`).
-    The LDI's P is the best P for the LDI's small box, not for a large set: on
-    hummingbird-certified.yaml's gains its sampled reach is 0.57 x the 0.1 box, P_2's 0.81 x.
-    The certificate with the larger region factor is returned.
-
-    Parameters and result as :func:`certify_region`'s (without ``segment_axes``).
-    """
+    """:func:`certify_region` without the axis segments (its parameters, result and search)."""
     import dataclasses
 
     from . import roa
